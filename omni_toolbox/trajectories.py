@@ -1,0 +1,257 @@
+"""Reference trajectories ``P_des(t)`` (eq. (29)) with their first and second derivatives.
+
+Each trajectory is a frozen dataclass with one method, :meth:`evaluate`, that
+is vectorised in ``t``: for ``t`` of shape ``S`` it returns a
+:class:`Reference` whose three arrays have shape ``S + (3,)`` in the order
+``[x, y, theta]`` of :mod:`omni_toolbox.conventions`.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from omni_toolbox.exceptions import InputFileError, TrajectoryError
+
+__all__ = [
+    "Circle",
+    "ConstantPose",
+    "FigureEight",
+    "Line",
+    "Reference",
+    "Trajectory",
+    "Waypoints",
+    "reference_matrix",
+]
+
+Array = npt.NDArray[np.float64]
+
+
+class Reference(NamedTuple):
+    """``P_des``, ``P_des'`` and ``P_des''``, each of shape ``S + (3,)`` (m, m, rad; per s, s^2)."""
+
+    pose: Array
+    velocity: Array
+    acceleration: Array
+
+
+class Trajectory(Protocol):
+    """Anything with a vectorised ``evaluate(t) -> Reference``."""
+
+    def evaluate(self, t: npt.ArrayLike) -> Reference:  # pragma: no cover - protocol
+        """The reference and its derivatives at times ``t`` (s)."""
+        ...
+
+
+def reference_matrix(trajectory: Trajectory, t: npt.ArrayLike) -> Array:
+    """The reference as one array of shape ``S + (9,)``, order ``conventions.REFERENCE``."""
+    ref = trajectory.evaluate(t)
+    return np.concatenate([ref.pose, ref.velocity, ref.acceleration], axis=-1)
+
+
+def _stack(x: Array, y: Array, theta: Array) -> Array:
+    return np.stack(np.broadcast_arrays(x, y, theta), axis=-1)
+
+
+@dataclass(frozen=True, slots=True)
+class Line:
+    """A straight line at constant velocity: ``P_des = start + velocity t``.
+
+    The paper's line is ``Line(velocity=(0.16, 0.2, 0.0))``: ``x_des = 0.16 t``,
+    ``y_des = 0.2 t``, ``theta_des = 0`` (Section VI).
+
+    Parameters
+    ----------
+    velocity : tuple of 3 float
+        ``[x', y', theta']`` in m/s, m/s, rad/s.
+    start : tuple of 3 float
+        Pose at ``t = 0``, m, m, rad.
+    """
+
+    velocity: tuple[float, float, float]
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def evaluate(self, t: npt.ArrayLike) -> Reference:
+        """See :class:`Trajectory`."""
+        t = np.asarray(t, dtype=float)[..., None]
+        velocity = np.asarray(self.velocity, dtype=float)
+        pose = np.asarray(self.start, dtype=float) + velocity * t
+        return Reference(pose, np.broadcast_to(velocity, pose.shape).copy(), np.zeros_like(pose))
+
+
+@dataclass(frozen=True, slots=True)
+class Circle:
+    """A circle at constant angular rate, heading held constant.
+
+    ``x_des = c_x + r cos(w t + phase)``, ``y_des = c_y + r sin(w t + phase)``,
+    ``theta_des = heading``. The paper's circle is ``Circle(radius=0.2,
+    angular_rate=pi/2)``: one turn in 4 s (Section VI).
+    """
+
+    radius: float
+    angular_rate: float
+    center: tuple[float, float] = (0.0, 0.0)
+    phase: float = 0.0
+    heading: float = 0.0
+
+    def evaluate(self, t: npt.ArrayLike) -> Reference:
+        """See :class:`Trajectory`."""
+        t = np.asarray(t, dtype=float)
+        r, w = self.radius, self.angular_rate
+        angle = w * t + self.phase
+        c, s = np.cos(angle), np.sin(angle)
+        zero = np.zeros_like(t)
+        return Reference(
+            _stack(self.center[0] + r * c, self.center[1] + r * s, zero + self.heading),
+            _stack(-r * w * s, r * w * c, zero),
+            _stack(-r * w**2 * c, -r * w**2 * s, zero),
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class FigureEight:
+    """A figure eight (lemniscate of Gerono), heading held constant.
+
+    ``x_des = a sin(w t)``, ``y_des = (a/2) sin(2 w t)``: one eight every ``2 pi / w`` s.
+    """
+
+    amplitude: float
+    angular_rate: float
+    center: tuple[float, float] = (0.0, 0.0)
+    heading: float = 0.0
+
+    def evaluate(self, t: npt.ArrayLike) -> Reference:
+        """See :class:`Trajectory`."""
+        t = np.asarray(t, dtype=float)
+        a, w = self.amplitude, self.angular_rate
+        zero = np.zeros_like(t)
+        s1, c1 = np.sin(w * t), np.cos(w * t)
+        s2, c2 = np.sin(2 * w * t), np.cos(2 * w * t)
+        return Reference(
+            _stack(self.center[0] + a * s1, self.center[1] + 0.5 * a * s2, zero + self.heading),
+            _stack(a * w * c1, a * w * c2, zero),
+            _stack(-a * w**2 * s1, -2 * a * w**2 * s2, zero),
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class ConstantPose:
+    """A set point: ``P_des = pose`` with zero derivatives (regulation)."""
+
+    pose: tuple[float, float, float]
+
+    def evaluate(self, t: npt.ArrayLike) -> Reference:
+        """See :class:`Trajectory`."""
+        shape = (*np.shape(t), 3)
+        pose = np.broadcast_to(np.asarray(self.pose, dtype=float), shape).copy()
+        return Reference(pose, np.zeros(shape), np.zeros(shape))
+
+
+_CSV_COLUMNS = ("t", "x", "y", "theta")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Waypoints:
+    """User waypoints ``(t, x, y, theta)`` joined by a C^2 cubic spline.
+
+    The spline is clamped (zero velocity) at the first and last waypoint, so a
+    robot may start and stop at rest; before the first and after the last
+    waypoint the pose is held with zero velocity and acceleration.
+
+    Parameters
+    ----------
+    times : array, shape (K,)
+        Strictly increasing, s; ``K >= 2``.
+    poses : array, shape (K, 3)
+        ``[x, y, theta]`` in m, m, rad. ``theta`` is used as given (no unwrapping).
+    """
+
+    times: Array
+    poses: Array
+
+    def __post_init__(self) -> None:
+        times = np.asarray(self.times, dtype=float)
+        poses = np.asarray(self.poses, dtype=float)
+        if times.ndim != 1 or times.size < 2:
+            raise TrajectoryError(f"waypoints need at least 2 times, got shape {times.shape}")
+        if poses.shape != (times.size, 3):
+            raise TrajectoryError(
+                f"waypoint poses must have shape ({times.size}, 3), got {poses.shape}"
+            )
+        for row, (time, pose) in enumerate(zip(times, poses, strict=True)):
+            if not (np.isfinite(time) and np.all(np.isfinite(pose))):
+                raise TrajectoryError(f"waypoint {row}: t, x, y, theta must be finite")
+            if row and time <= times[row - 1]:
+                raise TrajectoryError(
+                    f"waypoint {row}: t = {time} must be greater than the previous t = "
+                    f"{times[row - 1]}"
+                )
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "poses", poses)
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> Waypoints:
+        """Read a CSV with a header holding the columns ``t,x,y,theta`` (any order, extra allowed).
+
+        Errors name the file and the line: a missing column, a value that is not
+        a number, NaN, or a non-increasing ``t``.
+        """
+        path = Path(path)
+        try:
+            text = path.read_text()
+        except FileNotFoundError:
+            raise InputFileError(f"{path}: waypoint file not found") from None
+        reader = csv.DictReader(text.splitlines())
+        header = [name.strip() for name in (reader.fieldnames or [])]
+        missing = [name for name in _CSV_COLUMNS if name not in header]
+        if missing:
+            raise InputFileError(
+                f"{path}: missing column {missing[0]!r}; expected a header with t,x,y,theta, "
+                f"got {','.join(header) or 'nothing'}"
+            )
+        reader.fieldnames = header
+        rows: list[list[float]] = []
+        for line_number, record in enumerate(reader, start=2):
+            values = []
+            for name in _CSV_COLUMNS:
+                raw = (record.get(name) or "").strip()
+                try:
+                    value = float(raw)
+                except ValueError:
+                    raise InputFileError(
+                        f"{path}:{line_number}: column {name!r} must be a number, got {raw!r}"
+                    ) from None
+                if not math.isfinite(value):
+                    raise InputFileError(
+                        f"{path}:{line_number}: column {name!r} must be finite, got {raw!r}"
+                    )
+                values.append(value)
+            if rows and values[0] <= rows[-1][0]:
+                raise InputFileError(
+                    f"{path}:{line_number}: t = {values[0]:g} must be greater than the previous "
+                    f"t = {rows[-1][0]:g}"
+                )
+            rows.append(values)
+        if len(rows) < 2:
+            raise InputFileError(f"{path}: need at least 2 waypoints, got {len(rows)}")
+        data = np.array(rows)
+        return cls(times=data[:, 0], poses=data[:, 1:])
+
+    def evaluate(self, t: npt.ArrayLike) -> Reference:
+        """See :class:`Trajectory`."""
+        from scipy.interpolate import CubicSpline
+
+        spline = CubicSpline(self.times, self.poses, axis=0, bc_type="clamped")
+        t = np.asarray(t, dtype=float)
+        inside = np.clip(t, self.times[0], self.times[-1])
+        outside = ((t < self.times[0]) | (t > self.times[-1]))[..., None]
+        pose = spline(inside)
+        velocity = np.where(outside, 0.0, spline(inside, 1))
+        acceleration = np.where(outside, 0.0, spline(inside, 2))
+        return Reference(pose, velocity, acceleration)
