@@ -126,7 +126,7 @@ def kinematics_matrix(params: Robot, theta: float | npt.ArrayLike) -> Array:
     """
     world = _world_wheel_matrix(params, theta)
     gram = world @ np.swapaxes(world, -1, -2)
-    solution: Array = np.linalg.solve(gram, world)
+    solution: Array = np.linalg.solve(gram, world).astype(np.float64, copy=False)
     return solution
 
 

@@ -1,0 +1,1 @@
+"""Benchmarks of omni-toolbox. Run all of them with ``python -m benchmarks``."""

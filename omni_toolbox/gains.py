@@ -1,0 +1,226 @@
+"""The gains record :class:`Gains`: what ``tune`` writes and ``simulate``, ``export`` read.
+
+Per axis (order ``conventions.AXES``): the PD gains ``K_p, K_d`` of eq. (47),
+the switching gain ``rho`` and boundary layer ``Phi`` of eq. (52), and the PID
+gains ``K_p, K_i, K_d`` of eq. (36); plus the sample time, and as provenance
+the spec, the uncertainty and the robot they were designed for.
+
+Default gains (:meth:`Gains.default`), used until ``omni-toolbox tune`` is run:
+
+* PD at ``omega_n = 10 rad/s``, ``zeta = 1``: ``K_p = omega_n^2 = 100``,
+  ``K_d = 2 zeta omega_n = 20`` on every axis.
+* PID of the same bandwidth: closed-loop characteristic polynomial
+  ``(p + omega_n)(p^2 + 2 zeta omega_n p + omega_n^2) = (p + 10)^3``, hence
+  ``K_d = 30``, ``K_p = 300``, ``K_i = 1000``.
+* ``rho`` bounds the matched perturbation (eq. (51)); the default is 2 m/s^2
+  on x and y and 20 rad/s^2 on theta, a generous bound for the default robot
+  with about 20 % parameter error on the paper's references.
+* ``Phi`` from the sampled-data rule of ``equations.md``: the boundary layer
+  behaves as ``s_{k+1} = (1 - T_s rho/Phi) s_k``, which needs
+  ``T_s rho / Phi < 2``; we take ``T_s rho / Phi = kappa = 0.1`` for a smooth,
+  chatter-free layer, so ``Phi = 10 T_s rho``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from omni_toolbox.conventions import AXES
+from omni_toolbox.exceptions import InputFileError, ParameterError, ParameterTypeError
+from omni_toolbox.params import RobotParams
+
+__all__ = ["DEFAULT_KAPPA", "AxisGains", "Gains"]
+
+DEFAULT_KAPPA = 0.1
+"""Default ``T_s rho / Phi`` of the boundary layer; stability needs < 2 (``equations.md``)."""
+
+_DEFAULT_RHO = (2.0, 2.0, 20.0)
+
+
+def _check_gain(name: str, value: object, *, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ParameterTypeError(
+            f"{name} must be a real number, got {value!r} of type {type(value).__name__}"
+        )
+    number = float(value)
+    bad = not math.isfinite(number) or number < 0.0 or (number == 0.0 and not allow_zero)
+    if bad:
+        expected = ">= 0" if allow_zero else "> 0"
+        raise ParameterError(f"{name} must be a finite number {expected}, got {value!r}")
+    return number
+
+
+@dataclass(frozen=True, slots=True)
+class AxisGains:
+    """Gains of one axis of the decoupled error dynamics (eqs. (34), (46)).
+
+    Parameters
+    ----------
+    kp, kd : float
+        PD gains of eq. (47), ``K_p`` in 1/s^2 and ``K_d`` in 1/s; both > 0.
+    rho : float
+        Switching gain of eqs. (50)-(52), in m/s^2 (x, y) or rad/s^2 (theta); >= 0.
+    phi : float
+        Boundary-layer width ``Phi`` of eq. (52), in the units of ``s``
+        (m/s or rad/s); 0 means the discontinuous ``sgn`` of eq. (50).
+    kp_pid, ki_pid, kd_pid : float
+        PID gains of eq. (36): 1/s^2, 1/s^3, 1/s; all > 0.
+    """
+
+    kp: float
+    kd: float
+    rho: float
+    phi: float
+    kp_pid: float
+    ki_pid: float
+    kd_pid: float
+
+    def __post_init__(self) -> None:
+        for name in ("kp", "kd", "kp_pid", "ki_pid", "kd_pid"):
+            object.__setattr__(self, name, _check_gain(name, getattr(self, name)))
+        for name in ("rho", "phi"):
+            object.__setattr__(self, name, _check_gain(name, getattr(self, name), allow_zero=True))
+
+    @property
+    def equivalent_pid(self) -> tuple[float, float, float]:
+        """``(K_p, K_i, K_d)`` of the linear ISMC inside the boundary layer (``equations.md``).
+
+        ``K_d + rho/Phi`` on ``e'``, ``K_p + rho K_d / Phi`` on ``e`` and
+        ``rho K_p / Phi`` on ``int e``. Infinite when ``Phi = 0`` (pure sgn).
+        """
+        if self.phi == 0.0:
+            return (math.inf, math.inf, math.inf)
+        ratio = self.rho / self.phi
+        return (self.kp + ratio * self.kd, ratio * self.kp, self.kd + ratio)
+
+
+@dataclass(frozen=True, slots=True)
+class Gains:
+    """Gains for the three axes ``x, y, theta`` at one sample time.
+
+    Parameters
+    ----------
+    sample_time : float
+        Controller sample period ``T_s``, s.
+    axes : tuple of 3 AxisGains
+        In the order of ``conventions.AXES``.
+    robot : RobotParams or None
+        The nominal robot the gains were designed for (provenance).
+    spec : dict
+        The design spec (provenance; free-form, flat TOML values).
+    uncertainty : dict
+        The uncertainty spec the bounds cover (provenance).
+    """
+
+    sample_time: float
+    axes: tuple[AxisGains, AxisGains, AxisGains]
+    robot: RobotParams | None = None
+    spec: Mapping[str, Any] = field(default_factory=dict)
+    uncertainty: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "sample_time", _check_gain("sample_time", self.sample_time))
+        if len(self.axes) != len(AXES) or not all(isinstance(a, AxisGains) for a in self.axes):
+            raise ParameterTypeError(f"axes must be 3 AxisGains (x, y, theta), got {self.axes!r}")
+        object.__setattr__(self, "axes", tuple(self.axes))
+        object.__setattr__(self, "spec", dict(self.spec))
+        object.__setattr__(self, "uncertainty", dict(self.uncertainty))
+
+    @classmethod
+    def default(cls, sample_time: float = 1e-3, robot: RobotParams | None = None) -> Gains:
+        """The documented default gains (module docstring), at ``sample_time`` s."""
+        axes = tuple(
+            AxisGains(
+                kp=100.0,
+                kd=20.0,
+                rho=rho,
+                phi=sample_time * rho / DEFAULT_KAPPA,
+                kp_pid=300.0,
+                ki_pid=1000.0,
+                kd_pid=30.0,
+            )
+            for rho in _DEFAULT_RHO
+        )
+        spec = {"method": "default", "omega_n": 10.0, "zeta": 1.0, "kappa": DEFAULT_KAPPA}
+        return cls(sample_time=sample_time, axes=axes, robot=robot, spec=spec)  # type: ignore[arg-type]
+
+    def column(self, name: str) -> tuple[float, float, float]:
+        """One gain over the axes, e.g. ``gains.column("kp") -> (K_px, K_py, K_ptheta)``."""
+        return tuple(getattr(axis, name) for axis in self.axes)  # type: ignore[return-value]
+
+    # -- TOML ----------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """A TOML-ready mapping: ``sample_time``, one table per axis, and provenance tables."""
+        data: dict[str, Any] = {"sample_time": self.sample_time}
+        for axis_name, axis in zip(AXES, self.axes, strict=True):
+            data[axis_name] = {
+                name: getattr(axis, name)
+                for name in ("kp", "kd", "rho", "phi", "kp_pid", "ki_pid", "kd_pid")
+            }
+        if self.spec:
+            data["spec"] = dict(self.spec)
+        if self.uncertainty:
+            data["uncertainty"] = dict(self.uncertainty)
+        if self.robot is not None:
+            data["robot"] = self.robot.to_dict()
+        return data
+
+    def to_toml(self, path: str | Path) -> None:
+        """Write the gains to ``path``; :meth:`from_toml` reads them back exactly."""
+        import tomli_w
+
+        header = "# omni-toolbox gains (eqs. (36), (47)-(52)); SI units, per axis x, y, theta.\n"
+        Path(path).write_text(header + tomli_w.dumps(self.to_dict()))
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, source: str = "gains") -> Gains:
+        """Inverse of :meth:`to_dict`; unknown or missing keys are errors naming the key."""
+        allowed = {"sample_time", "spec", "uncertainty", "robot", *AXES}
+        unknown = sorted(set(data) - allowed)
+        if unknown:
+            raise InputFileError(
+                f"{source}: unknown key {unknown[0]!r}; expected {', '.join(sorted(allowed))}"
+            )
+        for key in ("sample_time", *AXES):
+            if key not in data:
+                raise InputFileError(f"{source}: missing key {key!r}")
+        axes = []
+        for axis_name in AXES:
+            table = data[axis_name]
+            if not isinstance(table, Mapping):
+                raise InputFileError(f"{source}: [{axis_name}] must be a table of gains")
+            try:
+                axes.append(AxisGains(**table))
+            except TypeError as error:
+                if isinstance(error, ParameterTypeError):
+                    raise type(error)(f"{source}: [{axis_name}] {error}") from None
+                raise InputFileError(f"{source}: [{axis_name}] {error}") from None
+            except ParameterError as error:
+                raise ParameterError(f"{source}: [{axis_name}] {error}") from None
+        robot = data.get("robot")
+        return cls(
+            sample_time=data["sample_time"],
+            axes=tuple(axes),  # type: ignore[arg-type]
+            robot=None if robot is None else RobotParams.from_mapping(robot, source=source),
+            spec=data.get("spec", {}),
+            uncertainty=data.get("uncertainty", {}),
+        )
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Gains:
+        """Read a gains file written by :meth:`to_toml` or ``omni-toolbox tune``."""
+        path = Path(path)
+        try:
+            with path.open("rb") as stream:
+                data = tomllib.load(stream)
+        except FileNotFoundError:
+            raise InputFileError(f"{path}: gains file not found") from None
+        except tomllib.TOMLDecodeError as error:
+            raise InputFileError(f"{path}: not valid TOML ({error})") from None
+        return cls.from_dict(data, source=str(path))
