@@ -151,7 +151,7 @@ class Gains:
 
     def column(self, name: str) -> tuple[float, float, float]:
         """One gain over the axes, e.g. ``gains.column("kp") -> (K_px, K_py, K_ptheta)``."""
-        return tuple(getattr(axis, name) for axis in self.axes)  # type: ignore[return-value]
+        return tuple(getattr(axis, name) for axis in self.axes)
 
     # -- TOML ----------------------------------------------------------------------------
 
