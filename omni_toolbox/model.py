@@ -12,17 +12,19 @@ Vector orders are those of :mod:`omni_toolbox.conventions`.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
+from omni_toolbox.conventions import STATE, wheel_names
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.params import RobotArrays, RobotParams
 
 __all__ = [
     "Coefficients",
     "acceleration",
+    "as_nlsys",
     "coefficients",
     "dynamics_matrices",
     "input_allocation",
@@ -33,6 +35,9 @@ __all__ = [
     "wheel_matrix",
     "wheel_speeds",
 ]
+
+if TYPE_CHECKING:
+    import control
 
 Array = npt.NDArray[np.float64]
 Robot = RobotParams | RobotArrays
@@ -254,4 +259,28 @@ def coefficients(params: Robot) -> Coefficients:
         a_2=-3.0 * damping * arm**2 / params.inertia,
         b_1=force / (2.0 * params.mass),
         b_2=force * arm / params.inertia,
+    )
+
+
+def as_nlsys(params: RobotParams, *, name: str = "omni_robot") -> control.NonlinearIOSystem:
+    """The plant of eq. (9) as a python-control ``NonlinearIOSystem``, for users of that library.
+
+    States ``conventions.STATE``, inputs the wheel voltages ``u_1 .. u_n`` (V),
+    outputs the full state. python-control is imported here, not at module load.
+    """
+    import control
+
+    def update(t: float, x: Array, u: Array, p: object) -> Array:
+        return state_derivative(params, x, u)
+
+    def output(t: float, x: Array, u: Array, p: object) -> Array:
+        return np.asarray(x, dtype=float)
+
+    return control.nlsys(
+        update,
+        output,
+        states=list(STATE),
+        inputs=list(wheel_names(params.n_wheels)),
+        outputs=list(STATE),
+        name=name,
     )

@@ -304,3 +304,15 @@ def test_robot_batch_equals_loop(robot_list: list[RobotParams], data: st.DataObj
         rtol=1e-12,
         atol=1e-12,
     )
+
+
+def test_as_nlsys_matches_state_derivative() -> None:
+    robot = RobotParams.default()
+    system = model.as_nlsys(robot)
+    state = np.array([0.1, 0.2, 0.3, 0.5, -0.4, 1.0])
+    voltage = np.array([3.0, -2.0, 5.0])
+    np.testing.assert_allclose(
+        system.dynamics(0.0, state, voltage), model.state_derivative(robot, state, voltage)
+    )
+    assert system.state_labels == ["x", "y", "theta", "x_dot", "y_dot", "theta_dot"]
+    assert system.input_labels == ["u_1", "u_2", "u_3"]
