@@ -113,6 +113,7 @@ __all__ = [
     "law_function",
     "law_parameters",
     "linearisation_function",
+    "nominal_acceleration",
     "parametric_initial_state_function",
     "parametric_law_function",
     "smc_lambda_default",
@@ -475,3 +476,20 @@ def linearisation_function(robot: RobotParams) -> casadi.Function:
     return ca.Function(
         "linearisation", [theta, velocity, v], [voltage], ["theta", "velocity", "v"], ["voltage"]
     )
+
+
+def nominal_acceleration(
+    wheel_angles: Sequence[float],
+    theta: casadi.SX,
+    velocity: casadi.SX,
+    voltage: casadi.SX,
+    p: casadi.SX,
+) -> casadi.SX:
+    """``A_w P_w' + B_w(theta) U_C`` of eq. (9) with the nominal model in ``p`` (SX).
+
+    ``p`` is the law parameter vector (:data:`LAW_PARAMETERS`); used by the
+    model-based velocity observer of :mod:`omni_toolbox.sensing`.
+    """
+    _, m = _split(p)
+    model = _Model(wheel_angles, theta, m)
+    return model.damping(velocity) + model.forward(voltage)
