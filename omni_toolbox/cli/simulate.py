@@ -1,0 +1,173 @@
+"""``omni-toolbox simulate``: PID, ISMC or classical SMC on the paper's line or circle.
+
+Prints a metrics table (one column per controller); optionally writes the
+samples as CSV and a figure in the layout of the paper's Figs. 4-7.
+
+``--disturbance`` may be repeated (at most one of each kind)::
+
+    constant:fx=1,fy=0,m=0           world force (N) and torque (N m)
+    step:fx=2,fy=0,m=0,t=1           the same, switched on at t (s)
+    sine:fx=0,fy=1.5,m=0,freq=2      times sin(2 pi freq t + phase), freq in Hz
+    friction:viscous=0.5,coulomb=0.3 rim friction per wheel (N s/m, N), smooth tanh
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import click
+
+from omni_toolbox.cli.options import load_robot, robot_option
+from omni_toolbox.exceptions import InputFileError, ParameterError
+
+__all__ = ["command"]
+
+
+def _check_output(path: Path | None, what: str) -> None:
+    if path is not None and not path.parent.exists():
+        raise InputFileError(f"{path}: cannot write the {what}: directory {path.parent} not found")
+
+
+@click.command("simulate")
+@click.option(
+    "--scenario", type=click.Choice(["line", "circle"]), required=True, help="The paper's path."
+)
+@click.option(
+    "--controller",
+    "controllers",
+    type=click.Choice(["ismc", "pid", "smc"]),
+    multiple=True,
+    help="Controller to simulate; repeat to compare. Default: pid and ismc.",
+)
+@robot_option(help_text="Nominal robot (TOML) the controller uses; default: built-in robot.")
+@robot_option("--plant-robot", help_text="True robot (TOML) of the plant; default: --robot.")
+@click.option(
+    "--gains",
+    "gains_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Gains TOML (omni-toolbox tune); default: the documented default gains.",
+)
+@click.option(
+    "--sensing", type=click.Choice(["ideal", "encoder"]), default="ideal", show_default=True
+)
+@click.option(
+    "--velocity-estimate",
+    type=click.Choice(["filter", "observer"]),
+    default="filter",
+    show_default=True,
+    help="With encoder sensing: low-pass filtered difference or model-based observer.",
+)
+@click.option(
+    "--cutoff",
+    type=float,
+    default=20.0,
+    show_default=True,
+    help="Filter cutoff / observer bandwidth, Hz.",
+)
+@click.option(
+    "--disturbance", "disturbances", multiple=True, help="kind:key=value,... (see above)."
+)
+@click.option("--duration", type=float, default=None, help="s; default: the scenario's 4 s.")
+@click.option(
+    "--sample-rate",
+    type=float,
+    default=None,
+    help="Controller rate, Hz; default: the gains' (1000).",
+)
+@click.option("--no-anti-windup", is_flag=True, help="Turn off anti-windup of the integrals.")
+@click.option("--csv", "csv_path", type=click.Path(dir_okay=False, path_type=Path), default=None)
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path), default=None)
+def command(
+    scenario: str,
+    controllers: Sequence[str],
+    robot: Path | None,
+    plant_robot: Path | None,
+    gains_path: Path | None,
+    sensing: str,
+    velocity_estimate: str,
+    cutoff: float,
+    disturbances: Sequence[str],
+    duration: float | None,
+    sample_rate: float | None,
+    no_anti_windup: bool,
+    csv_path: Path | None,
+    plot_path: Path | None,
+) -> None:
+    """Simulate PID, ISMC or SMC on the paper's scenarios; print metrics."""
+    from omni_toolbox import scenarios
+    from omni_toolbox.disturbances import parse_disturbance
+    from omni_toolbox.gains import Gains
+    from omni_toolbox.metrics import compute_metrics, metrics_table
+    from omni_toolbox.sensing import EncoderSensing, IdealSensing
+    from omni_toolbox.simulate import boundary_layer_ratio, simulate, write_csv
+
+    nominal = load_robot(robot)
+    plant = nominal if plant_robot is None else load_robot(plant_robot)
+    if sample_rate is not None and not (sample_rate > 0 and sample_rate < float("inf")):
+        raise ParameterError(f"--sample-rate must be a finite number > 0 Hz, got {sample_rate!r}")
+    if gains_path is None:
+        gains = Gains.default(sample_time=1e-3 if sample_rate is None else 1.0 / sample_rate)
+    else:
+        gains = Gains.from_toml(gains_path)
+    sample_time = gains.sample_time if sample_rate is None else 1.0 / sample_rate
+    if abs(sample_time - gains.sample_time) > 1e-12 * gains.sample_time:
+        click.echo(
+            f"note: the gains were designed for T_s = {gains.sample_time:g} s; "
+            f"simulating at T_s = {sample_time:g} s with them unchanged",
+            err=True,
+        )
+    for axis, ratio in zip(
+        ("x", "y", "theta"), boundary_layer_ratio(gains, sample_time), strict=True
+    ):
+        if ratio >= 2.0:
+            click.echo(
+                f"warning: the boundary layer on {axis} is unstable at this sample rate: "
+                f"T_s rho / Phi = {ratio:.3g} >= 2 (equations.md); raise the rate or Phi",
+                err=True,
+            )
+    if sensing == "encoder":
+        sensor: EncoderSensing | IdealSensing = EncoderSensing(
+            cutoff_hz=cutoff,
+            velocity=velocity_estimate,  # type: ignore[arg-type]
+        )
+    else:
+        sensor = IdealSensing()
+    loads = [parse_disturbance(token) for token in disturbances]
+    _check_output(csv_path, "CSV")
+    _check_output(plot_path, "plot")
+    chosen = list(dict.fromkeys(controllers)) or ["pid", "ismc"]
+    case = scenarios.scenario(scenario)
+    runs = [
+        simulate(
+            kind,  # type: ignore[arg-type]
+            case,
+            robot=nominal,
+            plant_robot=plant,
+            gains=gains,
+            sensing=sensor,
+            disturbances=loads,
+            duration=duration,
+            sample_time=sample_time,
+            anti_windup=not no_anti_windup,
+        )
+        for kind in chosen
+    ]
+    table = [
+        (run.controller, compute_metrics(run.t, run.error, run.voltage, run.voltage_limit))
+        for run in runs
+    ]
+    click.echo(f"scenario {scenario}, {sensing} sensing, T_s = {sample_time:g} s")
+    click.echo(metrics_table(table))
+    try:
+        if csv_path is not None:
+            write_csv(runs, csv_path)
+            click.echo(f"wrote {csv_path}")
+        if plot_path is not None:
+            from omni_toolbox.plotting import plot_tracking
+
+            plot_tracking(runs, plot_path, title=f"{scenario}: " + " vs ".join(chosen))
+            click.echo(f"wrote {plot_path}")
+    except OSError as error:
+        raise InputFileError(f"{error.filename}: cannot write ({error.strerror})") from None
