@@ -1,0 +1,65 @@
+"""``omni-toolbox tune`` speed: the library call, the python-control import and the CLI end to end.
+
+Target (issue 5): ``omni-toolbox tune`` with an uncertainty spec under 2 s.
+"""
+
+from __future__ import annotations
+
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from benchmarks.harness import Row, median_seconds
+
+_ROOT = Path(__file__).resolve().parents[1]
+_UNCERTAINTY = _ROOT / "examples" / "uncertainty.toml"
+# What the ``omni-toolbox`` console script runs.
+_ENTRY = "import sys; from omni_toolbox.cli import main; main(sys.argv[1:])"
+
+
+def _subprocess_seconds(args: list[str], repeat: int = 5) -> float:
+    samples = []
+    for _ in range(repeat + 1):
+        start = time.perf_counter()
+        subprocess.run(args, check=True, capture_output=True, cwd=_ROOT)
+        samples.append(time.perf_counter() - start)
+    return statistics.median(samples[1:])  # the first run warms the file cache
+
+
+def run() -> list[Row]:
+    """Median times of the design call (cold caches), the control import and the CLI."""
+    from design import analysis, perturbation
+    from design.tune import tune as tune_design
+    from design.uncertainty import UncertaintySpec
+
+    box = UncertaintySpec.from_toml(_UNCERTAINTY)
+
+    def cold_tune() -> None:
+        # The loop analyses and corner scalars are cached per process; clear
+        # them so each run pays what one CLI invocation pays.
+        analysis.analyse_loop.cache_clear()
+        analysis.error_transient.cache_clear()
+        analysis.l1_norm.cache_clear()
+        perturbation._corner_scalars.cache_clear()
+        tune_design(uncertainty=box)
+
+    library = median_seconds(cold_tune, repeat=5)
+    python = sys.executable
+    import_control = _subprocess_seconds([python, "-c", "import control"])
+    bare = _subprocess_seconds([python, "-c", "pass"])
+    cli = _subprocess_seconds(
+        [python, "-c", _ENTRY, "tune", "--uncertainty", str(_UNCERTAINTY), "--json"]
+    )
+    return [
+        Row("design.tune.tune, cold caches", library, "s"),
+        Row("python -c pass", bare, "s"),
+        Row("python -c 'import control'", import_control, "s", "part of the CLI time"),
+        Row(
+            "omni-toolbox tune --uncertainty --json",
+            cli,
+            "s",
+            f"target < 2 s; {cli / import_control:.2f}x the control import",
+        ),
+    ]

@@ -1,0 +1,205 @@
+"""The design report as one JSON-ready dict (:func:`design_json`) and as a text table.
+
+JSON keys (every per-axis value is a list over ``x, y, theta``; complex poles
+are ``[re, im]`` pairs; infinite margins are ``null``):
+
+=============================  ==================================================================
+``sample_time``                ``T_s``, s (a number, not a list)
+``axes``                       ``["x", "y", "theta"]``
+``kp``, ``kd``                 PD gains of eq. (47), 1/s^2, 1/s
+``rho``, ``phi``               switching gain (m/s^2, rad/s^2), boundary layer (m/s, rad/s), (52)
+``delta``                      perturbation bound of eq. (51) (:mod:`design.perturbation`)
+``delta_corners``              largest ``|d|`` at the box corners (lower bound of the supremum)
+``delta_damping``,             the parts of ``delta``: ``(A_hat - A) P'``, ``(B_hat - B) U_C``,
+``delta_input``, ``delta_load`` ``H F``
+``kp_pid``, ``ki_pid``,        the comparison PID of eq. (36), 1/s^2, 1/s^3, 1/s
+``kd_pid``
+``poles_continuous``,          closed-loop poles of the PD loop, continuous and sampled with the
+``poles_discrete``             delay (z-plane; three: the delay adds one)
+``damping_continuous``,        damping ratios of those poles (``control.damp``)
+``damping_discrete``
+``settling_time``,             2 % settling time (s) and overshoot (%) of ``e`` from ``e(0) = 1`` at
+``overshoot_percent``          rest, continuous; ``*_discrete``: sampled with the delay
+``gain_margin``,               PD loop ``(K_d s + K_p)/s^2``: gain margin (factor), phase margin
+``phase_margin_deg``,          (deg), gain crossover (rad/s), continuous
+``crossover``
+``gain_margin_discrete``,      the same, sampled at ``T_s`` with one sample of delay
+``phase_margin_discrete_deg``,
+``crossover_discrete``
+``bandwidth``                  -3 dB bandwidth of the PD closed loop, rad/s
+``error_bound``                ``||h||_1 Phi``: bound of ``|e|`` from rest on the reference, m, rad
+``error_bound_peak``           ``Phi / K_d`` (sinusoidal peak gain), m or rad
+``kappa``, ``kappa_effective`` ``T_s rho / Phi`` and that times the largest input-gain ratio
+``velocity_envelope``          bound of ``|P_w'|`` used for ``delta``, m/s, rad/s
+``voltage``                    voltage range ``delta`` covers, V (a number)
+``input_gain_ratio``           ``[min, max]`` of ``beta / beta_hat`` over the box
+``pid``, ``equivalent_pid``    objects for the PID and the ISMC inside its boundary layer: ``kp``,
+                               ``ki``, ``kd`` and the loop keys above (``poles_*``, ``damping_*``,
+                               ``gain_margin*``, ``gain_margin_lower*``, ``phase_margin*``,
+                               ``crossover*``, ``bandwidth``), each a list over the axes
+``spec``, ``uncertainty``      the design spec and the uncertainty box (provenance)
+=============================  ==================================================================
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from design.analysis import LoopReport
+from design.tune import Design
+
+__all__ = ["design_json", "design_table"]
+
+_LOOP_KEYS = (
+    "gain_margin",
+    "gain_margin_lower",
+    "phase_margin_deg",
+    "crossover",
+    "gain_margin_discrete",
+    "gain_margin_lower_discrete",
+    "phase_margin_discrete_deg",
+    "crossover_discrete",
+    "bandwidth",
+)
+
+
+def _number(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
+def _poles(poles: tuple[complex, ...]) -> list[list[float]]:
+    return [[float(p.real), float(p.imag)] for p in poles]
+
+
+def _loop(reports: list[LoopReport]) -> dict[str, Any]:
+    data: dict[str, Any] = {
+        "poles_continuous": [_poles(r.poles_continuous) for r in reports],
+        "poles_discrete": [_poles(r.poles_discrete) for r in reports],
+        "damping_continuous": [list(r.damping_continuous) for r in reports],
+        "damping_discrete": [list(r.damping_discrete) for r in reports],
+    }
+    for key in _LOOP_KEYS:
+        data[key] = [_number(getattr(r, key)) for r in reports]
+    return data
+
+
+def design_json(design: Design) -> dict[str, Any]:
+    """The report as a JSON-ready dict; keys in the module docstring."""
+    gains = design.gains
+    bound = design.perturbation
+    data: dict[str, Any] = {"sample_time": gains.sample_time, "axes": ["x", "y", "theta"]}
+    for name in ("kp", "kd", "rho", "phi", "kp_pid", "ki_pid", "kd_pid"):
+        data[name] = list(gains.column(name))
+    data["delta"] = list(bound.delta)
+    data["delta_corners"] = list(bound.delta_corners)
+    data["delta_damping"] = list(bound.damping_part)
+    data["delta_input"] = list(bound.input_part)
+    data["delta_load"] = list(bound.load_part)
+    data.update(_loop([a.pd for a in design.axes]))
+    for name in (
+        "settling_time",
+        "overshoot_percent",
+        "settling_time_discrete",
+        "overshoot_discrete_percent",
+    ):
+        data[name] = [getattr(a.transient, name) for a in design.axes]
+    for name in ("error_bound", "error_bound_peak", "kappa", "kappa_effective"):
+        data[name] = [getattr(a.bounds, name) for a in design.axes]
+    data["velocity_envelope"] = list(bound.velocity_envelope)
+    data["voltage"] = bound.voltage
+    data["input_gain_ratio"] = list(bound.input_gain_ratio)
+    data["pid"] = {
+        "kp": data["kp_pid"],
+        "ki": data["ki_pid"],
+        "kd": data["kd_pid"],
+        **_loop([a.pid for a in design.axes]),
+    }
+    equivalent = [a.gains.equivalent_pid for a in design.axes]
+    data["equivalent_pid"] = {
+        "kp": [e[0] for e in equivalent],
+        "ki": [e[1] for e in equivalent],
+        "kd": [e[2] for e in equivalent],
+        **_loop([a.equivalent_pid for a in design.axes]),
+    }
+    data["spec"] = dict(gains.spec)
+    data["uncertainty"] = dict(gains.uncertainty)
+    return data
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return "inf"
+    if isinstance(value, list):
+        return " ".join(_fmt_pole(v) for v in value)
+    return f"{value:.5g}"
+
+
+def _fmt_pole(value: Any) -> str:
+    if isinstance(value, list):
+        re, im = value
+        return f"{re:.4g}" if im == 0.0 else f"{re:.4g}{im:+.4g}j"
+    return f"{value:.4g}"
+
+
+_ROWS = (
+    ("PD (eq. (47))", None),
+    ("kp [1/s^2]", "kp"),
+    ("kd [1/s]", "kd"),
+    ("poles, continuous", "poles_continuous"),
+    ("poles, sampled + delay (z)", "poles_discrete"),
+    ("damping, continuous", "damping_continuous"),
+    ("settling time 2% [s]", "settling_time"),
+    ("overshoot [%]", "overshoot_percent"),
+    ("settling time, sampled [s]", "settling_time_discrete"),
+    ("overshoot, sampled [%]", "overshoot_discrete_percent"),
+    ("gain margin", "gain_margin"),
+    ("phase margin [deg]", "phase_margin_deg"),
+    ("crossover [rad/s]", "crossover"),
+    ("gain margin, sampled", "gain_margin_discrete"),
+    ("phase margin, sampled [deg]", "phase_margin_discrete_deg"),
+    ("Switching (eqs. (50)-(52))", None),
+    ("delta (eq. (51))", "delta"),
+    ("  from (A^ - A) P'", "delta_damping"),
+    ("  from (B^ - B) U_C", "delta_input"),
+    ("  from H F", "delta_load"),
+    ("  at box corners", "delta_corners"),
+    ("velocity envelope", "velocity_envelope"),
+    ("rho", "rho"),
+    ("Phi", "phi"),
+    ("kappa = T_s rho / Phi", "kappa"),
+    ("kappa x max gain ratio", "kappa_effective"),
+    ("error bound ||h||_1 Phi", "error_bound"),
+    ("Phi / kd", "error_bound_peak"),
+)
+
+
+def design_table(design: Design) -> str:
+    """A readable table: one row per quantity, one column per axis."""
+    data = design_json(design)
+    width = 30
+    lines = [f"T_s = {data['sample_time']:g} s; spec {data['spec'].get('method')}", ""]
+    header = f"{'':<{width}} {'x':>24} {'y':>24} {'theta':>24}"
+    for label, key in _ROWS:
+        if key is None:
+            lines.extend(["", label, header])
+            continue
+        cells = " ".join(f"{_fmt(v):>24}" for v in data[key])
+        lines.append(f"{label:<{width}} {cells}")
+    lines.extend(
+        ["", "PID (eq. (36)) and the ISMC inside its boundary layer (equivalent PID)", header]
+    )
+    for group, title in (("pid", "PID"), ("equivalent_pid", "equivalent")):
+        block = data[group]
+        for key, label in (
+            ("kp", "kp"),
+            ("ki", "ki"),
+            ("kd", "kd"),
+            ("poles_discrete", "poles, sampled (z)"),
+            ("gain_margin_discrete", "gain margin, sampled"),
+            ("gain_margin_lower_discrete", "gain-reduction margin, sampled"),
+            ("phase_margin_discrete_deg", "phase margin, sampled [deg]"),
+        ):
+            text = f"{title} {label}"
+            lines.append(f"{text:<{width}} " + " ".join(f"{_fmt(v):>24}" for v in block[key]))
+    return "\n".join(lines)

@@ -1,0 +1,125 @@
+"""The whole design: default figures, infeasible specs, bounds and the Gains it returns."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import control
+import numpy as np
+import pytest
+
+from design.bounds import error_gains
+from design.specs import LoopSpec, PoleSpec
+from design.tune import reference_velocity_envelope, tune
+from design.uncertainty import UncertaintySpec
+from omni_toolbox.exceptions import SpecError
+from omni_toolbox.gains import Gains
+
+EXACT = UncertaintySpec(
+    mass=0, inertia=0, torque_constant=0, armature_resistance=0, wheel_radius=0, force=0, torque=0
+)
+
+SMALL = UncertaintySpec(
+    mass=0.05, inertia=0.05, torque_constant=0.02, armature_resistance=0.05, wheel_radius=0.01
+)
+
+
+def test_default_design_reproduces_the_documented_default_pd_and_pid() -> None:
+    design = tune()
+    default = Gains.default()
+    for name in ("kp", "kd", "kp_pid", "ki_pid", "kd_pid"):
+        assert design.gains.column(name) == pytest.approx(default.column(name), rel=1e-9)
+    for axis in design.axes:
+        # kappa = T_s rho / Phi exactly as documented, rho 20 % above delta.
+        assert design.gains.sample_time * axis.gains.rho / axis.gains.phi == pytest.approx(0.1)
+        assert axis.gains.rho == pytest.approx(1.2 * axis.bounds.delta)
+        assert axis.pd.phase_margin_deg == pytest.approx(
+            math.degrees(math.atan(20 * 20.58 / 100)), abs=0.1
+        )
+
+
+def test_reported_discrete_poles_are_python_controls() -> None:
+    design = tune(sample_time=2e-3, uncertainty=SMALL)
+    ts = 2e-3
+    # The delayed ZOH loop: eig of [[A_d, B_d], [-K, 0]].
+    a = np.array([[1.0, ts, ts**2 / 2], [0.0, 1.0, ts], [-100.0, -20.0, 0.0]])
+    np.testing.assert_allclose(
+        np.sort_complex(np.array(design.axes[0].pd.poles_discrete)),
+        np.sort_complex(np.linalg.eigvals(a)),
+        atol=1e-9,
+    )
+    # The sampled margins are below the continuous ones: the delay costs phase.
+    pd = design.axes[0].pd
+    assert pd.phase_margin_discrete_deg < pd.phase_margin_deg
+
+
+def test_error_gain_of_critical_damping_is_two_over_e_omega() -> None:
+    to_error, _ = error_gains(100.0, 20.0)
+    assert to_error == pytest.approx(2.0 / (math.e * 10.0), rel=1e-4)
+
+
+def test_reference_envelope_is_the_paper_circle() -> None:
+    assert reference_velocity_envelope() == pytest.approx(
+        (0.1 * math.pi, 0.1 * math.pi, 0.0), rel=1e-4
+    )
+
+
+def test_no_uncertainty_gives_zero_switching() -> None:
+    design = tune(uncertainty=EXACT)
+    assert design.gains.column("rho") == (0.0, 0.0, 0.0)
+    assert design.gains.column("phi") == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"spec": PoleSpec(omega_n=700.0, zeta=1.0)}, "above 0.2 of the Nyquist frequency"),
+        (
+            {"spec": PoleSpec(omega_n=60.0, zeta=1.0), "sample_time": 0.01},
+            "above 0.2 of the Nyquist frequency",
+        ),
+        (
+            {"spec": PoleSpec(omega_n=20.0, zeta=1.0), "sample_time": 0.01},
+            "PID at T_s = 0.01 s: sampled phase margin 19.5 deg is below the floor 30 deg",
+        ),
+        (
+            {"spec": LoopSpec(crossover=100.0, phase_margin=20.0), "sample_time": 1e-3},
+            "phase margin",
+        ),
+        ({"error_bound": (1e-4, 1e-4, 1e-3)}, "resolve with a sample rate >="),
+        ({"kappa": 2.0}, "kappa must be a finite number in (0, 1)"),
+        ({"kappa": 0.2}, "the sampled boundary layer would ring"),
+        ({"sample_time": 5e-3}, "the velocity envelope diverges"),
+    ],
+)
+def test_infeasible_specs_fail_with_their_message(kwargs: dict, message: str) -> None:  # type: ignore[type-arg]
+    with pytest.raises(SpecError) as info:
+        tune(**kwargs)
+    assert message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_a_reachable_error_bound_is_met() -> None:
+    loose = tune(error_bound=(0.05, 0.05, 1.0))
+    for axis, target in zip(loose.axes, (0.05, 0.05, 1.0), strict=True):
+        assert axis.bounds.error_bound <= target
+
+
+def test_gains_round_trip_through_toml(tmp_path: Path) -> None:
+    design = tune()
+    path = tmp_path / "gains.toml"
+    design.gains.to_toml(path)
+    again = Gains.from_toml(path)
+    assert again == design.gains
+    assert again.spec["method"] == "poles"
+    assert again.uncertainty == UncertaintySpec.default().to_dict()
+
+
+def test_equivalent_pid_margins_are_python_controls() -> None:
+    design = tune()
+    axis = design.axes[0]
+    kp, ki, kd = axis.gains.equivalent_pid
+    _, pm, _, _, wgc, _ = control.stability_margins(control.tf([kd, kp, ki], [1, 0, 0, 0]))
+    assert axis.equivalent_pid.phase_margin_deg == pytest.approx(pm, rel=1e-6)
+    assert axis.equivalent_pid.crossover == pytest.approx(wgc, rel=1e-6)
