@@ -60,9 +60,7 @@ def _trapezoid(values: Array, t: Array) -> Array:
     return np.asarray(np.trapezoid(values, t, axis=0), dtype=float)
 
 
-def _settling(
-    error: Array, t: Array, tolerance: Sequence[float]
-) -> tuple[float, float, float]:
+def _settling(error: Array, t: Array, tolerance: Sequence[float]) -> tuple[float, float, float]:
     times = []
     for axis in range(error.shape[1]):
         outside = np.flatnonzero(np.abs(error[:, axis]) > tolerance[axis])
