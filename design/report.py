@@ -19,13 +19,17 @@ are ``[re, im]`` pairs; infinite margins are ``null``):
 ``damping_continuous``,        damping ratios of those poles (``control.damp``)
 ``damping_discrete``
 ``settling_time``,             2 % settling time (s) and overshoot (%) of ``e`` from ``e(0) = 1`` at
-``overshoot_percent``          rest, continuous; ``*_discrete``: sampled with the delay
+``overshoot_percent``          rest, continuous
+``settling_time_discrete``,    the same, sampled with the delay
+``overshoot_discrete_percent``
 ``gain_margin``,               PD loop ``(K_d s + K_p)/s^2``: gain margin (factor), phase margin
 ``phase_margin_deg``,          (deg), gain crossover (rad/s), continuous
 ``crossover``
 ``gain_margin_discrete``,      the same, sampled at ``T_s`` with one sample of delay
 ``phase_margin_discrete_deg``,
 ``crossover_discrete``
+``gain_margin_lower``,         gain-reduction margins (0: none; PD loops have none), continuous and
+``gain_margin_lower_discrete`` sampled
 ``bandwidth``                  -3 dB bandwidth of the PD closed loop, rad/s
 ``error_bound``                ``||h||_1 Phi``: bound of ``|e|`` from rest on the reference, m, rad
 ``error_bound_peak``           ``Phi / K_d`` (sinusoidal peak gain), m or rad

@@ -1,0 +1,121 @@
+"""``omni-toolbox tune`` (omni_toolbox/cli/tune.py): table, JSON schema, gains file, errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from omni_toolbox.cli import cli
+from omni_toolbox.gains import Gains
+
+REQUIRED = (
+    "kp", "kd", "rho", "phi", "delta", "kp_pid", "ki_pid", "kd_pid",
+    "poles_continuous", "poles_discrete", "phase_margin_deg",
+)  # fmt: skip
+
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _run(*args: str):  # type: ignore[no-untyped-def]
+    os.chdir(ROOT)  # relative example paths
+    return CliRunner().invoke(cli, ["tune", *args])
+
+
+def test_json_is_one_object_with_the_documented_keys(tmp_path: Path) -> None:
+    result = _run("--json", "--uncertainty", "examples/uncertainty.toml")
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert data["sample_time"] == pytest.approx(1e-3)
+    for key in REQUIRED:
+        assert len(data[key]) == 3, key
+    assert data["kp"] == pytest.approx([100.0, 100.0, 100.0])
+    # Complex poles as [re, im] pairs: two continuous, three sampled (the delay adds one).
+    flat = [part for pole in data["poles_continuous"][0] for part in pole]
+    assert flat == pytest.approx([-10.0, 0.0, -10.0, 0.0], abs=1e-6)
+    assert all(len(p) == 2 for p in data["poles_discrete"][0])
+    assert len(data["poles_discrete"][0]) == 3
+    assert data["gain_margin"] == [None, None, None]  # infinite: null
+    assert data["equivalent_pid"]["kd"] == pytest.approx([120.0, 120.0, 120.0])
+
+
+def test_every_json_key_is_documented() -> None:
+    import design.report
+
+    data = json.loads(_run("--json").output)
+    doc = design.report.__doc__ or ""
+    for key in data:
+        assert f"``{key}``" in doc, key
+
+
+@pytest.mark.parametrize(
+    ("args", "key", "expected"),
+    [
+        (["--omega-n", "5", "--zeta", "0.7"], "kd", 7.0),
+        (["--lqr-q", "400,0", "--lqr-r", "4"], "kp", 10.0),
+        (["--crossover", "10", "--phase-margin", "60"], "kp", 50.0),
+    ],
+)
+def test_each_spec_form_reaches_the_design(args: list[str], key: str, expected: float) -> None:
+    result = _run(*args, "--json")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output)[key][0] == pytest.approx(expected, rel=1e-6)
+
+
+def test_settling_time_form(tmp_path: Path) -> None:
+    result = _run("--settling-time", "0.8", "--overshoot", "5", "--json")
+    assert json.loads(result.output)["settling_time"][0] == pytest.approx(0.8, rel=2e-3)
+
+
+def test_out_writes_a_gains_file_and_the_table_is_readable(tmp_path: Path) -> None:
+    out = tmp_path / "gains.toml"
+    result = _run("--out", str(out), "--sample-rate", "2000")
+    assert result.exit_code == 0, result.output
+    assert "delta (eq. (51))" in result.output and "theta" in result.output
+    gains = Gains.from_toml(out)
+    assert gains.sample_time == pytest.approx(5e-4)
+    assert gains.column("kp") == pytest.approx((100.0, 100.0, 100.0))
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--omega-n", "5"], "--omega-n needs --zeta"),
+        (["--overshoot", "5"], "--settling-time needs --settling-time"),
+        (["--omega-n", "5", "--zeta", "1", "--lqr-r", "1"], "give one spec form"),
+        (["--omega-n", "abc", "--zeta", "1"], "'--omega-n': 'abc' is not a valid float"),
+        (["--lqr-q", "1", "--lqr-r", "1"], "--lqr-q must be 2 comma-separated numbers"),
+        (["--uncertainty", "nope.toml"], "nope.toml: uncertainty file not found"),
+        (["--robot", "nope.toml"], "nope.toml: robot file not found"),
+        (["--omega-n", "700", "--zeta", "1"], "above 0.2 of the Nyquist frequency"),
+        (["--sample-rate", "0"], "--sample-rate must be > 0 Hz"),
+        (["--error-bound", "1e-5,1e-5,1e-5"], "resolve with a sample rate"),
+        (["--bogus"], "No such option '--bogus'"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args: list[str], message: str) -> None:
+    result = _run(*args)
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1, result.output
+    assert lines[0].startswith("error: ") and message in lines[0]
+
+
+def test_bad_uncertainty_key_is_named(tmp_path: Path) -> None:
+    path = tmp_path / "u.toml"
+    path.write_text("friction = 0.1\n")
+    result = _run("--uncertainty", str(path))
+    assert result.exit_code == 2
+    assert "unknown key 'friction'" in result.output
+
+
+def test_importing_omni_toolbox_does_not_import_design() -> None:
+    code = "import sys, omni_toolbox; print('design' in sys.modules, 'control' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "False"]
