@@ -69,6 +69,10 @@ class _LazyGroup(click.Group):
             return super().invoke(ctx)
         except OmniToolboxError as error:
             raise _UserError(str(error)) from None
+        except click.UsageError as error:
+            # One line, not click's usage block: name the command and where help is.
+            where = error.ctx.command_path if error.ctx else "omni-toolbox"
+            raise _UserError(f"{error.format_message()} (see '{where} --help')") from None
 
 
 def _module_exists(module: str) -> bool:

@@ -75,3 +75,12 @@ def test_unknown_key_exits_2(tmp_path: Path) -> None:
 def test_unknown_command_exits_2() -> None:
     result = run("no-such-command")
     assert result.returncode == 2
+
+
+def test_usage_errors_are_one_line() -> None:
+    result = run("robot", "--theta", "abc")
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        "error: Invalid value for '--theta': 'abc' is not a valid float. "
+        "(see 'omni-toolbox robot --help')"
+    ]

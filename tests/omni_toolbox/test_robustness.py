@@ -1,0 +1,188 @@
+"""The Monte Carlo campaign: sampling, agreement with single runs, executors, the CLI."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from design.tune import tune
+from design.uncertainty import UncertaintySpec
+from omni_toolbox.cli import cli
+from omni_toolbox.disturbances import ConstantLoad
+from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.params import RobotParams
+from omni_toolbox.robustness import (
+    DEFAULT_POSE_SPREAD,
+    run_campaign,
+    sample_campaign,
+    summary,
+    summary_table,
+)
+from omni_toolbox.scenarios import SCENARIOS
+from omni_toolbox.simulate import simulate
+
+ROBOT = RobotParams.default()
+SPEC = UncertaintySpec.default()
+LINE = SCENARIOS["line"]
+SHORT = 1.5  # s: long enough for a 1-s steady window after a 0.5 s transient
+
+
+@pytest.fixture(scope="module")
+def gains():  # type: ignore[no-untyped-def]
+    return tune(ROBOT, uncertainty=SPEC).gains
+
+
+def test_samples_stay_in_the_box() -> None:
+    drawn = sample_campaign(SPEC, LINE, samples=500, seed=3)
+    for name, factor in drawn.factors.items():
+        err = getattr(SPEC, name)
+        assert np.all(np.abs(factor - 1) <= err)
+        assert np.ptp(factor) > err  # spread over the box, not a constant
+    assert np.all(np.hypot(drawn.loads[:, 0], drawn.loads[:, 1]) <= SPEC.force)
+    assert np.all(np.abs(drawn.loads[:, 2]) <= SPEC.torque)
+    offsets = np.abs(drawn.initial_poses - np.asarray(LINE.initial_pose))
+    assert np.all(offsets <= np.asarray(DEFAULT_POSE_SPREAD) + 1e-15)
+
+
+def test_sampling_is_reproducible() -> None:
+    first = sample_campaign(SPEC, LINE, samples=20, seed=7)
+    second = sample_campaign(SPEC, LINE, samples=20, seed=7)
+    np.testing.assert_array_equal(first.loads, second.loads)
+    other = sample_campaign(SPEC, LINE, samples=20, seed=8)
+    assert not np.array_equal(first.loads, other.loads)
+
+
+def test_plants_apply_the_factors() -> None:
+    drawn = sample_campaign(SPEC, LINE, samples=4, seed=1)
+    plants = drawn.plants(ROBOT)
+    np.testing.assert_allclose(plants.mass, ROBOT.mass * drawn.factors["mass"])
+    # K_t and K_b are one physical constant: they move together.
+    np.testing.assert_allclose(
+        plants.back_emf_constant, ROBOT.torque_constant * drawn.factors["torque_constant"]
+    )
+    np.testing.assert_array_equal(plants.body_radius, ROBOT.body_radius)
+
+
+def test_bad_sample_count() -> None:
+    with pytest.raises(ParameterError, match="samples must be a whole number >= 1, got 0"):
+        sample_campaign(SPEC, LINE, samples=0)
+
+
+def test_campaign_matches_single_runs(gains) -> None:  # type: ignore[no-untyped-def]
+    drawn = sample_campaign(SPEC, LINE, samples=3, seed=11)
+    result = run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=SHORT, workers=1)
+    k = 2
+    f = {name: float(v[k]) for name, v in drawn.factors.items()}
+    plant = dataclasses.replace(
+        ROBOT,
+        mass=ROBOT.mass * f["mass"],
+        inertia=ROBOT.inertia * f["inertia"],
+        torque_constant=ROBOT.torque_constant * f["torque_constant"],
+        back_emf_constant=ROBOT.torque_constant * f["torque_constant"],
+        armature_resistance=ROBOT.armature_resistance * f["armature_resistance"],
+        wheel_radius=ROBOT.wheel_radius * f["wheel_radius"],
+    )
+    load = ConstantLoad(fx=drawn.loads[k, 0], fy=drawn.loads[k, 1], m=drawn.loads[k, 2])
+    single = simulate(
+        "ismc",
+        LINE,
+        robot=ROBOT,
+        plant_robot=plant,
+        gains=gains,
+        disturbances=[load],
+        duration=SHORT,
+        initial_pose=tuple(drawn.initial_poses[k]),
+    )
+    np.testing.assert_allclose(result.max_error[k], np.max(np.abs(single.error), axis=0), rtol=1e-9)
+    phi = np.asarray(gains.column("phi"))
+    np.testing.assert_allclose(
+        result.s_ratio[k], np.max(np.abs(single.s), axis=0) / phi, rtol=1e-9, atol=1e-15
+    )
+    assert result.controller_steps == 3 * (round(SHORT / gains.sample_time) + 1)
+
+
+def test_default_design_meets_its_bound(gains) -> None:  # type: ignore[no-untyped-def]
+    drawn = sample_campaign(SPEC, LINE, samples=40, seed=5)
+    result = run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=SHORT, workers=1)
+    assert result.met_bound.all()
+    assert np.all(result.s_ratio <= 1.0)
+    info = summary(result)
+    assert info["fraction_met_bound"] == 1.0
+    assert "met both (the designed bound):    100.0 %" in summary_table(result)
+
+
+def test_executors_agree(gains) -> None:  # type: ignore[no-untyped-def]
+    drawn = sample_campaign(SPEC, LINE, samples=6, seed=2)
+    local = run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=SHORT, workers=1)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        pooled = run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=SHORT, executor=pool)
+    np.testing.assert_array_equal(local.max_error, pooled.max_error)
+    np.testing.assert_array_equal(local.steady_error, pooled.steady_error)
+
+
+@pytest.mark.slow
+def test_process_pool_agrees(gains) -> None:  # type: ignore[no-untyped-def]
+    drawn = sample_campaign(SPEC, LINE, samples=6, seed=2)
+    local = run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=SHORT, workers=1)
+    pooled = run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=SHORT, workers=2)
+    np.testing.assert_array_equal(local.rms_error, pooled.rms_error)
+
+
+@pytest.mark.slow
+def test_dask_local_cluster(gains) -> None:  # type: ignore[no-untyped-def]
+    distributed = pytest.importorskip("distributed")
+    drawn = sample_campaign(SPEC, LINE, samples=4, seed=2)
+    local = run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=SHORT, workers=1)
+    with (
+        distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        executor = client.get_executor()
+        remote = run_campaign(
+            drawn, LINE, robot=ROBOT, gains=gains, duration=SHORT, executor=executor
+        )
+    np.testing.assert_array_equal(local.max_error, remote.max_error)
+
+
+def test_pid_has_no_layer_ratio(gains) -> None:  # type: ignore[no-untyped-def]
+    drawn = sample_campaign(SPEC, LINE, samples=2, seed=2)
+    result = run_campaign(
+        drawn, LINE, robot=ROBOT, gains=gains, controller="pid", duration=SHORT, workers=1
+    )
+    assert np.all(np.isnan(result.s_ratio))
+    assert summary(result)["s_over_phi"] is None
+
+
+def test_bad_options(gains) -> None:  # type: ignore[no-untyped-def]
+    drawn = sample_campaign(SPEC, LINE, samples=2)
+    with pytest.raises(ParameterError, match="controller must be one of ismc, pid, smc"):
+        run_campaign(drawn, LINE, robot=ROBOT, gains=gains, controller="lqr")
+    with pytest.raises(ParameterError, match="duration must be > 1 s"):
+        run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=0.5)
+
+
+def test_cli_json_and_figures(tmp_path: Path) -> None:
+    args = ["robustness", "--samples", "5", "--duration", str(SHORT), "--workers", "1"]
+    result = CliRunner().invoke(cli, [*args, "--json", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    info = json.loads(result.stdout)
+    assert info["samples"] == 5
+    assert set(info) >= {"max_error", "rms_error", "s_over_phi", "fraction_met_bound", "worst_case"}
+    assert (tmp_path / "robustness.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "robustness.json").read_text())["samples"] == 5
+    assert math.isfinite(info["worst_case"]["mass_factor"])
+
+
+def test_cli_bad_uncertainty_file(tmp_path: Path) -> None:
+    path = tmp_path / "unc.toml"
+    path.write_text("mass = 0.2\nmasss = 0.1\n")
+    result = CliRunner().invoke(cli, ["robustness", "--uncertainty", str(path)])
+    assert result.exit_code == 2
+    assert "unknown key 'masss'" in result.output
