@@ -125,7 +125,7 @@ class Stepper:
     n_output: int
     library_path: Path
     compile_seconds: float
-    """Wall time spent generating and compiling (0 when loaded from a cache)."""
+    """Wall time spent generating C and compiling it (0 when loaded from the disk cache)."""
     _library: ctypes.CDLL
 
     def run(
@@ -249,8 +249,11 @@ def _build(source: str, target: Path) -> None:
         os.replace(partial, target)  # atomic: concurrent processes never see half a file
 
 
-def compile_stepper(step: casadi.Function) -> Stepper:
+def compile_stepper(step: casadi.Function, *, cache: bool = True) -> Stepper:
     """Compile ``step(x, u, p) -> (x_next, y)`` (dense column vectors) to a batched C loop.
+
+    ``cache=False`` always compiles afresh (into a new temporary directory) and
+    keeps nothing: for measuring compile time.
 
     Raises
     ------
@@ -264,27 +267,37 @@ def compile_stepper(step: casadi.Function) -> Stepper:
         raise ParameterError(
             f"step must map (x, u, p) to (x_next, y) with x_next the size of x, got {step}"
         )
+    start = time.perf_counter()
     source = _source(step)
     key = hashlib.sha256((" ".join(_COMPILER) + "\n" + source).encode()).hexdigest()
+    if not cache:
+        with tempfile.TemporaryDirectory(prefix="omni-toolbox-") as scratch:
+            path = Path(scratch) / f"{step.name()}.so"
+            _build(source, path)
+            # Once loaded, the library stays mapped after its file is removed.
+            return _make(step, path, time.perf_counter() - start)
     with _LOCK:
         if key in _MEMORY:
             return _MEMORY[key]
         path = cache_directory() / f"{step.name()}-{key[:24]}.so"
-        start = time.perf_counter()
         if not path.exists():
             _build(source, path)
             seconds = time.perf_counter() - start
         else:
             seconds = 0.0
-        stepper = Stepper(
-            name=step.name(),
-            n_state=step.nnz_in(0),
-            n_input=step.nnz_in(1),
-            n_param=step.nnz_in(2),
-            n_output=step.nnz_out(1),
-            library_path=path,
-            compile_seconds=seconds,
-            _library=_load(path),
-        )
+        stepper = _make(step, path, seconds)
         _MEMORY[key] = stepper
         return stepper
+
+
+def _make(step: casadi.Function, path: Path, seconds: float) -> Stepper:
+    return Stepper(
+        name=step.name(),
+        n_state=step.nnz_in(0),
+        n_input=step.nnz_in(1),
+        n_param=step.nnz_in(2),
+        n_output=step.nnz_out(1),
+        library_path=path,
+        compile_seconds=seconds,
+        _library=_load(path),
+    )

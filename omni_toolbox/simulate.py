@@ -162,12 +162,14 @@ def _plant_derivative(
     f_y = sum((sd * force[i] for i, sd in enumerate(sines)), ca.SX(0))
     moment = arm * sum((force[i] for i in range(len(cosines))), ca.SX(0))
     load = world_load_expression(t, p_dist, sine=sine)
+    # Reciprocals: shared by the RK4 stages once common subexpressions are merged.
+    per_mass, per_inertia, per_radius = 1.0 / mass, 1.0 / inertia, 1.0 / radius
     accel = ca.vertcat(
-        (c * f_x - s * f_y + load[0]) / mass,
-        (s * f_x + c * f_y + load[1]) / mass,
-        (moment + load[2]) / inertia,
+        (c * f_x - s * f_y + load[0]) * per_mass,
+        (s * f_x + c * f_y + load[1]) * per_mass,
+        (moment + load[2]) * per_inertia,
     )
-    return ca.vertcat(velocity, accel, rim_speed / radius)
+    return ca.vertcat(velocity, accel, rim_speed * per_radius)
 
 
 def plant_function(wheel_angles: Sequence[float]) -> casadi.Function:
@@ -245,7 +247,8 @@ def closed_loop_function(
     * ``u = [t, ref (9)]`` at the sample;
     * ``p = [law (laws.LAW_PARAMETERS), plant (PLANT_PARAMETERS),
       disturbance (DISTURBANCE_PARAMETERS), sensing (SENSING_PARAMETERS)]``;
-    * ``y = [true pose (3), measured pose (3), s (3), U (3), U_C (n)]``.
+    * ``y = [true pose (3), s (3), U (3), U_C (n)]``, then the measured pose (3) with
+      encoder sensing.
 
     The nominal and the true robot share the wheel layout ``wheel_angles``.
     ``friction`` / ``sine`` False compile without wheel friction / sinusoidal loads.
@@ -292,11 +295,16 @@ def _closed_loop(layout: _Layout) -> casadi.Function:
         )
 
     plant_next = _rk4(derivative, plant, t, h, layout.substeps)
-    output = ca.vertcat(plant[0:3], pose_m, s, big_u, voltage)
+    # The measured pose is logged only when it differs from the true one (encoders).
+    measured = pose_m if n_sense else ca.SX(0, 1)
+    output = ca.vertcat(plant[0:3], s, big_u, voltage, measured)
+    # Merge common subexpressions (the law's cos/sin of theta and RK4's first stage,
+    # the clipped voltages, the reciprocals): about 10 % fewer operations.
+    outputs = ca.cse([ca.vertcat(plant_next, ctrl_next, sensor_next), output])
     step = ca.Function(
         f"omni_{layout.kind}_{layout.sensing.kind}_{layout.n_wheels}",
         [state, u, p],
-        [ca.vertcat(plant_next, ctrl_next, sensor_next), output],
+        outputs,
         ["X", "u", "p"],
         ["X_next", "y"],
     )
@@ -602,7 +610,7 @@ def simulate_batch(
     layout = _Layout(
         controller, sensing, tuple(robot.wheel_angles), anti_windup, substeps, friction, sine
     )
-    n_plant, n_ctrl, _ = layout.sizes
+    n_plant, n_ctrl, n_sense = layout.sizes
     steps = round(duration / t_s) + 1
     t = np.arange(steps, dtype=float) * t_s
     ref = reference_matrix(trajectory, t)
@@ -628,16 +636,17 @@ def simulate_batch(
     n = layout.n_wheels
     kept = slice(None, None, log_every)
     pose = y[..., 0:3]
+    measured = y[..., 9 + n : 12 + n] if n_sense else pose
     return BatchResults(
         controller=controller,
         t=t[kept],
         pose=pose,
-        measured_pose=y[..., 3:6],
+        measured_pose=measured,
         reference=ref[kept],
         error=ref[kept][None, :, 0:3] - pose,
-        s=y[..., 6:9],
-        u=y[..., 9:12],
-        voltage=y[..., 12 : 12 + n],
+        s=y[..., 3:6],
+        u=y[..., 6:9],
+        voltage=y[..., 9 : 9 + n],
         final_state=final[:, :n_plant],
         voltage_limit=robot.voltage_limit,
         sensing=sensing.kind,
