@@ -19,6 +19,12 @@ Functions built here
     that ``s(0) = 0`` (eq. (22)).
 ``linearisation_function(robot)``
     Eq. (35) alone: ``(theta, velocity, v) -> voltage`` with ``v = P_des'' - U``.
+``nominal_acceleration(wheel_angles, theta, velocity, voltage, p)``
+    The SX expression ``A_w P_w' + B_w U_C`` of the nominal model (for observers).
+
+All are SX functions with dense column-vector inputs and outputs, straight-line
+code (no loops, no branches except ``fmin``/``fmax``), ``cos``/``sin`` of theta
+evaluated once; the numbers of instructions are small (ISMC, 3 wheels: about 200).
 
 Signals and orders (all column vectors)
 ---------------------------------------
@@ -353,7 +359,8 @@ def _expressions(
             # U - U_ach = B_w (U_C,sat - U_C): the acceleration the clipping removed.
             integrand = e + model.forward(voltage - command) / k_aw
         x_next = ca.vertcat(x[0:3] + m["sample_time"] * integrand, x[3:])
-    return [voltage, s, x_next, e, e_dot, u]
+    # One evaluation of each common subexpression (e.g. the clipped voltages).
+    return list(ca.cse([voltage, s, x_next, e, e_dot, u]))
 
 
 _OUTPUTS = ["voltage", "s", "x_next", "e", "e_dot", "U"]
