@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -82,23 +83,31 @@ def _margins(loop: Any) -> tuple[float, float, float, float]:
     """
     import control
 
-    gms, pms, _, wpcs, wgcs, _ = control.stability_margins(loop, returnall=True)
+    with warnings.catch_warnings():
+        # python-control may fall back to its frequency-grid method for the
+        # sampled PID loops and says so; every crossing is verified below.
+        warnings.filterwarnings("ignore", message="stability_margins: Falling back")
+        gms, pms, _, wpcs, wgcs, _ = control.stability_margins(loop, returnall=True)
 
     def response(w: float) -> complex:
         point = np.exp(1j * w * loop.dt) if loop.isdtime(strict=True) else 1j * w
         return complex(np.ravel(loop(point))[0])
 
     def at_minus_180(w: float) -> bool:
-        value = response(w)
-        return abs(value.imag) < 1e-6 * abs(value) and value.real < 0.0
+        # A genuine crossing of the negative real axis, not a touch (the double
+        # integrator's phase tends to -180 deg as w -> 0 without crossing it).
+        below, above = response(0.99 * w), response(1.01 * w)
+        return response(w).real < 0.0 and below.imag * above.imag < 0.0
 
+    gain_candidates = [float(g) for g, w in zip(gms, wpcs, strict=True) if w > 0.0 and g > 1.0]
     gms = [g for g, w in zip(gms, wpcs, strict=True) if w > 0.0 and at_minus_180(w)]
-    crossings = [
-        (p, w)
-        for p, w in zip(pms, wgcs, strict=True)
-        if w > 0.0 and abs(abs(response(w)) - 1.0) < 1e-3
-    ]
-    upper = min((float(g) for g in gms if g > 1.0), default=math.inf)
+    candidates = [(float(p), float(w)) for p, w in zip(pms, wgcs, strict=True) if w > 0.0]
+    crossings = [(p, w) for p, w in candidates if abs(abs(response(w)) - 1.0) < 2e-2]
+    # Should the check reject every candidate, keep them all: the smallest
+    # phase margin is then a conservative answer, never a flattering one.
+    crossings = crossings or candidates
+    # As for the phase: no verified upper margin but candidates -> the smallest candidate.
+    upper = min((float(g) for g in gms if g > 1.0), default=min(gain_candidates, default=math.inf))
     lower = max((float(g) for g in gms if g < 1.0), default=0.0)
     if not crossings:
         return upper, lower, math.inf, math.nan

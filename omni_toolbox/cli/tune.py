@@ -12,12 +12,35 @@ One spec form, given whole, for every axis; none means ``--omega-n 10 --zeta 1``
 A partial or mixed spec, a bad file or a spec the sample rate cannot honour
 is one line ``error: ...`` on stderr and exit status 2.
 
-``--json`` prints one JSON object and nothing else. Its keys are documented
-in :mod:`design.report`; at least ``kp``, ``kd``, ``rho``, ``phi``, ``delta``,
-``kp_pid``, ``ki_pid``, ``kd_pid``, ``poles_continuous``, ``poles_discrete``
-(``[re, im]`` pairs), ``phase_margin_deg`` (continuous PD loop;
-``phase_margin_discrete_deg`` sampled with the delay), each a list over
-x, y, theta, and ``sample_time`` (s).
+``--json`` prints one JSON object and nothing else (full table in
+:mod:`design.report`). Per-axis values are lists over x, y, theta; complex
+poles are [re, im] pairs; infinite margins are null. Keys:
+
+  sample_time             T_s, s (one number); axes: ["x", "y", "theta"]
+  kp, kd                  PD gains, eq. (47), 1/s^2, 1/s
+  rho, phi                switching gain and boundary layer, eq. (52)
+  delta                   perturbation bound, eq. (51); delta_damping,
+                          delta_input, delta_load: its three parts;
+                          delta_corners: largest |d| at the box corners
+  kp_pid, ki_pid, kd_pid  comparison PID, eq. (36)
+  poles_continuous        PD closed-loop poles, s-plane
+  poles_discrete          the same sampled with one sample of delay, z-plane
+  damping_continuous, damping_discrete   damping ratios of those poles
+  settling_time, overshoot_percent       error from e(0) = 1 at rest (2 %, %);
+  settling_time_discrete, overshoot_discrete_percent   the same, sampled
+  gain_margin, gain_margin_lower, phase_margin_deg, crossover   PD loop,
+                          continuous (factor, factor, deg, rad/s)
+  gain_margin_discrete, gain_margin_lower_discrete,
+  phase_margin_discrete_deg, crossover_discrete   the same, sampled + delay
+  bandwidth               -3 dB bandwidth of the PD closed loop, rad/s
+  error_bound             ||h||_1 Phi, bound of |e| from rest on the reference
+  error_bound_peak        Phi / K_d (sinusoidal peak gain)
+  kappa, kappa_effective  T_s rho / Phi, and times the largest gain ratio
+  velocity_envelope       bound of |P_w'| used for delta; voltage: V covered
+  input_gain_ratio        [min, max] of the real over the nominal input gain
+  pid, equivalent_pid     objects: kp, ki, kd and the loop keys above for the
+                          PID and for the ISMC inside its boundary layer
+  spec, uncertainty       provenance
 """
 
 from __future__ import annotations
@@ -89,10 +112,12 @@ def _spec(values: dict[str, Any]) -> Any:
     return LoopSpec(crossover=values["crossover"], phase_margin=values["phase_margin"])
 
 
-_HELP = __doc__.split("``--json``")[1] if __doc__ else ""
+_KEYS = __doc__.split("Keys:\n")[1] if __doc__ else ""
+# "\b" keeps click from re-wrapping the key table (one paragraph, no blank lines).
+_EPILOG = "\b\nJSON keys (--json):\n" + _KEYS.strip("\n")
 
 
-@click.command("tune", cls=_OneLineCommand, epilog="JSON (--json)" + _HELP)
+@click.command("tune", cls=_OneLineCommand, epilog=_EPILOG)
 @robot_option()
 @click.option("--omega-n", type=float, default=None, help="Natural frequency, rad/s (with --zeta).")
 @click.option("--zeta", type=float, default=None, help="Damping ratio (with --omega-n).")

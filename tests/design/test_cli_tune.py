@@ -119,3 +119,11 @@ def test_importing_omni_toolbox_does_not_import_design() -> None:
     code = "import sys, omni_toolbox; print('design' in sys.modules, 'control' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_every_json_key_is_in_the_command_help() -> None:
+    data = json.loads(_run("--json").output)
+    help_text = _run("--help").output
+    keys = set(data) | set(data["pid"]) | set(data["equivalent_pid"])
+    for key in keys:
+        assert key in help_text, key
