@@ -12,8 +12,9 @@ Caching: compiled libraries are kept in memory per process (keyed by the
 generated source) and on disk under ``$OMNI_TOOLBOX_CACHE`` (default
 ``~/.cache/omni-toolbox``) in a file named by the SHA-256 of the generated
 source and the compiler command, so a stale library can never be picked up.
-Pass parameters as inputs (``p``) rather than baking them in, so one library
-serves every run of a given structure.
+If that directory cannot be created the library is compiled into a
+temporary directory instead. Pass parameters as inputs (``p``) rather than
+baking them in, so one library serves every run of a given structure.
 """
 
 from __future__ import annotations
@@ -270,6 +271,11 @@ def compile_stepper(step: casadi.Function, *, cache: bool = True) -> Stepper:
     start = time.perf_counter()
     source = _source(step)
     key = hashlib.sha256((" ".join(_COMPILER) + "\n" + source).encode()).hexdigest()
+    if cache:
+        try:
+            cache_directory().mkdir(parents=True, exist_ok=True)
+        except OSError:
+            cache = False  # an unwritable cache directory only costs a recompile
     if not cache:
         with tempfile.TemporaryDirectory(prefix="omni-toolbox-") as scratch:
             path = Path(scratch) / f"{step.name()}.so"

@@ -47,3 +47,14 @@ def test_shape_errors() -> None:
     x = ca.SX.sym("x")
     with pytest.raises(ParameterError, match="step must map"):
         compile_stepper(ca.Function("bad", [x], [x]))
+
+
+def test_unwritable_cache_falls_back_to_a_temporary_build(tmp_path, monkeypatch) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv("OMNI_TOOLBOX_CACHE", str(blocker / "cache"))
+    x, u, p = ca.SX.sym("x"), ca.SX.sym("u"), ca.SX.sym("p")
+    stepper = compile_stepper(ca.Function("fallback", [x, u, p], [x + u * p, x]))
+    final, y = stepper.run([[1.0]], [[2.0], [3.0]], [[0.5]])
+    assert final[0, 0] == pytest.approx(1.0 + 1.0 + 1.5)
+    np.testing.assert_allclose(y[0, :, 0], [1.0, 2.0])
