@@ -1,0 +1,99 @@
+"""``omni-toolbox export``: C code of the ISMC or PID law with CasADi, optionally verified.
+
+Writes ``<prefix>_<controller>.h/.c``, ``Makefile``, ``CMakeLists.txt`` and
+``example/main.c`` into ``--out`` (see :mod:`omni_toolbox.codegen.export`).
+``--verify`` compiles and checks the export and its twin in the other
+precision (:func:`omni_toolbox.codegen.verify_precisions`), prints the report
+and exits with status 1 if any check fails.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from omni_toolbox.cli.options import load_robot, robot_option
+from omni_toolbox.exceptions import InputFileError
+from omni_toolbox.gains import Gains
+
+__all__ = ["command"]
+
+
+def _load_gains(path: Path | None) -> tuple[Gains, str]:
+    if path is None:
+        return Gains.default(), "design defaults (omni_toolbox.gains.Gains.default())"
+    try:
+        return Gains.from_toml(path), f"file {path}"
+    except OSError as error:
+        raise InputFileError(f"{path}: gains file cannot be read ({error.strerror})") from None
+
+
+@click.command("export")
+@robot_option(help_text="Nominal robot (TOML) of eq. (35); default: the built-in robot.")
+@click.option(
+    "--gains",
+    "gains_path",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Gains TOML (omni-toolbox tune); default: the design defaults.",
+)
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path),
+    default=Path("export"),
+    show_default=True,
+    help="Export directory (created if missing).",
+)
+@click.option("--prefix", default="omni", show_default=True, help="Stem of the C names.")
+@click.option(
+    "--real",
+    type=click.Choice(["double", "float"]),
+    default="double",
+    show_default=True,
+    help="C floating type throughout.",
+)
+@click.option("--controller", type=click.Choice(["ismc", "pid"]), default="ismc", show_default=True)
+@click.option(
+    "--parameters",
+    type=click.Choice(["baked", "vector"]),
+    default="baked",
+    show_default=True,
+    help="Gains and nominal model as constants, or in the state's parameter vector p.",
+)
+@click.option("--verify", is_flag=True, help="Compile and check the C against Python.")
+def command(
+    robot: Path | None,
+    gains_path: Path | None,
+    out: Path,
+    prefix: str,
+    real: str,
+    controller: str,
+    parameters: str,
+    verify: bool,
+) -> None:
+    """Generate C code of the control law with CasADi; verify it."""
+    from omni_toolbox.codegen import export_controller, verify_precisions
+
+    params = load_robot(robot)
+    gains, gains_source = _load_gains(gains_path)
+    result = export_controller(
+        params,
+        gains,
+        out,
+        kind=controller,  # type: ignore[arg-type]
+        prefix=prefix,
+        real=real,  # type: ignore[arg-type]
+        parametric=parameters == "vector",
+        robot_source=f"file {robot}" if robot else "built-in default (RobotParams.default())",
+        gains_source=gains_source,
+    )
+    click.echo(f"wrote {result.api} ({real}) to {result.directory}:")
+    for path in result.files:
+        click.echo(f"  {path.relative_to(result.directory)}")
+    if verify:
+        reports = verify_precisions(result)
+        for report in reports:
+            click.echo(report.format())
+        if not all(r.passed for r in reports):
+            raise SystemExit(1)

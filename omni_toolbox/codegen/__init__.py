@@ -1,0 +1,49 @@
+"""C code generation of the control laws with CasADi, and its verification (issue 6).
+
+The law is the CasADi SX definition of :mod:`omni_toolbox.laws`, the same the
+Python controllers and the compiled simulator evaluate. The public API:
+
+* :func:`export_controller` ``(robot, gains, out_dir, *, kind, prefix, real,
+  parametric) -> ExportResult``: writes ``<prefix>_<kind>.h/.c``, a
+  ``Makefile``, a ``CMakeLists.txt`` and ``example/main.c``
+  (:mod:`omni_toolbox.codegen.export`);
+* :func:`verify_export` ``(result, ...) -> VerificationReport``: strict
+  compilation, back-to-back against :mod:`omni_toolbox.control`, software in
+  the loop on the paper's scenarios, ``make check``
+  (:mod:`omni_toolbox.codegen.verify`);
+* :func:`count_operations`: the floating-point operation count of the law.
+
+Importing this package does not import CasADi; the functions do.
+"""
+
+from __future__ import annotations
+
+from omni_toolbox.codegen.export import (
+    EXPORT_KINDS,
+    REALS,
+    ExportResult,
+    check_prefix,
+    export_controller,
+)
+from omni_toolbox.codegen.generate import count_operations
+from omni_toolbox.codegen.verify import (
+    B2B_LIMITS,
+    SIL_LIMITS,
+    VerificationReport,
+    verify_export,
+    verify_precisions,
+)
+
+__all__ = [
+    "B2B_LIMITS",
+    "EXPORT_KINDS",
+    "REALS",
+    "SIL_LIMITS",
+    "ExportResult",
+    "VerificationReport",
+    "check_prefix",
+    "count_operations",
+    "export_controller",
+    "verify_export",
+    "verify_precisions",
+]

@@ -1,0 +1,244 @@
+"""Write the C export of a controller: :func:`export_controller` -> :class:`ExportResult`.
+
+Layout of the export directory (``api = <prefix>_<kind>``)::
+
+    <out>/
+      <api>.h           the documented API (the only header a firmware build needs)
+      <api>.c           CasADi's generated law + the stateful wrapper, one translation unit
+      Makefile          make: lib<api>.a and example/example; make check runs the example
+      CMakeLists.txt    the same for CMake (also usable with add_subdirectory)
+      example/main.c    the controller closing the loop on the nominal plant of eq. (9)
+
+Only the first two files go into a firmware project. One controller per directory
+(the build files name it).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import keyword
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from omni_toolbox.codegen.generate import ExportKind, Real, casadi_source, export_functions
+from omni_toolbox.codegen.templates import (
+    ApiSpec,
+    cmake_text,
+    example_text,
+    header_text,
+    makefile_text,
+    source_text,
+)
+from omni_toolbox.exceptions import InputFileError, ParameterError
+from omni_toolbox.gains import Gains
+from omni_toolbox.params import RobotParams
+from omni_toolbox.scenarios import SCENARIOS
+
+if TYPE_CHECKING:
+    import casadi
+
+__all__ = ["EXPORT_KINDS", "REALS", "ExportResult", "check_prefix", "export_controller"]
+
+EXPORT_KINDS: tuple[ExportKind, ...] = ("ismc", "pid")
+REALS: tuple[Real, ...] = ("double", "float")
+
+_IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+_C_KEYWORDS = frozenset(
+    [
+        "auto",
+        "break",
+        "case",
+        "char",
+        "const",
+        "continue",
+        "default",
+        "do",
+        "double",
+        "else",
+        "enum",
+        "extern",
+        "float",
+        "for",
+        "goto",
+        "if",
+        "inline",
+        "int",
+        "long",
+        "register",
+        "restrict",
+        "return",
+        "short",
+        "signed",
+        "sizeof",
+        "static",
+        "struct",
+        "switch",
+        "typedef",
+        "union",
+        "unsigned",
+        "void",
+        "volatile",
+        "while",
+        "_Bool",
+        "_Complex",
+        "_Imaginary",
+    ]
+)
+
+
+def check_prefix(prefix: object) -> str:
+    """``prefix`` if it makes valid C and CasADi names: a letter, then letters, digits, ``_``."""
+    if (
+        not isinstance(prefix, str)
+        or not _IDENTIFIER.fullmatch(prefix)
+        or "__" in prefix
+        or prefix.endswith("_")
+        or prefix in _C_KEYWORDS
+        or keyword.iskeyword(prefix)
+        or prefix.lower().startswith("casadi")
+    ):
+        raise ParameterError(
+            f"prefix must be a C identifier (a letter, then letters, digits or single '_', "
+            f"not a keyword, not starting with 'casadi'), got {prefix!r}"
+        )
+    return prefix
+
+
+@dataclass(frozen=True)
+class ExportResult:
+    """One exported controller.
+
+    Attributes
+    ----------
+    directory : Path
+        The export directory (layout in the module docstring).
+    spec : ApiSpec
+        What was generated: kind, prefix, real type, robot, gains, CasADi code.
+    files : tuple of Path
+        Every file written, header first.
+    """
+
+    directory: Path
+    spec: ApiSpec
+    files: tuple[Path, ...] = field(default=())
+
+    @property
+    def api(self) -> str:
+        """``<prefix>_<kind>``, the stem of every C name."""
+        return self.spec.api
+
+    @property
+    def header(self) -> Path:
+        """``<api>.h``."""
+        return self.directory / f"{self.api}.h"
+
+    @property
+    def source(self) -> Path:
+        """``<api>.c``."""
+        return self.directory / f"{self.api}.c"
+
+    @property
+    def law(self) -> casadi.Function:
+        """The CasADi function printed as the law."""
+        return self.spec.code.law
+
+
+def _prepare(directory: Path) -> Path:
+    directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise InputFileError(f"out directory {str(directory)!r} is a file; expected a directory")
+    try:
+        (directory / "example").mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise InputFileError(
+            f"out directory {str(directory)!r} cannot be created ({error.strerror})"
+        ) from None
+    return directory
+
+
+def export_controller(
+    robot: RobotParams,
+    gains: Gains,
+    out_dir: str | Path,
+    *,
+    kind: ExportKind = "ismc",
+    prefix: str = "omni",
+    real: Real = "double",
+    parametric: bool = False,
+    robot_source: str = "given RobotParams",
+    gains_source: str = "given Gains",
+) -> ExportResult:
+    """Generate the C API of controller ``kind`` into ``out_dir``.
+
+    Parameters
+    ----------
+    robot : RobotParams
+        The nominal robot of eq. (35).
+    gains : Gains
+        Gains and ``T_s``.
+    out_dir : path
+        Created if missing; existing files of the same names are overwritten.
+    kind : {"ismc", "pid"}
+    prefix : str
+        Stem of the C names: ``<prefix>_<kind>_step`` etc.; a C identifier.
+    real : {"double", "float"}
+        The C floating type throughout (API and arithmetic).
+    parametric : bool
+        False: gains and nominal model are constants in the code. True: they are
+        read from ``st->p`` (order ``laws.LAW_PARAMETERS``).
+    robot_source, gains_source : str
+        Where robot and gains came from, written into the header.
+
+    Raises
+    ------
+    ParameterError
+        Bad ``kind``, ``prefix`` or ``real``.
+    InputFileError
+        ``out_dir`` is a file or cannot be created.
+    """
+    import casadi as ca
+
+    if kind not in EXPORT_KINDS:
+        raise ParameterError(f"controller must be one of {', '.join(EXPORT_KINDS)}, got {kind!r}")
+    if real not in REALS:
+        raise ParameterError(f"real must be one of {', '.join(REALS)}, got {real!r}")
+    prefix = check_prefix(prefix)
+    directory = _prepare(Path(out_dir))
+    api = f"{prefix}_{kind}"
+    law, init = export_functions(kind, robot, gains, api=api, parametric=parametric)
+    spec = ApiSpec(
+        kind=kind,
+        prefix=prefix,
+        real=real,
+        parametric=parametric,
+        robot=robot,
+        gains=gains,
+        robot_source=robot_source,
+        gains_source=gains_source,
+        tool_version=importlib.metadata.version("omni-toolbox"),
+        casadi_version=str(ca.__version__),  # type: ignore[attr-defined]
+        code=casadi_source(law, init, api=api, real=real),
+    )
+    line = SCENARIOS["line"]
+    reference = line.trajectory.evaluate(0.0)
+    texts = {
+        f"{api}.h": header_text(spec),
+        f"{api}.c": source_text(spec),
+        "Makefile": makefile_text(spec),
+        "CMakeLists.txt": cmake_text(spec),
+        "example/main.c": example_text(
+            spec,
+            start=tuple(float(v) for v in reference.pose),
+            velocity=tuple(float(v) for v in reference.velocity),
+            initial_pose=line.initial_pose,
+            duration=line.duration,
+        ),
+    }
+    files = []
+    for name, text in texts.items():
+        path = directory / name
+        path.write_text(text)
+        files.append(path)
+    return ExportResult(directory=directory, spec=spec, files=tuple(files))

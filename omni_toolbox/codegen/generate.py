@@ -1,0 +1,277 @@
+"""CasADi C code of a control law from :mod:`omni_toolbox.laws`, made firmware-clean.
+
+The law is the one symbolic definition of :mod:`omni_toolbox.laws` (the same
+that :mod:`omni_toolbox.control` and the compiled simulator evaluate), reduced
+to the outputs the C API returns (``voltage``, ``s``, ``x_next``), plus the
+reset function ``x0(pose, velocity, ref)`` (eq. (22) for ISMC). Both are
+printed by :class:`casadi.CodeGenerator` into one translation unit and then
+post-processed, for reasons CasADi's options do not cover:
+
+* ``-Wextra -Werror`` rejects CasADi's unused ``iw``, ``w`` and ``mem``
+  parameters: each unused parameter gets a ``(void)`` cast;
+* with ``casadi_real = float`` CasADi still prints double literals and calls
+  ``sin``/``cos``/``fmax``: literals get an ``f`` suffix and math calls their
+  C99 ``float`` forms (``sinf``, ``fmaxf``, ...), so the arithmetic is single
+  precision throughout, as on an FPU-less DSP with a software float library
+  (a literal below ``FLT_MIN``, i.e. the ``DBL_MIN`` guard of ``max(Phi, DBL_MIN)``,
+  becomes ``FLT_MIN``);
+* CasADi's ``casadi_fmin``/``casadi_fmax`` call the C99 ``fmin``/``fmax``,
+  which ``-O2`` (without ``-ffinite-math-only``) leaves as library calls. They
+  are replaced by ``x < y ? x : y``. Both give the same value whenever neither
+  operand is NaN; in these laws one operand is always a constant (the bounds
+  of ``sat``, ``DBL_MIN`` and the voltage limit).
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+from omni_toolbox import laws
+from omni_toolbox.gains import Gains
+from omni_toolbox.params import RobotParams
+
+if TYPE_CHECKING:
+    import casadi
+
+__all__ = [
+    "ExportKind",
+    "GeneratedCode",
+    "Real",
+    "casadi_source",
+    "count_operations",
+    "export_functions",
+]
+
+ExportKind = Literal["ismc", "pid"]
+Real = Literal["double", "float"]
+
+# C99 <math.h> functions CasADi may print; in float mode each becomes its f form.
+_MATH = ("sin", "cos", "tan", "sqrt", "fabs", "fmax", "fmin", "exp", "log", "tanh", "pow", "atan2")
+_MATH_CALL = re.compile(r"(?<![\w.])(" + "|".join(_MATH) + r")\(")
+_FLOAT_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
+_FUNCTION = re.compile(r"^(?P<head>[A-Za-z_][^;{}()\n]*\((?P<params>[^)]*)\)\s*)\{", re.MULTILINE)
+
+
+@dataclass(frozen=True)
+class GeneratedCode:
+    """What CasADi produced for one law, ready to paste into ``<api>.c``.
+
+    Attributes
+    ----------
+    source : str
+        The CasADi code (post-processed; see the module docstring).
+    law_name, init_name : str
+        The C entry points, CasADi's signature
+        ``int name(const real** arg, real** res, casadi_int* iw, real* w, int mem)``.
+    law, init : casadi.Function
+        The functions that were generated.
+    work : tuple of 4 ints
+        ``(sz_arg, sz_res, sz_iw, sz_w)`` = the maximum over both functions of
+        what the generated ``<name>_work`` reports; the wrapper sizes its local
+        arrays with them.
+    """
+
+    source: str
+    law_name: str
+    init_name: str
+    law: casadi.Function
+    init: casadi.Function
+    work: tuple[int, int, int, int]
+
+
+def export_functions(
+    kind: ExportKind,
+    robot: RobotParams,
+    gains: Gains,
+    *,
+    api: str,
+    parametric: bool = False,
+) -> tuple[casadi.Function, casadi.Function]:
+    """The law and reset functions to print, named ``<api>_law`` and ``<api>_init``.
+
+    Baked (default): ``law(x, pose, velocity, ref) -> (voltage, s, x_next)`` with
+    gains and nominal model as constants (:func:`omni_toolbox.laws.law_function`)
+    and ``init(pose, velocity, ref) -> x0``. Parametric: both take a last input
+    ``p`` in the order :data:`omni_toolbox.laws.LAW_PARAMETERS`.
+    """
+    import casadi as ca
+
+    if parametric:
+        full = laws.parametric_law_function(kind, robot.wheel_angles)
+        reset = laws.parametric_initial_state_function(kind)
+    else:
+        full = laws.law_function(kind, robot, gains)
+        reset = laws.initial_state_function(kind, robot, gains)
+    symbols = [ca.SX.sym(full.name_in(i), full.size1_in(i)) for i in range(full.n_in())]
+    voltage, s, x_next = full.call(symbols)[:3]
+    law = ca.Function(
+        f"{api}_law",
+        symbols,
+        [voltage, s, x_next],
+        full.name_in(),
+        ["voltage", "s", "x_next"],
+    )
+    init_symbols = [ca.SX.sym(reset.name_in(i), reset.size1_in(i)) for i in range(reset.n_in())]
+    init = ca.Function(
+        f"{api}_init", init_symbols, reset.call(init_symbols), reset.name_in(), ["x0"]
+    )
+    return law, init
+
+
+def _void_unused_parameters(source: str) -> str:
+    """Insert ``(void) name;`` for every parameter a function body never uses."""
+    pieces: list[str] = []
+    position = 0
+    for match in _FUNCTION.finditer(source):
+        end = source.find("\n}", match.end())
+        body = source[match.end() : end if end >= 0 else len(source)]
+        names = []
+        for param in match.group("params").split(","):
+            words = re.findall(r"[A-Za-z_]\w*", param)
+            if words and words[-1] != "void" and len(words) > 1:
+                names.append(words[-1])
+        unused = [n for n in names if not re.search(rf"\b{n}\b", body)]
+        pieces.append(source[position : match.end()])
+        if unused:
+            pieces.append(" " + " ".join(f"(void) {n};" for n in unused))
+        position = match.end()
+    pieces.append(source[position:])
+    return "".join(pieces)
+
+
+_FMIN_FMAX = re.compile(
+    r"casadi_real casadi_(?P<op>fmin|fmax)\(casadi_real x, casadi_real y\) \{.*?\n\}",
+    re.DOTALL,
+)
+
+
+def _ternary_min_max(source: str) -> str:
+    def replace(match: re.Match[str]) -> str:
+        compare = "<" if match.group("op") == "fmin" else ">"
+        return (
+            f"static casadi_real casadi_{match.group('op')}(casadi_real x, casadi_real y) {{\n"
+            f"  /* = C99 {match.group('op')} for non-NaN operands, without a library call */\n"
+            f"  return x {compare} y ? x : y;\n}}"
+        )
+
+    return _FMIN_FMAX.sub(replace, source)
+
+
+_FLT_MIN = 1.17549435082228751e-38  # smallest normal float, FLT_MIN
+
+
+def _float_literal(match: re.Match[str]) -> str:
+    value = float(match.group(1))
+    if 0.0 < value < _FLT_MIN:
+        # DBL_MIN guards (max(Phi, DBL_MIN)) would flush to 0 in float: use FLT_MIN,
+        # the same "smallest normal number" in the target type.
+        return "1.17549435e-38f"
+    return f"{match.group(1)}f"
+
+
+def _single_precision(source: str) -> str:
+    source = _MATH_CALL.sub(lambda m: f"{m.group(1)}f(", source)
+    return _FLOAT_LITERAL.sub(_float_literal, source)
+
+
+def _work_sizes(source: str, name: str) -> tuple[int, int, int, int]:
+    """``(sz_arg, sz_res, sz_iw, sz_w)`` from the generated ``<name>_work`` function.
+
+    The generated code keeps SX temporaries in local variables, so its ``sz_w``
+    is smaller than the virtual machine's ``Function.sz_w()``; the generated
+    ``_work`` is what the C needs.
+    """
+    start = source.index(f"int {name}_work(")
+    body = source[start : source.index("\n}", start)]
+    values = []
+    for field in ("arg", "res", "iw", "w"):
+        match = re.search(rf"\*sz_{field} = (\d+);", body)
+        if match is None:
+            raise RuntimeError(f"CasADi's {name}_work does not set sz_{field}")
+        values.append(int(match.group(1)))
+    return values[0], values[1], values[2], values[3]
+
+
+def casadi_source(
+    law: casadi.Function, init: casadi.Function, *, api: str, real: Real
+) -> GeneratedCode:
+    """Print ``law`` and ``init`` with :class:`casadi.CodeGenerator` and post-process them.
+
+    The generator is named ``<api>_casadi``, so CasADi's internal symbols are
+    ``<api>_casadi_f0`` etc. and two exports (ISMC and PID) link together.
+    """
+    import casadi as ca
+
+    options = {
+        "with_header": False,
+        "with_export": False,
+        "casadi_real": real,
+        "casadi_int": "int",
+        "verbose": False,
+    }
+    generator = ca.CodeGenerator(f"{api}_casadi", options)
+    generator.add(law)
+    generator.add(init)
+    source = _ternary_min_max(generator.dump())
+    source = _void_unused_parameters(source)
+    if real == "float":
+        source = _single_precision(source)
+    sizes = [_work_sizes(source, law.name()), _work_sizes(source, init.name())]
+    work = (
+        max(sizes[0][0], sizes[1][0]),
+        max(sizes[0][1], sizes[1][1]),
+        max(sizes[0][2], sizes[1][2]),
+        max(sizes[0][3], sizes[1][3]),
+    )
+    return GeneratedCode(
+        source=source,
+        law_name=law.name(),
+        init_name=init.name(),
+        law=law,
+        init=init,
+        work=work,
+    )
+
+
+_ARITHMETIC = {
+    "OP_ADD": "add",
+    "OP_SUB": "add",
+    "OP_NEG": "add",
+    "OP_MUL": "mul",
+    "OP_TWICE": "mul",
+    "OP_SQ": "mul",
+    "OP_DIV": "div",
+    "OP_INV": "div",
+    "OP_FMIN": "compare",
+    "OP_FMAX": "compare",
+    "OP_FABS": "compare",
+    "OP_SIGN": "compare",
+    "OP_SIN": "trig",
+    "OP_COS": "trig",
+    "OP_SQRT": "sqrt",
+}
+
+
+def count_operations(function: casadi.Function) -> dict[str, int]:
+    """Floating-point operations of an SX function, from its instruction list.
+
+    Every instruction of the SX algorithm is classified by its CasADi opcode:
+    ``add`` (add, subtract, negate), ``mul`` (multiply, square, twice),
+    ``div``, ``compare`` (fmin, fmax, fabs, sign), ``trig`` (sin, cos),
+    ``sqrt`` and ``other``; loads of inputs and constants and stores of outputs
+    are not operations. ``total`` is their sum.
+    """
+    import casadi as ca
+
+    names = {getattr(ca, n): _ARITHMETIC[n] for n in _ARITHMETIC if hasattr(ca, n)}
+    not_counted = {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_PARAMETER}
+    counts = dict.fromkeys(("add", "mul", "div", "compare", "trig", "sqrt", "other"), 0)
+    for k in range(function.n_instructions()):
+        op = function.instruction_id(k)
+        if op in not_counted:
+            continue
+        counts[names.get(op, "other")] += 1
+    counts["total"] = sum(counts.values())
+    return counts
