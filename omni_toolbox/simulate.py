@@ -23,6 +23,7 @@ Vector orders: :data:`PLANT_PARAMETERS`, ``laws.LAW_PARAMETERS``,
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import math
 from collections.abc import Sequence
@@ -64,6 +65,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "CSV_COLUMNS",
+    "IDEAL",
     "PLANT_PARAMETERS",
     "BatchResults",
     "Results",
@@ -581,13 +583,7 @@ def simulate_batch(
     poses = _per_run(poses, batch, 3, "initial_poses")
     p_plant = _per_run(p_plant, batch, _N_PLANT, "plant_robot")
     p_dist = _per_run(_disturbance_matrix(disturbances), batch, _N_DIST, "disturbances")
-    timed = Gains(
-        sample_time=t_s,
-        axes=gains.axes,
-        robot=gains.robot,
-        spec=gains.spec,
-        uncertainty=gains.uncertainty,
-    )
+    timed = dataclasses.replace(gains, sample_time=t_s)  # keeps any other field
     p_law = laws.law_parameters(robot, timed, smc_lambda=smc_lambda)
     p_sense = sensing_parameters(sensing, robot, t_s)
     params = np.concatenate(
