@@ -150,8 +150,6 @@ _ROWS = (
     ("PD (eq. (47))", None),
     ("kp [1/s^2]", "kp"),
     ("kd [1/s]", "kd"),
-    ("poles, continuous", "poles_continuous"),
-    ("poles, sampled + delay (z)", "poles_discrete"),
     ("damping, continuous", "damping_continuous"),
     ("settling time 2% [s]", "settling_time"),
     ("overshoot [%]", "overshoot_percent"),
@@ -178,32 +176,42 @@ _ROWS = (
 )
 
 
-def design_table(design: Design) -> str:
-    """A readable table: one row per quantity, one column per axis."""
-    data = design_json(design)
-    width = 30
-    lines = [f"T_s = {data['sample_time']:g} s; spec {data['spec'].get('method')}", ""]
-    header = f"{'':<{width}} {'x':>24} {'y':>24} {'theta':>24}"
+def _rows(data: dict[str, Any]) -> list[tuple[str, list[str] | None]]:
+    rows: list[tuple[str, list[str] | None]] = []
     for label, key in _ROWS:
-        if key is None:
-            lines.extend(["", label, header])
-            continue
-        cells = " ".join(f"{_fmt(v):>24}" for v in data[key])
-        lines.append(f"{label:<{width}} {cells}")
-    lines.extend(
-        ["", "PID (eq. (36)) and the ISMC inside its boundary layer (equivalent PID)", header]
-    )
+        rows.append((label, None if key is None else [_fmt(v) for v in data[key]]))
+    rows.append(("PID (eq. (36)); ISMC in its layer (equivalent PID)", None))
     for group, title in (("pid", "PID"), ("equivalent_pid", "equivalent")):
-        block = data[group]
         for key, label in (
             ("kp", "kp"),
             ("ki", "ki"),
             ("kd", "kd"),
-            ("poles_discrete", "poles, sampled (z)"),
             ("gain_margin_discrete", "gain margin, sampled"),
             ("gain_margin_lower_discrete", "gain-reduction margin, sampled"),
             ("phase_margin_discrete_deg", "phase margin, sampled [deg]"),
         ):
-            text = f"{title} {label}"
-            lines.append(f"{text:<{width}} " + " ".join(f"{_fmt(v):>24}" for v in block[key]))
+            rows.append((f"{title} {label}", [_fmt(v) for v in data[group][key]]))
+    return rows
+
+
+def design_table(design: Design) -> str:
+    """A readable table: one row per quantity, one column per axis x, y, theta."""
+    data = design_json(design)
+    rows = _rows(data)
+    label_width = max(len(label) for label, cells in rows if cells is not None)
+    width = max(len(cell) for _, cells in rows if cells is not None for cell in cells)
+    header = f"{'':<{label_width}}  " + "  ".join(f"{a:>{width}}" for a in ("x", "y", "theta"))
+    lines = [f"T_s = {data['sample_time']:g} s; spec {data['spec'].get('method')}"]
+    for label, cells in rows:
+        if cells is None:
+            lines.extend(["", label, header])
+        else:
+            lines.append(f"{label:<{label_width}}  " + "  ".join(f"{c:>{width}}" for c in cells))
+    lines.extend(["", "Closed-loop poles: continuous (s) | sampled with the delay (z)"])
+    loops = (("PD", data), ("PID", data["pid"]), ("equivalent", data["equivalent_pid"]))
+    for title, block in loops:
+        for index, axis in enumerate(data["axes"]):
+            continuous = _fmt(block["poles_continuous"][index])
+            discrete = _fmt(block["poles_discrete"][index])
+            lines.append(f"  {title} {axis:<5}  {continuous} | {discrete}")
     return "\n".join(lines)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -20,16 +19,15 @@ REQUIRED = (
 )  # fmt: skip
 
 
-ROOT = Path(__file__).resolve().parents[2]
+EXAMPLE = str(Path(__file__).resolve().parents[2] / "examples" / "uncertainty.toml")
 
 
 def _run(*args: str):  # type: ignore[no-untyped-def]
-    os.chdir(ROOT)  # relative example paths
     return CliRunner().invoke(cli, ["tune", *args])
 
 
 def test_json_is_one_object_with_the_documented_keys(tmp_path: Path) -> None:
-    result = _run("--json", "--uncertainty", "examples/uncertainty.toml")
+    result = _run("--json", "--uncertainty", EXAMPLE)
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
     assert data["sample_time"] == pytest.approx(1e-3)

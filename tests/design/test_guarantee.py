@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from design.tune import tune
-from design.uncertainty import UncertaintySpec
+from design.uncertainty import RELATIVE_PARAMETERS, UncertaintySpec
 from omni_toolbox import model
 from omni_toolbox.params import RobotParams, stack_params
 from omni_toolbox.scenarios import SCENARIOS
@@ -73,6 +73,15 @@ def _simulate(design, nominal, robots, scenario, offset, box, duration=None):  #
     return peaks
 
 
+def _interior(nominal: RobotParams, box: UncertaintySpec, count: int) -> list[RobotParams]:
+    """Random plants strictly inside the box (the corners are not the only worst cases)."""
+    rng = np.random.default_rng(5)
+    return [
+        box.perturb(nominal, {n: rng.uniform(-1, 1) for n in RELATIVE_PARAMETERS})
+        for _ in range(count)
+    ]
+
+
 @pytest.mark.parametrize("scenario", ["line", "circle"])
 def test_every_corner_keeps_s_inside_the_boundary_layer_and_e_inside_its_bound(
     scenario: str,
@@ -81,6 +90,7 @@ def test_every_corner_keeps_s_inside_the_boundary_layer_and_e_inside_its_bound(
     box = UncertaintySpec.default()
     design = tune(nominal, uncertainty=box)
     robots = [r for r in box.corners(nominal) for _ in range(2)]  # both load signs
+    robots += _interior(nominal, box, 16)
     peaks = _simulate(design, nominal, robots, scenario, np.zeros(3), box)
     phi = np.array(design.gains.column("phi"))
     bound = np.array([a.bounds.error_bound for a in design.axes])

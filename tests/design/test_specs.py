@@ -7,6 +7,8 @@ import math
 import control
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from design.specs import LoopSpec, LQRSpec, PoleSpec, TransientSpec, pd_gains
 from omni_toolbox.exceptions import SpecError
@@ -75,3 +77,14 @@ def test_bad_specs_fail_naming_the_field(make, message: str) -> None:  # type: i
     with pytest.raises(SpecError, match=None) as info:
         make()
     assert message in str(info.value)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    omega_n=st.floats(min_value=0.1, max_value=300.0),
+    zeta=st.floats(min_value=0.05, max_value=3.0),
+)
+def test_any_pole_spec_gives_the_characteristic_polynomial(omega_n: float, zeta: float) -> None:
+    kp, kd = pd_gains(PoleSpec(omega_n=omega_n, zeta=zeta))
+    assert kp == pytest.approx(omega_n**2, rel=1e-6)
+    assert kd == pytest.approx(2.0 * zeta * omega_n, rel=1e-6)
