@@ -30,7 +30,14 @@ import numpy.typing as npt
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import ParameterError
 
-__all__ = ["DEFAULT_TOLERANCE", "Metrics", "compute_metrics", "metrics_table"]
+__all__ = [
+    "DEFAULT_TOLERANCE",
+    "BatchMetrics",
+    "Metrics",
+    "batch_metrics",
+    "compute_metrics",
+    "metrics_table",
+]
 
 Array = npt.NDArray[np.float64]
 
@@ -56,21 +63,117 @@ class Metrics:
     saturation_time: float
 
 
+@dataclass(frozen=True, slots=True)
+class BatchMetrics:
+    """The metrics of ``B`` runs as arrays: per-axis fields ``(B, 3)``, the others ``(B,)``."""
+
+    iae: Array
+    rms: Array
+    max_error: Array
+    settling_time: Array
+    steady_state_error: Array
+    effort: Array
+    chattering: Array
+    peak_voltage: Array
+    saturation_time: Array
+
+    def run(self, index: int) -> Metrics:
+        """The metrics of run ``index``."""
+
+        def axes(values: Array) -> tuple[float, float, float]:
+            row = values[index]
+            return float(row[0]), float(row[1]), float(row[2])
+
+        return Metrics(
+            iae=axes(self.iae),
+            rms=axes(self.rms),
+            max_error=axes(self.max_error),
+            settling_time=axes(self.settling_time),
+            steady_state_error=axes(self.steady_state_error),
+            effort=float(self.effort[index]),
+            chattering=float(self.chattering[index]),
+            peak_voltage=float(self.peak_voltage[index]),
+            saturation_time=float(self.saturation_time[index]),
+        )
+
+
 def _trapezoid(values: Array, t: Array) -> Array:
-    return np.asarray(np.trapezoid(values, t, axis=0), dtype=float)
+    """Trapezoidal integral over the sample axis (axis 1 of ``(B, N, ...)``)."""
+    return np.asarray(np.trapezoid(values, t, axis=1), dtype=float)
 
 
-def _settling(error: Array, t: Array, tolerance: Sequence[float]) -> tuple[float, float, float]:
-    times = []
-    for axis in range(error.shape[1]):
-        outside = np.flatnonzero(np.abs(error[:, axis]) > tolerance[axis])
-        if outside.size == 0:
-            times.append(float(t[0]))
-        elif outside[-1] == len(t) - 1:
-            times.append(math.inf)
-        else:
-            times.append(float(t[outside[-1] + 1]))
-    return times[0], times[1], times[2]
+def _settling(error: Array, t: Array, tolerance: Array) -> Array:
+    """``(B, 3)``: time after the last sample outside the band (``t_0`` if none, inf if last)."""
+    outside = np.abs(error) > tolerance
+    steps = len(t)
+    last = steps - 1 - np.argmax(outside[:, ::-1], axis=1)  # index of the last sample outside
+    index = np.minimum(last + 1, steps - 1)
+    times = np.where(last == steps - 1, np.inf, t[index])
+    return np.where(np.any(outside, axis=1), times, t[0])
+
+
+def _check(
+    t: Array, error: Array, voltage: Array, tolerance: Sequence[float], window: float
+) -> None:
+    if t.ndim != 1 or len(t) < 2 or np.any(np.diff(t) <= 0):
+        raise ParameterError(f"t must be at least 2 increasing times, got shape {t.shape}")
+    if error.ndim != 3 or error.shape[1:] != (len(t), len(AXES)):
+        raise ParameterError(f"error must have shape (B, {len(t)}, 3), got {error.shape}")
+    if voltage.ndim != 3 or voltage.shape[:2] != error.shape[:2]:
+        raise ParameterError(
+            f"voltage must have shape ({error.shape[0]}, {len(t)}, n), got {voltage.shape}"
+        )
+    if len(tolerance) != 3 or any(not (v > 0) for v in tolerance):
+        raise ParameterError(f"tolerance must be 3 numbers > 0, got {tuple(tolerance)!r}")
+    if not window > 0:
+        raise ParameterError(f"steady_window must be > 0 s, got {window!r}")
+
+
+def batch_metrics(
+    t: npt.ArrayLike,
+    error: npt.ArrayLike,
+    voltage: npt.ArrayLike,
+    voltage_limit: float,
+    *,
+    tolerance: Sequence[float] = DEFAULT_TOLERANCE,
+    steady_window: float = 1.0,
+) -> BatchMetrics:
+    """Metrics of ``B`` runs at once (e.g. :class:`~omni_toolbox.simulate.BatchResults`).
+
+    Parameters
+    ----------
+    t : (N,) increasing times, s.
+    error : (B, N, 3) tracking errors ``P_des - P_w``.
+    voltage : (B, N, n) wheel voltages, V.
+    voltage_limit : float
+        V, for the time in saturation.
+    tolerance : 3 floats
+        Settling bands per axis (m, m, rad).
+    steady_window : float
+        Length of the final window for the steady-state error, s.
+    """
+    t = np.asarray(t, dtype=float)
+    error = np.asarray(error, dtype=float)
+    voltage = np.asarray(voltage, dtype=float)
+    _check(t, error, voltage, tolerance, steady_window)
+    duration = t[-1] - t[0]
+    window = t >= t[-1] - steady_window
+    limit = voltage_limit * (1 - _SATURATION_RTOL)
+    saturated = np.any(np.abs(voltage) >= limit, axis=2)
+    # Time in saturation: each sample holds its voltage for the following interval (ZOH).
+    held = np.diff(t)
+    magnitude = np.abs(error)
+    return BatchMetrics(
+        iae=_trapezoid(magnitude, t),
+        rms=np.sqrt(_trapezoid(error**2, t) / duration),
+        max_error=np.max(magnitude, axis=1),
+        settling_time=_settling(error, t, np.asarray(tolerance, dtype=float)),
+        steady_state_error=np.max(magnitude[:, window], axis=1),
+        effort=_trapezoid(np.sum(voltage**2, axis=2), t),
+        chattering=np.sum(np.abs(np.diff(voltage, axis=1)), axis=(1, 2)),
+        peak_voltage=np.max(np.abs(voltage), axis=(1, 2)),
+        saturation_time=np.sum(held * saturated[:, :-1], axis=1),
+    )
 
 
 def compute_metrics(
@@ -82,49 +185,21 @@ def compute_metrics(
     tolerance: Sequence[float] = DEFAULT_TOLERANCE,
     steady_window: float = 1.0,
 ) -> Metrics:
-    """Metrics of one run from its samples.
-
-    Parameters
-    ----------
-    t : (N,) increasing times, s.
-    error : (N, 3) tracking error ``P_des - P_w``.
-    voltage : (N, n) wheel voltages, V.
-    voltage_limit : float
-        V, for the time in saturation.
-    tolerance : 3 floats
-        Settling bands per axis (m, m, rad).
-    steady_window : float
-        Length of the final window for the steady-state error, s.
-    """
-    t = np.asarray(t, dtype=float)
-    error = np.asarray(error, dtype=float)
-    voltage = np.asarray(voltage, dtype=float)
-    if t.ndim != 1 or len(t) < 2 or np.any(np.diff(t) <= 0):
-        raise ParameterError(f"t must be at least 2 increasing times, got shape {t.shape}")
-    if error.shape != (len(t), len(AXES)):
-        raise ParameterError(f"error must have shape ({len(t)}, 3), got {error.shape}")
-    if voltage.ndim != 2 or voltage.shape[0] != len(t):
-        raise ParameterError(f"voltage must have shape ({len(t)}, n), got {voltage.shape}")
-    if len(tolerance) != 3 or any(not (v > 0) for v in tolerance):
-        raise ParameterError(f"tolerance must be 3 numbers > 0, got {tuple(tolerance)!r}")
-    if not steady_window > 0:
-        raise ParameterError(f"steady_window must be > 0 s, got {steady_window!r}")
-    duration = t[-1] - t[0]
-    window = t >= t[-1] - steady_window
-    saturated = np.any(np.abs(voltage) >= voltage_limit * (1 - _SATURATION_RTOL), axis=1)
-    # Time in saturation: each sample holds its voltage for the following interval (ZOH).
-    held = np.diff(t)
-    return Metrics(
-        iae=tuple(_trapezoid(np.abs(error), t)),
-        rms=tuple(np.sqrt(_trapezoid(error**2, t) / duration)),
-        max_error=tuple(np.max(np.abs(error), axis=0)),
-        settling_time=_settling(error, t, tolerance),
-        steady_state_error=tuple(np.max(np.abs(error[window]), axis=0)),
-        effort=float(_trapezoid(np.sum(voltage**2, axis=1), t)),
-        chattering=float(np.sum(np.abs(np.diff(voltage, axis=0)))),
-        peak_voltage=float(np.max(np.abs(voltage))),
-        saturation_time=float(np.sum(held[saturated[:-1]])),
-    )
+    """Metrics of one run: ``error`` (N, 3), ``voltage`` (N, n); see :func:`batch_metrics`."""
+    error, voltage = np.asarray(error, dtype=float), np.asarray(voltage, dtype=float)
+    if error.ndim != 2 or voltage.ndim != 2:
+        raise ParameterError(
+            f"error and voltage must have shapes (N, 3) and (N, n), got {error.shape} and "
+            f"{voltage.shape}"
+        )
+    return batch_metrics(
+        t,
+        error[None],
+        voltage[None],
+        voltage_limit,
+        tolerance=tolerance,
+        steady_window=steady_window,
+    ).run(0)
 
 
 def metrics_table(named: Sequence[tuple[str, Metrics]]) -> str:

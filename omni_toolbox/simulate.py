@@ -80,6 +80,9 @@ __all__ = [
 
 Array = npt.NDArray[np.float64]
 
+Disturbances = Sequence[Disturbance] | Sequence[Sequence[Disturbance]] | npt.NDArray[np.float64]
+"""What :func:`simulate_batch` accepts as disturbances."""
+
 IDEAL: Final = IdealSensing()
 """The default sensing: the controller sees the true state."""
 
@@ -495,10 +498,16 @@ def _per_run(values: Array, batch: int, width: int, name: str) -> Array:
     return values
 
 
-def _disturbance_matrix(
-    disturbances: Sequence[Disturbance] | Sequence[Sequence[Disturbance]],
-) -> Array:
+def _disturbance_matrix(disturbances: Disturbances) -> Array:
     """``(1, D)`` for one shared list of disturbances, ``(B, D)`` for one list per run."""
+    if isinstance(disturbances, np.ndarray):
+        matrix = np.atleast_2d(np.asarray(disturbances, dtype=float))
+        if matrix.ndim != 2 or matrix.shape[1] != _N_DIST or not np.all(np.isfinite(matrix)):
+            raise ParameterError(
+                f"a disturbance array must be finite with shape (B, {_N_DIST}) in the order "
+                f"DISTURBANCE_PARAMETERS, got shape {matrix.shape}"
+            )
+        return matrix
     if not disturbances:
         return disturbance_parameters(())[None, :]
     rows = []
@@ -518,7 +527,7 @@ def simulate_batch(
     plant_robot: RobotParams | RobotArrays | None = None,
     gains: Gains | None = None,
     sensing: Sensing = IDEAL,
-    disturbances: Sequence[Disturbance] | Sequence[Sequence[Disturbance]] = (),
+    disturbances: Disturbances = (),
     duration: float = 4.0,
     sample_time: float | None = None,
     smc_lambda: Sequence[float] | None = None,
@@ -543,7 +552,9 @@ def simulate_batch(
     gains : Gains, optional
         Default :meth:`Gains.default` at ``sample_time``.
     sensing : IdealSensing or EncoderSensing
-    disturbances : sequence of Disturbance, or one such sequence per run
+    disturbances : sequence of Disturbance, one such sequence per run, or an array
+        Shared, per run, or directly the parameters ``(B, D)`` in the order
+        ``disturbances.DISTURBANCE_PARAMETERS`` (from ``disturbance_parameters``).
     duration : float
         s; samples at ``t_k = k T_s`` for ``k = 0..round(duration / T_s)``.
     sample_time : float, optional

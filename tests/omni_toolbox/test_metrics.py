@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from omni_toolbox.exceptions import ParameterError
-from omni_toolbox.metrics import compute_metrics, metrics_table
+from omni_toolbox.metrics import batch_metrics, compute_metrics, metrics_table
 
 T = np.linspace(0.0, 4.0, 4001)
 
@@ -61,3 +61,17 @@ def test_table_and_errors() -> None:
         compute_metrics(T, np.zeros((3, 3)), np.zeros((len(T), 3)), 24.0)
     with pytest.raises(ParameterError, match="t must be at least 2 increasing times"):
         compute_metrics(T[::-1], _exponential(), np.zeros((len(T), 3)), 24.0)
+
+
+def test_batch_metrics_equal_the_per_run_metrics() -> None:
+    rng = np.random.default_rng(0)
+    error = rng.normal(size=(3, len(T), 3)) * np.exp(-T)[None, :, None] * 0.01
+    voltage = np.clip(rng.normal(size=(3, len(T), 3)) * 20, -24, 24)
+    batch = batch_metrics(T, error, voltage, 24.0)
+    assert batch.iae.shape == (3, 3) and batch.effort.shape == (3,)
+    for i in range(3):
+        assert batch.run(i) == compute_metrics(T, error[i], voltage[i], 24.0)
+        # Independent spot checks of the vectorised code.
+        last = np.flatnonzero(np.abs(error[i, :, 0]) > 1e-3)[-1]
+        assert batch.run(i).settling_time[0] == T[last + 1]
+        assert batch.run(i).chattering == pytest.approx(np.abs(np.diff(voltage[i], axis=0)).sum())

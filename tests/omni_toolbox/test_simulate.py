@@ -220,6 +220,18 @@ def test_batch_equals_looped_runs() -> None:
         )
         np.testing.assert_array_equal(batch.run(i).pose, single.pose)
         np.testing.assert_array_equal(batch.run(i).voltage, single.voltage)
+    from omni_toolbox.disturbances import disturbance_parameters
+
+    as_array = sim.simulate_batch(
+        "ismc",
+        CIRCLE.trajectory,
+        poses,
+        robot=DEFAULT,
+        plant_robot=stack_params(robots),
+        disturbances=np.array([disturbance_parameters(d) for d in loads]),
+        duration=0.5,
+    )
+    np.testing.assert_array_equal(as_array.pose, batch.pose)
     decimated = sim.simulate_batch(
         "ismc", CIRCLE.trajectory, poses, robot=DEFAULT, duration=0.5, log_every=10
     )
