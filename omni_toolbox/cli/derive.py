@@ -1,0 +1,100 @@
+"""``omni-toolbox derive``: derive eqs. (1)-(9) and the ISMC law symbolically; check them.
+
+SymPy is imported only when the command runs (``import omni_toolbox`` and
+``omni-toolbox --help`` stay light).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import click
+
+if TYPE_CHECKING:
+    from derivation.checks import CheckReport
+
+
+def _print_report(report: CheckReport) -> None:
+    click.echo(f"wheel angles d_i = ({', '.join(report.wheel_angles)}) rad")
+    for number in report.equations:
+        results = report.for_equation(number)
+        status = "ok" if all(r.passed for r in results) else "FAILED"
+        click.echo(f"({number}) {status}")
+        for result in results:
+            mark = "ok" if result.passed else "FAILED"
+            detail = f": {result.detail}" if result.detail else ""
+            click.echo(f"    {result.kind:<7} {mark:<6} {result.name}{detail}")
+
+
+@click.command("derive")
+@click.option(
+    "--latex",
+    "latex_path",
+    type=click.Path(dir_okay=False, writable=True, path_type=Path),
+    default=None,
+    help="Write the numbered equations as a LaTeX document to FILE.",
+)
+@click.option(
+    "--markdown",
+    "markdown_path",
+    type=click.Path(dir_okay=False, writable=True, path_type=Path),
+    default=None,
+    help="Write the numbered equations as Markdown to FILE.",
+)
+@click.option(
+    "--check",
+    is_flag=True,
+    help="Run the symbolic proofs and the numeric consistency checks; exit 1 on a mismatch.",
+)
+@click.option(
+    "--wheel-angles",
+    default=None,
+    metavar="DEG,DEG,...",
+    help="Drive-direction angles of the wheels in degrees, e.g. 45,135,225,315. "
+    "Default: the paper's 0,120,240.",
+)
+@click.option(
+    "--samples",
+    type=click.IntRange(min=1),
+    default=10,
+    show_default=True,
+    help="Random robots for the numeric checks of --check.",
+)
+def command(
+    latex_path: Path | None,
+    markdown_path: Path | None,
+    check: bool,
+    wheel_angles: str | None,
+    samples: int,
+) -> None:
+    """Derive eqs. (1)-(9) and the ISMC law symbolically; print them numbered, or --check them."""
+    # Submodules, not the package namespace: an editable install made before
+    # derivation/__init__.py existed maps ``derivation`` to a namespace package.
+    from derivation import checks, ismc, model, render
+
+    angles = (
+        model.PAPER_WHEEL_ANGLES
+        if wheel_angles is None
+        else model.angles_from_degrees(wheel_angles)
+    )
+    if check:
+        report = checks.run_checks(wheel_angles=angles, samples=samples)
+        _print_report(report)
+        if not report.passed:
+            failed = ", ".join(f"({n})" for n in report.failed_equations)
+            raise click.ClickException(f"checks failed for equation(s) {failed}")
+    else:
+        symbolic = model.derive(wheel_angles=angles)
+        theory = ismc.derive_ismc()
+        if latex_path is None and markdown_path is None:
+            click.echo(render.text(symbolic, theory), nl=False)
+    if latex_path is not None or markdown_path is not None:
+        symbolic = model.derive(wheel_angles=angles)
+        theory = ismc.derive_ismc()
+        if latex_path is not None:
+            latex_path.write_text(render.latex_document(symbolic, theory))
+            click.echo(f"wrote {latex_path}")
+        if markdown_path is not None:
+            markdown_path.write_text(render.markdown_document(symbolic, theory))
+            click.echo(f"wrote {markdown_path}")
