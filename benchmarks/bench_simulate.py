@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import resource
 import time
 
 import numpy as np
@@ -127,6 +128,13 @@ def run() -> list[Row]:
 
     full, tenth = batch(1), batch(10)
     total = BATCH * steps
+    # CPU time per step is less sensitive to other work on the machine than wall time.
+    before = resource.getrusage(resource.RUSAGE_SELF)
+    sim.simulate_batch(
+        "ismc", line.trajectory, poses, robot=robot, plant_robot=plants, log_every=10
+    )
+    after = resource.getrusage(resource.RUSAGE_SELF)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     load = os.getloadavg()[0]
     return [
         Row(
@@ -151,6 +159,12 @@ def run() -> list[Row]:
             total / tenth / 1e6,
             "Msteps/s",
             f"{tenth:.2f} s; {total / tenth * loop / steps:.0f}x the NumPy loop rate",
+        ),
+        Row(
+            f"batch {BATCH}, per CPU-second",
+            total / cpu / 1e6,
+            "Msteps/s",
+            f"{cpu / total * 1e9:.0f} ns of CPU per step (all threads)",
         ),
         Row("build CasADi closed-loop step", build * 1e3, "ms", "once per structure"),
         Row(

@@ -28,7 +28,7 @@ import io
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Final
 
@@ -429,6 +429,7 @@ class BatchResults:
     ``measured_pose``, ``error``, ``s``, ``u`` have shape ``(B, N, 3)``,
     ``voltage`` ``(B, N, n)``; ``reference`` ``(N, 9)``; ``final_state`` is the
     plant state ``[P_w, P_w', phi]`` after the last sample, ``(B, 6 + n)``.
+    ``error`` is computed on first access (a large batch need not pay for it).
     """
 
     controller: str
@@ -436,7 +437,6 @@ class BatchResults:
     pose: Array
     measured_pose: Array
     reference: Array
-    error: Array
     s: Array
     u: Array
     voltage: Array
@@ -446,6 +446,11 @@ class BatchResults:
     steps: int
     """Controller steps per run."""
 
+    @cached_property
+    def error(self) -> Array:
+        """True tracking error ``P_des - P_w`` (eq. (30)), ``(B, N, 3)``."""
+        return self.reference[None, :, 0:3] - self.pose
+
     def run(self, index: int) -> Results:
         """Run ``index`` as :class:`Results`."""
         return Results(
@@ -454,7 +459,7 @@ class BatchResults:
             pose=self.pose[index],
             measured_pose=self.measured_pose[index],
             reference=self.reference,
-            error=self.error[index],
+            error=self.reference[:, 0:3] - self.pose[index],
             s=self.s[index],
             u=self.u[index],
             voltage=self.voltage[index],
@@ -650,7 +655,6 @@ def simulate_batch(
         pose=pose,
         measured_pose=measured,
         reference=ref[kept],
-        error=ref[kept][None, :, 0:3] - pose,
         s=y[..., 3:6],
         u=y[..., 6:9],
         voltage=y[..., 9 : 9 + n],
