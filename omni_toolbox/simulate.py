@@ -234,6 +234,7 @@ class _Layout:
 _N_LAW, _N_PLANT = len(laws.LAW_PARAMETERS), len(PLANT_PARAMETERS)
 _N_DIST, _N_SENSE = len(DISTURBANCE_PARAMETERS), len(SENSING_PARAMETERS)
 _N_INPUT = 1 + 9  # [t, P_des, P_des', P_des'']
+_MAX_LOG_BYTES = 4e9  # refuse logs that would not fit in memory on a small machine
 
 
 def closed_loop_function(
@@ -581,6 +582,8 @@ def simulate_batch(
     duration = _check_positive("duration", duration)
     if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
         raise ParameterError(f"substeps must be a whole number >= 1, got {substeps!r}")
+    if isinstance(log_every, bool) or not isinstance(log_every, int) or log_every < 1:
+        raise ParameterError(f"log_every must be a whole number >= 1, got {log_every!r}")
     plant = robot if plant_robot is None else plant_robot
     if tuple(np.unique(np.atleast_2d(plant.wheel_angles), axis=0).ravel()) != tuple(
         robot.wheel_angles
@@ -627,6 +630,12 @@ def simulate_batch(
     t = np.arange(steps, dtype=float) * t_s
     ref = reference_matrix(trajectory, t)
     inputs = np.concatenate([t[:, None], ref], axis=1)
+    log_bytes = 8 * batch * -(-steps // log_every) * (12 + layout.n_wheels)
+    if log_bytes > _MAX_LOG_BYTES:
+        raise ParameterError(
+            f"the log of {batch} runs x {steps} samples would take {log_bytes / 1e9:.1f} GB "
+            f"(limit {_MAX_LOG_BYTES / 1e9:.0f} GB); pass a larger log_every or a smaller batch"
+        )
 
     x_plant = np.concatenate([poses, np.zeros((batch, 3 + layout.n_wheels))], axis=1)
     init = laws.parametric_initial_state_function(controller)
