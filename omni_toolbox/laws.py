@@ -6,14 +6,15 @@ The same symbolic definition serves the Python controllers
 
 Functions built here
 --------------------
-``law_function(kind, robot, gains, *, anti_windup=True, name=None) -> casadi.Function``
+``law_function(kind, robot, gains, *, smc_lambda=None, anti_windup=True, name=None)``
     Gains and nominal model baked in as constants (the default for export).
     Inputs ``(x, pose, velocity, ref)``, outputs ``(voltage, s, x_next, e, e_dot, U)``.
 ``parametric_law_function(kind, wheel_angles, *, anti_windup=True, name=None)``
     Same law, gains and nominal model passed at run time. Inputs
     ``(x, pose, velocity, ref, p)``, same outputs. ``p`` has the order
     :data:`LAW_PARAMETERS`; build it with :func:`law_parameters`.
-``initial_state_function(kind, robot, gains)`` / ``parametric_initial_state_function(kind)``
+``initial_state_function(kind, robot, gains, *, smc_lambda=None)`` and
+``parametric_initial_state_function(kind)``
     The controller state at reset: ``(pose, velocity, ref) -> x0`` (plus ``p``
     for the parametric form). For ISMC it stores the initial error terms so
     that ``s(0) = 0`` (eq. (22)).
