@@ -15,6 +15,12 @@ post-processed, for reasons CasADi's options do not cover:
   precision throughout, as on an FPU-less DSP with a software float library
   (a literal below ``FLT_MIN``, i.e. the ``DBL_MIN`` guard of ``max(Phi, DBL_MIN)``,
   becomes ``FLT_MIN``);
+* before printing, every division by a constant in the SX graph becomes a
+  multiplication by the constant's reciprocal (:func:`reciprocal_divisions`):
+  constant folding leaves ``x / M``, ``s / Phi``, ``x / K_aw`` ... as thirteen
+  divisions in the ISMC law, and ``-O2`` may not rewrite them itself (it is not
+  exact). The results differ from the Python law by rounding only (at most an
+  ulp or so per operation; the back-to-back test bounds the effect);
 * CasADi's ``casadi_fmin``/``casadi_fmax`` call the C99 ``fmin``/``fmax``,
   which ``-O2`` (without ``-ffinite-math-only``) leaves as library calls. They
   are replaced by ``x < y ? x : y``. Both give the same value whenever neither
@@ -42,6 +48,7 @@ __all__ = [
     "casadi_source",
     "count_operations",
     "export_functions",
+    "reciprocal_divisions",
 ]
 
 ExportKind = Literal["ismc", "pid"]
@@ -94,7 +101,8 @@ def export_functions(
     Baked (default): ``law(x, pose, velocity, ref) -> (voltage, s, x_next)`` with
     gains and nominal model as constants (:func:`omni_toolbox.laws.law_function`)
     and ``init(pose, velocity, ref) -> x0``. Parametric: both take a last input
-    ``p`` in the order :data:`omni_toolbox.laws.LAW_PARAMETERS`.
+    ``p`` in the order :data:`omni_toolbox.laws.LAW_PARAMETERS`. Divisions by
+    constants are turned into multiplications (:func:`reciprocal_divisions`).
     """
     import casadi as ca
 
@@ -106,18 +114,56 @@ def export_functions(
         reset = laws.initial_state_function(kind, robot, gains)
     symbols = [ca.SX.sym(full.name_in(i), full.size1_in(i)) for i in range(full.n_in())]
     voltage, s, x_next = full.call(symbols)[:3]
-    law = ca.Function(
-        f"{api}_law",
-        symbols,
-        [voltage, s, x_next],
-        full.name_in(),
-        ["voltage", "s", "x_next"],
+    law = reciprocal_divisions(
+        ca.Function(
+            f"{api}_law", symbols, [voltage, s, x_next], full.name_in(), ["voltage", "s", "x_next"]
+        )
     )
     init_symbols = [ca.SX.sym(reset.name_in(i), reset.size1_in(i)) for i in range(reset.n_in())]
-    init = ca.Function(
-        f"{api}_init", init_symbols, reset.call(init_symbols), reset.name_in(), ["x0"]
+    init = reciprocal_divisions(
+        ca.Function(f"{api}_init", init_symbols, reset.call(init_symbols), reset.name_in(), ["x0"])
     )
     return law, init
+
+
+def reciprocal_divisions(function: casadi.Function) -> casadi.Function:
+    """``function`` with each ``x / c`` (``c`` a nonzero constant) rebuilt as ``x * (1/c)``.
+
+    The SX algorithm is replayed instruction by instruction with
+    ``SX.unary``/``SX.binary``; everything else is unchanged.
+    """
+    import casadi as ca
+
+    inputs = function.sx_in()
+    outputs = [ca.SX.zeros(function.sparsity_out(i)) for i in range(function.n_out())]
+    work: dict[int, casadi.SX] = {}
+    constant: dict[int, float] = {}
+    for k in range(function.n_instructions()):
+        op = function.instruction_id(k)
+        args = function.instruction_input(k)
+        out = function.instruction_output(k)
+        if op == ca.OP_OUTPUT:
+            outputs[out[0]][out[1]] = work[args[0]]
+            continue
+        value: float | None = None
+        if op == ca.OP_CONST:
+            value = float(function.instruction_constant(k))
+            result = ca.SX(value)
+        elif op == ca.OP_INPUT:
+            result = inputs[args[0]][args[1]]
+        elif op == ca.OP_DIV and constant.get(args[1], 0.0) != 0.0:
+            result = work[args[0]] * (1.0 / constant[args[1]])
+        elif len(args) == 1:
+            result = ca.SX.unary(op, work[args[0]])
+        else:
+            result = ca.SX.binary(op, work[args[0]], work[args[1]])
+        # Work slots are reused: the output may overwrite an operand, so update last.
+        work[out[0]] = result
+        if value is None:
+            constant.pop(out[0], None)
+        else:
+            constant[out[0]] = value
+    return ca.Function(function.name(), inputs, outputs, function.name_in(), function.name_out())
 
 
 def _void_unused_parameters(source: str) -> str:
