@@ -19,6 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from design.plant import continuous_loop, discrete_loop
+from omni_toolbox.exceptions import DesignError
 
 __all__ = ["LoopReport", "TransientReport", "analyse_loop", "error_transient", "l1_norm"]
 
@@ -87,6 +88,12 @@ def _margins(loop: Any) -> tuple[float, float, float, float]:
         # python-control may fall back to its frequency-grid method for the
         # sampled PID loops and says so; every crossing is verified below.
         warnings.filterwarnings("ignore", message="stability_margins: Falling back")
+        # Its state-space to transfer-function step leaves a ~1e-16 leading
+        # numerator coefficient, which scipy flags; the crossings are verified below.
+        warnings.filterwarnings("ignore", message="Badly conditioned filter coefficients")
+        warnings.filterwarnings(
+            "ignore", message="invalid value encountered", category=RuntimeWarning
+        )
         gms, pms, _, wpcs, wgcs, _ = control.stability_margins(loop, returnall=True)
 
     def response(w: float) -> complex:
@@ -115,6 +122,20 @@ def _margins(loop: Any) -> tuple[float, float, float, float]:
     return upper, lower, float(pm), float(wc)
 
 
+def _bandwidth(closed: Any) -> float:
+    """``control.bandwidth``, checked: ``|T(j w_b)|`` is 3 dB below ``|T(0)|``."""
+    import control
+
+    with warnings.catch_warnings():
+        # Its root finder may step through a NaN on the way for lightly damped loops.
+        warnings.filterwarnings("ignore", category=RuntimeWarning)
+        bandwidth = float(control.bandwidth(closed))
+    level = abs(complex(np.ravel(closed(1j * bandwidth))[0])) / abs(closed.dcgain())
+    if not math.isclose(level, 10.0 ** (-3.0 / 20.0), rel_tol=1e-6):
+        raise DesignError(f"control.bandwidth returned {bandwidth:g} rad/s, not a -3 dB point")
+    return bandwidth
+
+
 @functools.lru_cache(maxsize=64)
 def analyse_loop(kp: float, kd: float, ki: float, sample_time: float) -> LoopReport:
     """Poles, damping, margins and bandwidth of the PD (``ki = 0``) or PID loop."""
@@ -141,7 +162,7 @@ def analyse_loop(kp: float, kd: float, ki: float, sample_time: float) -> LoopRep
         gain_margin_lower_discrete=gm_low_d,
         phase_margin_discrete_deg=pm_d,
         crossover_discrete=wc_d,
-        bandwidth=float(control.bandwidth(closed_c)),
+        bandwidth=_bandwidth(closed_c),
     )
 
 
