@@ -350,3 +350,13 @@ def test_bad_inputs_are_rejected() -> None:
             robot=DEFAULT,
             plant_robot=stack_params([DEFAULT, DEFAULT]),
         )
+
+
+def test_one_rk4_step_per_sample_is_already_accurate() -> None:
+    """With the voltage held (ZOH), finer RK4 steps change the pose by far less than T_s^2."""
+    coarse = sim.simulate_batch("ismc", CIRCLE.trajectory, CIRCLE.initial_pose, robot=DEFAULT)
+    fine = sim.simulate_batch(
+        "ismc", CIRCLE.trajectory, CIRCLE.initial_pose, robot=DEFAULT, substeps=8
+    )
+    difference = np.max(np.abs(coarse.pose - fine.pose))
+    assert 0.0 < difference < 1e-9
