@@ -56,6 +56,7 @@ _COMPILER = (
     "-fno-math-errno",
 )
 _LOCK = threading.Lock()
+_PARALLEL_STEPS = 200_000
 _MEMORY: dict[str, Stepper] = {}
 
 _DRIVER = r"""
@@ -148,7 +149,8 @@ class Stepper:
         log_every : int
             Keep the output of every ``log_every``-th sample (1 keeps all).
         threads : int, optional
-            OpenMP threads; default ``os.cpu_count()``.
+            OpenMP threads; default ``os.cpu_count()`` for at least 200,000 steps in
+            all (batch x samples), else 1.
 
         Returns
         -------
@@ -179,7 +181,11 @@ class Stepper:
         n_log = -(-steps // log_every)
         x_final = np.empty((batch, self.n_state))
         outputs = np.empty((batch, n_log, self.n_output))
-        n_threads = threads or os.cpu_count() or 1
+        if threads is None:
+            # Threads pay off only for large work: waking them costs more than a
+            # small batch (and much more on a busy machine).
+            threads = 1 if batch * steps < _PARALLEL_STEPS else os.cpu_count() or 1
+        n_threads = threads
         pointer = ctypes.POINTER(ctypes.c_double)
         status = self._library.omni_run(
             batch,

@@ -1,9 +1,10 @@
 """Controllers for step-by-step use: ISMC, PID and classical SMC, one interface.
 
 Each controller evaluates the CasADi law of :mod:`omni_toolbox.laws` (the one
-definition also compiled into the simulator and exported to C) on a batch of
-``B`` robots at once; all arrays have a leading batch axis (a single robot is
-``B = 1``, and 1-D inputs are accepted). The controller state (integrals and
+definition also compiled into the simulator and exported to C), compiled to C
+by :mod:`omni_toolbox.compiled`, on a batch of ``B`` robots in one call; all
+arrays have a leading batch axis (a single robot is ``B = 1``, and 1-D inputs
+are accepted). The controller state (integrals and
 stored initial error terms) is an explicit array, :attr:`Controller.state`,
 shape ``(B, laws.state_size(kind))``.
 
@@ -22,12 +23,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox import laws
+from omni_toolbox.compiled import Stepper, compile_stepper
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
@@ -99,11 +102,9 @@ class Controller:
         self.robot = robot
         self.gains = Gains.default() if gains is None else gains
         self.parameters = laws.law_parameters(robot, self.gains, smc_lambda=smc_lambda)
-        self._law = laws.parametric_law_function(
-            self.kind, robot.wheel_angles, anti_windup=anti_windup
-        )
+        self._stepper = _compiled_law(self.kind, tuple(robot.wheel_angles), anti_windup)
         self._init = laws.parametric_initial_state_function(self.kind)
-        self._maps: dict[tuple[str, int], casadi.Function] = {}
+        self._maps: dict[int, casadi.Function] = {}
         self.state: Array | None = None
 
     @property
@@ -111,12 +112,10 @@ class Controller:
         """The controller period ``T_s``, s."""
         return self.gains.sample_time
 
-    def _mapped(self, which: str, batch: int) -> casadi.Function:
-        key = (which, batch)
-        if key not in self._maps:
-            base = self._law if which == "law" else self._init
-            self._maps[key] = base.map(batch)
-        return self._maps[key]
+    def _mapped_init(self, batch: int) -> casadi.Function:
+        if batch not in self._maps:
+            self._maps[batch] = self._init.map(batch)
+        return self._maps[batch]
 
     def initial_state(
         self, pose: npt.ArrayLike, velocity: npt.ArrayLike, reference: npt.ArrayLike
@@ -132,7 +131,7 @@ class Controller:
             np.broadcast_to(a, (batch, a.shape[1])) for a in (pose, velocity, reference)
         )
         p = np.broadcast_to(self.parameters[:, None], (len(self.parameters), batch))
-        (x0,) = self._mapped("init", batch).call([pose.T, velocity.T, reference.T, p])
+        (x0,) = self._mapped_init(batch).call([pose.T, velocity.T, reference.T, p])
         return np.asarray(x0, dtype=float).reshape(-1, batch).T.copy()
 
     def advance(
@@ -151,13 +150,19 @@ class Controller:
         arrays = [
             np.broadcast_to(a, (batch, a.shape[1])) for a in (state, pose, velocity, reference)
         ]
-        p = np.broadcast_to(self.parameters[:, None], (len(self.parameters), batch))
-        outputs = self._mapped("law", batch).call([a.T for a in arrays] + [p])
-        voltage, s, x_next, e, e_dot, u = (np.asarray(v, dtype=float) for v in outputs)
+        signals = np.concatenate(arrays[1:], axis=1)[:, None, :]  # one sample per run
+        p = np.broadcast_to(self.parameters, (batch, len(self.parameters)))
+        x_next, y = self._stepper.run(arrays[0], signals, p)
+        y = y[:, 0, :]
+        n = self.robot.n_wheels
         result = ControlOutput(
-            voltage=voltage.T.copy(), e=e.T.copy(), e_dot=e_dot.T.copy(), s=s.T.copy(), u=u.T.copy()
+            voltage=y[:, 0:n].copy(),
+            e=y[:, n + 3 : n + 6].copy(),
+            e_dot=y[:, n + 6 : n + 9].copy(),
+            s=y[:, n : n + 3].copy(),
+            u=y[:, n + 9 : n + 12].copy(),
         )
-        return result, x_next.reshape(-1, batch).T.copy()
+        return result, x_next
 
     def reset(self, pose: npt.ArrayLike, velocity: npt.ArrayLike, reference: npt.ArrayLike) -> None:
         """Start from the initial measurement and the reference ``[P_des, P_des', P_des'']``."""
@@ -212,6 +217,30 @@ class SlidingMode(Controller):
     """Classical sliding mode, ``s = e' + lambda e``: has a reaching phase."""
 
     kind = "smc"
+
+
+@lru_cache(maxsize=16)
+def _compiled_law(
+    kind: laws.LawKind, wheel_angles: tuple[float, ...], anti_windup: bool
+) -> Stepper:
+    """The law as a compiled one-sample stepper: ``(x, [pose, velocity, ref], p) -> (x_next, y)``.
+
+    ``y = [voltage (n), s, e, e_dot, U]``. Compiled once per law structure and cached
+    (:mod:`omni_toolbox.compiled`); a batch of ``B`` controllers is one C call.
+    """
+    import casadi as ca
+
+    law = laws.parametric_law_function(kind, wheel_angles, anti_windup=anti_windup)
+    x = ca.SX.sym("x", laws.state_size(kind))
+    signals = ca.SX.sym("signals", 15)
+    p = ca.SX.sym("p", len(laws.LAW_PARAMETERS))
+    voltage, s, x_next, e, e_dot, u = law(x, signals[0:3], signals[3:6], signals[6:15], p)
+    step = ca.Function(
+        f"law_{kind}_{len(wheel_angles)}",
+        [x, signals, p],
+        [x_next, ca.vertcat(voltage, s, e, e_dot, u)],
+    )
+    return compile_stepper(step)
 
 
 _CLASSES: dict[str, type[Controller]] = {"ismc": ISMC, "pid": PID, "smc": SlidingMode}
