@@ -26,6 +26,7 @@ from benchmarks.harness import Row, median_seconds
 from omni_toolbox import model
 from omni_toolbox import simulate as sim
 from omni_toolbox.compiled import compile_stepper
+from omni_toolbox.control import ISMC
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams, stack_params
 from omni_toolbox.scenarios import scenario
@@ -114,6 +115,14 @@ def run() -> list[Row]:
     )[None, :]
     core = median_seconds(lambda: stepper.run(x0[None, :], inputs, params, threads=1), repeat=21)
 
+    controller = ISMC(robot, gains)
+    measured = np.zeros((1000, 3))
+    controller.reset(measured, measured, np.tile(inputs[0, 1:], (1000, 1)))
+    ref0 = inputs[0, 1:]
+    per_step = median_seconds(
+        lambda: controller.step(0.0, measured, measured, ref0[:3], ref0[3:6], ref0[6:]), repeat=51
+    )
+
     rng = np.random.default_rng(0)
     plants, poses = _random_batch(robot, rng)
     threads = os.cpu_count() or 1
@@ -165,6 +174,12 @@ def run() -> list[Row]:
             total / cpu / 1e6,
             "Msteps/s",
             f"{cpu / total * 1e9:.0f} ns of CPU per step (all threads)",
+        ),
+        Row(
+            "control.ISMC.step, 1000 robots",
+            per_step * 1e6,
+            "us",
+            f"{1000 / per_step / 1e6:.1f} Msteps/s incl. Python overhead",
         ),
         Row("build CasADi closed-loop step", build * 1e3, "ms", "once per structure"),
         Row(
