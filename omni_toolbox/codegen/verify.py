@@ -424,18 +424,20 @@ def _software_in_the_loop(compiled: CompiledController, names: Sequence[str]) ->
 # -- build files -----------------------------------------------------------------------------------
 
 
-def _build_checks(result: ExportResult, scratch: Path, *, cmake: bool) -> list[Check]:
-    copy = scratch / "make"
-    shutil.copytree(result.directory, copy, dirs_exist_ok=True)
-    run_tool(["make", "-s", "clean"], cwd=copy, what="make clean")
-    output = run_tool(["make", "-s", "check"], cwd=copy, what="make check")
-    final = float(output.strip().splitlines()[-1].split()[3])
-    checks = [Check("make check: example final position error", final, 1e-3, "m")]
+def _build_checks(result: ExportResult, scratch: Path, *, make: bool, cmake: bool) -> list[Check]:
+    checks = []
+    if make:
+        copy = scratch / "make"
+        shutil.copytree(result.directory, copy, dirs_exist_ok=True)
+        run_tool(["make", "-s", "clean"], cwd=copy, what="make clean")
+        output = run_tool(["make", "-s", "check"], cwd=copy, what="make check")
+        final = float(output.strip().splitlines()[-1].split()[3])
+        checks.append(Check("make check: example final position error", final, 1e-3, "m"))
     if cmake:
         build = scratch / "cmake-build"
         run_tool(["cmake", "-S", str(result.directory), "-B", str(build)], what="cmake configure")
         run_tool(["cmake", "--build", str(build)], what="cmake build")
-        checks.append(Check("cmake configure + build (1 = ok)", 0.0, 0.0))
+        checks.append(Check("cmake configure + build (0 = ok)", 0.0, 0.0))
     return checks
 
 
@@ -490,7 +492,7 @@ def verify_export(
         if scenarios:
             checks += _software_in_the_loop(compiled, scenarios)
         if make or cmake:
-            checks += _build_checks(result, Path(scratch), cmake=cmake) if make else []
+            checks += _build_checks(result, Path(scratch), make=make, cmake=cmake)
         return VerificationReport(
             api=result.api, real=spec.real, directory=result.directory, checks=tuple(checks)
         )
