@@ -8,7 +8,11 @@ printed by :class:`casadi.CodeGenerator` into one translation unit and then
 post-processed, for reasons CasADi's options do not cover:
 
 * ``-Wextra -Werror`` rejects CasADi's unused ``iw``, ``w`` and ``mem``
-  parameters: each unused parameter gets a ``(void)`` cast;
+  parameters: each unused parameter gets a ``(void)`` cast; CasADi's helpers
+  (``casadi_sq``, ...) become ``static`` and its entry points get the
+  prototypes of its ``with_header`` output, so firmware builds with
+  ``-Wmissing-prototypes``, ``-Wconversion`` or ``-Wdouble-promotion`` (float)
+  stay quiet too;
 * with ``casadi_real = float`` CasADi still prints double literals and calls
   ``sin``/``cos``/``fmax``: literals get an ``f`` suffix and math calls their
   C99 ``float`` forms (``sinf``, ``fmaxf``, ...), so the arithmetic is single
@@ -32,6 +36,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
 from omni_toolbox import laws
@@ -188,7 +193,7 @@ def _void_unused_parameters(source: str) -> str:
 
 
 _FMIN_FMAX = re.compile(
-    r"casadi_real casadi_(?P<op>fmin|fmax)\(casadi_real x, casadi_real y\) \{.*?\n\}",
+    r"(?:static )?casadi_real casadi_(?P<op>fmin|fmax)\(casadi_real x, casadi_real y\) \{.*?\n\}",
     re.DOTALL,
 )
 
@@ -229,7 +234,10 @@ def _work_sizes(source: str, name: str) -> tuple[int, int, int, int]:
     is smaller than the virtual machine's ``Function.sz_w()``; the generated
     ``_work`` is what the C needs.
     """
-    start = source.index(f"int {name}_work(")
+    definition = re.search(rf"int {name}_work\([^)]*\)\s*\{{", source)
+    if definition is None:
+        raise RuntimeError(f"CasADi generated no {name}_work function")
+    start = definition.start()
     body = source[start : source.index("\n}", start)]
     values = []
     for field in ("arg", "res", "iw", "w"):
@@ -238,6 +246,28 @@ def _work_sizes(source: str, name: str) -> tuple[int, int, int, int]:
             raise RuntimeError(f"CasADi's {name}_work does not set sz_{field}")
         values.append(int(match.group(1)))
     return values[0], values[1], values[2], values[3]
+
+
+def _prototypes(law: casadi.Function, init: casadi.Function, options: dict[str, object]) -> str:
+    """CasADi's declarations of its entry points (its ``with_header`` output), one per line.
+
+    Put before the code they keep ``-Wmissing-prototypes`` builds quiet.
+    """
+    import tempfile
+
+    import casadi as ca
+
+    name = str(options["name"])
+    generator = ca.CodeGenerator(
+        name, {k: v for k, v in options.items() if k != "name"} | {"with_header": True}
+    )
+    generator.add(law)
+    generator.add(init)
+    with tempfile.TemporaryDirectory() as scratch:
+        generator.generate(scratch + "/")
+        header = Path(scratch, f"{name}.h").read_text()
+    lines = [line for line in header.splitlines() if re.match(r"^[A-Za-z].*\);$", line)]
+    return "/* CasADi's declarations of the functions below */\n" + "\n".join(lines) + "\n\n"
 
 
 def casadi_source(
@@ -260,7 +290,12 @@ def casadi_source(
     generator = ca.CodeGenerator(f"{api}_casadi", options)
     generator.add(law)
     generator.add(init)
-    source = _ternary_min_max(generator.dump())
+    # CasADi's own helpers (casadi_sq, ...) are file-local: static, no prototypes needed.
+    source = re.sub(
+        r"^casadi_real (casadi_\w+)\(", r"static casadi_real \1(", generator.dump(), flags=re.M
+    )
+    source = _ternary_min_max(source)
+    source = _prototypes(law, init, {**options, "name": f"{api}_casadi"}) + source
     source = _void_unused_parameters(source)
     if real == "float":
         source = _single_precision(source)

@@ -37,7 +37,6 @@ import shutil
 import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -377,30 +376,29 @@ def _scenario_inputs(names: Sequence[str], t_s: float) -> tuple[Array, Array]:
     return references, poses
 
 
-@lru_cache(maxsize=8)
-def _python_errors(kind: str, robot: RobotParams, gains_key: str, names: tuple[str, ...]) -> Array:
-    gains = _GAINS_BY_KEY[gains_key]
-    controller = make_controller(kind, robot, gains)  # type: ignore[arg-type]
-    references, poses = _scenario_inputs(names, gains.sample_time)
-
-    def law(k: int, pose: Array, velocity: Array, ref: Array) -> Array:
-        if k == 0:
-            controller.reset(pose, velocity, ref)
-        return controller.step(
-            k * gains.sample_time, pose, velocity, ref[:, 0:3], ref[:, 3:6], ref[:, 6:9]
-        ).voltage
-
-    return closed_loop(robot, gains.sample_time, references, poses, law)
+_PYTHON_RUNS: dict[tuple[str, RobotParams, str, tuple[str, ...]], Array] = {}
 
 
-_GAINS_BY_KEY: dict[str, Gains] = {}
+def _python_errors(kind: str, robot: RobotParams, gains: Gains, names: tuple[str, ...]) -> Array:
+    """The all-Python loops (Python controller, NumPy plant); cached per process."""
+    key = (kind, robot, repr(gains.to_dict()), names)
+    if key not in _PYTHON_RUNS:
+        controller = make_controller(kind, robot, gains)  # type: ignore[arg-type]
+        references, poses = _scenario_inputs(names, gains.sample_time)
+
+        def law(k: int, pose: Array, velocity: Array, ref: Array) -> Array:
+            if k == 0:
+                controller.reset(pose, velocity, ref)
+            t = k * gains.sample_time
+            return controller.step(t, pose, velocity, ref[:, 0:3], ref[:, 3:6], ref[:, 6:9]).voltage
+
+        _PYTHON_RUNS[key] = closed_loop(robot, gains.sample_time, references, poses, law)
+    return _PYTHON_RUNS[key]
 
 
 def _software_in_the_loop(compiled: CompiledController, names: Sequence[str]) -> list[Check]:
     spec = compiled.result.spec
-    key = repr(spec.gains.to_dict())
-    _GAINS_BY_KEY[key] = spec.gains
-    python = _python_errors(spec.kind, spec.robot, key, tuple(names))
+    python = _python_errors(spec.kind, spec.robot, spec.gains, tuple(names))
     references, poses = _scenario_inputs(names, spec.gains.sample_time)
     states = compiled.states(len(names))
 

@@ -8,6 +8,7 @@ voltage limit.
 
 from __future__ import annotations
 
+import math
 import shutil
 import subprocess
 from pathlib import Path
@@ -17,6 +18,7 @@ import pytest
 
 from omni_toolbox import laws
 from omni_toolbox.codegen import export_controller, verify_export
+from omni_toolbox.codegen.build import STRICT_FLAGS
 from omni_toolbox.codegen.verify import (
     CompiledController,
     VerificationReport,
@@ -141,3 +143,42 @@ def test_cmake_configures_and_builds(tmp_path: Path) -> None:
     subprocess.run(["cmake", "--build", str(build)], check=True, capture_output=True)
     run = subprocess.run([str(build / "omni_ismc_example")], capture_output=True, text=True)
     assert run.returncode == 0, run.stdout
+
+
+FIRMWARE_WARNINGS = ("-Wmissing-prototypes", "-Wshadow", "-Wconversion", "-Wdouble-promotion")
+
+
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("parametric", [False, True])
+def test_compiles_under_stricter_firmware_warnings(
+    kind: str, real: str, parametric: bool, tmp_path: Path
+) -> None:
+    result = export_controller(
+        ROBOT,
+        GAINS,
+        tmp_path,
+        kind=kind,
+        real=real,
+        parametric=parametric,  # type: ignore[arg-type]
+    )
+    command = ["cc", *STRICT_FLAGS, *FIRMWARE_WARNINGS, "-c", str(result.source), "-o", "/dev/null"]
+    run = subprocess.run(command, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_parametric_export_verifies(real: str, tmp_path: Path) -> None:
+    result = export_controller(ROBOT, GAINS, tmp_path, real=real, parametric=True)  # type: ignore[arg-type]
+    report = verify_export(result, samples=2000, scenarios=(), make=False)
+    assert report.passed, report.format()
+
+
+def test_four_wheel_robot_verifies(tmp_path: Path) -> None:
+    """A non-symmetric layout (general A_w and B_w^+) through the whole verification."""
+    angles = (0.0, 1.4, math.pi, 4.6)
+    robot = RobotParams(**{**ROBOT.to_dict(), "wheel_angles": angles})
+    result = export_controller(robot, GAINS, tmp_path)
+    assert "#define OMNI_ISMC_N_WHEELS 4" in result.header.read_text()
+    report = verify_export(result, samples=2000, scenarios=("line",))
+    assert report.passed, report.format()
