@@ -1,0 +1,289 @@
+"""The whole design pipeline behind ``omni-toolbox design``, one stage after another.
+
+1. **derive**: derive eqs. (1)-(9) and the ISMC law symbolically and check them
+   against the numeric model (:mod:`derivation`);
+2. **tune**: PD, PID and switching gains with python-control (:mod:`design`);
+3. **simulate**: both paper scenarios, PID against ISMC: with ideal and with
+   encoder sensing (velocity from the model-based observer) on the nominal
+   plant, and with ideal sensing on a *perturbed* plant (the weakest corner
+   of the uncertainty box: every parameter at the end of its range that
+   lowers the traction, and the largest constant load of the box). With ideal
+   sensing the *equivalent PID* of the ISMC's boundary layer runs too (below).
+   The 24 V limit applies throughout;
+4. **export**: C code of the ISMC and PID laws, compiled and verified against
+   Python (:mod:`omni_toolbox.codegen`);
+5. **report**: ``report.md`` with the tables and figures (:mod:`omni_toolbox.report`).
+
+Where the ISMC's advantage comes from
+-------------------------------------
+Inside its boundary layer the ISMC is a linear PID with gains
+``K_p + rho K_d / Phi``, ``rho K_p / Phi`` and ``K_d + rho / Phi``
+(``AxisGains.equivalent_pid``), far higher than the tuned PID's. The pipeline
+therefore also runs a PID with exactly those gains. ISMC against that PID
+isolates what the integral sliding surface adds (its ``s(0) = 0`` start, the
+nominal PD transient without a reaching phase); that PID against the tuned one
+shows what the high gains alone buy. The report states both.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from omni_toolbox.exceptions import InputFileError
+from omni_toolbox.gains import Gains
+from omni_toolbox.params import RobotParams
+
+if TYPE_CHECKING:
+    from design.specs import PDSpec
+    from design.tune import Design
+    from design.uncertainty import UncertaintySpec
+    from omni_toolbox.metrics import Metrics
+    from omni_toolbox.simulate import Results
+
+__all__ = [
+    "STAGES",
+    "PipelineResult",
+    "SimulationCase",
+    "equivalent_pid_gains",
+    "overshoot",
+    "perturbed_plant",
+    "run_pipeline",
+]
+
+STAGES = ("derive", "tune", "simulate", "export", "report")
+"""The stages, in order; ``progress`` is called with each name as it starts."""
+
+SCENARIO_NAMES = ("line", "circle")
+SENSING_NAMES = ("ideal", "encoder")
+
+
+@dataclass(frozen=True)
+class SimulationCase:
+    """One scenario, sensing and plant: the runs, their metrics and the files written."""
+
+    scenario: str
+    sensing: str
+    plant: str
+    """``"nominal"`` or ``"perturbed"`` (module docstring)."""
+    runs: dict[str, Results]
+    """``"pid"``, ``"ismc"`` and (ideal sensing) ``"pid_equivalent"``."""
+    metrics: dict[str, Metrics]
+    overshoot: dict[str, tuple[float, float, float]]
+    """Per run, per axis: how far the error swings past zero against its initial sign (m, rad)."""
+    figure: Path
+    csv: Path
+
+
+@dataclass(frozen=True)
+class PipelineResult:
+    """Everything the pipeline produced; files are under ``out_dir``."""
+
+    out_dir: Path
+    robot: RobotParams
+    design: Design
+    derivation_checks: list[tuple[str, bool, str]]
+    """``(label, passed, detail)`` per check of the derive stage."""
+    cases: list[SimulationCase]
+    exports: list[Any]
+    """One verification report per exported controller."""
+    stage_seconds: dict[str, float] = field(default_factory=dict)
+    report: Path | None = None
+
+    @property
+    def gains(self) -> Gains:
+        """The designed gains (also in ``out_dir/gains.toml``)."""
+        return self.design.gains
+
+    @property
+    def passed(self) -> bool:
+        """True when every check passed (derivation, C verification)."""
+        return all(ok for _, ok, _ in self.derivation_checks) and all(
+            bool(getattr(report, "passed", True)) for report in self.exports
+        )
+
+
+def equivalent_pid_gains(gains: Gains) -> Gains:
+    """``gains`` with the PID gains replaced by the ISMC's boundary-layer equivalents."""
+    axes = []
+    for axis in gains.axes:
+        kp, ki, kd = axis.equivalent_pid
+        axes.append(dataclasses.replace(axis, kp_pid=kp, ki_pid=ki, kd_pid=kd))
+    return dataclasses.replace(gains, axes=tuple(axes))  # type: ignore[arg-type]
+
+
+def _derive_stage(robot: RobotParams) -> list[tuple[str, bool, str]]:
+    from derivation.checks import run_checks
+
+    return [(c.label, c.passed, c.detail) for c in run_checks(wheel_angles=robot.wheel_angles)]
+
+
+def overshoot(run: Results) -> tuple[float, float, float]:
+    """Largest swing of the error past zero, against the sign of the initial error, per axis.
+
+    0 for an error that decays without crossing zero (the nominal PD response
+    at ``zeta = 1``); a PID integrating the initial error overshoots.
+    """
+    import numpy as np
+
+    sign = np.sign(run.error[0])
+    swing = np.max(np.maximum(-sign * run.error, 0.0), axis=0)
+    return float(swing[0]), float(swing[1]), float(swing[2])
+
+
+def perturbed_plant(robot: RobotParams, uncertainty: UncertaintySpec) -> RobotParams:
+    """The weakest corner of the box: heavier, weaker motors, more resistance, bigger wheels."""
+    kt = robot.torque_constant * (1.0 - uncertainty.torque_constant)
+    return dataclasses.replace(
+        robot,
+        mass=robot.mass * (1.0 + uncertainty.mass),
+        inertia=robot.inertia * (1.0 + uncertainty.inertia),
+        torque_constant=kt,
+        back_emf_constant=kt,
+        armature_resistance=robot.armature_resistance * (1.0 + uncertainty.armature_resistance),
+        wheel_radius=robot.wheel_radius * (1.0 + uncertainty.wheel_radius),
+    )
+
+
+def _simulate_stage(
+    robot: RobotParams, gains: Gains, uncertainty: UncertaintySpec, out_dir: Path
+) -> list[SimulationCase]:
+    from omni_toolbox.disturbances import ConstantLoad
+    from omni_toolbox.metrics import compute_metrics
+    from omni_toolbox.plotting import plot_tracking
+    from omni_toolbox.scenarios import scenario
+    from omni_toolbox.sensing import EncoderSensing, IdealSensing, Sensing
+    from omni_toolbox.simulate import simulate, write_csv
+
+    equivalent = equivalent_pid_gains(gains)
+    weak = perturbed_plant(robot, uncertainty)
+    load = [ConstantLoad(fx=uncertainty.force, fy=0.0, m=uncertainty.torque)]
+    variants: tuple[tuple[str, str, Sensing, RobotParams, list[ConstantLoad]], ...] = (
+        ("ideal", "nominal", IdealSensing(), robot, []),
+        # The model-based observer: with the filtered difference, the ISMC's high
+        # equivalent derivative gain amplifies the encoder quantisation (chattering).
+        ("encoder", "nominal", EncoderSensing(velocity="observer"), robot, []),
+        ("ideal", "perturbed", IdealSensing(), weak, load),
+    )
+    cases = []
+    for name in SCENARIO_NAMES:
+        case = scenario(name)
+        for sensing_name, plant_name, sensing, plant, loads in variants:
+            options: dict[str, Any] = {
+                "robot": robot,
+                "plant_robot": plant,
+                "sensing": sensing,
+                "disturbances": loads,
+            }
+            runs = {kind: simulate(kind, case, gains=gains, **options) for kind in ("pid", "ismc")}
+            if sensing_name == "ideal":
+                runs["pid_equivalent"] = simulate("pid", case, gains=equivalent, **options)
+            metrics = {
+                label: compute_metrics(r.t, r.error, r.voltage, r.voltage_limit)
+                for label, r in runs.items()
+            }
+            swings = {label: overshoot(r) for label, r in runs.items()}
+            stem = f"{name}_{sensing_name}" + ("" if plant_name == "nominal" else "_perturbed")
+            figure = out_dir / f"{stem}.png"
+            plot_tracking(
+                [runs["pid"], runs["ismc"]],
+                figure,
+                title=f"{name}, {plant_name} plant, {sensing_name} sensing",
+            )
+            csv = out_dir / f"{stem}.csv"
+            write_csv([runs["pid"], runs["ismc"]], csv)
+            cases.append(
+                SimulationCase(name, sensing_name, plant_name, runs, metrics, swings, figure, csv)
+            )
+    return cases
+
+
+def _export_stage(robot: RobotParams, gains: Gains, out_dir: Path) -> list[Any]:
+    from omni_toolbox.codegen import export_controller, verify_export
+
+    reports = []
+    for kind in ("ismc", "pid"):
+        exported = export_controller(robot, gains, out_dir / "c", kind=kind)
+        reports.append(verify_export(exported))
+    return reports
+
+
+def _prepare(out_dir: Path) -> Path:
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputFileError(f"{out_dir}: the output directory is a file")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return out_dir
+
+
+def run_pipeline(
+    robot: RobotParams | None = None,
+    *,
+    spec: PDSpec | None = None,
+    uncertainty: UncertaintySpec | None = None,
+    sample_rate: float = 1000.0,
+    out_dir: str | Path = "omni_out",
+    progress: Callable[[str], None] | None = None,
+) -> PipelineResult:
+    """Run derive, tune, simulate, export and report (module docstring) into ``out_dir``.
+
+    Parameters
+    ----------
+    robot : RobotParams, optional
+        Default ``RobotParams.default()``.
+    spec : PDSpec, optional
+        The PD spec of :func:`design.tune.tune`; default ``omega_n = 10``, ``zeta = 1``.
+    uncertainty : UncertaintySpec, optional
+        Default the documented default box.
+    sample_rate : float
+        Controller rate, Hz.
+    out_dir : path
+        Created if missing; existing files of the same names are replaced.
+    progress : callable, optional
+        Called with each stage's name (:data:`STAGES`) as it starts.
+    """
+    from design.specs import PoleSpec
+    from design.tune import tune
+    from design.uncertainty import UncertaintySpec
+    from omni_toolbox.report import write_report
+
+    robot = RobotParams.default() if robot is None else robot
+    uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty
+    out = _prepare(Path(out_dir))
+    seconds: dict[str, float] = {}
+
+    def stage(name: str) -> float:
+        if progress is not None:
+            progress(name)
+        return time.perf_counter()
+
+    start = stage("derive")
+    checks = _derive_stage(robot)
+    seconds["derive"] = time.perf_counter() - start
+
+    start = stage("tune")
+    design = tune(
+        robot,
+        PoleSpec(omega_n=10.0, zeta=1.0) if spec is None else spec,
+        uncertainty=uncertainty,
+        sample_time=1.0 / sample_rate,
+    )
+    design.gains.to_toml(out / "gains.toml")
+    seconds["tune"] = time.perf_counter() - start
+
+    start = stage("simulate")
+    cases = _simulate_stage(robot, design.gains, uncertainty, out)
+    seconds["simulate"] = time.perf_counter() - start
+
+    start = stage("export")
+    exports = _export_stage(robot, design.gains, out)
+    seconds["export"] = time.perf_counter() - start
+
+    start = stage("report")
+    result = PipelineResult(out, robot, design, checks, cases, exports, seconds)
+    report = write_report(result, out / "report.md")
+    seconds["report"] = time.perf_counter() - start
+    return dataclasses.replace(result, report=report)
