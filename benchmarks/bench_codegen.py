@@ -20,7 +20,8 @@ Target: generated <= 1.25 x hand-written. What closed the gap: CasADi folds
 the constants but keeps ``x / M``, ``s / Phi``, ``x / K_aw`` as 13 divisions
 (38 ns against 22 ns hand-written, 1.7x); the export rewrites divisions by
 constants as multiplications (:func:`omni_toolbox.codegen.generate.reciprocal_divisions`),
-and replaces CasADi's ``fmin``/``fmax`` library calls by comparisons. ``sin``
+replaces CasADi's ``fmin``/``fmax`` library calls by comparisons (about 1.2x
+then) and drops CasADi's null-pointer tests on ``arg``/``res`` (about 1.13x). ``sin``
 and ``cos`` of theta are merged into one ``sincos`` call by gcc in both.
 
 The flop count is CasADi's SX instruction list of the exported law classified

@@ -25,6 +25,9 @@ post-processed, for reasons CasADi's options do not cover:
   divisions in the ISMC law, and ``-O2`` may not rewrite them itself (it is not
   exact). The results differ from the Python law by rounding only (at most an
   ulp or so per operation; the back-to-back test bounds the effect);
+* the wrapper always passes every input and output, so CasADi's null-pointer
+  tests ``arg[i] ? arg[i][j] : 0`` and ``if (res[i]!=0)`` in the law and reset
+  bodies are dropped (about 5 % of the step's time);
 * CasADi's ``casadi_fmin``/``casadi_fmax`` call the C99 ``fmin``/``fmax``,
   which ``-O2`` (without ``-ffinite-math-only``) leaves as library calls. They
   are replaced by ``x < y ? x : y``. Both give the same value whenever neither
@@ -37,7 +40,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from omni_toolbox import laws
 from omni_toolbox.gains import Gains
@@ -222,6 +225,14 @@ def _float_literal(match: re.Match[str]) -> str:
     return f"{match.group(1)}f"
 
 
+_NULL_ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
+_NULL_RES = re.compile(r"if \(res\[(\d+)\]!=0\) ")
+
+
+def _drop_null_checks(source: str) -> str:
+    return _NULL_RES.sub("", _NULL_ARG.sub(r"arg[\1][\2]", source))
+
+
 def _single_precision(source: str) -> str:
     source = _MATH_CALL.sub(lambda m: f"{m.group(1)}f(", source)
     return _FLOAT_LITERAL.sub(_float_literal, source)
@@ -248,7 +259,7 @@ def _work_sizes(source: str, name: str) -> tuple[int, int, int, int]:
     return values[0], values[1], values[2], values[3]
 
 
-def _prototypes(law: casadi.Function, init: casadi.Function, options: dict[str, object]) -> str:
+def _prototypes(law: casadi.Function, init: casadi.Function, options: dict[str, Any]) -> str:
     """CasADi's declarations of its entry points (its ``with_header`` output), one per line.
 
     Put before the code they keep ``-Wmissing-prototypes`` builds quiet.
@@ -294,7 +305,7 @@ def casadi_source(
     source = re.sub(
         r"^casadi_real (casadi_\w+)\(", r"static casadi_real \1(", generator.dump(), flags=re.M
     )
-    source = _ternary_min_max(source)
+    source = _drop_null_checks(_ternary_min_max(source))
     source = _prototypes(law, init, {**options, "name": f"{api}_casadi"}) + source
     source = _void_unused_parameters(source)
     if real == "float":

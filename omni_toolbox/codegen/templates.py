@@ -135,6 +135,8 @@ def _numbers(spec: ApiSpec) -> list[str]:
     for name in _GAINS[spec.kind]:
         values = ", ".join(f"{v:.17g}" for v in spec.gains.column(name))
         lines.append(f"  {name:<7} = [{values}]")
+    if spec.gains.robot is not None and spec.gains.robot != spec.robot:
+        lines += ["", "NOTE: the gains record names a different design robot than the one below."]
     lines += ["", "Nominal robot of eq. (35) (the model the law inverts):"]
     for name, value in spec.robot.to_dict().items():
         lines.append(f"  {name:<20} = {value}")
