@@ -8,10 +8,16 @@ are ``[re, im]`` pairs; infinite margins are ``null``):
 ``axes``                       ``["x", "y", "theta"]``
 ``kp``, ``kd``                 PD gains of eq. (47), 1/s^2, 1/s
 ``rho``, ``phi``               switching gain (m/s^2, rad/s^2), boundary layer (m/s, rad/s), (52)
-``delta``                      perturbation bound of eq. (51) (:mod:`design.perturbation`)
+``delta``                      perturbation bound of eq. (51) used for ``rho`` (by ``bound_method``)
+``bound_method``               ``"voltage"`` (:mod:`design.perturbation`) or ``"layer"``
+                               (:mod:`design.layer`)
+``delta_voltage``              the voltage-range bound (:mod:`design.perturbation`), always
 ``delta_corners``              largest ``|d|`` at the box corners (lower bound of the supremum)
-``delta_damping``,             the parts of ``delta``: ``(A_hat - A) P'``, ``(B_hat - B) U_C``,
-``delta_input``, ``delta_load`` ``H F``
+``delta_damping``,             the parts of ``delta_voltage``: ``(A_hat - A) P'``,
+``delta_input``, ``delta_load`` ``(B_hat - B) U_C``, ``H F``
+``delta_layer``,               the boundary-layer bound, ``max |w_0|`` and ``max ||T||_1`` (s);
+``layer_w0_bound``,            ``null`` unless ``bound_method`` is ``"layer"``
+``layer_gain``
 ``kp_pid``, ``ki_pid``,        the comparison PID of eq. (36), 1/s^2, 1/s^3, 1/s
 ``kd_pid``
 ``poles_continuous``,          closed-loop poles of the PD loop, continuous and sampled with the
@@ -95,7 +101,13 @@ def design_json(design: Design) -> dict[str, Any]:
     data: dict[str, Any] = {"sample_time": gains.sample_time, "axes": ["x", "y", "theta"]}
     for name in ("kp", "kd", "rho", "phi", "kp_pid", "ki_pid", "kd_pid"):
         data[name] = list(gains.column(name))
-    data["delta"] = list(bound.delta)
+    data["delta"] = [a.bounds.delta for a in design.axes]
+    data["bound_method"] = design.bound_method
+    data["delta_voltage"] = list(bound.delta)
+    layer = design.layer
+    data["delta_layer"] = None if layer is None else list(layer.delta)
+    data["layer_w0_bound"] = None if layer is None else list(layer.w0_bound)
+    data["layer_gain"] = None if layer is None else list(layer.layer_gain)
     data["delta_corners"] = list(bound.delta_corners)
     data["delta_damping"] = list(bound.damping_part)
     data["delta_input"] = list(bound.input_part)
@@ -161,7 +173,8 @@ _ROWS = (
     ("gain margin, sampled", "gain_margin_discrete"),
     ("phase margin, sampled [deg]", "phase_margin_discrete_deg"),
     ("Switching (eqs. (50)-(52))", None),
-    ("delta (eq. (51))", "delta"),
+    ("delta (eq. (51)), used", "delta"),
+    ("delta over the voltage range", "delta_voltage"),
     ("  from (A^ - A) P'", "delta_damping"),
     ("  from (B^ - B) U_C", "delta_input"),
     ("  from H F", "delta_load"),
@@ -180,6 +193,10 @@ def _rows(data: dict[str, Any]) -> list[tuple[str, list[str] | None]]:
     rows: list[tuple[str, list[str] | None]] = []
     for label, key in _ROWS:
         rows.append((label, None if key is None else [_fmt(v) for v in data[key]]))
+        if key == "delta_corners" and data["delta_layer"] is not None:
+            rows.append(("delta, boundary layer", [_fmt(v) for v in data["delta_layer"]]))
+            rows.append(("  max |w_0|", [_fmt(v) for v in data["layer_w0_bound"]]))
+            rows.append(("  max ||T||_1 [s]", [_fmt(v) for v in data["layer_gain"]]))
     rows.append(("PID (eq. (36)); ISMC in its layer (equivalent PID)", None))
     for group, title in (("pid", "PID"), ("equivalent_pid", "equivalent")):
         for key, label in (
@@ -201,7 +218,10 @@ def design_table(design: Design) -> str:
     label_width = max(len(label) for label, cells in rows if cells is not None)
     width = max(len(cell) for _, cells in rows if cells is not None for cell in cells)
     header = f"{'':<{label_width}}  " + "  ".join(f"{a:>{width}}" for a in ("x", "y", "theta"))
-    lines = [f"T_s = {data['sample_time']:g} s; spec {data['spec'].get('method')}"]
+    lines = [
+        f"T_s = {data['sample_time']:g} s; spec {data['spec'].get('method')}; "
+        f"delta by {data['bound_method']}"
+    ]
     for label, cells in rows:
         if cells is None:
             lines.extend(["", label, header])

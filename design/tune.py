@@ -4,8 +4,12 @@ Steps per axis (order ``conventions.AXES``):
 
 1. PD gains ``(K_p, K_d)`` of eq. (47) from the spec (:mod:`design.specs`);
 2. the PID of eq. (36) at the same bandwidth (:mod:`design.pid`);
-3. ``delta`` from the uncertainty box (:mod:`design.perturbation`), then
-   ``rho`` and ``Phi`` (:mod:`design.bounds`);
+3. ``delta`` from the uncertainty box, then ``rho`` and ``Phi``
+   (:mod:`design.bounds`). ``bound="voltage"`` (the default) bounds ``|d|``
+   over the whole voltage range (:mod:`design.perturbation`);
+   ``bound="layer"`` takes the ``U``- and ``e'``-dependent part of ``d`` into
+   the linear boundary-layer loop and bounds the rest (:mod:`design.layer`),
+   much tighter for symmetric three-wheel robots;
 4. the loops analysed by python-control (:mod:`design.analysis`): the PD, the
    PID and the ISMC inside its boundary layer (``AxisGains.equivalent_pid``),
    each in continuous time and sampled with one sample of delay.
@@ -24,7 +28,9 @@ A spec the sample rate cannot honour raises
 
 Velocity envelope
 -----------------
-``delta`` depends on the robot's velocity ``P_w'``. By default the envelope
+With ``bound="layer"`` only the reference envelope enters (the error
+velocity is inside the loop). With ``bound="voltage"``, ``delta`` depends
+on the robot's velocity ``P_w'``. By default the envelope
 is, per axis, the largest reference speed of the paper's scenarios (line and
 circle, Section VI: 0.314 m/s on x and y, 0 on theta) plus the error
 velocity that ``|s| <= Phi`` permits from rest on the reference
@@ -38,12 +44,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from design.analysis import LoopReport, TransientReport, analyse_loop, error_transient
 from design.bounds import SwitchingBounds, error_gains, switching_bounds
+from design.layer import LayerBound, layer_bound
 from design.perturbation import PerturbationBound, perturbation_bound
 from design.pid import pid_gains
 from design.specs import PDSpec, PoleSpec, pd_gains
@@ -61,7 +68,9 @@ __all__ = [
     "MIN_GAIN_MARGIN",
     "MIN_PHASE_MARGIN_DEG",
     "AxisDesign",
+    "BoundMethod",
     "Design",
+    "reference_acceleration_envelope",
     "reference_velocity_envelope",
     "tune",
 ]
@@ -76,6 +85,10 @@ DEFAULT_MARGIN = 0.2
 """``rho = (1 + margin) delta + eta``: 20 % above the bound."""
 
 _UNITS = ("m", "m", "rad")
+
+BoundMethod = Literal["voltage", "layer"]
+"""How ``delta`` is computed: over the voltage range (:mod:`design.perturbation`) or for
+the linear boundary layer (:mod:`design.layer`)."""
 
 DEFAULT_SPEC = PoleSpec(omega_n=10.0, zeta=1.0)
 """``omega_n = 10 rad/s``, ``zeta = 1``: the spec of ``Gains.default()``."""
@@ -104,6 +117,10 @@ class Design:
     perturbation: PerturbationBound
     envelope_source: str
     """How the velocity envelope was obtained (module docstring)."""
+    bound_method: BoundMethod = "voltage"
+    """Which analysis gave ``delta``: ``"voltage"`` or ``"layer"``."""
+    layer: LayerBound | None = None
+    """The boundary-layer analysis (:mod:`design.layer`) when ``bound_method == "layer"``."""
 
     def column(self, getter: Any) -> list[Any]:
         """``getter(axis_design)`` over the axes x, y, theta."""
@@ -114,12 +131,25 @@ def reference_velocity_envelope(
     scenarios: Sequence[str] = ("line", "circle"), *, samples: int = 4001
 ) -> tuple[float, float, float]:
     """Largest ``|P_des'|`` per axis over the named scenarios (``omni_toolbox.scenarios``)."""
+    return _reference_peaks(scenarios, samples, "velocity")
+
+
+def reference_acceleration_envelope(
+    scenarios: Sequence[str] = ("line", "circle"), *, samples: int = 4001
+) -> tuple[float, float, float]:
+    """Largest ``|P_des''|`` per axis over the named scenarios."""
+    return _reference_peaks(scenarios, samples, "acceleration")
+
+
+def _reference_peaks(
+    scenarios: Sequence[str], samples: int, which: str
+) -> tuple[float, float, float]:
     peaks = np.zeros(3)
     for name in scenarios:
         case = SCENARIOS[name]
         times = np.linspace(0.0, case.duration, samples)
-        velocity = case.trajectory.evaluate(times).velocity
-        peaks = np.maximum(peaks, np.max(np.abs(velocity), axis=0))
+        values = getattr(case.trajectory.evaluate(times), which)
+        peaks = np.maximum(peaks, np.max(np.abs(values), axis=0))
     return (float(peaks[0]), float(peaks[1]), float(peaks[2]))
 
 
@@ -242,6 +272,8 @@ def tune(
     error_bound: tuple[float, float, float] | None = None,
     velocity_envelope: tuple[float, float, float] | None = None,
     voltage: float | None = None,
+    bound: BoundMethod = "voltage",
+    acceleration_envelope: tuple[float, float, float] | None = None,
 ) -> Design:
     """Design PD, PID and switching gains for every axis (module docstring).
 
@@ -267,6 +299,13 @@ def tune(
         Bound of ``|P_w'|``, m/s, m/s, rad/s; default: module docstring.
     voltage : float, optional
         Voltage range ``|u_k| <= V`` that ``delta`` covers; default the robot's limit.
+    bound : {"voltage", "layer"}
+        ``"voltage"`` (default): ``delta`` bounds ``|d|`` over the voltage range
+        (:mod:`design.perturbation`). ``"layer"``: the tighter bound for the
+        linear boundary layer (:mod:`design.layer`; symmetric three-wheel robots).
+    acceleration_envelope : tuple of 3 float, optional
+        Bound of ``|P_des''|`` for ``bound="layer"``, m/s^2, rad/s^2; default
+        the paper scenarios'.
 
     Raises
     ------
@@ -281,29 +320,51 @@ def tune(
     for axis, (kp, kd) in zip(AXES, pd, strict=True):
         # The linear loops first: a spec the sample rate cannot honour is the likelier fault.
         _check_linear_loops(axis, kp, kd, sample_time, alpha)
-    if velocity_envelope is None:
-        reference = reference_velocity_envelope()
-        bound = _envelope(
+    if bound not in ("voltage", "layer"):
+        raise SpecError(f"bound must be 'voltage' or 'layer', got {bound!r}")
+    layer = None
+    if bound == "layer":
+        envelope = velocity_envelope or reference_velocity_envelope()
+        layer = layer_bound(
+            robot,
+            uncertainty,
+            (pd[0], pd[1], pd[2]),
+            sample_time=sample_time,
+            kappa=kappa,
+            velocity_envelope=envelope,
+            acceleration_envelope=acceleration_envelope or reference_acceleration_envelope(),
+        )
+        # The voltage-range figures, for comparison, over the same reference envelope.
+        perturbation = perturbation_bound(
+            robot, uncertainty, velocity_envelope=envelope, voltage=voltage
+        )
+        delta = layer.delta
+        source = "given" if velocity_envelope else "paper scenarios line+circle reference"
+    elif velocity_envelope is None:
+        perturbation = _envelope(
             robot,
             uncertainty,
             pd,
-            reference=reference,
+            reference=reference_velocity_envelope(),
             voltage=voltage,
             layer_time=sample_time / kappa,
             margin=margin,
             eta=eta,
         )
+        delta = perturbation.delta
         source = "paper scenarios line+circle reference speed + error velocity allowed by Phi"
     else:
-        bound = perturbation_bound(
+        perturbation = perturbation_bound(
             robot, uncertainty, velocity_envelope=velocity_envelope, voltage=voltage
         )
+        delta = perturbation.delta
         source = "given"
     axes = tuple(
         _design_axis(
             index,
             pd[index],
-            bound,
+            delta[index],
+            perturbation.input_gain_ratio,
             sample_time=sample_time,
             alpha=alpha,
             kappa=kappa,
@@ -313,7 +374,9 @@ def tune(
         )
         for index in range(3)
     )
-    spec_record = _spec_record(specs, sample_time, alpha, kappa, margin, eta, error_bound, bound)
+    spec_record = _spec_record(
+        specs, sample_time, alpha, kappa, margin, eta, error_bound, perturbation, delta, bound
+    )
     gains = Gains(
         sample_time=sample_time,
         axes=tuple(a.gains for a in axes),  # type: ignore[arg-type]
@@ -321,7 +384,14 @@ def tune(
         spec=spec_record,
         uncertainty=uncertainty.to_dict(),
     )
-    return Design(gains=gains, axes=axes, perturbation=bound, envelope_source=source)  # type: ignore[arg-type]
+    return Design(
+        gains=gains,
+        axes=axes,  # type: ignore[arg-type]
+        perturbation=perturbation,
+        envelope_source=source,
+        bound_method=bound,
+        layer=layer,
+    )
 
 
 def _check_options(
@@ -353,7 +423,8 @@ def _check_options(
 def _design_axis(
     index: int,
     pd: tuple[float, float],
-    bound: PerturbationBound,
+    delta: float,
+    gain_ratios: tuple[float, float],
     *,
     sample_time: float,
     alpha: float,
@@ -366,9 +437,8 @@ def _design_axis(
     kp, kd = pd
     pd_report, pid_report = _check_linear_loops(axis, kp, kd, sample_time, alpha)
     kp_pid, ki_pid, kd_pid = pid_gains(kp, kd, alpha=alpha)
-    ratio = bound.input_gain_ratio[1]
     bounds = switching_bounds(
-        bound.delta[index],
+        delta,
         axis=axis,
         unit=_UNITS[index],
         kp=kp,
@@ -377,7 +447,7 @@ def _design_axis(
         kappa=kappa,
         margin=margin,
         eta=eta,
-        gain_ratio=ratio,
+        gain_ratio=gain_ratios[1],
         target_error=target,
     )
     gains = AxisGains(
@@ -395,7 +465,7 @@ def _design_axis(
     else:
         eq_kp, eq_ki, eq_kd = gains.equivalent_pid
         layer = analyse_loop(eq_kp, eq_kd, eq_ki, sample_time)
-        _check_layer(axis, layer, sample_time, bound.input_gain_ratio)
+        _check_layer(axis, layer, sample_time, gain_ratios)
     return AxisDesign(
         axis=axis,
         gains=gains,
@@ -416,6 +486,8 @@ def _spec_record(
     eta: float,
     error_bound: tuple[float, float, float] | None,
     bound: PerturbationBound,
+    delta: tuple[float, float, float],
+    method: BoundMethod,
 ) -> dict[str, Any]:
     record: dict[str, Any] = (
         dict(specs[0].to_dict())
@@ -435,7 +507,8 @@ def _spec_record(
         kappa=kappa,
         margin=margin,
         eta=eta,
-        delta=list(bound.delta),
+        bound=method,
+        delta=list(delta),
         velocity_envelope=list(bound.velocity_envelope),
         voltage=bound.voltage,
     )

@@ -6,6 +6,7 @@ Usage::
         [--omega-n 10 --zeta 1 | --settling-time TS --overshoot PCT |
          --lqr-q Q_E,Q_DE --lqr-r R | --crossover WC --phase-margin PM]
         [--uncertainty unc.toml] [--sample-rate 1000] [--error-bound X,Y,THETA]
+        [--bound voltage|layer]
         [--out gains.toml] [--json]
 
 One spec form, given whole, for every axis; none means ``--omega-n 10 --zeta 1``.
@@ -19,9 +20,13 @@ poles are [re, im] pairs; infinite margins are null. Keys:
   sample_time             T_s, s (one number); axes: ["x", "y", "theta"]
   kp, kd                  PD gains, eq. (47), 1/s^2, 1/s
   rho, phi                switching gain and boundary layer, eq. (52)
-  delta                   perturbation bound, eq. (51); delta_damping,
+  delta                   perturbation bound used, eq. (51); bound_method:
+                          "voltage" or "layer" (--bound)
+  delta_voltage           bound over the voltage range; delta_damping,
                           delta_input, delta_load: its three parts;
                           delta_corners: largest |d| at the box corners
+  delta_layer, layer_w0_bound, layer_gain   boundary-layer bound, max |w_0|,
+                          max ||T||_1 (null unless --bound layer)
   kp_pid, ki_pid, kd_pid  comparison PID, eq. (36)
   poles_continuous        PD closed-loop poles, s-plane
   poles_discrete          the same sampled with one sample of delay, z-plane
@@ -150,6 +155,14 @@ _EPILOG = "\b\nJSON keys (--json):\n" + _KEYS.strip("\n")
     "--error-bound", default=None, help="Target ultimate error bounds X,Y,THETA in m, m, rad."
 )
 @click.option(
+    "--bound",
+    type=click.Choice(["voltage", "layer"]),
+    default="voltage",
+    show_default=True,
+    help="delta over the whole voltage range, or the tighter boundary-layer bound "
+    "(symmetric three-wheel robots; see design.layer).",
+)
+@click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
@@ -161,6 +174,7 @@ def command(
     uncertainty: Path | None,
     sample_rate: float,
     error_bound: str | None,
+    bound: str,
     out: Path | None,
     as_json: bool,
     **spec_values: Any,
@@ -187,6 +201,7 @@ def command(
         uncertainty=box,
         sample_time=1.0 / sample_rate,
         error_bound=bounds,  # type: ignore[arg-type]
+        bound=bound,  # type: ignore[arg-type]
     )
     if out is not None:
         try:

@@ -125,3 +125,14 @@ def test_every_json_key_is_in_the_command_help() -> None:
     keys = set(data) | set(data["pid"]) | set(data["equivalent_pid"])
     for key in keys:
         assert key in help_text, key
+
+
+def test_bound_layer_is_tighter_and_reported() -> None:
+    voltage = json.loads(_run("--json").output)
+    layer = json.loads(_run("--json", "--bound", "layer").output)
+    assert voltage["bound_method"] == "voltage" and voltage["delta_layer"] is None
+    assert layer["bound_method"] == "layer"
+    assert layer["delta"] == pytest.approx(layer["delta_layer"])
+    assert all(a < b for a, b in zip(layer["phi"], voltage["phi"], strict=True))
+    result = _run("--bound", "tight")
+    assert result.exit_code == 2 and "'tight' is not one of 'voltage', 'layer'" in result.output

@@ -82,28 +82,32 @@ def _interior(nominal: RobotParams, box: UncertaintySpec, count: int) -> list[Ro
     ]
 
 
+@pytest.mark.parametrize("bound", ["voltage", "layer"])
 @pytest.mark.parametrize("scenario", ["line", "circle"])
 def test_every_corner_keeps_s_inside_the_boundary_layer_and_e_inside_its_bound(
-    scenario: str,
+    scenario: str, bound: str
 ) -> None:
     nominal = RobotParams.default()
     box = UncertaintySpec.default()
-    design = tune(nominal, uncertainty=box)
+    design = tune(nominal, uncertainty=box, bound=bound)  # type: ignore[arg-type]
     robots = [r for r in box.corners(nominal) for _ in range(2)]  # both load signs
     robots += _interior(nominal, box, 16)
     peaks = _simulate(design, nominal, robots, scenario, np.zeros(3), box)
     phi = np.array(design.gains.column("phi"))
-    bound = np.array([a.bounds.error_bound for a in design.axes])
-    # Preconditions of the bound: inside the voltage range and the velocity envelope.
+    error_bound = np.array([a.bounds.error_bound for a in design.axes])
+    # Preconditions: no saturation; for "voltage", the velocity inside the envelope
+    # ("layer" keeps e' inside its loop and needs only the reference envelope).
     assert peaks["u"] <= nominal.voltage_limit
-    assert np.all(peaks["v"] <= np.array(design.perturbation.velocity_envelope))
+    if bound == "voltage":
+        assert np.all(peaks["v"] <= np.array(design.perturbation.velocity_envelope))
     assert np.all(peaks["s"] <= phi)
-    assert np.all(peaks["e"] <= bound)
+    assert np.all(peaks["e"] <= error_bound)
     # The bound is not vacuous: the switching term is working in the layer.
-    assert np.all(peaks["s"][:2] > 1e-3 * phi[:2])
+    assert np.all(peaks["s"] > 1e-3 * phi)
 
 
-def test_the_guarantee_holds_from_a_small_initial_error() -> None:
+def test_the_voltage_guarantee_holds_from_a_small_initial_error() -> None:
+    """s(0) = 0 for any initial error (eq. (49)); "layer" assumes rest on the reference."""
     nominal = RobotParams.default()
     box = UncertaintySpec.default()
     design = tune(nominal, uncertainty=box)
