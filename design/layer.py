@@ -194,11 +194,13 @@ def _grid_gain(
     sample_time: float,
     kappa: float,
     ratios: tuple[float, float],
-    dampings: tuple[float, ...],
+    dampings: tuple[float, float],
 ) -> float:
     """``max ||T||_1`` over the ``(r, c)`` grid of one axis; unstable points are SpecError."""
     layer = AxisGains(kp=kp, kd=kd, rho=kappa, phi=sample_time, kp_pid=1, ki_pid=1, kd_pid=1)
-    r_grid, c_grid = np.meshgrid(np.linspace(*ratios, GRID), np.linspace(*dampings, GRID))
+    r_grid, c_grid = np.meshgrid(
+        np.linspace(ratios[0], ratios[1], GRID), np.linspace(dampings[0], dampings[1], GRID)
+    )
     norms, radius = layer_gain(layer, sample_time, r_grid, c_grid)
     if not np.all(np.isfinite(norms)):
         raise SpecError(
