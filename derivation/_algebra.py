@@ -88,9 +88,20 @@ def _reduce_numerator(expr: sp.Expr) -> tuple[sp.Expr, sp.Expr, dict[sp.Symbol, 
         back[sine], back[cosine] = sp.sin(argument), sp.cos(argument)
         pairs.append((sine, cosine))
     polynomial = sp.expand(numerator.xreplace(forward))
-    for sine, cosine in pairs:
-        if polynomial.has(sine):
-            polynomial = sp.expand(sp.rem(polynomial, sine**2 + cosine**2 - 1, sine))
+    if pairs:
+        # One pass for all angles: S^k -> S^(k mod 2) (1 - C^2)^(k // 2), then expand.
+        cosine_of = dict(pairs)
+
+        def is_high_sine_power(node: sp.Basic) -> bool:
+            return bool(
+                node.is_Pow and node.base in cosine_of and node.exp.is_Integer and node.exp >= 2
+            )
+
+        def lower(node: sp.Pow) -> sp.Expr:
+            base, exp = node.base, int(node.exp)
+            return base ** (exp % 2) * (1 - cosine_of[base] ** 2) ** (exp // 2)
+
+        polynomial = sp.expand(polynomial.replace(is_high_sine_power, lower))
     return polynomial, denominator, back
 
 

@@ -231,12 +231,14 @@ def _reducer(angles: Sequence[sp.Expr]) -> Callable[[sp.MatrixBase], Matrix]:
     return reduce
 
 
-def _inverse(matrix: sp.MatrixBase) -> sp.MatrixBase:
+def _inverse(matrix: sp.MatrixBase, reduce: Callable[[sp.MatrixBase], Matrix]) -> sp.MatrixBase:
     """``adj(M) / det(M)``: ``M.inv()`` without its ``simplify``-based invertibility test.
 
-    :func:`derive` has already rejected layouts whose ``B_k`` is rank deficient.
+    The adjugate and the determinant are reduced separately, which keeps the
+    quotient small. :func:`derive` has already rejected rank-deficient layouts.
     """
-    return matrix.adjugate() / matrix.det(method="berkowitz")
+    determinant = reduce(Matrix([matrix.det(method="berkowitz")]))[0]
+    return reduce(matrix.adjugate()) / determinant
 
 
 def _motor(symbols: RobotSymbols) -> dict[int, Equation]:
@@ -350,6 +352,9 @@ def derive(*, wheel_angles: Sequence[object] = PAPER_WHEEL_ANGLES) -> SymbolicMo
     """
     angles = _exact_angles(wheel_angles)
     _reduce = _reducer(angles)
+    exact = not any(angle.free_symbols for angle in angles)
+    # The worked-out right-hand sides are for reading; with symbolic angles they would be huge.
+    _expand = _reduce if not exact else lambda m: Matrix(m.applyfunc(sp.expand))
     s = robot_symbols(len(angles))
     f = Matrix(s.forces)
     acceleration = Matrix(s.acceleration)
@@ -371,7 +376,6 @@ def derive(*, wheel_angles: Sequence[object] = PAPER_WHEEL_ANGLES) -> SymbolicMo
     components, B_k = _wheel_matrix(s, angles)
     gram = _reduce(B_k * B_k.T)
     # The rank test needs exact angles; a symbolic layout is checked when it is evaluated.
-    exact = not any(angle.free_symbols for angle in angles)
     if exact and vanishes(gram.det()):
         raise ParameterError(
             f"wheel_angles {angles!r} give a rank-deficient B_k (eq. (3)): the wheels cannot "
@@ -392,7 +396,7 @@ def derive(*, wheel_angles: Sequence[object] = PAPER_WHEEL_ANGLES) -> SymbolicMo
     # Rotation to the world frame, then (4).
     R = _rotation(s.theta)
     world_wheel = Matrix(R * B_k)
-    eq4_rhs = _reduce(H * world_wheel * f)
+    eq4_rhs = _expand(H * world_wheel * f)
     eq4 = Equation(
         4,
         "world acceleration from the wheel forces",
@@ -405,7 +409,7 @@ def derive(*, wheel_angles: Sequence[object] = PAPER_WHEEL_ANGLES) -> SymbolicMo
     # ((R B_k)^T)^{-1} = R (B_k^T)^{-1}, and the least-squares inverse for n > 3 wheels,
     # (R B_k B_k^T R^T)^{-1} R B_k, is R (B_k B_k^T)^{-1} B_k: only the theta-free B_k is
     # inverted, which keeps T small. proofs.prove_kinematics_inverse checks the result.
-    inverse = _inverse(B_k.T) if len(angles) == 3 else _inverse(gram) * B_k
+    inverse = _inverse(B_k.T, _reduce) if len(angles) == 3 else _inverse(gram, _reduce) * B_k
     T = _reduce(R * inverse)
     rim = Matrix(s.wheel_speeds) * s.R_w
     eq5 = Equation(
@@ -413,7 +417,7 @@ def derive(*, wheel_angles: Sequence[object] = PAPER_WHEEL_ANGLES) -> SymbolicMo
         "kinematics: world velocity from the wheel speeds",
         velocity,
         sp.MatMul(T, rim, evaluate=False),
-        _reduce(T * rim),
+        _expand(T * rim),
     )
 
     # (6)-(8) the motors, then (9): substitute (8) with the wheel speeds of (5) into (4).
@@ -437,7 +441,7 @@ def derive(*, wheel_angles: Sequence[object] = PAPER_WHEEL_ANGLES) -> SymbolicMo
             sp.MatMul(B_w, voltages, evaluate=False),
             evaluate=False,
         ),
-        _reduce(A_w * velocity + B_w * voltages),
+        _expand(A_w * velocity + B_w * voltages),
     )
 
     force_gain = sp.expand(motor[8].rhs).coeff(s.voltage)
