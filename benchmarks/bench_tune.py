@@ -46,14 +46,27 @@ def run() -> list[Row]:
         tune_design(uncertainty=box)
 
     library = median_seconds(cold_tune, repeat=5)
+
+    def cold_layer() -> None:
+        analysis.analyse_loop.cache_clear()
+        analysis.error_transient.cache_clear()
+        analysis.l1_norm.cache_clear()
+        perturbation._corner_scalars.cache_clear()
+        tune_design(uncertainty=box, bound="layer")
+
+    layer = median_seconds(cold_layer, repeat=5)
     python = sys.executable
     import_control = _subprocess_seconds([python, "-c", "import control"])
     bare = _subprocess_seconds([python, "-c", "pass"])
     cli = _subprocess_seconds(
         [python, "-c", _ENTRY, "tune", "--uncertainty", str(_UNCERTAINTY), "--json"]
     )
+    cli_layer = _subprocess_seconds(
+        [python, "-c", _ENTRY, "tune", "--uncertainty", str(_UNCERTAINTY), "--bound", "layer"]
+    )
     return [
         Row("design.tune.tune, cold caches", library, "s"),
+        Row("design.tune.tune bound=layer, cold caches", layer, "s"),
         Row("python -c pass", bare, "s"),
         Row("python -c 'import control'", import_control, "s", "part of the CLI time"),
         Row(
@@ -61,5 +74,11 @@ def run() -> list[Row]:
             cli,
             "s",
             f"target < 2 s; {cli / import_control:.2f}x the control import",
+        ),
+        Row(
+            "omni-toolbox tune --uncertainty --bound layer",
+            cli_layer,
+            "s",
+            f"target < 2 s; {cli_layer / import_control:.2f}x the control import",
         ),
     ]
