@@ -52,5 +52,6 @@ def pid_gains(kp: float, kd: float, *, alpha: float = 1.0) -> tuple[float, float
     # States [int e, e, e']: d/dt int e = e, e'' = U.
     a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]])
     b = np.array([[0.0], [0.0], [1.0]])
-    ki, kp_pid, kd_pid = (float(g) for g in np.ravel(control.acker(a, b, poles)).real)
+    # 12 significant digits drop Ackermann's round-off (300.0000000000008 -> 300).
+    ki, kp_pid, kd_pid = (float(f"{g:.12g}") for g in np.ravel(control.acker(a, b, poles)).real)
     return kp_pid, ki, kd_pid

@@ -151,7 +151,8 @@ def _place(omega_n: float, zeta: float) -> tuple[float, float]:
     a, b = _plant()
     poles = np.roots([1.0, 2.0 * zeta * omega_n, omega_n**2])
     gain = np.ravel(control.acker(a, b, poles)).real
-    return float(gain[0]), float(gain[1])
+    # 12 significant digits drop Ackermann's round-off.
+    return float(f"{gain[0]:.12g}"), float(f"{gain[1]:.12g}")
 
 
 def _zeta_from_overshoot(overshoot_percent: float) -> float:

@@ -82,6 +82,7 @@ def _interior(nominal: RobotParams, box: UncertaintySpec, count: int) -> list[Ro
     ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("bound", ["voltage", "layer"])
 @pytest.mark.parametrize("scenario", ["line", "circle"])
 def test_every_corner_keeps_s_inside_the_boundary_layer_and_e_inside_its_bound(
@@ -106,6 +107,7 @@ def test_every_corner_keeps_s_inside_the_boundary_layer_and_e_inside_its_bound(
     assert np.all(peaks["s"] > 1e-3 * phi)
 
 
+@pytest.mark.slow
 def test_the_voltage_guarantee_holds_from_a_small_initial_error() -> None:
     """s(0) = 0 for any initial error (eq. (49)); "layer" assumes rest on the reference."""
     nominal = RobotParams.default()
@@ -119,6 +121,7 @@ def test_the_voltage_guarantee_holds_from_a_small_initial_error() -> None:
     assert np.all(peaks["s"] <= np.array(design.gains.column("phi")))
 
 
+@pytest.mark.slow
 def test_a_too_small_rho_lets_s_leave_the_layer() -> None:
     """The oracle can fail: with rho far below delta the same corners break |s| <= Phi."""
     import dataclasses
