@@ -11,7 +11,7 @@
    sensing the *equivalent PID* of the ISMC's boundary layer runs too (below).
    The 24 V limit applies throughout;
 4. **export**: C code of the ISMC and PID laws, compiled and verified against
-   Python (:mod:`omni_toolbox.codegen`);
+   Python in double and in single precision (:mod:`omni_toolbox.codegen`);
 5. **report**: ``report.md`` with the tables and figures (:mod:`omni_toolbox.report`).
 
 Where the ISMC's advantage comes from
@@ -203,12 +203,15 @@ def _simulate_stage(
 
 
 def _export_stage(robot: RobotParams, gains: Gains, out_dir: Path) -> list[Any]:
-    from omni_toolbox.codegen import export_controller, verify_export
+    from omni_toolbox.codegen import export_controller
+    from omni_toolbox.codegen.verify import verify_precisions
 
     reports = []
     for kind in ("ismc", "pid"):
-        exported = export_controller(robot, gains, out_dir / "c", kind=kind)
-        reports.append(verify_export(exported))
+        # One directory per controller: each has its own Makefile and CMakeLists.txt.
+        exported = export_controller(robot, gains, out_dir / "c" / kind, kind=kind)
+        # The double export is written; the float twin is verified in a scratch directory.
+        reports.extend(verify_precisions(exported))
     return reports
 
 

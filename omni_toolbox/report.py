@@ -266,9 +266,15 @@ def _advantage_section(result: PipelineResult) -> list[str]:
 
 
 def _export_section(result: PipelineResult) -> list[str]:
-    lines = ["## 5. Generated C", "", "In `c/`: the CasADi-generated laws with their C API.", ""]
+    lines = [
+        "## 5. Generated C",
+        "",
+        "In `c/ismc/` and `c/pid/`: the CasADi-generated laws with their C API, a Makefile "
+        "and a CMakeLists.txt each, verified against the Python controllers:",
+        "",
+    ]
     for report in result.exports:
-        lines += ["```", str(report).rstrip(), "```", ""]
+        lines += ["```", report.format().rstrip(), "```", ""]
     return lines
 
 

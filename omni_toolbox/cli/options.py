@@ -28,3 +28,120 @@ def robot_option(name: str = "--robot", help_text: str | None = None) -> Callabl
 def load_robot(path: Path | None) -> RobotParams:
     """The robot in ``path``, or the built-in default robot when ``path`` is None."""
     return RobotParams.default() if path is None else RobotParams.from_toml(path)
+
+
+# -- the PD design spec, shared by ``tune`` and ``design`` -----------------------------------
+
+SPEC_FORMS: tuple[tuple[str, tuple[str, str]], ...] = (
+    ("poles", ("omega_n", "zeta")),
+    ("transient", ("settling_time", "overshoot")),
+    ("lqr", ("lqr_q", "lqr_r")),
+    ("loop", ("crossover", "phase_margin")),
+)
+"""The four spec forms and their two options each; give one form, whole."""
+
+
+def spec_options(function: F) -> F:
+    """The spec options ``--omega-n/--zeta | --settling-time/--overshoot | --lqr-q/--lqr-r |
+    --crossover/--phase-margin``; the command receives them as keyword arguments."""
+    decorators = [
+        click.option(
+            "--omega-n", type=float, default=None, help="Natural frequency, rad/s (with --zeta)."
+        ),
+        click.option("--zeta", type=float, default=None, help="Damping ratio (with --omega-n)."),
+        click.option(
+            "--settling-time",
+            type=float,
+            default=None,
+            help="2 % settling time of the error from e(0) = 1 at rest, s (with --overshoot).",
+        ),
+        click.option(
+            "--overshoot", type=float, default=None, help="Overshoot of that error, percent."
+        ),
+        click.option(
+            "--lqr-q", default=None, help="LQR weights Q_E,Q_DE on e and e' (with --lqr-r)."
+        ),
+        click.option("--lqr-r", type=float, default=None, help="LQR weight on U."),
+        click.option(
+            "--crossover",
+            type=float,
+            default=None,
+            help="Gain crossover of (K_d s + K_p)/s^2, rad/s (with --phase-margin).",
+        ),
+        click.option(
+            "--phase-margin", type=float, default=None, help="Phase margin, deg, in (0, 90)."
+        ),
+    ]
+    for decorator in reversed(decorators):
+        function = decorator(function)
+    return function
+
+
+def option_name(name: str) -> str:
+    """``"omega_n" -> "--omega-n"``."""
+    return "--" + name.replace("_", "-")
+
+
+def float_list(name: str, text: str, count: int) -> tuple[float, ...]:
+    """``count`` comma-separated numbers given to option ``name``; SpecError otherwise."""
+    from omni_toolbox.exceptions import SpecError
+
+    try:
+        values = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != count:
+        raise SpecError(
+            f"{option_name(name)} must be {count} comma-separated numbers, got {text!r}"
+        )
+    return values
+
+
+def parse_spec(values: dict[str, Any], *, command: str) -> Any:
+    """The :mod:`design.specs` spec named by the options (default ``omega_n = 10, zeta = 1``).
+
+    A mixed or partial spec is a :class:`~omni_toolbox.exceptions.SpecError`.
+    """
+    from design.specs import LoopSpec, LQRSpec, PoleSpec, TransientSpec
+    from omni_toolbox.exceptions import SpecError
+
+    given = [
+        (form, names) for form, names in SPEC_FORMS if any(values[n] is not None for n in names)
+    ]
+    if len(given) > 1:
+        options = " and ".join(option_name(names[0]) for _, names in given)
+        raise SpecError(f"give one spec form, got {options}; see omni-toolbox {command} --help")
+    if not given:
+        return PoleSpec(omega_n=10.0, zeta=1.0)
+    form, names = given[0]
+    missing = [n for n in names if values[n] is None]
+    if missing:
+        raise SpecError(
+            f"{option_name(names[0])} needs {option_name(missing[0])}: give "
+            f"{' and '.join(option_name(n) for n in names)} together"
+        )
+    if form == "poles":
+        return PoleSpec(omega_n=values["omega_n"], zeta=values["zeta"])
+    if form == "transient":
+        return TransientSpec(settling_time=values["settling_time"], overshoot=values["overshoot"])
+    if form == "lqr":
+        q_e, q_de = float_list("lqr_q", values["lqr_q"], 2)
+        return LQRSpec(q_e=q_e, q_de=q_de, r=values["lqr_r"])
+    return LoopSpec(crossover=values["crossover"], phase_margin=values["phase_margin"])
+
+
+def uncertainty_option(function: F) -> F:
+    """An ``--uncertainty FILE`` option (TOML, see ``examples/uncertainty.toml``)."""
+    return click.option(
+        "--uncertainty",
+        type=click.Path(dir_okay=False, path_type=Path),
+        default=None,
+        help="Uncertainty box as TOML (examples/uncertainty.toml); default: the documented box.",
+    )(function)
+
+
+def load_uncertainty(path: Path | None) -> Any:
+    """The uncertainty spec in ``path``, or the documented default box."""
+    from design.uncertainty import UncertaintySpec
+
+    return UncertaintySpec.default() if path is None else UncertaintySpec.from_toml(path)

@@ -1,0 +1,87 @@
+"""``omni-toolbox design``: the whole pipeline in one command (:mod:`omni_toolbox.pipeline`).
+
+Usage::
+
+    omni-toolbox design [--robot robot.toml] [--uncertainty unc.toml] [spec options]
+        [--sample-rate 1000] [--out omni_out]
+
+It derives and checks the model, tunes the gains, simulates both paper
+scenarios (PID against ISMC, ideal and encoder sensing, nominal and perturbed
+plant), exports and verifies the C, and writes ``DIR/report.md`` with the
+gains, margins, bounds, metrics and figures. Progress goes to stderr stage by
+stage. The exit status is 0 when every check passed, 1 when a derivation or
+C-verification check failed (the report says which), 2 on bad input.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import click
+
+from omni_toolbox.cli.options import (
+    load_robot,
+    load_uncertainty,
+    parse_spec,
+    robot_option,
+    spec_options,
+    uncertainty_option,
+)
+from omni_toolbox.exceptions import SpecError
+
+
+@click.command("design")
+@robot_option()
+@uncertainty_option
+@spec_options
+@click.option(
+    "--sample-rate", type=float, default=1000.0, show_default=True, help="Controller rate, Hz."
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("omni_out"),
+    show_default=True,
+    help="Output directory (created if missing).",
+)
+def command(
+    robot: Path | None,
+    uncertainty: Path | None,
+    sample_rate: float,
+    out: Path,
+    **spec_values: Any,
+) -> None:
+    """Run the whole pipeline: derive, tune, simulate, export, report."""
+    from omni_toolbox.pipeline import STAGES, run_pipeline
+
+    spec = parse_spec(spec_values, command="design")
+    if not (0.0 < sample_rate < float("inf")):
+        raise SpecError(f"--sample-rate must be a finite number > 0 Hz, got {sample_rate!r}")
+    params = load_robot(robot)
+    box = load_uncertainty(uncertainty)
+    start = time.perf_counter()
+
+    def progress(stage: str) -> None:
+        number = STAGES.index(stage) + 1
+        elapsed = time.perf_counter() - start
+        click.echo(f"[{number}/{len(STAGES)}] {stage} ... (t = {elapsed:.1f} s)", err=True)
+
+    result = run_pipeline(
+        params,
+        spec=spec,
+        uncertainty=box,
+        sample_rate=sample_rate,
+        out_dir=out,
+        progress=progress,
+    )
+    total = time.perf_counter() - start
+    failed = [label for label, ok, _ in result.derivation_checks if not ok]
+    failed += [report.api + f" ({report.real})" for report in result.exports if not report.passed]
+    click.echo(f"done in {total:.1f} s: report {result.report}")
+    click.echo(f"gains {out / 'gains.toml'}, C code {out / 'c'}")
+    if failed:
+        click.echo(f"FAILED checks: {', '.join(failed)} (see the report)", err=True)
+        sys.exit(1)
