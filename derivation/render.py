@@ -7,10 +7,11 @@ from typing import Literal
 
 import sympy as sp
 
+from derivation.checks import CheckReport
 from derivation.ismc import IsmcDerivation
 from derivation.model import Equation, SymbolicModel
 
-__all__ = ["latex_document", "markdown_document", "text"]
+__all__ = ["equation_latex", "latex_document", "markdown_document", "report_lines", "text"]
 
 _MODEL = "Robot model, eqs. (1)-(9)"
 _ISMC = "Integral sliding mode control, eqs. (18)-(52)"
@@ -48,6 +49,24 @@ def text(model: SymbolicModel, ismc: IsmcDerivation) -> str:
                 name = "det B_w" if str(symbol).startswith("\\") else str(symbol)
                 lines.append(f"  {name} = {sp.sstr(value)}")
     return "\n".join(lines) + "\n"
+
+
+def equation_latex(equation: Equation, names: dict[sp.Symbol, str] | None = None) -> str:
+    """``lhs = form = rhs \\tag{n}`` in LaTeX, for ``IPython.display.Math``."""
+    return f"{_equation_latex(equation, names or {})} \\tag{{{equation.number}}}"
+
+
+def report_lines(report: CheckReport) -> list[str]:
+    """The results of :func:`~derivation.checks.run_checks`: ``(n) ok``, then one line per check."""
+    lines = [f"wheel angles d_i = ({', '.join(report.wheel_angles)}) rad"]
+    for number in report.equations:
+        results = report.for_equation(number)
+        lines.append(f"({number}) {'ok' if all(r.passed for r in results) else 'FAILED'}")
+        for result in results:
+            mark = "ok" if result.passed else "FAILED"
+            detail = f": {result.detail}" if result.detail else ""
+            lines.append(f"    {result.kind:<7} {mark:<6} {result.name}{detail}")
+    return lines
 
 
 def _equation_latex(equation: Equation, names: dict[sp.Symbol, str]) -> str:

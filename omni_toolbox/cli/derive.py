@@ -7,24 +7,8 @@ SymPy is imported only when the command runs (``import omni_toolbox`` and
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import click
-
-if TYPE_CHECKING:
-    from derivation.checks import CheckReport
-
-
-def _print_report(report: CheckReport) -> None:
-    click.echo(f"wheel angles d_i = ({', '.join(report.wheel_angles)}) rad")
-    for number in report.equations:
-        results = report.for_equation(number)
-        status = "ok" if all(r.passed for r in results) else "FAILED"
-        click.echo(f"({number}) {status}")
-        for result in results:
-            mark = "ok" if result.passed else "FAILED"
-            detail = f": {result.detail}" if result.detail else ""
-            click.echo(f"    {result.kind:<7} {mark:<6} {result.name}{detail}")
 
 
 @click.command("derive")
@@ -80,7 +64,8 @@ def command(
     )
     if check:
         report = checks.run_checks(wheel_angles=angles, samples=samples)
-        _print_report(report)
+        for line in render.report_lines(report):
+            click.echo(line)
         if not report.passed:
             failed = ", ".join(f"({n})" for n in report.failed_equations)
             raise click.ClickException(f"checks failed for equation(s) {failed}")
