@@ -1,0 +1,132 @@
+"""The whole pipeline (``omni-toolbox design``) on the default robot, end to end."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from omni_toolbox.cli import cli
+from omni_toolbox.gains import Gains
+from omni_toolbox.params import RobotParams
+from omni_toolbox.pipeline import (
+    STAGES,
+    equivalent_pid_gains,
+    overshoot,
+    perturbed_plant,
+    run_pipeline,
+)
+
+
+@pytest.fixture(scope="module")
+def outcome(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    seen: list[str] = []
+    result = run_pipeline(out_dir=tmp_path_factory.mktemp("design") / "out", progress=seen.append)
+    return result, seen
+
+
+@pytest.mark.slow
+def test_every_stage_runs_in_order_and_passes(outcome) -> None:  # type: ignore[no-untyped-def]
+    result, seen = outcome
+    assert seen == list(STAGES)
+    assert result.passed
+    assert set(result.stage_seconds) == set(STAGES)
+    equations = {re.match(r"\((\d+)\)", label).group(1) for label, _, _ in result.derivation_checks}  # type: ignore[union-attr]
+    assert {str(n) for n in range(1, 10)} <= equations
+
+
+@pytest.mark.slow
+def test_files_written(outcome) -> None:  # type: ignore[no-untyped-def]
+    result, _ = outcome
+    out: Path = result.out_dir
+    assert Gains.from_toml(out / "gains.toml") == result.gains
+    for scenario in ("line", "circle"):
+        for stem in ("ideal", "encoder", "ideal_perturbed"):
+            assert (out / f"{scenario}_{stem}.png").stat().st_size > 20_000
+            header = (out / f"{scenario}_{stem}.csv").read_text().splitlines()[0]
+            assert header.startswith("controller,t,x,y,theta,x_des")
+    for kind in ("ismc", "pid"):
+        for name in (
+            f"omni_{kind}.h",
+            f"omni_{kind}.c",
+            "Makefile",
+            "CMakeLists.txt",
+            "example/main.c",
+        ):
+            assert (out / "c" / kind / name).is_file()
+
+
+@pytest.mark.slow
+def test_report_tells_the_story(outcome) -> None:  # type: ignore[no-untyped-def]
+    result, _ = outcome
+    text = result.report.read_text()
+    for heading in (
+        "## 1. Derivation",
+        "## 2. Gains",
+        "## 3. Simulation",
+        "## 4. How much of ISMC's advantage comes from its equivalent gains",
+        "## 5. Generated C",
+    ):
+        assert heading in text
+    for image in re.findall(r"!\[[^]]*\]\(([^)]+)\)", text):
+        assert (result.out_dir / image).is_file()
+    assert "In plain words:" in text
+    assert text.count("=> PASSED") == 4  # ISMC and PID, double and float
+
+
+@pytest.mark.slow
+def test_nominal_ismc_has_no_overshoot_and_pid_does(outcome) -> None:  # type: ignore[no-untyped-def]
+    # zeta = 1: the nominal PD error response never crosses zero, and ISMC follows it
+    # (s(0) = 0); the PID integrates the initial error and overshoots.
+    result, _ = outcome
+    line = next(
+        c
+        for c in result.cases
+        if c.scenario == "line" and c.plant == "nominal" and c.sensing == "ideal"
+    )
+    assert max(line.overshoot["ismc"]) < 1e-3
+    assert max(line.overshoot["pid"]) > 5e-3
+
+
+def test_equivalent_pid_gains() -> None:
+    gains = Gains.default()
+    equivalent = equivalent_pid_gains(gains)
+    for axis, twin in zip(gains.axes, equivalent.axes, strict=True):
+        assert (twin.kp_pid, twin.ki_pid, twin.kd_pid) == axis.equivalent_pid
+        assert (twin.kp, twin.kd, twin.rho, twin.phi) == (axis.kp, axis.kd, axis.rho, axis.phi)
+
+
+def test_perturbed_plant_is_the_weak_corner() -> None:
+    from design.uncertainty import UncertaintySpec
+
+    robot, box = RobotParams.default(), UncertaintySpec.default()
+    weak = perturbed_plant(robot, box)
+    assert weak.mass == pytest.approx(robot.mass * (1 + box.mass))
+    assert weak.torque_constant == pytest.approx(robot.torque_constant * (1 - box.torque_constant))
+    assert weak.back_emf_constant == weak.torque_constant
+    assert weak.force_gain < robot.force_gain
+
+
+def test_overshoot_measures_the_swing_past_zero() -> None:
+    import numpy as np
+
+    class Run:
+        error = np.array([[0.1, -0.2, 0.0], [0.05, 0.03, 0.01], [-0.02, 0.01, -0.04]])
+
+    assert overshoot(Run()) == pytest.approx((0.02, 0.03, 0.0))  # type: ignore[arg-type]
+
+
+def test_cli_rejects_mixed_specs_and_a_file_as_out(tmp_path: Path) -> None:
+    runner = CliRunner()
+    mixed = runner.invoke(cli, ["design", "--omega-n", "10", "--zeta", "1", "--crossover", "5"])
+    assert mixed.exit_code == 2
+    assert "give one spec form" in mixed.output
+    partial = runner.invoke(cli, ["design", "--omega-n", "10"])
+    assert partial.exit_code == 2
+    assert "--omega-n needs --zeta" in partial.output
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    result = runner.invoke(cli, ["design", "--out", str(blocker)])
+    assert result.exit_code == 2
