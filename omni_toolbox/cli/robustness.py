@@ -20,18 +20,13 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.cli.options import load_robot, robot_option
+from omni_toolbox.cli.options import load_robot, load_uncertainty, robot_option, uncertainty_option
 from omni_toolbox.exceptions import InputFileError
 
 
 @click.command("robustness")
 @click.option("--samples", type=click.IntRange(min=1), default=1000, show_default=True)
-@click.option(
-    "--uncertainty",
-    type=click.Path(dir_okay=False, path_type=Path),
-    default=None,
-    help="Uncertainty spec (TOML); default: the documented default box.",
-)
+@uncertainty_option
 @click.option(
     "--gains",
     "gains_path",
@@ -81,7 +76,6 @@ def command(
     as_json: bool,
 ) -> None:
     """Monte Carlo robustness campaign over the uncertainty box."""
-    from design.uncertainty import UncertaintySpec
     from omni_toolbox.gains import Gains
     from omni_toolbox.robustness import (
         plot_histograms,
@@ -93,9 +87,7 @@ def command(
     from omni_toolbox.scenarios import scenario as get_scenario
 
     params = load_robot(robot)
-    spec = (
-        UncertaintySpec.default() if uncertainty is None else UncertaintySpec.from_toml(uncertainty)
-    )
+    spec = load_uncertainty(uncertainty)
     if gains_path is None:
         from design.tune import tune
 
