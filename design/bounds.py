@@ -149,6 +149,7 @@ def _conflict(
     raise SpecError(
         f"axis {axis}: the error bound {target:g} {unit} needs Phi <= {phi_max:.3g} but "
         f"T_s rho / Phi <= {kappa:g} needs Phi >= {phi_min:.3g} (rho = {rho:.3g}); resolve with "
-        f"a sample rate >= {rate:.4g} Hz, less uncertainty ({delta_hint}), or an error bound "
+        f"a sample rate >= {rate:.4g} Hz (at this rho), less uncertainty ({delta_hint}), or an "
+        "error bound "
         f">= {to_error * phi_min:.3g} {unit}"
     )

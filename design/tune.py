@@ -169,9 +169,16 @@ def _check_loop(name: str, axis: str, report: LoopReport, sample_time: float) ->
             f"(|z| = {report.spectral_radius:.4g}); lower the bandwidth or raise the sample rate"
         )
     if report.phase_margin_discrete_deg < MIN_PHASE_MARGIN_DEG:
+        # Say whether sampling is the cause or the continuous loop itself is too lightly damped.
+        remedy = (
+            "raise the damping (the continuous loop is below the floor already)"
+            if report.phase_margin_deg < MIN_PHASE_MARGIN_DEG
+            else "lower the bandwidth or raise the sample rate"
+        )
         raise SpecError(
-            f"{where}: sampled phase margin {report.phase_margin_discrete_deg:.3g} deg is below "
-            f"the floor {MIN_PHASE_MARGIN_DEG:g} deg; lower the bandwidth or raise the sample rate"
+            f"{where}: sampled phase margin {report.phase_margin_discrete_deg:.3g} deg "
+            f"(continuous {report.phase_margin_deg:.3g} deg) is below the floor "
+            f"{MIN_PHASE_MARGIN_DEG:g} deg; {remedy}"
         )
     if report.gain_margin_discrete < MIN_GAIN_MARGIN:
         raise SpecError(

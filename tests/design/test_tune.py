@@ -81,13 +81,14 @@ def test_no_uncertainty_gives_zero_switching() -> None:
         ),
         (
             {"spec": PoleSpec(omega_n=20.0, zeta=1.0), "sample_time": 0.01},
-            "PID at T_s = 0.01 s: sampled phase margin 19.5 deg is below the floor 30 deg",
+            "PID at T_s = 0.01 s: sampled phase margin 19.5 deg (continuous 71.2 deg) is below",
         ),
         (
             {"spec": LoopSpec(crossover=100.0, phase_margin=20.0), "sample_time": 1e-3},
             "phase margin",
         ),
         ({"error_bound": (1e-4, 1e-4, 1e-3)}, "resolve with a sample rate >="),
+        ({"spec": PoleSpec(omega_n=3.0, zeta=0.2)}, "raise the damping"),
         ({"kappa": 2.0}, "kappa must be a finite number in (0, 1)"),
         ({"kappa": 0.2}, "the sampled boundary layer would ring"),
         ({"sample_time": 5e-3}, "the velocity envelope diverges"),
