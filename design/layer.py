@@ -42,7 +42,9 @@ How each part is computed:
   held over each sample; ``||T||_1`` is the sum of the absolute impulse
   response. A grid point whose sampled loop is unstable is a
   :class:`~omni_toolbox.exceptions.SpecError`. The 20 % default margin on
-  ``rho`` covers the grid and the hold of ``w_0``;
+  ``rho`` covers the grid, the hold of ``w_0`` and the heading turning
+  during the delay (the loop model rotates ``B_w`` with the heading of the
+  sample the command was computed at);
   ``tests/design/test_guarantee.py`` checks the result in closed-loop
   simulation at the box corners and inside it.
 

@@ -49,6 +49,13 @@ The bound is **analytic** (an upper bound, not a sample):
   points plus a Lipschitz allowance (``n max(1, L)^2 sum(v) dtheta / 2`` and
   ``n V dtheta / 2``), so no heading between grid points can exceed it.
 
+The bound is for the continuous-time relation. On the DSP the voltage is
+computed from the state one sample earlier and held (ZOH), which adds
+``O(T_s)`` terms (the heading, velocity and reference move during the two
+samples); ``rho = (1 + margin) delta`` leaves room for them, and
+``tests/design/test_guarantee.py`` checks ``|s| <= Phi`` in a sampled,
+delayed closed loop at the corners of the box and inside it.
+
 :func:`perturbation_bound` also returns the largest ``|d_i|`` attained at the
 corners of the box (exact per corner, on the heading grid): a lower bound on
 the true supremum that shows how conservative the analytic bound is.
