@@ -43,8 +43,8 @@ How each part is computed:
   response. A grid point whose sampled loop is unstable is a
   :class:`~omni_toolbox.exceptions.SpecError`. The 20 % default margin on
   ``rho`` covers the grid, the hold of ``w_0`` and the heading turning
-  during the delay (the loop model rotates ``B_w`` with the heading of the
-  sample the command was computed at);
+  during the delay (the command uses ``B_w(theta)`` of the sample it was
+  computed at, not of the moment it acts);
   ``tests/design/test_guarantee.py`` checks the result in closed-loop
   simulation at the box corners and inside it.
 
