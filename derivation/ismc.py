@@ -186,7 +186,7 @@ def derive_ismc() -> IsmcDerivation:
         23: Equation(23, "the sliding variable", sp.Symbol("s"), general_23, s),
         24: Equation(
             24,
-            "discontinuous control",
+            "discontinuous control (one axis: Gamma = rho)",
             U_1,
             -rho * sp.sign(sp.Symbol("s")),
             -rho * sp.sign(sp.Symbol("s")),

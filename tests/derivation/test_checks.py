@@ -41,6 +41,13 @@ def test_float_angles_from_a_robot_file() -> None:
     assert report.wheel_angles == ("0", "2*pi/3", "4*pi/3")
 
 
+def test_irregular_float_layout() -> None:
+    """Angles that are no multiple of pi stay exact rationals; numeric checks still match."""
+    report = run_checks(wheel_angles=(0.1, 2.2, 4.0), samples=2)
+    assert report.passed
+    assert {r.equation for r in report if r.kind == "numeric"} == {1, 3, 4, 5, 8, 9}
+
+
 def test_numeric_mismatch_names_the_equation(monkeypatch: pytest.MonkeyPatch) -> None:
     original = numeric.kinematics_matrix
     monkeypatch.setattr(
