@@ -43,6 +43,7 @@ def run() -> list[Row]:
         analysis.error_transient.cache_clear()
         analysis.l1_norm.cache_clear()
         perturbation._corner_scalars.cache_clear()
+        perturbation._heading_tables.cache_clear()
         tune_design(uncertainty=box)
 
     library = median_seconds(cold_tune, repeat=5)
@@ -52,6 +53,7 @@ def run() -> list[Row]:
         analysis.error_transient.cache_clear()
         analysis.l1_norm.cache_clear()
         perturbation._corner_scalars.cache_clear()
+        perturbation._heading_tables.cache_clear()
         tune_design(uncertainty=box, bound="layer")
 
     layer = median_seconds(cold_layer, repeat=5)

@@ -25,6 +25,7 @@ __all__ = ["LoopReport", "TransientReport", "analyse_loop", "error_transient", "
 
 Array = npt.NDArray[np.float64]
 _SAMPLES = 4001
+_L1_SAMPLES = 2001
 
 
 @dataclass(frozen=True, slots=True)
@@ -206,6 +207,6 @@ def l1_norm(numerator: tuple[float, ...], denominator: tuple[float, ...]) -> flo
     import control
 
     slowest = min(abs(p.real) for p in np.roots(denominator))
-    times = np.linspace(0.0, 24.0 / slowest, _SAMPLES)
+    times = np.linspace(0.0, 24.0 / slowest, _L1_SAMPLES)
     response = control.impulse_response(control.tf(numerator, denominator), T=times)
     return float(np.trapezoid(np.abs(np.ravel(response.outputs)), times))

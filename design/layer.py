@@ -74,6 +74,7 @@ GRID = 7
 """Points per side of the ``(r, c)`` grid for ``max ||T||_1``."""
 
 Array = npt.NDArray[np.float64]
+_BLOCK = 64
 
 
 @dataclass(frozen=True, slots=True)
@@ -126,13 +127,19 @@ def layer_gain(
         return np.full(np.shape(ratio), math.inf), radius.reshape(np.shape(ratio))
     # Until the slowest mode has decayed by 1e-9; the tail left is below that fraction.
     steps = math.ceil(math.log(1e-9) / math.log(max(float(np.max(radius)), 1e-3)))
-    state = np.zeros((count, 4, 1))
-    state[:, 1:3, 0] = b_w
-    response = np.empty((steps, count))
-    for k in range(steps):
-        response[k] = state[:, :, 0] @ output
-        state = closed @ state
-    total = np.sum(np.abs(response), axis=0)
+    # Blocks of _BLOCK samples: x_{k+m} = A^m x_k turns the time loop into few matmuls.
+    block = np.zeros((count, 4, _BLOCK))
+    block[:, 1:3, 0] = b_w
+    power = np.broadcast_to(np.eye(4), (count, 4, 4)).copy()
+    for k in range(1, _BLOCK):
+        block[:, :, k] = np.einsum("bij,bj->bi", closed, block[:, :, k - 1])
+    for _ in range(_BLOCK):
+        power = closed @ power  # A^m
+    response = []
+    for _ in range(math.ceil(steps / _BLOCK)):
+        response.append(np.einsum("i,bim->bm", output, block))
+        block = power @ block
+    total = np.sum(np.abs(np.concatenate(response, axis=1)), axis=1)
     return total.reshape(np.shape(ratio)), radius.reshape(np.shape(ratio))
 
 

@@ -115,21 +115,27 @@ def _corner_scalars(robot: RobotParams, uncertainty: UncertaintySpec) -> Array:
     return np.array([_scalars(corner) for corner in uncertainty.corners(robot)])
 
 
+@functools.lru_cache(maxsize=16)
+def _heading_tables(robot: RobotParams) -> tuple[Array, Array]:
+    """``|G(theta)|`` on the heading grid, shape (N, 3, 3), and ``max_theta ||W_i||_1``; cached."""
+    theta = np.linspace(0.0, 2.0 * np.pi, HEADING_SAMPLES, endpoint=False)
+    world = model.rotation(theta) @ model.wheel_matrix(robot)  # W(theta), (N, 3, n)
+    gram = world @ np.swapaxes(world, -1, -2)  # G(theta), (N, 3, 3)
+    return np.abs(gram), np.max(np.sum(np.abs(world), axis=-1), axis=0)
+
+
 def _heading_norms(robot: RobotParams, velocity: Array) -> tuple[Array, Array, float, float]:
     """Grid maxima over the heading of ``sum_j |G_ij| v_j`` and ``||W_i||_1``, and allowances.
 
     The allowances (Lipschitz constant times half the grid step) make
     ``grid maximum + allowance`` an upper bound over every heading.
     """
-    theta = np.linspace(0.0, 2.0 * np.pi, HEADING_SAMPLES, endpoint=False)
-    world = model.rotation(theta) @ model.wheel_matrix(robot)  # W(theta), (N, 3, n)
-    gram = world @ np.swapaxes(world, -1, -2)  # G(theta), (N, 3, 3)
+    abs_gram, w_norm = _heading_tables(robot)
     step = 2.0 * np.pi / HEADING_SAMPLES
     n = robot.n_wheels
     # Every entry of G is a sum of n products of cos, sin and L; of W, of cos and sin.
     lipschitz_g = n * max(1.0, robot.body_radius) ** 2 * float(np.sum(velocity))
-    g_norm = np.max(np.abs(gram) @ velocity, axis=0)
-    w_norm = np.max(np.sum(np.abs(world), axis=-1), axis=0)
+    g_norm = np.max(abs_gram @ velocity, axis=0)
     return g_norm, w_norm, lipschitz_g * step / 2.0, n * step / 2.0
 
 
