@@ -124,3 +124,28 @@ def test_equivalent_pid_margins_are_python_controls() -> None:
     _, pm, _, _, wgc, _ = control.stability_margins(control.tf([kd, kp, ki], [1, 0, 0, 0]))
     assert axis.equivalent_pid.phase_margin_deg == pytest.approx(pm, rel=1e-6)
     assert axis.equivalent_pid.crossover == pytest.approx(wgc, rel=1e-6)
+
+
+def test_one_spec_per_axis(tmp_path: Path) -> None:
+    design = tune(
+        spec=(PoleSpec(omega_n=10.0, zeta=1.0), PoleSpec(omega_n=10.0, zeta=1.0),
+              PoleSpec(omega_n=5.0, zeta=0.8)),
+        uncertainty=SMALL,
+    )  # fmt: skip
+    assert design.gains.column("kp") == pytest.approx((100.0, 100.0, 25.0))
+    assert design.gains.column("kd") == pytest.approx((20.0, 20.0, 8.0))
+    assert design.gains.spec["method"] == "per_axis"
+    assert design.gains.spec["theta_omega_n"] == 5.0
+    path = tmp_path / "g.toml"
+    design.gains.to_toml(path)
+    assert Gains.from_toml(path) == design.gains
+
+
+def test_a_given_velocity_envelope_is_used_as_given() -> None:
+    design = tune(velocity_envelope=(0.5, 0.5, 1.0))
+    assert design.perturbation.velocity_envelope == (0.5, 0.5, 1.0)
+    assert design.envelope_source == "given"
+    wider = tune(velocity_envelope=(1.0, 1.0, 2.0))
+    assert all(
+        a.bounds.delta < b.bounds.delta for a, b in zip(design.axes, wider.axes, strict=True)
+    )
