@@ -149,3 +149,11 @@ def test_a_given_velocity_envelope_is_used_as_given() -> None:
     assert all(
         a.bounds.delta < b.bounds.delta for a, b in zip(design.axes, wider.axes, strict=True)
     )
+
+
+def test_package_docstring_example_runs() -> None:
+    import doctest
+
+    import design
+
+    assert doctest.testmod(design).failed == 0
