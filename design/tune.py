@@ -35,8 +35,11 @@ is, per axis, the largest reference speed of the paper's scenarios (line and
 circle, Section VI: 0.314 m/s on x and y, 0 on theta) plus the error
 velocity that ``|s| <= Phi`` permits from rest on the reference
 (:func:`design.bounds.error_gains`). ``Phi`` grows with ``delta``, so the two
-are solved as a fixed point (it contracts: the allowance is a few percent
-of the envelope). A given ``velocity_envelope`` is used as it is.
+are solved as a fixed point. It contracts when the layer is thin enough;
+for the default robot at 1 kHz the theta allowance (14.5 rad/s) dwarfs the
+reference (0 rad/s), because the yaw damping is the most uncertain term, and
+below about 750 Hz it diverges (a SpecError). ``bound="layer"`` has no such
+loop. A given ``velocity_envelope`` is used as it is.
 """
 
 from __future__ import annotations
@@ -327,6 +330,8 @@ def tune(
     for axis, (kp, kd) in zip(AXES, pd, strict=True):
         # The linear loops first: a spec the sample rate cannot honour is the likelier fault.
         _check_linear_loops(axis, kp, kd, sample_time, alpha)
+    if voltage is not None and not (math.isfinite(voltage) and voltage > 0.0):
+        raise SpecError(f"voltage must be a finite number > 0 V, got {voltage!r}")
     if bound not in ("voltage", "layer"):
         raise SpecError(f"bound must be 'voltage' or 'layer', got {bound!r}")
     layer = None
