@@ -5,11 +5,15 @@ Steps per axis (order ``conventions.AXES``):
 1. PD gains ``(K_p, K_d)`` of eq. (47) from the spec (:mod:`design.specs`);
 2. the PID of eq. (36) at the same bandwidth (:mod:`design.pid`);
 3. ``delta`` from the uncertainty box, then ``rho`` and ``Phi``
-   (:mod:`design.bounds`). ``bound="voltage"`` (the default) bounds ``|d|``
-   over the whole voltage range (:mod:`design.perturbation`);
-   ``bound="layer"`` takes the ``U``- and ``e'``-dependent part of ``d`` into
-   the linear boundary-layer loop and bounds the rest (:mod:`design.layer`),
-   much tighter for symmetric three-wheel robots;
+   (:mod:`design.bounds`). ``bound="voltage"`` bounds ``|d|`` over the whole
+   voltage range (:mod:`design.perturbation`); ``bound="layer"`` takes the
+   ``U``- and ``e'``-dependent part of ``d`` into the linear boundary-layer
+   loop and bounds the rest (:mod:`design.layer`), much tighter, for
+   symmetric three-wheel robots. ``bound="auto"`` (the default) takes
+   ``"layer"`` where it applies and ``"voltage"`` elsewhere: for the default
+   robot the voltage bound gives a theta error bound of 0.47 rad (27 deg),
+   the layer bound 8.6 mrad, and for stiffer robots the voltage bound's
+   velocity fixed point (below) may not converge at all;
 4. the loops analysed by python-control (:mod:`design.analysis`): the PD, the
    PID and the ISMC inside its boundary layer (``AxisGains.equivalent_pid``),
    each in continuous time and sampled with one sample of delay.
@@ -61,6 +65,7 @@ from design.uncertainty import UncertaintySpec
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import DEFAULT_KAPPA, AxisGains, Gains
+from omni_toolbox.model import has_symmetric_layout
 from omni_toolbox.params import RobotParams
 from omni_toolbox.scenarios import SCENARIOS
 
@@ -89,7 +94,7 @@ DEFAULT_MARGIN = 0.2
 
 _UNITS = ("m", "m", "rad")
 
-BoundMethod = Literal["voltage", "layer"]
+BoundMethod = Literal["auto", "voltage", "layer"]
 """How ``delta`` is computed: over the voltage range (:mod:`design.perturbation`) or for
 the linear boundary layer (:mod:`design.layer`)."""
 
@@ -282,7 +287,7 @@ def tune(
     error_bound: tuple[float, float, float] | None = None,
     velocity_envelope: tuple[float, float, float] | None = None,
     voltage: float | None = None,
-    bound: BoundMethod = "voltage",
+    bound: BoundMethod = "auto",
     acceleration_envelope: tuple[float, float, float] | None = None,
 ) -> Design:
     """Design PD, PID and switching gains for every axis (module docstring).
@@ -309,10 +314,12 @@ def tune(
         Bound of ``|P_w'|``, m/s, m/s, rad/s; default: module docstring.
     voltage : float, optional
         Voltage range ``|u_k| <= V`` that ``delta`` covers; default the robot's limit.
-    bound : {"voltage", "layer"}
-        ``"voltage"`` (default): ``delta`` bounds ``|d|`` over the voltage range
+    bound : {"auto", "voltage", "layer"}
+        ``"voltage"``: ``delta`` bounds ``|d|`` over the voltage range
         (:mod:`design.perturbation`). ``"layer"``: the tighter bound for the
         linear boundary layer (:mod:`design.layer`; symmetric three-wheel robots).
+        ``"auto"`` (default): ``"layer"`` for symmetric three-wheel robots,
+        ``"voltage"`` otherwise.
     acceleration_envelope : tuple of 3 float, optional
         Bound of ``|P_des''|`` for ``bound="layer"``, m/s^2, rad/s^2; default
         the paper scenarios'.
@@ -332,8 +339,10 @@ def tune(
         _check_linear_loops(axis, kp, kd, sample_time, alpha)
     if voltage is not None and not (math.isfinite(voltage) and voltage > 0.0):
         raise SpecError(f"voltage must be a finite number > 0 V, got {voltage!r}")
-    if bound not in ("voltage", "layer"):
-        raise SpecError(f"bound must be 'voltage' or 'layer', got {bound!r}")
+    if bound not in ("auto", "voltage", "layer"):
+        raise SpecError(f"bound must be 'auto', 'voltage' or 'layer', got {bound!r}")
+    if bound == "auto":
+        bound = "layer" if has_symmetric_layout(robot) else "voltage"
     layer = None
     if bound == "layer":
         envelope = velocity_envelope or reference_velocity_envelope()

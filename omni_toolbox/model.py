@@ -27,6 +27,7 @@ __all__ = [
     "as_nlsys",
     "coefficients",
     "dynamics_matrices",
+    "has_symmetric_layout",
     "input_allocation",
     "inverse_mass_matrix",
     "kinematics_matrix",
@@ -235,6 +236,11 @@ def _is_symmetric_three_wheel(angles: Array) -> bool:
     return bool(np.all(first < 1e-9) and np.all(second < 1e-9))
 
 
+def has_symmetric_layout(params: Robot) -> bool:
+    """True for three wheels 120 deg apart, in any order and offset: eq. (9) has closed forms."""
+    return _is_symmetric_three_wheel(np.asarray(params.wheel_angles, dtype=float))
+
+
 def coefficients(params: Robot) -> Coefficients:
     """``a_1, a_2, b_1, b_2`` of eq. (9), with ``A_w = diag(a_1, a_1, a_2)``.
 
@@ -246,8 +252,8 @@ def coefficients(params: Robot) -> Coefficients:
     ParameterError
         If the layout is not three wheels 120 deg apart, where no such closed form holds.
     """
-    angles = np.asarray(params.wheel_angles, dtype=float)
-    if not _is_symmetric_three_wheel(angles):
+    if not has_symmetric_layout(params):
+        angles = np.asarray(params.wheel_angles, dtype=float)
         raise ParameterError(
             f"coefficients need three wheels 120 deg apart, got wheel_angles "
             f"{np.round(angles, 6).tolist()}; use dynamics_matrices for other layouts"

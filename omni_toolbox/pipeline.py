@@ -228,6 +228,7 @@ def run_pipeline(
     spec: PDSpec | None = None,
     uncertainty: UncertaintySpec | None = None,
     sample_rate: float = 1000.0,
+    bound: str = "auto",
     out_dir: str | Path = "omni_out",
     progress: Callable[[str], None] | None = None,
 ) -> PipelineResult:
@@ -243,6 +244,8 @@ def run_pipeline(
         Default the documented default box.
     sample_rate : float
         Controller rate, Hz.
+    bound : {"auto", "voltage", "layer"}
+        How ``delta`` is bounded (:func:`design.tune.tune`).
     out_dir : path
         Created if missing; existing files of the same names are replaced.
     progress : callable, optional
@@ -273,6 +276,7 @@ def run_pipeline(
         PoleSpec(omega_n=10.0, zeta=1.0) if spec is None else spec,
         uncertainty=uncertainty,
         sample_time=1.0 / sample_rate,
+        bound=bound,  # type: ignore[arg-type]
     )
     design.gains.to_toml(out / "gains.toml")
     seconds["tune"] = time.perf_counter() - start

@@ -126,8 +126,8 @@ def _design_section(result: PipelineResult) -> list[str]:
         "",
         f"Sample time T_s = {data['sample_time']:g} s; spec: {_fmt(data['spec'])}; "
         f"uncertainty box: {_fmt(data['uncertainty'])}.",
-        f"delta covers voltages up to {data['voltage']:g} V and velocities up to "
-        f"{_fmt(data['velocity_envelope'])} ({result.design.envelope_source}).",
+        f"delta by the {data['bound_method']} bound (`design.tune`, `--bound`), over "
+        f"velocities up to {_fmt(data['velocity_envelope'])} ({result.design.envelope_source}).",
         "Written to `gains.toml`.",
         "",
         *_table(["quantity", *AXES], rows),

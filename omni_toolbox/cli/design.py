@@ -3,7 +3,7 @@
 Usage::
 
     omni-toolbox design [--robot robot.toml] [--uncertainty unc.toml] [spec options]
-        [--sample-rate 1000] [--out omni_out]
+        [--bound auto|voltage|layer] [--sample-rate 1000] [--out omni_out]
 
 It derives and checks the model, tunes the gains, simulates both paper
 scenarios (PID against ISMC, ideal and encoder sensing, nominal and perturbed
@@ -23,6 +23,7 @@ from typing import Any
 import click
 
 from omni_toolbox.cli.options import (
+    bound_option,
     load_robot,
     load_uncertainty,
     parse_spec,
@@ -37,6 +38,7 @@ from omni_toolbox.exceptions import SpecError
 @robot_option()
 @uncertainty_option
 @spec_options
+@bound_option
 @click.option(
     "--sample-rate", type=float, default=1000.0, show_default=True, help="Controller rate, Hz."
 )
@@ -50,6 +52,7 @@ from omni_toolbox.exceptions import SpecError
 def command(
     robot: Path | None,
     uncertainty: Path | None,
+    bound: str,
     sample_rate: float,
     out: Path,
     **spec_values: Any,
@@ -74,6 +77,7 @@ def command(
         spec=spec,
         uncertainty=box,
         sample_rate=sample_rate,
+        bound=bound,
         out_dir=out,
         progress=progress,
     )

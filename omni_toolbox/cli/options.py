@@ -145,3 +145,15 @@ def load_uncertainty(path: Path | None) -> Any:
     from design.uncertainty import UncertaintySpec
 
     return UncertaintySpec.default() if path is None else UncertaintySpec.from_toml(path)
+
+
+def bound_option(function: F) -> F:
+    """A ``--bound auto|voltage|layer`` option: how ``delta`` of eq. (51) is bounded."""
+    return click.option(
+        "--bound",
+        type=click.Choice(["auto", "voltage", "layer"]),
+        default="auto",
+        show_default=True,
+        help="delta over the whole voltage range, or the tighter boundary-layer bound "
+        "(symmetric three-wheel robots; design.layer); auto: layer where it applies.",
+    )(function)

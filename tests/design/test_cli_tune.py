@@ -92,7 +92,7 @@ def test_out_writes_a_gains_file_and_the_table_is_readable(tmp_path: Path) -> No
         (["--uncertainty", "nope.toml"], "nope.toml: uncertainty file not found"),
         (["--robot", "nope.toml"], "nope.toml: robot file not found"),
         (["--omega-n", "700", "--zeta", "1"], "above 0.2 of the Nyquist frequency"),
-        (["--sample-rate", "0"], "--sample-rate must be > 0 Hz"),
+        (["--sample-rate", "0"], "--sample-rate must be a finite number > 0 Hz"),
         (["--error-bound", "1e-5,1e-5,1e-5"], "resolve with a sample rate"),
         (["--bogus"], "No such option '--bogus'"),
     ],
@@ -128,11 +128,13 @@ def test_every_json_key_is_in_the_command_help() -> None:
 
 
 def test_bound_layer_is_tighter_and_reported() -> None:
-    voltage = json.loads(_run("--json").output)
+    voltage = json.loads(_run("--json", "--bound", "voltage").output)
     layer = json.loads(_run("--json", "--bound", "layer").output)
+    # auto picks the layer bound for the default (symmetric three-wheel) robot.
+    assert json.loads(_run("--json").output)["phi"] == layer["phi"]
     assert voltage["bound_method"] == "voltage" and voltage["delta_layer"] is None
     assert layer["bound_method"] == "layer"
     assert layer["delta"] == pytest.approx(layer["delta_layer"])
     assert all(a < b for a, b in zip(layer["phi"], voltage["phi"], strict=True))
     result = _run("--bound", "tight")
-    assert result.exit_code == 2 and "'tight' is not one of 'voltage', 'layer'" in result.output
+    assert result.exit_code == 2 and "'tight' is not one of 'auto', 'voltage', 'layer'" in result.output

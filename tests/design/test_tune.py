@@ -91,7 +91,7 @@ def test_no_uncertainty_gives_zero_switching() -> None:
         ({"spec": PoleSpec(omega_n=3.0, zeta=0.2)}, "raise the damping"),
         ({"kappa": 2.0}, "kappa must be a finite number in (0, 1)"),
         ({"kappa": 0.2}, "the sampled boundary layer would ring"),
-        ({"sample_time": 5e-3}, "the velocity envelope diverges"),
+        ({"sample_time": 5e-3, "bound": "voltage"}, "the velocity envelope diverges"),
     ],
 )
 def test_infeasible_specs_fail_with_their_message(kwargs: dict, message: str) -> None:  # type: ignore[type-arg]

@@ -1,4 +1,4 @@
-"""The design report's arithmetic: the share of ISMC's advantage explained by its equivalent gains."""
+"""The design report's arithmetic: the share of ISMC's advantage due to its equivalent gains."""
 
 from __future__ import annotations
 

@@ -31,7 +31,7 @@ from omni_toolbox.simulate import simulate
 ROBOT = RobotParams.default()
 SPEC = UncertaintySpec.default()
 LINE = SCENARIOS["line"]
-SHORT = 1.5  # s: long enough for a 1-s steady window after a 0.5 s transient
+SHORT = 2.5  # s: a 1-s steady window after the transient (2 % settling at 0.6 s)
 
 
 @pytest.fixture(scope="module")
