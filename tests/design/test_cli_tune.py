@@ -137,4 +137,5 @@ def test_bound_layer_is_tighter_and_reported() -> None:
     assert layer["delta"] == pytest.approx(layer["delta_layer"])
     assert all(a < b for a, b in zip(layer["phi"], voltage["phi"], strict=True))
     result = _run("--bound", "tight")
-    assert result.exit_code == 2 and "'tight' is not one of 'auto', 'voltage', 'layer'" in result.output
+    assert result.exit_code == 2
+    assert "'tight' is not one of 'auto', 'voltage', 'layer'" in result.output
