@@ -15,6 +15,7 @@ against the box it was designed for. ``--scheduler`` sends the chunks to a
 from __future__ import annotations
 
 import json
+import sys
 from concurrent.futures import Executor
 from pathlib import Path
 
@@ -98,7 +99,7 @@ def command(
     drawn = sample_campaign(spec, case, samples=samples, seed=seed)
     executor = _dask_executor(scheduler) if scheduler else None
     with click.progressbar(
-        length=samples, label="simulating", file=click.get_text_stream("stderr")
+        length=samples, label="simulating", file=sys.stderr
     ) as bar:
         result = run_campaign(
             drawn,

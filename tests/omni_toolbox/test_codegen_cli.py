@@ -49,11 +49,12 @@ def test_export_uses_the_gains_file(tmp_path: Path) -> None:
         (["--real", "half"], "Invalid value for '--real'"),
     ],
 )
-def test_bad_input_exits_2_with_one_line(args: list[str], message: str, tmp_path: Path) -> None:
-    runner = CliRunner()
-    with runner.isolated_filesystem(temp_dir=tmp_path):
-        Path("a_file").write_text("")
-        result = runner.invoke(cli, ["export", *args])
+def test_bad_input_exits_2_with_one_line(
+    args: list[str], message: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("a_file").write_text("")
+    result = CliRunner().invoke(cli, ["export", *args])
     assert result.exit_code == 2, result.output
     assert message in result.output
     if message.startswith("error:"):
