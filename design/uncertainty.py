@@ -27,7 +27,6 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -35,6 +34,7 @@ from typing import Any
 
 from omni_toolbox.exceptions import InputFileError, ParameterError, ParameterTypeError
 from omni_toolbox.params import RobotParams
+from omni_toolbox.tomlio import read_toml
 
 __all__ = ["RELATIVE_PARAMETERS", "UncertaintySpec"]
 
@@ -120,16 +120,7 @@ class UncertaintySpec:
     @classmethod
     def from_toml(cls, path: str | Path) -> UncertaintySpec:
         """Read a flat TOML file (module docstring)."""
-        path = Path(path)
-        try:
-            with path.open("rb") as stream:
-                values = tomllib.load(stream)
-        except FileNotFoundError:
-            raise InputFileError(f"{path}: uncertainty file not found") from None
-        except IsADirectoryError:
-            raise InputFileError(f"{path}: uncertainty file is a directory") from None
-        except tomllib.TOMLDecodeError as error:
-            raise InputFileError(f"{path}: not valid TOML ({error})") from None
+        values = read_toml(path, what="uncertainty file")
         return cls.from_mapping(values, source=str(path))
 
     def to_dict(self) -> dict[str, float]:

@@ -24,7 +24,6 @@ Default gains (:meth:`Gains.default`), used until ``omni-toolbox tune`` is run:
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +32,7 @@ from typing import Any
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import InputFileError, ParameterError, ParameterTypeError
 from omni_toolbox.params import RobotParams
+from omni_toolbox.tomlio import read_toml
 
 __all__ = ["DEFAULT_KAPPA", "AxisGains", "Gains"]
 
@@ -215,12 +215,5 @@ class Gains:
     @classmethod
     def from_toml(cls, path: str | Path) -> Gains:
         """Read a gains file written by :meth:`to_toml` or ``omni-toolbox tune``."""
-        path = Path(path)
-        try:
-            with path.open("rb") as stream:
-                data = tomllib.load(stream)
-        except FileNotFoundError:
-            raise InputFileError(f"{path}: gains file not found") from None
-        except tomllib.TOMLDecodeError as error:
-            raise InputFileError(f"{path}: not valid TOML ({error})") from None
+        data = read_toml(path, what="gains file")
         return cls.from_dict(data, source=str(path))

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -19,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.exceptions import InputFileError, ParameterError, ParameterTypeError
+from omni_toolbox.tomlio import read_toml
 
 __all__ = ["PAPER_WHEEL_ANGLES", "RobotArrays", "RobotParams", "stack_params"]
 
@@ -260,14 +260,7 @@ class RobotParams:
         ParameterError, ParameterTypeError
             If a value is out of range or of the wrong type.
         """
-        path = Path(path)
-        try:
-            with path.open("rb") as stream:
-                values = tomllib.load(stream)
-        except FileNotFoundError:
-            raise InputFileError(f"{path}: robot file not found") from None
-        except tomllib.TOMLDecodeError as error:
-            raise InputFileError(f"{path}: not valid TOML ({error})") from None
+        values = read_toml(path, what="robot file")
         return cls.from_mapping(values, source=str(path))
 
     def to_dict(self) -> dict[str, Any]:

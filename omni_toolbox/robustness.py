@@ -43,7 +43,7 @@ import numpy.typing as npt
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
-from omni_toolbox.params import RobotArrays, RobotParams
+from omni_toolbox.params import RobotArrays, RobotParams, stack_params
 from omni_toolbox.scenarios import Scenario
 
 if TYPE_CHECKING:
@@ -86,24 +86,15 @@ class CampaignSamples:
     def plants(self, robot: RobotParams, indices: slice | Array = slice(None)) -> RobotArrays:
         """The true robots of the selected samples, as a :class:`RobotArrays` batch."""
         count = self.initial_poses[indices].shape[0]
-
-        def column(name: str) -> Array:
-            value = np.full(count, float(getattr(robot, name)))
-            return value * self.factors[name][indices] if name in self.factors else value
-
-        kt_factor = self.factors["torque_constant"][indices]
-        return RobotArrays(
-            mass=column("mass"),
-            inertia=column("inertia"),
-            body_radius=column("body_radius"),
-            wheel_radius=column("wheel_radius"),
-            torque_constant=column("torque_constant"),
-            armature_resistance=column("armature_resistance"),
-            gear_ratio=column("gear_ratio"),
-            back_emf_constant=float(robot.back_emf_constant or 0.0) * kt_factor,
-            wheel_angles=np.tile(np.asarray(robot.wheel_angles), (count, 1)),
-            voltage_limit=column("voltage_limit"),
+        base = stack_params([robot])
+        columns = {f.name: np.repeat(getattr(base, f.name), count, axis=0) for f in fields(base)}
+        for name, factor in self.factors.items():
+            columns[name] = columns[name] * factor[indices]
+        # K_t and K_b are one physical constant in SI units: they move together.
+        columns["back_emf_constant"] = (
+            columns["back_emf_constant"] * self.factors["torque_constant"][indices]
         )
+        return RobotArrays(**columns)
 
 
 def sample_campaign(

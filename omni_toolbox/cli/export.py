@@ -14,7 +14,6 @@ from pathlib import Path
 import click
 
 from omni_toolbox.cli.options import load_robot, robot_option
-from omni_toolbox.exceptions import InputFileError
 from omni_toolbox.gains import Gains
 
 __all__ = ["command"]
@@ -23,10 +22,7 @@ __all__ = ["command"]
 def _load_gains(path: Path | None) -> tuple[Gains, str]:
     if path is None:
         return Gains.default(), "design defaults (omni_toolbox.gains.Gains.default())"
-    try:
-        return Gains.from_toml(path), f"file {path}"
-    except OSError as error:
-        raise InputFileError(f"{path}: gains file cannot be read ({error.strerror})") from None
+    return Gains.from_toml(path), f"file {path}"
 
 
 @click.command("export")

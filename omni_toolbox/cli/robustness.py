@@ -98,9 +98,7 @@ def command(
     case = get_scenario(scenario)
     drawn = sample_campaign(spec, case, samples=samples, seed=seed)
     executor = _dask_executor(scheduler) if scheduler else None
-    with click.progressbar(
-        length=samples, label="simulating", file=sys.stderr
-    ) as bar:
+    with click.progressbar(length=samples, label="simulating", file=sys.stderr) as bar:
         result = run_campaign(
             drawn,
             case,

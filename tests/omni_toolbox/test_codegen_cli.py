@@ -44,7 +44,7 @@ def test_export_uses_the_gains_file(tmp_path: Path) -> None:
     [
         (["--prefix", "9lives"], "error: prefix must be a C identifier"),
         (["--gains", "missing.toml"], "error: missing.toml: gains file not found"),
-        (["--gains", "."], "error: .: gains file cannot be read"),
+        (["--gains", "."], "error: .: gains file is a directory"),
         (["--out", "a_file"], "error: out directory 'a_file' is a file"),
         (["--real", "half"], "Invalid value for '--real'"),
     ],

@@ -212,3 +212,12 @@ def test_stack_params_rejects_mixed_wheel_counts() -> None:
         stack_params([RobotParams.default(), four])
     with pytest.raises(ParameterError, match="at least one robot"):
         stack_params([])
+
+
+def test_directory_and_non_utf8_files(tmp_path: Path) -> None:
+    with pytest.raises(InputFileError, match="robot file is a directory, expected a TOML file"):
+        RobotParams.from_toml(tmp_path)
+    path = tmp_path / "robot.toml"
+    path.write_bytes(b"mass = 6.0\xff\n")
+    with pytest.raises(InputFileError, match="not valid TOML"):
+        RobotParams.from_toml(path)
