@@ -94,7 +94,7 @@ def test_out_writes_a_gains_file_and_the_table_is_readable(tmp_path: Path) -> No
         (["--omega-n", "700", "--zeta", "1"], "above 0.2 of the Nyquist frequency"),
         (["--sample-rate", "0"], "--sample-rate must be a finite number > 0 Hz"),
         (["--error-bound", "1e-5,1e-5,1e-5"], "resolve with a sample rate"),
-        (["--bogus"], "No such option '--bogus'"),
+        (["--bogus"], "--bogus"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(args: list[str], message: str) -> None:

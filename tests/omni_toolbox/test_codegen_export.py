@@ -56,7 +56,10 @@ def test_header_documents_orders_units_gains_and_origin(ismc: Path) -> None:
     assert "T_s = 0.001 s" in header and "+-24 V" in header
     assert "kp      = [100, 100, 100]" in header and "rho     = [2, 2, 20]" in header
     assert "mass                 = 6.0" in header
-    assert "GENERATED" in header and "CasADi 3.8" in header and "omni_toolbox.laws" in header
+    import casadi
+
+    assert "GENERATED" in header and f"CasADi {casadi.__version__}" in header
+    assert "omni_toolbox.laws" in header
     assert "m/s, m/s, rad/s" in header and "eq. (22)" in header
 
 
