@@ -214,6 +214,7 @@ def _ternary_min_max(source: str) -> str:
 
 
 _FLT_MIN = 1.17549435082228751e-38  # smallest normal float, FLT_MIN
+_FLT_MAX = 3.40282346638528860e38  # largest finite float, FLT_MAX
 
 
 def _float_literal(match: re.Match[str]) -> str:
@@ -222,6 +223,11 @@ def _float_literal(match: re.Match[str]) -> str:
         # DBL_MIN guards (max(Phi, DBL_MIN)) would flush to 0 in float: use FLT_MIN,
         # the same "smallest normal number" in the target type.
         return "1.17549435e-38f"
+    if value > _FLT_MAX:
+        # With Phi = 0 (sgn, eq. (50)) the guard's reciprocal 1/DBL_MIN is baked in;
+        # in float it would overflow (a compile error, or inf and then NaN at s = 0).
+        # FLT_MAX keeps s * FLT_MAX finite-or-saturating and exactly 0 at s = 0.
+        return "3.40282347e+38f"
     return f"{match.group(1)}f"
 
 

@@ -182,3 +182,23 @@ def test_four_wheel_robot_verifies(tmp_path: Path) -> None:
     assert "#define OMNI_ISMC_N_WHEELS 4" in result.header.read_text()
     report = verify_export(result, samples=2000, scenarios=("line",))
     assert report.passed, report.format()
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_sgn_law_compiles_and_matches_back_to_back(real: str, tmp_path: Path) -> None:
+    # Phi = 0 is the discontinuous sgn of eq. (50); its guard 1/DBL_MIN once overflowed float.
+    import dataclasses
+
+    sgn = dataclasses.replace(
+        GAINS, axes=tuple(dataclasses.replace(a, phi=0.0) for a in GAINS.axes)
+    )
+    result = export_controller(ROBOT, sgn, tmp_path / "ismc", kind="ismc", real=real)
+    report = verify_export(result, scenarios=(), make=False)
+    assert report.passed, report.format()
+    compiled = compile_controller(result, tmp_path / "build")
+    x = np.zeros((1, laws.state_size("ismc")))
+    pose, velocity, ref = np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 9))
+    voltage, s, _ = compiled.step(x, pose, velocity, ref)
+    # On the reference, s = 0 and sgn(0) = 0: no switching voltage, and never NaN.
+    assert np.all(np.isfinite(voltage)) and np.all(s == 0)
+    np.testing.assert_allclose(voltage, 0.0, atol=1e-6)
