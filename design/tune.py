@@ -9,11 +9,13 @@ Steps per axis (order ``conventions.AXES``):
    voltage range (:mod:`design.perturbation`); ``bound="layer"`` takes the
    ``U``- and ``e'``-dependent part of ``d`` into the linear boundary-layer
    loop and bounds the rest (:mod:`design.layer`), much tighter, for
-   symmetric three-wheel robots. ``bound="auto"`` (the default) takes
-   ``"layer"`` where it applies and ``"voltage"`` elsewhere: for the default
-   robot the voltage bound gives a theta error bound of 0.47 rad (27 deg),
-   the layer bound 8.6 mrad, and for stiffer robots the voltage bound's
-   velocity fixed point (below) may not converge at all;
+   symmetric three-wheel robots. The layer bound assumes the loop stays
+   linear (no voltage saturation) and starts on the reference; the voltage
+   bound holds under saturation too, but is conservative (for the default
+   robot: a theta error bound of 0.47 rad against the layer's 8.6 mrad) and
+   for stiffer robots its velocity fixed point (below) may not converge.
+   ``bound="auto"`` (the default) takes ``"voltage"``, and ``"layer"`` only
+   where that fixed point diverges on a symmetric three-wheel robot;
 4. the loops analysed by python-control (:mod:`design.analysis`): the PD, the
    PID and the ISMC inside its boundary layer (``AxisGains.equivalent_pid``),
    each in continuous time and sampled with one sample of delay.
@@ -238,6 +240,10 @@ def _check_bandwidth(axis: str, report: LoopReport, sample_time: float) -> None:
         )
 
 
+class _EnvelopeDivergesError(SpecError):
+    """The voltage bound's velocity fixed point does not converge (module docstring)."""
+
+
 def _envelope(
     robot: RobotParams,
     uncertainty: UncertaintySpec,
@@ -267,7 +273,7 @@ def _envelope(
             return bound
         growth, allowance = new - allowance, new
     growing = ", ".join(AXES[i] for i in np.flatnonzero(growth > 1e-9 * (1.0 + allowance)))
-    raise SpecError(
+    raise _EnvelopeDivergesError(
         f"axis {growing or 'theta'}: the velocity envelope diverges (the error velocity that Phi "
         "permits raises delta, which raises Phi); raise the sample rate, reduce the uncertainty "
         "or give velocity_envelope explicitly"
@@ -318,8 +324,8 @@ def tune(
         ``"voltage"``: ``delta`` bounds ``|d|`` over the voltage range
         (:mod:`design.perturbation`). ``"layer"``: the tighter bound for the
         linear boundary layer (:mod:`design.layer`; symmetric three-wheel robots).
-        ``"auto"`` (default): ``"layer"`` for symmetric three-wheel robots,
-        ``"voltage"`` otherwise.
+        ``"auto"`` (default): ``"voltage"``, or ``"layer"`` where the voltage
+        bound's velocity fixed point diverges on a symmetric three-wheel robot.
     acceleration_envelope : tuple of 3 float, optional
         Bound of ``|P_des''|`` for ``bound="layer"``, m/s^2, rad/s^2; default
         the paper scenarios'.
@@ -341,9 +347,37 @@ def tune(
         raise SpecError(f"voltage must be a finite number > 0 V, got {voltage!r}")
     if bound not in ("auto", "voltage", "layer"):
         raise SpecError(f"bound must be 'auto', 'voltage' or 'layer', got {bound!r}")
-    if bound == "auto":
-        bound = "layer" if has_symmetric_layout(robot) else "voltage"
     layer = None
+    perturbation: PerturbationBound | None = None
+    source = "given"
+    if bound in ("auto", "voltage") and velocity_envelope is None:
+        try:
+            perturbation = _envelope(
+                robot,
+                uncertainty,
+                pd,
+                reference=reference_velocity_envelope(),
+                voltage=voltage,
+                layer_time=sample_time / kappa,
+                margin=margin,
+                eta=eta,
+            )
+            bound, source = (
+                "voltage",
+                "paper scenarios line+circle reference speed + error velocity allowed by Phi",
+            )
+        except _EnvelopeDivergesError:
+            # auto: the voltage bound holds even under saturation, so it comes first;
+            # where its fixed point diverges the boundary-layer bound is the fallback.
+            if bound == "voltage" or not has_symmetric_layout(robot):
+                raise
+            bound = "layer"
+            source = "paper scenarios line+circle reference (the voltage bound diverged)"
+    elif bound in ("auto", "voltage") and velocity_envelope is not None:
+        perturbation = perturbation_bound(
+            robot, uncertainty, velocity_envelope=velocity_envelope, voltage=voltage
+        )
+        bound = "voltage"
     if bound == "layer":
         envelope = velocity_envelope or reference_velocity_envelope()
         layer = layer_bound(
@@ -360,26 +394,11 @@ def tune(
             robot, uncertainty, velocity_envelope=envelope, voltage=voltage
         )
         delta = layer.delta
-        source = "given" if velocity_envelope else "paper scenarios line+circle reference"
-    elif velocity_envelope is None:
-        perturbation = _envelope(
-            robot,
-            uncertainty,
-            pd,
-            reference=reference_velocity_envelope(),
-            voltage=voltage,
-            layer_time=sample_time / kappa,
-            margin=margin,
-            eta=eta,
-        )
-        delta = perturbation.delta
-        source = "paper scenarios line+circle reference speed + error velocity allowed by Phi"
+        if velocity_envelope is None and source == "given":
+            source = "paper scenarios line+circle reference"
     else:
-        perturbation = perturbation_bound(
-            robot, uncertainty, velocity_envelope=velocity_envelope, voltage=voltage
-        )
+        assert perturbation is not None
         delta = perturbation.delta
-        source = "given"
     axes = tuple(
         _design_axis(
             index,

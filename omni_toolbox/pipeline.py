@@ -19,10 +19,11 @@ Where the ISMC's advantage comes from
 Inside its boundary layer the ISMC is a linear PID with gains
 ``K_p + rho K_d / Phi``, ``rho K_p / Phi`` and ``K_d + rho / Phi``
 (``AxisGains.equivalent_pid``), far higher than the tuned PID's. The pipeline
-therefore also runs a PID with exactly those gains. ISMC against that PID
-isolates what the integral sliding surface adds (its ``s(0) = 0`` start, the
-nominal PD transient without a reaching phase); that PID against the tuned one
-shows what the high gains alone buy. The report states both.
+therefore also runs a PID with exactly those gains; that PID against the tuned
+one shows what the high gains alone buy. It is not the ISMC itself (its
+integral starts at 0 rather than at the stored initial error terms, and its
+anti-windup gain differs), so ISMC against it bounds, rather than isolates,
+what the integral sliding surface adds. The report states both.
 """
 
 from __future__ import annotations
@@ -75,6 +76,8 @@ class SimulationCase:
     metrics: dict[str, Metrics]
     overshoot: dict[str, tuple[float, float, float]]
     """Per run, per axis: how far the error swings past zero against its initial sign (m, rad)."""
+    s_over_phi: tuple[float, float, float]
+    """The ISMC run's ``max |s| / Phi`` per axis (its certificate is ``<= 1``, section 2)."""
     figure: Path
     csv: Path
 
@@ -152,6 +155,8 @@ def perturbed_plant(robot: RobotParams, uncertainty: UncertaintySpec) -> RobotPa
 def _simulate_stage(
     robot: RobotParams, gains: Gains, uncertainty: UncertaintySpec, out_dir: Path
 ) -> list[SimulationCase]:
+    import numpy as np
+
     from omni_toolbox.disturbances import ConstantLoad
     from omni_toolbox.metrics import compute_metrics
     from omni_toolbox.plotting import plot_tracking
@@ -187,6 +192,8 @@ def _simulate_stage(
                 for label, r in runs.items()
             }
             swings = {label: overshoot(r) for label, r in runs.items()}
+            peak = np.max(np.abs(runs["ismc"].s), axis=0) / np.asarray(gains.column("phi"))
+            layer = (float(peak[0]), float(peak[1]), float(peak[2]))
             stem = f"{name}_{sensing_name}" + ("" if plant_name == "nominal" else "_perturbed")
             figure = out_dir / f"{stem}.png"
             plot_tracking(
@@ -197,7 +204,9 @@ def _simulate_stage(
             csv = out_dir / f"{stem}.csv"
             write_csv([runs["pid"], runs["ismc"]], csv)
             cases.append(
-                SimulationCase(name, sensing_name, plant_name, runs, metrics, swings, figure, csv)
+                SimulationCase(
+                    name, sensing_name, plant_name, runs, metrics, swings, layer, figure, csv
+                )
             )
     return cases
 

@@ -8,6 +8,7 @@ from the :class:`~omni_toolbox.pipeline.PipelineResult`; nothing is recomputed h
 from __future__ import annotations
 
 import math
+import statistics
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -23,16 +24,23 @@ _LABELS = {"pid": "PID (tuned)", "ismc": "ISMC", "pid_equivalent": "PID (ISMC-eq
 
 
 def _fmt(value: Any) -> str:
+    """A cell: numbers to 4 significant digits, lists joined, None (a JSON inf margin) as inf."""
     if value is None:
         return "inf"
     if isinstance(value, list | tuple):
-        if len(value) == 2 and all(isinstance(v, float | int) for v in value):
-            re, im = value
-            return f"{re:.4g}" if im == 0 else f"{re:.4g} {'+' if im > 0 else '-'} {abs(im):.4g}j"
         return ", ".join(_fmt(v) for v in value)
     if isinstance(value, float):
         return "inf" if math.isinf(value) else f"{value:.4g}"
     return str(value)
+
+
+def _fmt_poles(poles: Sequence[Sequence[float]]) -> str:
+    """Poles given as ``[re, im]`` pairs (``design.report``), as ``a +- bj``."""
+    cells = []
+    for re, im in poles:
+        sign = "+" if im > 0 else "-"
+        cells.append(f"{re:.4g}" if im == 0 else f"{re:.4g} {sign} {abs(im):.4g}j")
+    return ", ".join(cells)
 
 
 def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
@@ -41,17 +49,29 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
     return [*lines, ""]
 
 
+MATERIAL_IMPROVEMENT = 0.05
+"""ISMC must beat the tuned PID by this fraction of the PID's value for a share to be given."""
+NUMERICAL_ZERO = 1e-9
+"""Values below this (m, rad, s) count as zero: both controllers at the integration floor."""
+
+
 def advantage_from_gains(values: dict[str, Sequence[float]], axis: int) -> float | None:
     """Share of ISMC's improvement over the tuned PID that the equivalent PID also gets.
 
     ``values`` maps ``"pid"``, ``"ismc"`` and ``"pid_equivalent"`` to one metric
     per axis (lower is better). The share is ``(m_pid - m_equivalent) /
-    (m_pid - m_ismc)`` on ``axis``; None when ISMC does not improve on the PID
-    there (the share is then meaningless).
+    (m_pid - m_ismc)`` on ``axis``. None when it would mean nothing: a value is
+    not finite (a run that never settles), both PID and ISMC are at
+    :data:`NUMERICAL_ZERO`, or ISMC is not better than the PID by at least
+    :data:`MATERIAL_IMPROVEMENT`.
     """
     pid, ismc, equivalent = (values[k][axis] for k in ("pid", "ismc", "pid_equivalent"))
+    if not all(math.isfinite(v) for v in (pid, ismc, equivalent)):
+        return None
+    if max(abs(pid), abs(ismc)) < NUMERICAL_ZERO:
+        return None
     gain = pid - ismc
-    if not gain > 1e-9 * max(abs(pid), 1e-300):
+    if not gain > MATERIAL_IMPROVEMENT * abs(pid):
         return None
     return float((pid - equivalent) / gain)
 
@@ -87,7 +107,7 @@ def _derivation_section(result: PipelineResult) -> list[str]:
 _GAIN_ROWS = (
     ("K_p [1/s^2]", "kp"),
     ("K_d [1/s]", "kd"),
-    ("delta (eq. (51))", "delta"),
+    ("delta used (eq. (51); see the bound above)", "delta"),
     ("rho (eq. (52))", "rho"),
     ("Phi (eq. (52))", "phi"),
     ("T_s rho / Phi", "kappa"),
@@ -112,7 +132,10 @@ def _design_section(result: PipelineResult) -> list[str]:
     from design.report import design_json
 
     data = design_json(result.design)
-    rows = [(label, *data[key]) for label, key in _GAIN_ROWS]
+    rows = [
+        (label, *(_fmt_poles(v) if key.startswith("poles") else v for v in data[key]))
+        for label, key in _GAIN_ROWS
+    ]
     equivalent = data["equivalent_pid"]
     rows += [
         ("equivalent PID K_p", *equivalent["kp"]),
@@ -160,6 +183,9 @@ def _metrics_table(case: SimulationCase) -> list[str]:
             rows.append([title, *(getattr(case.metrics[k], name) for k in labels)])
     for i, axis in enumerate(AXES):
         rows.append([f"overshoot, {axis}", *(case.overshoot[k][i] for k in labels)])
+    for i, axis in enumerate(AXES):
+        cells = [case.s_over_phi[i] if k == "ismc" else "n/a" for k in labels]
+        rows.append([f"max abs(s)/Phi, {axis}", *cells])
     return _table(["metric (m, rad)", *(_LABELS.get(k, k) for k in labels)], rows)
 
 
@@ -171,6 +197,11 @@ def _simulation_section(result: PipelineResult) -> list[str]:
         "is the robot above; the perturbed plant is the weakest corner of the uncertainty "
         "box with its largest constant load (`omni_toolbox.pipeline.perturbed_plant`). "
         "Figures in the layout of the paper's Figs. 4-7: PID dashed, ISMC solid.",
+        "",
+        "The certificate |s| <= Phi of section 2 assumes no voltage saturation and a start "
+        "on the reference. These runs start off the reference and saturate the drives for "
+        "the first tens of milliseconds, so it does not apply to them as such; the last "
+        "rows of each table show how far the ISMC's s actually went (1 = the layer's edge).",
         "",
     ]
     for case in result.cases:
@@ -202,9 +233,14 @@ def _metric(case: SimulationCase, name: str) -> dict[str, Sequence[float]]:
 
 def _share(values: dict[str, Sequence[float]], axis: int) -> str:
     share = advantage_from_gains(values, axis)
-    if share is None:
-        return f"no gain ({values['ismc'][axis]:.3g} vs PID {values['pid'][axis]:.3g})"
-    return f"{100 * share:.0f} %"
+    if share is not None:
+        return f"{100 * share:.0f} %"
+    pid, ismc, equivalent = (values[k][axis] for k in ("pid", "ismc", "pid_equivalent"))
+    if not all(math.isfinite(v) for v in (pid, ismc, equivalent)):
+        return "n/a (a run never settles)"
+    if max(abs(pid), abs(ismc)) < NUMERICAL_ZERO:
+        return "n/a (both at numerical zero)"
+    return f"ISMC not better ({ismc:.3g} vs PID {pid:.3g})"
 
 
 def _advantage_section(result: PipelineResult) -> list[str]:
@@ -214,15 +250,19 @@ def _advantage_section(result: PipelineResult) -> list[str]:
         "Inside its boundary layer the ISMC is a linear PID with gains K_p + rho K_d/Phi, "
         "rho K_p/Phi and K_d + rho/Phi (section 2), far above the tuned PID's, which has "
         "the bandwidth of ISMC's PD part. A PID with exactly the equivalent gains was "
-        "simulated too (ideal sensing). Each cell is (m_PID - m_equivalent) / (m_PID - "
-        "m_ISMC) for that metric: 100 % means the equivalent gains alone explain all of "
-        "ISMC's improvement over the tuned PID, above 100 % that the equivalent PID does "
-        "even better than ISMC; 'no gain' means ISMC did not improve on the tuned PID.",
+        "simulated too (ideal sensing). It is not the ISMC itself: it starts its integral "
+        "at 0 where the ISMC stores its initial error terms (s(0) = 0), and its anti-windup "
+        "gain is sqrt(K_i K_d) where the ISMC's is K_p, which matters while the drives "
+        "saturate at the start. Each cell is (m_PID - m_equivalent) / (m_PID - m_ISMC) for "
+        "that metric: 100 % means the equivalent gains alone explain all of ISMC's "
+        f"improvement over the tuned PID, above 100 % that the equivalent PID does even "
+        f"better than ISMC. A share is given only where ISMC beats the tuned PID by at "
+        f"least {100 * MATERIAL_IMPROVEMENT:.0f} %.",
         "",
     ]
     rows = []
-    shares: list[float] = []
-    no_gain = 0
+    shares: dict[str, list[float]] = {title: [] for title, _ in _ADVANTAGE_METRICS}
+    not_better: dict[str, int] = {title: 0 for title, _ in _ADVANTAGE_METRICS}
     for case in result.cases:
         if "pid_equivalent" not in case.metrics:
             continue
@@ -233,36 +273,48 @@ def _advantage_section(result: PipelineResult) -> list[str]:
             )
             for i in range(3):
                 share = advantage_from_gains(values, i)
-                if share is None:
-                    no_gain += 1
-                else:
-                    shares.append(share)
+                if share is not None:
+                    shares[title].append(share)
+                elif _share(values, i).startswith("ISMC not better"):
+                    not_better[title] += 1
     lines += _table(["scenario, plant", "metric", *AXES], rows)
-    if shares:
-        ordered = sorted(shares)
-        median = ordered[len(ordered) // 2]
-        lines += [
-            f"In plain words: over the {len(shares)} cells where ISMC beats the tuned PID, "
-            f"the ISMC-equivalent PID gets a median {100 * median:.0f} % of that improvement "
-            f"(range {100 * ordered[0]:.0f} % to {100 * ordered[-1]:.0f} %); in {no_gain} "
-            "cells ISMC is not better than the tuned PID at all. Most of ISMC's advantage "
-            "in this comparison therefore comes from its high equivalent gains inside the "
-            "boundary layer, not from the sliding mode as such. What the integral sliding "
-            "surface adds is the guarantee: with s(0) = 0 the error follows the nominal PD "
-            "response from t = 0, and |s| <= Phi bounds the error for every plant in the "
-            "box (section 2), where a PID with the same gains has no such certificate. "
-            "The price of the high gains shows with encoder sensing: quantisation noise "
-            "is amplified (the chattering rows of section 3)."
-            if median >= 0.5
-            else f"In plain words: over the {len(shares)} cells where ISMC beats the tuned "
-            f"PID, the ISMC-equivalent PID gets a median of only {100 * median:.0f} % of "
-            f"that improvement; in {no_gain} cells ISMC is not better. Here most of the "
-            "advantage comes from the sliding surface, not from the equivalent gains.",
-            "",
+    summary_rows = [
+        [
+            title,
+            len(shares[title]),
+            "n/a" if not shares[title] else f"{100 * statistics.median(shares[title]):.0f} %",
+            not_better[title],
         ]
+        for title, _ in _ADVANTAGE_METRICS
+    ]
+    lines += _table(
+        ["metric", "cells where ISMC is better", "median share", "cells where ISMC is not better"],
+        summary_rows,
+    )
+    pooled = [v for values in shares.values() for v in values]
+    median = statistics.median(pooled) if pooled else math.nan
+    if not pooled:
+        verdict = "ISMC did not beat the tuned PID by a material margin in any cell."
+    elif median >= 0.5:
+        verdict = (
+            f"In plain words: where ISMC beats the tuned PID, a PID with ISMC's equivalent "
+            f"gains gets a median {100 * median:.0f} % of that improvement (per metric in the "
+            "table above). Most of ISMC's advantage in this comparison therefore comes from "
+            "its high equivalent gains inside the boundary layer, not from the sliding mode "
+            "as such. What the integral sliding surface adds is the certificate of section "
+            "2: for every plant in the uncertainty box, without saturation and from a start "
+            "on the reference, |s| <= Phi bounds the error by ||h||_1 Phi; a PID with the "
+            "same gains has no such certificate. The price of the high gains shows with "
+            "encoder sensing: quantisation noise is amplified (the chattering rows of "
+            "section 3)."
+        )
     else:
-        lines += ["ISMC did not improve on the tuned PID in any cell.", ""]
-    return lines
+        verdict = (
+            f"In plain words: where ISMC beats the tuned PID, a PID with ISMC's equivalent "
+            f"gains gets a median of only {100 * median:.0f} % of that improvement: here most "
+            "of the advantage comes from the sliding surface, not from the equivalent gains."
+        )
+    return [*lines, verdict, ""]
 
 
 def _export_section(result: PipelineResult) -> list[str]:

@@ -145,6 +145,14 @@ class CampaignResult:
     """Controller steps simulated in all."""
 
     @property
+    def certified(self) -> bool:
+        """Whether the designed bound applies: it is the ISMC's (``s(0) = 0``, eq. (49)).
+
+        A PID has no ``s``; the classical SMC's ``s`` starts away from 0 (reaching phase).
+        """
+        return self.controller == "ismc"
+
+    @property
     def met_layer(self) -> Mask:
         """Per sample: ``|s| <= Phi`` on every axis for the whole run, shape (B,)."""
         return np.all(self.s_ratio <= 1.0, axis=1)
@@ -384,9 +392,12 @@ def summary(result: CampaignResult) -> dict[str, object]:
         "s_over_phi": spread(result.s_ratio) if result.controller != "pid" else None,
         "steady_error": spread(result.steady_error),
         "error_bound": list(result.error_bound),
-        "fraction_met_layer": float(np.mean(result.met_layer)),
-        "fraction_met_error_bound": float(np.mean(result.met_error_bound)),
-        "fraction_met_bound": float(np.mean(result.met_bound)),
+        # The designed bound is the ISMC's; for PID and SMC the fractions mean nothing.
+        "fraction_met_layer": float(np.mean(result.met_layer)) if result.certified else None,
+        "fraction_met_error_bound": (
+            float(np.mean(result.met_error_bound)) if result.certified else None
+        ),
+        "fraction_met_bound": float(np.mean(result.met_bound)) if result.certified else None,
         "worst_case": result.worst_case(),
     }
 
@@ -416,13 +427,16 @@ def summary_table(result: CampaignResult) -> str:
                 f"{table['p95'][i]:>11.3g} {table['max'][i]:>11.3g}"
             )
     bound = ", ".join(f"{b:.3g}" for b in result.error_bound)
-    lines += [
-        f"designed error bound ||h||_1 Phi (x, y, theta): {bound}",
-        f"met |s| <= Phi throughout:        {100 * info['fraction_met_layer']:.1f} %",  # type: ignore[operator]
-        f"met the steady error bound:       {100 * info['fraction_met_error_bound']:.1f} %",  # type: ignore[operator]
-        f"met both (the designed bound):    {100 * info['fraction_met_bound']:.1f} %",  # type: ignore[operator]
-        "worst case (largest steady error / bound):",
-    ]
+    lines.append(f"designed error bound ||h||_1 Phi (x, y, theta): {bound}")
+    if result.certified:
+        lines += [
+            f"met |s| <= Phi throughout:        {100 * np.mean(result.met_layer):.1f} %",
+            f"met the steady error bound:       {100 * np.mean(result.met_error_bound):.1f} %",
+            f"met both (the designed bound):    {100 * np.mean(result.met_bound):.1f} %",
+        ]
+    else:
+        lines.append("met the designed bound:           n/a (the bound is the ISMC's)")
+    lines.append("worst case (largest steady error / bound):")
     lines += [f"  {k} = {v:.6g}" for k, v in result.worst_case().items()]
     return "\n".join(lines)
 
@@ -451,9 +465,13 @@ def plot_histograms(result: CampaignResult, path: str | os.PathLike[str]) -> Non
                 ax.axvline(result.error_bound[col], color="tab:red", linestyle="--", label="bound")
             if col == 0:
                 ax.set_ylabel("samples")
+    verdict = (
+        f": {100 * float(np.mean(result.met_bound)):.1f} % met the designed bound"
+        if result.certified
+        else ""
+    )
     figure.suptitle(
-        f"{result.controller.upper()} robustness, {result.samples.size} samples: "
-        f"{100 * float(np.mean(result.met_bound)):.1f} % met the designed bound"
+        f"{result.controller.upper()} robustness, {result.samples.size} samples{verdict}"
     )
     figure.tight_layout()
     figure.savefig(path, dpi=110)

@@ -130,8 +130,8 @@ def test_every_json_key_is_in_the_command_help() -> None:
 def test_bound_layer_is_tighter_and_reported() -> None:
     voltage = json.loads(_run("--json", "--bound", "voltage").output)
     layer = json.loads(_run("--json", "--bound", "layer").output)
-    # auto picks the layer bound for the default (symmetric three-wheel) robot.
-    assert json.loads(_run("--json").output)["phi"] == layer["phi"]
+    # auto takes the voltage bound wherever its fixed point converges (the default robot).
+    assert json.loads(_run("--json").output)["phi"] == voltage["phi"]
     assert voltage["bound_method"] == "voltage" and voltage["delta_layer"] is None
     assert layer["bound_method"] == "layer"
     assert layer["delta"] == pytest.approx(layer["delta_layer"])

@@ -15,6 +15,7 @@ from design.tune import reference_velocity_envelope, tune
 from design.uncertainty import UncertaintySpec
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import Gains
+from omni_toolbox.params import RobotParams
 
 EXACT = UncertaintySpec(
     mass=0, inertia=0, torque_constant=0, armature_resistance=0, wheel_radius=0, force=0, torque=0
@@ -157,3 +158,25 @@ def test_package_docstring_example_runs() -> None:
     import design
 
     assert doctest.testmod(design).failed == 0
+
+
+def test_auto_falls_back_to_the_layer_bound_where_the_voltage_bound_diverges() -> None:
+    # A stiffer robot (more back-EMF damping per kg): the voltage bound's velocity
+    # fixed point diverges at 1 kHz; auto then takes the boundary-layer bound.
+    stiff = RobotParams(
+        mass=4.2,
+        inertia=0.05,
+        body_radius=0.12,
+        wheel_radius=0.029,
+        torque_constant=0.0213,
+        armature_resistance=4.1,
+        gear_ratio=19,
+        voltage_limit=12,
+        encoder_ppr=512,
+    )
+    with pytest.raises(SpecError, match="the velocity envelope diverges"):
+        tune(stiff, bound="voltage")
+    design = tune(stiff)
+    assert design.bound_method == "layer"
+    assert "the voltage bound diverged" in design.envelope_source
+    assert tune().bound_method == "voltage"

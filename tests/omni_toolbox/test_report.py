@@ -25,3 +25,17 @@ def test_no_share_when_ismc_is_not_better() -> None:
     assert (
         advantage_from_gains({"pid": (1.0,), "ismc": (1.0,), "pid_equivalent": (0.0,)}, 0) is None
     )
+
+
+def test_no_share_for_runs_that_never_settle_or_tiny_gains() -> None:
+    inf = float("inf")
+    assert (
+        advantage_from_gains({"pid": (inf,), "ismc": (0.5,), "pid_equivalent": (0.4,)}, 0) is None
+    )
+    # A 2 % improvement is below the materiality threshold (5 %).
+    assert (
+        advantage_from_gains({"pid": (1.0,), "ismc": (0.98,), "pid_equivalent": (0.5,)}, 0) is None
+    )
+    # Both at the integration floor: no share.
+    tiny = {"pid": (4e-12,), "ismc": (7e-14,), "pid_equivalent": (1e-13,)}
+    assert advantage_from_gains(tiny, 0) is None

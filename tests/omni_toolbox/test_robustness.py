@@ -157,7 +157,11 @@ def test_pid_has_no_layer_ratio(gains) -> None:  # type: ignore[no-untyped-def]
         drawn, LINE, robot=ROBOT, gains=gains, controller="pid", duration=SHORT, workers=1
     )
     assert np.all(np.isnan(result.s_ratio))
-    assert summary(result)["s_over_phi"] is None
+    info = summary(result)
+    assert info["s_over_phi"] is None
+    # The designed bound is the ISMC's: no pass fraction for a PID (not a false 0 %).
+    assert info["fraction_met_bound"] is None and info["fraction_met_layer"] is None
+    assert "n/a (the bound is the ISMC's)" in summary_table(result)
 
 
 def test_bad_options(gains) -> None:  # type: ignore[no-untyped-def]
