@@ -276,7 +276,7 @@ def _envelope(
     raise _EnvelopeDivergesError(
         f"axis {growing or 'theta'}: the velocity envelope diverges (the error velocity that Phi "
         "permits raises delta, which raises Phi); raise the sample rate, reduce the uncertainty "
-        "or give velocity_envelope explicitly"
+        "or give the envelope explicitly (--velocity-envelope X,Y,THETA)"
     )
 
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -43,15 +43,16 @@ _DEFAULT_RHO = (2.0, 2.0, 20.0)
 
 
 def _check_gain(name: str, value: object, *, allow_zero: bool = False) -> float:
+    unit = " s" if name == "sample_time" else ""
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ParameterTypeError(
-            f"{name} must be a real number, got {value!r} of type {type(value).__name__}"
+            f"{name} must be a real number{unit}, got {value!r} of type {type(value).__name__}"
         )
     number = float(value)
     bad = not math.isfinite(number) or number < 0.0 or (number == 0.0 and not allow_zero)
     if bad:
         expected = ">= 0" if allow_zero else "> 0"
-        raise ParameterError(f"{name} must be a finite number {expected}, got {value!r}")
+        raise ParameterError(f"{name} must be a finite number {expected}{unit}, got {value!r}")
     return number
 
 
@@ -124,7 +125,8 @@ class Gains:
     uncertainty: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "sample_time", _check_gain("sample_time", self.sample_time))
+        t_s = _check_gain("sample_time", self.sample_time)
+        object.__setattr__(self, "sample_time", t_s)
         if len(self.axes) != len(AXES) or not all(isinstance(a, AxisGains) for a in self.axes):
             raise ParameterTypeError(f"axes must be 3 AxisGains (x, y, theta), got {self.axes!r}")
         object.__setattr__(self, "axes", tuple(self.axes))
@@ -190,27 +192,36 @@ class Gains:
         for key in ("sample_time", *AXES):
             if key not in data:
                 raise InputFileError(f"{source}: missing key {key!r}")
+        names = [f.name for f in fields(AxisGains)]
         axes = []
         for axis_name in AXES:
             table = data[axis_name]
             if not isinstance(table, Mapping):
                 raise InputFileError(f"{source}: [{axis_name}] must be a table of gains")
+            extra = sorted(set(table) - set(names))
+            if extra:
+                raise InputFileError(
+                    f"{source}: unknown key {extra[0]!r} in [{axis_name}]; expected "
+                    f"{', '.join(names)}"
+                )
+            absent = [name for name in names if name not in table]
+            if absent:
+                raise InputFileError(f"{source}: missing key {absent[0]!r} in [{axis_name}]")
             try:
                 axes.append(AxisGains(**table))
-            except TypeError as error:
-                if isinstance(error, ParameterTypeError):
-                    raise type(error)(f"{source}: [{axis_name}] {error}") from None
-                raise InputFileError(f"{source}: [{axis_name}] {error}") from None
-            except ParameterError as error:
-                raise ParameterError(f"{source}: [{axis_name}] {error}") from None
+            except (ParameterError, ParameterTypeError) as error:
+                raise type(error)(f"{source}: [{axis_name}] {error}") from None
         robot = data.get("robot")
-        return cls(
-            sample_time=data["sample_time"],
-            axes=tuple(axes),  # type: ignore[arg-type]
-            robot=None if robot is None else RobotParams.from_mapping(robot, source=source),
-            spec=data.get("spec", {}),
-            uncertainty=data.get("uncertainty", {}),
-        )
+        try:
+            return cls(
+                sample_time=data["sample_time"],
+                axes=tuple(axes),  # type: ignore[arg-type]
+                robot=None if robot is None else RobotParams.from_mapping(robot, source=source),
+                spec=data.get("spec", {}),
+                uncertainty=data.get("uncertainty", {}),
+            )
+        except (ParameterError, ParameterTypeError) as error:
+            raise type(error)(f"{source}: {error}") from None
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Gains:

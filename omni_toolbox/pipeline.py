@@ -238,6 +238,7 @@ def run_pipeline(
     uncertainty: UncertaintySpec | None = None,
     sample_rate: float = 1000.0,
     bound: str = "auto",
+    velocity_envelope: tuple[float, float, float] | None = None,
     out_dir: str | Path = "omni_out",
     progress: Callable[[str], None] | None = None,
 ) -> PipelineResult:
@@ -255,6 +256,8 @@ def run_pipeline(
         Controller rate, Hz.
     bound : {"auto", "voltage", "layer"}
         How ``delta`` is bounded (:func:`design.tune.tune`).
+    velocity_envelope : 3 floats, optional
+        Bound of ``|P_w'|`` that ``delta`` covers (:func:`design.tune.tune`).
     out_dir : path
         Created if missing; existing files of the same names are replaced.
     progress : callable, optional
@@ -286,6 +289,7 @@ def run_pipeline(
         uncertainty=uncertainty,
         sample_time=1.0 / sample_rate,
         bound=bound,  # type: ignore[arg-type]
+        velocity_envelope=velocity_envelope,
     )
     design.gains.to_toml(out / "gains.toml")
     seconds["tune"] = time.perf_counter() - start

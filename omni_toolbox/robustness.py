@@ -108,6 +108,8 @@ def sample_campaign(
     """Draw ``samples`` plants, loads and initial poses (module docstring), reproducibly."""
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise ParameterError(f"samples must be a whole number >= 1, got {samples!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ParameterError(f"seed must be a whole number >= 0, got {seed!r}")
     rng = np.random.default_rng(seed)
     factors = {
         name: 1.0 + getattr(uncertainty, name) * rng.uniform(-1.0, 1.0, samples)

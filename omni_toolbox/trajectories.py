@@ -204,9 +204,13 @@ class Waypoints:
         """
         path = Path(path)
         try:
-            text = path.read_text()
+            text = path.read_text(encoding="utf-8")
         except FileNotFoundError:
             raise InputFileError(f"{path}: waypoint file not found") from None
+        except IsADirectoryError:
+            raise InputFileError(f"{path}: waypoint file is a directory, expected CSV") from None
+        except UnicodeDecodeError:
+            raise InputFileError(f"{path}: not a CSV text file (not UTF-8)") from None
         reader = csv.DictReader(text.splitlines())
         header = [name.strip() for name in (reader.fieldnames or [])]
         missing = [name for name in _CSV_COLUMNS if name not in header]

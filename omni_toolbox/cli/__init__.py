@@ -7,7 +7,8 @@ import SymPy, CasADi or python-control.
 
 Every :class:`~omni_toolbox.exceptions.OmniToolboxError` (bad file, bad value,
 infeasible spec) becomes a one-line ``error: ...`` on stderr and exit status 2,
-as do click's own usage errors.
+as do click's own usage errors and an ``OSError`` on a path the user gave (an
+unwritable output directory, say).
 """
 
 from __future__ import annotations
@@ -69,6 +70,10 @@ class _LazyGroup(click.Group):
             return super().invoke(ctx)
         except OmniToolboxError as error:
             raise _UserError(str(error)) from None
+        except OSError as error:
+            # A path the user gave cannot be read or written (or a scheduler not reached).
+            where = f"{error.filename}: " if error.filename else ""
+            raise _UserError(f"{where}{error.strerror or error}") from None
         except click.UsageError as error:
             # One line, not click's usage block: name the command and where help is.
             where = error.ctx.command_path if error.ctx else "omni-toolbox"

@@ -24,14 +24,16 @@ import click
 
 from omni_toolbox.cli.options import (
     bound_option,
+    check_sample_rate,
     load_robot,
     load_uncertainty,
     parse_spec,
+    parse_velocity_envelope,
     robot_option,
     spec_options,
     uncertainty_option,
+    velocity_envelope_option,
 )
-from omni_toolbox.exceptions import SpecError
 
 
 @click.command("design")
@@ -39,6 +41,7 @@ from omni_toolbox.exceptions import SpecError
 @uncertainty_option
 @spec_options
 @bound_option
+@velocity_envelope_option
 @click.option(
     "--sample-rate", type=float, default=1000.0, show_default=True, help="Controller rate, Hz."
 )
@@ -53,6 +56,7 @@ def command(
     robot: Path | None,
     uncertainty: Path | None,
     bound: str,
+    velocity_envelope: str | None,
     sample_rate: float,
     out: Path,
     **spec_values: Any,
@@ -61,8 +65,7 @@ def command(
     from omni_toolbox.pipeline import STAGES, run_pipeline
 
     spec = parse_spec(spec_values, command="design")
-    if not (0.0 < sample_rate < float("inf")):
-        raise SpecError(f"--sample-rate must be a finite number > 0 Hz, got {sample_rate!r}")
+    check_sample_rate(sample_rate)
     params = load_robot(robot)
     box = load_uncertainty(uncertainty)
     start = time.perf_counter()
@@ -78,6 +81,7 @@ def command(
         uncertainty=box,
         sample_rate=sample_rate,
         bound=bound,
+        velocity_envelope=parse_velocity_envelope(velocity_envelope),
         out_dir=out,
         progress=progress,
     )

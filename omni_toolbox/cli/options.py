@@ -116,8 +116,9 @@ def parse_spec(values: dict[str, Any], *, command: str) -> Any:
     form, names = given[0]
     missing = [n for n in names if values[n] is None]
     if missing:
+        present = next(n for n in names if values[n] is not None)
         raise SpecError(
-            f"{option_name(names[0])} needs {option_name(missing[0])}: give "
+            f"{option_name(present)} needs {option_name(missing[0])}: give "
             f"{' and '.join(option_name(n) for n in names)} together"
         )
     if form == "poles":
@@ -157,3 +158,40 @@ def bound_option(function: F) -> F:
         help="delta over the whole voltage range, or the tighter boundary-layer bound "
         "(symmetric three-wheel robots; design.layer); auto: layer where it applies.",
     )(function)
+
+
+def velocity_envelope_option(function: F) -> F:
+    """A ``--velocity-envelope X,Y,THETA`` option: the bound of ``|P_w'|`` that ``delta`` covers."""
+    return click.option(
+        "--velocity-envelope",
+        default=None,
+        help="Bound of |P_w'| that delta covers, X,Y,THETA in m/s, m/s, rad/s; default: the "
+        "paper scenarios' reference speed plus the error velocity Phi allows.",
+    )(function)
+
+
+def parse_velocity_envelope(text: str | None) -> tuple[float, float, float] | None:
+    """The ``--velocity-envelope`` triple, each >= 0; None when not given."""
+    from omni_toolbox.exceptions import SpecError
+
+    if text is None:
+        return None
+    values = float_list("velocity_envelope", text, 3)
+    if not all(0.0 <= v < float("inf") for v in values):
+        raise SpecError(f"--velocity-envelope must be 3 finite numbers >= 0, got {text!r}")
+    return values[0], values[1], values[2]
+
+
+MAX_SAMPLE_RATE = 1e6
+"""Largest controller rate the design accepts, Hz (python-control's sampled loops degrade above)."""
+
+
+def check_sample_rate(sample_rate: float) -> float:
+    """``--sample-rate`` in (0, MAX_SAMPLE_RATE] Hz; SpecError naming the option otherwise."""
+    from omni_toolbox.exceptions import SpecError
+
+    if not 0.0 < sample_rate <= MAX_SAMPLE_RATE:
+        raise SpecError(
+            f"--sample-rate must be a number in (0, {MAX_SAMPLE_RATE:g}] Hz, got {sample_rate!r}"
+        )
+    return sample_rate

@@ -54,7 +54,13 @@ from omni_toolbox.exceptions import InputFileError
     default=None,
     help="Address of a dask.distributed scheduler to run on instead of local processes.",
 )
-@click.option("--seed", type=int, default=0, show_default=True, help="Random seed of the samples.")
+@click.option(
+    "--seed",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Random seed of the samples.",
+)
 @click.option(
     "--out",
     type=click.Path(file_okay=False, path_type=Path),

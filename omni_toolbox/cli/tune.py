@@ -59,15 +59,18 @@ import click
 
 from omni_toolbox.cli.options import (
     bound_option,
+    check_sample_rate,
     float_list,
     load_robot,
     load_uncertainty,
     parse_spec,
+    parse_velocity_envelope,
     robot_option,
     spec_options,
     uncertainty_option,
+    velocity_envelope_option,
 )
-from omni_toolbox.exceptions import InputFileError, SpecError
+from omni_toolbox.exceptions import InputFileError
 
 _KEYS = __doc__.split("Keys:\n")[1] if __doc__ else ""
 # "\b" keeps click from re-wrapping the key table (one paragraph, no blank lines).
@@ -85,6 +88,7 @@ _EPILOG = "\b\nJSON keys (--json):\n" + _KEYS.strip("\n")
     "--error-bound", default=None, help="Target ultimate error bounds X,Y,THETA in m, m, rad."
 )
 @bound_option
+@velocity_envelope_option
 @click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
@@ -98,6 +102,7 @@ def command(
     sample_rate: float,
     error_bound: str | None,
     bound: str,
+    velocity_envelope: str | None,
     out: Path | None,
     as_json: bool,
     **spec_values: Any,
@@ -111,8 +116,7 @@ def command(
     from design.tune import tune
 
     spec = parse_spec(spec_values, command="tune")
-    if not 0.0 < sample_rate < float("inf"):
-        raise SpecError(f"--sample-rate must be a finite number > 0 Hz, got {sample_rate!r}")
+    check_sample_rate(sample_rate)
     bounds = None if error_bound is None else float_list("error_bound", error_bound, 3)
     design = tune(
         load_robot(robot),
@@ -121,6 +125,7 @@ def command(
         sample_time=1.0 / sample_rate,
         error_bound=bounds,  # type: ignore[arg-type]
         bound=bound,  # type: ignore[arg-type]
+        velocity_envelope=parse_velocity_envelope(velocity_envelope),
     )
     if out is not None:
         try:

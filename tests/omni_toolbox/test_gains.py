@@ -50,3 +50,21 @@ def test_bad_axis_tables_name_the_key(
     with pytest.raises(error) as info:
         Gains.from_dict(data, source="g.toml")
     assert message in str(info.value) and "[x]" in str(info.value)
+
+
+def test_gains_file_errors_name_the_file_table_and_key(tmp_path: Path) -> None:
+    good = Gains.default()
+    path = tmp_path / "gains.toml"
+    good.to_toml(path)
+    text = path.read_text()
+    path.write_text(text.replace("kp = 100.0", "kq = 100.0", 1))
+    with pytest.raises(InputFileError, match=r"unknown key 'kq' in \[x\]; expected kp, kd"):
+        Gains.from_toml(path)
+    path.write_text(text.replace("kp = 100.0\n", "", 1))
+    with pytest.raises(InputFileError, match=r"missing key 'kp' in \[x\]"):
+        Gains.from_toml(path)
+    path.write_text(text.replace("sample_time = 0.001", "sample_time = -0.001"))
+    with pytest.raises(
+        ParameterError, match=r"gains\.toml: sample_time must be a finite number > 0 s"
+    ):
+        Gains.from_toml(path)

@@ -148,3 +148,12 @@ def test_waypoints_validate_arrays() -> None:
         Waypoints(times=np.array([0.0, 0.0]), poses=np.zeros((2, 3)))
     with pytest.raises(TrajectoryError, match=r"must have shape \(2, 3\)"):
         Waypoints(times=np.array([0.0, 1.0]), poses=np.zeros((2, 2)))
+
+
+def test_csv_that_is_a_directory_or_binary(tmp_path: Path) -> None:
+    with pytest.raises(InputFileError, match="waypoint file is a directory"):
+        Waypoints.from_csv(tmp_path)
+    path = tmp_path / "w.csv"
+    path.write_bytes(b"t,x,y,theta\n\xff\xfe\n")
+    with pytest.raises(InputFileError, match="not UTF-8"):
+        Waypoints.from_csv(path)
