@@ -9,7 +9,7 @@
    of the uncertainty box: every parameter at the end of its range that
    lowers the traction, and the largest constant load of the box). With ideal
    sensing the *equivalent PID* of the ISMC's boundary layer runs too (below).
-   The 24 V limit applies throughout;
+   The robot's voltage limit applies throughout;
 4. **export**: C code of the ISMC and PID laws, compiled and verified against
    Python in double and in single precision (:mod:`omni_toolbox.codegen`);
 5. **report**: ``report.md`` with the tables and figures (:mod:`omni_toolbox.report`).

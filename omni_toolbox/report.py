@@ -43,6 +43,11 @@ def _fmt_poles(poles: Sequence[Sequence[float]]) -> str:
     return ", ".join(cells)
 
 
+def _pairs(mapping: dict[str, Any]) -> str:
+    """``key = value, ...`` for a flat record (spec, uncertainty)."""
+    return ", ".join(f"{key} = {_fmt(value)}" for key, value in mapping.items())
+
+
 def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(_fmt(cell) for cell in row) + " |" for row in rows]
@@ -147,8 +152,8 @@ def _design_section(result: PipelineResult) -> list[str]:
     return [
         "## 2. Gains (python-control)",
         "",
-        f"Sample time T_s = {data['sample_time']:g} s; spec: {_fmt(data['spec'])}; "
-        f"uncertainty box: {_fmt(data['uncertainty'])}.",
+        f"Sample time T_s = {data['sample_time']:g} s; spec: {_pairs(data['spec'])}; "
+        f"uncertainty box: {_pairs(data['uncertainty'])}.",
         f"delta by the {data['bound_method']} bound (`design.tune`, `--bound`), over "
         f"velocities up to {_fmt(data['velocity_envelope'])} ({result.design.envelope_source}).",
         "Written to `gains.toml`.",
@@ -193,7 +198,8 @@ def _simulation_section(result: PipelineResult) -> list[str]:
     lines = [
         "## 3. Simulation of the paper's scenarios",
         "",
-        "The paper's initial poses, robot at rest at t = 0, 24 V limit. The nominal plant "
+        f"The paper's initial poses, robot at rest at t = 0, the robot's "
+        f"{result.robot.voltage_limit:g} V limit. The nominal plant "
         "is the robot above; the perturbed plant is the weakest corner of the uncertainty "
         "box with its largest constant load (`omni_toolbox.pipeline.perturbed_plant`). "
         "Figures in the layout of the paper's Figs. 4-7: PID dashed, ISMC solid.",

@@ -235,6 +235,7 @@ _N_LAW, _N_PLANT = len(laws.LAW_PARAMETERS), len(PLANT_PARAMETERS)
 _N_DIST, _N_SENSE = len(DISTURBANCE_PARAMETERS), len(SENSING_PARAMETERS)
 _N_INPUT = 1 + 9  # [t, P_des, P_des', P_des'']
 _MAX_LOG_BYTES = 4e9  # refuse logs that would not fit in memory on a small machine
+_MAX_STEPS = 10_000_000  # samples per run: the time grid and the reference alone are ~1 GB
 
 
 def closed_loop_function(
@@ -627,6 +628,15 @@ def simulate_batch(
     )
     n_plant, n_ctrl, n_sense = layout.sizes
     steps = round(duration / t_s) + 1
+    if steps < 2:
+        raise ParameterError(
+            f"duration {duration:g} s is shorter than one sample period T_s = {t_s:g} s"
+        )
+    if steps > _MAX_STEPS:
+        raise ParameterError(
+            f"duration {duration:g} s at T_s = {t_s:g} s is {steps:,} samples per run; "
+            f"the limit is {_MAX_STEPS:,.0f} (shorten the run or lower the sample rate)"
+        )
     t = np.arange(steps, dtype=float) * t_s
     ref = reference_matrix(trajectory, t)
     inputs = np.concatenate([t[:, None], ref], axis=1)

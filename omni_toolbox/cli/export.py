@@ -13,7 +13,7 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.cli.options import load_robot, robot_option
+from omni_toolbox.cli.options import load_robot, robot_option, warn_if_designed_for_another_robot
 from omni_toolbox.gains import Gains
 
 __all__ = ["command"]
@@ -73,6 +73,8 @@ def command(
 
     params = load_robot(robot)
     gains, gains_source = _load_gains(gains_path)
+    if gains_path is not None:
+        warn_if_designed_for_another_robot(gains, params)
     result = export_controller(
         params,
         gains,

@@ -195,3 +195,18 @@ def check_sample_rate(sample_rate: float) -> float:
             f"--sample-rate must be a number in (0, {MAX_SAMPLE_RATE:g}] Hz, got {sample_rate!r}"
         )
     return sample_rate
+
+
+def warn_if_designed_for_another_robot(gains: Any, robot: RobotParams) -> None:
+    """A note on stderr when a gains file records a different nominal robot than ``robot``."""
+    if gains.robot is not None and gains.robot != robot:
+        changed = [
+            name
+            for name, value in robot.to_dict().items()
+            if gains.robot.to_dict().get(name) != value
+        ]
+        click.echo(
+            "note: the gains were designed for a different robot (differs in "
+            f"{', '.join(changed)}); using them unchanged with this one",
+            err=True,
+        )

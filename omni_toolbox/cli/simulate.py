@@ -18,15 +18,22 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.cli.options import load_robot, robot_option
+from omni_toolbox.cli.options import load_robot, robot_option, warn_if_designed_for_another_robot
 from omni_toolbox.exceptions import InputFileError, ParameterError
 
 __all__ = ["command"]
 
 
-def _check_output(path: Path | None, what: str) -> None:
-    if path is not None and not path.parent.exists():
+def _check_output(path: Path | None, what: str, suffixes: tuple[str, ...] = ()) -> None:
+    """Fail before simulating, not after: the directory must exist and the suffix be known."""
+    if path is None:
+        return
+    if not path.parent.exists():
         raise InputFileError(f"{path}: cannot write the {what}: directory {path.parent} not found")
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise InputFileError(
+            f"{path}: the {what} must end in one of {', '.join(suffixes)}, got {path.suffix!r}"
+        )
 
 
 @click.command("simulate")
@@ -50,7 +57,11 @@ def _check_output(path: Path | None, what: str) -> None:
     help="Gains TOML (omni-toolbox tune); default: the documented default gains.",
 )
 @click.option(
-    "--sensing", type=click.Choice(["ideal", "encoder"]), default="ideal", show_default=True
+    "--sensing",
+    type=click.Choice(["ideal", "encoder"]),
+    default="ideal",
+    show_default=True,
+    help="ideal: the true state; encoder: quantised counts, odometry, a velocity estimate.",
 )
 @click.option(
     "--velocity-estimate",
@@ -67,7 +78,12 @@ def _check_output(path: Path | None, what: str) -> None:
     help="Filter cutoff / observer bandwidth, Hz.",
 )
 @click.option(
-    "--disturbance", "disturbances", multiple=True, help="kind:key=value,... (see above)."
+    "--disturbance",
+    "disturbances",
+    multiple=True,
+    help="Repeatable: constant:fx=1,fy=0,m=0 | step:fx=2,t=1 | sine:fy=1.5,freq=2[,phase=0] | "
+    "friction:viscous=0.5,coulomb=0.3[,speed=0.01]; world-frame N, N, N m; t in s, freq in Hz; "
+    "viscous in N s/m and coulomb in N per wheel rim.",
 )
 @click.option("--duration", type=float, default=None, help="s; default: the scenario's 4 s.")
 @click.option(
@@ -77,8 +93,20 @@ def _check_output(path: Path | None, what: str) -> None:
     help="Controller rate, Hz; default: the gains' (1000).",
 )
 @click.option("--no-anti-windup", is_flag=True, help="Turn off anti-windup of the integrals.")
-@click.option("--csv", "csv_path", type=click.Path(dir_okay=False, path_type=Path), default=None)
-@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path), default=None)
+@click.option(
+    "--csv",
+    "csv_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the samples, one row per sample per controller (README: CSV columns).",
+)
+@click.option(
+    "--plot",
+    "plot_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="Write the figure in the layout of the paper's Figs. 4-7 (.png, .pdf, .svg).",
+)
 def command(
     scenario: str,
     controllers: Sequence[str],
@@ -111,6 +139,7 @@ def command(
         gains = Gains.default(sample_time=1e-3 if sample_rate is None else 1.0 / sample_rate)
     else:
         gains = Gains.from_toml(gains_path)
+        warn_if_designed_for_another_robot(gains, nominal)
     sample_time = gains.sample_time if sample_rate is None else 1.0 / sample_rate
     if abs(sample_time - gains.sample_time) > 1e-12 * gains.sample_time:
         click.echo(
@@ -136,7 +165,7 @@ def command(
         sensor = IdealSensing()
     loads = [parse_disturbance(token) for token in disturbances]
     _check_output(csv_path, "CSV")
-    _check_output(plot_path, "plot")
+    _check_output(plot_path, "plot", (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps"))
     chosen = list(dict.fromkeys(controllers)) or ["pid", "ismc"]
     case = scenarios.scenario(scenario)
     runs = [
