@@ -300,7 +300,12 @@ def cmake_text(spec: ApiSpec) -> str:
         "endif()\n"
         "find_library(MATH_LIBRARY m)\n"
         f"if(MATH_LIBRARY)\n  target_link_libraries({api} PUBLIC ${{MATH_LIBRARY}})\nendif()\n\n"
-        f'option({spec.macro}_EXAMPLE "Build example/main.c" ON)\n'
+        "# The example builds by default only when this directory is the top-level project,\n"
+        "# not when a firmware build pulls it in with add_subdirectory.\n"
+        "if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)\n"
+        f"  set({spec.macro}_EXAMPLE_DEFAULT ON)\nelse()\n"
+        f"  set({spec.macro}_EXAMPLE_DEFAULT OFF)\nendif()\n"
+        f'option({spec.macro}_EXAMPLE "Build example/main.c" ${{{spec.macro}_EXAMPLE_DEFAULT}})\n'
         f"if({spec.macro}_EXAMPLE)\n"
         f"  add_executable({api}_example example/main.c)\n"
         f"  set_target_properties({api}_example PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)\n"
