@@ -12,7 +12,7 @@
   the fastest chunk is the least disturbed); the row is the median over
   :data:`REPEATS` processes, generated and hand-written interleaved;
 * the same law written by hand (:data:`HAND_WRITTEN`, below): the symmetric
-  three-wheel closed form of ``equations.md`` with every constant folded, two
+  three-wheel closed form of ``docs/paper_equations.md`` with every constant folded, two
   trig calls, branch-free clipping, timed by the same harness with the same flags.
   Its outputs are checked against the export before timing.
 

@@ -223,7 +223,7 @@ def prove_B_w_inverse(model: SymbolicModel) -> None:
 
 
 def prove_paper_printed_forms(model: SymbolicModel) -> None:
-    """Eqs. (2), (3), (5), (9) as printed in the paper (``equations.md``), for its layout only."""
+    """Eqs. (2), (3), (5), (9) as printed (``docs/paper_equations.md``), for the paper's layout."""
     if not model.is_paper_layout:
         raise ParameterError(
             f"prove_paper_printed_forms needs the paper's wheel_angles (0, 2 pi/3, 4 pi/3), "

@@ -14,9 +14,9 @@
     (:data:`MAX_EFFECTIVE_KAPPA`);
   - a **target ultimate error bound** (optional). With ``e(0) = e'(0) = 0``
     (so ``s(0) = 0``), ``e = h * s`` with ``h`` the impulse response of
-    ``p/(p^2 + K_d p + K_p)`` (``equations.md``), so ``|s| <= Phi`` gives
+    ``p/(p^2 + K_d p + K_p)`` (``docs/paper_equations.md``), so ``|s| <= Phi`` gives
     ``|e| <= ||h||_1 Phi`` at all times. ``Phi / K_d`` (the peak of
-    ``|h(j w)|``, quoted in ``equations.md``) is the bound for sinusoids only;
+    ``|h(j w)|``, quoted in ``docs/paper_equations.md``) is the bound for sinusoids only;
     for ``zeta = 1``, ``||h||_1 = 2/(e omega_n)``, 47 % more than
     ``1/K_d = 1/(2 omega_n)``. We use ``||h||_1`` and report both.
 
@@ -61,7 +61,7 @@ class SwitchingBounds:
     error_bound: float
     """``||h||_1 Phi``: bound of ``|e|`` from rest on the reference, m or rad."""
     error_bound_peak: float
-    """``Phi / K_d``: the sinusoidal peak-gain figure of ``equations.md``, m or rad."""
+    """``Phi / K_d``: the sinusoidal peak-gain figure of ``docs/paper_equations.md``, m or rad."""
     velocity_error_bound: float
     """Bound of ``|e'|`` from rest on the reference, m/s or rad/s."""
 

@@ -18,7 +18,7 @@ the closed form is the test oracle. ``alpha = 1`` (the default, as in
 Why the comparison is fair
 --------------------------
 * The same dominant closed-loop poles as the nominal ISMC error dynamics
-  ``e'' + K_d e' + K_p e = 0`` (``equations.md``): the same nominal
+  ``e'' + K_d e' + K_p e = 0`` (``docs/paper_equations.md``): the same nominal
   transient speed and damping, so neither controller wins by being faster.
 * Integral action in both: the PID rejects constant perturbations through
   ``K_i``, the ISMC through the integral in its surface (eq. (49)).

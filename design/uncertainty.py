@@ -17,7 +17,7 @@ above, also in ``examples/uncertainty.toml``); ``0`` declares a parameter
 exact. Unknown keys are errors naming the key.
 
 The torque and back-EMF constants are one physical constant in SI units
-(``equations.md``, eq. (6)), so the ``torque_constant`` error scales both.
+(``docs/paper_equations.md``, eq. (6)), so the ``torque_constant`` error scales both.
 The body radius and the wheel angles are taken as exact: they are fixed by
 the chassis drawing.
 """

@@ -15,7 +15,7 @@ Default gains (:meth:`Gains.default`), used until ``omni-toolbox tune`` is run:
 * ``rho`` bounds the matched perturbation (eq. (51)); the default is 2 m/s^2
   on x and y and 20 rad/s^2 on theta, a generous bound for the default robot
   with about 20 % parameter error on the paper's references.
-* ``Phi`` from the sampled-data rule of ``equations.md``: the boundary layer
+* ``Phi`` from the sampled-data rule of ``docs/paper_equations.md``: the boundary layer
   behaves as ``s_{k+1} = (1 - T_s rho/Phi) s_k``, which needs
   ``T_s rho / Phi < 2``; we take ``T_s rho / Phi = kappa = 0.1`` for a smooth,
   chatter-free layer, so ``Phi = 10 T_s rho``.
@@ -37,7 +37,7 @@ from omni_toolbox.tomlio import read_toml
 __all__ = ["DEFAULT_KAPPA", "AxisGains", "Gains"]
 
 DEFAULT_KAPPA = 0.1
-"""Default ``T_s rho / Phi`` of the boundary layer; stability needs < 2 (``equations.md``)."""
+"""Default ``T_s rho / Phi`` of the boundary layer; stability needs < 2 (docs/paper_equations)."""
 
 _DEFAULT_RHO = (2.0, 2.0, 20.0)
 
@@ -89,7 +89,7 @@ class AxisGains:
 
     @property
     def equivalent_pid(self) -> tuple[float, float, float]:
-        """``(K_p, K_i, K_d)`` of the linear ISMC inside the boundary layer (``equations.md``).
+        """``(K_p, K_i, K_d)`` of the ISMC inside the boundary layer (docs/paper_equations.md).
 
         ``K_d + rho/Phi`` on ``e'``, ``K_p + rho K_d / Phi`` on ``e`` and
         ``rho K_p / Phi`` on ``int e``. Infinite when ``Phi = 0`` (pure sgn).

@@ -64,7 +64,7 @@ The laws
   with the constant ``C = B_c^T (B_c B_c^T)^{-1}`` (``B_c = B_k`` with ``L = 1``)
   and ``D = diag(1, 1, L)``; for three wheels it is ``B_w^{-1}``. Row ``k`` is
   ``[cos(theta + d_k)/(3 b_1), sin(theta + d_k)/(3 b_1), 1/(3 b_2)]`` in the
-  symmetric case (``equations.md``): only ``cos(theta)`` and ``sin(theta)`` are
+  symmetric case (``docs/paper_equations.md``): only ``cos(theta)`` and ``sin(theta)`` are
   evaluated, once. ``A_w = diag(a_1, a_1, a_2)`` is constant for symmetric
   layouts and ``-g_d H D R G_c R^T D`` otherwise.
 * Saturation: every wheel voltage is clipped to ``[-V_max, V_max]`` (the drive
@@ -155,7 +155,7 @@ _STATE_NAMES: Final = {
 }
 
 # Symmetric layouts have B_c B_c^T = diag(3/2 n/3, ...); below this the x-y block is
-# treated as exactly scalar, so A_w is a constant diagonal matrix (equations.md).
+# treated as exactly scalar, so A_w is a constant diagonal matrix (docs/paper_equations.md).
 _SYMMETRY_TOLERANCE = 1e-12
 
 

@@ -2,7 +2,7 @@
 
 The initial poses are the literal values of the text extraction; the signs of
 ``x`` and ``theta`` (line) and of the circle's values were lost in extraction
-and are taken as printed (see ``shared/paper/equations.md``). The robot starts
+and are taken as printed (see ``docs/paper_equations.md``). The robot starts
 at rest.
 """
 

@@ -474,7 +474,7 @@ class BatchResults:
 
 
 def boundary_layer_ratio(gains: Gains, sample_time: float | None = None) -> tuple[float, ...]:
-    """``T_s rho / Phi`` per axis (``equations.md``): the sampled layer needs < 2.
+    """``T_s rho / Phi`` per axis (``docs/paper_equations.md``): the sampled layer needs < 2.
 
     ``inf`` on an axis with ``Phi = 0`` and ``rho > 0`` (pure sgn, always chatters).
     """

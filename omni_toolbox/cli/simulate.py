@@ -153,7 +153,8 @@ def command(
         if ratio >= 2.0:
             click.echo(
                 f"warning: the boundary layer on {axis} is unstable at this sample rate: "
-                f"T_s rho / Phi = {ratio:.3g} >= 2 (equations.md); raise the rate or Phi",
+                f"T_s rho / Phi = {ratio:.3g} >= 2 (docs/paper_equations.md); "
+                "raise the rate or Phi",
                 err=True,
             )
     if sensing == "encoder":

@@ -1,4 +1,4 @@
-"""The paper's route, derivation.model, against the printed equations (equations.md)."""
+"""The paper's route, derivation.model, against the printed equations (docs/paper_equations.md)."""
 
 from __future__ import annotations
 

@@ -4,7 +4,7 @@
 the compiled simulator and the C export, so those are checked against each other
 elsewhere. Here the ISMC (eqs. (47)-(52), surface (49)), the PID (eqs. (36)-(37)),
 eq. (35), the voltage limit and the back-calculation anti-windup are written from
-``equations.md`` and the ``laws`` docstring, and the plant is RK4 of
+``docs/paper_equations.md`` and the ``laws`` docstring, and the plant is RK4 of
 ``model.state_derivative`` with the voltage held over each sample. The compiled
 simulator must agree, with a mismatched plant, a load and saturation.
 """
