@@ -107,6 +107,7 @@ class StepLoad(_Validated):
     fx: float = 0.0
     fy: float = 0.0
     m: float = 0.0
+    _non_negative = ("t",)
 
 
 @dataclass(frozen=True, slots=True)
@@ -118,7 +119,7 @@ class SineLoad(_Validated):
     fy: float = 0.0
     m: float = 0.0
     phase: float = 0.0
-    _non_negative = ("freq",)
+    _positive = ("freq",)
 
 
 @dataclass(frozen=True, slots=True)
@@ -256,6 +257,12 @@ def parse_disturbance(token: str) -> Disturbance:
     missing = [name for name in required if name not in values]
     if missing:
         raise ParameterError(f"--disturbance {token!r}: missing key {missing[0]!r} for {kind}")
+    acting = ("viscous", "coulomb") if kind == "friction" else ("fx", "fy", "m")
+    if not any(values.get(name, 0.0) != 0.0 for name in acting):
+        # A token that changes nothing is almost certainly a typo; say so.
+        raise ParameterError(
+            f"--disturbance {token!r}: sets no load; give a nonzero {' or '.join(acting)}"
+        )
     try:
         return cls(**values)
     except ParameterError as error:

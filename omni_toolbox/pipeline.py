@@ -224,13 +224,6 @@ def _export_stage(robot: RobotParams, gains: Gains, out_dir: Path) -> list[Any]:
     return reports
 
 
-def _prepare(out_dir: Path) -> Path:
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputFileError(f"{out_dir}: the output directory is a file")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    return out_dir
-
-
 def run_pipeline(
     robot: RobotParams | None = None,
     *,
@@ -270,7 +263,9 @@ def run_pipeline(
 
     robot = RobotParams.default() if robot is None else robot
     uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty
-    out = _prepare(Path(out_dir))
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputFileError(f"{out}: the output directory is a file")
     seconds: dict[str, float] = {}
 
     def stage(name: str) -> float:
@@ -291,6 +286,8 @@ def run_pipeline(
         bound=bound,  # type: ignore[arg-type]
         velocity_envelope=velocity_envelope,
     )
+    # Created only once the spec has passed the design: a rejected spec leaves nothing.
+    out.mkdir(parents=True, exist_ok=True)
     design.gains.to_toml(out / "gains.toml")
     seconds["tune"] = time.perf_counter() - start
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
@@ -26,8 +27,20 @@ def robot_option(name: str = "--robot", help_text: str | None = None) -> Callabl
 
 
 def load_robot(path: Path | None) -> RobotParams:
-    """The robot in ``path``, or the built-in default robot when ``path`` is None."""
-    return RobotParams.default() if path is None else RobotParams.from_toml(path)
+    """The robot in ``path``, or the built-in default robot when ``path`` is None.
+
+    A robot file whose wheel angles exceed 2 pi gets a note on stderr: they are in
+    radians, and degrees (the unit of ``--wheel-angles`` and ``--theta``) are an easy slip.
+    """
+    if path is None:
+        return RobotParams.default()
+    robot = RobotParams.from_toml(path)
+    if any(abs(angle) > 2 * math.pi for angle in robot.wheel_angles):
+        click.echo(
+            f"note: {path}: wheel_angles {list(robot.wheel_angles)} are read as radians",
+            err=True,
+        )
+    return robot
 
 
 # -- the PD design spec, shared by ``tune`` and ``design`` -----------------------------------

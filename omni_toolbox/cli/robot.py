@@ -20,6 +20,8 @@ from omni_toolbox.exceptions import ParameterError
 )
 def command(robot: Path | None, theta: float) -> None:
     """Show a robot's parameters and its numeric model, eq. (9)."""
+    if not math.isfinite(theta):
+        raise ParameterError(f"--theta must be a finite angle in deg, got {theta!r}")
     params = load_robot(robot)
     click.echo("Robot parameters (SI):")
     for name, value in params.to_dict().items():

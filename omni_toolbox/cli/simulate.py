@@ -157,6 +157,11 @@ def command(
                 "raise the rate or Phi",
                 err=True,
             )
+    if sensing == "encoder" and cutoff >= 0.5 / sample_time:
+        raise ParameterError(
+            f"--cutoff must be below the Nyquist frequency {0.5 / sample_time:g} Hz of the "
+            f"controller rate, got {cutoff:g} Hz"
+        )
     if sensing == "encoder":
         sensor: EncoderSensing | IdealSensing = EncoderSensing(
             cutoff_hz=cutoff,

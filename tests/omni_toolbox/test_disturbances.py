@@ -26,13 +26,17 @@ def test_parse_each_kind() -> None:
     assert parse_disturbance("step:fx=2,t=1") == StepLoad(t=1.0, fx=2.0)
     assert parse_disturbance("sine:fy=1.5,freq=2,phase=0.5") == SineLoad(freq=2, fy=1.5, phase=0.5)
     assert parse_disturbance("friction:viscous=0.5,coulomb=0.3") == WheelFriction(0.5, 0.3)
-    assert parse_disturbance("constant") == ConstantLoad()
 
 
 @pytest.mark.parametrize(
     ("token", "message"),
     [
         ("wind:fx=1", "unknown kind 'wind'"),
+        ("constant", "sets no load; give a nonzero fx or fy or m"),
+        ("step:t=1", "sets no load"),
+        ("friction:speed=0.1", "sets no load; give a nonzero viscous or coulomb"),
+        ("step:fx=2,t=-1", "StepLoad.t must be >= 0"),
+        ("sine:fy=1,freq=0", "SineLoad.freq must be a finite number > 0"),
         ("constant:q=1", "unknown key 'q' for constant; expected fx, fy, m"),
         ("constant:fx", "'fx' is not key=value"),
         ("constant:fx=abc", "fx='abc' is not a number"),
