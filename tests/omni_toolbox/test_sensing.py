@@ -101,3 +101,121 @@ def test_ideal_sensing_has_no_state_and_bad_options_fail() -> None:
         EncoderSensing(cutoff_hz=0.0)
     with pytest.raises(ParameterError, match="velocity must be 'filter' or 'observer'"):
         EncoderSensing(velocity="kalman")  # type: ignore[arg-type]
+
+
+def _run_encoder(sensing, robot, velocity, steps, t_s, heading=0.0):  # type: ignore[no-untyped-def]
+    """Step measure_expression along a constant world velocity; return poses and velocities."""
+    import casadi as ca
+
+    from omni_toolbox import model
+    from omni_toolbox.sensing import initial_sensor_state, measure_expression, sensing_parameters
+
+    n = robot.n_wheels
+    size = 2 * n + 9
+    x_s, pose, vel, phi = (
+        ca.SX.sym("s", size),
+        ca.SX.sym("p", 3),
+        ca.SX.sym("v", 3),
+        ca.SX.sym("w", n),
+    )
+    p = ca.SX.sym("q", 7)
+
+    def no_acceleration(theta, v, u):  # type: ignore[no-untyped-def]
+        return ca.SX.zeros(3)  # a double integrator: the observer's poles sit exactly at a
+
+    out = measure_expression(sensing, robot.wheel_angles, x_s, pose, vel, phi, p, no_acceleration)
+    step = ca.Function("measure", [x_s, pose, vel, phi, p], list(out))
+    params = sensing_parameters(sensing, robot, t_s)
+    start = np.array([0.1, -0.2, heading])
+    state = initial_sensor_state(sensing, start, n)[0]
+    velocity = np.asarray(velocity, dtype=float)
+    omega = model.wheel_speeds(robot, heading, velocity) if velocity[2] == 0 else None
+    assert omega is not None  # constant heading keeps the wheel speeds constant
+    poses, velocities = [], []
+    for k in range(steps):
+        t = k * t_s
+        true_pose = start + velocity * t
+        measured_pose, measured_velocity, state = step(
+            state, true_pose, velocity, omega * t, params
+        )
+        state = np.asarray(state).ravel()
+        poses.append(np.asarray(measured_pose).ravel())
+        velocities.append(np.asarray(measured_velocity).ravel())
+    return start, np.array(poses), np.array(velocities)
+
+
+def test_odometry_follows_a_straight_run_at_an_angle() -> None:
+    # Fine encoders: the odometry must track the true pose, heading 0.7 rad included.
+    import dataclasses
+
+    robot = dataclasses.replace(RobotParams.default(), encoder_ppr=1_000_000)
+    velocity = np.array([0.3, -0.1, 0.0])
+    start, poses, _ = _run_encoder(EncoderSensing(), robot, velocity, 500, 1e-3, heading=0.7)
+    start = np.array([0.1, -0.2, 0.7])
+    expected = start + velocity * (np.arange(500) * 1e-3)[:, None]
+    np.testing.assert_allclose(poses, expected, atol=1e-6)
+
+
+def test_observer_velocity_error_decays_with_both_poles_at_a() -> None:
+    # With a double-integrator model and fine encoders the estimate error obeys
+    # e_{k+1} = M e_k, M = [[1 - l_1, (1 - l_1) T_s], [-l_2 / T_s, 1 - l_2]],
+    # l_1 = 1 - a^2, l_2 = (1 - a)^2: a double eigenvalue at a = exp(-2 pi f_c T_s).
+    import dataclasses
+
+    t_s, cutoff = 1e-3, 20.0
+    robot = dataclasses.replace(RobotParams.default(), encoder_ppr=1_000_000_000)
+    sensing = EncoderSensing(cutoff_hz=cutoff, velocity="observer")
+    speed = 0.4
+    _, _, velocities = _run_encoder(sensing, robot, [speed, 0.0, 0.0], 120, t_s)
+    a = math.exp(-2 * math.pi * cutoff * t_s)
+    l_1, l_2 = 1 - a * a, (1 - a) ** 2
+    transition = np.array([[1 - l_1, (1 - l_1) * t_s], [-l_2 / t_s, 1 - l_2]])
+    np.testing.assert_allclose(np.linalg.eigvals(transition), [a, a], rtol=1e-6)
+    error = np.array([0.0, speed])  # the estimate starts at rest, the robot moves
+    expected = []
+    for _ in range(120):
+        expected.append(speed - error[1])
+        error = transition @ error
+    np.testing.assert_allclose(velocities[:, 0], expected, atol=1e-6)
+
+
+def test_odometry_integrates_an_arc_at_the_midpoint_heading() -> None:
+    # A constant body twist turns the robot on a circle with constant wheel speeds.
+    # Rotating each step at its start heading instead of its midpoint lags the
+    # heading by w T_s / 2 and drifts ~1e-4 m in 0.5 s; the midpoint rule stays ~1e-8.
+    import dataclasses
+
+    import casadi as ca
+
+    from omni_toolbox.sensing import initial_sensor_state, measure_expression, sensing_parameters
+
+    robot = dataclasses.replace(RobotParams.default(), encoder_ppr=1_000_000_000)
+    sensing, t_s, steps = EncoderSensing(), 1e-3, 500
+    n = robot.n_wheels
+    x_s, pose, vel, phi = (
+        ca.SX.sym(k, m) for k, m in (("s", 2 * n + 9), ("p", 3), ("v", 3), ("w", n))
+    )
+    p = ca.SX.sym("q", 7)
+    out = measure_expression(sensing, robot.wheel_angles, x_s, pose, vel, phi, p, None)
+    step = ca.Function("measure", [x_s, pose, vel, phi, p], list(out))
+    params = sensing_parameters(sensing, robot, t_s)
+    speed, turn, start = 0.3, 2.0, np.array([0.1, -0.2, 0.4])
+    rim = model.wheel_matrix(robot).T @ np.array([speed, 0.0, turn])  # body twist -> rim speeds
+    state = initial_sensor_state(sensing, start, n)[0]
+    worst = 0.0
+    for k in range(steps):
+        t = k * t_s
+        theta = start[2] + turn * t
+        true_pose = start + np.array(
+            [
+                speed / turn * (math.sin(theta) - math.sin(start[2])),
+                -speed / turn * (math.cos(theta) - math.cos(start[2])),
+                turn * t,
+            ]
+        )
+        measured, _, state = step(
+            state, true_pose, np.zeros(3), rim * t / robot.wheel_radius, params
+        )
+        state = np.asarray(state).ravel()
+        worst = max(worst, float(np.max(np.abs(np.asarray(measured).ravel() - true_pose))))
+    assert worst < 1e-6
