@@ -332,7 +332,11 @@ def _export_section(result: PipelineResult) -> list[str]:
         "",
     ]
     for report in result.exports:
-        lines += ["```", report.format().rstrip(), "```", ""]
+        text = report.format().rstrip()
+        if not Path(report.directory).is_relative_to(result.out_dir):
+            # The other precision is exported and checked in a scratch directory, since removed.
+            text = text.replace(str(report.directory), "a scratch export with the same inputs")
+        lines += ["```", text, "```", ""]
     return lines
 
 
