@@ -333,7 +333,7 @@ def _export_section(result: PipelineResult) -> list[str]:
     ]
     for report in result.exports:
         text = report.format().rstrip()
-        if not Path(report.directory).is_relative_to(result.out_dir):
+        if not Path(report.directory).resolve().is_relative_to(result.out_dir.resolve()):
             # The other precision is exported and checked in a scratch directory, since removed.
             text = text.replace(str(report.directory), "a scratch export with the same inputs")
         lines += ["```", text, "```", ""]
