@@ -56,8 +56,7 @@ def test_transfer_function_against_python_control(
     coefficients = [sp.Poly(x, theory.p).all_coeffs() for x in (numerator, denominator)]
     system = control.tf(*[[float(c) for c in cs] for cs in coefficients])
     omega = np.linspace(0.01, 10 * np.sqrt(kp), 20001)
-    response = control.frequency_response(system, omega)
-    magnitude = np.abs(np.squeeze(response.fresp))
+    magnitude = np.abs(np.asarray(system(1j * omega)).ravel())
     assert magnitude.max() == pytest.approx(1.0 / kd, rel=1e-6)
     assert omega[np.argmax(magnitude)] == pytest.approx(np.sqrt(kp), rel=1e-3)
     peak = float(theory.peak_gain.subs(theory.K_d, kd))
