@@ -13,7 +13,12 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.cli.options import load_robot, robot_option, warn_if_designed_for_another_robot
+from omni_toolbox.cli.options import (
+    gains_option,
+    load_robot,
+    robot_option,
+    warn_if_designed_for_another_robot,
+)
 from omni_toolbox.gains import Gains
 
 __all__ = ["command"]
@@ -27,13 +32,7 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
 
 @click.command("export")
 @robot_option(help_text="Nominal robot (TOML) of eq. (35); default: the built-in robot.")
-@click.option(
-    "--gains",
-    "gains_path",
-    type=click.Path(path_type=Path),
-    default=None,
-    help="Gains TOML (omni-toolbox tune); default: the design defaults.",
-)
+@gains_option("Gains TOML (omni-toolbox tune); default: the design defaults.")
 @click.option(
     "--out",
     type=click.Path(path_type=Path),

@@ -26,6 +26,22 @@ def robot_option(name: str = "--robot", help_text: str | None = None) -> Callabl
     )
 
 
+def gains_option(help_text: str) -> Callable[[F], F]:
+    """A ``--gains FILE`` option (a gains TOML of ``omni-toolbox tune``), passed as ``gains_path``.
+
+    Directories are not refused here: :func:`omni_toolbox.tomlio.read_toml` says
+    what is wrong with any path, in the one-line form of every other file error.
+    """
+    return click.option(
+        "--gains",
+        "gains_path",
+        type=click.Path(path_type=Path),
+        metavar="FILE",
+        default=None,
+        help=help_text,
+    )
+
+
 def load_robot(path: Path | None) -> RobotParams:
     """The robot in ``path``, or the built-in default robot when ``path`` is None.
 

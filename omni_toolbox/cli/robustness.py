@@ -21,20 +21,20 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.cli.options import load_robot, load_uncertainty, robot_option, uncertainty_option
+from omni_toolbox.cli.options import (
+    gains_option,
+    load_robot,
+    load_uncertainty,
+    robot_option,
+    uncertainty_option,
+)
 from omni_toolbox.exceptions import InputFileError
 
 
 @click.command("robustness")
 @click.option("--samples", type=click.IntRange(min=1), default=1000, show_default=True)
 @uncertainty_option
-@click.option(
-    "--gains",
-    "gains_path",
-    type=click.Path(dir_okay=False, path_type=Path),
-    default=None,
-    help="Gains TOML from 'omni-toolbox tune'; default: tune for the uncertainty spec.",
-)
+@gains_option("Gains TOML from 'omni-toolbox tune'; default: tune for the uncertainty spec.")
 @robot_option()
 @click.option(
     "--scenario", type=click.Choice(["line", "circle"]), default="line", show_default=True

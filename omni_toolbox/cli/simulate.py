@@ -18,7 +18,12 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.cli.options import load_robot, robot_option, warn_if_designed_for_another_robot
+from omni_toolbox.cli.options import (
+    gains_option,
+    load_robot,
+    robot_option,
+    warn_if_designed_for_another_robot,
+)
 from omni_toolbox.exceptions import InputFileError, ParameterError
 
 __all__ = ["command"]
@@ -49,13 +54,7 @@ def _check_output(path: Path | None, what: str, suffixes: tuple[str, ...] = ()) 
 )
 @robot_option(help_text="Nominal robot (TOML) the controller uses; default: built-in robot.")
 @robot_option("--plant-robot", help_text="True robot (TOML) of the plant; default: --robot.")
-@click.option(
-    "--gains",
-    "gains_path",
-    type=click.Path(dir_okay=False, path_type=Path),
-    default=None,
-    help="Gains TOML (omni-toolbox tune); default: the documented default gains.",
-)
+@gains_option("Gains TOML (omni-toolbox tune); default: the documented default gains.")
 @click.option(
     "--sensing",
     type=click.Choice(["ideal", "encoder"]),
