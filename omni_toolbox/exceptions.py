@@ -10,6 +10,7 @@ from __future__ import annotations
 
 __all__ = [
     "DesignError",
+    "GeneratedCodeError",
     "InputFileError",
     "OmniToolboxError",
     "ParameterError",
@@ -45,3 +46,11 @@ class SpecError(OmniToolboxError, ValueError):
 
 class DesignError(OmniToolboxError, ValueError):
     """A design step failed for a reason the user can act on."""
+
+
+class GeneratedCodeError(OmniToolboxError, RuntimeError):
+    """CasADi's generated C is not in the form the exporter post-processes.
+
+    Seen only with a CasADi version whose code generator prints differently;
+    the message names the construct that was not found.
+    """

@@ -1,4 +1,4 @@
-"""C code generation of the control laws with CasADi, and its verification (issue 6).
+"""C code generation of the control laws with CasADi, and its verification.
 
 The law is the CasADi SX definition of :mod:`omni_toolbox.laws`, the same the
 Python controllers and the compiled simulator evaluate. The public API:
@@ -9,9 +9,16 @@ Python controllers and the compiled simulator evaluate. The public API:
   (:mod:`omni_toolbox.codegen.export`);
 * :func:`verify_export` ``(result, ...) -> VerificationReport``: strict
   compilation, back-to-back against :mod:`omni_toolbox.control`, software in
-  the loop on the paper's scenarios, ``make check``
+  the loop on the paper's scenarios against the compiled simulator, ``make check``
   (:mod:`omni_toolbox.codegen.verify`);
 * :func:`count_operations`: the floating-point operation count of the law.
+
+Modules, in the order the data flows: ``generate`` (the CasADi functions and
+their C), ``postprocess`` (text transforms of CasADi's C), ``spec`` (what one
+export is), ``header``, ``wrapper``, ``buildfiles``, ``plant`` and
+``example`` (the files written), ``export`` (writes them); then ``build``
+(the compiler), ``harness`` (the C loaded with ctypes), ``checks``,
+``backtoback``, ``sil`` and ``verify`` (the verification).
 
 Importing this package does not import CasADi; the functions do.
 """

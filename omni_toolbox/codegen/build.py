@@ -1,6 +1,6 @@
 """Compile exported C with the system compiler under the verification flags.
 
-:data:`STRICT_FLAGS` are the flags of the issue: ``-std=c99 -Wall -Wextra
+:data:`STRICT_FLAGS` are the flags every verification compiles with: ``-std=c99 -Wall -Wextra
 -Werror -pedantic -O2``. A warning is a failure.
 """
 

@@ -22,15 +22,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from omni_toolbox.codegen.buildfiles import cmake_text, makefile_text
+from omni_toolbox.codegen.example import example_text
 from omni_toolbox.codegen.generate import ExportKind, Real, casadi_source, export_functions
-from omni_toolbox.codegen.templates import (
-    ApiSpec,
-    cmake_text,
-    example_text,
-    header_text,
-    makefile_text,
-    source_text,
-)
+from omni_toolbox.codegen.header import header_text
+from omni_toolbox.codegen.spec import ApiSpec
+from omni_toolbox.codegen.wrapper import source_text
 from omni_toolbox.exceptions import InputFileError, ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams

@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from omni_toolbox import laws
+from omni_toolbox.codegen import postprocess
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -61,12 +62,6 @@ __all__ = [
 
 ExportKind = Literal["ismc", "pid"]
 Real = Literal["double", "float"]
-
-# C99 <math.h> functions CasADi may print; in float mode each becomes its f form.
-_MATH = ("sin", "cos", "tan", "sqrt", "fabs", "fmax", "fmin", "exp", "log", "tanh", "pow", "atan2")
-_MATH_CALL = re.compile(r"(?<![\w.])(" + "|".join(_MATH) + r")\(")
-_FLOAT_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
-_FUNCTION = re.compile(r"^(?P<head>[A-Za-z_][^;{}()\n]*\((?P<params>[^)]*)\)\s*)\{", re.MULTILINE)
 
 
 @dataclass(frozen=True)
@@ -174,97 +169,6 @@ def reciprocal_divisions(function: casadi.Function) -> casadi.Function:
     return ca.Function(function.name(), inputs, outputs, function.name_in(), function.name_out())
 
 
-def _void_unused_parameters(source: str) -> str:
-    """Insert ``(void) name;`` for every parameter a function body never uses."""
-    pieces: list[str] = []
-    position = 0
-    for match in _FUNCTION.finditer(source):
-        end = source.find("\n}", match.end())
-        body = source[match.end() : end if end >= 0 else len(source)]
-        names = []
-        for param in match.group("params").split(","):
-            words = re.findall(r"[A-Za-z_]\w*", param)
-            if words and words[-1] != "void" and len(words) > 1:
-                names.append(words[-1])
-        unused = [n for n in names if not re.search(rf"\b{n}\b", body)]
-        pieces.append(source[position : match.end()])
-        if unused:
-            pieces.append(" " + " ".join(f"(void) {n};" for n in unused))
-        position = match.end()
-    pieces.append(source[position:])
-    return "".join(pieces)
-
-
-_FMIN_FMAX = re.compile(
-    r"(?:static )?casadi_real casadi_(?P<op>fmin|fmax)\(casadi_real x, casadi_real y\) \{.*?\n\}",
-    re.DOTALL,
-)
-
-
-def _ternary_min_max(source: str) -> str:
-    def replace(match: re.Match[str]) -> str:
-        compare = "<" if match.group("op") == "fmin" else ">"
-        return (
-            f"static casadi_real casadi_{match.group('op')}(casadi_real x, casadi_real y) {{\n"
-            f"  /* = C99 {match.group('op')} for non-NaN operands, without a library call */\n"
-            f"  return x {compare} y ? x : y;\n}}"
-        )
-
-    return _FMIN_FMAX.sub(replace, source)
-
-
-_FLT_MIN = 1.17549435082228751e-38  # smallest normal float, FLT_MIN
-_FLT_MAX = 3.40282346638528860e38  # largest finite float, FLT_MAX
-
-
-def _float_literal(match: re.Match[str]) -> str:
-    value = float(match.group(1))
-    if 0.0 < value < _FLT_MIN:
-        # DBL_MIN guards (max(Phi, DBL_MIN)) would flush to 0 in float: use FLT_MIN,
-        # the same "smallest normal number" in the target type.
-        return "1.17549435e-38f"
-    if value > _FLT_MAX:
-        # With Phi = 0 (sgn, eq. (50)) the guard's reciprocal 1/DBL_MIN is baked in;
-        # in float it would overflow (a compile error, or inf and then NaN at s = 0).
-        # FLT_MAX keeps s * FLT_MAX finite-or-saturating and exactly 0 at s = 0.
-        return "3.40282347e+38f"
-    return f"{match.group(1)}f"
-
-
-_NULL_ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
-_NULL_RES = re.compile(r"if \(res\[(\d+)\]!=0\) ")
-
-
-def _drop_null_checks(source: str) -> str:
-    return _NULL_RES.sub("", _NULL_ARG.sub(r"arg[\1][\2]", source))
-
-
-def _single_precision(source: str) -> str:
-    source = _MATH_CALL.sub(lambda m: f"{m.group(1)}f(", source)
-    return _FLOAT_LITERAL.sub(_float_literal, source)
-
-
-def _work_sizes(source: str, name: str) -> tuple[int, int, int, int]:
-    """``(sz_arg, sz_res, sz_iw, sz_w)`` from the generated ``<name>_work`` function.
-
-    The generated code keeps SX temporaries in local variables, so its ``sz_w``
-    is smaller than the virtual machine's ``Function.sz_w()``; the generated
-    ``_work`` is what the C needs.
-    """
-    definition = re.search(rf"int {name}_work\([^)]*\)\s*\{{", source)
-    if definition is None:
-        raise RuntimeError(f"CasADi generated no {name}_work function")
-    start = definition.start()
-    body = source[start : source.index("\n}", start)]
-    values = []
-    for field in ("arg", "res", "iw", "w"):
-        match = re.search(rf"\*sz_{field} = (\d+);", body)
-        if match is None:
-            raise RuntimeError(f"CasADi's {name}_work does not set sz_{field}")
-        values.append(int(match.group(1)))
-    return values[0], values[1], values[2], values[3]
-
-
 def _prototypes(law: casadi.Function, init: casadi.Function, options: dict[str, Any]) -> str:
     """CasADi's declarations of its entry points (its ``with_header`` output), one per line.
 
@@ -307,16 +211,16 @@ def casadi_source(
     generator = ca.CodeGenerator(f"{api}_casadi", options)
     generator.add(law)
     generator.add(init)
-    # CasADi's own helpers (casadi_sq, ...) are file-local: static, no prototypes needed.
-    source = re.sub(
-        r"^casadi_real (casadi_\w+)\(", r"static casadi_real \1(", generator.dump(), flags=re.M
-    )
-    source = _drop_null_checks(_ternary_min_max(source))
+    source = postprocess.static_helpers(generator.dump())
+    source = postprocess.drop_null_checks(postprocess.ternary_min_max(source))
     source = _prototypes(law, init, {**options, "name": f"{api}_casadi"}) + source
-    source = _void_unused_parameters(source)
+    source = postprocess.void_unused_parameters(source)
     if real == "float":
-        source = _single_precision(source)
-    sizes = [_work_sizes(source, law.name()), _work_sizes(source, init.name())]
+        source = postprocess.single_precision(source)
+    sizes = [
+        postprocess.work_sizes(source, law.name()),
+        postprocess.work_sizes(source, init.name()),
+    ]
     work = (
         max(sizes[0][0], sizes[1][0]),
         max(sizes[0][1], sizes[1][1]),

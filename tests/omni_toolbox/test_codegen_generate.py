@@ -11,14 +11,16 @@ import pytest
 
 from omni_toolbox import laws
 from omni_toolbox.codegen.generate import (
-    _float_literal,
-    _single_precision,
-    _ternary_min_max,
-    _void_unused_parameters,
     casadi_source,
     count_operations,
     export_functions,
     reciprocal_divisions,
+)
+from omni_toolbox.codegen.postprocess import (
+    float_literal,
+    single_precision,
+    ternary_min_max,
+    void_unused_parameters,
 )
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
@@ -105,15 +107,15 @@ def test_count_operations_classifies_each_instruction() -> None:
 
 def test_unused_parameters_get_void_casts() -> None:
     source = "static int f(const double** arg, double* w, int mem) {\n  return arg[0][0] > 0;\n}\n"
-    out = _void_unused_parameters(source)
+    out = void_unused_parameters(source)
     assert "(void) w; (void) mem;" in out and "(void) arg" not in out
 
 
 def test_single_precision_suffixes_literals_and_math_only() -> None:
     text = "/* CasADi 3.8.2 */ a=2.5e-02; b=(2.*c); d=sin(a)+fmax(b,1.); e=s[3]; n=10;"
-    out = _single_precision(text)
+    out = single_precision(text)
     assert out == "/* CasADi 3.8.2 */ a=2.5e-02f; b=(2.f*c); d=sinf(a)+fmaxf(b,1.f); e=s[3]; n=10;"
-    assert _float_literal(re.match(r"(.*)", "2.2250738585072014e-308")) == "1.17549435e-38f"  # type: ignore[arg-type]
+    assert float_literal(re.match(r"(.*)", "2.2250738585072014e-308")) == "1.17549435e-38f"  # type: ignore[arg-type]
 
 
 def test_min_max_helpers_become_comparisons() -> None:
@@ -121,7 +123,7 @@ def test_min_max_helpers_become_comparisons() -> None:
     source = casadi_source(law, init, api="omni_ismc", real="double").source
     assert _calls(source, "fmax") == _calls(source, "fmin") == 0
     assert "return x > y ? x : y;" in source and "return x < y ? x : y;" in source
-    assert _ternary_min_max("nothing to do") == "nothing to do"
+    assert ternary_min_max("nothing to do") == "nothing to do"
 
 
 def test_work_sizes_come_from_the_generated_work_function() -> None:

@@ -67,7 +67,7 @@ def test_back_to_back_within_the_limits(report: VerificationReport) -> None:
 def test_software_in_the_loop_matches_python(report: VerificationReport) -> None:
     limit = 1e-9 if report.real == "double" else 1e-5
     for scenario in ("line", "circle"):
-        assert report.value(f"SIL {scenario}: |e_C - e_python| (position)") <= limit
+        assert report.value(f"SIL {scenario}: |e_C - e_simulator| (position)") <= limit
         assert report.value(f"SIL {scenario}: final position error") < 1e-5  # it tracks
 
 
