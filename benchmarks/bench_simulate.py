@@ -23,13 +23,21 @@ import time
 import numpy as np
 
 from benchmarks.harness import Row, median_seconds
-from omni_toolbox import model
+from omni_toolbox import laws, model
 from omni_toolbox import simulate as sim
 from omni_toolbox.compiled import compile_stepper
 from omni_toolbox.control import ISMC
+from omni_toolbox.disturbances import disturbance_parameters
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams, stack_params
+from omni_toolbox.plant import plant_parameters
 from omni_toolbox.scenarios import scenario
+from omni_toolbox.signals import (
+    CLOSED_LOOP_PARAMETER_LAYOUT,
+    SENSING_PARAMETER_LAYOUT,
+    closed_loop_state_layout,
+)
+from omni_toolbox.simulate.closed_loop import IDEAL, Structure, build_closed_loop
 from omni_toolbox.trajectories import reference_matrix
 
 BATCH = 2000
@@ -89,8 +97,8 @@ def run() -> list[Row]:
 
     # One-off cost: the SX closed-loop step and its C compilation (no cache).
     start = time.perf_counter()
-    step = sim._closed_loop.__wrapped__(  # uncached build of the CasADi function
-        sim._Layout("ismc", sim.IDEAL, robot.wheel_angles, True, 1, False, False)
+    step = build_closed_loop.__wrapped__(  # uncached build of the CasADi function
+        Structure("ismc", IDEAL, robot.wheel_angles, True, 1, False, False)
     )
     build = time.perf_counter() - start
     compile_seconds = compile_stepper(step, cache=False).compile_seconds
@@ -104,14 +112,19 @@ def run() -> list[Row]:
     stepper = compile_stepper(step)
     t = np.arange(steps) * gains.sample_time
     inputs = np.concatenate([t[:, None], reference_matrix(line.trajectory, t)], axis=1)
-    x0 = np.concatenate([line.initial_pose, np.zeros(6)])
-    init = sim.laws.parametric_initial_state_function("ismc")
-    p_law = sim.laws.law_parameters(robot, gains)
-    x0 = np.concatenate(
-        [x0, np.asarray(init(line.initial_pose, np.zeros(3), inputs[0, 1:], p_law)).ravel()]
+    init = laws.parametric_initial_state_function("ismc")
+    p_law = laws.law_parameters(robot, gains)
+    x_ctrl = np.asarray(init(line.initial_pose, np.zeros(3), inputs[0, 1:], p_law)).ravel()
+    x0 = closed_loop_state_layout("ismc", "ideal", robot.n_wheels).pack(
+        {"plant": np.concatenate([line.initial_pose, np.zeros(6)]), "controller": x_ctrl}
     )
-    params = np.concatenate(
-        [p_law, sim.plant_parameters(robot), sim.disturbance_parameters(()), np.zeros(7)]
+    params = CLOSED_LOOP_PARAMETER_LAYOUT.pack(
+        {
+            "law": p_law,
+            "plant": plant_parameters(robot),
+            "disturbance": disturbance_parameters(()),
+            "sensing": np.zeros(SENSING_PARAMETER_LAYOUT.size),
+        }
     )[None, :]
     core = median_seconds(lambda: stepper.run(x0[None, :], inputs, params, threads=1), repeat=21)
 

@@ -10,7 +10,7 @@ shape ``(B, laws.state_size(kind))``.
 
 Two ways to use them:
 
-* stateful, as in the issue: ``reset(pose, velocity, reference)`` then
+* stateful: ``reset(pose, velocity, reference)`` then
   ``step(t, pose, velocity, p_des, p_des_dot, p_des_ddot)`` every ``T_s``;
 * pure: :meth:`Controller.initial_state` and :meth:`Controller.advance`, which
   take and return the state.
@@ -34,6 +34,7 @@ from omni_toolbox.compiled import Stepper, compile_stepper
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
+from omni_toolbox.signals import CONTROLLER_INPUT_LAYOUT, controller_output_layout
 
 if TYPE_CHECKING:
     import casadi
@@ -150,17 +151,18 @@ class Controller:
         arrays = [
             np.broadcast_to(a, (batch, a.shape[1])) for a in (state, pose, velocity, reference)
         ]
-        signals = np.concatenate(arrays[1:], axis=1)[:, None, :]  # one sample per run
+        signals = CONTROLLER_INPUT_LAYOUT.pack(
+            {"pose": arrays[1], "velocity": arrays[2], "ref": arrays[3]}
+        )[:, None, :]  # one sample per run
         p = np.broadcast_to(self.parameters, (batch, len(self.parameters)))
         x_next, y = self._stepper.run(arrays[0], signals, p)
-        y = y[:, 0, :]
-        n = self.robot.n_wheels
+        out = controller_output_layout(self.robot.n_wheels).split(y[:, 0, :])
         result = ControlOutput(
-            voltage=y[:, 0:n].copy(),
-            e=y[:, n + 3 : n + 6].copy(),
-            e_dot=y[:, n + 6 : n + 9].copy(),
-            s=y[:, n : n + 3].copy(),
-            u=y[:, n + 9 : n + 12].copy(),
+            voltage=out["voltage"].copy(),
+            e=out["e"].copy(),
+            e_dot=out["e_dot"].copy(),
+            s=out["s"].copy(),
+            u=out["U"].copy(),
         )
         return result, x_next
 
@@ -232,13 +234,16 @@ def _compiled_law(
 
     law = laws.parametric_law_function(kind, wheel_angles, anti_windup=anti_windup)
     x = ca.SX.sym("x", laws.state_size(kind))
-    signals = ca.SX.sym("signals", 15)
+    signals = ca.SX.sym("signals", CONTROLLER_INPUT_LAYOUT.size)
     p = ca.SX.sym("p", len(laws.LAW_PARAMETERS))
-    voltage, s, x_next, e, e_dot, u = law(x, signals[0:3], signals[3:6], signals[6:15], p)
+    given = CONTROLLER_INPUT_LAYOUT.split(signals)
+    values = law(x, given["pose"], given["velocity"], given["ref"], p)
+    outputs = dict(zip(laws.LAW_OUTPUTS, values, strict=True))
+    layout = controller_output_layout(len(wheel_angles))
     step = ca.Function(
         f"law_{kind}_{len(wheel_angles)}",
         [x, signals, p],
-        [x_next, ca.vertcat(voltage, s, e, e_dot, u)],
+        [outputs["x_next"], ca.vertcat(*(outputs[name] for name in layout.names))],
     )
     return compile_stepper(step)
 

@@ -40,6 +40,7 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.signals import DISTURBANCE_PARAMETER_LAYOUT
 
 if TYPE_CHECKING:
     import casadi
@@ -135,23 +136,7 @@ class WheelFriction(_Validated):
 
 Disturbance = ConstantLoad | StepLoad | SineLoad | WheelFriction
 
-DISTURBANCE_PARAMETERS: Final = (
-    "constant_fx",
-    "constant_fy",
-    "constant_m",
-    "step_fx",
-    "step_fy",
-    "step_m",
-    "step_t",
-    "sine_fx",
-    "sine_fy",
-    "sine_m",
-    "sine_freq",
-    "sine_phase",
-    "friction_viscous",
-    "friction_coulomb",
-    "friction_speed",
-)
+DISTURBANCE_PARAMETERS: Final = DISTURBANCE_PARAMETER_LAYOUT.elements
 """Order of the disturbance parameter vector the compiled plant reads."""
 
 _KINDS: Final = {
@@ -187,10 +172,10 @@ def disturbance_parameters(disturbances: Sequence[Disturbance]) -> Array:
 def world_load(t: npt.ArrayLike, p: npt.ArrayLike) -> Array:
     """NumPy reference: ``[F_x, F_y, M]`` at times ``t`` (shape ``S + (3,)``) from ``p``."""
     t = np.asarray(t, dtype=float)[..., None]
-    p = np.asarray(p, dtype=float)
-    on = (t >= p[6]).astype(float)
-    wave = np.sin(2 * np.pi * p[10] * t + p[11])
-    return np.asarray(p[0:3] + on * p[3:6] + wave * p[7:10], dtype=float)
+    d = DISTURBANCE_PARAMETER_LAYOUT.split(np.asarray(p, dtype=float))
+    on = (t >= d["step_t"]).astype(float)
+    wave = np.sin(2 * np.pi * d["sine_freq"] * t + d["sine_phase"])
+    return np.asarray(d["constant"] + on * d["step"] + wave * d["sine"], dtype=float)
 
 
 def world_load_expression(t: casadi.SX, p: casadi.SX, *, sine: bool = True) -> casadi.SX:
@@ -200,10 +185,11 @@ def world_load_expression(t: casadi.SX, p: casadi.SX, *, sine: bool = True) -> c
     """
     import casadi as ca
 
-    on = t >= p[6]
-    load = p[0:3] + on * p[3:6]
+    d = DISTURBANCE_PARAMETER_LAYOUT.split(p)
+    on = t >= d["step_t"]
+    load = d["constant"] + on * d["step"]
     if sine:
-        load = load + ca.sin(2 * math.pi * p[10] * t + p[11]) * p[7:10]
+        load = load + ca.sin(2 * math.pi * d["sine_freq"] * t + d["sine_phase"]) * d["sine"]
     return load
 
 
@@ -211,7 +197,9 @@ def friction_expression(rim_speed: casadi.SX, p: casadi.SX) -> casadi.SX:
     """Rim friction force per wheel, N (``WheelFriction``), as CasADi SX."""
     import casadi as ca
 
-    return -p[12] * rim_speed - p[13] * ca.tanh(rim_speed / p[14])
+    d = DISTURBANCE_PARAMETER_LAYOUT.split(p)
+    viscous, coulomb, speed = d["friction_viscous"], d["friction_coulomb"], d["friction_speed"]
+    return -viscous * rim_speed - coulomb * ca.tanh(rim_speed / speed)
 
 
 def _number(token: str, key: str, text: str) -> float:

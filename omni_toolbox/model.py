@@ -12,7 +12,8 @@ Vector orders are those of :mod:`omni_toolbox.conventions`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, NamedTuple
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Final, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -22,6 +23,7 @@ from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.params import RobotArrays, RobotParams
 
 __all__ = [
+    "SYMMETRY_TOLERANCE",
     "Coefficients",
     "acceleration",
     "as_nlsys",
@@ -225,20 +227,36 @@ class Coefficients(NamedTuple):
     """``g K_t L / (R_w I_z R_a)``, (rad/s^2)/V. The paper uses it without defining it."""
 
 
-def _is_symmetric_three_wheel(angles: Array) -> bool:
+SYMMETRY_TOLERANCE: Final = 1e-9
+"""Largest ``|sum_i exp(i d_i)|`` and ``|sum_i exp(2 i d_i)|`` of a symmetric layout.
+
+Both sums vanish exactly for three drive directions 120 deg apart; the tolerance
+admits angles rounded to double precision (or to about 1e-9 rad) and nothing else.
+"""
+
+
+def has_symmetric_layout(layout: Robot | Sequence[float] | npt.ArrayLike) -> bool:
+    """True for three wheels 120 deg apart, in any order and offset: eq. (9) has closed forms.
+
+    Then ``B_k B_k^T = diag(3/2, 3/2, 3 L^2)``, ``A_w = diag(a_1, a_1, a_2)`` is
+    constant and :func:`coefficients` applies. This is the one definition of a
+    symmetric layout in the toolbox (:data:`SYMMETRY_TOLERANCE`).
+
+    Parameters
+    ----------
+    layout : RobotParams, RobotArrays or sequence of float
+        A robot (or a batch sharing one layout), or its wheel angles in rad.
+    """
+    angles = getattr(layout, "wheel_angles", layout)
+    angles = np.asarray(angles, dtype=float)
     if angles.shape[-1] != 3:
         return False
-    # Three drive directions 120 deg apart, in any order and with any offset:
-    # then sum of exp(i d) and of exp(2 i d) vanish, so B_k B_k^T = diag(3/2, 3/2, 3 L^2).
+    # The sums of exp(i d) and exp(2 i d) vanish exactly for three directions 120 deg
+    # apart, in any order and with any offset; then B_k B_k^T = diag(3/2, 3/2, 3 L^2).
     phasors = np.exp(1j * angles)
     first = np.abs(phasors.sum(axis=-1))
     second = np.abs((phasors**2).sum(axis=-1))
-    return bool(np.all(first < 1e-9) and np.all(second < 1e-9))
-
-
-def has_symmetric_layout(params: Robot) -> bool:
-    """True for three wheels 120 deg apart, in any order and offset: eq. (9) has closed forms."""
-    return _is_symmetric_three_wheel(np.asarray(params.wheel_angles, dtype=float))
+    return bool(np.all(first <= SYMMETRY_TOLERANCE) and np.all(second <= SYMMETRY_TOLERANCE))
 
 
 def coefficients(params: Robot) -> Coefficients:

@@ -33,6 +33,7 @@ import numpy.typing as npt
 
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.params import RobotParams
+from omni_toolbox.signals import SENSING_PARAMETER_LAYOUT, sensor_state_layout
 
 if TYPE_CHECKING:
     import casadi
@@ -50,15 +51,7 @@ __all__ = [
 
 Array = npt.NDArray[np.float64]
 
-SENSING_PARAMETERS: Final = (
-    "wheel_radius",
-    "body_radius",
-    "counts_per_turn",
-    "sample_time",
-    "alpha",
-    "l_1",
-    "l_2",
-)
+SENSING_PARAMETERS: Final = SENSING_PARAMETER_LAYOUT.elements
 """Order of the sensing parameter vector (nominal odometry constants, filter gains)."""
 
 
@@ -102,34 +95,37 @@ def sensor_state_size(sensing: Sensing, n_wheels: int) -> int:
     """Size of the sensor state: 0 (ideal) or ``n + 3 + 3 + 3 + n`` (encoder).
 
     Encoder state: last measured wheel angles (n), odometry pose (3), velocity
-    estimate (3), observer pose (3), last applied voltages (n).
+    estimate (3), observer pose (3), last applied voltages (n)
+    (:func:`omni_toolbox.signals.sensor_state_layout`).
     """
-    return 0 if isinstance(sensing, IdealSensing) else 2 * n_wheels + 9
+    return sensor_state_layout(sensing.kind, n_wheels).size
 
 
 def initial_sensor_state(sensing: Sensing, pose: npt.ArrayLike, n_wheels: int) -> Array:
     """The sensor state at ``t = 0`` for robots at rest at ``pose`` (shape ``(B, 3)``)."""
     pose = np.atleast_2d(np.asarray(pose, dtype=float))
-    if isinstance(sensing, IdealSensing):
+    layout = sensor_state_layout(sensing.kind, n_wheels)
+    if not layout.size:
         return np.zeros((pose.shape[0], 0))
-    zeros_n = np.zeros((pose.shape[0], n_wheels))
-    return np.concatenate([zeros_n, pose, np.zeros_like(pose), pose, zeros_n], axis=1)
+    return layout.pack(
+        {"counts": 0.0, "odometry": pose, "estimate": 0.0, "observer": pose, "last_voltage": 0.0}
+    )
 
 
 def sensing_parameters(sensing: Sensing, robot: RobotParams, sample_time: float) -> Array:
     """The vector in the order :data:`SENSING_PARAMETERS` for the **nominal** ``robot``."""
     cutoff = sensing.cutoff_hz if isinstance(sensing, EncoderSensing) else 1.0
     a = math.exp(-2.0 * math.pi * cutoff * sample_time)
-    return np.array(
-        [
-            robot.wheel_radius,
-            robot.body_radius,
-            float(robot.counts_per_wheel_turn),
-            sample_time,
-            1.0 - a,
-            1.0 - a * a,
-            (1.0 - a) ** 2,
-        ]
+    return SENSING_PARAMETER_LAYOUT.pack(
+        {
+            "wheel_radius": robot.wheel_radius,
+            "body_radius": robot.body_radius,
+            "counts_per_turn": float(robot.counts_per_wheel_turn),
+            "sample_time": sample_time,
+            "alpha": 1.0 - a,
+            "l_1": 1.0 - a * a,
+            "l_2": (1.0 - a) ** 2,
+        }
     )
 
 
@@ -162,13 +158,13 @@ def measure_expression(
 
     if isinstance(sensing, IdealSensing):
         return pose, velocity, sensor_state
-    n = len(wheel_angles)
-    radius, arm, counts, t_s, alpha, l_1, l_2 = (p_sense[i] for i in range(7))
-    previous = sensor_state[0:n]
-    odometry = sensor_state[n : n + 3]
-    estimate = sensor_state[n + 3 : n + 6]
-    observer = sensor_state[n + 6 : n + 9]
-    last_voltage = sensor_state[n + 9 : 2 * n + 9]
+    q = SENSING_PARAMETER_LAYOUT.split(p_sense)
+    radius, arm = q["wheel_radius"], q["body_radius"]
+    counts, t_s = q["counts_per_turn"], q["sample_time"]
+    alpha, l_1, l_2 = q["alpha"], q["l_1"], q["l_2"]
+    x = sensor_state_layout(sensing.kind, len(wheel_angles)).split(sensor_state)
+    previous, odometry, estimate = x["counts"], x["odometry"], x["estimate"]
+    observer, last_voltage = x["observer"], x["last_voltage"]
     quantum = 2.0 * math.pi / counts
     measured = ca.floor(wheel_angle / quantum) * quantum  # encoder counts, x4 decoding
     travel = radius * (measured - previous)
