@@ -10,7 +10,7 @@ Cases (line scenario, 4 s at 1 kHz = 4,001 controller steps, ISMC, ideal sensing
   (mass, inertia, armature resistance +-20 %), full logging and every 10th sample;
 * the one-off cost: building the CasADi step and compiling it to C.
 
-Targets (issue 4): a single run <= 9 ms; a batch >= 4e6 controller steps/s on 2 cores.
+Targets: a single run <= 9 ms; a batch >= 4e6 controller steps/s on 2 cores.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from omni_toolbox.compiled import compile_stepper
 from omni_toolbox.control import ISMC
 from omni_toolbox.disturbances import disturbance_parameters
 from omni_toolbox.gains import Gains
+from omni_toolbox.integrate import rk4_step
 from omni_toolbox.params import RobotParams, stack_params
 from omni_toolbox.plant import plant_parameters
 from omni_toolbox.scenarios import scenario
@@ -64,11 +65,9 @@ def numpy_loop(robot: RobotParams, gains: Gains, duration: float = 4.0) -> np.nd
         voltage = np.clip(command, -robot.voltage_limit, robot.voltage_limit)
         integral = integral + t_s * (e + input_matrix @ (voltage - command) / kp)
         poses[k] = x[:3]
-        k1 = model.state_derivative(robot, x, voltage)
-        k2 = model.state_derivative(robot, x + 0.5 * t_s * k1, voltage)
-        k3 = model.state_derivative(robot, x + 0.5 * t_s * k2, voltage)
-        k4 = model.state_derivative(robot, x + t_s * k3, voltage)
-        x = x + t_s / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x = rk4_step(
+            lambda state, t, u=voltage: model.state_derivative(robot, state, u), x, 0.0, t_s
+        )
     return poses
 
 

@@ -26,6 +26,7 @@ import subprocess
 import tempfile
 import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -33,7 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox.exceptions import OmniToolboxError, ParameterError
+from omni_toolbox.exceptions import CompileError, ParameterError
 
 if TYPE_CHECKING:
     import casadi
@@ -57,7 +58,8 @@ _COMPILER = (
 )
 _LOCK = threading.Lock()
 _PARALLEL_STEPS = 200_000
-_MEMORY: dict[str, Stepper] = {}
+_MEMORY_SIZE = 64  # compiled libraries kept loaded per process (least recently used dropped)
+_MEMORY: OrderedDict[str, Stepper] = OrderedDict()
 
 _DRIVER = r"""
 #include <stdlib.h>
@@ -104,10 +106,6 @@ int omni_run(int n_batch, int n_steps, int log_every,
   return failed;
 }
 """
-
-
-class CompileError(OmniToolboxError, RuntimeError):
-    """The system C compiler failed or is missing."""
 
 
 def cache_directory() -> Path:
@@ -290,6 +288,7 @@ def compile_stepper(step: casadi.Function, *, cache: bool = True) -> Stepper:
             return _make(step, path, time.perf_counter() - start)
     with _LOCK:
         if key in _MEMORY:
+            _MEMORY.move_to_end(key)
             return _MEMORY[key]
         path = cache_directory() / f"{step.name()}-{key[:24]}.so"
         if not path.exists():
@@ -299,6 +298,8 @@ def compile_stepper(step: casadi.Function, *, cache: bool = True) -> Stepper:
             seconds = 0.0
         stepper = _make(step, path, seconds)
         _MEMORY[key] = stepper
+        while len(_MEMORY) > _MEMORY_SIZE:
+            _MEMORY.popitem(last=False)
         return stepper
 
 

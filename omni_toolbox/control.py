@@ -43,6 +43,8 @@ __all__ = ["ISMC", "PID", "ControlOutput", "Controller", "SlidingMode", "make_co
 
 Array = npt.NDArray[np.float64]
 
+_MAPPED_SIZES = 8  # batch sizes whose mapped reset function a controller keeps
+
 
 @dataclass(frozen=True, slots=True)
 class ControlOutput:
@@ -115,6 +117,8 @@ class Controller:
 
     def _mapped_init(self, batch: int) -> casadi.Function:
         if batch not in self._maps:
+            if len(self._maps) >= _MAPPED_SIZES:  # keep the memory of a controller bounded
+                self._maps.pop(next(iter(self._maps)))
             self._maps[batch] = self._init.map(batch)
         return self._maps[batch]
 

@@ -9,6 +9,7 @@ line turns into a one-line message and exit status 2.
 from __future__ import annotations
 
 __all__ = [
+    "CompileError",
     "DesignError",
     "InputFileError",
     "OmniToolboxError",
@@ -45,3 +46,7 @@ class SpecError(OmniToolboxError, ValueError):
 
 class DesignError(OmniToolboxError, ValueError):
     """A design step failed for a reason the user can act on."""
+
+
+class CompileError(OmniToolboxError, RuntimeError):
+    """The system C compiler failed or is missing, or a compiled library failed to run."""

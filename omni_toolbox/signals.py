@@ -9,38 +9,18 @@ A vector whose width depends on a structural choice (the number of wheels, the
 law, the sensing kind) has a layout *function* taking that choice, so the
 width is always read from a layout.
 
-Layouts defined here (element orders in brackets)
--------------------------------------------------
-:data:`LAW_PARAMETER_LAYOUT`
-    The law parameters ``p`` of ``omni_toolbox.laws``: per axis ``kp, kd, rho,
-    phi, kp_pid, ki_pid, kd_pid, lambda`` (each ``[_x, _y, _theta]``), then
-    ``mass, inertia, body_radius, force_gain, damping_gain, voltage_limit,
-    sample_time`` of the nominal robot (SI units).
-:data:`PLANT_PARAMETER_LAYOUT`
-    The true plant: ``mass, inertia, body_radius, wheel_radius, force_gain,
-    damping_gain, voltage_limit``.
-:data:`DISTURBANCE_PARAMETER_LAYOUT`
-    ``constant [fx, fy, m], step [fx, fy, m], step_t, sine [fx, fy, m],
-    sine_freq, sine_phase, friction_viscous, friction_coulomb, friction_speed``.
-:data:`SENSING_PARAMETER_LAYOUT`
-    ``wheel_radius, body_radius, counts_per_turn, sample_time, alpha, l_1, l_2``.
-:data:`REFERENCE_LAYOUT`
-    ``[P_des, P_des', P_des'']`` (``conventions.REFERENCE``).
-:func:`controller_state_layout` ``(kind)``
-    ismc ``int_e [3], s0 [3]``; pid ``int_e [3]``; smc empty.
-:func:`plant_state_layout` ``(n_wheels)``
-    ``pose [3], velocity [3], wheel_angle [n]``.
-:func:`sensor_state_layout` ``(sensing_kind, n_wheels)``
-    ideal: empty; encoder: ``counts [n], odometry [3], estimate [3],
-    observer [3], last_voltage [n]``.
+Layouts defined here (each documents its order and units)
+---------------------------------------------------------
+Parameters: :data:`LAW_PARAMETER_LAYOUT` (``omni_toolbox.laws``),
+:data:`PLANT_PARAMETER_LAYOUT`, :data:`DISTURBANCE_PARAMETER_LAYOUT`,
+:data:`SENSING_PARAMETER_LAYOUT`. States: :func:`controller_state_layout`,
+:func:`plant_state_layout`, :func:`sensor_state_layout`. The sampled closed loop
+``step(X, u, p) -> (X_next, y)`` of ``omni_toolbox.simulate``:
 :func:`closed_loop_state_layout`, :data:`CLOSED_LOOP_INPUT_LAYOUT`,
-:data:`CLOSED_LOOP_PARAMETER_LAYOUT`, :func:`closed_loop_output_layout`
-    The sampled closed loop ``step(X, u, p) -> (X_next, y)`` of
-    ``omni_toolbox.simulate``; ``y`` is ``pose [3], s [3], U [3], voltage [n]``
-    and, with encoder sensing only, ``measured_pose [3]``.
-:data:`CONTROLLER_INPUT_LAYOUT`, :func:`controller_output_layout`
-    The compiled one-sample law of ``omni_toolbox.control``: input ``pose,
-    velocity, ref``; output ``voltage [n], s, e, e_dot, U``.
+:data:`CLOSED_LOOP_PARAMETER_LAYOUT`, :func:`closed_loop_output_layout` (whose
+``measured_pose`` field exists with encoder sensing only). The compiled law of
+``omni_toolbox.control``: :data:`CONTROLLER_INPUT_LAYOUT`,
+:func:`controller_output_layout`. :data:`REFERENCE_LAYOUT` is ``[P_des, P_des', P_des'']``.
 """
 
 from __future__ import annotations
@@ -99,13 +79,9 @@ class Field:
         return len(self.elements)
 
 
-def _field(name: str, elements: int | Sequence[str] | None = None) -> Field:
-    """A field: scalar (``None``), ``k`` elements ``name_0..`` or the given element names."""
-    if elements is None:
-        return Field(name, (name,))
-    if isinstance(elements, int):
-        return Field(name, tuple(f"{name}_{i}" for i in range(elements)))
-    return Field(name, tuple(elements))
+def _field(name: str, elements: Sequence[str] | None = None) -> Field:
+    """A field: a scalar named ``name`` (``None``) or the given element names."""
+    return Field(name, (name,) if elements is None else tuple(elements))
 
 
 @dataclass(frozen=True, slots=True)
@@ -145,12 +121,8 @@ class Layout:
                 raise ParameterError(f"layout {self.name!r}: {kind} names repeated: {repeated}")
 
     @classmethod
-    def of(cls, name: str, *fields: tuple[str, int | Sequence[str] | None]) -> Layout:
-        """Build from ``(field name, elements)`` pairs; elements as in :class:`Field`.
-
-        ``elements`` is ``None`` for a scalar named like the field, an int ``k`` for
-        ``k`` elements ``field_0 .. field_{k-1}``, or a sequence of element names.
-        """
+    def of(cls, name: str, *fields: tuple[str, Sequence[str] | None]) -> Layout:
+        """Build from ``(field, element names)`` pairs; ``None``: a scalar named as the field."""
         return cls(name, tuple(_field(n, e) for n, e in fields))
 
     @classmethod
@@ -273,39 +245,27 @@ def _per_axis(names: Iterable[str]) -> list[tuple[str, tuple[str, ...]]]:
     return [(n, tuple(f"{n}_{a}" for a in AXES)) for n in names]
 
 
+def _scalars(names: str) -> list[tuple[str, None]]:
+    return [(n, None) for n in names.split()]
+
+
 LAW_GAIN_NAMES: Final = ("kp", "kd", "rho", "phi", "kp_pid", "ki_pid", "kd_pid", "lambda")
 """Per-axis gains of the law parameters, each ``[x, y, theta]``."""
 
 LAW_MODEL_NAMES: Final = (
-    "mass",
-    "inertia",
-    "body_radius",
-    "force_gain",
-    "damping_gain",
-    "voltage_limit",
-    "sample_time",
+    *("mass", "inertia", "body_radius", "force_gain", "damping_gain"),
+    *("voltage_limit", "sample_time"),
 )
 """Nominal model constants and the sample period, after the gains."""
 
 LAW_PARAMETER_LAYOUT: Final = Layout.of(
-    "law parameters", *_per_axis(LAW_GAIN_NAMES), *((n, None) for n in LAW_MODEL_NAMES)
+    "law parameters", *_per_axis(LAW_GAIN_NAMES), *_scalars(" ".join(LAW_MODEL_NAMES))
 )
 """Law parameter vector ``p`` (module docstring); kg, kg m^2, m, N/V, N s/m, V, s."""
 
 PLANT_PARAMETER_LAYOUT: Final = Layout.of(
     "plant parameters",
-    *(
-        (n, None)
-        for n in (
-            "mass",
-            "inertia",
-            "body_radius",
-            "wheel_radius",
-            "force_gain",
-            "damping_gain",
-            "voltage_limit",
-        )
-    ),
+    *_scalars("mass inertia body_radius wheel_radius force_gain damping_gain voltage_limit"),
 )
 """True-plant parameter vector; kg, kg m^2, m, m, N/V, N s/m, V."""
 
@@ -315,29 +275,14 @@ DISTURBANCE_PARAMETER_LAYOUT: Final = Layout.of(
     ("step", ("step_fx", "step_fy", "step_m")),
     ("step_t", None),
     ("sine", ("sine_fx", "sine_fy", "sine_m")),
-    ("sine_freq", None),
-    ("sine_phase", None),
-    ("friction_viscous", None),
-    ("friction_coulomb", None),
-    ("friction_speed", None),
+    *_scalars("sine_freq sine_phase friction_viscous friction_coulomb friction_speed"),
 )
 """Disturbance parameter vector: loads N, N, N m; ``step_t`` s; ``sine_freq`` Hz;
 ``sine_phase`` rad; friction N s/m, N, m/s (``omni_toolbox.disturbances``)."""
 
 SENSING_PARAMETER_LAYOUT: Final = Layout.of(
     "sensing parameters",
-    *(
-        (n, None)
-        for n in (
-            "wheel_radius",
-            "body_radius",
-            "counts_per_turn",
-            "sample_time",
-            "alpha",
-            "l_1",
-            "l_2",
-        )
-    ),
+    *_scalars("wheel_radius body_radius counts_per_turn sample_time alpha l_1 l_2"),
 )
 """Sensing parameters: nominal odometry constants (m, m, counts, s) and filter gains."""
 

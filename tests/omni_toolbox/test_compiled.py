@@ -6,6 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from omni_toolbox import compiled, exceptions
 from omni_toolbox.compiled import cache_directory, compile_stepper
 from omni_toolbox.exceptions import ParameterError
 
@@ -58,3 +59,9 @@ def test_unwritable_cache_falls_back_to_a_temporary_build(tmp_path, monkeypatch)
     final, y = stepper.run([[1.0]], [[2.0], [3.0]], [[0.5]])
     assert final[0, 0] == pytest.approx(1.0 + 1.0 + 1.5)
     np.testing.assert_allclose(y[0, :, 0], [1.0, 2.0])
+
+
+def test_compile_error_is_one_class_in_exceptions() -> None:
+    assert compiled.CompileError is exceptions.CompileError
+    assert issubclass(exceptions.CompileError, exceptions.OmniToolboxError)
+    assert issubclass(exceptions.CompileError, RuntimeError)

@@ -71,9 +71,23 @@ def test_ismc_reset_puts_the_state_on_the_surface() -> None:
     np.testing.assert_allclose(out.s, 0.0, atol=1e-15)
 
 
-def test_classes_and_errors() -> None:
-    assert isinstance(make_controller("smc", ROBOT), SlidingMode)
-    assert issubclass(ISMC, Controller)
+@pytest.mark.parametrize(("kind", "cls"), [("ismc", ISMC), ("pid", PID), ("smc", SlidingMode)])
+def test_each_class_runs_the_law_of_its_kind(kind: laws.LawKind, cls: type[Controller]) -> None:
+    # Every class against the baked law of its own kind: a class wired to another
+    # law (or to the wrong state size) fails here.
+    rng = np.random.default_rng(7)
+    pose, velocity, ref = rng.normal(size=3) * 0.1, rng.normal(size=3) * 0.1, rng.normal(size=9)
+    controller = make_controller(kind, ROBOT, GAINS)
+    assert type(controller) is cls
+    controller.reset(pose, velocity, ref)
+    out = controller.step(0.0, pose + 0.02, velocity, ref[:3], ref[3:6], ref[6:])
+    x0 = laws.initial_state_function(kind, ROBOT, GAINS)(pose, velocity, ref)
+    voltage, s, *_ = laws.law_function(kind, ROBOT, GAINS)(x0, pose + 0.02, velocity, ref)
+    np.testing.assert_allclose(out.voltage[0], np.asarray(voltage).ravel(), rtol=1e-13)
+    np.testing.assert_allclose(out.s[0], np.asarray(s).ravel(), rtol=1e-13, atol=1e-15)
+
+
+def test_errors() -> None:
     with pytest.raises(ParameterError, match="step called before reset"):
         ISMC(ROBOT).step(0.0, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
     with pytest.raises(ParameterError, match="controller must be one of"):

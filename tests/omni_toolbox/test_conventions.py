@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given
 
-from omni_toolbox import conventions, model
+from omni_toolbox import conventions, laws, model
+from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 from tests.conftest import angles_rad, robots, vectors3
 
@@ -37,8 +38,32 @@ def test_eq35_makes_error_acceleration_equal_u(
     np.testing.assert_allclose(error_acceleration, virtual_input, atol=1e-9 * scale)
 
 
-def test_pd_with_these_signs_is_stable() -> None:
-    # U = -K_p e - K_d e' (eq. (47)) on e'' = U: both roots in the left half plane.
-    kp, kd = 100.0, 20.0
-    roots = np.roots([1.0, kd, kp])
-    assert np.all(roots.real < 0)
+def test_the_law_with_these_signs_gives_a_stable_error_dynamics() -> None:
+    # The project's PID law (eqs. (36), (37)) on the NumPy plant of eq. (9): the map
+    # (e, e') -> (e', e'') must be the double integrator closed by U = -K_p e - K_d e',
+    # with eigenvalues the roots of p^2 + K_d p + K_p (left half plane). A sign slip
+    # in e (eq. (30)), in U (eq. (35)) or in the plant moves them to the right.
+    robot, gains = RobotParams.default(), Gains.default()
+    law = laws.law_function("pid", robot, gains)
+    theta, eps = 0.4, 1e-5  # small errors: no saturation, the law is affine
+    reference = np.array([0.1, -0.2, theta, 0.05, 0.02, 0.0, 0.0, 0.0, 0.0])
+
+    def error_rates(error: np.ndarray) -> np.ndarray:
+        pose, velocity = reference[:3] - error[:3], reference[3:6] - error[3:]
+        voltage = np.asarray(law(np.zeros(3), pose, velocity, reference)[0]).ravel()
+        accel = model.acceleration(robot, pose, velocity, voltage)
+        return np.concatenate([error[3:], reference[6:] - accel])
+
+    base = error_rates(np.zeros(6))
+    columns = [(error_rates(eps * unit) - base) / eps for unit in np.eye(6)]
+    closed_loop = np.array(columns).T
+    kp, kd = np.array(gains.column("kp_pid")), np.array(gains.column("kd_pid"))
+    expected = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.diag(kp), -np.diag(kd)]])
+    np.testing.assert_allclose(closed_loop, expected, rtol=1e-6, atol=1e-6 * kp.max())
+    eigenvalues = np.linalg.eigvals(closed_loop)
+    assert np.all(eigenvalues.real < 0)
+    # Characteristic polynomial: the product of the three axes' p^2 + K_d p + K_p.
+    expected_poly = np.array([1.0])
+    for p, d in zip(kp, kd, strict=True):
+        expected_poly = np.polymul(expected_poly, [1.0, d, p])
+    np.testing.assert_allclose(np.poly(closed_loop), expected_poly, rtol=1e-5)
