@@ -42,7 +42,7 @@ import numpy as np
 
 from omni_toolbox.laws.parameters import LawKind, state_size
 from omni_toolbox.plant import Dynamics
-from omni_toolbox.signals import LAW_PARAMETER_LAYOUT
+from omni_toolbox.signals import LAW_PARAMETER_LAYOUT, REFERENCE_LAYOUT, controller_state_layout
 
 if TYPE_CHECKING:
     import casadi
@@ -78,22 +78,24 @@ def law_expressions(
     import casadi as ca
 
     g = LAW_PARAMETER_LAYOUT.split(p)
-    e = ref[0:3] - pose  # eq. (30)
-    e_dot = ref[3:6] - velocity
+    r = REFERENCE_LAYOUT.split(ref)
+    state = controller_state_layout(kind).split(x)
+    e = r["position"] - pose  # eq. (30)
+    e_dot = r["velocity"] - velocity
     if kind == "ismc":
-        s = e_dot + g["kd"] * e + g["kp"] * x[0:3] - x[3:6]  # eq. (49)
+        s = e_dot + g["kd"] * e + g["kp"] * state["int_e"] - state["s0"]  # eq. (49)
         u = -g["kp"] * e - g["kd"] * e_dot - _switching(s, g["rho"], g["phi"])  # eq. (52)
         k_aw = g["kp"]
     elif kind == "pid":
-        s = x[0:3]
-        u = -g["kp_pid"] * e - g["kd_pid"] * e_dot - g["ki_pid"] * x[0:3]  # eq. (36)
+        s = state["int_e"]
+        u = -g["kp_pid"] * e - g["kd_pid"] * e_dot - g["ki_pid"] * state["int_e"]  # eq. (36)
         k_aw = g["ki_pid"] * ca.sqrt(g["kd_pid"] / g["ki_pid"])
     else:
         s = e_dot + g["lambda"] * e
         u = -g["lambda"] * e_dot - _switching(s, g["rho"], g["phi"])
         k_aw = g["lambda"]  # unused: classical SMC has no integral state
     model = Dynamics(wheel_angles, pose[2], g)
-    command = model.allocate(ref[6:9] - model.damping(velocity) - u)  # eq. (35)
+    command = model.allocate(r["acceleration"] - model.damping(velocity) - u)  # eq. (35)
     limit = g["voltage_limit"]
     voltage = ca.fmin(ca.fmax(command, -limit), limit)
     if kind == "smc":
@@ -103,7 +105,9 @@ def law_expressions(
         if anti_windup:
             # U - U_ach = B_w (U_C,sat - U_C): the acceleration the clipping removed.
             integrand = e + model.forward(voltage - command) / k_aw
-        x_next = ca.vertcat(x[0:3] + g["sample_time"] * integrand, x[3:])
+        # The integral advances; the stored initial terms (ISMC) stay.
+        stored = [state["s0"]] if "s0" in state else []
+        x_next = ca.vertcat(state["int_e"] + g["sample_time"] * integrand, *stored)
     # One evaluation of each common subexpression (e.g. the clipped voltages).
     return list(ca.cse([voltage, s, x_next, e, e_dot, u]))
 
@@ -115,7 +119,9 @@ def initial_expressions(
     import casadi as ca
 
     g = LAW_PARAMETER_LAYOUT.split(p)
+    r = REFERENCE_LAYOUT.split(ref)
     if kind == "ismc":
         # s(0) = 0 needs s0 = K_d e(0) + e'(0), with int e(0) = 0.
-        return ca.vertcat(ca.SX.zeros(3), g["kd"] * (ref[0:3] - pose) + ref[3:6] - velocity)
+        s0 = g["kd"] * (r["position"] - pose) + r["velocity"] - velocity
+        return ca.vertcat(ca.SX.zeros(3), s0)
     return ca.SX.zeros(state_size(kind))

@@ -29,9 +29,11 @@ from omni_toolbox.sensing import IdealSensing, Sensing, measure_expression
 from omni_toolbox.signals import (
     CLOSED_LOOP_INPUT_LAYOUT,
     CLOSED_LOOP_PARAMETER_LAYOUT,
+    LAW_PARAMETER_LAYOUT,
     Layout,
     closed_loop_output_layout,
     closed_loop_state_layout,
+    plant_state_layout,
     sensor_state_layout,
 )
 
@@ -123,6 +125,7 @@ def _build(structure: Structure) -> casadi.Function:
     signal = CLOSED_LOOP_INPUT_LAYOUT.split(u)
     t, ref = signal["t"], signal["ref"]
     plant = x["plant"]
+    true = plant_state_layout(structure.n_wheels).split(plant)
     p_law = params["law"]
 
     def nominal(theta: casadi.SX, velocity: casadi.SX, voltage: casadi.SX) -> casadi.SX:
@@ -132,9 +135,9 @@ def _build(structure: Structure) -> casadi.Function:
         structure.sensing,
         angles,
         x["sensor"],
-        plant[0:3],
-        plant[3:6],
-        plant[6:],
+        true["pose"],
+        true["velocity"],
+        true["wheel_angle"],
         params["sensing"],
         nominal,
     )
@@ -144,7 +147,7 @@ def _build(structure: Structure) -> casadi.Function:
     if "last_voltage" in sensor_layout.names:
         # The observer's next prediction is driven by the voltage applied now.
         sensor_next = ca.vertcat(sensor_next[: sensor_layout.offset("last_voltage")], voltage)
-    h = p_law[laws.LAW_PARAMETERS.index("sample_time")]
+    h = LAW_PARAMETER_LAYOUT.split(p_law)["sample_time"]
 
     def derivative(xp: casadi.SX, time: casadi.SX) -> casadi.SX:
         return derivative_expression(
@@ -160,7 +163,13 @@ def _build(structure: Structure) -> casadi.Function:
 
     plant_next = rk4_step(derivative, plant, t, h, substeps=structure.substeps)
     # The measured pose is logged only when it differs from the true one (encoders).
-    signals = {"pose": plant[0:3], "s": s, "U": big_u, "voltage": voltage, "measured_pose": pose_m}
+    signals = {
+        "pose": true["pose"],
+        "s": s,
+        "U": big_u,
+        "voltage": voltage,
+        "measured_pose": pose_m,
+    }
     output = ca.vertcat(*(signals[name] for name in output_layout.names))
     # Merge common subexpressions (the law's cos/sin of theta and RK4's first stage,
     # the clipped voltages, the reciprocals): about 10 % fewer operations.
