@@ -20,11 +20,13 @@ import numpy.typing as npt
 
 from omni_toolbox.conventions import wheel_names
 from omni_toolbox.exceptions import ParameterError
-from omni_toolbox.signals import closed_loop_output_layout
+from omni_toolbox.signals import REFERENCE_LAYOUT, closed_loop_output_layout
 
 __all__ = ["CSV_COLUMNS", "BatchResults", "Results", "write_csv"]
 
 Array = npt.NDArray[np.float64]
+
+_POSITION: Final = REFERENCE_LAYOUT.slice("position")  # P_des within the reference
 
 CSV_COLUMNS: Final = (
     "controller",
@@ -103,7 +105,7 @@ class Results:
         parts = [
             self.t[:, None],
             self.pose,
-            self.reference[:, 0:3],
+            self.reference[:, _POSITION],
             self.error,
             self.s,
             self.voltage,
@@ -173,7 +175,7 @@ class BatchResults:
     @cached_property
     def error(self) -> Array:
         """True tracking error ``P_des - P_w`` (eq. (30)), ``(B, N, 3)``."""
-        return self.reference[None, :, 0:3] - self.pose
+        return self.reference[None, :, _POSITION] - self.pose
 
     def run(self, index: int) -> Results:
         """Run ``index`` as :class:`Results`."""
@@ -183,7 +185,7 @@ class BatchResults:
             pose=self.pose[index],
             measured_pose=self.measured_pose[index],
             reference=self.reference,
-            error=self.reference[:, 0:3] - self.pose[index],
+            error=self.reference[:, _POSITION] - self.pose[index],
             s=self.s[index],
             u=self.u[index],
             voltage=self.voltage[index],
