@@ -1,5 +1,5 @@
 """``python -m omni_toolbox``: the same as the ``omni-toolbox`` command."""
 
-from omni_toolbox.cli import main
+from omni_toolbox.app.cli import main
 
 main()

@@ -8,7 +8,7 @@ import dataclasses
 import pytest
 from click.testing import CliRunner
 
-from omni_toolbox.cli import cli
+from omni_toolbox.app.cli import cli
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 

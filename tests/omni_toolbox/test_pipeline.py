@@ -8,10 +8,10 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from omni_toolbox.cli import cli
+from omni_toolbox.app.cli import cli
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
-from omni_toolbox.pipeline import (
+from omni_toolbox.app.pipeline import (
     STAGES,
     equivalent_pid_gains,
     overshoot,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from omni_toolbox.report import advantage_from_gains
+from omni_toolbox.app.report import advantage_from_gains
 
 
 def test_share_when_equivalent_pid_matches_ismc() -> None:

@@ -14,7 +14,7 @@ from click.testing import CliRunner
 
 from design.tune import tune
 from design.uncertainty import UncertaintySpec
-from omni_toolbox.cli import cli
+from omni_toolbox.app.cli import cli
 from omni_toolbox.disturbances import ConstantLoad
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.params import RobotParams

@@ -185,7 +185,8 @@ def bound_option(function: F) -> F:
         default="auto",
         show_default=True,
         help="delta over the whole voltage range, or the tighter boundary-layer bound "
-        "(symmetric three-wheel robots; design.layer); auto: layer where it applies.",
+        "(symmetric three-wheel robots; design.layer); auto: the voltage bound, and the "
+        "layer bound only where the voltage bound's velocity fixed point diverges.",
     )(function)
 
 

@@ -9,7 +9,7 @@ import click
 import numpy as np
 
 from omni_toolbox import model
-from omni_toolbox.cli.options import load_robot, robot_option
+from omni_toolbox.app.cli.options import load_robot, robot_option
 from omni_toolbox.exceptions import ParameterError
 
 

@@ -23,7 +23,7 @@ from omni_toolbox.exceptions import OmniToolboxError
 
 __all__ = ["main"]
 
-# name -> (module under omni_toolbox.cli, one-line help). The order is the
+# name -> (module under omni_toolbox.app.cli, one-line help). The order is the
 # pipeline's: parameters -> derivation -> design -> simulation -> C code.
 _COMMANDS: dict[str, tuple[str, str]] = {
     "robot": ("robot", "Show a robot's parameters and its numeric model, eq. (9)."),
@@ -54,7 +54,7 @@ class _LazyGroup(click.Group):
     def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
         if cmd_name not in _COMMANDS or not _module_exists(_COMMANDS[cmd_name][0]):
             return None
-        module = importlib.import_module(f"omni_toolbox.cli.{_COMMANDS[cmd_name][0]}")
+        module = importlib.import_module(f"omni_toolbox.app.cli.{_COMMANDS[cmd_name][0]}")
         command: click.Command = module.command
         return command
 
@@ -81,7 +81,7 @@ class _LazyGroup(click.Group):
 
 
 def _module_exists(module: str) -> bool:
-    return importlib.util.find_spec(f"omni_toolbox.cli.{module}") is not None
+    return importlib.util.find_spec(f"omni_toolbox.app.cli.{module}") is not None
 
 
 @click.group(cls=_LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})

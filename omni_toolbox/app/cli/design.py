@@ -1,4 +1,4 @@
-"""``omni-toolbox design``: the whole pipeline in one command (:mod:`omni_toolbox.pipeline`).
+"""``omni-toolbox design``: the whole pipeline in one command (:mod:`omni_toolbox.app.pipeline`).
 
 Usage::
 
@@ -22,7 +22,7 @@ from typing import Any
 
 import click
 
-from omni_toolbox.cli.options import (
+from omni_toolbox.app.cli.options import (
     bound_option,
     check_sample_rate,
     load_robot,
@@ -62,7 +62,7 @@ def command(
     **spec_values: Any,
 ) -> None:
     """Run the whole pipeline: derive, tune, simulate, export, report."""
-    from omni_toolbox.pipeline import STAGES, run_pipeline
+    from omni_toolbox.app.pipeline import STAGES, run_pipeline
 
     spec = parse_spec(spec_values, command="design")
     check_sample_rate(sample_rate)

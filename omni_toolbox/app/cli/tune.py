@@ -21,8 +21,9 @@ poles are [re, im] pairs; infinite margins are null. Keys:
   kp, kd                  PD gains, eq. (47), 1/s^2, 1/s
   rho, phi                switching gain and boundary layer, eq. (52)
   delta                   perturbation bound used, eq. (51); bound_method:
-                          "voltage" or "layer" (--bound; auto picks layer
-                          for symmetric three-wheel robots)
+                          "voltage" or "layer" (--bound; auto takes voltage,
+                          and layer only where the voltage bound's velocity
+                          fixed point diverges)
   delta_voltage           bound over the voltage range; delta_damping,
                           delta_input, delta_load: its three parts;
                           delta_corners: largest |d| at the box corners
@@ -57,7 +58,7 @@ from typing import Any
 
 import click
 
-from omni_toolbox.cli.options import (
+from omni_toolbox.app.cli.options import (
     bound_option,
     check_sample_rate,
     float_list,

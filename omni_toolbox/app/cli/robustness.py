@@ -21,7 +21,7 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.cli.options import (
+from omni_toolbox.app.cli.options import (
     gains_option,
     load_robot,
     load_uncertainty,
@@ -29,6 +29,7 @@ from omni_toolbox.cli.options import (
     uncertainty_option,
 )
 from omni_toolbox.exceptions import InputFileError
+from omni_toolbox.gains import Gains
 
 
 @click.command("robustness")
@@ -83,7 +84,6 @@ def command(
     as_json: bool,
 ) -> None:
     """Monte Carlo robustness campaign over the uncertainty box."""
-    from omni_toolbox.gains import Gains
     from omni_toolbox.robustness import (
         plot_histograms,
         run_campaign,
@@ -112,6 +112,7 @@ def command(
             gains=gains,
             controller=controller,
             duration=duration,
+            error_bound=designed_error_bound(gains),
             workers=workers,
             executor=executor,
             progress=bar.update,
@@ -121,6 +122,14 @@ def command(
         plot_histograms(result, out / "robustness.png")
         (out / "robustness.json").write_text(json.dumps(summary(result), indent=2))
     click.echo(json.dumps(summary(result)) if as_json else summary_table(result))
+
+
+def designed_error_bound(gains: Gains) -> tuple[float, float, float]:
+    """The design's ultimate bound ``||h||_1 Phi`` per axis (m, m, rad), ``design.bounds``."""
+    from design.bounds import error_gains
+
+    bound = [error_gains(axis.kp, axis.kd)[0] * axis.phi for axis in gains.axes]
+    return bound[0], bound[1], bound[2]
 
 
 def _dask_executor(address: str) -> Executor:

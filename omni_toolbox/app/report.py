@@ -2,7 +2,7 @@
 
 The report is plain Markdown with the figures embedded by relative path, so it
 reads the same in a browser, an editor or a repository viewer. Its numbers come
-from the :class:`~omni_toolbox.pipeline.PipelineResult`; nothing is recomputed here.
+from the :class:`~omni_toolbox.app.results.PipelineResult`; nothing is recomputed here.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 from omni_toolbox.conventions import AXES
 
 if TYPE_CHECKING:
-    from omni_toolbox.pipeline import PipelineResult, SimulationCase
+    from omni_toolbox.app.results import PipelineResult, SimulationCase
 
 __all__ = ["advantage_from_gains", "write_report"]
 
@@ -194,6 +194,34 @@ def _metrics_table(case: SimulationCase) -> list[str]:
     return _table(["metric (m, rad)", *(_LABELS.get(k, k) for k in labels)], rows)
 
 
+def _certificate_scope(result: PipelineResult) -> str:
+    """The conditions under which the certificate of section 2 holds, by the bound used."""
+    if result.design.bound_method == "layer":
+        return "without voltage saturation and from a start on the reference"
+    return "at any voltage within the limit and velocities within the envelope"
+
+
+def _certificate_note(bound_method: str) -> str:
+    """What the certificate says about the runs below, for the bound ``delta`` was taken by."""
+    if bound_method == "layer":
+        return (
+            "delta is the boundary-layer bound (the voltage bound's velocity fixed point "
+            "diverged), so the certificate |s| <= Phi of section 2 assumes no voltage "
+            "saturation and a start on the reference. These runs start off the reference "
+            "and saturate the drives for the first tens of milliseconds, so it does not "
+            "apply to them as such; the last rows of each table show how far the ISMC's s "
+            "actually went (1 = the layer's edge)."
+        )
+    return (
+        "delta bounds the perturbation over the whole voltage range, so the certificate "
+        "|s| <= Phi of section 2 covers saturated samples too, for velocities within the "
+        "envelope of section 2 and from s(0) = 0; whether the error then stays within "
+        "||h||_1 Phi while the drives saturate is a separate question (the anti-windup "
+        "changes the integral that s measures). The last rows of each table show how far "
+        "the ISMC's s actually went (1 = the layer's edge)."
+    )
+
+
 def _simulation_section(result: PipelineResult) -> list[str]:
     lines = [
         "## 3. Simulation of the paper's scenarios",
@@ -201,13 +229,10 @@ def _simulation_section(result: PipelineResult) -> list[str]:
         f"The paper's initial poses, robot at rest at t = 0, the robot's "
         f"{result.robot.voltage_limit:g} V limit. The nominal plant "
         "is the robot above; the perturbed plant is the weakest corner of the uncertainty "
-        "box with its largest constant load (`omni_toolbox.pipeline.perturbed_plant`). "
+        "box with its largest constant load (`omni_toolbox.app.pipeline.perturbed_plant`). "
         "Figures in the layout of the paper's Figs. 4-7: PID dashed, ISMC solid.",
         "",
-        "The certificate |s| <= Phi of section 2 assumes no voltage saturation and a start "
-        "on the reference. These runs start off the reference and saturate the drives for "
-        "the first tens of milliseconds, so it does not apply to them as such; the last "
-        "rows of each table show how far the ISMC's s actually went (1 = the layer's edge).",
+        _certificate_note(result.design.bound_method),
         "",
     ]
     for case in result.cases:
@@ -308,8 +333,8 @@ def _advantage_section(result: PipelineResult) -> list[str]:
             "table above). Most of ISMC's advantage in this comparison therefore comes from "
             "its high equivalent gains inside the boundary layer, not from the sliding mode "
             "as such. What the integral sliding surface adds is the certificate of section "
-            "2: for every plant in the uncertainty box, without saturation and from a start "
-            "on the reference, |s| <= Phi bounds the error by ||h||_1 Phi; a PID with the "
+            f"2: for every plant in the uncertainty box, {_certificate_scope(result)}, "
+            "|s| <= Phi bounds the error by ||h||_1 Phi; a PID with the "
             "same gains has no such certificate. The price of the high gains shows with "
             "encoder sensing: quantisation noise is amplified (the chattering rows of "
             "section 3)."

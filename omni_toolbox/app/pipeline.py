@@ -12,7 +12,7 @@
    The robot's voltage limit applies throughout;
 4. **export**: C code of the ISMC and PID laws, compiled and verified against
    Python in double and in single precision (:mod:`omni_toolbox.codegen`);
-5. **report**: ``report.md`` with the tables and figures (:mod:`omni_toolbox.report`).
+5. **report**: ``report.md`` with the tables and figures (:mod:`omni_toolbox.app.report`).
 
 Where the ISMC's advantage comes from
 -------------------------------------
@@ -31,19 +31,17 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from omni_toolbox.app.results import PipelineResult, SimulationCase
 from omni_toolbox.exceptions import InputFileError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
 if TYPE_CHECKING:
     from design.specs import PDSpec
-    from design.tune import Design
     from design.uncertainty import UncertaintySpec
-    from omni_toolbox.metrics import Metrics
     from omni_toolbox.simulate import Results
 
 __all__ = [
@@ -61,53 +59,6 @@ STAGES = ("derive", "tune", "simulate", "export", "report")
 
 SCENARIO_NAMES = ("line", "circle")
 SENSING_NAMES = ("ideal", "encoder")
-
-
-@dataclass(frozen=True)
-class SimulationCase:
-    """One scenario, sensing and plant: the runs, their metrics and the files written."""
-
-    scenario: str
-    sensing: str
-    plant: str
-    """``"nominal"`` or ``"perturbed"`` (module docstring)."""
-    runs: dict[str, Results]
-    """``"pid"``, ``"ismc"`` and (ideal sensing) ``"pid_equivalent"``."""
-    metrics: dict[str, Metrics]
-    overshoot: dict[str, tuple[float, float, float]]
-    """Per run, per axis: how far the error swings past zero against its initial sign (m, rad)."""
-    s_over_phi: tuple[float, float, float]
-    """The ISMC run's ``max |s| / Phi`` per axis (its certificate is ``<= 1``, section 2)."""
-    figure: Path
-    csv: Path
-
-
-@dataclass(frozen=True)
-class PipelineResult:
-    """Everything the pipeline produced; files are under ``out_dir``."""
-
-    out_dir: Path
-    robot: RobotParams
-    design: Design
-    derivation_checks: list[tuple[str, bool, str]]
-    """``(label, passed, detail)`` per check of the derive stage."""
-    cases: list[SimulationCase]
-    exports: list[Any]
-    """One verification report per exported controller."""
-    stage_seconds: dict[str, float] = field(default_factory=dict)
-    report: Path | None = None
-
-    @property
-    def gains(self) -> Gains:
-        """The designed gains (also in ``out_dir/gains.toml``)."""
-        return self.design.gains
-
-    @property
-    def passed(self) -> bool:
-        """True when every check passed (derivation, C verification)."""
-        return all(ok for _, ok, _ in self.derivation_checks) and all(
-            bool(getattr(report, "passed", True)) for report in self.exports
-        )
 
 
 def equivalent_pid_gains(gains: Gains) -> Gains:
@@ -138,18 +89,23 @@ def overshoot(run: Results) -> tuple[float, float, float]:
     return float(swing[0]), float(swing[1]), float(swing[2])
 
 
+WEAK_CORNER = {
+    "mass": 1.0,
+    "inertia": 1.0,
+    "torque_constant": -1.0,
+    "armature_resistance": 1.0,
+    "wheel_radius": 1.0,
+}
+"""Where in the box the perturbed plant sits: the sign of each relative error.
+
+Every parameter at the end of its range that lowers the traction: heavier,
+weaker motors (``K_t``, and ``K_b`` with it), more resistance, bigger wheels.
+"""
+
+
 def perturbed_plant(robot: RobotParams, uncertainty: UncertaintySpec) -> RobotParams:
-    """The weakest corner of the box: heavier, weaker motors, more resistance, bigger wheels."""
-    kt = robot.torque_constant * (1.0 - uncertainty.torque_constant)
-    return dataclasses.replace(
-        robot,
-        mass=robot.mass * (1.0 + uncertainty.mass),
-        inertia=robot.inertia * (1.0 + uncertainty.inertia),
-        torque_constant=kt,
-        back_emf_constant=kt,
-        armature_resistance=robot.armature_resistance * (1.0 + uncertainty.armature_resistance),
-        wheel_radius=robot.wheel_radius * (1.0 + uncertainty.wheel_radius),
-    )
+    """The weakest corner of the box (:data:`WEAK_CORNER`), by ``UncertaintySpec.perturb``."""
+    return uncertainty.perturb(robot, WEAK_CORNER)
 
 
 def _simulate_stage(
@@ -259,7 +215,7 @@ def run_pipeline(
     from design.specs import PoleSpec
     from design.tune import tune
     from design.uncertainty import UncertaintySpec
-    from omni_toolbox.report import write_report
+    from omni_toolbox.app.report import write_report
 
     robot = RobotParams.default() if robot is None else robot
     uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty

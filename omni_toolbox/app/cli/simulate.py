@@ -18,7 +18,7 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.cli.options import (
+from omni_toolbox.app.cli.options import (
     gains_option,
     load_robot,
     robot_option,

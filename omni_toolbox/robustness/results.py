@@ -1,0 +1,214 @@
+"""What a robustness campaign found: per-sample outcomes, their summary and its table.
+
+Per sample the campaign records the max and RMS tracking error per axis and the
+steady error over the last second (all three by :func:`omni_toolbox.metrics.batch_metrics`),
+the peak of ``|s| / Phi`` (the design's guarantee is ``<= 1``) and the peak
+voltage. A sample **meets the designed bound** when ``|s| <= Phi`` on every
+axis for the whole run *and* its steady error is within the design's ultimate
+bound ``||h||_1 Phi``, which the caller passes (``design.bounds.error_gains``
+computes it; the runtime does not import the design package).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from omni_toolbox.conventions import AXES
+from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.robustness.sampling import CampaignSamples
+
+__all__ = ["CampaignResult", "json_ready", "summary", "summary_table"]
+
+Array = npt.NDArray[np.float64]
+Mask = npt.NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class CampaignResult:
+    """Per-sample outcomes of a campaign (arrays with a leading axis ``B``)."""
+
+    samples: CampaignSamples
+    controller: str
+    max_error: Array
+    """``max_t |e|`` per axis, shape (B, 3), m, m, rad."""
+    rms_error: Array
+    """RMS of ``e`` per axis (``metrics``: trapezoidal mean of ``e^2``), shape (B, 3)."""
+    s_ratio: Array
+    """``max_t |s| / Phi`` per axis, shape (B, 3) (ISMC and SMC; NaN for PID)."""
+    steady_error: Array
+    """``max |e|`` over the last second, per axis, shape (B, 3)."""
+    peak_voltage: Array
+    """``max |u_i|``, shape (B,), V."""
+    error_bound: tuple[float, float, float] | None
+    """The design's ultimate bound ``||h||_1 Phi`` per axis, m, m, rad; None if not given."""
+    controller_steps: int
+    """Controller steps simulated in all."""
+
+    @property
+    def certified(self) -> bool:
+        """Whether the designed bound applies: it is the ISMC's (``s(0) = 0``, eq. (49)).
+
+        A PID has no ``s``; the classical SMC's ``s`` starts away from 0 (reaching phase).
+        """
+        return self.controller == "ismc"
+
+    @property
+    def judged(self) -> bool:
+        """Whether the steady errors can be judged: an ISMC campaign given its error bound."""
+        return self.certified and self.error_bound is not None
+
+    @property
+    def met_layer(self) -> Mask:
+        """Per sample: ``|s| <= Phi`` on every axis for the whole run, shape (B,)."""
+        return np.all(self.s_ratio <= 1.0, axis=1)
+
+    @property
+    def met_error_bound(self) -> Mask:
+        """Per sample: steady error within the design's bound on every axis, shape (B,).
+
+        Raises
+        ------
+        ParameterError
+            If the campaign was run without ``error_bound``.
+        """
+        if self.error_bound is None:
+            raise ParameterError("the campaign was run without error_bound: nothing to meet")
+        return np.all(self.steady_error <= np.asarray(self.error_bound), axis=1)
+
+    @property
+    def met_bound(self) -> Mask:
+        """Per sample: both of the above, shape (B,)."""
+        return self.met_layer & self.met_error_bound
+
+    @property
+    def worst_index(self) -> int:
+        """The sample with the largest steady error relative to the bound.
+
+        Without a bound, relative to the largest steady error of each axis.
+        """
+        scale = (
+            np.max(self.steady_error, axis=0)
+            if self.error_bound is None
+            else np.asarray(self.error_bound)
+        )
+        with np.errstate(divide="ignore", invalid="ignore"):
+            relative = np.nan_to_num(self.steady_error / scale, nan=0.0)
+        return int(np.argmax(np.max(relative, axis=1)))
+
+    def worst_case(self) -> dict[str, float]:
+        """Parameters and outcome of :attr:`worst_index`, for the report."""
+        k = self.worst_index
+        case = {f"{name}_factor": float(v[k]) for name, v in self.samples.factors.items()}
+        case.update(dict(zip(("F_x", "F_y", "M"), map(float, self.samples.loads[k]), strict=True)))
+        case.update(
+            {f"{a}_0": float(v) for a, v in zip(AXES, self.samples.initial_poses[k], strict=True)}
+        )
+        case.update(
+            {f"steady_e_{a}": float(v) for a, v in zip(AXES, self.steady_error[k], strict=True)}
+        )
+        case.update(
+            {f"max_s_over_phi_{a}": float(v) for a, v in zip(AXES, self.s_ratio[k], strict=True)}
+        )
+        return case
+
+
+def json_ready(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by None, so ``json.dumps`` is standard JSON.
+
+    ``json.dumps`` writes NaN and Infinity by default, which strict parsers refuse.
+    """
+    if isinstance(value, dict):
+        return {key: json_ready(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_ready(item) for item in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def summary(result: CampaignResult) -> dict[str, object]:
+    """Distributions (median, 95th percentile, max) and pass fractions, JSON-ready.
+
+    Non-finite values are None (JSON null); a fraction is None where it means
+    nothing: the bound is the ISMC's, and the steady-error fractions need ``error_bound``.
+    """
+
+    def spread(values: Array) -> dict[str, list[float]]:
+        return {
+            "median": np.nanmedian(values, axis=0).tolist(),
+            "p95": np.nanpercentile(values, 95, axis=0).tolist(),
+            "max": np.nanmax(values, axis=0).tolist(),
+        }
+
+    info = {
+        "controller": result.controller,
+        "samples": result.samples.size,
+        "max_error": spread(result.max_error),
+        "rms_error": spread(result.rms_error),
+        "s_over_phi": spread(result.s_ratio) if result.controller != "pid" else None,
+        "steady_error": spread(result.steady_error),
+        "error_bound": None if result.error_bound is None else list(result.error_bound),
+        # The designed bound is the ISMC's; for PID and SMC the fractions mean nothing.
+        "fraction_met_layer": float(np.mean(result.met_layer)) if result.certified else None,
+        "fraction_met_error_bound": (
+            float(np.mean(result.met_error_bound)) if result.judged else None
+        ),
+        "fraction_met_bound": float(np.mean(result.met_bound)) if result.judged else None,
+        "worst_case": result.worst_case(),
+    }
+    ready: dict[str, object] = json_ready(info)
+    return ready
+
+
+def _cell(value: float | None) -> str:
+    return f"{'n/a':>11}" if value is None else f"{value:>11.3g}"
+
+
+def summary_table(result: CampaignResult) -> str:
+    """A plain-text report of :func:`summary`."""
+    info = summary(result)
+    units = ("m", "m", "rad")
+    lines = [
+        f"{result.controller.upper()}: {result.samples.size} samples",
+        f"{'quantity':<28} {'axis':<6} {'median':>11} {'p95':>11} {'max':>11}",
+    ]
+    rows = [
+        ("max |e|", "max_error"),
+        ("rms e", "rms_error"),
+        ("steady |e| (last 1 s)", "steady_error"),
+    ]
+    if info["s_over_phi"] is not None:
+        rows.append(("max |s|/Phi", "s_over_phi"))
+    for label, key in rows:
+        table = info[key]
+        assert isinstance(table, dict)
+        for i, axis in enumerate(AXES):
+            unit = "" if key == "s_over_phi" else f" [{units[i]}]"
+            lines.append(
+                f"{label + unit:<28} {axis:<6} {_cell(table['median'][i])} "
+                f"{_cell(table['p95'][i])} {_cell(table['max'][i])}"
+            )
+    if result.error_bound is not None:
+        bound = ", ".join(f"{b:.3g}" for b in result.error_bound)
+        lines.append(f"designed error bound ||h||_1 Phi (x, y, theta): {bound}")
+    if result.judged:
+        lines += [
+            f"met |s| <= Phi throughout:        {100 * np.mean(result.met_layer):.1f} %",
+            f"met the steady error bound:       {100 * np.mean(result.met_error_bound):.1f} %",
+            f"met both (the designed bound):    {100 * np.mean(result.met_bound):.1f} %",
+        ]
+    elif result.certified:
+        lines += [
+            f"met |s| <= Phi throughout:        {100 * np.mean(result.met_layer):.1f} %",
+            "met the steady error bound:       n/a (no error bound given)",
+        ]
+    else:
+        lines.append("met the designed bound:           n/a (the bound is the ISMC's)")
+    lines.append("worst case (largest steady error / bound):")
+    lines += [f"  {k} = {v:.6g}" for k, v in result.worst_case().items()]
+    return "\n".join(lines)
