@@ -5,7 +5,8 @@ Not imported by ``import omni_toolbox`` (it loads python-control). Entry point
 
 Modules: :mod:`design.plant` (eq. (46) and its sampled, delayed loops),
 :mod:`design.specs` (four PD spec forms), :mod:`design.pid` (the comparison
-PID of eq. (36)), :mod:`design.uncertainty` (the box),
+PID of eq. (36)), :mod:`design.uncertainty` (the box, re-exported from
+:mod:`omni_toolbox.uncertainty`),
 :mod:`design.perturbation` and :mod:`design.layer` (two bounds of ``delta``),
 :mod:`design.bounds` (``rho``, ``Phi``), :mod:`design.analysis` (poles,
 margins, transients), :mod:`design.report` (JSON and table).
@@ -24,7 +25,7 @@ from __future__ import annotations
 
 from design.specs import LoopSpec, LQRSpec, PDSpec, PoleSpec, TransientSpec
 from design.tune import Design, tune
-from design.uncertainty import UncertaintySpec
+from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = [
     "Design",

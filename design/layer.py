@@ -61,12 +61,12 @@ import numpy as np
 import numpy.typing as npt
 
 from design.perturbation import _corner_scalars, _scalars
-from design.uncertainty import UncertaintySpec
 from omni_toolbox import model
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import ParameterError, SpecError
 from omni_toolbox.gains import AxisGains
 from omni_toolbox.params import RobotParams
+from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = ["GRID", "LayerBound", "layer_bound", "layer_gain"]
 

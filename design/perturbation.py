@@ -69,9 +69,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from design.uncertainty import UncertaintySpec
 from omni_toolbox import model
 from omni_toolbox.params import RobotParams
+from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = ["HEADING_SAMPLES", "PerturbationBound", "perturbation", "perturbation_bound"]
 

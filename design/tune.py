@@ -63,13 +63,13 @@ from design.layer import LayerBound, layer_bound
 from design.perturbation import PerturbationBound, perturbation_bound
 from design.pid import pid_gains
 from design.specs import PDSpec, PoleSpec, pd_gains
-from design.uncertainty import UncertaintySpec
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import DEFAULT_KAPPA, AxisGains, Gains
 from omni_toolbox.model import has_symmetric_layout
 from omni_toolbox.params import RobotParams
 from omni_toolbox.scenarios import SCENARIOS
+from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = [
     "DEFAULT_MARGIN",
