@@ -1,8 +1,12 @@
-"""Figures in the layout of the paper's Figs. 4-7 (matplotlib, Agg backend).
+"""Figures in the layout of the paper's Figs. 4-7, as plain matplotlib figures.
 
 :func:`plot_tracking` draws four panels: the XY path with the command, then the
 errors of X and Y (m) and of theta (deg) against time. PID is dashed, ISMC
 solid and classical SMC dash-dotted, as in the paper's legends.
+
+The figures are built on :class:`matplotlib.figure.Figure`, not through
+pyplot: no backend is selected and pyplot's figure list is left alone, so the
+caller's own plotting is untouched and a notebook shows the returned figure inline.
 """
 
 from __future__ import annotations
@@ -39,9 +43,6 @@ def plot_tracking(
     """
     if not results:
         raise ParameterError("plot_tracking needs at least one result")
-    import matplotlib
-
-    matplotlib.use("Agg")
     from matplotlib.figure import Figure
 
     figure = Figure(figsize=(10, 7.5), layout="constrained")

@@ -38,10 +38,10 @@ from omni_toolbox.app.results import PipelineResult, SimulationCase
 from omni_toolbox.exceptions import InputFileError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
+from omni_toolbox.uncertainty import WEAKEST_SIGNS, UncertaintySpec
 
 if TYPE_CHECKING:
     from design.specs import PDSpec
-    from design.uncertainty import UncertaintySpec
     from omni_toolbox.simulate import Results
 
 __all__ = [
@@ -89,23 +89,15 @@ def overshoot(run: Results) -> tuple[float, float, float]:
     return float(swing[0]), float(swing[1]), float(swing[2])
 
 
-WEAK_CORNER = {
-    "mass": 1.0,
-    "inertia": 1.0,
-    "torque_constant": -1.0,
-    "armature_resistance": 1.0,
-    "wheel_radius": 1.0,
-}
-"""Where in the box the perturbed plant sits: the sign of each relative error.
-
-Every parameter at the end of its range that lowers the traction: heavier,
-weaker motors (``K_t``, and ``K_b`` with it), more resistance, bigger wheels.
-"""
-
-
 def perturbed_plant(robot: RobotParams, uncertainty: UncertaintySpec) -> RobotParams:
-    """The weakest corner of the box (:data:`WEAK_CORNER`), by ``UncertaintySpec.perturb``."""
-    return uncertainty.perturb(robot, WEAK_CORNER)
+    """The weakest corner of the box: heavier, weaker motors, more resistance, bigger wheels.
+
+    Every parameter at the end of its range that lowers the traction
+    (:data:`omni_toolbox.uncertainty.WEAKEST_SIGNS`), built by
+    :meth:`~omni_toolbox.uncertainty.UncertaintySpec.perturb`, so ``K_b``
+    moves with ``K_t`` by the same factor.
+    """
+    return uncertainty.perturb(robot, WEAKEST_SIGNS)
 
 
 def _simulate_stage(
@@ -214,7 +206,6 @@ def run_pipeline(
     """
     from design.specs import PoleSpec
     from design.tune import tune
-    from design.uncertainty import UncertaintySpec
     from omni_toolbox.app.report import write_report
 
     robot = RobotParams.default() if robot is None else robot

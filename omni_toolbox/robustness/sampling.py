@@ -26,7 +26,7 @@ from omni_toolbox.params import RobotArrays, RobotParams, stack_params
 from omni_toolbox.scenarios import Scenario
 
 if TYPE_CHECKING:
-    from design.uncertainty import UncertaintySpec
+    from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = ["DEFAULT_POSE_SPREAD", "SAMPLED_PARAMETERS", "CampaignSamples", "sample_campaign"]
 

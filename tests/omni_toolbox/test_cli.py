@@ -46,11 +46,28 @@ def test_robot_command_prints_model() -> None:
     assert "b_2 = 3.20423" in result.output
 
 
-def test_robot_command_reads_a_file() -> None:
-    result = CliRunner().invoke(
-        cli, ["robot", "--robot", str(REPO / "examples/default_robot.toml")]
+def test_robot_command_reads_a_file(tmp_path: Path) -> None:
+    # Not the default robot: an ignored --robot would print the default's a_1 = -5.18372.
+    path = tmp_path / "robot.toml"
+    path.write_text(
+        "mass = 12.0\ninertia = 0.1\nbody_radius = 0.2\nwheel_radius = 0.04\n"
+        "torque_constant = 0.03\nback_emf_constant = 0.02\ngear_ratio = 10\n"
+        "armature_resistance = 5.0\n"
     )
+    result = CliRunner().invoke(cli, ["robot", "--robot", str(path)])
     assert result.exit_code == 0, result.output
+    # The closed forms of eq. (9) (docs/paper_equations.md) with the gear ratio g:
+    # a_1 = -3 g^2 K_t K_b / (2 R_w^2 M R_a), b_2 = g K_t L / (R_w I_z R_a).
+    g, kt, kb, rw, m, ra, inertia, L = 10, 0.03, 0.02, 0.04, 12.0, 5.0, 0.1, 0.2
+    a_1 = -3 * g * kt * g * kb / (2 * rw**2 * m * ra)
+    a_2 = -3 * g * kt * g * kb * L**2 / (rw**2 * inertia * ra)
+    b_1 = g * kt / (2 * rw * m * ra)
+    b_2 = g * kt * L / (rw * inertia * ra)
+    assert "mass                 12.0" in result.output
+    assert (
+        f"a_1 = {a_1:.6g} 1/s, a_2 = {a_2:.6g} 1/s, b_1 = {b_1:.6g} (m/s^2)/V, "
+        f"b_2 = {b_2:.6g} (rad/s^2)/V"
+    ) in result.output
 
 
 def test_bad_robot_file_exits_2_with_one_line(tmp_path: Path) -> None:

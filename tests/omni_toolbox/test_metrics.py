@@ -63,15 +63,48 @@ def test_table_and_errors() -> None:
         compute_metrics(T[::-1], _exponential(), np.zeros((len(T), 3)), 24.0)
 
 
-def test_batch_metrics_equal_the_per_run_metrics() -> None:
+def test_batch_metrics_match_closed_forms_per_run() -> None:
+    # Run i: e = a_i exp(-t / tau_i) on every axis, constant voltages v_i on 3 wheels.
+    amplitude = np.array([0.1, 0.02, 0.3])
+    tau = np.array([0.5, 1.0, 2.0])
+    volts = np.array([3.0, 12.0, 24.0])
+    decay = amplitude[:, None] * np.exp(-T[None, :] / tau[:, None])
+    error = np.repeat(decay[:, :, None], 3, axis=2)
+    error[:, :, 1] *= -1.0  # the sign must not matter
+    voltage = np.repeat(np.repeat(volts[:, None, None], len(T), axis=1), 3, axis=2)
+    batch = batch_metrics(T, error, voltage, 24.0)
+    assert batch.iae.shape == (3, 3) and batch.effort.shape == (3,)
+    iae = amplitude * tau * (1 - np.exp(-4 / tau))
+    rms = np.sqrt(amplitude**2 * tau / 2 * (1 - np.exp(-8 / tau)) / 4)
+    for axis in range(3):
+        np.testing.assert_allclose(batch.iae[:, axis], iae, rtol=1e-5)
+        np.testing.assert_allclose(batch.rms[:, axis], rms, rtol=1e-5)
+        np.testing.assert_allclose(batch.max_error[:, axis], amplitude, rtol=1e-12)
+        np.testing.assert_allclose(
+            batch.steady_state_error[:, axis], amplitude * np.exp(-3 / tau), rtol=1e-9
+        )
+    # |e| leaves the 1 mm band for good at t = tau ln(a / 1 mm): the first sample after it.
+    # Run 2 (0.3 exp(-t / 2)) is still 41 mm off at t = 4 s: never settled.
+    crossing = tau[:2] * np.log(amplitude[:2] / 1e-3)
+    np.testing.assert_allclose(batch.settling_time[:2, 0], crossing, atol=1.5e-3)
+    assert batch.settling_time[2, 0] == math.inf
+    np.testing.assert_allclose(batch.effort, 3 * volts**2 * 4.0, rtol=1e-12)
+    np.testing.assert_array_equal(batch.chattering, 0.0)
+    np.testing.assert_array_equal(batch.peak_voltage, volts)
+    np.testing.assert_allclose(batch.saturation_time, [0.0, 0.0, 4.0], atol=1e-12)
+    # run(i) picks row i of every field.
+    assert batch.run(2).max_error == pytest.approx((0.3, 0.3, 0.3))
+    assert batch.run(0).effort == pytest.approx(3 * 9.0 * 4.0)
+
+
+def test_batch_metrics_spot_checks_on_random_runs() -> None:
     rng = np.random.default_rng(0)
     error = rng.normal(size=(3, len(T), 3)) * np.exp(-T)[None, :, None] * 0.01
     voltage = np.clip(rng.normal(size=(3, len(T), 3)) * 20, -24, 24)
     batch = batch_metrics(T, error, voltage, 24.0)
-    assert batch.iae.shape == (3, 3) and batch.effort.shape == (3,)
     for i in range(3):
-        assert batch.run(i) == compute_metrics(T, error[i], voltage[i], 24.0)
         # Independent spot checks of the vectorised code.
         last = np.flatnonzero(np.abs(error[i, :, 0]) > 1e-3)[-1]
         assert batch.run(i).settling_time[0] == T[last + 1]
         assert batch.run(i).chattering == pytest.approx(np.abs(np.diff(voltage[i], axis=0)).sum())
+        assert batch.run(i).max_error[2] == np.abs(error[i, :, 2]).max()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 
@@ -11,6 +12,7 @@ from click.testing import CliRunner
 from omni_toolbox.app.cli import cli
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
+from omni_toolbox.uncertainty import UncertaintySpec
 from omni_toolbox.app.pipeline import (
     STAGES,
     equivalent_pid_gains,
@@ -99,14 +101,31 @@ def test_equivalent_pid_gains() -> None:
 
 
 def test_perturbed_plant_is_the_weak_corner() -> None:
-    from design.uncertainty import UncertaintySpec
-
     robot, box = RobotParams.default(), UncertaintySpec.default()
     weak = perturbed_plant(robot, box)
     assert weak.mass == pytest.approx(robot.mass * (1 + box.mass))
+    assert weak.inertia == pytest.approx(robot.inertia * (1 + box.inertia))
     assert weak.torque_constant == pytest.approx(robot.torque_constant * (1 - box.torque_constant))
-    assert weak.back_emf_constant == weak.torque_constant
+    assert weak.armature_resistance == pytest.approx(
+        robot.armature_resistance * (1 + box.armature_resistance)
+    )
+    assert weak.wheel_radius == pytest.approx(robot.wheel_radius * (1 + box.wheel_radius))
     assert weak.force_gain < robot.force_gain
+
+
+def test_perturbed_plant_scales_the_back_emf_constant_by_its_own_value() -> None:
+    # K_b and K_t scale by the same factor; a robot whose K_b differs from K_t keeps its
+    # own K_b: 0.03 at -10 % is 0.027 (not K_t's 0.026 * 0.9 = 0.0234).
+    robot = dataclasses.replace(
+        RobotParams.default(), torque_constant=0.026, back_emf_constant=0.03
+    )
+    weak = perturbed_plant(robot, UncertaintySpec(torque_constant=0.1))
+    assert weak.torque_constant == pytest.approx(0.0234, rel=1e-12)
+    assert weak.back_emf_constant == pytest.approx(0.027, rel=1e-12)
+    assert weak.back_emf_constant == pytest.approx(
+        UncertaintySpec(torque_constant=0.1).perturb(robot, {"torque_constant": -1.0})
+        .back_emf_constant
+    )
 
 
 def test_overshoot_measures_the_swing_past_zero() -> None:

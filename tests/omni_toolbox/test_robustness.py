@@ -13,10 +13,12 @@ import pytest
 from click.testing import CliRunner
 
 from design.tune import tune
-from design.uncertainty import UncertaintySpec
+from omni_toolbox.uncertainty import UncertaintySpec
 from omni_toolbox.app.cli import cli
+from omni_toolbox.app.cli.robustness import designed_error_bound
 from omni_toolbox.disturbances import ConstantLoad
 from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.metrics import compute_metrics
 from omni_toolbox.params import RobotParams
 from omni_toolbox.robustness import (
     DEFAULT_POSE_SPREAD,
@@ -76,41 +78,58 @@ def test_bad_sample_count() -> None:
 
 
 def test_campaign_matches_single_runs(gains) -> None:  # type: ignore[no-untyped-def]
+    # The independent path: each sample's plant built by UncertaintySpec.perturb (the one
+    # perturbation of the core) from the drawn factors, simulated alone by simulate() and
+    # measured by compute_metrics. A robot whose K_b differs from K_t shows whether the
+    # campaign scales K_b by its own value.
+    robot = dataclasses.replace(ROBOT, back_emf_constant=0.03)
     drawn = sample_campaign(SPEC, LINE, samples=3, seed=11)
-    result = run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=SHORT, workers=1)
-    k = 2
-    f = {name: float(v[k]) for name, v in drawn.factors.items()}
-    plant = dataclasses.replace(
-        ROBOT,
-        mass=ROBOT.mass * f["mass"],
-        inertia=ROBOT.inertia * f["inertia"],
-        torque_constant=ROBOT.torque_constant * f["torque_constant"],
-        back_emf_constant=ROBOT.torque_constant * f["torque_constant"],
-        armature_resistance=ROBOT.armature_resistance * f["armature_resistance"],
-        wheel_radius=ROBOT.wheel_radius * f["wheel_radius"],
+    bound = (0.01, 0.02, 0.03)
+    result = run_campaign(
+        drawn, LINE, robot=robot, gains=gains, duration=SHORT, workers=1, error_bound=bound
     )
-    load = ConstantLoad(fx=drawn.loads[k, 0], fy=drawn.loads[k, 1], m=drawn.loads[k, 2])
-    single = simulate(
-        "ismc",
-        LINE,
-        robot=ROBOT,
-        plant_robot=plant,
-        gains=gains,
-        disturbances=[load],
-        duration=SHORT,
-        initial_pose=tuple(drawn.initial_poses[k]),
-    )
-    np.testing.assert_allclose(result.max_error[k], np.max(np.abs(single.error), axis=0), rtol=1e-9)
-    phi = np.asarray(gains.column("phi"))
-    np.testing.assert_allclose(
-        result.s_ratio[k], np.max(np.abs(single.s), axis=0) / phi, rtol=1e-9, atol=1e-15
-    )
+    for k in range(3):
+        fractions = {
+            name: (float(v[k]) - 1.0) / getattr(SPEC, name) for name, v in drawn.factors.items()
+        }
+        plant = SPEC.perturb(robot, fractions)
+        load = ConstantLoad(fx=drawn.loads[k, 0], fy=drawn.loads[k, 1], m=drawn.loads[k, 2])
+        single = simulate(
+            "ismc",
+            LINE,
+            robot=robot,
+            plant_robot=plant,
+            gains=gains,
+            disturbances=[load],
+            duration=SHORT,
+            initial_pose=tuple(drawn.initial_poses[k]),
+        )
+        figures = compute_metrics(single.t, single.error, single.voltage, single.voltage_limit)
+        np.testing.assert_allclose(result.max_error[k], figures.max_error, rtol=1e-9)
+        np.testing.assert_allclose(result.rms_error[k], figures.rms, rtol=1e-9)
+        np.testing.assert_allclose(result.steady_error[k], figures.steady_state_error, rtol=1e-9)
+        assert result.peak_voltage[k] == pytest.approx(figures.peak_voltage, rel=1e-9)
+        phi = np.asarray(gains.column("phi"))
+        np.testing.assert_allclose(
+            result.s_ratio[k], np.max(np.abs(single.s), axis=0) / phi, rtol=1e-9, atol=1e-15
+        )
+        met = bool(np.all(np.array(figures.steady_state_error) <= bound))
+        assert bool(result.met_error_bound[k]) == met
+    assert result.error_bound == bound
     assert result.controller_steps == 3 * (round(SHORT / gains.sample_time) + 1)
 
 
 def test_default_design_meets_its_bound(gains) -> None:  # type: ignore[no-untyped-def]
     drawn = sample_campaign(SPEC, LINE, samples=40, seed=5)
-    result = run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=SHORT, workers=1)
+    result = run_campaign(
+        drawn,
+        LINE,
+        robot=ROBOT,
+        gains=gains,
+        duration=SHORT,
+        workers=1,
+        error_bound=designed_error_bound(gains),
+    )
     assert result.met_bound.all()
     assert np.all(result.s_ratio <= 1.0)
     info = summary(result)
@@ -170,6 +189,19 @@ def test_bad_options(gains) -> None:  # type: ignore[no-untyped-def]
         run_campaign(drawn, LINE, robot=ROBOT, gains=gains, controller="lqr")
     with pytest.raises(ParameterError, match="duration must be > 1 s"):
         run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=0.5)
+    with pytest.raises(ParameterError, match="error_bound must be 3 finite numbers > 0"):
+        run_campaign(drawn, LINE, robot=ROBOT, gains=gains, error_bound=(1.0, 0.0, 1.0))
+
+
+def test_without_an_error_bound_the_steady_errors_are_not_judged(gains) -> None:  # type: ignore[no-untyped-def]
+    drawn = sample_campaign(SPEC, LINE, samples=2, seed=4)
+    result = run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=SHORT, workers=1)
+    info = summary(result)
+    assert info["error_bound"] is None and info["fraction_met_bound"] is None
+    assert info["fraction_met_layer"] == 1.0
+    assert "met the steady error bound:       n/a (no error bound given)" in summary_table(result)
+    with pytest.raises(ParameterError, match="without error_bound"):
+        _ = result.met_bound
 
 
 def test_cli_json_and_figures(tmp_path: Path) -> None:

@@ -172,7 +172,7 @@ def uncertainty_option(function: F) -> F:
 
 def load_uncertainty(path: Path | None) -> Any:
     """The uncertainty spec in ``path``, or the documented default box."""
-    from design.uncertainty import UncertaintySpec
+    from omni_toolbox.uncertainty import UncertaintySpec
 
     return UncertaintySpec.default() if path is None else UncertaintySpec.from_toml(path)
 
