@@ -1,11 +1,13 @@
-"""Shared test configuration: hypothesis profiles and robot strategies."""
+"""Shared test configuration: hypothesis profiles, robot strategies, a check for leftovers."""
 
 from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
@@ -50,3 +52,52 @@ def robots(draw: st.DrawFn, *, wheels: int | None = None) -> RobotParams:
 
 angles_rad = st.floats(-4 * math.pi, 4 * math.pi, allow_nan=False)
 vectors3 = st.lists(st.floats(-5.0, 5.0), min_size=3, max_size=3).map(np.array)
+
+
+# -- nothing left behind in the source tree -------------------------------------------------
+
+REPO = Path(__file__).resolve().parents[1]
+_TOOL_FOLDERS = frozenset(
+    {
+        ".git",
+        "__pycache__",
+        ".pytest_cache",
+        ".hypothesis",
+        ".mypy_cache",
+        ".ruff_cache",
+        ".ipynb_checkpoints",
+    }
+)
+"""Folders of git, Python and the tools the suite runs: their contents are not the tests'."""
+_BEFORE = pytest.StashKey[set[str]]()
+
+
+def _tree_files(root: Path) -> set[str]:
+    """Every file under ``root`` outside :data:`_TOOL_FOLDERS` and ``*.egg-info``, relative."""
+    found: set[str] = set()
+    for folder, subfolders, files in os.walk(root):
+        subfolders[:] = [
+            name
+            for name in subfolders
+            if name not in _TOOL_FOLDERS and not name.endswith(".egg-info")
+        ]
+        base = Path(folder).relative_to(root)
+        found.update(str(base / name) for name in files)
+    return found
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    session.config.stash[_BEFORE] = _tree_files(REPO)
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    before = session.config.stash.get(_BEFORE, None)
+    if before is None:
+        return
+    left = sorted(_tree_files(REPO) - before)
+    if left:
+        shown = ", ".join(left[:10]) + (f" and {len(left) - 10} more" if len(left) > 10 else "")
+        reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+        if reporter is not None:
+            reporter.write_line(f"FAILED: the tests left files in the source tree: {shown}", red=True)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
