@@ -7,10 +7,10 @@ import time
 
 from benchmarks.harness import Row
 from design.tune import tune
-from design.uncertainty import UncertaintySpec
 from omni_toolbox.params import RobotParams
 from omni_toolbox.robustness import run_campaign, sample_campaign
 from omni_toolbox.scenarios import SCENARIOS
+from omni_toolbox.uncertainty import UncertaintySpec
 
 SAMPLES = 1000
 TARGET = 4e6  # controller steps per second on this 2-core machine

@@ -99,5 +99,7 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
         shown = ", ".join(left[:10]) + (f" and {len(left) - 10} more" if len(left) > 10 else "")
         reporter = session.config.pluginmanager.get_plugin("terminalreporter")
         if reporter is not None:
-            reporter.write_line(f"FAILED: the tests left files in the source tree: {shown}", red=True)
+            reporter.write_line(
+                f"FAILED: the tests left files in the source tree: {shown}", red=True
+            )
         session.exitstatus = pytest.ExitCode.TESTS_FAILED

@@ -227,7 +227,11 @@ def import_cycles(edges: Iterable[Edge]) -> list[list[str]]:
 def _cycle_message(component: list[str], edges: Iterable[Edge]) -> str:
     members = set(component)
     inside = sorted(
-        {f"{e.importer} -> {e.imported} ({e.how})" for e in edges if {e.importer, e.imported} <= members}
+        {
+            f"{e.importer} -> {e.imported} ({e.how})"
+            for e in edges
+            if {e.importer, e.imported} <= members
+        }
     )
     return "import cycle among " + ", ".join(component) + ": " + "; ".join(inside)
 
@@ -242,7 +246,12 @@ def edges() -> list[Edge]:
 
 def test_every_package_is_parsed(edges: list[Edge]) -> None:
     files = module_files(REPO, PACKAGES)
-    assert {"omni_toolbox.app.cli", "omni_toolbox.simulate", "design.tune", "derivation.model"} <= set(files)
+    assert {
+        "omni_toolbox.app.cli",
+        "omni_toolbox.simulate",
+        "design.tune",
+        "derivation.model",
+    } <= set(files)
     importers = {edge.importer for edge in edges}
     assert {"omni_toolbox.app.pipeline", "design.tune", "derivation.checks"} <= importers
 
@@ -335,5 +344,7 @@ def test_parser_sees_lazy_relative_and_type_checking_imports(tmp_path: Path) -> 
     }
     problems = layer_violations(found)
     assert len(problems) == 3
-    assert problems[0].startswith("omni_toolbox.params imports design (layer design above layer core")
+    assert problems[0].startswith(
+        "omni_toolbox.params imports design (layer design above layer core"
+    )
     assert import_cycles(found) == [["omni_toolbox.params", "omni_toolbox.simulate"]]

@@ -16,9 +16,7 @@ if TYPE_CHECKING:
 __all__ = ["plot_histograms"]
 
 
-def plot_histograms(
-    result: CampaignResult, path: str | os.PathLike[str] | None = None
-) -> Figure:
+def plot_histograms(result: CampaignResult, path: str | os.PathLike[str] | None = None) -> Figure:
     """Histograms of max |e|, steady |e| and max |s|/Phi per axis; saved to ``path`` if given.
 
     The figure is a plain :class:`matplotlib.figure.Figure`: no backend is

@@ -10,9 +10,6 @@ import pytest
 from click.testing import CliRunner
 
 from omni_toolbox.app.cli import cli
-from omni_toolbox.gains import Gains
-from omni_toolbox.params import RobotParams
-from omni_toolbox.uncertainty import UncertaintySpec
 from omni_toolbox.app.pipeline import (
     STAGES,
     equivalent_pid_gains,
@@ -20,6 +17,9 @@ from omni_toolbox.app.pipeline import (
     perturbed_plant,
     run_pipeline,
 )
+from omni_toolbox.gains import Gains
+from omni_toolbox.params import RobotParams
+from omni_toolbox.uncertainty import UncertaintySpec
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +123,8 @@ def test_perturbed_plant_scales_the_back_emf_constant_by_its_own_value() -> None
     assert weak.torque_constant == pytest.approx(0.0234, rel=1e-12)
     assert weak.back_emf_constant == pytest.approx(0.027, rel=1e-12)
     assert weak.back_emf_constant == pytest.approx(
-        UncertaintySpec(torque_constant=0.1).perturb(robot, {"torque_constant": -1.0})
+        UncertaintySpec(torque_constant=0.1)
+        .perturb(robot, {"torque_constant": -1.0})
         .back_emf_constant
     )
 

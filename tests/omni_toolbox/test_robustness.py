@@ -13,7 +13,6 @@ import pytest
 from click.testing import CliRunner
 
 from design.tune import tune
-from omni_toolbox.uncertainty import UncertaintySpec
 from omni_toolbox.app.cli import cli
 from omni_toolbox.app.cli.robustness import designed_error_bound
 from omni_toolbox.disturbances import ConstantLoad
@@ -29,6 +28,7 @@ from omni_toolbox.robustness import (
 )
 from omni_toolbox.scenarios import SCENARIOS
 from omni_toolbox.simulate import simulate
+from omni_toolbox.uncertainty import UncertaintySpec
 
 ROBOT = RobotParams.default()
 SPEC = UncertaintySpec.default()
