@@ -34,9 +34,12 @@ __all__ = [
     "DEFAULT_TOLERANCE",
     "BatchMetrics",
     "Metrics",
+    "TrackingErrors",
     "batch_metrics",
     "compute_metrics",
     "metrics_table",
+    "peak_voltage",
+    "tracking_errors",
 ]
 
 Array = npt.NDArray[np.float64]
@@ -97,9 +100,24 @@ class BatchMetrics:
         )
 
 
-def _trapezoid(values: Array, t: Array) -> Array:
-    """Trapezoidal integral over the sample axis (axis 1 of ``(B, N, ...)``)."""
-    return np.asarray(np.trapezoid(values, t, axis=1), dtype=float)
+def _trapezoid_weights(t: Array) -> Array:
+    """``w`` with ``sum_k w_k v_k`` the trapezoidal integral of samples ``v_k`` at times ``t_k``."""
+    held = np.diff(t)
+    weights = np.zeros(len(t))
+    weights[:-1] += 0.5 * held
+    weights[1:] += 0.5 * held
+    return weights
+
+
+def _trapezoid(values: Array, weights: Array) -> Array:
+    """Trapezoidal integral over the sample axis (axis 1 of ``(B, N)`` or ``(B, N, k)``).
+
+    A weighted sum (one matrix product) rather than ``np.trapezoid``, which is
+    several times slower along the middle axis of a batch.
+    """
+    if values.ndim == 2:
+        return np.asarray(values @ weights, dtype=float)
+    return np.asarray(weights @ values, dtype=float)
 
 
 def _settling(error: Array, t: Array, tolerance: Array) -> Array:
@@ -112,21 +130,25 @@ def _settling(error: Array, t: Array, tolerance: Array) -> Array:
     return np.where(np.any(outside, axis=1), times, t[0])
 
 
-def _check(
-    t: Array, error: Array, voltage: Array, tolerance: Sequence[float], window: float
-) -> None:
+def _check_errors(t: Array, error: Array, window: float) -> None:
     if t.ndim != 1 or len(t) < 2 or np.any(np.diff(t) <= 0):
         raise ParameterError(f"t must be at least 2 increasing times, got shape {t.shape}")
     if error.ndim != 3 or error.shape[1:] != (len(t), len(AXES)):
         raise ParameterError(f"error must have shape (B, {len(t)}, 3), got {error.shape}")
+    if not window > 0:
+        raise ParameterError(f"steady_window must be > 0 s, got {window!r}")
+
+
+def _check(
+    t: Array, error: Array, voltage: Array, tolerance: Sequence[float], window: float
+) -> None:
+    _check_errors(t, error, window)
     if voltage.ndim != 3 or voltage.shape[:2] != error.shape[:2]:
         raise ParameterError(
             f"voltage must have shape ({error.shape[0]}, {len(t)}, n), got {voltage.shape}"
         )
     if len(tolerance) != 3 or any(not (v > 0) for v in tolerance):
         raise ParameterError(f"tolerance must be 3 numbers > 0, got {tuple(tolerance)!r}")
-    if not window > 0:
-        raise ParameterError(f"steady_window must be > 0 s, got {window!r}")
 
 
 def batch_metrics(
@@ -156,24 +178,76 @@ def batch_metrics(
     error = np.asarray(error, dtype=float)
     voltage = np.asarray(voltage, dtype=float)
     _check(t, error, voltage, tolerance, steady_window)
-    duration = t[-1] - t[0]
-    window = t >= t[-1] - steady_window
+    weights = _trapezoid_weights(t)
+    magnitude = np.abs(error)
+    errors = _tracking_errors(t, error, magnitude, weights, steady_window)
     limit = voltage_limit * (1 - _SATURATION_RTOL)
     saturated = np.any(np.abs(voltage) >= limit, axis=2)
     # Time in saturation: each sample holds its voltage for the following interval (ZOH).
     held = np.diff(t)
-    magnitude = np.abs(error)
     return BatchMetrics(
-        iae=_trapezoid(magnitude, t),
-        rms=np.sqrt(_trapezoid(error**2, t) / duration),
-        max_error=np.max(magnitude, axis=1),
+        iae=_trapezoid(magnitude, weights),
+        rms=errors.rms,
+        max_error=errors.max_error,
         settling_time=_settling(error, t, np.asarray(tolerance, dtype=float)),
-        steady_state_error=np.max(magnitude[:, window], axis=1),
-        effort=_trapezoid(np.sum(voltage**2, axis=2), t),
+        steady_state_error=errors.steady_state_error,
+        effort=_trapezoid(np.sum(voltage**2, axis=2), weights),
         chattering=np.sum(np.abs(np.diff(voltage, axis=1)), axis=(1, 2)),
-        peak_voltage=np.max(np.abs(voltage), axis=(1, 2)),
+        peak_voltage=peak_voltage(voltage),
         saturation_time=np.sum(held * saturated[:, :-1], axis=1),
     )
+
+
+@dataclass(frozen=True, slots=True)
+class TrackingErrors:
+    """The error metrics of ``B`` runs that need no voltage (module docstring), each ``(B, 3)``."""
+
+    rms: Array
+    max_error: Array
+    steady_state_error: Array
+
+
+def _tracking_errors(
+    t: Array, error: Array, magnitude: Array, weights: Array, steady_window: float
+) -> TrackingErrors:
+    window = t >= t[-1] - steady_window
+    return TrackingErrors(
+        rms=np.sqrt(_trapezoid(error**2, weights) / (t[-1] - t[0])),
+        max_error=np.max(magnitude, axis=1),
+        steady_state_error=np.max(magnitude[:, window], axis=1),
+    )
+
+
+def peak_voltage(voltage: npt.ArrayLike) -> Array:
+    """``max |u_i|`` over the samples and wheels of each of ``B`` runs, ``(B,)``, V.
+
+    ``voltage`` has shape ``(B, N, n)``.
+    """
+    voltage = np.asarray(voltage, dtype=float)
+    if voltage.ndim != 3:
+        raise ParameterError(f"voltage must have shape (B, N, n), got {voltage.shape}")
+    return np.asarray(np.max(np.abs(voltage), axis=(1, 2)), dtype=float)
+
+
+def tracking_errors(
+    t: npt.ArrayLike, error: npt.ArrayLike, *, steady_window: float = 1.0
+) -> TrackingErrors:
+    """``rms``, ``max_error`` and ``steady_state_error`` of ``B`` runs, as in :func:`batch_metrics`.
+
+    For callers that need only these (the robustness campaign, per chunk of
+    runs): the same definitions, without the cost of the others.
+
+    Parameters
+    ----------
+    t : (N,) increasing times, s.
+    error : (B, N, 3) tracking errors ``P_des - P_w``, m, m, rad.
+    steady_window : float
+        Length of the final window for the steady-state error, s.
+    """
+    t = np.asarray(t, dtype=float)
+    error = np.asarray(error, dtype=float)
+    _check_errors(t, error, steady_window)
+    return _tracking_errors(t, error, np.abs(error), _trapezoid_weights(t), steady_window)
 
 
 def compute_metrics(

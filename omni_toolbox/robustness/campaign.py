@@ -7,7 +7,7 @@ the chunks are spread over a :class:`concurrent.futures.Executor`: a local
 process pool by default, or any executor a user passes, such as a
 ``dask.distributed`` client's ``get_executor()`` for campaigns that outgrow one
 machine. Each chunk is reduced to its figures by
-:func:`omni_toolbox.metrics.batch_metrics` where it ran, so only a few numbers
+:func:`omni_toolbox.metrics.tracking_errors` where it ran, so only a few numbers
 per sample travel back.
 """
 
@@ -68,7 +68,7 @@ class _Outcome:
 def _run_task(task: _Task) -> _Outcome:
     """Simulate one chunk; a module-level function, so a process pool can pickle it."""
     from omni_toolbox.disturbances import ConstantLoad
-    from omni_toolbox.metrics import batch_metrics
+    from omni_toolbox.metrics import peak_voltage, tracking_errors
     from omni_toolbox.simulate import simulate_batch
 
     loads = [[ConstantLoad(fx=f[0], fy=f[1], m=f[2])] for f in task.loads]
@@ -83,9 +83,7 @@ def _run_task(task: _Task) -> _Outcome:
         duration=task.duration,
         threads=task.threads,
     )
-    figures = batch_metrics(
-        batch.t, batch.error, batch.voltage, batch.voltage_limit, steady_window=STEADY_WINDOW
-    )
+    figures = tracking_errors(batch.t, batch.error, steady_window=STEADY_WINDOW)
     count = batch.error.shape[0]
     phi = np.asarray(task.gains.column("phi"))
     if task.controller == "pid":
@@ -98,7 +96,7 @@ def _run_task(task: _Task) -> _Outcome:
         rms_error=figures.rms,
         s_ratio=s_ratio,
         steady_error=figures.steady_state_error,
-        peak_voltage=figures.peak_voltage,
+        peak_voltage=peak_voltage(batch.voltage),
         steps=batch.steps * count,
     )
 

@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 
 from omni_toolbox.exceptions import ParameterError
-from omni_toolbox.metrics import batch_metrics, compute_metrics, metrics_table
+from omni_toolbox.metrics import (
+    batch_metrics,
+    compute_metrics,
+    metrics_table,
+    peak_voltage,
+    tracking_errors,
+)
 
 T = np.linspace(0.0, 4.0, 4001)
 
@@ -92,6 +98,10 @@ def test_batch_metrics_match_closed_forms_per_run() -> None:
     np.testing.assert_array_equal(batch.chattering, 0.0)
     np.testing.assert_array_equal(batch.peak_voltage, volts)
     np.testing.assert_allclose(batch.saturation_time, [0.0, 0.0, 4.0], atol=1e-12)
+    alone = tracking_errors(T, error)  # the campaign's subset: the same definitions
+    np.testing.assert_allclose(alone.rms[:, 2], rms, rtol=1e-5)
+    np.testing.assert_array_equal(alone.steady_state_error, batch.steady_state_error)
+    np.testing.assert_array_equal(peak_voltage(voltage), volts)
     # run(i) picks row i of every field.
     assert batch.run(2).max_error == pytest.approx((0.3, 0.3, 0.3))
     assert batch.run(0).effort == pytest.approx(3 * 9.0 * 4.0)
