@@ -30,7 +30,7 @@ def test_import_stays_light() -> None:
     heavy = ("sympy", "casadi", "control", "matplotlib", "derivation", "design")
     code = (
         "import sys, omni_toolbox, omni_toolbox.model, omni_toolbox.trajectories, "
-        "omni_toolbox.gains, omni_toolbox.app.cli; "
+        "omni_toolbox.gains, omni_toolbox.app.cli, omni_toolbox.cli; "
         f"print([m for m in {heavy!r} if m in sys.modules])"
     )
     result = subprocess.run(
