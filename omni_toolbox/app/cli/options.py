@@ -172,7 +172,7 @@ def uncertainty_option(function: F) -> F:
 
 def load_uncertainty(path: Path | None) -> Any:
     """The uncertainty spec in ``path``, or the documented default box."""
-    from design.uncertainty import UncertaintySpec
+    from omni_toolbox.uncertainty import UncertaintySpec
 
     return UncertaintySpec.default() if path is None else UncertaintySpec.from_toml(path)
 
@@ -185,7 +185,8 @@ def bound_option(function: F) -> F:
         default="auto",
         show_default=True,
         help="delta over the whole voltage range, or the tighter boundary-layer bound "
-        "(symmetric three-wheel robots; design.layer); auto: layer where it applies.",
+        "(symmetric three-wheel robots; design.layer); auto: the voltage bound, and the "
+        "layer bound only where the voltage bound's velocity fixed point diverges.",
     )(function)
 
 
