@@ -9,6 +9,7 @@ line turns into a one-line message and exit status 2.
 from __future__ import annotations
 
 __all__ = [
+    "CompileError",
     "DesignError",
     "GeneratedCodeError",
     "InputFileError",
@@ -54,3 +55,7 @@ class GeneratedCodeError(OmniToolboxError, RuntimeError):
     Seen only with a CasADi version whose code generator prints differently;
     the message names the construct that was not found.
     """
+
+
+class CompileError(OmniToolboxError, RuntimeError):
+    """The system C compiler failed or is missing, or a compiled library failed to run."""
