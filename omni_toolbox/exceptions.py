@@ -15,6 +15,7 @@ __all__ = [
     "ParameterError",
     "ParameterTypeError",
     "SpecError",
+    "ToolchainError",
     "TrajectoryError",
 ]
 
@@ -45,3 +46,7 @@ class SpecError(OmniToolboxError, ValueError):
 
 class DesignError(OmniToolboxError, ValueError):
     """A design step failed for a reason the user can act on."""
+
+
+class ToolchainError(OmniToolboxError, RuntimeError):
+    """A firmware tool (cross compiler, emulator) is missing, failed or timed out."""

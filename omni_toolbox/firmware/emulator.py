@@ -1,0 +1,118 @@
+"""Run firmware under ``qemu-system-arm``; count executed instructions exactly.
+
+QEMU models no cycles, but with ``-singlestep -d exec,nochain`` it logs one
+``Trace`` line per executed instruction (every translation block is one
+instruction and none is chained to the next), so counting lines counts
+instructions. :func:`instructions` runs an image that way; differencing two images
+that differ only in how often they call the step gives the instructions of the
+step alone, free of start-up and I/O (:mod:`omni_toolbox.firmware.pil`).
+
+Every run has a timeout; the trace is written to the caller's directory and
+removed after counting.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from bisect import bisect_right
+from collections import Counter
+from pathlib import Path
+
+from omni_toolbox.exceptions import ToolchainError
+from omni_toolbox.firmware.targets import Target
+
+__all__ = ["instructions", "profile", "run_image"]
+
+_PC = re.compile(rb"^Trace \d+: 0x[0-9a-f]+ \[[0-9a-f]+/([0-9a-f]+)/")
+
+
+def _command(elf: Path, target: Target) -> list[str]:
+    return [
+        "qemu-system-arm",
+        "-M",
+        target.board,
+        "-kernel",
+        str(elf),
+        "-display",
+        "none",
+        "-monitor",
+        "none",
+        "-serial",
+        "none",
+        "-semihosting-config",
+        "enable=on,target=native",
+    ]
+
+
+def run_image(elf: Path, target: Target, *, cwd: Path, timeout: float = 120.0) -> str:
+    """Run ``elf`` on the target's board in ``cwd`` (semihosting files live there).
+
+    Returns what the firmware wrote to the console. :class:`ToolchainError` if QEMU
+    fails, the firmware exits nonzero (a fault included) or the run exceeds ``timeout``.
+    """
+    try:
+        result = subprocess.run(
+            _command(elf, target), cwd=cwd, capture_output=True, timeout=timeout, check=False
+        )
+    except subprocess.TimeoutExpired:
+        raise ToolchainError(
+            f"qemu-system-arm -M {target.board} {elf.name} did not finish within {timeout:g} s"
+        ) from None
+    output = (result.stdout + result.stderr).decode(errors="replace")
+    if result.returncode != 0:
+        first = output.strip().splitlines()[0] if output.strip() else "(no output)"
+        raise ToolchainError(
+            f"{elf.name} on {target.board} exited with status {result.returncode}: {first}"
+        )
+    return output
+
+
+def _trace(elf: Path, target: Target, cwd: Path, timeout: float) -> Path:
+    trace = cwd / f"{elf.stem}.trace"
+    command = [*_command(elf, target), "-singlestep", "-d", "exec,nochain", "-D", str(trace)]
+    try:
+        result = subprocess.run(command, cwd=cwd, capture_output=True, timeout=timeout, check=False)
+    except subprocess.TimeoutExpired:
+        trace.unlink(missing_ok=True)
+        raise ToolchainError(
+            f"traced qemu-system-arm -M {target.board} {elf.name} did not finish"
+            f" within {timeout:g} s"
+        ) from None
+    if result.returncode != 0:
+        trace.unlink(missing_ok=True)
+        raise ToolchainError(f"traced {elf.name} on {target.board} exited {result.returncode}")
+    return trace
+
+
+def instructions(elf: Path, target: Target, *, cwd: Path, timeout: float = 300.0) -> int:
+    """Instructions ``elf`` executes from reset to its semihosting exit."""
+    trace = _trace(elf, target, cwd, timeout)
+    try:
+        with trace.open("rb") as lines:
+            return sum(1 for line in lines if line.startswith(b"Trace "))
+    finally:
+        trace.unlink(missing_ok=True)
+
+
+def profile(
+    elf: Path, target: Target, symbols: list[tuple[int, int, str]], *, cwd: Path, timeout: float
+) -> Counter[str]:
+    """Executed instructions of ``elf`` per function (``symbols`` from ``symbol_table``)."""
+    starts = [address for address, _, _ in symbols]
+    counts: Counter[int] = Counter()
+    trace = _trace(elf, target, cwd, timeout)
+    try:
+        with trace.open("rb") as lines:
+            for line in lines:
+                match = _PC.match(line)
+                if match:
+                    counts[int(match.group(1), 16)] += 1
+    finally:
+        trace.unlink(missing_ok=True)
+    by_function: Counter[str] = Counter()
+    for pc, n in counts.items():
+        i = bisect_right(starts, pc) - 1
+        inside = i >= 0 and pc < symbols[i][0] + max(symbols[i][1], 2)
+        by_function[symbols[i][2] if inside else f"0x{pc:08x}"] += n
+    return by_function
