@@ -9,7 +9,8 @@ The public API:
 * :data:`TARGETS`: ``cortex-m4f`` (``mps2-an386``), ``cortex-m3``
   (``mps2-an385``), ``cortex-m0`` (``microbit``)
   (:mod:`omni_toolbox.firmware.targets`);
-* :func:`step_profile`: where the instructions of one step go, by function.
+* :func:`step_profile`: where the instructions of one step go, by function
+  (:mod:`omni_toolbox.firmware.profile`).
 
 The tools are Debian's ``gcc-arm-none-eabi``, ``libnewlib-arm-none-eabi`` and
 ``qemu-system-arm`` (:data:`DEBIAN_PACKAGES`); without them every entry point
@@ -18,7 +19,9 @@ raises :class:`~omni_toolbox.exceptions.ToolchainError` naming them.
 
 from __future__ import annotations
 
-from omni_toolbox.firmware.pil import PIL_LIMITS, PilReport, TargetResult, run_pil, step_profile
+from omni_toolbox.firmware.pil import run_pil
+from omni_toolbox.firmware.profile import step_profile
+from omni_toolbox.firmware.results import PIL_LIMITS, PilReport, TargetResult
 from omni_toolbox.firmware.targets import TARGETS, Target, get_target
 from omni_toolbox.firmware.toolchain import DEBIAN_PACKAGES, require_tools
 

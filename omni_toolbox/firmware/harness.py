@@ -10,6 +10,7 @@ docstring of ``data/harness.c``.
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 import shutil
@@ -41,7 +42,7 @@ __all__ = [
 
 Array = npt.NDArray[np.float64]
 
-DATA_FILES = ("harness.c", "startup.c", "semihost.h")
+DATA_FILES = ("harness.c", "startup.c", "semihost.h", "sincosf.h")
 """The C sources shipped as package data (``omni_toolbox/firmware/data``)."""
 
 
@@ -208,4 +209,4 @@ def read_loop(directory: Path, lengths: tuple[int, ...]) -> list[Array]:
     """Parse ``loop.out``: per scenario the position errors ``(steps, 2)``, m."""
     raw = np.fromfile(directory / "loop.out", dtype=np.float64).reshape(-1, 2)
     bounds = np.cumsum((0, *lengths))
-    return [raw[a:b] for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+    return [raw[a:b] for a, b in itertools.pairwise(bounds)]

@@ -29,9 +29,7 @@
 
 from __future__ import annotations
 
-import math
 import tempfile
-from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,132 +40,17 @@ import numpy.typing as npt
 from omni_toolbox.codegen import ExportResult
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.firmware import emulator, harness, toolchain
+from omni_toolbox.firmware.results import S_FLOOR, PilReport, TargetResult
 from omni_toolbox.firmware.targets import Target, get_target
+from omni_toolbox.firmware.trig import share_trig_reduction
 
-__all__ = ["PIL_LIMITS", "PilReport", "TargetResult", "run_pil"]
+__all__ = ["Images", "build_images", "prepare", "run_pil"]
 
 Array = npt.NDArray[np.float64]
 
-PIL_LIMITS: dict[str, dict[str, float]] = {
-    "float": {"voltage": 1e-4, "s": 1e-5, "loop": 1e-5},
-    "double": {"voltage": 1e-9, "s": 1e-9, "loop": 1e-9},
-}
-"""Largest allowed target-host differences: voltage (V), ``s`` and state (relative), loop (m)."""
-
-_S_FLOOR = 1e-3
-
-
-@dataclass(frozen=True)
-class TargetResult:
-    """The PIL figures of one export on one target (units in the names)."""
-
-    target: Target
-    real: str
-    instructions_per_step: float
-    text_bytes: int
-    data_bytes: int
-    bss_bytes: int
-    stack_bytes: int
-    stack_bytes_measured: int
-    max_voltage_difference: float
-    max_s_relative_difference: float
-    max_state_relative_difference: float
-    status_mismatches: int
-    closed_loop_max_difference_m: float
-    closed_loop_final_difference_m: float
-    samples: int
-
-    @property
-    def passed(self) -> bool:
-        """Every difference within :data:`PIL_LIMITS` (NaN fails) and equal statuses."""
-        limits = PIL_LIMITS[self.real]
-        pairs = (
-            (self.max_voltage_difference, limits["voltage"]),
-            (self.max_s_relative_difference, limits["s"]),
-            (self.max_state_relative_difference, limits["s"]),
-            (self.closed_loop_max_difference_m, limits["loop"]),
-            (self.closed_loop_final_difference_m, limits["loop"]),
-        )
-        return self.status_mismatches == 0 and all(
-            math.isfinite(v) and v <= limit for v, limit in pairs
-        )
-
-    def to_dict(self) -> dict[str, object]:
-        """The JSON record of this target."""
-        return {
-            "target": self.target.name,
-            "board": self.target.board,
-            "real": self.real,
-            "instructions_per_step": self.instructions_per_step,
-            "text_bytes": self.text_bytes,
-            "data_bytes": self.data_bytes,
-            "bss_bytes": self.bss_bytes,
-            "stack_bytes": self.stack_bytes,
-            "stack_bytes_measured": self.stack_bytes_measured,
-            "max_voltage_difference": self.max_voltage_difference,
-            "max_s_relative_difference": self.max_s_relative_difference,
-            "max_state_relative_difference": self.max_state_relative_difference,
-            "status_mismatches": self.status_mismatches,
-            "closed_loop_max_difference_m": self.closed_loop_max_difference_m,
-            "closed_loop_final_difference_m": self.closed_loop_final_difference_m,
-            "samples": self.samples,
-            "passed": self.passed,
-        }
-
-
-@dataclass(frozen=True)
-class PilReport:
-    """The PIL results of one export, one row per target."""
-
-    api: str
-    real: str
-    optimization: str
-    results: tuple[TargetResult, ...]
-
-    @property
-    def passed(self) -> bool:
-        """Every target passed."""
-        return all(r.passed for r in self.results)
-
-    def to_dict(self) -> dict[str, object]:
-        """The JSON form: ``{"api", "real", "optimization", "passed", "targets": [...]}``."""
-        return {
-            "api": self.api,
-            "real": self.real,
-            "optimization": self.optimization,
-            "passed": self.passed,
-            "targets": [r.to_dict() for r in self.results],
-        }
-
-    def format(self) -> str:
-        """The table: one row per target, limits in the header."""
-        limits = PIL_LIMITS[self.real]
-        head = (
-            f"processor in the loop: {self.api} ({self.real}, arm-none-eabi-gcc"
-            f" {self.optimization}) against the host build; limits |dV| <= {limits['voltage']:.0e}"
-            f" V, s {limits['s']:.0e} rel., loop {limits['loop']:.0e} m"
-        )
-        columns = (
-            f"  {'target':<11} {'board':<11} {'instr/step':>10} {'text':>6} {'data':>5}"
-            f" {'bss':>4} {'stack':>5} {'(meas.)':>7} {'max |dV| V':>10} {'s rel.':>8}"
-            f" {'loop max m':>10} {'loop end m':>10}  result"
-        )
-        rows = [
-            f"  {r.target.name:<11} {r.target.board:<11} {r.instructions_per_step:>10.1f}"
-            f" {r.text_bytes:>6} {r.data_bytes:>5} {r.bss_bytes:>4} {r.stack_bytes:>5}"
-            f" {r.stack_bytes_measured:>7} {r.max_voltage_difference:>10.2e}"
-            f" {r.max_s_relative_difference:>8.1e} {r.closed_loop_max_difference_m:>10.2e}"
-            f" {r.closed_loop_final_difference_m:>10.2e}  {'ok' if r.passed else 'FAIL'}"
-            for r in self.results
-        ]
-        units = "  (text, data, bss: the controller object, bytes; stack: -fstack-usage, bytes;"
-        units += " meas.: painted, libm included)"
-        tail = "  => " + ("PASSED" if self.passed else "FAILED")
-        return "\n".join([head, columns, *rows, units, tail])
-
 
 def _relative(a: Array, b: Array) -> float:
-    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), _S_FLOOR))) if a.size else 0.0
+    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), S_FLOOR))) if a.size else 0.0
 
 
 @dataclass(frozen=True)
@@ -176,7 +59,7 @@ class _Host:
     loops: list[Array]
 
 
-def _prepare(
+def prepare(
     directory: Path, result: ExportResult, inputs: Array, scenarios: tuple[str, ...]
 ) -> None:
     directory.mkdir(parents=True, exist_ok=True)
@@ -205,6 +88,64 @@ def _host_run(
     )
 
 
+@dataclass(frozen=True)
+class Images:
+    """The ELF images and controller object of one target build."""
+
+    controller: Path
+    pil: Path
+    count1: Path
+    count2: Path
+
+
+def build_images(
+    directory: Path,
+    result: ExportResult,
+    target: Target,
+    table: Array,
+    *,
+    optimization: str,
+    flags: Sequence[str],
+    shared_trig: bool,
+) -> Images:
+    """The controller object, the PIL image and the two count images for ``target``."""
+    include = [result.directory, directory]
+    script = harness.write_linker_script(directory, target)
+    harness.write_table(directory, result, table)
+    source = result.source
+    if shared_trig:
+        source = directory / result.source.name
+        source.write_text(share_trig_reduction(result.source.read_text()))
+    controller = toolchain.compile_object(
+        source,
+        target,
+        directory / f"{result.api}.o",
+        optimization=optimization,
+        include=include,
+        flags=flags,
+    )
+    startup = toolchain.compile_object(
+        directory / "startup.c", target, directory / "startup.o", include=include
+    )
+    images = {}
+    for name, defines in (
+        ("pil", ()),
+        ("count1", ("-DPIL_COPIES=1",)),
+        ("count2", ("-DPIL_COPIES=2",)),
+    ):
+        main = toolchain.compile_object(
+            directory / "harness.c",
+            target,
+            directory / f"{name}_main.o",
+            include=include,
+            flags=defines,
+        )
+        images[name] = toolchain.link(
+            [startup, main, controller], target, script, directory / f"{name}.elf"
+        )
+    return Images(controller=controller, **images)
+
+
 def _target_run(
     directory: Path,
     result: ExportResult,
@@ -213,53 +154,31 @@ def _target_run(
     *,
     optimization: str,
     flags: Sequence[str],
+    shared_trig: bool,
     table: Array,
     lengths: tuple[int, ...],
     timeout: float,
 ) -> TargetResult:
-    include = [result.directory, directory]
-    script = harness.write_linker_script(directory, target)
-    harness.write_table(directory, result, table)
-    compile_ = toolchain.compile_object
-    controller = compile_(
-        result.source,
+    images = build_images(
+        directory,
+        result,
         target,
-        directory / f"{result.api}.o",
+        table,
         optimization=optimization,
-        include=include,
         flags=flags,
+        shared_trig=shared_trig,
     )
-    size = toolchain.object_size(controller)
-    stack = toolchain.stack_usage(controller.with_suffix(".ci"), f"{result.api}_step")
-    startup = compile_(directory / "startup.c", target, directory / "startup.o", include=include)
-    objects = {}
-    for name, defines in (
-        ("pil", ()),
-        ("count1", ("-DPIL_COPIES=1",)),
-        ("count2", ("-DPIL_COPIES=2",)),
-    ):
-        main = compile_(
-            directory / "harness.c",
-            target,
-            directory / f"{name}_main.o",
-            include=include,
-            flags=defines,
-        )
-        objects[name] = toolchain.link(
-            [startup, main, controller], target, script, directory / f"{name}.elf"
-        )
-    emulator.run_image(objects["pil"], target, cwd=directory, timeout=timeout)
+    size = toolchain.object_size(images.controller)
+    stack = toolchain.stack_usage(images.controller.with_suffix(".ci"), f"{result.api}_step")
+    emulator.run_image(images.pil, target, cwd=directory, timeout=timeout)
     steps = harness.read_steps(directory, result)
     loops = harness.read_loop(directory, lengths)
     measured = int(np.fromfile(directory / "stack.out", dtype=np.uint32)[0])
     counts = [
-        emulator.instructions(objects[n], target, cwd=directory, timeout=timeout)
-        for n in ("count1", "count2")
+        emulator.instructions(image, target, cwd=directory, timeout=timeout)
+        for image in (images.count1, images.count2)
     ]
-    loop_max = max(float(np.max(np.abs(a - b))) for a, b in zip(loops, host.loops, strict=True))
-    loop_end = max(
-        float(np.max(np.abs(a[-1] - b[-1]))) for a, b in zip(loops, host.loops, strict=True)
-    )
+    pairs = list(zip(loops, host.loops, strict=True))
     return TargetResult(
         target=target,
         real=result.spec.real,
@@ -273,8 +192,8 @@ def _target_run(
         max_s_relative_difference=_relative(steps.s, host.steps.s),
         max_state_relative_difference=_relative(steps.x_next, host.steps.x_next),
         status_mismatches=int(np.sum(steps.status != host.steps.status)),
-        closed_loop_max_difference_m=loop_max,
-        closed_loop_final_difference_m=loop_end,
+        closed_loop_max_difference_m=max(float(np.max(np.abs(a - b))) for a, b in pairs),
+        closed_loop_final_difference_m=max(float(np.max(np.abs(a[-1] - b[-1]))) for a, b in pairs),
         samples=len(steps.voltage),
     )
 
@@ -288,6 +207,7 @@ def run_pil(
     scenarios: Sequence[str] = ("line", "circle"),
     optimization: str = "-O2",
     flags: Sequence[str] = (),
+    shared_trig: bool = False,
     count_samples: int = 16,
     timeout: float = 300.0,
 ) -> PilReport:
@@ -309,6 +229,10 @@ def run_pil(
         Optimisation level of the controller object on the target.
     flags : sequence of str
         Extra ``arm-none-eabi-gcc`` flags for the controller object.
+    shared_trig : bool
+        Build the controller with its ``cosf``/``sinf`` pair rewritten into one
+        reduction (:func:`omni_toolbox.firmware.trig.share_trig_reduction`; float
+        exports); the host build keeps the export as it is.
     count_samples : int
         Inputs of the instruction-count builds.
     timeout : float
@@ -329,7 +253,8 @@ def run_pil(
             raise ParameterError(f"{name} must be an integer >= 1, got {value!r}")
     if optimization not in toolchain.OPTIMIZATIONS:
         raise ParameterError(
-            f"optimization must be one of {', '.join(toolchain.OPTIMIZATIONS)}, got {optimization!r}"
+            f"optimization must be one of {', '.join(toolchain.OPTIMIZATIONS)},"
+            f" got {optimization!r}"
         )
     toolchain.require_tools()
     names = tuple(scenarios)
@@ -337,12 +262,12 @@ def run_pil(
     lengths = _loop_lengths(result, names)
     with tempfile.TemporaryDirectory(prefix="omni-pil-") as scratch:
         root = Path(scratch)
-        _prepare(root / "host", result, inputs, names)
+        prepare(root / "host", result, inputs, names)
         host = _host_run(root / "host", result, timeout, lengths)
         rows = []
         for target in chosen:
             directory = root / target.name
-            _prepare(directory, result, inputs, names)
+            prepare(directory, result, inputs, names)
             rows.append(
                 _target_run(
                     directory,
@@ -351,6 +276,7 @@ def run_pil(
                     host,
                     optimization=optimization,
                     flags=tuple(flags),
+                    shared_trig=shared_trig,
                     table=inputs[:count_samples],
                     lengths=lengths,
                     timeout=timeout,
@@ -359,55 +285,3 @@ def run_pil(
     return PilReport(
         api=result.api, real=result.spec.real, optimization=optimization, results=tuple(rows)
     )
-
-
-def step_profile(
-    result: ExportResult,
-    target_name: str,
-    *,
-    optimization: str = "-O2",
-    flags: Sequence[str] = (),
-    count_samples: int = 16,
-    timeout: float = 300.0,
-) -> Counter[str]:
-    """Instructions per step by function (count builds differenced), for finding the cost."""
-    target = get_target(target_name)
-    toolchain.require_tools()
-    table = harness.operating_inputs(count_samples, result.spec.n_state)
-    with tempfile.TemporaryDirectory(prefix="omni-pil-profile-") as scratch:
-        directory = Path(scratch)
-        _prepare(directory, result, table, ())
-        include = [result.directory, directory]
-        script = harness.write_linker_script(directory, target)
-        harness.write_table(directory, result, table)
-        controller = toolchain.compile_object(
-            result.source,
-            target,
-            directory / f"{result.api}.o",
-            optimization=optimization,
-            include=include,
-            flags=flags,
-        )
-        startup = toolchain.compile_object(
-            directory / "startup.c", target, directory / "startup.o", include=include
-        )
-        per_copy = []
-        for copies in (1, 2):
-            main = toolchain.compile_object(
-                directory / "harness.c",
-                target,
-                directory / f"count{copies}_main.o",
-                include=include,
-                flags=(f"-DPIL_COPIES={copies}",),
-            )
-            elf = toolchain.link(
-                [startup, main, controller], target, script, directory / f"count{copies}.elf"
-            )
-            symbols = toolchain.symbol_table(elf)
-            per_copy.append(emulator.profile(elf, target, symbols, cwd=directory, timeout=timeout))
-    difference: Counter[str] = Counter()
-    for name in set(per_copy[0]) | set(per_copy[1]):
-        delta = (per_copy[1][name] - per_copy[0][name]) / count_samples
-        if delta:
-            difference[name] = delta  # type: ignore[assignment]
-    return difference

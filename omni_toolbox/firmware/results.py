@@ -1,0 +1,128 @@
+"""The figures of a processor-in-the-loop run: :class:`TargetResult`, :class:`PilReport`."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from omni_toolbox.firmware.targets import Target
+
+__all__ = ["PIL_LIMITS", "S_FLOOR", "PilReport", "TargetResult"]
+
+PIL_LIMITS: dict[str, dict[str, float]] = {
+    "float": {"voltage": 1e-4, "s": 1e-5, "loop": 1e-5},
+    "double": {"voltage": 1e-9, "s": 1e-9, "loop": 1e-9},
+}
+"""Largest allowed target-host differences: voltage (V), ``s`` and state (relative), loop (m)."""
+
+S_FLOOR = 1e-3
+"""``s`` and state differences are relative to ``max(|host value|, S_FLOOR)``."""
+
+
+@dataclass(frozen=True)
+class TargetResult:
+    """The PIL figures of one export on one target (units in the names)."""
+
+    target: Target
+    real: str
+    instructions_per_step: float
+    text_bytes: int
+    data_bytes: int
+    bss_bytes: int
+    stack_bytes: int
+    stack_bytes_measured: int
+    max_voltage_difference: float
+    max_s_relative_difference: float
+    max_state_relative_difference: float
+    status_mismatches: int
+    closed_loop_max_difference_m: float
+    closed_loop_final_difference_m: float
+    samples: int
+
+    @property
+    def passed(self) -> bool:
+        """Every difference within :data:`PIL_LIMITS` (NaN fails) and equal statuses."""
+        limits = PIL_LIMITS[self.real]
+        pairs = (
+            (self.max_voltage_difference, limits["voltage"]),
+            (self.max_s_relative_difference, limits["s"]),
+            (self.max_state_relative_difference, limits["s"]),
+            (self.closed_loop_max_difference_m, limits["loop"]),
+            (self.closed_loop_final_difference_m, limits["loop"]),
+        )
+        return self.status_mismatches == 0 and all(
+            math.isfinite(v) and v <= limit for v, limit in pairs
+        )
+
+    def to_dict(self) -> dict[str, object]:
+        """The JSON record of this target."""
+        return {
+            "target": self.target.name,
+            "board": self.target.board,
+            "real": self.real,
+            "instructions_per_step": self.instructions_per_step,
+            "text_bytes": self.text_bytes,
+            "data_bytes": self.data_bytes,
+            "bss_bytes": self.bss_bytes,
+            "stack_bytes": self.stack_bytes,
+            "stack_bytes_measured": self.stack_bytes_measured,
+            "max_voltage_difference": self.max_voltage_difference,
+            "max_s_relative_difference": self.max_s_relative_difference,
+            "max_state_relative_difference": self.max_state_relative_difference,
+            "status_mismatches": self.status_mismatches,
+            "closed_loop_max_difference_m": self.closed_loop_max_difference_m,
+            "closed_loop_final_difference_m": self.closed_loop_final_difference_m,
+            "samples": self.samples,
+            "passed": self.passed,
+        }
+
+
+@dataclass(frozen=True)
+class PilReport:
+    """The PIL results of one export, one row per target."""
+
+    api: str
+    real: str
+    optimization: str
+    results: tuple[TargetResult, ...]
+
+    @property
+    def passed(self) -> bool:
+        """Every target passed."""
+        return all(r.passed for r in self.results)
+
+    def to_dict(self) -> dict[str, object]:
+        """The JSON form: ``{"api", "real", "optimization", "passed", "targets": [...]}``."""
+        return {
+            "api": self.api,
+            "real": self.real,
+            "optimization": self.optimization,
+            "passed": self.passed,
+            "targets": [r.to_dict() for r in self.results],
+        }
+
+    def format(self) -> str:
+        """The table: one row per target, limits in the header."""
+        limits = PIL_LIMITS[self.real]
+        head = (
+            f"processor in the loop: {self.api} ({self.real}, arm-none-eabi-gcc"
+            f" {self.optimization}) against the host build; limits |dV| <= {limits['voltage']:.0e}"
+            f" V, s {limits['s']:.0e} rel., loop {limits['loop']:.0e} m"
+        )
+        columns = (
+            f"  {'target':<11} {'board':<11} {'instr/step':>10} {'text':>6} {'data':>5}"
+            f" {'bss':>4} {'stack':>5} {'(meas.)':>7} {'max |dV| V':>10} {'s rel.':>8}"
+            f" {'loop max m':>10} {'loop end m':>10}  result"
+        )
+        rows = [
+            f"  {r.target.name:<11} {r.target.board:<11} {r.instructions_per_step:>10.1f}"
+            f" {r.text_bytes:>6} {r.data_bytes:>5} {r.bss_bytes:>4} {r.stack_bytes:>5}"
+            f" {r.stack_bytes_measured:>7} {r.max_voltage_difference:>10.2e}"
+            f" {r.max_s_relative_difference:>8.1e} {r.closed_loop_max_difference_m:>10.2e}"
+            f" {r.closed_loop_final_difference_m:>10.2e}  {'ok' if r.passed else 'FAIL'}"
+            for r in self.results
+        ]
+        units = "  (text, data, bss: the controller object, bytes; stack: -fstack-usage, bytes;"
+        units += " meas.: painted, libm included)"
+        tail = "  => " + ("PASSED" if self.passed else "FAILED")
+        return "\n".join([head, columns, *rows, units, tail])
