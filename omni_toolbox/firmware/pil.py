@@ -188,6 +188,7 @@ def _target_run(
         bss_bytes=size.bss,
         stack_bytes=stack,
         stack_bytes_measured=measured,
+        libm_bytes=toolchain.library_bytes(images.count1.with_suffix(".map"), "libm.a"),
         max_voltage_difference=float(np.max(np.abs(steps.voltage - host.steps.voltage))),
         max_s_relative_difference=_relative(steps.s, host.steps.s),
         max_state_relative_difference=_relative(steps.x_next, host.steps.x_next),

@@ -21,7 +21,35 @@ S_FLOOR = 1e-3
 
 @dataclass(frozen=True)
 class TargetResult:
-    """The PIL figures of one export on one target (units in the names)."""
+    """The PIL figures of one export on one target.
+
+    Attributes
+    ----------
+    target : Target
+    real : {"float", "double"}
+    instructions_per_step : float
+        Executed instructions per ``<api>_step`` call, the call included (exact
+        count, mean over the count build's inputs).
+    text_bytes, data_bytes, bss_bytes : int
+        ``arm-none-eabi-size`` of the controller object (text includes read-only data).
+    stack_bytes : int
+        Deepest stack of ``<api>_step`` by ``-fstack-usage`` over the object's call graph.
+    stack_bytes_measured : int
+        Deepest stack of the step on the target (painted stack; libm included).
+    libm_bytes : int
+        Flash newlib's libm adds for the controller (the linker map).
+    max_voltage_difference : float
+        Back to back, ``max |U_target - U_host|``, V.
+    max_s_relative_difference, max_state_relative_difference : float
+        Back to back, ``max |a - b| / max(|b|, S_FLOOR)`` for ``s`` and the next state.
+    status_mismatches : int
+        Back-to-back samples whose status codes differ.
+    closed_loop_max_difference_m, closed_loop_final_difference_m : float
+        Largest and final ``|e_target - e_host|`` of the position error over the
+        scenarios, m.
+    samples : int
+        Back-to-back inputs.
+    """
 
     target: Target
     real: str
@@ -31,6 +59,7 @@ class TargetResult:
     bss_bytes: int
     stack_bytes: int
     stack_bytes_measured: int
+    libm_bytes: int
     max_voltage_difference: float
     max_s_relative_difference: float
     max_state_relative_difference: float
@@ -66,6 +95,7 @@ class TargetResult:
             "bss_bytes": self.bss_bytes,
             "stack_bytes": self.stack_bytes,
             "stack_bytes_measured": self.stack_bytes_measured,
+            "libm_bytes": self.libm_bytes,
             "max_voltage_difference": self.max_voltage_difference,
             "max_s_relative_difference": self.max_s_relative_difference,
             "max_state_relative_difference": self.max_state_relative_difference,
@@ -111,18 +141,18 @@ class PilReport:
         )
         columns = (
             f"  {'target':<11} {'board':<11} {'instr/step':>10} {'text':>6} {'data':>5}"
-            f" {'bss':>4} {'stack':>5} {'(meas.)':>7} {'max |dV| V':>10} {'s rel.':>8}"
+            f" {'bss':>4} {'stack':>5} {'(meas.)':>7} {'libm':>5} {'max |dV| V':>10} {'s rel.':>8}"
             f" {'loop max m':>10} {'loop end m':>10}  result"
         )
         rows = [
             f"  {r.target.name:<11} {r.target.board:<11} {r.instructions_per_step:>10.1f}"
             f" {r.text_bytes:>6} {r.data_bytes:>5} {r.bss_bytes:>4} {r.stack_bytes:>5}"
-            f" {r.stack_bytes_measured:>7} {r.max_voltage_difference:>10.2e}"
+            f" {r.stack_bytes_measured:>7} {r.libm_bytes:>5} {r.max_voltage_difference:>10.2e}"
             f" {r.max_s_relative_difference:>8.1e} {r.closed_loop_max_difference_m:>10.2e}"
             f" {r.closed_loop_final_difference_m:>10.2e}  {'ok' if r.passed else 'FAIL'}"
             for r in self.results
         ]
         units = "  (text, data, bss: the controller object, bytes; stack: -fstack-usage, bytes;"
-        units += " meas.: painted, libm included)"
+        units += " meas.: painted, libm included; libm: flash newlib's libm adds)"
         tail = "  => " + ("PASSED" if self.passed else "FAILED")
         return "\n".join([head, columns, *rows, units, tail])

@@ -24,6 +24,7 @@ __all__ = [
     "OPTIMIZATIONS",
     "ObjectSize",
     "compile_object",
+    "library_bytes",
     "link",
     "object_size",
     "require_tools",
@@ -155,6 +156,22 @@ def stack_usage(callgraph: Path, root: str) -> int:
     if key is None:
         raise ToolchainError(f"{root} not found in {callgraph.name}")
     return deepest(key, frozenset())
+
+
+_MAP_SECTION = re.compile(
+    r"^ (\.(?:text|rodata|data)\S*)\s+0x[0-9a-f]+\s+0x([0-9a-f]+)\s+(\S+)$", re.MULTILINE
+)
+
+
+def library_bytes(map_file: Path, library: str) -> int:
+    """Bytes of code and data the link took from ``library`` (``libm.a``, say), from the map."""
+    text = map_file.read_text()
+    linked = text[text.find("Linker script and memory map") :]
+    return sum(
+        int(size, 16)
+        for _, size, source in _MAP_SECTION.findall(linked)
+        if f"/{library}(" in source or source.startswith(f"{library}(")
+    )
 
 
 def symbol_table(elf: Path) -> list[tuple[int, int, str]]:

@@ -16,7 +16,7 @@ from omni_toolbox.exceptions import ToolchainError
 
 __all__ = ["share_trig_reduction"]
 
-_COS = re.compile(r"^(\s*)(a\d+)=cosf\((a\d+)\);$", re.MULTILINE)
+_COS = re.compile(r"^([ \t]*)(a\d+)=cosf\((a\d+)\);$", re.MULTILINE)
 
 
 def share_trig_reduction(source: str) -> str:
@@ -36,11 +36,13 @@ def share_trig_reduction(source: str) -> str:
     for match in reversed(list(_COS.finditer(source))):
         indent, cosine, angle = match.groups()
         rest = text[match.end() :]
-        sine = re.search(rf"^\s*(a\d+)=sinf\({angle}\);$", rest, re.MULTILINE)
-        if sine is None or re.search(rf"^\s*{angle}=", rest[: sine.start()], re.MULTILINE):
+        sine = re.search(rf"^([ \t]*)(a\d+)=sinf\({angle}\);$", rest, re.MULTILINE)
+        if sine is None or re.search(rf"^[ \t]*{angle}=", rest[: sine.start()], re.MULTILINE):
             continue
         local = f"pil_sin_{angle}"
-        after = rest[: sine.start()] + f"\n{indent}{sine.group(1)}={local};" + rest[sine.end() :]
+        after = (
+            rest[: sine.start()] + f"{sine.group(1)}{sine.group(2)}={local};" + rest[sine.end() :]
+        )
         call = f"{indent}casadi_real {local};\n{indent}pil_sincosf({angle}, &{local}, &{cosine});"
         text = text[: match.start()] + call + after
         pairs += 1

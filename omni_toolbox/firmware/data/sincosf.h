@@ -12,8 +12,8 @@
  * and r is exact up to k * ulp(pio2_1t) ~ 1e-12 k). Polynomials on |r| <= pi/4:
  * Taylor to r^9 (sin) and r^10 (cos); the truncation errors, 1.7e-9 and 1.1e-10,
  * are below half an ulp of the results. Measured on the host against double
- * sin/cos at 546,319 points of [-200, 200]: at most 1.41 ulp, 8.1e-8 absolute
- * (glibc's sinf/cosf: 3.2e-8).
+ * sin/cos at 546,319 points of [-200, 200]: at most 8.1e-8 absolute (glibc's
+ * sinf/cosf: 3.2e-8), 1.41 ulp of the value where |value| >= 1e-3.
  */
 #ifndef PIL_SINCOSF_H
 #define PIL_SINCOSF_H
