@@ -44,7 +44,7 @@ from omni_toolbox.firmware.results import S_FLOOR, PilReport, TargetResult
 from omni_toolbox.firmware.targets import Target, get_target
 from omni_toolbox.firmware.trig import share_trig_reduction
 
-__all__ = ["Images", "build_images", "prepare", "run_pil"]
+__all__ = ["HostRun", "Images", "build_images", "prepare", "run_host", "run_pil"]
 
 Array = npt.NDArray[np.float64]
 
@@ -54,7 +54,9 @@ def _relative(a: Array, b: Array) -> float:
 
 
 @dataclass(frozen=True)
-class _Host:
+class HostRun:
+    """The outputs of the host build: back-to-back steps and closed-loop errors (m)."""
+
     steps: harness.StepOutputs
     loops: list[Array]
 
@@ -75,15 +77,20 @@ def _loop_lengths(result: ExportResult, scenarios: tuple[str, ...]) -> tuple[int
     return tuple(round(SCENARIOS[n].duration / t_s) + 1 for n in scenarios)
 
 
-def _host_run(
-    directory: Path, result: ExportResult, timeout: float, lengths: tuple[int, ...]
-) -> _Host:
+def run_host(
+    directory: Path, result: ExportResult, *, scenarios: tuple[str, ...], timeout: float = 300.0
+) -> HostRun:
+    """Build the harness with ``cc -O2`` for the host and run it in ``directory``.
+
+    ``directory`` comes from :func:`prepare` with the same ``scenarios``.
+    """
+    lengths = _loop_lengths(result, scenarios)
     exe = directory / "pil_host"
     command = ["cc", "-std=c99", "-O2", "-DPIL_HOST", f"-I{result.directory}", f"-I{directory}"]
     command += [str(directory / "harness.c"), str(result.source), "-o", str(exe), "-lm"]
     toolchain.run(command, cwd=directory)
     toolchain.run([str(exe)], cwd=directory, timeout=timeout)
-    return _Host(
+    return HostRun(
         steps=harness.read_steps(directory, result), loops=harness.read_loop(directory, lengths)
     )
 
@@ -150,7 +157,7 @@ def _target_run(
     directory: Path,
     result: ExportResult,
     target: Target,
-    host: _Host,
+    host: HostRun,
     *,
     optimization: str,
     flags: Sequence[str],
@@ -264,7 +271,7 @@ def run_pil(
     with tempfile.TemporaryDirectory(prefix="omni-pil-") as scratch:
         root = Path(scratch)
         prepare(root / "host", result, inputs, names)
-        host = _host_run(root / "host", result, timeout, lengths)
+        host = run_host(root / "host", result, scenarios=names, timeout=timeout)
         rows = []
         for target in chosen:
             directory = root / target.name
