@@ -31,6 +31,7 @@ __all__ = [
     "DATA_FILES",
     "StepOutputs",
     "copy_sources",
+    "count_inputs",
     "operating_inputs",
     "read_loop",
     "read_steps",
@@ -147,6 +148,15 @@ def operating_inputs(n: int, n_state: int, *, seed: int = 0) -> Array:
     ref[wrap, 2] = -side[wrap] * (math.pi - rng.uniform(0, 0.05, wrap.sum()))
     x = scale * rng.normal(size=(n, n_state))
     return np.concatenate([x, pose, velocity, ref], axis=1)
+
+
+def count_inputs(n: int, n_state: int, *, seed: int = 0) -> Array:
+    """The inputs of the instruction-count builds: :func:`operating_inputs` of their own seed.
+
+    Independent of the number of back-to-back inputs, so the count of a build does
+    not change with it.
+    """
+    return operating_inputs(n, n_state, seed=seed + 1)
 
 
 def write_table(directory: Path, result: ExportResult, inputs: Array) -> Path:

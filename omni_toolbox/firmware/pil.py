@@ -216,7 +216,7 @@ def run_pil(
     optimization: str = "-O2",
     flags: Sequence[str] = (),
     shared_trig: bool = False,
-    count_samples: int = 16,
+    count_samples: int = 64,
     timeout: float = 300.0,
 ) -> PilReport:
     """Build ``result`` for each of ``targets``, run it under QEMU, compare with the host.
@@ -242,7 +242,8 @@ def run_pil(
         reduction (:func:`omni_toolbox.firmware.trig.share_trig_reduction`; float
         exports); the host build keeps the export as it is.
     count_samples : int
-        Inputs of the instruction-count builds.
+        Inputs of the instruction-count builds
+        (:func:`~omni_toolbox.firmware.harness.count_inputs`, from ``seed``).
     timeout : float
         Seconds allowed for each tool and emulator run.
 
@@ -285,7 +286,7 @@ def run_pil(
                     optimization=optimization,
                     flags=tuple(flags),
                     shared_trig=shared_trig,
-                    table=inputs[:count_samples],
+                    table=harness.count_inputs(count_samples, result.spec.n_state, seed=seed),
                     lengths=lengths,
                     timeout=timeout,
                 )

@@ -28,17 +28,18 @@ def step_profile(
     optimization: str = "-O2",
     flags: Sequence[str] = (),
     shared_trig: bool = False,
-    count_samples: int = 16,
+    count_samples: int = 64,
+    seed: int = 0,
     timeout: float = 300.0,
 ) -> Counter[str]:
     """Instructions per step by function (the count images differenced, traced by address).
 
     Functions are named from ``arm-none-eabi-nm`` of the images; the options are those
-    of :func:`run_pil`.
+    of :func:`run_pil` (the same ``count_samples`` and ``seed`` give the same builds).
     """
     target = get_target(target_name)
     toolchain.require_tools()
-    table = harness.operating_inputs(count_samples, result.spec.n_state)
+    table = harness.count_inputs(count_samples, result.spec.n_state, seed=seed)
     with tempfile.TemporaryDirectory(prefix="omni-pil-profile-") as scratch:
         directory = Path(scratch)
         prepare(directory, result, table, ())

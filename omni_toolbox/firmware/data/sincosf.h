@@ -7,6 +7,7 @@
  * throughout, no assumption about NaN or Inf (those, and |x| > 200 rad where the
  * two-term reduction below stops being exact, go to libm's sinf/cosf).
  *
+ * Assumes FLT_EVAL_METHOD == 0 (float arithmetic in float: every Cortex-M, x86-64 SSE).
  * Reduction: k = nearest integer to x 2/pi, r = x - k pi/2 with pi/2 split in two
  * (fdlibm's pio2_1 has 17 significant bits, so k pio2_1 is exact for |k| < 128
  * and r is exact up to k * ulp(pio2_1t) ~ 1e-12 k). Polynomials on |r| <= pi/4:
@@ -30,9 +31,10 @@ static inline void pil_sincosf(float x, float *sin_x, float *cos_x) {
     *cos_x = cosf(x);
     return;
   }
-  kf = x * 6.3661977236758134e-01f;
-  k = (int) (kf >= 0.0f ? kf + 0.5f : kf - 0.5f);
-  kf = (float) k;
+  /* Round x 2/pi to the nearest integer by adding and removing 1.5 2^23 (exact in
+     IEEE single precision with round-to-nearest for |x 2/pi| < 2^22). */
+  kf = (x * 6.3661977236758134e-01f + 12582912.0f) - 12582912.0f;
+  k = (int) kf;
   r = (x - kf * pio2_1) - kf * pio2_1t;
   r2 = r * r;
   s = r + r * r2 * (-1.6666667163e-01f +
