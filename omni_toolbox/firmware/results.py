@@ -122,11 +122,12 @@ class PilReport:
         return all(r.passed for r in self.results)
 
     def to_dict(self) -> dict[str, object]:
-        """The JSON form: ``{"api", "real", "optimization", "passed", "targets": [...]}``."""
+        """The JSON form: ``{"api", "real", "optimization", "limits", "passed", "targets"}``."""
         return {
             "api": self.api,
             "real": self.real,
             "optimization": self.optimization,
+            "limits": dict(PIL_LIMITS[self.real]),
             "passed": self.passed,
             "targets": [r.to_dict() for r in self.results],
         }

@@ -251,7 +251,10 @@ def test_report_json_has_the_documented_keys() -> None:
     report = PilReport(api="omni_ismc", real="float", optimization="-O2", results=(_row(),))
     record = report.to_dict()
     assert record["passed"] is True
-    (target,) = record["targets"]  # type: ignore[misc]
+    targets = record["targets"]
+    assert isinstance(targets, list) and len(targets) == 1
+    target = targets[0]
+    assert record["limits"] == PIL_LIMITS["float"]
     for key in (
         "instructions_per_step",
         "text_bytes",
