@@ -32,9 +32,11 @@ __all__ = [
     "StepOutputs",
     "copy_sources",
     "count_inputs",
+    "fault_inputs",
     "operating_inputs",
     "read_loop",
     "read_steps",
+    "returns_status",
     "write_config",
     "write_inputs",
     "write_linker_script",
@@ -74,7 +76,8 @@ def write_linker_script(directory: Path, target: Target) -> Path:
     return path
 
 
-def _returns_status(result: ExportResult, function: str) -> bool:
+def returns_status(result: ExportResult, function: str = "step") -> bool:
+    """True when the header declares ``int <api>_<function>(...)`` (a status code)."""
     return (
         re.search(rf"\bint\s+{result.api}_{function}\s*\(", result.header.read_text()) is not None
     )
@@ -86,7 +89,7 @@ def write_config(directory: Path, result: ExportResult) -> Path:
     robot = spec.robot
     calls = []
     for function, macro in (("step", "PIL_CALL_STEP"), ("reset", "PIL_CALL_RESET")):
-        if _returns_status(result, function):
+        if returns_status(result, function):
             calls.append(f"#define {macro}(...) {api}_{function}(__VA_ARGS__)")
         else:
             calls.append(f"#define {macro}(...) ({api}_{function}(__VA_ARGS__), 0)")
@@ -148,6 +151,16 @@ def operating_inputs(n: int, n_state: int, *, seed: int = 0) -> Array:
     ref[wrap, 2] = -side[wrap] * (math.pi - rng.uniform(0, 0.05, wrap.sum()))
     x = scale * rng.normal(size=(n, n_state))
     return np.concatenate([x, pose, velocity, ref], axis=1)
+
+
+def fault_inputs(n: int, n_state: int, *, seed: int = 0) -> Array:
+    """``n`` inputs like :func:`operating_inputs` with one measurement or reference entry
+    replaced by NaN, +Inf or -Inf in turn (the step's fail-safe path)."""
+    rng = np.random.default_rng(seed + 2)
+    inputs = operating_inputs(n, n_state, seed=seed + 2)
+    columns = n_state + rng.integers(0, 15, n)
+    inputs[np.arange(n), columns] = np.array([math.nan, math.inf, -math.inf])[np.arange(n) % 3]
+    return inputs
 
 
 def count_inputs(n: int, n_state: int, *, seed: int = 0) -> Array:

@@ -15,6 +15,9 @@
    difference (V), the largest ``s`` difference relative to ``max(|s|, 1e-3)``
    (the scale below which ``s`` is noise against the boundary layers), the same
    for the next state, and the status codes (equal). Limits in :data:`PIL_LIMITS`.
+   When the step returns a status, 1 % more inputs (at least 8) carry a NaN or an
+   infinity (:func:`~omni_toolbox.firmware.harness.fault_inputs`): target and host
+   must give the same outputs and status there too (NaN equal to NaN).
    The stack is also measured on the target by painting it (deepest step,
    libm included).
 3. **Closed loop** on the target: the paper's scenarios, the controller against
@@ -49,8 +52,22 @@ __all__ = ["HostRun", "Images", "build_images", "prepare", "run_host", "run_pil"
 Array = npt.NDArray[np.float64]
 
 
+def _difference(a: Array, b: Array) -> Array:
+    """``|a - b|``, 0 where both are NaN (or the same infinity), NaN where only one is."""
+    same = (a == b) | (np.isnan(a) & np.isnan(b))
+    with np.errstate(invalid="ignore"):
+        return np.where(same, 0.0, np.abs(a - b))
+
+
+def _largest(a: Array, b: Array) -> float:
+    return float(np.max(_difference(a, b))) if a.size else 0.0
+
+
 def _relative(a: Array, b: Array) -> float:
-    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), S_FLOOR))) if a.size else 0.0
+    if not a.size:
+        return 0.0
+    with np.errstate(invalid="ignore"):
+        return float(np.max(_difference(a, b) / np.maximum(np.abs(np.nan_to_num(b)), S_FLOOR)))
 
 
 @dataclass(frozen=True)
@@ -164,6 +181,7 @@ def _target_run(
     shared_trig: bool,
     table: Array,
     lengths: tuple[int, ...],
+    faults: int,
     timeout: float,
 ) -> TargetResult:
     images = build_images(
@@ -196,13 +214,14 @@ def _target_run(
         stack_bytes=stack,
         stack_bytes_measured=measured,
         libm_bytes=toolchain.library_bytes(images.count1.with_suffix(".map"), "libm.a"),
-        max_voltage_difference=float(np.max(np.abs(steps.voltage - host.steps.voltage))),
+        max_voltage_difference=_largest(steps.voltage, host.steps.voltage),
         max_s_relative_difference=_relative(steps.s, host.steps.s),
         max_state_relative_difference=_relative(steps.x_next, host.steps.x_next),
         status_mismatches=int(np.sum(steps.status != host.steps.status)),
-        closed_loop_max_difference_m=max(float(np.max(np.abs(a - b))) for a, b in pairs),
-        closed_loop_final_difference_m=max(float(np.max(np.abs(a[-1] - b[-1]))) for a, b in pairs),
-        samples=len(steps.voltage),
+        closed_loop_max_difference_m=max(_largest(a, b) for a, b in pairs),
+        closed_loop_final_difference_m=max(_largest(a[-1], b[-1]) for a, b in pairs),
+        samples=len(steps.voltage) - faults,
+        fault_samples=faults,
     )
 
 
@@ -268,6 +287,14 @@ def run_pil(
     toolchain.require_tools()
     names = tuple(scenarios)
     inputs = harness.operating_inputs(samples, result.spec.n_state, seed=seed)
+    if harness.returns_status(result):
+        # A step with a status has a fail-safe path: run it too, on both builds.
+        faults = max(8, samples // 100)
+        inputs = np.concatenate(
+            [inputs, harness.fault_inputs(faults, result.spec.n_state, seed=seed)]
+        )
+    else:
+        faults = 0
     lengths = _loop_lengths(result, names)
     with tempfile.TemporaryDirectory(prefix="omni-pil-") as scratch:
         root = Path(scratch)
@@ -288,6 +315,7 @@ def run_pil(
                     shared_trig=shared_trig,
                     table=harness.count_inputs(count_samples, result.spec.n_state, seed=seed),
                     lengths=lengths,
+                    faults=faults,
                     timeout=timeout,
                 )
             )

@@ -48,7 +48,9 @@ class TargetResult:
         Largest and final ``|e_target - e_host|`` of the position error over the
         scenarios, m.
     samples : int
-        Back-to-back inputs.
+        Back-to-back inputs in the operating range.
+    fault_samples : int
+        Back-to-back inputs with a non-finite entry (0 when the step returns no status).
     """
 
     target: Target
@@ -67,6 +69,7 @@ class TargetResult:
     closed_loop_max_difference_m: float
     closed_loop_final_difference_m: float
     samples: int
+    fault_samples: int = 0
 
     @property
     def passed(self) -> bool:
@@ -103,6 +106,7 @@ class TargetResult:
             "closed_loop_max_difference_m": self.closed_loop_max_difference_m,
             "closed_loop_final_difference_m": self.closed_loop_final_difference_m,
             "samples": self.samples,
+            "fault_samples": self.fault_samples,
             "passed": self.passed,
         }
 

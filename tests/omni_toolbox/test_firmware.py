@@ -328,3 +328,23 @@ def test_object_size_and_library_bytes(tmp_path: Path) -> None:
     assert size.text >= symbols["block"] == 100 * 2 + 2
     assert (size.data, size.bss) == (0, 0)
     assert toolchain.library_bytes(elf.with_suffix(".map"), "libm.a") == 0
+
+
+def test_fault_inputs_have_one_non_finite_measurement_or_reference_each() -> None:
+    inputs = harness.fault_inputs(30, 6, seed=0)
+    bad = ~np.isfinite(inputs)
+    assert np.all(bad.sum(axis=1) == 1)
+    assert not bad[:, :6].any()  # the state is never the bad entry
+    values = inputs[bad]
+    assert np.isnan(values[0::3]).all() and (values[1::3] == np.inf).all()
+    assert (values[2::3] == -np.inf).all()
+
+
+def test_difference_treats_equal_nans_and_infinities_as_equal() -> None:
+    from omni_toolbox.firmware.pil import _difference
+
+    a = np.array([1.0, np.nan, np.inf, np.nan, 2.0])
+    b = np.array([1.5, np.nan, np.inf, 0.0, np.inf])
+    got = _difference(a, b)
+    np.testing.assert_array_equal(got[:3], [0.5, 0.0, 0.0])
+    assert np.isnan(got[3]) and got[4] == np.inf
