@@ -137,7 +137,7 @@ class PilReport:
         }
 
     def format(self) -> str:
-        """The table: one row per target, limits in the header."""
+        """The table: one row per target, the limits in the title, the units below."""
         limits = PIL_LIMITS[self.real]
         head = (
             f"processor in the loop: {self.api} ({self.real}, arm-none-eabi-gcc"
@@ -145,19 +145,22 @@ class PilReport:
             f" V, s {limits['s']:.0e} rel., loop {limits['loop']:.0e} m"
         )
         columns = (
-            f"  {'target':<11} {'board':<11} {'instr/step':>10} {'text':>6} {'data':>5}"
-            f" {'bss':>4} {'stack':>5} {'(meas.)':>7} {'libm':>5} {'max |dV| V':>10} {'s rel.':>8}"
-            f" {'loop max m':>10} {'loop end m':>10}  result"
+            f"  {'target':<11} {'board':<11} {'instr/step':>10} {'text/data/bss':>13}"
+            f" {'stack':>9} {'libm':>5} {'max |dV|':>8} {'s rel.':>7} {'loop max':>8}"
+            f" {'loop end':>8}  result"
         )
         rows = [
             f"  {r.target.name:<11} {r.target.board:<11} {r.instructions_per_step:>10.1f}"
-            f" {r.text_bytes:>6} {r.data_bytes:>5} {r.bss_bytes:>4} {r.stack_bytes:>5}"
-            f" {r.stack_bytes_measured:>7} {r.libm_bytes:>5} {r.max_voltage_difference:>10.2e}"
-            f" {r.max_s_relative_difference:>8.1e} {r.closed_loop_max_difference_m:>10.2e}"
-            f" {r.closed_loop_final_difference_m:>10.2e}  {'ok' if r.passed else 'FAIL'}"
+            f" {f'{r.text_bytes}/{r.data_bytes}/{r.bss_bytes}':>13}"
+            f" {f'{r.stack_bytes}/{r.stack_bytes_measured}':>9} {r.libm_bytes:>5}"
+            f" {r.max_voltage_difference:>8.1e} {r.max_s_relative_difference:>7.0e}"
+            f" {r.closed_loop_max_difference_m:>8.1e} {r.closed_loop_final_difference_m:>8.1e}"
+            f"  {'ok' if r.passed else 'FAIL'}"
             for r in self.results
         ]
-        units = "  (text, data, bss: the controller object, bytes; stack: -fstack-usage, bytes;"
-        units += " meas.: painted, libm included; libm: flash newlib's libm adds)"
+        units = [
+            "  bytes: text/data/bss of the controller object; stack: -fstack-usage/painted on the",
+            "  target (libm included); libm: flash newlib's libm adds. |dV| in V, loop in m.",
+        ]
         tail = "  => " + ("PASSED" if self.passed else "FAILED")
-        return "\n".join([head, columns, *rows, units, tail])
+        return "\n".join([head, columns, *rows, *units, tail])
