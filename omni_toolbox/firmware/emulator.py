@@ -3,7 +3,8 @@
 QEMU models no cycles, but with ``-singlestep -d exec,nochain`` it logs one
 ``Trace`` line per executed instruction (every translation block is one
 instruction and none is chained to the next), so counting lines counts
-instructions. :func:`instructions` runs an image that way; differencing two images
+instructions. (QEMU 8.1 renamed ``-singlestep`` to ``-accel
+tcg,one-insn-per-tb=on``; the version decides which is passed.) :func:`instructions` runs an image that way; differencing two images
 that differ only in how often they call the step gives the instructions of the
 step alone, free of start-up and I/O (:mod:`omni_toolbox.firmware.pil`).
 
@@ -13,6 +14,7 @@ removed after counting.
 
 from __future__ import annotations
 
+import functools
 import re
 import subprocess
 from bisect import bisect_right
@@ -68,9 +70,20 @@ def run_image(elf: Path, target: Target, *, cwd: Path, timeout: float = 120.0) -
     return output
 
 
+@functools.cache
+def _one_instruction_per_block() -> tuple[str, ...]:
+    output = subprocess.run(
+        ["qemu-system-arm", "--version"], capture_output=True, text=True, check=False
+    ).stdout
+    match = re.search(r"version (\d+)\.(\d+)", output)
+    version = (int(match.group(1)), int(match.group(2))) if match else (0, 0)
+    return ("-accel", "tcg,one-insn-per-tb=on") if version >= (8, 1) else ("-singlestep",)
+
+
 def _trace(elf: Path, target: Target, cwd: Path, timeout: float) -> Path:
     trace = cwd / f"{elf.stem}.trace"
-    command = [*_command(elf, target), "-singlestep", "-d", "exec,nochain", "-D", str(trace)]
+    command = [*_command(elf, target), *_one_instruction_per_block()]
+    command += ["-d", "exec,nochain", "-D", str(trace)]
     try:
         result = subprocess.run(command, cwd=cwd, capture_output=True, timeout=timeout, check=False)
     except subprocess.TimeoutExpired:
