@@ -4,9 +4,10 @@ QEMU models no cycles, but with ``-singlestep -d exec,nochain`` it logs one
 ``Trace`` line per executed instruction (every translation block is one
 instruction and none is chained to the next), so counting lines counts
 instructions. (QEMU 8.1 renamed ``-singlestep`` to ``-accel
-tcg,one-insn-per-tb=on``; the version decides which is passed.) :func:`instructions` runs an image that way; differencing two images
-that differ only in how often they call the step gives the instructions of the
-step alone, free of start-up and I/O (:mod:`omni_toolbox.firmware.pil`).
+tcg,one-insn-per-tb=on``; the version decides which is passed.)
+:func:`instructions` runs an image that way; differencing two images that
+differ only in how often they call the step gives the instructions of the step
+alone, free of start-up and I/O (:mod:`omni_toolbox.firmware.pil`).
 
 Every run has a timeout; the trace is written to the caller's directory and
 removed after counting.
