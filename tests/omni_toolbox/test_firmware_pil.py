@@ -153,7 +153,9 @@ def test_double_pil_on_m4f_and_m0(double_ismc: ExportResult) -> None:
 
 @pytest.mark.slow
 def test_parametric_pid_pil(tmp_path: Path) -> None:
-    result = export_controller(ROBOT, GAINS, tmp_path, kind="pid", real="float", parametric=True)
+    result = export_controller(
+        ROBOT, GAINS, tmp_path, kind="pid", prefix="rb2", real="float", parametric=True
+    )
     report = run_pil(result, ["cortex-m3"], samples=3_000)
     assert report.passed, report.format()
 
