@@ -164,8 +164,9 @@ def build_images(
             include=include,
             flags=defines,
         )
+        # The controller before the harness: at the same addresses in every image.
         images[name] = toolchain.link(
-            [startup, main, controller], target, script, directory / f"{name}.elf"
+            [startup, controller, main], target, script, directory / f"{name}.elf"
         )
     return Images(controller=controller, **images)
 
