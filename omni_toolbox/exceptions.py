@@ -17,6 +17,7 @@ __all__ = [
     "ParameterError",
     "ParameterTypeError",
     "SpecError",
+    "ToolchainError",
     "TrajectoryError",
 ]
 
@@ -59,3 +60,7 @@ class GeneratedCodeError(OmniToolboxError, RuntimeError):
 
 class CompileError(OmniToolboxError, RuntimeError):
     """The system C compiler failed or is missing, or a compiled library failed to run."""
+
+
+class ToolchainError(OmniToolboxError, RuntimeError):
+    """A firmware tool (cross compiler, emulator) is missing, failed or timed out."""
