@@ -11,6 +11,7 @@ from __future__ import annotations
 __all__ = [
     "CompileError",
     "DesignError",
+    "FixedPointError",
     "GeneratedCodeError",
     "InputFileError",
     "OmniToolboxError",
@@ -64,3 +65,7 @@ class CompileError(OmniToolboxError, RuntimeError):
 
 class ToolchainError(OmniToolboxError, RuntimeError):
     """A firmware tool (cross compiler, emulator) is missing, failed or timed out."""
+
+
+class FixedPointError(OmniToolboxError, ValueError):
+    """A law cannot be lowered to fixed point (an operation or range it does not support)."""

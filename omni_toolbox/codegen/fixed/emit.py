@@ -1,0 +1,246 @@
+"""C99 text of a :class:`~.law.FixedLaw`: integer-only ``<api>.h`` and ``<api>.c``.
+
+Every value is an ``int32_t`` in its Q format (:mod:`.program`), every product an
+``int64_t`` followed by a rounding shift, the integral accumulators ``int64_t``.
+No floating type or literal appears in either file. The C relies on what every
+C99 compiler for the targets does (and GCC documents): ``>>`` of a negative value
+is an arithmetic shift, and converting a ``uint32_t`` above ``INT32_MAX`` to
+``int32_t`` wraps modulo 2^32. :mod:`.model` executes the same operations.
+"""
+
+from __future__ import annotations
+
+from omni_toolbox.codegen.fixed import trig
+from omni_toolbox.codegen.fixed.law import FixedLaw
+from omni_toolbox.codegen.fixed.program import Node, Program
+
+__all__ = ["live_nodes", "program_body", "table_text"]
+
+_ONE_Q30 = 1 << 30
+
+
+def _literal(value: int, wide: bool = False) -> str:
+    if wide or abs(value) > 2**31 - 1:
+        return f"INT64_C({value})"
+    return f"({value})" if value < 0 else str(value)
+
+
+def _round_shift(expr: str, k: int, wide: bool = False) -> str:
+    """C of ``(expr + 2^(k-1)) >> k`` (k > 0) or ``expr * 2^-k``."""
+    if k == 0:
+        return expr
+    if k > 0:
+        return f"(({expr} + {_literal(1 << (k - 1), wide)}) >> {k})"
+    return f"({expr} * {_literal(1 << -k, wide)})"
+
+
+def live_nodes(program: Program, outputs: tuple[str, ...]) -> set[int]:
+    """Ids of the nodes the named outputs depend on."""
+    live: set[int] = set()
+    stack = [index for name in outputs for index, _ in program.outputs[name]]
+    while stack:
+        index = stack.pop()
+        if index in live:
+            continue
+        live.add(index)
+        stack.extend(program.node(index).args)
+    return live
+
+
+def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> str:
+    a = [name[i] for i in node.args]
+    f = [nodes[i].frac for i in node.args]
+    op = node.op
+    if op == "view":
+        return f"(int32_t) {_round_shift(a[0], node.value[0], True)}"
+    if op == "err":
+        return f"(int32_t) ((uint32_t) {a[0]} - (uint32_t) {a[1]})"
+    if op == "angerr":
+        scale, shift = node.value
+        product = f"(int64_t) d{node.id} * {_literal(scale)}"
+        return f"(int32_t) {_round_shift(product, shift, True)}"
+    if op in ("cos", "sin"):
+        return f"fx_{op}"
+    if op == "mul":
+        return f"(int32_t) {_round_shift(f'(int64_t) {a[0]} * {a[1]}', f[0] + f[1] - node.frac, True)}"
+    if op in ("add", "sub"):
+        sign = "+" if op == "add" else "-"
+        ka, kb = f[0] - node.frac, f[1] - node.frac
+        if 0 <= ka <= 30 and 0 <= kb <= 30:
+            return f"{_round_shift(a[0], ka)} {sign} {_round_shift(a[1], kb)}"
+        top = max(f)
+        total = (
+            f"(int64_t) {a[0]} * {_literal(1 << (top - f[0]), True)} {sign} "
+            f"(int64_t) {a[1]} * {_literal(1 << (top - f[1]), True)}"
+        )
+        return f"(int32_t) {_round_shift(f'({total})', top - node.frac, True)}"
+    if op == "neg":
+        return f"-{a[0]}"
+    if op == "twice":
+        return a[0]
+    if op in ("fmin", "fmax"):
+        c = _literal(node.value[0])
+        compare = "<" if op == "fmin" else ">"
+        return f"{a[0]} {compare} {c} ? {a[0]} : {c}"
+    if op == "satdiv":
+        phi, shift = node.value
+        inside = _round_shift(f"(int64_t) {a[0]} * {a[1]}", shift, True)
+        return (
+            f"{a[0]} >= {phi} ? {_ONE_Q30} : ({a[0]} <= -{phi} ? -{_ONE_Q30} : "
+            f"(int32_t) {inside})"
+        )
+    if op in ("wadd", "wsub"):
+        sign = "+" if op == "wadd" else "-"
+        return (
+            f"(int64_t) {a[0]} * {_literal(1 << (node.frac - f[0]), True)} {sign} "
+            f"(int64_t) {a[1]} * {_literal(1 << (node.frac - f[1]), True)}"
+        )
+    if op == "wmulc":
+        scale, shift = node.value
+        return _round_shift(f"{a[0]} * {_literal(scale, True)}", shift, True)
+    if op == "accadd":
+        return f"{a[0]} + {a[1]}"
+    raise ValueError(f"unknown fixed-point operation {op!r}")
+
+
+def _format(node: Node) -> str:
+    kind = "int64" if node.wide else "int32"
+    if node.op == "angle":
+        return "binary angle (2^32 = one turn)"
+    return f"{kind} Q{node.frac} [{node.lo:.4g}, {node.hi:.4g}]"
+
+
+def program_body(
+    program: Program,
+    *,
+    outputs: tuple[str, ...],
+    source: dict[str, str],
+    status_input: str,
+    zero: list[str],
+    store: list[str],
+) -> str:
+    """The statements of one function: reads, checks, arithmetic, writes.
+
+    ``source`` maps input arrays to C expressions (``x`` elements are state fields);
+    ``zero`` are the statements of a rejected call, ``store`` those that write
+    output ``name[j]`` from ``{name}{j}`` placeholders, formatted here.
+    """
+    live = live_nodes(program, outputs)
+    nodes = program.nodes
+    name = {n.id: f"n{n.id}" for n in nodes}
+    lines: list[str] = []
+    for node in nodes:
+        if node.id not in live:
+            continue
+        if node.op == "const":
+            name[node.id] = _literal(node.value[0])
+        elif node.op in ("input", "angle", "acc"):
+            array, element = node.where  # type: ignore[misc]
+            ctype = "int64_t" if node.wide else "int32_t"
+            lines.append(
+                f"  const {ctype} n{node.id} = {source[array].format(element)};"
+                f"  /* {array}[{element}]: {_format(node)} */"
+            )
+    checks: list[str] = []
+    for node in program.checked():
+        if node.id not in live and node.op == "input":
+            continue
+        value = f"n{node.id}"
+        if node.op == "err":
+            lines.append(f"  const int32_t n{node.id} = {_expression(node, nodes, name)};"
+                         f"  /* error, {_format(node)} */")
+        elif node.op == "angerr":
+            a, b = (name[i] for i in node.args)
+            lines.append(f"  const int32_t d{node.id} = (int32_t) ((uint32_t) {a} - (uint32_t) {b});"
+                         "  /* wrapped heading error, binary angle */")
+            value = f"d{node.id}"
+        checks.append(f"{value} > {node.limit} || {value} < -{node.limit}")
+    if checks:
+        condition = "\n      || ".join(checks)
+        lines.append(f"  if ({condition}) {{")
+        lines += [f"    {z}" for z in zero]
+        lines.append(f"    return {status_input};")
+        lines.append("  }")
+    if any(n.op in ("cos", "sin") and n.id in live for n in nodes):
+        angle = next(n for n in nodes if n.op in ("cos", "sin"))
+        lines.append("  int32_t fx_cos, fx_sin;")
+        lines.append(f"  fx_sincos({name[angle.args[0]]}, &fx_cos, &fx_sin);")
+    for node in nodes:
+        if node.id not in live or node.op in ("const", "input", "angle", "acc", "err"):
+            continue
+        if node.op in ("cos", "sin"):
+            name[node.id] = f"fx_{node.op}"
+            continue
+        if node.op == "twice":
+            name[node.id] = name[node.args[0]]
+            continue
+        expression = _expression(node, nodes, name)
+        if node.op == "accadd":
+            limit = _literal(node.value[0], True)
+            lines.append(f"  int64_t n{node.id} = {expression};  /* {_format(node)} */")
+            lines.append(
+                f"  if (n{node.id} > {limit}) n{node.id} = {limit};"
+                f" else if (n{node.id} < -{limit}) n{node.id} = -{limit};"
+            )
+            continue
+        ctype = "int64_t" if node.wide else "int32_t"
+        lines.append(f"  const {ctype} n{node.id} = {expression};  /* {_format(node)} */")
+    for line in store:
+        lines.append(line)
+    body = "\n".join(lines) + "\n"
+    for output in outputs:
+        for j, (index, frac) in enumerate(program.outputs[output]):
+            node = nodes[index]
+            value = name[index] if node.wide else _round_shift(name[index], node.frac - frac)
+            body = body.replace(f"{{{output}{j}}}", value)
+    return body
+
+
+def table_text() -> str:
+    """The sine table as a C array definition."""
+    rows = []
+    values = list(trig.TABLE)
+    for start in range(0, len(values), 6):
+        rows.append("  " + ", ".join(str(v) for v in values[start : start + 6]))
+    return (
+        f"static const int32_t fx_sin_table[{len(values)}] = {{\n" + ",\n".join(rows) + "\n};\n"
+    )
+
+
+def sincos_text() -> str:
+    """``fx_sincos``: the C of :func:`omni_toolbox.codegen.fixed.trig.sincos`."""
+    bits = 30 - trig.SEGMENT_BITS
+    return (
+        table_text()
+        + "\n/* sin(r pi/2 / 2^30) in Q30, 0 <= r <= 2^30: table and linear interpolation. */\n"
+        + "static int32_t fx_quarter(uint32_t r) {\n"
+        + f"  const uint32_t i = r >> {bits};\n"
+        + f"  const int32_t t = (int32_t) (r & {(1 << bits) - 1}u);\n"
+        + "  const int32_t a = fx_sin_table[i];\n"
+        + "  const int32_t b = fx_sin_table[i + 1u];\n"
+        + f"  return a + (int32_t) (((int64_t) (b - a) * t + {1 << (bits - 1)}) >> {bits});\n"
+        + "}\n\n"
+        + "/* cos and sin (Q30) of a binary angle, by quadrant symmetry. */\n"
+        + "static void fx_sincos(int32_t angle, int32_t *c, int32_t *s) {\n"
+        + "  const uint32_t u = (uint32_t) angle;\n"
+        + "  const uint32_t r = u & 0x3FFFFFFFu;\n"
+        + "  const int32_t sr = fx_quarter(r);\n"
+        + "  const int32_t cr = fx_quarter(0x40000000u - r);\n"
+        + "  switch (u >> 30) {\n"
+        + "  case 0u: *c = cr; *s = sr; break;\n"
+        + "  case 1u: *c = -sr; *s = cr; break;\n"
+        + "  case 2u: *c = -cr; *s = -sr; break;\n"
+        + "  default: *c = sr; *s = -cr; break;\n"
+        + "  }\n"
+        + "}\n"
+    )
+
+
+def node_table(law: FixedLaw) -> list[str]:
+    """Comment lines: the format and range of every live node of the step."""
+    live = live_nodes(law.step, ("voltage", "s", "x_next"))
+    return [
+        f"  n{n.id:<4} {n.op:<7} {_format(n)}"
+        for n in law.step.nodes
+        if n.id in live and n.op != "const"
+    ]

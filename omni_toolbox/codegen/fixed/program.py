@@ -1,0 +1,485 @@
+"""Range analysis and Q formats over a CasADi instruction list: :func:`fixed_program`.
+
+The baked law (and its reset) of :mod:`omni_toolbox.laws` is straight-line SX code.
+Its instruction list (``casadi.Function.instruction_id`` / ``_input`` / ``_output`` /
+``_constant``) is read into a graph with one node per value, and then:
+
+1. **Interval analysis** from the declared :class:`~.ranges.OperatingRange`: each
+   node's range ``[lo, hi]`` from its operands' (sums, products, clamps); the
+   position and heading errors ``P_des - P_w`` (eq. (30)) take the declared error
+   bound, which the program checks at run time; ``sin``/``cos`` are in ``[-1, 1]``.
+2. **A Q format per node**: ``frac = 29 - floor(log2 max|range|)`` fraction bits
+   in an ``int32``, one bit of headroom over the range for rounding.
+3. **Lowering** to integer operations: products ``int64`` then a rounding shift;
+   sums aligned in ``int32`` when both operands are coarser than the result,
+   else in ``int64``; division by a constant as a product by its reciprocal;
+   ``rho sat(s/Phi)`` (eq. (52)) as a comparison of ``s`` with ``+-Phi`` in ``s``'s
+   own format, then the product ``s (1/Phi)`` only inside the layer (it cannot
+   overflow); the heading as a binary angle (:mod:`.trig`); the integral of each
+   axis in an ``int64`` accumulator fine enough that one LSB of the error, times
+   ``T_s``, is at least one LSB of the accumulator (no increment is lost), its
+   integrand summed exactly in ``int64``, the accumulator saturated at the
+   declared integral range.
+
+:class:`Program` is what the C emitter (:mod:`.emit`) and the bit-accurate model
+(:mod:`.model`) both execute.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
+
+from omni_toolbox.codegen.fixed import trig
+from omni_toolbox.codegen.fixed.ranges import OperatingRange
+from omni_toolbox.exceptions import FixedPointError
+
+if TYPE_CHECKING:
+    import casadi
+
+__all__ = ["INPUT_ARRAYS", "Node", "Program", "frac_for", "fixed_program"]
+
+INPUT_ARRAYS = ("x", "pose", "velocity", "ref")
+"""Input arrays of the step, in CasADi order (the reset has no ``x``)."""
+
+_INT32_MAX = 2**31 - 1
+
+
+def frac_for(magnitude: float) -> int:
+    """Fraction bits of an int32 holding ``|v| <= magnitude`` with one bit of headroom."""
+    if magnitude <= 0.0 or not math.isfinite(magnitude):
+        return 30
+    return max(-16, min(60, 29 - math.floor(math.log2(magnitude))))
+
+
+@dataclass(frozen=True)
+class Node:
+    """One value of the fixed-point program.
+
+    ``op`` is one of: ``input`` (``where = (array, element)``), ``angle`` (a binary
+    angle input), ``acc`` (an int64 accumulator of the state), ``view`` (an
+    accumulator narrowed to int32), ``const``, ``err``/``angerr`` (a wrapped
+    difference, checked against ``limit``), ``cos``/``sin``, ``mul``, ``add``,
+    ``sub``, ``neg``, ``twice``, ``fmin``/``fmax`` (with a constant), ``satdiv``
+    (``sat(s/Phi)`` in Q30), ``wadd``/``wsub`` (exact int64 sums), ``wmulc``
+    (int64 times a constant), ``accadd`` (saturated accumulator update).
+    ``value`` holds the node's integer parameters (a constant, a limit).
+    """
+
+    id: int
+    op: str
+    args: tuple[int, ...]
+    frac: int
+    lo: float
+    hi: float
+    wide: bool = False
+    value: tuple[int, ...] = ()
+    where: tuple[str, int] | None = None
+    limit: int | None = None
+
+    @property
+    def magnitude(self) -> float:
+        """``max(|lo|, |hi|)``, SI."""
+        return max(abs(self.lo), abs(self.hi))
+
+
+@dataclass(frozen=True)
+class Program:
+    """A lowered fixed-point function: nodes in evaluation order and its outputs.
+
+    ``outputs[name]`` lists ``(node id, frac)`` per element, ``frac`` the format the
+    element is written in.
+    """
+
+    name: str
+    nodes: tuple[Node, ...]
+    outputs: dict[str, tuple[tuple[int, int], ...]] = field(default_factory=dict)
+
+    def node(self, index: int) -> Node:
+        """The node with id ``index``."""
+        return self.nodes[index]
+
+    def checked(self) -> tuple[Node, ...]:
+        """The nodes whose value is tested against ``limit`` before any arithmetic."""
+        return tuple(n for n in self.nodes if n.limit is not None)
+
+    def count(self, *ops: str) -> int:
+        """Number of nodes of the kinds ``ops``."""
+        return sum(n.op in ops for n in self.nodes)
+
+
+@dataclass
+class _Raw:
+    """A node of the plain graph read from CasADi, before formats."""
+
+    op: str
+    args: tuple[int, ...]
+    const: float | None = None
+    where: tuple[str, int] | None = None
+
+
+def _read(function: casadi.Function, arrays: tuple[str, ...]) -> tuple[list[_Raw], dict]:
+    """The SSA graph of ``function``'s instruction list and its outputs."""
+    import casadi as ca
+
+    ops = {getattr(ca, name): name[3:].lower() for name in dir(ca) if name.startswith("OP_")}
+    raw: list[_Raw] = []
+    register: dict[int, int] = {}
+    outputs: dict[tuple[int, int], int] = {}
+    for k in range(function.n_instructions()):
+        op = ops.get(function.instruction_id(k), "?")
+        inputs = [int(i) for i in function.instruction_input(k)]
+        out = [int(i) for i in function.instruction_output(k)]
+        if op == "input":
+            raw.append(_Raw("input", (), where=(arrays[inputs[0]], inputs[1])))
+        elif op == "const":
+            raw.append(_Raw("const", (), const=float(function.instruction_constant(k))))
+        elif op == "output":
+            outputs[(out[0], out[1])] = register[inputs[0]]
+            continue
+        elif op == "assign":
+            register[out[0]] = register[inputs[0]]
+            continue
+        else:
+            raw.append(_Raw(op, tuple(register[i] for i in inputs)))
+        register[out[0]] = len(raw) - 1
+    return raw, outputs
+
+
+def _fold(raw: list[_Raw]) -> list[_Raw]:
+    """Divisions by constants become products by reciprocals; constant-only nodes fold."""
+    for node in raw:
+        if node.op == "div":
+            a, b = node.args
+            if raw[b].const is None:
+                raise FixedPointError("fixed-point export: division by a run-time value")
+            # One operand and a constant factor: the reciprocal becomes its own node later.
+            node.op, node.args, node.const = "mul", (a,), 1.0 / float(raw[b].const)  # type: ignore[arg-type]
+    return raw
+
+
+@dataclass
+class _Builder:
+    """Intervals, formats and lowering of one function (module docstring)."""
+
+    box: OperatingRange
+    state_ranges: dict[int, tuple[float, float, int]]
+    accumulators: dict[int, float]
+    sample_time: float
+    name: str
+    raw: list[_Raw] = field(default_factory=list)
+    nodes: list[Node] = field(default_factory=list)
+    mapping: dict[int, int] = field(default_factory=dict)
+    uses: dict[int, int] = field(default_factory=dict)
+    strict: bool = True
+
+    # -- helpers ---------------------------------------------------------------------------
+
+    def add(self, **kwargs: object) -> int:
+        node = Node(id=len(self.nodes), **kwargs)  # type: ignore[arg-type]
+        if not node.wide and node.op not in ("angle",):
+            bound = node.magnitude * 2.0**node.frac
+            if bound >= _INT32_MAX:
+                raise FixedPointError(f"fixed-point export: node {node.op} does not fit int32")
+        self.nodes.append(node)
+        return node.id
+
+    def constant(self, value: float) -> int:
+        frac = frac_for(abs(value))
+        return self.add(
+            op="const", args=(), frac=frac, lo=value, hi=value, value=(round(value * 2.0**frac),)
+        )
+
+    def input_range(self, array: str, element: int) -> tuple[float, float, int] | None:
+        box = self.box
+        if array == "pose" or (array == "ref" and element < 3):
+            if element == 2:
+                return None
+            return (-box.pose, box.pose, frac_for(box.pose))
+        if array == "velocity" or (array == "ref" and element < 6):
+            v = box.velocity[element % 3]
+            return (-v, v, frac_for(v))
+        if array == "ref":
+            a = box.acceleration[element - 6]
+            return (-a, a, frac_for(a))
+        return self.state_ranges[element]
+
+    # -- the graph --------------------------------------------------------------------------
+
+    def node_of(self, raw_id: int) -> Node:
+        return self.nodes[self.mapping[raw_id]]
+
+    def lower(self, raw_id: int, item: _Raw, accumulator_terms: set[int]) -> int:
+        op, args = item.op, item.args
+        if op == "const":
+            return self.constant(float(item.const))  # type: ignore[arg-type]
+        if op == "input":
+            array, element = item.where  # type: ignore[misc]
+            if array == "x" and element in self.accumulators:
+                limit = self.accumulators[element]
+                frac = self.state_ranges[element][2]
+                return self.add(op="acc", args=(), frac=frac, lo=-limit, hi=limit, wide=True,
+                                where=(array, element))
+            bounds = self.input_range(array, element)
+            if bounds is None:
+                return self.add(op="angle", args=(), frac=32, lo=-math.pi, hi=math.pi,
+                                where=(array, element))
+            lo, hi, frac = bounds
+            limit = round(hi * 2.0**frac) if array in ("velocity", "ref") else None
+            return self.add(op="input", args=(), frac=frac, lo=lo, hi=hi,
+                            where=(array, element), limit=limit)
+        operands = [self.operand(a, raw_id, accumulator_terms) for a in args]
+        if op == "mul" and len(operands) == 1:
+            operands.append(self.constant(float(item.const)))  # type: ignore[arg-type]
+        nodes = [self.nodes[i] for i in operands]
+        if op in ("sin", "cos"):
+            if nodes[0].op != "angle" or nodes[0].where != ("pose", 2):
+                raise FixedPointError(f"fixed-point export: {op} of a value other than theta")
+            return self.add(op=op, args=(operands[0],), frac=trig.FRAC, lo=-1.0, hi=1.0)
+        if op == "sub" and nodes[0].op == "angle" and nodes[1].op == "angle":
+            return self.heading_error(operands)
+        if op == "sub" and self.is_error(nodes):
+            axis = nodes[0].where[1] % 3  # type: ignore[index]
+            bound = self.box.error[axis]
+            return self.add(op="err", args=tuple(operands), frac=nodes[0].frac, lo=-bound,
+                            hi=bound, limit=math.floor(bound * 2.0 ** nodes[0].frac))
+        if raw_id in accumulator_terms and op in ("add", "sub"):
+            return self.wide_sum(op, operands, nodes)
+        if raw_id in accumulator_terms and op == "mul":
+            return self.increment(operands, nodes)
+        return self.arithmetic(op, operands, nodes, item)
+
+    def operand(self, raw_arg: int, raw_id: int, accumulator_terms: set[int]) -> int:
+        """The lowered operand; an accumulator read outside its update is narrowed."""
+        index = self.mapping[raw_arg]
+        node = self.nodes[index]
+        if node.op != "acc" or raw_id in accumulator_terms:
+            return index
+        frac = frac_for(node.hi)
+        return self.add(op="view", args=(index,), frac=frac, lo=node.lo, hi=node.hi,
+                        value=(node.frac - frac,))
+
+    def is_error(self, nodes: list[Node]) -> bool:
+        a, b = nodes
+        if a.op != "input" or b.op != "input" or a.where is None or b.where is None:
+            return False
+        return a.where[0] == "ref" and b.where[0] == "pose" and a.where[1] == b.where[1]
+
+    def heading_error(self, operands: list[int]) -> int:
+        bound = self.box.error[2]
+        frac = frac_for(bound)
+        # e [rad, Q frac] = d [counts] * 2 pi / 2^32: d * round(2 pi 2^(frac + shift - 32)) >> shift
+        shift = 30
+        scale = round(2.0 * math.pi * 2.0 ** (frac + shift - 32))
+        limit = math.floor(bound / (2.0 * math.pi) * 2.0**32)
+        return self.add(op="angerr", args=tuple(operands), frac=frac, lo=-bound, hi=bound,
+                        value=(scale, shift), limit=limit)
+
+    def wide_sum(self, op: str, operands: list[int], nodes: list[Node]) -> int:
+        frac = max(n.frac for n in nodes)
+        lo, hi = _interval(op, nodes)
+        return self.add(op="w" + op, args=tuple(operands), frac=frac, lo=lo, hi=hi, wide=True)
+
+    def arithmetic(self, op: str, operands: list[int], nodes: list[Node], item: _Raw) -> int:
+        if op in ("fmin", "fmax"):
+            return self.clamp(op, operands, nodes)
+        if op == "satdiv":
+            return self.saturation(operands, nodes, item)
+        if op in ("acc_add", "acc_sub"):
+            return self.accumulate(op, operands, nodes)
+        if op not in ("add", "sub", "mul", "neg", "twice", "sq"):
+            raise FixedPointError(f"fixed-point export: CasADi operation {op!r} is not supported")
+        if op == "sq":
+            op, operands, nodes = "mul", [operands[0], operands[0]], [nodes[0], nodes[0]]
+        lo, hi = _interval(op, nodes)
+        if op == "twice":
+            return self.add(op="twice", args=tuple(operands), frac=nodes[0].frac - 1, lo=lo, hi=hi)
+        if op == "neg":
+            return self.add(op="neg", args=tuple(operands), frac=nodes[0].frac, lo=lo, hi=hi)
+        return self.add(op=op, args=tuple(operands), frac=frac_for(max(abs(lo), abs(hi))),
+                        lo=lo, hi=hi)
+
+    def clamp(self, op: str, operands: list[int], nodes: list[Node]) -> int:
+        x, c = (0, 1) if nodes[1].op == "const" else (1, 0)
+        if nodes[c].op != "const":
+            raise FixedPointError(f"fixed-point export: {op} of two run-time values")
+        value = nodes[c].lo
+        lo, hi = _interval(op, [nodes[x], nodes[c]])
+        return self.add(op=op, args=(operands[x],), frac=nodes[x].frac, lo=lo, hi=hi,
+                        value=(round(value * 2.0 ** nodes[x].frac),))
+
+    def saturation(self, operands: list[int], nodes: list[Node], item: _Raw) -> int:
+        phi = float(item.const)  # type: ignore[arg-type]
+        s = nodes[0]
+        inverse = self.constant(1.0 / phi)
+        c = self.nodes[inverse]
+        return self.add(op="satdiv", args=(operands[0], inverse), frac=30, lo=-1.0, hi=1.0,
+                        value=(max(1, round(phi * 2.0**s.frac)), s.frac + c.frac - 30))
+
+    def increment(self, operands: list[int], nodes: list[Node]) -> int:
+        """``T_s * integrand`` into the accumulator format (int64 times a constant)."""
+        w, c = (0, 1) if nodes[1].op == "const" else (1, 0)
+        if nodes[c].op != "const":
+            raise FixedPointError("fixed-point export: integral increment not T_s * integrand")
+        integrand, factor = nodes[w], nodes[c].lo
+        target = self.accumulator_frac(integrand.frac, factor)
+        headroom = 62 - math.ceil(math.log2(integrand.magnitude * 2.0**integrand.frac + 1.0))
+        bits = max(8, min(30, headroom))
+        gain = factor * 2.0 ** (target - integrand.frac)
+        shift = bits - 1 - math.floor(math.log2(abs(gain)))
+        scale = round(gain * 2.0**shift)
+        lo, hi = sorted((integrand.lo * factor, integrand.hi * factor))
+        return self.add(op="wmulc", args=(operands[w],), frac=target, lo=lo, hi=hi, wide=True,
+                        value=(scale, shift))
+
+    def accumulator_frac(self, integrand_frac: int, factor: float) -> int:
+        # One LSB of the integrand times T_s must be >= 2 LSB of the accumulator.
+        return integrand_frac + math.ceil(math.log2(1.0 / abs(factor))) + 1
+
+    def accumulate(self, op: str, operands: list[int], nodes: list[Node]) -> int:
+        acc, inc = (0, 1) if nodes[0].op == "acc" else (1, 0)
+        if op == "acc_sub" or nodes[acc].op != "acc" or nodes[inc].op != "wmulc":
+            raise FixedPointError("fixed-point export: integral update not x + T_s * integrand")
+        if self.strict and nodes[acc].frac != nodes[inc].frac:
+            raise FixedPointError("fixed-point export: accumulator formats disagree")
+        limit = round(nodes[acc].hi * 2.0 ** nodes[acc].frac)
+        return self.add(op="accadd", args=(operands[acc], operands[inc]), frac=nodes[acc].frac,
+                        lo=nodes[acc].lo, hi=nodes[acc].hi, wide=True, value=(limit,))
+
+
+def _interval(op: str, nodes: list[Node]) -> tuple[float, float]:
+    a = nodes[0]
+    if op in ("neg",):
+        return -a.hi, -a.lo
+    if op == "twice":
+        return 2.0 * a.lo, 2.0 * a.hi
+    b = nodes[1]
+    if op == "add":
+        return a.lo + b.lo, a.hi + b.hi
+    if op == "sub":
+        return a.lo - b.hi, a.hi - b.lo
+    if op == "mul":
+        products = (a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi)
+        return min(products), max(products)
+    if op == "fmin":
+        return min(a.lo, b.lo), min(a.hi, b.hi)
+    if op == "fmax":
+        return max(a.lo, b.lo), max(a.hi, b.hi)
+    raise FixedPointError(f"fixed-point export: no interval rule for {op!r}")
+
+
+def _fuse_saturations(raw: list[_Raw], uses: dict[int, int]) -> None:
+    """``fmin(fmax(s * (1/Phi), -1), 1)`` -> one ``satdiv`` node (eq. (52))."""
+    consumer: dict[int, int] = {}
+    for index, item in enumerate(raw):
+        for a in item.args:
+            consumer[a] = index
+    for index, item in enumerate(raw):
+        if item.op != "mul" or uses.get(index, 0) != 1:
+            continue
+        constants = [a for a in item.args if raw[a].const is not None]
+        if len(item.args) == 1 and item.const is not None:
+            factor, signal = float(item.const), item.args[0]
+        elif len(constants) == 1:
+            factor = float(raw[constants[0]].const)  # type: ignore[arg-type]
+            signal = next(a for a in item.args if a not in constants)
+        else:
+            continue
+        upper = consumer.get(index)
+        if upper is None or raw[upper].op != "fmax" or uses.get(upper, 0) != 1:
+            continue
+        top = consumer.get(upper)
+        if top is None or raw[top].op != "fmin":
+            continue
+        low = [raw[a].const for a in raw[upper].args if a != index]
+        high = [raw[a].const for a in raw[top].args if a != upper]
+        if low != [-1.0] or high != [1.0]:
+            continue
+        phi = 1.0 / factor
+        raw[top] = _Raw("satdiv", (signal,), const=phi)
+        raw[upper] = _Raw("dead", ())
+        raw[index] = _Raw("dead", ())
+
+
+def _accumulator_terms(raw: list[_Raw], outputs: dict, accumulators: set[int]) -> set[int]:
+    """Raw ids of each accumulator update ``x + T_s * (integrand)`` and its integrand."""
+    terms: set[int] = set()
+    for (slot, element), index in outputs.items():
+        if slot != 2 or element not in accumulators:
+            continue
+        update = raw[index]
+        if update.op not in ("add", "sub"):
+            raise FixedPointError("fixed-point export: integral update is not a sum")
+        update.op = "acc_" + update.op
+        terms.add(index)
+        for a in update.args:
+            if raw[a].op == "mul":
+                terms.add(a)
+                for b in raw[a].args:
+                    if raw[b].op in ("add", "sub"):
+                        terms.add(b)
+    return terms
+
+
+def fixed_program(
+    function: casadi.Function,
+    *,
+    box: OperatingRange,
+    arrays: tuple[str, ...],
+    state_ranges: dict[int, tuple[float, float, int]],
+    accumulators: dict[int, float],
+    sample_time: float,
+    check: bool = True,
+) -> Program:
+    """Lower ``function`` (a baked law or reset) to a fixed-point :class:`Program`.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        Straight-line SX function; inputs named by ``arrays``.
+    box : OperatingRange
+        The declared ranges of the inputs.
+    arrays : tuple of str
+        Names of ``function``'s inputs (``INPUT_ARRAYS`` or its last three).
+    state_ranges : dict
+        Per state element ``(lo, hi, frac)``: its range and format.
+    accumulators : dict
+        State elements that are integral accumulators -> their saturation bound.
+    sample_time : float
+        ``T_s``, s.
+    check : bool
+        False: accept accumulator formats that differ from their increments' (a first
+        pass that only learns those formats).
+    """
+    raw, outputs = _read(function, arrays)
+    raw = _fold(raw)
+    uses: dict[int, int] = {}
+    for item in raw:
+        for a in item.args:
+            uses[a] = uses.get(a, 0) + 1
+    _fuse_saturations(raw, uses)
+    terms = _accumulator_terms(raw, outputs, set(accumulators)) if "x" in arrays else set()
+    builder = _Builder(box, state_ranges, accumulators, sample_time, function.name(), raw)
+    builder.strict = check
+    for index, item in enumerate(raw):
+        if item.op == "dead":
+            continue
+        builder.mapping[index] = builder.lower(index, item, terms)
+    result: dict[str, list[tuple[int, int]]] = {}
+    names = function.name_out()
+    for (slot, element), index in sorted(outputs.items()):
+        node = builder.node_of(index)
+        result.setdefault(names[slot], []).append((node.id, node.frac))
+    return Program(
+        name=function.name(),
+        nodes=tuple(builder.nodes),
+        outputs={k: tuple(v) for k, v in result.items()},
+    )
+
+
+def with_output_format(program: Program, name: str, frac: int) -> Program:
+    """``program`` with output ``name`` written in Q ``frac`` (all elements)."""
+    outputs = dict(program.outputs)
+    outputs[name] = tuple((node, frac) for node, _ in outputs[name])
+    return replace(program, outputs=outputs)
