@@ -191,7 +191,10 @@ def program_body(
     for output in outputs:
         for j, (index, frac) in enumerate(program.outputs[output]):
             node = nodes[index]
-            value = name[index] if node.wide else _round_shift(name[index], node.frac - frac)
+            if node.wide and node.frac != frac:
+                value = f"(int32_t) {_round_shift(name[index], node.frac - frac, True)}"
+            else:
+                value = _round_shift(name[index], node.frac - frac)
             body = body.replace(f"{{{output}{j}}}", value)
     return body
 

@@ -186,6 +186,7 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         + "\n"
         + f"int {api}_reset({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"
         + "    const int32_t ref[9]) {\n"
+        + "  (void) pose; (void) velocity; (void) ref;\n"
         + reset
         + f"  return {m}_OK;\n}}\n\n"
         + f"int {api}_step({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"

@@ -184,7 +184,7 @@ def run(
         columns = []
         for index, frac in elements:
             node = program.nodes[index]
-            value = values[index] if node.wide else rshift(values[index], node.frac - frac)
+            value = rshift(values[index], node.frac - frac)
             columns.append(np.where(valid, value, 0))
         outputs[name] = np.stack(columns, axis=1)
     return valid, outputs

@@ -226,7 +226,9 @@ class _Builder:
                 return self.add(op="angle", args=(), frac=32, lo=-math.pi, hi=math.pi,
                                 where=(array, element))
             lo, hi, frac = bounds
-            limit = round(hi * 2.0**frac) if array in ("velocity", "ref") else None
+            # Positions only need their format (the error is checked); rates are checked.
+            rate = array == "velocity" or (array == "ref" and element >= 3)
+            limit = round(hi * 2.0**frac) if rate else None
             return self.add(op="input", args=(), frac=frac, lo=lo, hi=hi,
                             where=(array, element), limit=limit)
         operands = [self.operand(a, raw_id, accumulator_terms) for a in args]
@@ -470,7 +472,10 @@ def fixed_program(
     names = function.name_out()
     for (slot, element), index in sorted(outputs.items()):
         node = builder.node_of(index)
-        result.setdefault(names[slot], []).append((node.id, node.frac))
+        frac = node.frac
+        if node.wide and names[slot] not in ("x_next", "x0"):
+            frac = frac_for(node.magnitude)  # an accumulator read out as int32
+        result.setdefault(names[slot], []).append((node.id, frac))
     return Program(
         name=function.name(),
         nodes=tuple(builder.nodes),

@@ -1,0 +1,161 @@
+"""The fixed-point export on emulated Cortex-M: back to back, instructions, flash.
+
+Reuses :mod:`omni_toolbox.firmware` (start-up, linker script, semihosting,
+``arm-none-eabi-gcc``, ``qemu-system-arm``). :func:`run_fixed_pil` builds
+``<api>.c`` with a harness that reads integer inputs through semihosting, runs
+the step on each and writes the outputs back; they must equal the host model's
+bit for bit. The instructions of one step are counted exactly as in
+:mod:`omni_toolbox.firmware.emulator`: an image that calls the step twice per
+input minus one that calls it once, divided by the inputs. Flash is
+``text + data`` of the controller's object alone (its table included).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+
+from omni_toolbox.codegen.fixed.law import FixedLaw
+from omni_toolbox.firmware import get_target, require_tools
+from omni_toolbox.firmware.emulator import instructions, run_image
+from omni_toolbox.firmware.harness import copy_sources, write_linker_script
+from omni_toolbox.firmware.toolchain import compile_object, link, object_size
+
+__all__ = ["FixedPilResult", "run_fixed_pil"]
+
+IntArray = npt.NDArray[np.int64]
+
+_MAIN = r"""
+#include <stdint.h>
+#include "semihost.h"
+#include "{api}.h"
+
+#define N_IN {n}
+static int32_t in_pose[3], in_vel[3], in_ref[9];
+static int64_t in_x[{macro}_N_STATE];
+static int32_t out[1 + {macro}_N_WHEELS + 3];
+static int64_t out_x[{macro}_N_STATE];
+
+int main(void) {{
+  int in = pil_open("inputs.bin", 1);
+  int result = pil_open("outputs.bin", 5);
+  long k;
+  int j;
+  if (in < 0 || result < 0) return 1;
+  for (k = 0; k < N_IN; ++k) {{
+    {api}_state st = {macro}_STATE_INIT;
+    (void) pil_read(in, in_x, sizeof in_x);
+    (void) pil_read(in, in_pose, sizeof in_pose);
+    (void) pil_read(in, in_vel, sizeof in_vel);
+    (void) pil_read(in, in_ref, sizeof in_ref);
+    for (j = 0; j < 3; ++j) st.acc[j] = in_x[j];
+{load}
+    out[0] = {api}_step(&st, in_pose, in_vel, in_ref, out + 1, out + 1 + {macro}_N_WHEELS);
+#if REPEAT > 1
+    {{
+      {api}_state again = st;
+      (void) {api}_step(&again, in_pose, in_vel, in_ref, out + 1, out + 1 + {macro}_N_WHEELS);
+    }}
+#endif
+    for (j = 0; j < 3; ++j) out_x[j] = st.acc[j];
+{save}
+    (void) pil_write(result, out, sizeof out);
+    (void) pil_write(result, out_x, sizeof out_x);
+  }}
+  pil_close(in);
+  pil_close(result);
+  return 0;
+}}
+"""
+
+
+@dataclass(frozen=True)
+class FixedPilResult:
+    """One target: agreement with the host model, instructions per step, flash bytes."""
+
+    target: str
+    mismatches: int
+    instructions_per_step: float
+    text_bytes: int
+    data_bytes: int
+
+    @property
+    def flash_bytes(self) -> int:
+        """``text + data`` of the controller object."""
+        return self.text_bytes + self.data_bytes
+
+
+def _inputs_blob(x: IntArray, pose: IntArray, velocity: IntArray, ref: IntArray) -> bytes:
+    parts = []
+    for i in range(len(pose)):
+        parts.append(np.asarray(x[i], dtype="<i8").tobytes())
+        for array in (pose, velocity, ref):
+            parts.append(np.asarray(array[i], dtype="<i4").tobytes())
+    return b"".join(parts)
+
+
+def run_fixed_pil(
+    law: FixedLaw,
+    directory: Path,
+    api: str,
+    inputs: tuple[IntArray, IntArray, IntArray, IntArray],
+    *,
+    target: str = "cortex-m0",
+    count_inputs: int = 20,
+) -> FixedPilResult:
+    """Build ``directory/<api>.c`` for ``target``, run ``inputs`` on QEMU, count a step.
+
+    ``inputs`` are ``(x, pose, velocity, ref)`` integer arrays; the target's outputs
+    are compared with :meth:`FixedLaw.evaluate_step`.
+    """
+    require_tools()
+    board = get_target(target)
+    x, pose, velocity, ref = inputs
+    n_state = law.n_state
+    load = "\n".join(f"    st.s0[{j - 3}] = (int32_t) in_x[{j}];" for j in range(3, n_state))
+    save = "\n".join(f"    out_x[{j}] = st.s0[{j - 3}];" for j in range(3, n_state))
+    n_wheels = len(law.step.outputs["voltage"])
+    with tempfile.TemporaryDirectory(prefix="omni-fixed-pil-") as scratch:
+        build = Path(scratch)
+        copy_sources(build)
+        script = write_linker_script(build, board)
+        include = [Path(directory), build]
+        controller = compile_object(
+            Path(directory) / f"{api}.c", board, build / f"{api}.o", include=include
+        )
+        size = object_size(controller)
+        startup = compile_object(build / "startup.c", board, build / "startup.o", include=include)
+
+        def image(n: int, repeat: int) -> Path:
+            main = build / f"main_{n}_{repeat}.c"
+            main.write_text(
+                _MAIN.format(api=api, macro=api.upper(), n=n, load=load, save=save)
+            )
+            obj = compile_object(main, board, main.with_suffix(".o"), include=include,
+                                 flags=(f"-DREPEAT={repeat}",))
+            return link([controller, startup, obj], board, script, main.with_suffix(".elf"))
+
+        (build / "inputs.bin").write_bytes(_inputs_blob(x, pose, velocity, ref))
+        run_image(image(len(pose), 1), board, cwd=build, timeout=600.0)
+        raw = (build / "outputs.bin").read_bytes()
+        record = np.dtype([("out", "<i4", (1 + n_wheels + 3,)), ("x", "<i8", (n_state,))])
+        got = np.frombuffer(raw, dtype=record)
+        status, voltage, s, x_next = law.evaluate_step(x, pose, velocity, ref)
+        expected = np.concatenate([status[:, None], voltage, s], axis=1)
+        mismatches = int(np.count_nonzero(np.any(got["out"] != expected, axis=1)
+                                          | np.any(got["x"] != x_next, axis=1)))
+        m = count_inputs
+        (build / "inputs.bin").write_bytes(_inputs_blob(x[:m], pose[:m], velocity[:m], ref[:m]))
+        once = instructions(image(m, 1), board, cwd=build)
+        twice = instructions(image(m, 2), board, cwd=build)
+    return FixedPilResult(
+        target=target,
+        mismatches=mismatches,
+        instructions_per_step=(twice - once) / m,
+        text_bytes=size.text,
+        data_bytes=size.data,
+    )
