@@ -199,6 +199,10 @@ def export_controller(
 
     if kind not in EXPORT_KINDS:
         raise ParameterError(f"controller must be one of {', '.join(EXPORT_KINDS)}, got {kind!r}")
+    if real == "fixed":
+        raise ParameterError(
+            "real 'fixed' is written by omni_toolbox.codegen.fixed.export_fixed (integer C)"
+        )
     if real not in REALS:
         raise ParameterError(f"real must be one of {', '.join(REALS)}, got {real!r}")
     prefix = check_prefix(prefix)

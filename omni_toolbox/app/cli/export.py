@@ -43,10 +43,10 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
 @click.option("--prefix", default="omni", show_default=True, help="Stem of the C names.")
 @click.option(
     "--real",
-    type=click.Choice(["double", "float"]),
+    type=click.Choice(["double", "float", "fixed"]),
     default="double",
     show_default=True,
-    help="C floating type throughout.",
+    help="C floating type throughout, or fixed: integer-only C (int32/int64).",
 )
 @click.option("--controller", type=click.Choice(["ismc", "pid"]), default="ismc", show_default=True)
 @click.option(
@@ -57,6 +57,13 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     help="Gains and nominal model as constants, or in the state's parameter vector p.",
 )
 @click.option("--verify", is_flag=True, help="Compile and check the C against Python.")
+@click.option(
+    "--pose-range",
+    type=click.FloatRange(min=0.0, min_open=True, max=1e4),
+    default=None,
+    metavar="M",
+    help="--real fixed: largest |x|, |y| of pose and reference, m (default 10).",
+)
 def command(
     robot: Path | None,
     gains_path: Path | None,
@@ -66,6 +73,7 @@ def command(
     controller: str,
     parameters: str,
     verify: bool,
+    pose_range: float | None,
 ) -> None:
     """Generate C code of the control law with CasADi; verify it."""
     from omni_toolbox.codegen import export_controller, verify_precisions
@@ -74,6 +82,11 @@ def command(
     gains, gains_source = _load_gains(gains_path)
     if gains_path is not None:
         warn_if_designed_for_another_robot(gains, params)
+    if real == "fixed" or pose_range is not None:
+        _export_fixed(params, gains, out, prefix, real, controller, parameters, verify, pose_range,
+                      robot_source=f"file {robot}" if robot else "built-in default"
+                      " (RobotParams.default())", gains_source=gains_source)
+        return
     result = export_controller(
         params,
         gains,
@@ -93,4 +106,47 @@ def command(
         for report in reports:
             click.echo(report.format())
         if not all(r.passed for r in reports):
+            raise SystemExit(1)
+
+
+def _export_fixed(
+    params: object,
+    gains: Gains,
+    out: Path,
+    prefix: str,
+    real: str,
+    controller: str,
+    parameters: str,
+    verify: bool,
+    pose_range: float | None,
+    *,
+    robot_source: str,
+    gains_source: str,
+) -> None:
+    """``--real fixed``: the integer-only export (:mod:`omni_toolbox.codegen.fixed`)."""
+    from omni_toolbox.codegen.export import check_prefix
+    from omni_toolbox.codegen.fixed.export import export_fixed
+    from omni_toolbox.codegen.fixed.verify import verify_fixed
+
+    if real != "fixed":
+        raise click.UsageError(f"--pose-range applies to --real fixed only, got --real {real}")
+    if parameters != "baked":
+        raise click.UsageError("--real fixed supports --parameters baked only, got vector")
+    result = export_fixed(
+        params,  # type: ignore[arg-type]
+        gains,
+        out,
+        kind=controller,
+        prefix=check_prefix(prefix),
+        pose_range=pose_range,
+        robot_source=robot_source,
+        gains_source=gains_source,
+    )
+    click.echo(f"wrote {result.api} (fixed) to {result.directory}:")
+    for path in result.files:
+        click.echo(f"  {path.relative_to(result.directory)}")
+    if verify:
+        report = verify_fixed(result)
+        click.echo(report.format())
+        if not report.passed:
             raise SystemExit(1)
