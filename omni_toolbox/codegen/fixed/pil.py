@@ -21,9 +21,11 @@ import numpy.typing as npt
 
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.firmware import get_target, require_tools
-from omni_toolbox.firmware.emulator import instructions, run_image
+from collections import Counter
+
+from omni_toolbox.firmware.emulator import instructions, profile, run_image
 from omni_toolbox.firmware.harness import copy_sources, write_linker_script
-from omni_toolbox.firmware.toolchain import compile_object, link, object_size
+from omni_toolbox.firmware.toolchain import compile_object, link, object_size, symbol_table
 
 __all__ = ["FixedPilResult", "run_fixed_pil"]
 
@@ -56,10 +58,8 @@ int main(void) {{
 {load}
     out[0] = {api}_step(&st, in_pose, in_vel, in_ref, out + 1, out + 1 + {macro}_N_WHEELS);
 #if REPEAT > 1
-    {{
-      {api}_state again = st;
-      (void) {api}_step(&again, in_pose, in_vel, in_ref, out + 1, out + 1 + {macro}_N_WHEELS);
-    }}
+    /* Counting image only (its outputs are not compared): a second step, no copies. */
+    (void) {api}_step(&st, in_pose, in_vel, in_ref, out + 1, out + 1 + {macro}_N_WHEELS);
 #endif
     for (j = 0; j < 3; ++j) out_x[j] = st.acc[j];
 {save}
@@ -82,6 +82,7 @@ class FixedPilResult:
     instructions_per_step: float
     text_bytes: int
     data_bytes: int
+    by_function: dict[str, float]
 
     @property
     def flash_bytes(self) -> int:
@@ -106,11 +107,13 @@ def run_fixed_pil(
     *,
     target: str = "cortex-m0",
     count_inputs: int = 20,
+    by_function: bool = False,
 ) -> FixedPilResult:
     """Build ``directory/<api>.c`` for ``target``, run ``inputs`` on QEMU, count a step.
 
     ``inputs`` are ``(x, pose, velocity, ref)`` integer arrays; the target's outputs
-    are compared with :meth:`FixedLaw.evaluate_step`.
+    are compared with :meth:`FixedLaw.evaluate_step`. ``by_function``: also trace
+    where the instructions of a step go (slower).
     """
     require_tools()
     board = get_target(target)
@@ -150,12 +153,24 @@ def run_fixed_pil(
                                           | np.any(got["x"] != x_next, axis=1)))
         m = count_inputs
         (build / "inputs.bin").write_bytes(_inputs_blob(x[:m], pose[:m], velocity[:m], ref[:m]))
-        once = instructions(image(m, 1), board, cwd=build)
-        twice = instructions(image(m, 2), board, cwd=build)
+        images = (image(m, 1), image(m, 2))
+        once = instructions(images[0], board, cwd=build)
+        twice = instructions(images[1], board, cwd=build)
+        functions: dict[str, float] = {}
+        if by_function:
+            counts: list[Counter[str]] = [
+                profile(e, board, symbol_table(e), cwd=build, timeout=600.0) for e in images
+            ]
+            functions = {
+                k: (counts[1][k] - counts[0][k]) / m
+                for k in set(counts[0]) | set(counts[1])
+                if counts[1][k] != counts[0][k]
+            }
     return FixedPilResult(
         target=target,
         mismatches=mismatches,
         instructions_per_step=(twice - once) / m,
         text_bytes=size.text,
         data_bytes=size.data,
+        by_function=functions,
     )
