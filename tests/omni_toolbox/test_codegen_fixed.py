@@ -1,0 +1,208 @@
+"""Fixed-point export: integer-only C, C = model bit for bit, error against the double law."""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from omni_toolbox import laws
+from omni_toolbox.codegen.fixed import DEFAULT_RANGE, OperatingRange, fixed_law, trig
+from omni_toolbox.codegen.fixed.export import export_fixed
+from omni_toolbox.codegen.fixed.harness import compile_fixed
+from omni_toolbox.codegen.fixed.model import Events
+from omni_toolbox.codegen.fixed.verify import FLOAT_SYMBOL, FLOAT_WORD, operating_inputs, verify_fixed
+from omni_toolbox.exceptions import FixedPointError, ParameterError
+from omni_toolbox.gains import Gains
+from omni_toolbox.params import RobotParams
+
+ROBOT = RobotParams.default()
+GAINS = Gains.default(robot=ROBOT)
+
+
+@pytest.fixture(scope="module", params=["ismc", "pid"])
+def exported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    directory = tmp_path_factory.mktemp(f"fixed-{request.param}")
+    result = export_fixed(ROBOT, GAINS, directory / "export", kind=request.param)
+    law = result.law
+    compiled = compile_fixed(
+        result.directory, result.api, n_state=law.n_state, n_wheels=3, build=directory
+    )
+    return result, compiled
+
+
+def test_no_floating_type_in_the_c(exported) -> None:
+    result, _ = exported
+    for path in (result.header, result.source):
+        text = re.sub(r"/\*.*?\*/", "", path.read_text(), flags=re.S)
+        assert not FLOAT_WORD.search(text), path
+        assert not re.search(r"\d\.\d|\d[eE][-+]?\d", text), path
+
+
+@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no arm-none-eabi-gcc")
+def test_cortex_m0_object_has_no_float_helper(exported, tmp_path: Path) -> None:
+    result, _ = exported
+    obj = tmp_path / "m0.o"
+    subprocess.run(
+        ["arm-none-eabi-gcc", "-mcpu=cortex-m0", "-mthumb", "-mfloat-abi=soft", "-std=c99",
+         "-O2", "-c", str(result.source), "-o", str(obj)],
+        check=True,
+    )
+    symbols = subprocess.run(["arm-none-eabi-nm", str(obj)], capture_output=True, text=True,
+                             check=True).stdout
+    assert "__muldi3" in symbols or "__aeabi_lmul" in symbols  # the check can see helpers
+    assert not FLOAT_SYMBOL.search(symbols), symbols
+
+
+def test_float_symbol_pattern_catches_soft_float() -> None:
+    for name in ("__aeabi_fmul", "__aeabi_dadd", "__addsf3", "__muldf3", "__aeabi_i2f", "sinf"):
+        assert FLOAT_SYMBOL.search(f"         U {name}\n"), name
+    assert not FLOAT_SYMBOL.search("         U __aeabi_lmul\n         U __muldi3\n")
+
+
+def test_c_equals_the_model_bit_for_bit(exported) -> None:
+    result, compiled = exported
+    law = result.law
+    (x, pose, velocity, ref), _ = operating_inputs(law, GAINS.column("kd"), 10_000, 3)
+    # Also inputs outside the box: the rejection must agree too.
+    velocity = velocity.copy()
+    velocity[::97, 0] = 2**31 - 1
+    model = law.evaluate_step(x, pose, velocity, ref)
+    c = compiled.step(x, pose, velocity, ref)
+    for a, b in zip(model, c, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.count_nonzero(model[0]) == len(range(0, 10_000, 97))
+    np.testing.assert_array_equal(
+        law.evaluate_reset(pose, velocity, ref, x)[1], compiled.reset(x, pose, velocity, ref)[1]
+    )
+
+
+def test_error_against_the_double_law(exported) -> None:
+    result, _ = exported
+    law = result.law
+    ints, real = operating_inputs(law, GAINS.column("kd"), 10_000, 5)
+    events = Events()
+    status, voltage, s, x_next = law.evaluate_step(*ints, events=events)
+    assert not status.any() and events.unintended == 0
+    out = laws.law_function(law.kind, ROBOT, GAINS)(*(a.T for a in real))
+    dv = np.abs(voltage / 2.0**law.voltage_frac - np.asarray(out[0]).T)
+    assert dv.max() <= 5e-3
+    unclamped = np.abs(np.asarray(out[0]).T) < ROBOT.voltage_limit
+    assert np.count_nonzero(unclamped) > 500  # not only clamped voltages are compared
+    integral = x_next[:, :3] / 2.0 ** np.asarray(law.state_fracs[:3])
+    expected = np.asarray(out[2]).T[:, :3]
+    inside = np.abs(expected) < np.asarray(law.integral_bounds)  # else saturated, intended
+    assert inside.mean() > 0.9
+    np.testing.assert_allclose(integral[inside], expected[inside], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(
+        np.abs(integral[~inside]), np.broadcast_to(law.integral_bounds, inside.shape)[~inside]
+    )
+    if law.kind == "ismc":
+        phi = np.asarray(GAINS.column("phi"))
+        ds = np.abs(s / 2.0 ** np.asarray(law.s_fracs) - np.asarray(out[1]).T) / phi
+        assert ds.max() <= 1e-4
+
+
+def test_rejected_input_writes_zero_and_keeps_the_state(exported) -> None:
+    result, compiled = exported
+    law = result.law
+    (x, pose, velocity, ref), _ = operating_inputs(law, GAINS.column("kd"), 4, 1)
+    ref = ref.copy()
+    ref[:, 0] = pose[:, 0] + law.to_int("pose", np.array([[0.6, 0.0, 0.0]]))[0, 0]  # |e| > 0.5
+    for status, voltage, s, x_next in (
+        compiled.step(x, pose, velocity, ref),
+        law.evaluate_step(x, pose, velocity, ref),
+    ):
+        assert (status == 1).all()
+        assert not voltage.any() and not s.any()
+        np.testing.assert_array_equal(x_next, x)
+
+
+def test_heading_wrap_is_free() -> None:
+    law = fixed_law("ismc", ROBOT, GAINS, DEFAULT_RANGE)
+    a = law.to_int("ref", np.array([[0, 0, -math.pi + 0.01, 0, 0, 0, 0, 0, 0]]))
+    b = law.to_int("ref", np.array([[0, 0, math.pi + 0.01, 0, 0, 0, 0, 0, 0]]))
+    np.testing.assert_array_equal(a, b)
+    pose = law.to_int("pose", np.array([[0.0, 0.0, math.pi - 0.01]]))
+    x = np.zeros((1, law.n_state), dtype=np.int64)
+    velocity = np.zeros((1, 3), dtype=np.int64)
+    status, voltage, _, _ = law.evaluate_step(x, pose, velocity, a)
+    assert status[0] == 0
+    expected = laws.law_function("ismc", ROBOT, GAINS)(
+        np.zeros(6), [0, 0, math.pi - 0.01], np.zeros(3), [0, 0, math.pi + 0.01, *[0] * 6]
+    )[0]
+    np.testing.assert_allclose(voltage[0] / 2.0**law.voltage_frac, np.ravel(expected), atol=5e-3)
+
+
+def test_no_integral_increment_is_lost() -> None:
+    law = fixed_law("ismc", ROBOT, GAINS, DEFAULT_RANGE)
+    e_frac = law.input_fracs["pose"][0]
+    for axis in range(3):
+        frac = e_frac if axis < 2 else 30
+        # one LSB of the error times T_s is at least one LSB of the accumulator
+        assert GAINS.sample_time * 2.0**-frac >= 2.0 ** -law.state_fracs[axis]
+    x = np.zeros((1, law.n_state), dtype=np.int64)
+    pose = np.zeros((1, 3), dtype=np.int64)
+    ref = np.zeros((1, 9), dtype=np.int64)
+    ref[0, 0] = 1  # the smallest nonzero position error
+    _, _, _, x_next = law.evaluate_step(x, pose, np.zeros((1, 3), dtype=np.int64), ref)
+    assert x_next[0, 0] >= 1
+    assert x_next[0, 0] == round(GAINS.sample_time * 2.0 ** (law.state_fracs[0] - e_frac))
+
+
+def test_sin_cos_table_error_is_stated_and_near_its_bound() -> None:
+    h = math.pi / 2 / 2**trig.SEGMENT_BITS
+    assert 0.9 * h**2 / 8 <= trig.MAX_ERROR <= h**2 / 8 + 2e-9
+    counts = np.array([0, 2**30, -(2**31), -(2**30), 123456789])
+    cos, sin = trig.sincos(counts)
+    theta = counts * 2 * math.pi / 2**32
+    np.testing.assert_allclose(cos / 2**30, np.cos(theta), atol=trig.MAX_ERROR)
+    np.testing.assert_allclose(sin / 2**30, np.sin(theta), atol=trig.MAX_ERROR)
+
+
+def test_saturation_compares_s_with_phi_before_scaling() -> None:
+    law = fixed_law("ismc", ROBOT, GAINS, DEFAULT_RANGE)
+    saturations = [n for n in law.step.nodes if n.op == "satdiv"]
+    assert len(saturations) == 3
+    for node, phi in zip(saturations, GAINS.column("phi"), strict=True):
+        s = law.step.node(node.args[0])
+        assert node.value[0] == round(phi * 2.0**s.frac)  # +-Phi in s's own format
+        assert s.magnitude / phi > 400  # s/Phi itself would need 9+ integer bits
+
+
+def test_header_lists_formats_ranges_and_status(exported) -> None:
+    result, _ = exported
+    header = result.header.read_text()
+    m = result.api.upper()
+    for text in (f"#define {m}_OK 0", f"#define {m}_ERR_INPUT 1", f"{m}_VOLTAGE_FRAC",
+                 "|e| (x, y, theta)         <= 0.5, 0.5, 0.5", "binary angle",
+                 f"largest error {trig.MAX_ERROR:.2e}", f"{m}_TO_FIXED", f"{m}_TO_ANGLE"):
+        assert text in header
+    assert "Q26 [-0.5, 0.5]" in result.source.read_text()
+
+
+def test_verify_passes(exported) -> None:
+    result, _ = exported
+    report = verify_fixed(result, samples=2000)
+    assert report.passed, report.format()
+    assert report.value("SIL line: |e_C - e_simulator| (position)") <= 2e-4
+
+
+def test_bad_input_is_one_error() -> None:
+    with pytest.raises(ParameterError, match="pose range must be"):
+        OperatingRange(pose=-1.0)
+    with pytest.raises(ParameterError, match="heading error range must be < pi"):
+        OperatingRange(error=(0.5, 0.5, 4.0))
+    with pytest.raises(FixedPointError, match="controller must be ismc or pid"):
+        fixed_law("smc", ROBOT, GAINS, DEFAULT_RANGE)
+
+
+def test_pose_range_sets_the_pose_format(tmp_path: Path) -> None:
+    narrow = export_fixed(ROBOT, GAINS, tmp_path / "a", pose_range=2.0).law
+    wide = export_fixed(ROBOT, GAINS, tmp_path / "b", pose_range=100.0).law
+    assert narrow.input_fracs["pose"][0] == 28 and wide.input_fracs["pose"][0] == 23

@@ -1,0 +1,98 @@
+"""Fixed-point export in closed loop: campaign Monte Carlo, PIL on emulated Cortex-M, CLI."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from omni_toolbox.cli import cli
+from omni_toolbox.codegen.fixed import fixed_law, operating_range
+from omni_toolbox.codegen.fixed.export import export_fixed
+from omni_toolbox.codegen.fixed.montecarlo import campaign_events
+from omni_toolbox.codegen.fixed.verify import operating_inputs
+from omni_toolbox.gains import Gains
+from omni_toolbox.params import RobotParams
+
+ROBOT = RobotParams.default()
+GAINS = Gains.default(robot=ROBOT)
+TOOLS = all(shutil.which(t) for t in ("arm-none-eabi-gcc", "qemu-system-arm"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", ["line", "circle"])
+def test_campaign_has_no_unintended_event(scenario: str) -> None:
+    law = fixed_law("ismc", ROBOT, GAINS, operating_range(GAINS))
+    run = campaign_events(law, ROBOT, GAINS, scenario=scenario, samples=1000, duration=1.0)
+    assert run.plants == 1000 and run.steps == 1000
+    assert run.events.unintended == 0, run.events.range
+    assert run.events.rejected == 0
+    assert run.events.intended["sat(s/Phi)"] > 0  # the loop did reach the layer's edge
+    assert run.final_error < 5e-3
+
+
+def _pil(tmp_path: Path, target: str, kind: str = "ismc"):
+    from omni_toolbox.codegen.fixed.pil import run_fixed_pil
+
+    result = export_fixed(ROBOT, GAINS, tmp_path, kind=kind)
+    ints, _ = operating_inputs(result.law, GAINS.column("kd"), 300, 2)
+    return run_fixed_pil(result.law, result.directory, result.api, ints, target=target)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not TOOLS, reason="needs gcc-arm-none-eabi and qemu-system-arm")
+@pytest.mark.parametrize("target", ["cortex-m0", "cortex-m4f"])
+def test_pil_agrees_bit_for_bit(tmp_path: Path, target: str) -> None:
+    run = _pil(tmp_path, target)
+    assert run.mismatches == 0
+    assert 100 < run.instructions_per_step < 10_000
+    assert run.flash_bytes > 1032  # the table alone is 1032 bytes
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not TOOLS, reason="needs gcc-arm-none-eabi and qemu-system-arm")
+@pytest.mark.xfail(
+    strict=True,
+    reason="not met yet: about 3,550 instructions on Cortex-M0 (int64 products call __muldi3)"
+    " and 4.9 KB of flash",
+)
+def test_cortex_m0_budget(tmp_path: Path) -> None:
+    run = _pil(tmp_path, "cortex-m0")
+    assert run.instructions_per_step <= 2000 and run.flash_bytes <= 4096
+
+
+def test_cli_export_fixed_verify(tmp_path: Path) -> None:
+    result = CliRunner().invoke(
+        cli, ["export", "--real", "fixed", "--out", str(tmp_path), "--pose-range", "5", "--verify"]
+    )
+    assert result.exit_code == 0, result.output
+    assert "wrote omni_ismc (fixed)" in result.output and "PASSED" in result.output
+    assert "|x|, |y| of pose and ref  <= 5 m" in (tmp_path / "omni_ismc.h").read_text()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--real", "fixed", "--parameters", "vector"], "supports --parameters baked only"),
+        (["--pose-range", "5"], "--pose-range applies to --real fixed only"),
+        (["--real", "fixed", "--pose-range", "0"], "--pose-range"),
+    ],
+)
+def test_cli_bad_fixed_options_exit_2(tmp_path: Path, args: list[str], message: str) -> None:
+    result = CliRunner().invoke(cli, ["export", "--out", str(tmp_path / "x"), *args])
+    assert result.exit_code == 2 and message in result.output
+    assert "Traceback" not in result.output
+
+
+def test_make_lib_builds_a_static_library(tmp_path: Path) -> None:
+    import subprocess
+
+    result = export_fixed(ROBOT, GAINS, tmp_path)
+    subprocess.run(["make", "-s", "lib"], cwd=tmp_path, check=True, capture_output=True)
+    assert (tmp_path / "libomni_ismc.a").exists()
+    subprocess.run(["make", "-s", "clean"], cwd=tmp_path, check=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in result.files)
+    assert np.isfinite(result.law.integral_bounds).all()
