@@ -98,14 +98,45 @@ def test_error_against_the_double_law(exported) -> None:
     expected = np.asarray(out[2]).T[:, :3]
     inside = np.abs(expected) < np.asarray(law.integral_bounds)  # else saturated, intended
     assert inside.mean() > 0.9
-    np.testing.assert_allclose(integral[inside], expected[inside], rtol=0, atol=1e-7)
+    # With a clamped wheel the anti-windup term is computed from 16-bit factors
+    # (relative 2^-15), T_s times that in the increment; without one it is exactly 0.
+    np.testing.assert_allclose(integral[inside], expected[inside], rtol=0, atol=1e-5)
     np.testing.assert_allclose(
         np.abs(integral[~inside]), np.broadcast_to(law.integral_bounds, inside.shape)[~inside]
+    )
+    x, pose, velocity, ref = real
+    small = np.column_stack([pose + 0.02 * (ref[:, :3] - pose), 0.02 * ref[:, 3:]])
+    ints = (law.to_int("x", 0.02 * x), law.to_int("pose", pose),
+            law.to_int("velocity", 0.02 * velocity), law.to_int("ref", small))
+    real_small = [a / 2.0 ** np.asarray(law.state_fracs) for a in ints[:1]]
+    _, _, _, x_next = law.evaluate_step(*ints)
+    out_small = laws.law_function(law.kind, ROBOT, GAINS)(
+        real_small[0].T, pose.T, (0.02 * velocity).T, np.column_stack(
+            [pose + _wrapped(ints[3], ints[1], law), small[:, 3:]]).T)
+    free = np.all(np.abs(np.asarray(out_small[0]).T) < ROBOT.voltage_limit, axis=1)
+    assert free.sum() > 1000
+    small_integral = x_next[:, :3] / 2.0 ** np.asarray(law.state_fracs[:3])
+    np.testing.assert_allclose(
+        small_integral[free], np.asarray(out_small[2]).T[free, :3], rtol=0, atol=1e-7
     )
     if law.kind == "ismc":
         phi = np.asarray(GAINS.column("phi"))
         ds = np.abs(s / 2.0 ** np.asarray(law.s_fracs) - np.asarray(out[1]).T) / phi
         assert ds.max() <= 1e-4
+
+
+def _wrapped(ref, pose, law):
+    """``P_des - P_w`` of the integer inputs in SI, the heading difference wrapped."""
+    fracs = law.input_fracs["pose"]
+    out = np.empty((len(ref), 3))
+    for j, frac in enumerate(fracs):
+        d = ref[:, j] - pose[:, j]
+        if frac is None:
+            d = ((d + 2**31) & 0xFFFFFFFF) - 2**31
+            out[:, j] = d * 2 * math.pi / 2**32
+        else:
+            out[:, j] = d / 2.0**frac
+    return out
 
 
 def test_rejected_input_writes_zero_and_keeps_the_state(exported) -> None:
@@ -157,7 +188,8 @@ def test_no_integral_increment_is_lost() -> None:
 
 def test_sin_cos_table_error_is_stated_and_near_its_bound() -> None:
     h = math.pi / 2 / 2**trig.SEGMENT_BITS
-    assert 0.9 * h**2 / 8 <= trig.MAX_ERROR <= h**2 / 8 + 2e-9
+    # h^2/8 of the interpolation plus the 15-bit cut of its two factors (< 2^-15 h)
+    assert 0.9 * h**2 / 8 <= trig.MAX_ERROR <= h**2 / 8 + 2.0**-15 * h
     counts = np.array([0, 2**30, -(2**31), -(2**30), 123456789])
     cos, sin = trig.sincos(counts)
     theta = counts * 2 * math.pi / 2**32

@@ -49,18 +49,13 @@ def test_pil_agrees_bit_for_bit(tmp_path: Path, target: str) -> None:
     run = _pil(tmp_path, target)
     assert run.mismatches == 0
     assert 100 < run.instructions_per_step < 10_000
-    assert run.flash_bytes > 1032  # the table alone is 1032 bytes
+    assert run.flash_bytes > 520  # the table alone is 520 bytes
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(not TOOLS, reason="needs gcc-arm-none-eabi and qemu-system-arm")
-@pytest.mark.xfail(
-    strict=True,
-    reason="not met yet: about 3,550 instructions on Cortex-M0 (int64 products call __muldi3)"
-    " and 4.9 KB of flash",
-)
 def test_cortex_m0_budget(tmp_path: Path) -> None:
-    run = _pil(tmp_path, "cortex-m0")
+    run = _pil(tmp_path, "cortex-m0")  # measured: about 1,970 instructions, 3,760 bytes
     assert run.instructions_per_step <= 2000 and run.flash_bytes <= 4096
 
 

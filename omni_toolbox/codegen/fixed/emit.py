@@ -34,6 +34,17 @@ def _round_shift(expr: str, k: int, wide: bool = False) -> str:
     return f"({expr} * {_literal(1 << -k, wide)})"
 
 
+def _split_product(a: str, k: int, shift: int, sign: int) -> str:
+    """C of ``sign round(a k / 2^shift)`` in 32 bits: ``a`` split at ``min(shift, 16)`` bits."""
+    split = min(shift, 16)
+    high = f"({a} >> {split}) * {_literal(k)}"
+    low = f"((uint32_t) {a} & {(1 << split) - 1}u) * {_literal(k)}u"
+    inner = f"(int32_t) (({low} + {1 << (shift - 1)}u) >> {split})"
+    total = f"({high} + {inner})"
+    total = total if shift == split else f"({total} >> {shift - split})"
+    return total if sign > 0 else f"-{total}"
+
+
 def live_nodes(program: Program, outputs: tuple[str, ...]) -> set[int]:
     """Ids of the nodes the named outputs depend on."""
     live: set[int] = set()
@@ -63,6 +74,14 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
         return f"fx_{op}"
     if op == "mul":
         return f"(int32_t) {_round_shift(f'(int64_t) {a[0]} * {a[1]}', f[0] + f[1] - node.frac, True)}"
+    if op == "mulk":
+        k, ra, shift = node.value
+        return _round_shift(f"({_round_shift(a[0], ra)} * {_literal(k)})", shift)
+    if op == "mulks":
+        return _split_product(a[0], *node.value)
+    if op == "mul16":
+        ra, rb, shift = node.value
+        return _round_shift(f"({_round_shift(a[0], ra)} * {_round_shift(a[1], rb)})", shift)
     if op in ("add", "sub"):
         sign = "+" if op == "add" else "-"
         ka, kb = f[0] - node.frac, f[1] - node.frac
@@ -82,6 +101,12 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
         c = _literal(node.value[0])
         compare = "<" if op == "fmin" else ">"
         return f"{a[0]} {compare} {c} ? {a[0]} : {c}"
+    if op == "satdiv" and len(node.value) == 4:
+        phi, k, shift, _ = node.value
+        inside = _split_product(a[0], k, shift, 1)
+        return (
+            f"{a[0]} >= {phi} ? {_ONE_Q30} : ({a[0]} <= -{phi} ? -{_ONE_Q30} : {inside})"
+        )
     if op == "satdiv":
         phi, shift = node.value
         inside = _round_shift(f"(int64_t) {a[0]} * {a[1]}", shift, True)
@@ -221,7 +246,8 @@ def sincos_text() -> str:
         + f"  const int32_t t = (int32_t) (r & {(1 << bits) - 1}u);\n"
         + "  const int32_t a = fx_sin_table[i];\n"
         + "  const int32_t b = fx_sin_table[i + 1u];\n"
-        + f"  return a + (int32_t) (((int64_t) (b - a) * t + {1 << (bits - 1)}) >> {bits});\n"
+        + f"  return a + ((((b - a) >> {trig._D_SHIFT}) * (t >> {trig._T_SHIFT})"
+        + f" + {1 << (trig._P_SHIFT - 1)}) >> {trig._P_SHIFT});\n"
         + "}\n\n"
         + "/* cos and sin (Q30) of a binary angle, by quadrant symmetry. */\n"
         + "static void fx_sincos(int32_t angle, int32_t *c, int32_t *s) {\n"

@@ -21,7 +21,7 @@ import numpy.typing as npt
 from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.program import Node, Program
 
-__all__ = ["Events", "rshift", "run", "wrap32"]
+__all__ = ["Events", "rshift", "run", "split_product", "wrap32"]
 
 IntArray = npt.NDArray[np.int64]
 
@@ -38,6 +38,13 @@ def rshift(value: IntArray, k: int) -> IntArray:
     if k > 0:
         return (value + (1 << (k - 1))) >> k
     return value * (1 << -k)
+
+
+def split_product(a: IntArray, k: int, shift: int, sign: int) -> IntArray:
+    """``sign round(a k / 2^shift)`` as the C computes it in 32 bits (``a`` split in two)."""
+    split = min(shift, 16)
+    high, low = (a >> split) * k, (a & ((1 << split) - 1)) * k
+    return sign * ((high + ((low + (1 << (shift - 1))) >> split)) >> (shift - split))
 
 
 @dataclass
@@ -91,6 +98,14 @@ def _evaluate(node: Node, v: list[IntArray], nodes: tuple[Node, ...], inputs, ev
         return sc[0] if op == "cos" else sc[1]
     if op == "mul":
         return rshift(args[0] * args[1], fr[0] + fr[1] - node.frac)
+    if op == "mulk":
+        k, ra, shift = node.value
+        return rshift(rshift(args[0], ra) * k, shift)
+    if op == "mulks":
+        return split_product(args[0], *node.value)
+    if op == "mul16":
+        ra, rb, shift = node.value
+        return rshift(rshift(args[0], ra) * rshift(args[1], rb), shift)
     if op in ("add", "sub"):
         return _sum(node, args[0], args[1], fr[0], fr[1], 1 if op == "add" else -1)
     if op == "neg":
@@ -103,10 +118,14 @@ def _evaluate(node: Node, v: list[IntArray], nodes: tuple[Node, ...], inputs, ev
         events.intended[f"clamp {op}"] += int(np.count_nonzero(active))
         return np.minimum(args[0], c) if op == "fmin" else np.maximum(args[0], c)
     if op == "satdiv":
-        phi, shift = node.value
-        s, inverse = args
+        s = args[0]
+        if len(node.value) == 4:
+            phi, k, shift, _ = node.value
+            inside = split_product(s, k, shift, 1)
+        else:
+            phi, shift = node.value
+            inside = rshift(s * args[1], shift)
         events.intended["sat(s/Phi)"] += int(np.count_nonzero(np.abs(s) >= phi))
-        inside = rshift(s * inverse, shift)
         return np.where(s >= phi, 1 << 30, np.where(s <= -phi, -(1 << 30), inside))
     if op in ("wadd", "wsub"):
         sign = 1 if op == "wadd" else -1

@@ -173,6 +173,7 @@ class _Builder:
     mapping: dict[int, int] = field(default_factory=dict)
     uses: dict[int, int] = field(default_factory=dict)
     strict: bool = True
+    residual: set[int] = field(default_factory=set)
 
     # -- helpers ---------------------------------------------------------------------------
 
@@ -297,10 +298,77 @@ class _Builder:
         lo, hi = _interval(op, nodes)
         if op == "twice":
             return self.add(op="twice", args=tuple(operands), frac=nodes[0].frac - 1, lo=lo, hi=hi)
+        # The clamp residual and what is computed from it alone are zero unless a wheel
+        # is clamped; a product with a residual factor is too.
+        residual = any(i in self.residual for i in operands) and (
+            op == "mul"
+            or all(i in self.residual or self.nodes[i].op == "const" for i in operands)
+        )
+        if op == "sub" and _is_clamp_of(self.nodes, operands[0], operands[1]):
+            residual = True
         if op == "neg":
-            return self.add(op="neg", args=tuple(operands), frac=nodes[0].frac, lo=lo, hi=hi)
-        return self.add(op=op, args=tuple(operands), frac=frac_for(max(abs(lo), abs(hi))),
-                        lo=lo, hi=hi)
+            index = self.add(op="neg", args=tuple(operands), frac=nodes[0].frac, lo=lo, hi=hi)
+        elif op == "mul":
+            index = self.product(operands, nodes, lo, hi, narrow=residual)
+        else:
+            index = self.add(op=op, args=tuple(operands), frac=frac_for(max(abs(lo), abs(hi))),
+                             lo=lo, hi=hi)
+        if residual:
+            self.residual.add(index)
+        return index
+
+    def product(
+        self, operands: list[int], nodes: list[Node], lo: float, hi: float, *, narrow: bool
+    ) -> int:
+        """A product: 16 x 16 bits on the clamp residual (zero unless a wheel is clamped,
+        the anti-windup term), one 32-bit multiply by a short exact constant, else int64."""
+        frac = frac_for(max(abs(lo), abs(hi)))
+        if narrow:
+            for a, c in ((0, 1), (1, 0)):
+                if nodes[c].op == "const" and nodes[c].lo != 0.0:
+                    index = self.rounded_constant_product(operands[a], nodes[a], nodes[c].lo,
+                                                          frac, lo, hi)
+                    if index is not None:
+                        return index
+            ra, rb = (max(0, _bits(n) - 15) for n in nodes)
+            shift = nodes[0].frac - ra + nodes[1].frac - rb - frac
+            return self.add(op="mul16", args=tuple(operands), frac=frac, lo=lo, hi=hi,
+                            value=(ra, rb, shift))
+        for a, c in ((0, 1), (1, 0)):
+            if nodes[c].op != "const":
+                continue
+            short = _short_constant(nodes[c].lo)
+            if short is None:
+                continue
+            k, j = short
+            shift = nodes[a].frac - j - frac
+            top = nodes[a].magnitude * 2.0 ** nodes[a].frac + 2.0
+            if top * abs(k) < 2**30:
+                return self.add(op="mulk", args=(operands[a],), frac=frac, lo=lo, hi=hi,
+                                value=(k, 0, shift))
+            split = min(shift, 16)
+            if 1 <= shift <= 31 and 0 < k < 2**15 and (top / 2**split + 1) * abs(k) < 2**30:
+                # Exact in 32 bits: a = ah 2^split + al, a k = (ah k) 2^split + al k.
+                return self.add(op="mulks", args=(operands[a],), frac=frac, lo=lo, hi=hi,
+                                value=(k, shift, 1))
+        return self.add(op="mul", args=tuple(operands), frac=frac, lo=lo, hi=hi)
+
+    def rounded_constant_product(
+        self, operand: int, node: Node, value: float, frac: int, lo: float, hi: float
+    ) -> int | None:
+        """``node * value`` with ``value`` rounded to at most 15 bits, exact otherwise (split
+        product in 32 bits): relative error 2^-15 of the product itself, not of its range."""
+        top = node.magnitude * 2.0**node.frac + 2.0
+        for bits in range(15, 9, -1):
+            exponent = bits - 1 - math.floor(math.log2(abs(value)))
+            k = round(abs(value) * 2.0**exponent)
+            shift = node.frac + exponent - frac
+            split = min(shift, 16)
+            if 1 <= shift <= 31 and 0 < k < 2**15 and (top / 2**split + 1) * k < 2**30:
+                sign = 1 if value > 0 else -1
+                return self.add(op="mulks", args=(operand,), frac=frac, lo=lo, hi=hi,
+                                value=(k, shift, sign))
+        return None
 
     def clamp(self, op: str, operands: list[int], nodes: list[Node]) -> int:
         x, c = (0, 1) if nodes[1].op == "const" else (1, 0)
@@ -314,10 +382,19 @@ class _Builder:
     def saturation(self, operands: list[int], nodes: list[Node], item: _Raw) -> int:
         phi = float(item.const)  # type: ignore[arg-type]
         s = nodes[0]
+        limit = max(1, round(phi * 2.0**s.frac))
+        # Inside the layer |s| < Phi: s (1/Phi) in 32 bits, 1/Phi rounded to 15 bits.
+        exponent = 14 - math.floor(math.log2(1.0 / phi))
+        k = round(2.0**exponent / phi)
+        shift = s.frac + exponent - 30
+        split = min(shift, 16)
+        if 1 <= shift <= 31 and 0 < k < 2**15 and (limit / 2**split + 1) * k < 2**30:
+            return self.add(op="satdiv", args=(operands[0],), frac=30, lo=-1.0, hi=1.0,
+                            value=(limit, k, shift, 0))
         inverse = self.constant(1.0 / phi)
         c = self.nodes[inverse]
         return self.add(op="satdiv", args=(operands[0], inverse), frac=30, lo=-1.0, hi=1.0,
-                        value=(max(1, round(phi * 2.0**s.frac)), s.frac + c.frac - 30))
+                        value=(limit, s.frac + c.frac - 30))
 
     def increment(self, operands: list[int], nodes: list[Node]) -> int:
         """``T_s * integrand`` into the accumulator format (int64 times a constant)."""
@@ -348,6 +425,39 @@ class _Builder:
         limit = round(nodes[acc].hi * 2.0 ** nodes[acc].frac)
         return self.add(op="accadd", args=(operands[acc], operands[inc]), frac=nodes[acc].frac,
                         lo=nodes[acc].lo, hi=nodes[acc].hi, wide=True, value=(limit,))
+
+
+def _bits(node: Node) -> int:
+    """Magnitude bits of the integers of ``node`` (sign excluded)."""
+    return math.ceil(math.log2(node.magnitude * 2.0**node.frac + 2.0))
+
+
+def _short_constant(value: float, *, max_bits: int = 12) -> tuple[int, int] | None:
+    """``(k, j)`` with ``value = k 2^j``, ``k`` odd of at most ``max_bits`` bits, or None."""
+    if value == 0.0 or not math.isfinite(value):
+        return None
+    numerator, denominator = float(value).as_integer_ratio()
+    if denominator & (denominator - 1):
+        return None
+    j = -(denominator.bit_length() - 1)
+    while numerator % 2 == 0:
+        numerator //= 2
+        j += 1
+    if abs(numerator).bit_length() > max_bits:
+        return None
+    return numerator, j
+
+
+def _is_clamp_of(nodes: list[Node], clamped: int, original: int) -> bool:
+    """``clamped`` is ``original`` through fmin/fmax only (their difference is the residual)."""
+    node = nodes[clamped]
+    if node.op not in ("fmin", "fmax"):
+        return False
+    while node.op in ("fmin", "fmax"):
+        if node.args[0] == original:
+            return True
+        node = nodes[node.args[0]]
+    return False
 
 
 def _interval(op: str, nodes: list[Node]) -> tuple[float, float]:

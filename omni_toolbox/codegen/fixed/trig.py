@@ -22,9 +22,12 @@ IntArray = npt.NDArray[np.int64]
 
 FRAC = 30
 """Fraction bits of the table and of the returned sine and cosine (Q30)."""
-SEGMENT_BITS = 8
+SEGMENT_BITS = 7
 """``2^SEGMENT_BITS`` interpolation segments per quarter turn."""
 _FRACTION_BITS = 30 - SEGMENT_BITS  # bits of the position inside a segment
+_D_SHIFT = 9  # table differences are below 2^24: 15 bits after this shift
+_T_SHIFT = _FRACTION_BITS - 15  # the position inside a segment, 15 bits
+_P_SHIFT = _FRACTION_BITS - _D_SHIFT - _T_SHIFT
 
 TABLE: tuple[int, ...] = tuple(
     round(math.sin(i * math.pi / 2 / 2**SEGMENT_BITS) * 2**FRAC)
@@ -45,7 +48,9 @@ def _quarter(r: IntArray) -> IntArray:
     t = r & ((1 << _FRACTION_BITS) - 1)
     a = table[i]
     b = table[i + 1]
-    return a + (((b - a) * t + (1 << (_FRACTION_BITS - 1))) >> _FRACTION_BITS)
+    # Both factors cut to 15 bits, so the product is one 32-bit multiply.
+    d, u = (b - a) >> _D_SHIFT, t >> _T_SHIFT
+    return a + ((d * u + (1 << (_P_SHIFT - 1))) >> _P_SHIFT)
 
 
 def sincos(angle: IntArray) -> tuple[IntArray, IntArray]:
