@@ -167,7 +167,8 @@ def test_heading_wrap_is_free() -> None:
     expected = laws.law_function("ismc", ROBOT, GAINS)(
         np.zeros(6), [0, 0, math.pi - 0.01], np.zeros(3), [0, 0, math.pi + 0.01, *[0] * 6]
     )[0]
-    np.testing.assert_allclose(voltage[0] / 2.0**law.voltage_frac, np.ravel(expected), atol=5e-3)
+    expected = np.asarray(expected).ravel()
+    np.testing.assert_allclose(voltage[0] / 2.0**law.voltage_frac, expected, atol=5e-3)
 
 
 def test_no_integral_increment_is_lost() -> None:
