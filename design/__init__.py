@@ -3,7 +3,9 @@
 Not imported by ``import omni_toolbox`` (it loads python-control). Entry point
 :func:`design.tune.tune`; the ``omni-toolbox tune`` command is its thin CLI.
 
-Modules: :mod:`design.plant` (eq. (46) and its sampled, delayed loops),
+Modules: :mod:`design.tune` (the steps), :mod:`design.record` (what it returns),
+:mod:`design.envelope` (velocity envelopes), :mod:`design.loop_checks` (the
+sampled-loop acceptance checks), :mod:`design.plant` (eq. (46) and its sampled, delayed loops),
 :mod:`design.specs` (four PD spec forms), :mod:`design.pid` (the comparison
 PID of eq. (36)), :mod:`design.uncertainty` (the box, re-exported from
 :mod:`omni_toolbox.uncertainty`),

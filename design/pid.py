@@ -23,7 +23,7 @@ Why the comparison is fair
 * Integral action in both: the PID rejects constant perturbations through
   ``K_i``, the ISMC through the integral in its surface (eq. (49)).
 * The same sample rate, the same computation delay and the same margin floor
-  (:data:`design.tune.MIN_PHASE_MARGIN_DEG`, :data:`design.tune.MIN_GAIN_MARGIN`)
+  (:data:`design.loop_checks.MIN_PHASE_MARGIN_DEG`, :data:`design.loop_checks.MIN_GAIN_MARGIN`)
   are checked for both.
 
 What remains different, and is the point of the comparison: inside its

@@ -21,54 +21,46 @@ Steps per axis (order ``conventions.AXES``):
    each in continuous time and sampled with one sample of delay.
 
 A spec the sample rate cannot honour raises
-:class:`~omni_toolbox.exceptions.SpecError` with a one-line message:
+:class:`~omni_toolbox.exceptions.SpecError` with a one-line message: the
+loop checks of :mod:`design.loop_checks`, and the sampled-data and
+error-bound conflict of :mod:`design.bounds`. The velocity envelope that
+``delta`` covers is described in :mod:`design.envelope`.
 
-* a closed-loop bandwidth above :data:`MAX_BANDWIDTH_FRACTION` of the
-  Nyquist frequency ``pi / T_s``;
-* an unstable sampled closed loop (PD, PID or boundary layer);
-* a sampled phase margin below :data:`MIN_PHASE_MARGIN_DEG` or gain margin
-  below :data:`MIN_GAIN_MARGIN` (PD, PID, boundary layer); the boundary
-  layer's gain margin must also exceed the largest input-gain ratio of the
-  box, so that every plant in it keeps the linear layer stable;
-* the sampled-data and error-bound conflict of :mod:`design.bounds`.
-
-Velocity envelope
------------------
-With ``bound="layer"`` only the reference envelope enters (the error
-velocity is inside the loop). With ``bound="voltage"``, ``delta`` depends
-on the robot's velocity ``P_w'``. By default the envelope
-is, per axis, the largest reference speed of the paper's scenarios (line and
-circle, Section VI: 0.314 m/s on x and y, 0 on theta) plus the error
-velocity that ``|s| <= Phi`` permits from rest on the reference
-(:func:`design.bounds.error_gains`). ``Phi`` grows with ``delta``, so the two
-are solved as a fixed point. It contracts when the layer is thin enough;
-for the default robot at 1 kHz the theta allowance (14.5 rad/s) dwarfs the
-reference (0 rad/s), because the yaw damping is the most uncertain term, and
-below about 750 Hz it diverges (a SpecError). ``bound="layer"`` has no such
-loop. A given ``velocity_envelope`` is used as it is.
+Modules: this one runs the steps; :mod:`design.record` holds what it
+returns (:class:`Design`); :mod:`design.envelope` the envelopes;
+:mod:`design.loop_checks` the acceptance checks.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any, Literal
 
-import numpy as np
-
-from design.analysis import LoopReport, TransientReport, analyse_loop, error_transient
-from design.bounds import SwitchingBounds, error_gains, switching_bounds
-from design.layer import LayerBound, layer_bound
+from design.analysis import analyse_loop, error_transient
+from design.bounds import switching_bounds
+from design.envelope import (
+    EnvelopeDivergesError,
+    reference_acceleration_envelope,
+    reference_velocity_envelope,
+    velocity_fixed_point,
+)
+from design.layer import layer_bound
+from design.loop_checks import (
+    MAX_BANDWIDTH_FRACTION,
+    MIN_GAIN_MARGIN,
+    MIN_PHASE_MARGIN_DEG,
+    check_layer,
+    check_linear_loops,
+)
 from design.perturbation import PerturbationBound, perturbation_bound
 from design.pid import pid_gains
+from design.record import AxisDesign, BoundMethod, Design, spec_record
 from design.specs import PDSpec, PoleSpec, pd_gains
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import DEFAULT_KAPPA, AxisGains, Gains
 from omni_toolbox.model import has_symmetric_layout
 from omni_toolbox.params import RobotParams
-from omni_toolbox.scenarios import SCENARIOS
 from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = [
@@ -85,82 +77,13 @@ __all__ = [
     "tune",
 ]
 
-MIN_PHASE_MARGIN_DEG = 30.0
-"""Floor of every sampled phase margin, deg."""
-MIN_GAIN_MARGIN = 2.0
-"""Floor of every sampled gain margin, a factor (6 dB)."""
-MAX_BANDWIDTH_FRACTION = 0.2
-"""Largest closed-loop bandwidth as a fraction of the Nyquist frequency ``pi / T_s``."""
 DEFAULT_MARGIN = 0.2
 """``rho = (1 + margin) delta + eta``: 20 % above the bound."""
 
 _UNITS = ("m", "m", "rad")
 
-BoundMethod = Literal["auto", "voltage", "layer"]
-"""How ``delta`` is computed: over the voltage range (:mod:`design.perturbation`) or for
-the linear boundary layer (:mod:`design.layer`)."""
-
 DEFAULT_SPEC = PoleSpec(omega_n=10.0, zeta=1.0)
 """``omega_n = 10 rad/s``, ``zeta = 1``: the spec of ``Gains.default()``."""
-
-
-@dataclass(frozen=True, slots=True)
-class AxisDesign:
-    """Everything designed and measured for one axis."""
-
-    axis: str
-    gains: AxisGains
-    pd: LoopReport
-    pid: LoopReport
-    equivalent_pid: LoopReport
-    """The ISMC inside its boundary layer, a PID (``AxisGains.equivalent_pid``)."""
-    transient: TransientReport
-    bounds: SwitchingBounds
-
-
-@dataclass(frozen=True, slots=True)
-class Design:
-    """The result of :func:`tune`: the gains record and the report data."""
-
-    gains: Gains
-    axes: tuple[AxisDesign, AxisDesign, AxisDesign]
-    perturbation: PerturbationBound
-    envelope_source: str
-    """How the velocity envelope was obtained (module docstring)."""
-    bound_method: BoundMethod = "voltage"
-    """Which analysis gave ``delta``: ``"voltage"`` or ``"layer"``."""
-    layer: LayerBound | None = None
-    """The boundary-layer analysis (:mod:`design.layer`) when ``bound_method == "layer"``."""
-
-    def column(self, getter: Any) -> list[Any]:
-        """``getter(axis_design)`` over the axes x, y, theta."""
-        return [getter(axis) for axis in self.axes]
-
-
-def reference_velocity_envelope(
-    scenarios: Sequence[str] = ("line", "circle"), *, samples: int = 4001
-) -> tuple[float, float, float]:
-    """Largest ``|P_des'|`` per axis over the named scenarios (``omni_toolbox.scenarios``)."""
-    return _reference_peaks(scenarios, samples, "velocity")
-
-
-def reference_acceleration_envelope(
-    scenarios: Sequence[str] = ("line", "circle"), *, samples: int = 4001
-) -> tuple[float, float, float]:
-    """Largest ``|P_des''|`` per axis over the named scenarios."""
-    return _reference_peaks(scenarios, samples, "acceleration")
-
-
-def _reference_peaks(
-    scenarios: Sequence[str], samples: int, which: str
-) -> tuple[float, float, float]:
-    peaks = np.zeros(3)
-    for name in scenarios:
-        case = SCENARIOS[name]
-        times = np.linspace(0.0, case.duration, samples)
-        values = getattr(case.trajectory.evaluate(times), which)
-        peaks = np.maximum(peaks, np.max(np.abs(values), axis=0))
-    return (float(peaks[0]), float(peaks[1]), float(peaks[2]))
 
 
 def _per_axis(spec: PDSpec | Sequence[PDSpec]) -> tuple[PDSpec, PDSpec, PDSpec]:
@@ -169,115 +92,6 @@ def _per_axis(spec: PDSpec | Sequence[PDSpec]) -> tuple[PDSpec, PDSpec, PDSpec]:
             raise SpecError(f"spec must be one spec or 3 (x, y, theta), got {len(spec)}")
         return (spec[0], spec[1], spec[2])
     return (spec, spec, spec)
-
-
-def _check_loop(name: str, axis: str, report: LoopReport, sample_time: float) -> None:
-    where = f"axis {axis}: {name} at T_s = {sample_time:g} s"
-    if report.spectral_radius >= 1.0:
-        raise SpecError(
-            f"{where}: the sampled closed loop with one sample of delay is unstable "
-            f"(|z| = {report.spectral_radius:.4g}); lower the bandwidth or raise the sample rate"
-        )
-    if report.phase_margin_discrete_deg < MIN_PHASE_MARGIN_DEG:
-        # Say whether sampling is the cause or the continuous loop itself is too lightly damped.
-        remedy = (
-            "raise the damping (the continuous loop is below the floor already)"
-            if report.phase_margin_deg < MIN_PHASE_MARGIN_DEG
-            else "lower the bandwidth or raise the sample rate"
-        )
-        raise SpecError(
-            f"{where}: sampled phase margin {report.phase_margin_discrete_deg:.3g} deg "
-            f"(continuous {report.phase_margin_deg:.3g} deg) is below the floor "
-            f"{MIN_PHASE_MARGIN_DEG:g} deg; {remedy}"
-        )
-    if report.gain_margin_discrete < MIN_GAIN_MARGIN:
-        raise SpecError(
-            f"{where}: sampled gain margin {report.gain_margin_discrete:.3g} is below the floor "
-            f"{MIN_GAIN_MARGIN:g}; lower the bandwidth or raise the sample rate"
-        )
-    if report.gain_margin_lower_discrete > 1.0 / MIN_GAIN_MARGIN:
-        raise SpecError(
-            f"{where}: sampled gain-reduction margin {report.gain_margin_lower_discrete:.3g} is "
-            f"above {1.0 / MIN_GAIN_MARGIN:g} (the loop goes unstable at half its gain); "
-            "lower the integral gain"
-        )
-
-
-def _check_linear_loops(
-    axis: str, kp: float, kd: float, sample_time: float, alpha: float
-) -> tuple[LoopReport, LoopReport]:
-    """Analyse and check the PD and the comparison PID loops; cached, so cheap to repeat."""
-    pd_report = analyse_loop(kp, kd, 0.0, sample_time)
-    _check_bandwidth(axis, pd_report, sample_time)
-    _check_loop("PD", axis, pd_report, sample_time)
-    kp_pid, ki_pid, kd_pid = pid_gains(kp, kd, alpha=alpha)
-    pid_report = analyse_loop(kp_pid, kd_pid, ki_pid, sample_time)
-    _check_loop("PID", axis, pid_report, sample_time)
-    return pd_report, pid_report
-
-
-def _check_layer(
-    axis: str, layer: LoopReport, sample_time: float, ratios: tuple[float, float]
-) -> None:
-    _check_loop("ISMC boundary layer (equivalent PID)", axis, layer, sample_time)
-    low_ratio, ratio = ratios
-    if not layer.gain_margin_lower_discrete < low_ratio <= ratio < layer.gain_margin_discrete:
-        raise SpecError(
-            f"axis {axis}: the boundary layer's sampled gain margins "
-            f"[{layer.gain_margin_lower_discrete:.3g}, {layer.gain_margin_discrete:.3g}] do not "
-            f"cover the input-gain ratios [{low_ratio:.3g}, {ratio:.3g}] of the uncertainty box; "
-            "use a smaller kappa, less uncertainty or a higher sample rate"
-        )
-
-
-def _check_bandwidth(axis: str, report: LoopReport, sample_time: float) -> None:
-    nyquist = math.pi / sample_time
-    if report.bandwidth > MAX_BANDWIDTH_FRACTION * nyquist:
-        raise SpecError(
-            f"axis {axis}: closed-loop bandwidth {report.bandwidth:.4g} rad/s is above "
-            f"{MAX_BANDWIDTH_FRACTION:g} of the Nyquist frequency {nyquist:.4g} rad/s at "
-            f"T_s = {sample_time:g} s; lower the bandwidth or raise the sample rate"
-        )
-
-
-class _EnvelopeDivergesError(SpecError):
-    """The voltage bound's velocity fixed point does not converge (module docstring)."""
-
-
-def _envelope(
-    robot: RobotParams,
-    uncertainty: UncertaintySpec,
-    pd: Sequence[tuple[float, float]],
-    *,
-    reference: tuple[float, float, float],
-    voltage: float | None,
-    layer_time: float,
-    margin: float,
-    eta: float,
-) -> PerturbationBound:
-    """Fixed point of envelope = reference + (error velocity allowed by Phi); module docstring."""
-    rate_gains = np.array([error_gains(kp, kd)[1] for kp, kd in pd])
-    allowance = growth = np.zeros(3)
-    for _ in range(100):
-        total = np.asarray(reference) + allowance
-        envelope = (float(total[0]), float(total[1]), float(total[2]))
-        bound = perturbation_bound(
-            robot,
-            uncertainty,
-            velocity_envelope=envelope,
-            voltage=voltage,
-        )
-        phi = layer_time * ((1.0 + margin) * np.asarray(bound.delta) + eta)  # T_s rho / kappa
-        new = rate_gains * phi
-        if np.allclose(new, allowance, rtol=1e-9, atol=1e-12):
-            return bound
-        growth, allowance = new - allowance, new
-    growing = ", ".join(AXES[i] for i in np.flatnonzero(growth > 1e-9 * (1.0 + allowance)))
-    raise _EnvelopeDivergesError(
-        f"axis {growing or 'theta'}: the velocity envelope diverges (the error velocity that Phi "
-        "permits raises delta, which raises Phi); raise the sample rate, reduce the uncertainty "
-        "or give the envelope explicitly (--velocity-envelope X,Y,THETA)"
-    )
 
 
 def tune(
@@ -342,7 +156,7 @@ def tune(
     pd = [pd_gains(s) for s in specs]
     for axis, (kp, kd) in zip(AXES, pd, strict=True):
         # The linear loops first: a spec the sample rate cannot honour is the likelier fault.
-        _check_linear_loops(axis, kp, kd, sample_time, alpha)
+        check_linear_loops(axis, kp, kd, sample_time, alpha)
     if voltage is not None and not (math.isfinite(voltage) and voltage > 0.0):
         raise SpecError(f"voltage must be a finite number > 0 V, got {voltage!r}")
     if bound not in ("auto", "voltage", "layer"):
@@ -352,7 +166,7 @@ def tune(
     source = "given"
     if bound in ("auto", "voltage") and velocity_envelope is None:
         try:
-            perturbation = _envelope(
+            perturbation = velocity_fixed_point(
                 robot,
                 uncertainty,
                 pd,
@@ -366,7 +180,7 @@ def tune(
                 "voltage",
                 "paper scenarios line+circle reference speed + error velocity allowed by Phi",
             )
-        except _EnvelopeDivergesError:
+        except EnvelopeDivergesError:
             # auto: the voltage bound holds even under saturation, so it comes first;
             # where its fixed point diverges the boundary-layer bound is the fallback.
             if bound == "voltage" or not has_symmetric_layout(robot):
@@ -414,14 +228,14 @@ def tune(
         )
         for index in range(3)
     )
-    spec_record = _spec_record(
+    record = spec_record(
         specs, sample_time, alpha, kappa, margin, eta, error_bound, perturbation, delta, bound
     )
     gains = Gains(
         sample_time=sample_time,
         axes=tuple(a.gains for a in axes),  # type: ignore[arg-type]
         robot=robot,
-        spec=spec_record,
+        spec=record,
         uncertainty=uncertainty.to_dict(),
     )
     return Design(
@@ -475,7 +289,7 @@ def _design_axis(
 ) -> AxisDesign:
     axis = AXES[index]
     kp, kd = pd
-    pd_report, pid_report = _check_linear_loops(axis, kp, kd, sample_time, alpha)
+    pd_report, pid_report = check_linear_loops(axis, kp, kd, sample_time, alpha)
     kp_pid, ki_pid, kd_pid = pid_gains(kp, kd, alpha=alpha)
     bounds = switching_bounds(
         delta,
@@ -505,7 +319,7 @@ def _design_axis(
     else:
         eq_kp, eq_ki, eq_kd = gains.equivalent_pid
         layer = analyse_loop(eq_kp, eq_kd, eq_ki, sample_time)
-        _check_layer(axis, layer, sample_time, gain_ratios)
+        check_layer(axis, layer, sample_time, gain_ratios)
     return AxisDesign(
         axis=axis,
         gains=gains,
@@ -515,43 +329,3 @@ def _design_axis(
         transient=error_transient(kp, kd, sample_time),
         bounds=bounds,
     )
-
-
-def _spec_record(
-    specs: tuple[PDSpec, PDSpec, PDSpec],
-    sample_time: float,
-    alpha: float,
-    kappa: float,
-    margin: float,
-    eta: float,
-    error_bound: tuple[float, float, float] | None,
-    bound: PerturbationBound,
-    delta: tuple[float, float, float],
-    method: BoundMethod,
-) -> dict[str, Any]:
-    record: dict[str, Any] = (
-        dict(specs[0].to_dict())
-        if specs[0] == specs[1] == specs[2]
-        else {
-            "method": "per_axis",
-            **{
-                f"{axis}_{k}": v
-                for axis, s in zip(AXES, specs, strict=True)
-                for k, v in s.to_dict().items()
-            },
-        }
-    )
-    record.update(
-        sample_time=sample_time,
-        alpha=alpha,
-        kappa=kappa,
-        margin=margin,
-        eta=eta,
-        bound=method,
-        delta=list(delta),
-        velocity_envelope=list(bound.velocity_envelope),
-        voltage=bound.voltage,
-    )
-    if error_bound is not None:
-        record["error_bound"] = list(error_bound)
-    return record
