@@ -19,7 +19,7 @@ import sympy as sp
 from derivation.model import SymbolicModel
 from derivation.symbols import PARAMETER_FIELDS
 from omni_toolbox import model as numeric
-from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.exceptions import NotApplicableError, ShapeError
 from omni_toolbox.params import RobotParams
 
 __all__ = [
@@ -61,7 +61,7 @@ class LambdifiedModel:
         """``(parameters, angles)`` for ``params``; checks that its layout is the model's."""
         values = tuple(float(getattr(params, field)) for field, _, _ in PARAMETER_FIELDS)
         if params.n_wheels != self.source.n_wheels:
-            raise ParameterError(
+            raise ShapeError(
                 f"robot has {params.n_wheels} wheels but the symbolic model has "
                 f"{self.source.n_wheels}"
             )
@@ -70,7 +70,7 @@ class LambdifiedModel:
         exact = np.array([float(a) for a in self.source.wheel_angles])
         difference = np.angle(np.exp(1j * (np.asarray(params.wheel_angles) - exact)))
         if np.max(np.abs(difference)) > 1e-12:
-            raise ParameterError(
+            raise NotApplicableError(
                 f"robot wheel_angles {params.wheel_angles!r} differ from the symbolic "
                 f"model's {tuple(exact.tolist())!r}"
             )
@@ -120,7 +120,7 @@ def relative_error(got: npt.ArrayLike, expected: npt.ArrayLike) -> float:
     """``max |got - expected| / max |expected|`` (absolute when ``expected`` is all zero)."""
     got, expected = np.asarray(got, dtype=float), np.asarray(expected, dtype=float)
     if got.shape != expected.shape:
-        raise ValueError(f"shapes differ: {got.shape} against {expected.shape}")
+        raise ShapeError(f"shapes differ: {got.shape} against {expected.shape}")
     scale = float(np.max(np.abs(expected))) if expected.size else 0.0
     error = float(np.max(np.abs(got - expected))) if expected.size else 0.0
     return error / scale if scale > 0.0 else error
@@ -156,7 +156,7 @@ def compare_matrices(
 def compare_coefficients(lambdified: LambdifiedModel, params: RobotParams) -> float:
     """Relative error of ``model.coefficients`` against the closed forms ``a_1, a_2, b_1, b_2``."""
     if lambdified.coefficients is None:
-        raise ParameterError(
+        raise NotApplicableError(
             "compare_coefficients needs a symbolic model with closed forms "
             "(three wheels 120 deg apart)"
         )

@@ -17,7 +17,7 @@ import sympy as sp
 
 from derivation._algebra import vanishes
 from derivation.model import Equation
-from derivation.proofs import ProofError
+from omni_toolbox.exceptions import ProofError
 
 __all__ = [
     "ISMC_PROOFS",

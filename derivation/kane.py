@@ -30,6 +30,7 @@ import sympy.physics.mechanics as me
 from sympy import ImmutableMatrix as Matrix
 
 from derivation.symbols import RobotSymbols
+from omni_toolbox.exceptions import ShapeError
 
 __all__ = ["KaneModel", "derive_kane"]
 
@@ -78,7 +79,7 @@ def derive_kane(*, wheel_angles: Sequence[sp.Expr], symbols: RobotSymbols) -> Ka
     """
     s = symbols
     if len(wheel_angles) != len(s.voltages):
-        raise ValueError(
+        raise ShapeError(
             f"wheel_angles has {len(wheel_angles)} angles but symbols are for "
             f"{len(s.voltages)} wheels"
         )

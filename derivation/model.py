@@ -26,7 +26,9 @@ __all__ = [
     "SymbolicModel",
     "angles_from_degrees",
     "derive",
+    "has_symmetric_layout_exact",
     "is_paper_layout",
+    "layout_orientation",
 ]
 
 PAPER_WHEEL_ANGLES: tuple[sp.Expr, ...] = (sp.Integer(0), 2 * sp.pi / 3, 4 * sp.pi / 3)
@@ -72,7 +74,8 @@ class Equation:
 class ClosedForms:
     """The closed forms of eq. (9) for a symmetric three-wheel layout (the paper's).
 
-    They hold for drive directions ``d_k = d_0 + 2 pi k/3``; the paper has ``d_0 = 0``.
+    They hold for drive directions 120 deg apart in either order
+    (:func:`has_symmetric_layout_exact`); the paper has ``d_k = 2 pi k/3``.
     ``a_1 ... b_2`` are symbols; ``values`` maps each to its expression.
 
     Attributes
@@ -89,7 +92,9 @@ class ClosedForms:
         ``T(theta)`` of eq. (5): column ``k`` is
         ``[2 cos(theta + d_k), 2 sin(theta + d_k), 1/L] / 3``.
     det_B_w : sympy.Expr
-        ``3 sqrt3 n^3 K_t^3 L / (2 I_z M_t^2 R_a^3 R_w^3)``, independent of theta.
+        ``+-3 sqrt3 n^3 K_t^3 L / (2 I_z M_t^2 R_a^3 R_w^3)``, independent of theta:
+        ``+`` for wheels counter-clockwise (the paper's), ``-`` for clockwise
+        (:func:`layout_orientation`); never zero.
     B_w_inverse : sympy.ImmutableMatrix
         Row ``k``: ``[cos(theta + d_k) / (3 b_1), sin(theta + d_k) / (3 b_1), 1 / (3 b_2)]``.
     """
@@ -169,14 +174,31 @@ def is_paper_layout(wheel_angles: Sequence[sp.Expr]) -> bool:
     )
 
 
-def _is_symmetric_three(wheel_angles: Sequence[sp.Expr]) -> bool:
-    """``d_k = d_0 + 2 pi k/3``: three wheels 120 deg apart, counter-clockwise."""
+def has_symmetric_layout_exact(wheel_angles: Sequence[sp.Expr]) -> bool:
+    """The exact twin of :func:`omni_toolbox.model.has_symmetric_layout`, for exact angles.
+
+    True for three wheels 120 deg apart, in either order and with any offset:
+    ``{d_1 - d_0, d_2 - d_0} = {2 pi/3, 4 pi/3}`` modulo 2 pi, decided exactly
+    (the numeric predicate tests the same condition, that the drive phasors
+    ``exp(i d_k)`` sum to zero, to a tolerance). Symbolic angles are never
+    symmetric. ``tests/derivation/test_model.py`` checks that both agree.
+    """
     if len(wheel_angles) != 3 or any(a.free_symbols for a in wheel_angles):
         return False
-    first = wheel_angles[0]
-    return all(
-        _same_direction(angle - first, 2 * sp.pi * k / 3) for k, angle in enumerate(wheel_angles)
+    first, second, third = wheel_angles
+    third_turns = (2 * sp.pi / 3, 4 * sp.pi / 3)
+    return any(
+        _same_direction(second - first, a) and _same_direction(third - first, b)
+        for a, b in (third_turns, third_turns[::-1])
     )
+
+
+def layout_orientation(wheel_angles: Sequence[sp.Expr]) -> int:
+    """+1 when a symmetric layout's wheels run counter-clockwise (``d_1 = d_0 + 2 pi/3``), else -1.
+
+    The sign of ``det B_k`` and so of ``det B_w`` (eq. (9)).
+    """
+    return 1 if _same_direction(wheel_angles[1] - wheel_angles[0], 2 * sp.pi / 3) else -1
 
 
 def _exact_angles(wheel_angles: object) -> tuple[sp.Expr, ...]:
@@ -282,7 +304,15 @@ def _closed_forms(symbols: RobotSymbols, angles: Sequence[sp.Expr]) -> ClosedFor
         [[2 * c / 3 for c, _ in columns], [2 * si / 3 for _, si in columns], [1 / (3 * s.L)] * 3]
     )
     inverse = Matrix([[c / (3 * b_1), si / (3 * b_1), 1 / (3 * b_2)] for c, si in columns])
-    det = 3 * sp.sqrt(3) * s.n**3 * s.K_t**3 * s.L / (2 * s.I_z * s.M_t**2 * s.R_a**3 * s.R_w**3)
+    det = (
+        layout_orientation(angles)
+        * 3
+        * sp.sqrt(3)
+        * s.n**3
+        * s.K_t**3
+        * s.L
+        / (2 * s.I_z * s.M_t**2 * s.R_a**3 * s.R_w**3)
+    )
     return ClosedForms(
         a_1=a_1,
         a_2=a_2,
@@ -459,5 +489,5 @@ def derive(*, wheel_angles: Sequence[object] = PAPER_WHEEL_ANGLES) -> SymbolicMo
         B_w=B_w,
         force_gain=force_gain,
         damping_gain=damping_gain,
-        closed=_closed_forms(s, angles) if _is_symmetric_three(angles) else None,
+        closed=_closed_forms(s, angles) if has_symmetric_layout_exact(angles) else None,
     )

@@ -16,7 +16,7 @@ import sympy as sp
 from derivation._algebra import matrix_vanishes, vanishes
 from derivation.kane import KaneModel, derive_kane
 from derivation.model import ClosedForms, SymbolicModel
-from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.exceptions import NotApplicableError, ProofError
 
 __all__ = [
     "PROOFS",
@@ -39,26 +39,6 @@ __all__ = [
 ]
 
 
-class ProofError(AssertionError):
-    """A symbolic identity failed; the message names the equation and the non-zero residual.
-
-    Attributes
-    ----------
-    equation : int
-        The paper's number of the equation the identity belongs to.
-    statement : str
-        The identity that failed.
-    residual : sympy expression
-        What should have been zero (the first non-zero entry of a matrix).
-    """
-
-    def __init__(self, equation: int, statement: str, residual: sp.Basic) -> None:
-        self.equation = equation
-        self.statement = statement
-        self.residual = residual
-        super().__init__(f"({equation}) {statement} fails: residual {sp.sstr(residual)}")
-
-
 def _require_zero(equation: int, statement: str, difference: sp.MatrixBase | sp.Expr) -> None:
     """Raise :class:`ProofError` with the first entry of ``difference`` that is not 0."""
     if isinstance(difference, sp.MatrixBase):
@@ -73,16 +53,16 @@ def _require_zero(equation: int, statement: str, difference: sp.MatrixBase | sp.
 
 def _closed(model: SymbolicModel, proof: str) -> ClosedForms:
     if model.closed is None:
-        raise ParameterError(
-            f"{proof} needs three wheels 120 deg apart counter-clockwise (the paper's layout "
-            f"up to a rotation), got wheel_angles {model.wheel_angles!r}"
+        raise NotApplicableError(
+            f"{proof} needs three wheels 120 deg apart (the paper's layout up to a rotation "
+            f"or a mirror), got wheel_angles {model.wheel_angles!r}"
         )
     return model.closed
 
 
 def _square(model: SymbolicModel, proof: str) -> None:
     if model.n_wheels != 3:
-        raise ParameterError(
+        raise NotApplicableError(
             f"{proof} needs a square B_w (3 wheels), got {model.n_wheels} wheel angles"
         )
 
@@ -200,15 +180,18 @@ def prove_closed_forms(model: SymbolicModel) -> None:
 
 
 def prove_det_B_w(model: SymbolicModel) -> None:
-    """Eq. (9): ``det B_w = 3 sqrt3 n^3 K_t^3 L / (2 I_z M_t^2 R_a^3 R_w^3)``, never zero."""
+    """Eq. (9): ``det B_w = +-3 sqrt3 n^3 K_t^3 L / (2 I_z M_t^2 R_a^3 R_w^3)``, never zero.
+
+    The sign is the layout's orientation (``+`` counter-clockwise, the paper's).
+    """
     closed = _closed(model, "prove_det_B_w")
     _require_zero(
         9,
-        "det B_w = 3 sqrt3 n^3 K_t^3 L/(2 I_z M_t^2 R_a^3 R_w^3)",
+        "det B_w = +-3 sqrt3 n^3 K_t^3 L/(2 I_z M_t^2 R_a^3 R_w^3)",
         model.B_w.det() - closed.det_B_w,
     )
-    if not closed.det_B_w.is_positive:
-        raise ProofError(9, "det B_w > 0 for positive parameters", closed.det_B_w)
+    if not closed.det_B_w.is_nonzero:
+        raise ProofError(9, "det B_w != 0 for positive parameters", closed.det_B_w)
 
 
 def prove_B_w_inverse(model: SymbolicModel) -> None:
@@ -225,7 +208,7 @@ def prove_B_w_inverse(model: SymbolicModel) -> None:
 def prove_paper_printed_forms(model: SymbolicModel) -> None:
     """Eqs. (2), (3), (5), (9) as printed (``docs/paper_equations.md``), for the paper's layout."""
     if not model.is_paper_layout:
-        raise ParameterError(
+        raise NotApplicableError(
             f"prove_paper_printed_forms needs the paper's wheel_angles (0, 2 pi/3, 4 pi/3), "
             f"got {model.wheel_angles!r}"
         )
@@ -377,7 +360,7 @@ PROOFS: tuple[Proof, ...] = (
     Proof(
         "det_B_w",
         (9,),
-        "det B_w = 3 sqrt3 n^3 K_t^3 L/(2 I_z M_t^2 R_a^3 R_w^3) > 0",
+        "det B_w = +-3 sqrt3 n^3 K_t^3 L/(2 I_z M_t^2 R_a^3 R_w^3) != 0",
         prove_det_B_w,
         lambda m: m.closed is not None,
     ),

@@ -63,7 +63,7 @@ import numpy.typing as npt
 from design.perturbation import _corner_scalars, _scalars
 from omni_toolbox import model
 from omni_toolbox.conventions import AXES
-from omni_toolbox.exceptions import ParameterError, SpecError
+from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import AxisGains
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import UncertaintySpec
@@ -154,13 +154,11 @@ def layer_bound(
     acceleration_envelope: tuple[float, float, float],
 ) -> LayerBound:
     """``delta`` per axis for the linear boundary layer (module docstring)."""
-    try:
-        model.coefficients(robot)
-    except ParameterError:
+    if not model.has_symmetric_layout(robot):
         raise SpecError(
             "bound 'layer' needs three wheels 120 deg apart (A_w diagonal and constant); "
             "use bound 'voltage' for this robot"
-        ) from None
+        )
     alpha_hat, beta_hat, _ = _scalars(robot)
     scalars = _corner_scalars(robot, uncertainty)
     alpha, beta, h = scalars[:, 0], scalars[:, 1], scalars[:, 2]

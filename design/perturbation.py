@@ -24,9 +24,11 @@ by what the voltage limit permits, ``|u_k| <= V`` for every wheel (no
 saturation), which is what we do.
 
 Structure: ``A = -diag(alpha) G(theta)``, ``G = R B_k B_k^T R^T``;
-``B = diag(beta) W(theta)``, ``W = R B_k``; ``H = diag(h)``, with the scalars
-``alpha = g^2 K_t K_b / (R_a R_w^2) h``, ``beta = g K_t / (R_w R_a) h`` and
-``h = (1/M_t, 1/M_t, 1/I_z)`` (``omni_toolbox.model.dynamics_matrices``). The
+``B = diag(beta) W(theta)``, ``W = R B_k``; ``H = diag(h)``, with per-axis
+scalars ``alpha``, ``beta`` and ``h`` read off the model's matrices
+(:func:`omni_toolbox.model.dynamics_matrices`, by :func:`_scalars`; they are
+``g^2 K_t K_b / (R_a R_w^2) h``, ``g K_t / (R_w R_a) h`` and
+``(1/M_t, 1/M_t, 1/I_z)``). The
 body radius and wheel angles are exact (:mod:`design.uncertainty`), so only
 the scalars are uncertain and, per axis ``i``,
 
@@ -70,7 +72,7 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox import model
-from omni_toolbox.params import RobotParams
+from omni_toolbox.params import RobotArrays, RobotParams, stack_params
 from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = ["HEADING_SAMPLES", "PerturbationBound", "perturbation", "perturbation_bound"]
@@ -103,16 +105,29 @@ class PerturbationBound:
     """``V``: wheel voltage bound used, V."""
 
 
-def _scalars(robot: RobotParams) -> tuple[Array, Array, Array]:
-    """``alpha``, ``beta`` and ``h`` of the module docstring, each of shape (3,)."""
-    h = np.array([1.0 / robot.mass, 1.0 / robot.mass, 1.0 / robot.inertia])
-    return robot.damping_gain * h, robot.force_gain * h, h
+def _scalars(robot: RobotParams | RobotArrays) -> tuple[Array, Array, Array]:
+    """``alpha``, ``beta`` and ``h`` of the module docstring, each of shape (3,) or (B, 3).
+
+    Read off eq. (9) as :func:`omni_toolbox.model.dynamics_matrices` writes it, at
+    ``theta = 0`` where ``R = I``: ``A_w = -diag(alpha) B_k B_k^T`` and
+    ``B_w = diag(beta) B_k``, so ``alpha_i = -(A_w)_ii / (B_k B_k^T)_ii`` and
+    ``beta_i = (B_w B_k^T)_ii / (B_k B_k^T)_ii`` (the Gram diagonal is positive
+    for any layout that spans the plane). ``h`` is the diagonal of ``H``.
+    """
+    damping, input_matrix = model.dynamics_matrices(robot, 0.0)
+    wheels = model.wheel_matrix(robot)
+    gram = np.diagonal(wheels @ np.swapaxes(wheels, -1, -2), axis1=-2, axis2=-1)
+    alpha = -np.diagonal(damping, axis1=-2, axis2=-1) / gram
+    beta = np.diagonal(input_matrix @ np.swapaxes(wheels, -1, -2), axis1=-2, axis2=-1) / gram
+    h = np.diagonal(model.inverse_mass_matrix(robot), axis1=-2, axis2=-1)
+    return alpha, beta, h
 
 
 @functools.lru_cache(maxsize=16)
 def _corner_scalars(robot: RobotParams, uncertainty: UncertaintySpec) -> Array:
     """``alpha, beta, h`` at every corner of the box, shape (corners, 3, 3); cached."""
-    return np.array([_scalars(corner) for corner in uncertainty.corners(robot)])
+    alpha, beta, h = _scalars(stack_params(uncertainty.corners(robot)))
+    return np.stack([alpha, beta, h], axis=1)
 
 
 @functools.lru_cache(maxsize=16)

@@ -9,11 +9,15 @@ line turns into a one-line message and exit status 2.
 from __future__ import annotations
 
 __all__ = [
+    "CallOrderError",
     "DesignError",
     "InputFileError",
+    "NotApplicableError",
     "OmniToolboxError",
     "ParameterError",
     "ParameterTypeError",
+    "ProofError",
+    "ShapeError",
     "SpecError",
     "TrajectoryError",
 ]
@@ -45,3 +49,44 @@ class SpecError(OmniToolboxError, ValueError):
 
 class DesignError(OmniToolboxError, ValueError):
     """A design step failed for a reason the user can act on."""
+
+
+class ShapeError(OmniToolboxError, ValueError):
+    """Arrays, matrices or wheel counts that do not fit together (sizes, not values)."""
+
+
+class CallOrderError(OmniToolboxError, RuntimeError):
+    """A method was called before the step it depends on (e.g. a result before a run)."""
+
+
+class NotApplicableError(OmniToolboxError, ValueError):
+    """An analysis was asked of a layout or model it does not hold for.
+
+    For example the closed forms of eq. (9) of a layout whose wheels are not
+    120 deg apart, or a symbolic model compared with a robot of another layout.
+    """
+
+
+class ProofError(OmniToolboxError, AssertionError):
+    """A symbolic identity failed; the message names the equation and the non-zero residual.
+
+    An :class:`AssertionError` too: a failed proof means the derivation does not
+    establish the paper's equation.
+
+    Attributes
+    ----------
+    equation : int
+        The paper's number of the equation the identity belongs to.
+    statement : str
+        The identity that failed.
+    residual : object
+        What should have been zero (a SymPy expression: the first non-zero entry of a matrix).
+    """
+
+    def __init__(self, equation: int, statement: str, residual: object) -> None:
+        self.equation = equation
+        self.statement = statement
+        self.residual = residual
+        super().__init__(
+            f"({equation}) {statement} fails: residual {residual}"
+        )  # str of SymPy is sstr

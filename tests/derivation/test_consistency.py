@@ -25,7 +25,7 @@ from derivation.consistency import (
 )
 from derivation.model import derive
 from omni_toolbox import model as numeric
-from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.exceptions import NotApplicableError, ShapeError
 from omni_toolbox.params import RobotParams
 from tests.conftest import angles_rad, robots, vectors3
 
@@ -128,12 +128,12 @@ def test_a_wrong_numeric_model_is_caught(
 
 def test_layout_mismatch_is_an_error(paper: LambdifiedModel) -> None:
     robot = dataclasses.replace(RobotParams.default(), wheel_angles=(0.0, 2.0, 4.0))
-    with pytest.raises(ParameterError, match="differ from the symbolic model"):
+    with pytest.raises(NotApplicableError, match="differ from the symbolic model"):
         compare_matrices(paper, robot, 0.0)
     four = dataclasses.replace(RobotParams.default(), wheel_angles=(0.0, 1.5, 3.0, 4.5))
-    with pytest.raises(ParameterError, match="4 wheels but the symbolic model has 3"):
+    with pytest.raises(ShapeError, match="4 wheels but the symbolic model has 3"):
         compare_matrices(paper, four, 0.0)
-    with pytest.raises(ParameterError, match="closed forms"):
+    with pytest.raises(NotApplicableError, match="closed forms"):
         compare_coefficients(
             lambdify_model(derive(wheel_angles=(0, sp.pi / 2, sp.pi, 3 * sp.pi / 2))), four
         )
@@ -143,5 +143,5 @@ def test_relative_error() -> None:
     assert relative_error([1.0, 2.0], [1.0, 2.0]) == 0.0
     assert relative_error([1.0, 2.5], [1.0, 2.0]) == pytest.approx(0.25)
     assert relative_error([0.1], [0.0]) == pytest.approx(0.1)
-    with pytest.raises(ValueError, match="shapes differ"):
+    with pytest.raises(ShapeError, match="shapes differ"):
         relative_error([1.0], [1.0, 2.0])

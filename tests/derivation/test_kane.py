@@ -10,6 +10,7 @@ import sympy as sp
 from derivation.kane import derive_kane
 from derivation.model import derive
 from derivation.proofs import ProofError, prove_routes_agree
+from omni_toolbox.exceptions import ShapeError
 
 LAYOUTS = {
     "paper": (0, 2 * sp.pi / 3, 4 * sp.pi / 3),
@@ -50,5 +51,5 @@ def test_disagreement_is_detected_and_names_the_equation() -> None:
 
 def test_symbol_count_must_match() -> None:
     model = derive()
-    with pytest.raises(ValueError, match="4 angles but symbols are for 3 wheels"):
+    with pytest.raises(ShapeError, match="4 angles but symbols are for 3 wheels"):
         derive_kane(wheel_angles=(0, 1, 2, 3), symbols=model.symbols)

@@ -9,8 +9,16 @@ import pytest
 import sympy as sp
 
 from derivation._algebra import matrix_vanishes
-from derivation.model import PAPER_WHEEL_ANGLES, angles_from_degrees, derive
+from derivation.model import (
+    PAPER_WHEEL_ANGLES,
+    angles_from_degrees,
+    derive,
+    has_symmetric_layout_exact,
+)
+from derivation.proofs import applicable_proofs, prove_paper_printed_forms
 from omni_toolbox.exceptions import ParameterError, ParameterTypeError
+from omni_toolbox.model import has_symmetric_layout
+from omni_toolbox.params import RobotParams
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +95,37 @@ def test_closed_forms_exist_only_for_three_wheels_120_deg_apart(paper, square) -
     rotated = derive(wheel_angles=(sp.pi / 6, 5 * sp.pi / 6, 3 * sp.pi / 2))
     assert rotated.closed is not None and not rotated.is_paper_layout
     assert square.closed is None
-    assert derive(wheel_angles=(0, 4 * sp.pi / 3, 2 * sp.pi / 3)).closed is None  # clockwise
+    # Clockwise order is symmetric too (the numeric predicate says so); det B_w changes sign.
+    clockwise = derive(wheel_angles=(0, 4 * sp.pi / 3, 2 * sp.pi / 3))
+    assert clockwise.closed is not None and clockwise.closed.det_B_w.is_negative
+    assert paper.closed.det_B_w.is_positive
+    for proof in applicable_proofs(clockwise):
+        if proof.function is not prove_paper_printed_forms:
+            proof.function(clockwise)
+
+
+@pytest.mark.parametrize(
+    "degrees",
+    [
+        "0,120,240",
+        "0,240,120",
+        "30,150,270",
+        "-90,30,150",
+        "10,130,610",
+        "0,90,180,270",
+        "0,10,20",
+        "0,120,241",
+        "0,119.999,240",
+        "60,180,300,90",
+    ],
+)
+def test_exact_and_numeric_symmetry_predicates_agree(degrees: str) -> None:
+    angles = angles_from_degrees(degrees)
+    numeric = RobotParams(
+        **{**RobotParams.default().to_dict(), "wheel_angles": [float(a) for a in angles]}
+    )
+    assert has_symmetric_layout_exact(angles) == has_symmetric_layout(numeric)
+    assert has_symmetric_layout_exact(angles) == (derive(wheel_angles=angles).closed is not None)
 
 
 def test_four_wheel_layout_has_constant_damping(square) -> None:  # type: ignore[no-untyped-def]

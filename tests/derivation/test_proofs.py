@@ -10,7 +10,7 @@ import sympy as sp
 
 from derivation import proofs
 from derivation.model import Equation, derive
-from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.exceptions import NotApplicableError, OmniToolboxError
 
 Matrix = sp.ImmutableMatrix
 
@@ -62,7 +62,7 @@ def test_paper_only_proofs_refuse_other_layouts(diagonal) -> None:  # type: igno
         proofs.prove_closed_forms,
         proofs.prove_paper_printed_forms,
     ):
-        with pytest.raises(ParameterError, match="wheel_angles"):
+        with pytest.raises(NotApplicableError, match="wheel_angles"):
             proof(diagonal)
 
 
@@ -121,3 +121,12 @@ def test_wrong_printed_form_fails(paper) -> None:  # type: ignore[no-untyped-def
     wrong = _with(paper, B_k=Matrix(paper.B_k.subs(paper.symbols.L, 2 * paper.symbols.L)))
     with pytest.raises(proofs.ProofError, match=r"^\(3\) B_k as printed"):
         proofs.prove_paper_printed_forms(wrong)
+
+
+def test_proof_error_is_an_assertion_and_a_toolbox_error() -> None:
+    import derivation
+
+    assert derivation.ProofError is proofs.ProofError
+    error = proofs.ProofError(9, "det B_w != 0", sp.Integer(0))
+    assert isinstance(error, AssertionError) and isinstance(error, OmniToolboxError)
+    assert str(error) == "(9) det B_w != 0 fails: residual 0"

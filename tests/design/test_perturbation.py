@@ -95,3 +95,30 @@ def test_load_part_is_force_over_the_lightest_mass() -> None:
     assert bound.load_part == pytest.approx(
         (3.0 / (0.75 * robot.mass), 3.0 / (0.75 * robot.mass), 0.4 / (0.5 * robot.inertia))
     )
+
+
+@pytest.mark.parametrize(
+    "angles", [None, (0.3, 0.3 + 2 * np.pi / 3, 0.3 + 4 * np.pi / 3), (0.0, 1.4, 3.3, 4.9)]
+)
+def test_scalars_read_off_the_model_match_the_motor_constants(angles: object) -> None:
+    """alpha = g^2 K_t K_b / (R_a R_w^2) h and beta = g K_t / (R_w R_a) h, by hand."""
+    import dataclasses
+
+    from design.perturbation import _scalars
+
+    robot = dataclasses.replace(RobotParams.default(), back_emf_constant=0.03)
+    if angles is not None:
+        robot = dataclasses.replace(robot, wheel_angles=angles)
+    h = np.array([1 / 6.0, 1 / 6.0, 1 / 0.08])
+    motor = 14.0 * 0.026 / (0.03 * 7.1)
+    damping = 14.0**2 * 0.026 * 0.03 / (7.1 * 0.03**2)
+    alpha, beta, inverse_mass = _scalars(robot)
+    np.testing.assert_allclose(inverse_mass, h, rtol=1e-14)
+    np.testing.assert_allclose(beta, motor * h, rtol=1e-12)
+    np.testing.assert_allclose(alpha, damping * h, rtol=1e-12)
+    if angles is None:  # the closed forms of eq. (9): a_1 = -3/2 alpha_x, b_1 = beta_x / 2
+        closed = model.coefficients(robot)
+        assert closed.a_1 == pytest.approx(-1.5 * alpha[0])
+        assert closed.a_2 == pytest.approx(-3.0 * 0.15**2 * alpha[2])
+        assert closed.b_1 == pytest.approx(beta[0] / 2)
+        assert closed.b_2 == pytest.approx(0.15 * beta[2])
