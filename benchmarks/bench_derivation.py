@@ -1,6 +1,6 @@
 """Speed of the symbolic derivation (``python -m benchmarks derivation``).
 
-Target (issue 3): the whole derivation plus every proof under 3 s. SymPy
+Target: the whole derivation plus every proof under 3 s. SymPy
 caches sub-results in memory, so a second run in one process is faster than
 the first; the "fresh process" rows measure the first run, in a new
 interpreter, including the import of SymPy, which is what a user of

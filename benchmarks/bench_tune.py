@@ -1,6 +1,6 @@
 """``omni-toolbox tune`` speed: the library call, the python-control import and the CLI end to end.
 
-Target (issue 5): ``omni-toolbox tune`` with an uncertainty spec under 2 s.
+Target: ``omni-toolbox tune`` with an uncertainty spec under 2 s.
 """
 
 from __future__ import annotations

@@ -24,6 +24,7 @@ __all__ = [
     "IsmcDerivation",
     "derive_ismc",
     "prove_boundary_layer_pid",
+    "prove_delayed_boundary_layer",
     "prove_ismc",
     "prove_nominal_error_dynamics",
     "prove_sampled_boundary_layer",
@@ -316,12 +317,44 @@ def prove_transfer_function(ismc: IsmcDerivation) -> None:
 
 
 def prove_sampled_boundary_layer(ismc: IsmcDerivation) -> None:
-    """(52) sampled at ``T_s`` (Euler): ``|1 - T_s rho/Phi| < 1`` iff ``T_s rho/Phi < 2``."""
+    """(52) sampled at ``T_s`` (Euler), no delay: ``|1 - T_s rho/Phi| < 1`` iff ``T_s rho/Phi < 2``.
+
+    Without computation delay; the toolbox's loop has one sample of delay
+    (:func:`prove_delayed_boundary_layer`).
+    """
     ratio = sp.Symbol("r", positive=True)
     pole = ismc.sampled_pole.subs(ismc.T_s, ratio * ismc.Phi / ismc.rho)
     region = sp.solve_univariate_inequality(sp.Abs(pole) < 1, ratio, relational=False)
     if region != sp.Interval.open(0, 2):
         raise ProofError(52, "|1 - T_s rho/Phi| < 1 iff 0 < T_s rho/Phi < 2", region)
+
+
+def prove_delayed_boundary_layer(ismc: IsmcDerivation) -> None:
+    """(52) sampled with one sample of delay: stable iff ``0 < T_s rho/Phi < 1``.
+
+    The correction computed from ``s_{k-1}`` acts at sample ``k``, so the Euler step
+    of :func:`prove_sampled_boundary_layer` becomes ``s_{k+1} = s_k - kappa s_{k-1}``,
+    ``kappa = T_s rho/Phi``, with characteristic polynomial ``z^2 - z + kappa``. Its
+    roots are real for ``kappa <= 1/4`` (the larger ``(1 + sqrt(1 - 4 kappa))/2``)
+    and complex with ``|z|^2 = kappa`` above. This is the rule the sampled loop of
+    the toolbox obeys (it has the delay; :mod:`design.bounds`).
+    """
+    z = sp.Symbol("z")
+    kappa = sp.Symbol("kappa", positive=True)
+    step = ismc.sampled_pole.subs(ismc.T_s, kappa * ismc.Phi / ismc.rho)  # 1 - kappa
+    characteristic = sp.Poly(z**2 - z - (step - 1), z)
+    larger = (1 + sp.sqrt(1 - 4 * kappa)) / 2
+    _require(52, "(1 + sqrt(1 - 4 kappa))/2 is a root", characteristic.as_expr().subs(z, larger))
+    quarter = sp.Rational(1, 4)
+    real = sp.solve_univariate_inequality(larger < 1, kappa, relational=False)
+    product = characteristic.coeff_monomial(1)  # |z|^2 of a complex pair
+    complex_pair = sp.solve_univariate_inequality(product < 1, kappa, relational=False)
+    region = sp.Union(
+        real.intersect(sp.Interval(0, quarter)),
+        complex_pair.intersect(sp.Interval.Lopen(quarter, sp.oo)),
+    )
+    if region != sp.Interval.open(0, 1):
+        raise ProofError(52, "z^2 - z + kappa stable iff 0 < T_s rho/Phi < 1", region)
 
 
 ISMC_PROOFS = (
@@ -334,7 +367,16 @@ ISMC_PROOFS = (
         prove_boundary_layer_pid,
     ),
     ((49,), "E/S = p/(p^2 + K_d p + K_p), peak gain 1/K_d", prove_transfer_function),
-    ((52,), "sampled boundary layer stable iff T_s rho/Phi < 2", prove_sampled_boundary_layer),
+    (
+        (52,),
+        "sampled boundary layer, no delay: stable iff T_s rho/Phi < 2",
+        prove_sampled_boundary_layer,
+    ),
+    (
+        (52,),
+        "sampled boundary layer, one sample of delay: stable iff T_s rho/Phi < 1",
+        prove_delayed_boundary_layer,
+    ),
 )
 """The ISMC proofs ``(equations, statement, function)``, in the order they are run."""
 

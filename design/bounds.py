@@ -3,15 +3,12 @@
 * ``rho = (1 + margin) delta + eta`` (eq. (51) needs ``rho > delta``).
 * ``Phi`` meets two constraints:
 
-  - the **sampled-data limit** ``T_s rho / Phi <= kappa``. Inside the layer
-    ``s' = -(rho/Phi) s + d`` (eq. (52) with ``s' = U_1 + d``, eq. (49)); at
-    period ``T_s`` with one sample of computation delay
-    ``s_{k+1} = s_k - kappa s_{k-1} + T_s d_k``, which is stable for
-    ``kappa < 1`` (not 2: that is without the delay) and has real,
-    non-oscillating roots for ``kappa <= 1/4``. The default
-    ``kappa = 0.1`` (:data:`omni_toolbox.gains.DEFAULT_KAPPA`) leaves room for
-    the input-gain ratio of the uncertain plant, which multiplies ``kappa``
-    (:data:`MAX_EFFECTIVE_KAPPA`);
+  - the **sampled-data limit** ``T_s rho / Phi <= kappa``, with ``kappa`` in
+    ``(0, 1)``: the loop has one sample of computation delay, and the rule for
+    that timing (``kappa < 1``; ``< 2`` holds only without the delay) is stated
+    once at :data:`omni_toolbox.gains.DEFAULT_KAPPA`. The input-gain ratio of
+    the uncertain plant multiplies ``kappa``; the product must stay in the
+    ringing-free range (:data:`MAX_EFFECTIVE_KAPPA`);
   - a **target ultimate error bound** (optional). With ``e(0) = e'(0) = 0``
     (so ``s(0) = 0``), ``e = h * s`` with ``h`` the impulse response of
     ``p/(p^2 + K_d p + K_p)`` (``docs/paper_equations.md``), so ``|s| <= Phi`` gives

@@ -15,10 +15,8 @@ Default gains (:meth:`Gains.default`), used until ``omni-toolbox tune`` is run:
 * ``rho`` bounds the matched perturbation (eq. (51)); the default is 2 m/s^2
   on x and y and 20 rad/s^2 on theta, a generous bound for the default robot
   with about 20 % parameter error on the paper's references.
-* ``Phi`` from the sampled-data rule of ``docs/paper_equations.md``: the boundary layer
-  behaves as ``s_{k+1} = (1 - T_s rho/Phi) s_k``, which needs
-  ``T_s rho / Phi < 2``; we take ``T_s rho / Phi = kappa = 0.1`` for a smooth,
-  chatter-free layer, so ``Phi = 10 T_s rho``.
+* ``Phi`` from the sampled-data rule of :data:`DEFAULT_KAPPA`:
+  ``T_s rho / Phi = kappa = 0.1``, so ``Phi = 10 T_s rho``.
 """
 
 from __future__ import annotations
@@ -37,7 +35,20 @@ from omni_toolbox.tomlio import read_toml
 __all__ = ["DEFAULT_KAPPA", "AxisGains", "Gains"]
 
 DEFAULT_KAPPA = 0.1
-"""Default ``T_s rho / Phi`` of the boundary layer; stability needs < 2 (docs/paper_equations)."""
+"""Default ``kappa = T_s rho / Phi`` of the boundary layer of eq. (52).
+
+Which ``kappa`` is stable depends on the timing. Inside the layer
+``s' = -(rho/Phi) s + d``; sampled at ``T_s`` *without* computation delay it is
+``s_{k+1} = (1 - kappa) s_k``, stable for ``kappa < 2``. *With one sample of
+delay* (the state measured at sample ``k`` acts at ``k + 1``) it is
+``s_{k+1} = s_k - kappa s_{k-1}``, stable for ``kappa < 1`` and free of ringing
+for ``kappa <= 1/4``. The sampled loop of this toolbox (the simulator, the
+generated C and the design's analysis) has the delay, so ``kappa < 1`` is the
+rule; 0.1 leaves room for the input-gain ratio of an uncertain plant, which
+multiplies ``kappa``. Proofs: ``derivation.ismc.prove_sampled_boundary_layer``
+(no delay) and ``prove_delayed_boundary_layer`` (delay); enforced by
+``design.bounds``.
+"""
 
 _DEFAULT_RHO = (2.0, 2.0, 20.0)
 

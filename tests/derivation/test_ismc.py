@@ -90,3 +90,19 @@ def test_wrong_gains_fail(theory: ismc.IsmcDerivation) -> None:
     wrong_pole = dataclasses.replace(theory, sampled_pole=1 - theory.T_s * theory.rho)
     with pytest.raises(ProofError, match=r"^\(52\)"):
         ismc.prove_sampled_boundary_layer(wrong_pole)
+
+
+def test_delayed_boundary_layer_is_stable_below_one(theory: ismc.IsmcDerivation) -> None:
+    ismc.prove_delayed_boundary_layer(theory)
+    # Oracle: the roots of z^2 - z + kappa by NumPy, either side of 1 and of 1/4.
+    import numpy as np
+
+    for kappa, stable, real in ((0.1, True, True), (0.25, True, True), (0.9, True, False)):
+        roots = np.roots([1.0, -1.0, kappa])
+        assert bool(np.max(np.abs(roots)) < 1.0) is stable
+        assert bool(np.all(np.abs(roots.imag) < 1e-7)) is real
+    assert np.max(np.abs(np.roots([1.0, -1.0, 1.05]))) > 1.0
+    # A delay-free reading of the same step (kappa = 2 T_s rho/Phi) is refused.
+    doubled = dataclasses.replace(theory, sampled_pole=1 - 2 * theory.T_s * theory.rho / theory.Phi)
+    with pytest.raises(ProofError, match=r"^\(52\)"):
+        ismc.prove_delayed_boundary_layer(doubled)
