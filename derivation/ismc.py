@@ -334,27 +334,34 @@ def prove_delayed_boundary_layer(ismc: IsmcDerivation) -> None:
 
     The correction computed from ``s_{k-1}`` acts at sample ``k``, so the Euler step
     of :func:`prove_sampled_boundary_layer` becomes ``s_{k+1} = s_k - kappa s_{k-1}``,
-    ``kappa = T_s rho/Phi``, with characteristic polynomial ``z^2 - z + kappa``. Its
-    roots are real for ``kappa <= 1/4`` (the larger ``(1 + sqrt(1 - 4 kappa))/2``)
-    and complex with ``|z|^2 = kappa`` above. This is the rule the sampled loop of
-    the toolbox obeys (it has the delay; :mod:`design.bounds`).
+    ``kappa = T_s rho/Phi``: characteristic polynomial ``z^2 + a_1 z + a_0`` with
+    ``a_1 = -1``, ``a_0 = kappa``. Real roots (discriminant ``D >= 0``, that is
+    ``kappa <= 1/4``) lie in ``(-1, 1)`` iff ``sqrt(D) < 2 + a_1`` and
+    ``sqrt(D) < 2 - a_1`` (both sides positive, so squared: polynomial
+    inequalities); a complex pair has ``|z|^2 = a_0``. This is the rule the
+    sampled loop of the toolbox obeys (it has the delay; :mod:`design.bounds`).
     """
     z = sp.Symbol("z")
     kappa = sp.Symbol("kappa", positive=True)
     step = ismc.sampled_pole.subs(ismc.T_s, kappa * ismc.Phi / ismc.rho)  # 1 - kappa
     characteristic = sp.Poly(z**2 - z - (step - 1), z)
-    larger = (1 + sp.sqrt(1 - 4 * kappa)) / 2
-    _require(52, "(1 + sqrt(1 - 4 kappa))/2 is a root", characteristic.as_expr().subs(z, larger))
-    quarter = sp.Rational(1, 4)
-    real = sp.solve_univariate_inequality(larger < 1, kappa, relational=False)
-    product = characteristic.coeff_monomial(1)  # |z|^2 of a complex pair
-    complex_pair = sp.solve_univariate_inequality(product < 1, kappa, relational=False)
-    region = sp.Union(
-        real.intersect(sp.Interval(0, quarter)),
-        complex_pair.intersect(sp.Interval.Lopen(quarter, sp.oo)),
+    a_1, a_0 = characteristic.coeff_monomial(z), characteristic.coeff_monomial(1)
+    if not (a_1.is_number and (2 + a_1).is_positive and (2 - a_1).is_positive):
+        raise ProofError(52, "z^2 - z + kappa: the z coefficient is -1", a_1 + 1)
+    discriminant = sp.Poly(a_1**2 - 4 * a_0, kappa)
+
+    def region(poly: sp.Poly, relation: str) -> sp.Set:
+        return sp.Union(*sp.solve_poly_inequality(poly, relation))
+
+    real = sp.Intersection(
+        region(discriminant, ">="),
+        region(sp.Poly((2 + a_1) ** 2, kappa) - discriminant, ">"),
+        region(sp.Poly((2 - a_1) ** 2, kappa) - discriminant, ">"),
     )
-    if region != sp.Interval.open(0, 1):
-        raise ProofError(52, "z^2 - z + kappa stable iff 0 < T_s rho/Phi < 1", region)
+    complex_pair = sp.Intersection(region(discriminant, "<"), region(sp.Poly(a_0 - 1, kappa), "<"))
+    stable = sp.Intersection(sp.Union(real, complex_pair), sp.Interval.open(0, sp.oo))
+    if stable != sp.Interval.open(0, 1):
+        raise ProofError(52, "z^2 - z + kappa stable iff 0 < T_s rho/Phi < 1", stable)
 
 
 ISMC_PROOFS = (
