@@ -324,7 +324,13 @@ def prove_sampled_boundary_layer(ismc: IsmcDerivation) -> None:
     """
     ratio = sp.Symbol("r", positive=True)
     pole = ismc.sampled_pole.subs(ismc.T_s, ratio * ismc.Phi / ismc.rho)
-    region = sp.solve_univariate_inequality(sp.Abs(pole) < 1, ratio, relational=False)
+    # |pole| < 1 iff pole^2 < 1: a polynomial inequality in the ratio (fast, exact).
+    squared = sp.Poly(sp.expand(pole**2 - 1), ratio)
+    if squared.free_symbols_in_domain:
+        raise ProofError(52, "the Euler step depends on T_s rho/Phi alone", pole)
+    region = sp.Intersection(
+        sp.Union(*sp.solve_poly_inequality(squared, "<")), sp.Interval.open(0, sp.oo)
+    )
     if region != sp.Interval.open(0, 2):
         raise ProofError(52, "|1 - T_s rho/Phi| < 1 iff 0 < T_s rho/Phi < 2", region)
 
@@ -349,6 +355,8 @@ def prove_delayed_boundary_layer(ismc: IsmcDerivation) -> None:
     if not (a_1.is_number and (2 + a_1).is_positive and (2 - a_1).is_positive):
         raise ProofError(52, "z^2 - z + kappa: the z coefficient is -1", a_1 + 1)
     discriminant = sp.Poly(a_1**2 - 4 * a_0, kappa)
+    if discriminant.free_symbols_in_domain:
+        raise ProofError(52, "the delayed step depends on T_s rho/Phi alone", a_0)
 
     def region(poly: sp.Poly, relation: str) -> sp.Set:
         return sp.Union(*sp.solve_poly_inequality(poly, relation))
