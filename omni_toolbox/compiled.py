@@ -5,16 +5,19 @@
 constant parameters ``p``, logged output ``y``), generates its C code with
 :class:`casadi.CodeGenerator`, appends a small driver that loops over the time
 samples and, with OpenMP, over a batch, and builds a shared library with the
-system compiler (``cc -O2 -shared -fopenmp``). The library is loaded with
-:mod:`ctypes`; no CasADi runtime is involved while it runs.
+C compiler (``$CC``, default ``cc``; :mod:`omni_toolbox.compile_cache`). The
+library is loaded with :mod:`ctypes`; no CasADi runtime is involved while it runs.
 
-Caching: compiled libraries are kept in memory per process (keyed by the
-generated source) and on disk under ``$OMNI_TOOLBOX_CACHE`` (default
-``~/.cache/omni-toolbox``) in a file named by the SHA-256 of the generated
-source and the compiler command, so a stale library can never be picked up.
-If that directory cannot be created the library is compiled into a
-temporary directory instead. Pass parameters as inputs (``p``) rather than
-baking them in, so one library serves every run of a given structure.
+Caching: compiled libraries are kept in memory per process (the 64 most
+recently used, keyed by the generated source) and on disk in
+:func:`~omni_toolbox.compile_cache.cache_directory` (``$OMNI_TOOLBOX_CACHE``),
+each checked against its recorded size and SHA-256 before it is loaded and
+rebuilt once if it fails the check or fails to load. An unwritable cache falls
+back to a temporary one. Pass parameters as inputs (``p``) rather than baking
+them in, so one library serves every run of a given structure.
+
+Without any C compiler the step runs on CasADi's own evaluator instead (the same
+numbers, much slower), with a one-line note on stderr.
 """
 
 from __future__ import annotations
@@ -22,18 +25,29 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
-import subprocess
 import tempfile
 import threading
 import time
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
+from omni_toolbox.compile_cache import (
+    FLAGS,
+    OPENMP,
+    CompilerMissingError,
+    Entry,
+    build_library,
+    cache_directory,
+    compiler_command,
+    fallback_directory,
+    note,
+    verified,
+)
 from omni_toolbox.exceptions import CompileError, ParameterError
 
 if TYPE_CHECKING:
@@ -43,19 +57,6 @@ __all__ = ["CompileError", "Stepper", "cache_directory", "compile_stepper"]
 
 Array = npt.NDArray[np.float64]
 
-# -fvisibility=hidden lets the compiler inline CasADi's helpers (fmin, fmax, the step
-# itself) into the loop; -fno-math-errno lets it merge sin/cos into sincos. Neither
-# changes IEEE arithmetic.
-_COMPILER = (
-    "cc",
-    "-O2",
-    "-fPIC",
-    "-shared",
-    "-fopenmp",
-    "-fvisibility=hidden",
-    "-fno-semantic-interposition",
-    "-fno-math-errno",
-)
 _LOCK = threading.Lock()
 _PARALLEL_STEPS = 200_000
 _MEMORY_SIZE = 64  # compiled libraries kept loaded per process (least recently used dropped)
@@ -64,7 +65,6 @@ _MEMORY: OrderedDict[str, Stepper] = OrderedDict()
 _DRIVER = r"""
 #include <stdlib.h>
 #include <string.h>
-#include <omp.h>
 
 /* Run n_batch independent copies of `step` for n_steps samples each.
    x0: n_batch x NX, u: n_steps x NU per run (u_stride doubles between runs, 0 = shared),
@@ -108,25 +108,25 @@ int omni_run(int n_batch, int n_steps, int log_every,
 """
 
 
-def cache_directory() -> Path:
-    """Where compiled libraries are cached on disk (``$OMNI_TOOLBOX_CACHE`` or ``~/.cache``)."""
-    root = os.environ.get("OMNI_TOOLBOX_CACHE")
-    return Path(root) if root else Path.home() / ".cache" / "omni-toolbox"
-
-
 @dataclass(frozen=True)
 class Stepper:
-    """A compiled ``step(x, u, p) -> (x_next, y)`` with a batched time loop."""
+    """A compiled ``step(x, u, p) -> (x_next, y)`` with a batched time loop.
+
+    ``backend`` is ``"c"`` (a compiled library at ``library_path``) or
+    ``"casadi"`` (CasADi's own evaluator, when no C compiler is available).
+    """
 
     name: str
     n_state: int
     n_input: int
     n_param: int
     n_output: int
-    library_path: Path
+    library_path: Path | None
     compile_seconds: float
     """Wall time spent generating C and compiling it (0 when loaded from the disk cache)."""
-    _library: ctypes.CDLL
+    backend: str = "c"
+    _library: ctypes.CDLL | None = field(default=None, repr=False)
+    _function: Any = field(default=None, repr=False)
 
     def run(
         self,
@@ -184,6 +184,9 @@ class Stepper:
             # small batch (and much more on a busy machine).
             threads = 1 if batch * steps < _PARALLEL_STEPS else os.cpu_count() or 1
         n_threads = threads
+        if self._library is None:
+            self._evaluate(x0, u, p, log_every, x_final, outputs)
+            return x_final, outputs
         pointer = ctypes.POINTER(ctypes.c_double)
         status = self._library.omni_run(
             batch,
@@ -200,6 +203,21 @@ class Stepper:
         if status:
             raise CompileError(f"{self.name}: the compiled step function reported an error")
         return x_final, outputs
+
+    def _evaluate(
+        self, x0: Array, u: Array, p: Array, log_every: int, x_final: Array, outputs: Array
+    ) -> None:
+        """The time loop on CasADi's evaluator: one ``mapaccum`` over the samples per run."""
+        steps = u.shape[-2]
+        horizon = self._function.mapaccum("horizon", steps)
+        for b in range(x0.shape[0]):
+            inputs = u if u.ndim == 2 else u[b]
+            params = np.repeat(p[b][:, None], steps, axis=1)
+            states, logged = horizon(x0[b], inputs.T, params)
+            states = np.asarray(states, dtype=float).reshape(self.n_state, steps)
+            x_final[b] = states[:, -1] if self.n_state else x_final[b]
+            logged = np.asarray(logged, dtype=float).reshape(self.n_output, steps)
+            outputs[b] = logged[:, ::log_every].T
 
 
 def _source(step: casadi.Function) -> str:
@@ -237,72 +255,6 @@ def _load(path: Path) -> ctypes.CDLL:
     return library
 
 
-def _build(source: str, target: Path) -> None:
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=target.parent) as scratch:
-        c_file = Path(scratch) / "step.c"
-        c_file.write_text(source)
-        partial = Path(scratch) / target.name
-        command = [*_COMPILER, str(c_file), "-o", str(partial), "-lm"]
-        try:
-            result = subprocess.run(command, capture_output=True, text=True, check=False)
-        except FileNotFoundError:
-            raise CompileError("no C compiler: 'cc' was not found on PATH") from None
-        if result.returncode != 0:
-            first = (result.stderr.strip().splitlines() or ["(no output)"])[0]
-            raise CompileError(f"cc failed to compile the step function: {first}")
-        os.replace(partial, target)  # atomic: concurrent processes never see half a file
-
-
-def compile_stepper(step: casadi.Function, *, cache: bool = True) -> Stepper:
-    """Compile ``step(x, u, p) -> (x_next, y)`` (dense column vectors) to a batched C loop.
-
-    ``cache=False`` always compiles afresh (into a new temporary directory) and
-    keeps nothing: for measuring compile time.
-
-    Raises
-    ------
-    ParameterError
-        If ``step`` does not have three inputs and two outputs, or ``x_next`` and ``x``
-        differ in size.
-    CompileError
-        If the C compiler is missing or fails.
-    """
-    if step.n_in() != 3 or step.n_out() != 2 or step.nnz_out(0) != step.nnz_in(0):
-        raise ParameterError(
-            f"step must map (x, u, p) to (x_next, y) with x_next the size of x, got {step}"
-        )
-    start = time.perf_counter()
-    source = _source(step)
-    key = hashlib.sha256((" ".join(_COMPILER) + "\n" + source).encode()).hexdigest()
-    if cache:
-        try:
-            cache_directory().mkdir(parents=True, exist_ok=True)
-        except OSError:
-            cache = False  # an unwritable cache directory only costs a recompile
-    if not cache:
-        with tempfile.TemporaryDirectory(prefix="omni-toolbox-") as scratch:
-            path = Path(scratch) / f"{step.name()}.so"
-            _build(source, path)
-            # Once loaded, the library stays mapped after its file is removed.
-            return _make(step, path, time.perf_counter() - start)
-    with _LOCK:
-        if key in _MEMORY:
-            _MEMORY.move_to_end(key)
-            return _MEMORY[key]
-        path = cache_directory() / f"{step.name()}-{key[:24]}.so"
-        if not path.exists():
-            _build(source, path)
-            seconds = time.perf_counter() - start
-        else:
-            seconds = 0.0
-        stepper = _make(step, path, seconds)
-        _MEMORY[key] = stepper
-        while len(_MEMORY) > _MEMORY_SIZE:
-            _MEMORY.popitem(last=False)
-        return stepper
-
-
 def _make(step: casadi.Function, path: Path, seconds: float) -> Stepper:
     return Stepper(
         name=step.name(),
@@ -314,3 +266,103 @@ def _make(step: casadi.Function, path: Path, seconds: float) -> Stepper:
         compile_seconds=seconds,
         _library=_load(path),
     )
+
+
+def _evaluator(step: casadi.Function, reason: str) -> Stepper:
+    note(
+        f"no C compiler ({reason}); simulating with CasADi's own evaluator, "
+        "which is much slower (set $CC to a C compiler)"
+    )
+    return Stepper(
+        name=step.name(),
+        n_state=step.nnz_in(0),
+        n_input=step.nnz_in(1),
+        n_param=step.nnz_in(2),
+        n_output=step.nnz_out(1),
+        library_path=None,
+        compile_seconds=0.0,
+        backend="casadi",
+        _function=step,
+    )
+
+
+def _load_checked(step: casadi.Function, path: Path, seconds: float) -> Stepper | str:
+    """The stepper, or the loader's first error line if the library does not load."""
+    try:
+        return _make(step, path, seconds)
+    except OSError as error:
+        return (str(error).splitlines() or [repr(error)])[0]
+
+
+def _from_cache(step: casadi.Function, source: str, entry: Entry, start: float) -> Stepper:
+    """Load ``entry`` if it passes its check, else build it; rebuild once if loading fails."""
+    state = verified(entry)
+    if state is False:
+        note(
+            f"the cached library {entry.path} failed its size/SHA-256 check; rebuilding it "
+            f"(compile cache {entry.path.parent})"
+        )
+    if state is True:
+        loaded = _load_checked(step, entry.path, 0.0)
+        if isinstance(loaded, Stepper):
+            return loaded
+        note(
+            f"the cached library {entry.path} failed to load ({loaded}); rebuilding it "
+            f"(compile cache {entry.path.parent})"
+        )
+    build_library(source, entry)
+    loaded = _load_checked(step, entry.path, time.perf_counter() - start)
+    if isinstance(loaded, str):
+        raise CompileError(f"the library just built at {entry.path} failed to load: {loaded}")
+    return loaded
+
+
+def compile_stepper(step: casadi.Function, *, cache: bool = True) -> Stepper:
+    """Compile ``step(x, u, p) -> (x_next, y)`` (dense column vectors) to a batched C loop.
+
+    ``cache=False`` always compiles afresh (into a new temporary directory) and
+    keeps nothing: for measuring compile time. Without a C compiler the result
+    runs on CasADi's evaluator (``backend == "casadi"``).
+
+    Raises
+    ------
+    ParameterError
+        If ``step`` does not have three inputs and two outputs, or ``x_next`` and ``x``
+        differ in size.
+    CompileError
+        If the C compiler fails, or a library it built does not load.
+    """
+    if step.n_in() != 3 or step.n_out() != 2 or step.nnz_out(0) != step.nnz_in(0):
+        raise ParameterError(
+            f"step must map (x, u, p) to (x_next, y) with x_next the size of x, got {step}"
+        )
+    start = time.perf_counter()
+    source = _source(step)
+    command = (*compiler_command(), *FLAGS, OPENMP)
+    key = hashlib.sha256((" ".join(command) + "\n" + source).encode()).hexdigest()
+    try:
+        if not cache:
+            with tempfile.TemporaryDirectory(prefix="omni-toolbox-") as scratch:
+                entry = Entry(Path(scratch) / f"{step.name()}.so")
+                build_library(source, entry)
+                # Once loaded, the library stays mapped after its file is removed.
+                return _make(step, entry.path, time.perf_counter() - start)
+        with _LOCK:
+            if key in _MEMORY:
+                _MEMORY.move_to_end(key)
+                return _MEMORY[key]
+            name = f"{step.name()}-{key[:24]}.so"
+            try:
+                stepper = _from_cache(step, source, Entry(cache_directory() / name), start)
+            except OSError as error:
+                note(
+                    f"the compile cache {cache_directory()} cannot be written "
+                    f"({error.strerror or error}); using a temporary cache until exit"
+                )
+                stepper = _from_cache(step, source, Entry(fallback_directory() / name), start)
+            _MEMORY[key] = stepper
+            while len(_MEMORY) > _MEMORY_SIZE:
+                _MEMORY.popitem(last=False)
+            return stepper
+    except CompilerMissingError as error:
+        return _evaluator(step, str(error).removeprefix("no C compiler: "))
