@@ -173,8 +173,11 @@ class Stepper:
                 f"inputs must have shape (N, {self.n_input}) or ({batch}, N, {self.n_input}), "
                 f"got {u.shape}"
             )
-        if isinstance(log_every, bool) or not isinstance(log_every, int) or log_every < 1:
+        if isinstance(log_every, bool) or not isinstance(log_every, int | np.integer):
             raise ParameterError(f"log_every must be a whole number >= 1, got {log_every!r}")
+        if log_every < 1:
+            raise ParameterError(f"log_every must be a whole number >= 1, got {log_every!r}")
+        log_every = int(log_every)
         steps = u.shape[-2]
         n_log = -(-steps // log_every)
         x_final = np.empty((batch, self.n_state))

@@ -12,6 +12,7 @@ __all__ = [
     "CompileError",
     "DesignError",
     "InputFileError",
+    "LayoutWarning",
     "OmniToolboxError",
     "ParameterError",
     "ParameterTypeError",
@@ -36,7 +37,7 @@ class InputFileError(OmniToolboxError, ValueError):
     """A file given by the user is malformed (bad TOML, unknown key, bad CSV row)."""
 
 
-class TrajectoryError(OmniToolboxError, ValueError):
+class TrajectoryError(ParameterError):
     """A reference trajectory is ill-defined (non-increasing time, NaN, missing column)."""
 
 
@@ -50,3 +51,7 @@ class DesignError(OmniToolboxError, ValueError):
 
 class CompileError(OmniToolboxError, RuntimeError):
     """The system C compiler failed or is missing, or a compiled library failed to run."""
+
+
+class LayoutWarning(UserWarning):
+    """A wheel layout is valid but poorly conditioned (``B_k`` close to singular)."""

@@ -13,6 +13,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, TypeVar
 
+import numpy as np
+
 from omni_toolbox.exceptions import ParameterError
 
 __all__ = ["rk4_step"]
@@ -48,8 +50,9 @@ def rk4_step(
     SX or ndarray
         ``x(t + h)`` to ``O(h^5 / substeps^4)``.
     """
-    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
+    if isinstance(substeps, bool) or not isinstance(substeps, int | np.integer) or substeps < 1:
         raise ParameterError(f"substeps must be a whole number >= 1, got {substeps!r}")
+    substeps = int(substeps)
     step = h / substeps if substeps > 1 else h
     for i in range(substeps):
         start = t + i * step if i else t

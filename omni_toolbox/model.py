@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.conventions import STATE, wheel_names
-from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.exceptions import ParameterError, ParameterTypeError
 from omni_toolbox.params import RobotArrays, RobotParams
 
 __all__ = [
@@ -46,6 +46,24 @@ Array = npt.NDArray[np.float64]
 Robot = RobotParams | RobotArrays
 
 
+def _real_array(name: str, value: object) -> Array:
+    """``value`` as a finite float array, else an error naming the argument ``name``.
+
+    Python and NumPy numbers and arrays of them are accepted; ``None``, strings,
+    booleans and non-finite values are not.
+    """
+    array = np.asarray(value)
+    if array.dtype.kind not in "iuf":
+        raise ParameterTypeError(
+            f"{name} must be a real number or an array of real numbers, got {value!r} "
+            f"(type {type(value).__name__})"
+        )
+    array = array.astype(float)
+    if not np.all(np.isfinite(array)):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+    return array
+
+
 def _as_matrix_scalar(value: float | Array) -> Array:
     """Append two unit axes, so a per-robot constant of shape (B,) scales (B, r, c) matrices."""
     return np.asarray(value, dtype=float)[..., None, None]
@@ -56,7 +74,7 @@ def rotation(theta: float | npt.ArrayLike) -> Array:
 
     ``R = [[c, -s, 0], [s, c, 0], [0, 0, 1]]`` with ``c = cos(theta)``, ``s = sin(theta)``.
     """
-    theta = np.asarray(theta, dtype=float)
+    theta = _real_array("theta", theta)
     c, s = np.cos(theta), np.sin(theta)
     zero, one = np.zeros_like(theta), np.ones_like(theta)
     rows = [
@@ -145,7 +163,7 @@ def wheel_speeds(params: Robot, theta: float | npt.ArrayLike, velocity: npt.Arra
     ``gear_ratio`` times faster.
     """
     world = _world_wheel_matrix(params, theta)
-    rim = np.einsum("...ji,...j->...i", world, np.asarray(velocity, dtype=float))
+    rim = np.einsum("...ji,...j->...i", world, _real_array("velocity", velocity))
     return rim / np.asarray(params.wheel_radius, dtype=float)[..., None]
 
 
@@ -176,14 +194,13 @@ def acceleration(
     -------
     ndarray, shape (..., 3)
     """
-    pose = np.asarray(pose, dtype=float)
+    pose = _real_array("pose", pose)
     damping, input_matrix = dynamics_matrices(params, pose[..., 2])
-    result = np.einsum("...ij,...j->...i", damping, np.asarray(velocity, dtype=float))
-    result = result + np.einsum("...ij,...j->...i", input_matrix, np.asarray(voltage, dtype=float))
+    result = np.einsum("...ij,...j->...i", damping, _real_array("velocity", velocity))
+    result = result + np.einsum("...ij,...j->...i", input_matrix, _real_array("voltage", voltage))
     if disturbance is not None:
-        result = result + np.einsum(
-            "...ij,...j->...i", inverse_mass_matrix(params), np.asarray(disturbance, dtype=float)
-        )
+        load = _real_array("disturbance", disturbance)
+        result = result + np.einsum("...ij,...j->...i", inverse_mass_matrix(params), load)
     return result
 
 
@@ -194,7 +211,7 @@ def state_derivative(
     disturbance: npt.ArrayLike | None = None,
 ) -> Array:
     """Time derivative of the plant state ``[P_w, P_w']``, eq. (9); order ``conventions.STATE``."""
-    state = np.asarray(state, dtype=float)
+    state = _real_array("state", state)
     pose, velocity = state[..., :3], state[..., 3:]
     return np.concatenate(
         [velocity, acceleration(params, pose, velocity, voltage, disturbance)], axis=-1

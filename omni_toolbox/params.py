@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -17,17 +18,43 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox.exceptions import InputFileError, ParameterError, ParameterTypeError
+from omni_toolbox.exceptions import (
+    InputFileError,
+    LayoutWarning,
+    ParameterError,
+    ParameterTypeError,
+)
 from omni_toolbox.tomlio import read_toml
 
-__all__ = ["PAPER_WHEEL_ANGLES", "RobotArrays", "RobotParams", "stack_params"]
+__all__ = [
+    "LAYOUT_CONDITION_LIMIT",
+    "LAYOUT_CONDITION_WARNING",
+    "MAX_WHEEL_ANGLE",
+    "PAPER_WHEEL_ANGLES",
+    "RobotArrays",
+    "RobotParams",
+    "stack_params",
+]
 
 PAPER_WHEEL_ANGLES: tuple[float, float, float] = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
 """Drive directions of the paper's three wheels in the body frame, rad (eq. (2))."""
 
-# Smallest singular value of B_k, relative to its largest, below which the wheel
-# layout cannot produce an arbitrary body force and torque (eq. (3)).
-_RANK_TOLERANCE = 1e-9
+LAYOUT_CONDITION_LIMIT: float = 1e6
+"""Largest condition number of ``B_k`` (eq. (3)) a robot may have.
+
+``B_w = g_f H R(theta) B_k`` (eq. (9)) inherits it (up to the scaling ``H``): the
+voltages of eq. (35) for some accelerations are that many times those of others,
+and round-off in them grows by the same factor. The paper's layout has 4.7 at
+``L = 0.15 m``; wheels at 0, 1 and 2 deg have 9.5e4, at 0, 0.1 and 0.2 deg 9.5e6.
+"""
+
+LAYOUT_CONDITION_WARNING: float = 1e3
+"""Condition number of ``B_k`` above which a valid robot draws a :class:`LayoutWarning`."""
+
+MAX_WHEEL_ANGLE: float = 2000.0 * math.pi
+"""Largest ``|d_i|``, rad (a thousand turns): beyond, the angle's rounding alone
+(``|d_i|`` times 1.1e-16) would reach 1e-12 rad."""
+
 
 _POSITIVE_FLOATS = (
     ("mass", "kg"),
@@ -40,6 +67,24 @@ _POSITIVE_FLOATS = (
     ("back_emf_constant", "V s/rad"),
     ("voltage_limit", "V"),
 )
+# The parameters eq. (9) is built from (the voltage limit only clips).
+_MODEL_FIELDS = tuple(name for name, _ in _POSITIVE_FLOATS if name != "voltage_limit")
+
+
+def _show(value: object) -> str:
+    """``repr(value)``, shortened for huge integers (a 400-digit TOML integer)."""
+    text = repr(value)
+    return (
+        f"an integer of {len(text)} digits" if len(text) > 40 and isinstance(value, int) else text
+    )
+
+
+def _to_float(value: object) -> float:
+    """``float(value)``, with ``inf`` for an integer too large for a float."""
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except OverflowError:
+        return math.inf
 
 
 def _check_positive_real(name: str, value: object, unit: str) -> float:
@@ -48,10 +93,10 @@ def _check_positive_real(name: str, value: object, unit: str) -> float:
             f"{name} must be a real number{' in ' + unit if unit else ''}, "
             f"got {value!r} of type {type(value).__name__}"
         )
-    number = float(value)
+    number = _to_float(value)
     if not math.isfinite(number) or number <= 0.0:
         raise ParameterError(
-            f"{name} must be a finite number > 0{' ' + unit if unit else ''}, got {value!r}"
+            f"{name} must be a finite number > 0{' ' + unit if unit else ''}, got {_show(value)}"
         )
     return number
 
@@ -69,22 +114,71 @@ def _check_wheel_angles(value: object, body_radius: float) -> tuple[float, ...]:
                 f"wheel_angles[{i}] must be a real number in rad, got {angle!r} "
                 f"of type {type(angle).__name__}"
             )
-        if not math.isfinite(float(angle)):
-            raise ParameterError(f"wheel_angles[{i}] must be a finite angle in rad, got {angle!r}")
-        angles.append(float(angle))
+        number = _to_float(angle)
+        if not math.isfinite(number) or abs(number) > MAX_WHEEL_ANGLE:
+            raise ParameterError(
+                f"wheel_angles[{i}] must be a finite angle in rad within +-{MAX_WHEEL_ANGLE:.0f} "
+                f"(a thousand turns), got {_show(angle)}"
+            )
+        angles.append(number)
     if len(angles) < 3:
         raise ParameterError(
             f"wheel_angles must hold at least 3 wheels, got {len(angles)}: {tuple(angles)!r}"
         )
     b_k = np.vstack([np.cos(angles), np.sin(angles), np.full(len(angles), body_radius)])
     singular_values = np.linalg.svd(b_k, compute_uv=False)
-    if singular_values[-1] <= _RANK_TOLERANCE * singular_values[0]:
+    with np.errstate(divide="ignore"):
+        condition = float(singular_values[0] / singular_values[-1])
+    if not condition <= LAYOUT_CONDITION_LIMIT:
         raise ParameterError(
-            f"wheel_angles {tuple(angles)!r} give a rank-deficient B_k (eq. (3)): the wheels "
-            "cannot produce every body force and torque; expected drive directions that span "
-            "the plane"
+            f"wheel_angles {tuple(angles)!r} give a rank-deficient B_k (eq. (3)) or nearly so: "
+            f"condition number {condition:.2g} above the limit {LAYOUT_CONDITION_LIMIT:.0e}; "
+            "the wheels cannot produce every body force and torque; expected drive directions "
+            "that span the plane"
+        )
+    if condition > LAYOUT_CONDITION_WARNING:
+        warnings.warn(
+            LayoutWarning(
+                f"wheel_angles {tuple(angles)!r} give an ill-conditioned B_k (eq. (3)): "
+                f"condition number {condition:.2g} above {LAYOUT_CONDITION_WARNING:.0e}; some "
+                "motions need far larger voltages than others"
+            ),
+            stacklevel=4,
         )
     return tuple(angles)
+
+
+def _check_derived(robot: RobotParams) -> None:
+    """Refuse a robot whose eq. (9) quantities overflow or underflow, naming the field."""
+    v = {name: np.float64(getattr(robot, name)) for name in _MODEL_FIELDS}
+    with np.errstate(all="ignore"):
+        motor = v["gear_ratio"] * v["torque_constant"]
+        force = motor / (v["wheel_radius"] * v["armature_resistance"])
+        damping = motor * v["gear_ratio"] * v["back_emf_constant"]
+        damping = damping / (v["armature_resistance"] * v["wheel_radius"] ** 2)
+        arm = v["body_radius"]
+        quantities = {
+            "force_gain g K_t/(R_w R_a)": force,
+            "damping_gain g^2 K_t K_b/(R_a R_w^2)": damping,
+            "b_1 ~ force_gain/M_t": force / v["mass"],
+            "b_2 ~ force_gain L/I_z": force * arm / v["inertia"],
+            "a_1 ~ damping_gain/M_t": damping / v["mass"],
+            "a_2 ~ damping_gain L^2/I_z": damping * arm**2 / v["inertia"],
+            "B_w^-1 ~ M_t/force_gain": v["mass"] / force,
+            "B_w^-1 ~ I_z/(L force_gain)": v["inertia"] / (arm * force),
+        }
+    for what, value in quantities.items():
+        if not (np.isfinite(value) and value >= np.finfo(float).tiny):
+            # Name the field farthest, in orders of magnitude, from the default robot's.
+            typical = RobotParams.default()
+            name = max(
+                _MODEL_FIELDS,
+                key=lambda n: abs(np.log10(v[n]) - math.log10(getattr(typical, n))),
+            )
+            raise ParameterError(
+                f"{name} = {float(v[name])!r} puts the eq. (9) quantity {what} out of range "
+                f"({float(value):.3g}); every derived quantity must be a finite normal number"
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -170,6 +264,7 @@ class RobotParams:
         if ppr <= 0:
             raise ParameterError(f"encoder_ppr must be a whole number > 0, got {ppr!r}")
         object.__setattr__(self, "encoder_ppr", int(ppr))
+        _check_derived(self)
 
     # -- derived quantities --------------------------------------------------------
 
@@ -332,15 +427,4 @@ def stack_params(robots: Sequence[RobotParams]) -> RobotArrays:
     def column(name: str) -> npt.NDArray[np.float64]:
         return np.array([getattr(robot, name) for robot in robots], dtype=float)
 
-    return RobotArrays(
-        mass=column("mass"),
-        inertia=column("inertia"),
-        body_radius=column("body_radius"),
-        wheel_radius=column("wheel_radius"),
-        torque_constant=column("torque_constant"),
-        armature_resistance=column("armature_resistance"),
-        gear_ratio=column("gear_ratio"),
-        back_emf_constant=column("back_emf_constant"),
-        wheel_angles=column("wheel_angles"),
-        voltage_limit=column("voltage_limit"),
-    )
+    return RobotArrays(**{item.name: column(item.name) for item in fields(RobotArrays)})

@@ -79,9 +79,11 @@ class EncoderSensing:
 
     def __post_init__(self) -> None:
         cutoff = self.cutoff_hz
-        if isinstance(cutoff, bool) or not isinstance(cutoff, int | float):
+        if isinstance(cutoff, bool) or not isinstance(
+            cutoff, int | float | np.integer | np.floating
+        ):
             raise ParameterError(f"cutoff_hz must be a number in Hz, got {cutoff!r}")
-        if not math.isfinite(cutoff) or cutoff <= 0:
+        if not math.isfinite(float(cutoff)) or cutoff <= 0:
             raise ParameterError(f"cutoff_hz must be a finite number > 0 Hz, got {cutoff!r}")
         object.__setattr__(self, "cutoff_hz", float(cutoff))
         if self.velocity not in ("filter", "observer"):

@@ -10,14 +10,16 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple, Protocol
+from typing import ClassVar, NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox.exceptions import InputFileError, TrajectoryError
+from omni_toolbox.conventions import REFERENCE
+from omni_toolbox.exceptions import InputFileError, ParameterTypeError, TrajectoryError
 
 __all__ = [
     "Circle",
@@ -50,9 +52,71 @@ class Trajectory(Protocol):
 
 
 def reference_matrix(trajectory: Trajectory, t: npt.ArrayLike) -> Array:
-    """The reference as one array of shape ``S + (9,)``, order ``conventions.REFERENCE``."""
+    """The reference as one array of shape ``S + (9,)``, order ``conventions.REFERENCE``.
+
+    Raises
+    ------
+    TrajectoryError
+        If the trajectory gives a non-finite value (naming the signal and the time).
+    """
     ref = trajectory.evaluate(t)
-    return np.concatenate([ref.pose, ref.velocity, ref.acceleration], axis=-1)
+    matrix = np.concatenate([ref.pose, ref.velocity, ref.acceleration], axis=-1)
+    bad = ~np.isfinite(matrix)
+    if np.any(bad):
+        index = np.argwhere(bad)[0]
+        time = np.broadcast_to(np.asarray(t, dtype=float), matrix.shape[:-1])[tuple(index[:-1])]
+        raise TrajectoryError(
+            f"the trajectory {type(trajectory).__name__} gives {REFERENCE[index[-1]]} = "
+            f"{matrix[tuple(index)]} at t = {time:g} s; a reference must be finite"
+        )
+    return matrix
+
+
+def _real(owner: str, name: str, value: object) -> float:
+    """A finite real number (Python or NumPy scalar), else an error naming ``owner.name``."""
+    if isinstance(value, bool | np.bool_) or not isinstance(
+        value, int | float | np.integer | np.floating
+    ):
+        raise ParameterTypeError(
+            f"{owner}.{name} must be a real number, got {value!r} of type {type(value).__name__}"
+        )
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond the float range
+        number = math.inf
+    if not math.isfinite(number):
+        shown = (
+            repr(value) if len(repr(value)) <= 40 else f"an integer of {len(repr(value))} digits"
+        )
+        raise TrajectoryError(f"{owner}.{name} must be finite, got {shown}")
+    return number
+
+
+def _reals(owner: str, name: str, value: object, size: int) -> tuple[float, ...]:
+    """``size`` finite real numbers, else an error naming ``owner.name``."""
+    if isinstance(value, str | bytes) or not isinstance(value, Sequence | np.ndarray):
+        raise ParameterTypeError(
+            f"{owner}.{name} must be a sequence of {size} real numbers, got {value!r} "
+            f"of type {type(value).__name__}"
+        )
+    items = list(value)
+    if len(items) != size:
+        raise TrajectoryError(f"{owner}.{name} must hold {size} numbers, got {len(items)}")
+    return tuple(_real(owner, f"{name}[{i}]", item) for i, item in enumerate(items))
+
+
+class _Checked:
+    """Validates the fields named in ``_sizes`` (0: a scalar) on construction."""
+
+    __slots__ = ()
+    _sizes: ClassVar[tuple[tuple[str, int], ...]] = ()
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for name, size in self._sizes:
+            value = getattr(self, name)
+            checked = _reals(owner, name, value, size) if size else _real(owner, name, value)
+            object.__setattr__(self, name, checked)
 
 
 def _stack(x: Array, y: Array, theta: Array) -> Array:
@@ -60,7 +124,7 @@ def _stack(x: Array, y: Array, theta: Array) -> Array:
 
 
 @dataclass(frozen=True, slots=True)
-class Line:
+class Line(_Checked):
     """A straight line at constant velocity: ``P_des = start + velocity t``.
 
     The paper's line is ``Line(velocity=(0.16, 0.2, 0.0))``: ``x_des = 0.16 t``,
@@ -76,6 +140,7 @@ class Line:
 
     velocity: tuple[float, float, float]
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    _sizes = (("velocity", 3), ("start", 3))
 
     def evaluate(self, t: npt.ArrayLike) -> Reference:
         """See :class:`Trajectory`."""
@@ -86,7 +151,7 @@ class Line:
 
 
 @dataclass(frozen=True, slots=True)
-class Circle:
+class Circle(_Checked):
     """A circle at constant angular rate, heading held constant.
 
     ``x_des = c_x + r cos(w t + phase)``, ``y_des = c_y + r sin(w t + phase)``,
@@ -99,6 +164,7 @@ class Circle:
     center: tuple[float, float] = (0.0, 0.0)
     phase: float = 0.0
     heading: float = 0.0
+    _sizes = (("radius", 0), ("angular_rate", 0), ("center", 2), ("phase", 0), ("heading", 0))
 
     def evaluate(self, t: npt.ArrayLike) -> Reference:
         """See :class:`Trajectory`."""
@@ -115,7 +181,7 @@ class Circle:
 
 
 @dataclass(frozen=True, slots=True)
-class FigureEight:
+class FigureEight(_Checked):
     """A figure eight (lemniscate of Gerono), heading held constant.
 
     ``x_des = a sin(w t)``, ``y_des = (a/2) sin(2 w t)``: one eight every ``2 pi / w`` s.
@@ -125,6 +191,7 @@ class FigureEight:
     angular_rate: float
     center: tuple[float, float] = (0.0, 0.0)
     heading: float = 0.0
+    _sizes = (("amplitude", 0), ("angular_rate", 0), ("center", 2), ("heading", 0))
 
     def evaluate(self, t: npt.ArrayLike) -> Reference:
         """See :class:`Trajectory`."""
@@ -141,10 +208,11 @@ class FigureEight:
 
 
 @dataclass(frozen=True, slots=True)
-class ConstantPose:
+class ConstantPose(_Checked):
     """A set point: ``P_des = pose`` with zero derivatives (regulation)."""
 
     pose: tuple[float, float, float]
+    _sizes = (("pose", 3),)
 
     def evaluate(self, t: npt.ArrayLike) -> Reference:
         """See :class:`Trajectory`."""
@@ -154,6 +222,17 @@ class ConstantPose:
 
 
 _CSV_COLUMNS = ("t", "x", "y", "theta")
+
+
+def _numeric(name: str, value: object) -> Array:
+    """``value`` as a float array if it holds only real numbers (no None, str or bool)."""
+    array = np.asarray(value)
+    if array.dtype.kind not in "iuf":
+        raise ParameterTypeError(
+            f"Waypoints.{name} must be an array of real numbers, got {value!r} "
+            f"(dtype {array.dtype})"
+        )
+    return array.astype(float)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -176,8 +255,7 @@ class Waypoints:
     poses: Array
 
     def __post_init__(self) -> None:
-        times = np.asarray(self.times, dtype=float)
-        poses = np.asarray(self.poses, dtype=float)
+        times, poses = _numeric("times", self.times), _numeric("poses", self.poses)
         if times.ndim != 1 or times.size < 2:
             raise TrajectoryError(f"waypoints need at least 2 times, got shape {times.shape}")
         if poses.shape != (times.size, 3):
@@ -204,7 +282,8 @@ class Waypoints:
         """
         path = Path(path)
         try:
-            text = path.read_text(encoding="utf-8")
+            text = path.read_text(encoding="utf-8-sig")  # a leading BOM is not part of 't'
+
         except FileNotFoundError:
             raise InputFileError(f"{path}: waypoint file not found") from None
         except IsADirectoryError:
@@ -213,6 +292,12 @@ class Waypoints:
             raise InputFileError(f"{path}: not a CSV text file (not UTF-8)") from None
         reader = csv.DictReader(text.splitlines())
         header = [name.strip() for name in (reader.fieldnames or [])]
+        repeated = [name for name in _CSV_COLUMNS if header.count(name) > 1]
+        if repeated:
+            raise InputFileError(
+                f"{path}: column {repeated[0]!r} appears {header.count(repeated[0])} times in "
+                f"the header {','.join(header)}; expected each of t,x,y,theta once"
+            )
         missing = [name for name in _CSV_COLUMNS if name not in header]
         if missing:
             raise InputFileError(

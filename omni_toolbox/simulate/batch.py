@@ -18,7 +18,7 @@ import numpy.typing as npt
 
 from omni_toolbox import laws
 from omni_toolbox.disturbances import Disturbance, disturbance_parameters
-from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.exceptions import ParameterError, ParameterTypeError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotArrays, RobotParams
 from omni_toolbox.plant import plant_parameters
@@ -62,11 +62,20 @@ def boundary_layer_ratio(gains: Gains, sample_time: float | None = None) -> tupl
 
 
 def _check_positive(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ParameterError(f"{name} must be a finite number > 0, got {value!r}")
+    if not math.isfinite(float(value)):
         raise ParameterError(f"{name} must be a finite number > 0, got {value!r}")
     if value <= 0:
         raise ParameterError(f"{name} must be a finite number > 0, got {value!r}")
     return float(value)
+
+
+def _whole(name: str, value: object) -> int:
+    """A whole number >= 1 (Python or NumPy integer)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+        raise ParameterError(f"{name} must be a whole number >= 1, got {value!r}")
+    return int(value)
 
 
 def _per_run(values: Array, batch: int, width: int, name: str) -> Array:
@@ -154,10 +163,8 @@ def simulate_batch(
         gains = Gains.default(sample_time=1e-3 if sample_time is None else sample_time)
     t_s = _check_positive("sample_time", gains.sample_time if sample_time is None else sample_time)
     duration = _check_positive("duration", duration)
-    if isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1:
-        raise ParameterError(f"substeps must be a whole number >= 1, got {substeps!r}")
-    if isinstance(log_every, bool) or not isinstance(log_every, int) or log_every < 1:
-        raise ParameterError(f"log_every must be a whole number >= 1, got {log_every!r}")
+    substeps = _whole("substeps", substeps)
+    log_every = _whole("log_every", log_every)
     plant = robot if plant_robot is None else plant_robot
     if tuple(np.unique(np.atleast_2d(plant.wheel_angles), axis=0).ravel()) != tuple(
         robot.wheel_angles
@@ -165,6 +172,10 @@ def simulate_batch(
         raise ParameterError(
             "plant_robot must have the wheel layout of robot (wheel_angles "
             f"{robot.wheel_angles!r}), got {np.asarray(plant.wheel_angles).tolist()!r}"
+        )
+    if np.asarray(initial_poses).dtype.kind not in "iuf":
+        raise ParameterTypeError(
+            f"initial_poses must be real numbers (m, m, rad), got {initial_poses!r}"
         )
     poses = np.atleast_2d(np.asarray(initial_poses, dtype=float))
     if poses.ndim != 2 or poses.shape[1] != 3 or not np.all(np.isfinite(poses)):

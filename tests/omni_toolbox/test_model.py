@@ -12,9 +12,11 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from omni_toolbox import model
-from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.exceptions import ParameterError, ParameterTypeError
 from omni_toolbox.params import RobotParams, stack_params
 from tests.conftest import angles_rad, robots, vectors3
+
+ROBOT = RobotParams.default()
 
 SQRT3 = math.sqrt(3.0)
 PAPER = RobotParams(
@@ -316,3 +318,39 @@ def test_as_nlsys_matches_state_derivative() -> None:
     )
     assert system.state_labels == ["x", "y", "theta", "x_dot", "y_dot", "theta_dot"]
     assert system.input_labels == ["u_1", "u_2", "u_3"]
+
+
+@pytest.mark.parametrize(
+    ("theta", "error", "message"),
+    [
+        (
+            None,
+            ParameterTypeError,
+            r"theta must be a real number or an array of real numbers, got None",
+        ),
+        ("0.3", ParameterTypeError, r"theta must be a real number .*got '0\.3'"),
+        (True, ParameterTypeError, r"theta must be a real number"),
+        (math.nan, ParameterError, r"theta must be finite, got nan"),
+        ([0.1, math.inf], ParameterError, r"theta must be finite"),
+    ],
+)
+def test_dynamics_matrices_refuse_bad_headings(theta: object, error: type, message: str) -> None:
+    with pytest.raises(error, match=message):
+        model.dynamics_matrices(ROBOT, theta)  # type: ignore[arg-type]
+
+
+def test_numpy_scalars_are_accepted_like_python_numbers() -> None:
+    for theta in (np.float32(0.25), np.float64(0.25), np.int64(1)):
+        a, b = model.dynamics_matrices(ROBOT, theta)
+        expected_a, expected_b = model.dynamics_matrices(ROBOT, float(theta))
+        np.testing.assert_array_equal(b, expected_b)
+        np.testing.assert_array_equal(a, expected_a)
+
+
+@pytest.mark.parametrize("argument", ["pose", "velocity", "voltage", "disturbance"])
+def test_acceleration_refuses_non_finite_inputs(argument: str) -> None:
+    values = {"pose": [0.0, 0.0, 0.1], "velocity": [0.1, 0.0, 0.0], "voltage": [1.0, 2.0, 3.0]}
+    values["disturbance"] = [0.0, 0.0, 0.0]
+    values[argument] = [0.0, math.nan, 0.0]
+    with pytest.raises(ParameterError, match=rf"{argument} must be finite"):
+        model.acceleration(ROBOT, **values)  # type: ignore[arg-type]

@@ -4,13 +4,20 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given
 
-from omni_toolbox.exceptions import InputFileError, ParameterError, ParameterTypeError
+from omni_toolbox.exceptions import (
+    InputFileError,
+    LayoutWarning,
+    ParameterError,
+    ParameterTypeError,
+)
 from omni_toolbox.params import PAPER_WHEEL_ANGLES, RobotParams, stack_params
 from tests.conftest import robots
 
@@ -221,3 +228,70 @@ def test_directory_and_non_utf8_files(tmp_path: Path) -> None:
     path.write_bytes(b"mass = 6.0\xff\n")
     with pytest.raises(InputFileError, match="not valid TOML"):
         RobotParams.from_toml(path)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"gear_ratio": 1e200}, r"gear_ratio = 1e\+200 puts the eq\. \(9\) quantity damping_gain"),
+        ({"mass": 5e-324}, r"mass = 5e-324 puts the eq\. \(9\) quantity b_1"),
+        ({"wheel_radius": 1e-160}, r"wheel_radius = 1e-160 puts the eq\. \(9\) quantity"),
+        ({"inertia": 1e-310}, r"inertia = 1e-310 puts the eq\. \(9\) quantity"),
+        ({"torque_constant": 1e-300, "gear_ratio": 1e-10}, r"torque_constant = 1e-300 puts"),
+        ({"mass": 10**400}, r"mass must be a finite number > 0 kg, got an integer of 401 digits"),
+        ({"wheel_angles": (0.0, 1e300, 2e300)}, r"wheel_angles\[1\] must be a finite angle"),
+        ({"wheel_angles": (0.0, 10**400, 1.0)}, r"wheel_angles\[1\] must be a finite angle"),
+    ],
+)
+def test_out_of_range_values_are_refused_naming_the_field(
+    changes: dict[str, object], message: str
+) -> None:
+    with pytest.raises(ParameterError, match=message):
+        RobotParams(**{**GOOD, **changes})  # type: ignore[arg-type]
+
+
+def test_a_400_digit_toml_integer_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "robot.toml"
+    lines = [f"{k} = {v!r}" for k, v in GOOD.items() if k != "mass"]
+    path.write_text("\n".join([f"mass = 1{'0' * 400}", *lines]) + "\n")
+    with pytest.raises(ParameterError, match=r"robot\.toml: mass must be a finite number > 0 kg"):
+        RobotParams.from_toml(path)
+
+
+@pytest.mark.parametrize(
+    ("degrees", "condition"), [((0.0, 0.1, 0.2), "9.5e+06"), ((0.0, 0.01, 0.02), "9.5e+08")]
+)
+def test_a_nearly_singular_layout_is_refused_with_its_condition_number(
+    degrees: tuple[float, ...], condition: str
+) -> None:
+    angles = tuple(math.radians(d) for d in degrees)
+    with pytest.raises(ParameterError, match=rf"condition number {re.escape(condition)} above"):
+        RobotParams(**{**GOOD, "wheel_angles": angles})  # type: ignore[arg-type]
+
+
+def test_an_ill_conditioned_layout_warns_with_its_condition_number() -> None:
+    angles = tuple(math.radians(d) for d in (0.0, 1.0, 2.0))
+    with pytest.warns(LayoutWarning, match=r"condition number 9\.5e\+04 above 1e\+03"):
+        robot = RobotParams(**{**GOOD, "wheel_angles": angles})  # type: ignore[arg-type]
+    assert robot.wheel_angles == angles
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        RobotParams(**GOOD)  # the paper's layout: condition number 4.7, no warning
+        RobotParams(**{**GOOD, "wheel_angles": tuple(math.radians(d) for d in (0, 10, 20))})
+
+
+def test_numpy_scalars_are_accepted_like_python_numbers() -> None:
+    robot = RobotParams(
+        mass=np.float32(6.0),
+        inertia=np.float64(0.08),
+        body_radius=0.15,
+        wheel_radius=0.03,
+        torque_constant=0.026,
+        armature_resistance=np.int64(7),
+        gear_ratio=np.int32(14),
+        wheel_angles=np.array(PAPER_WHEEL_ANGLES),
+        encoder_ppr=np.int64(500),
+    )
+    assert (robot.mass, robot.armature_resistance, robot.gear_ratio) == (6.0, 7.0, 14.0)
+    assert all(type(v) is float for v in (robot.mass, robot.inertia, robot.gear_ratio))
+    assert robot.wheel_angles == PAPER_WHEEL_ANGLES and robot.encoder_ppr == 500

@@ -219,3 +219,10 @@ def test_odometry_integrates_an_arc_at_the_midpoint_heading() -> None:
         state = np.asarray(state).ravel()
         worst = max(worst, float(np.max(np.abs(np.asarray(measured).ravel() - true_pose))))
     assert worst < 1e-6
+
+
+def test_numpy_scalars_are_accepted_for_the_cutoff() -> None:
+    for cutoff in (np.float32(20.0), np.int64(20)):
+        assert EncoderSensing(cutoff_hz=cutoff) == EncoderSensing(cutoff_hz=20.0)  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match="cutoff_hz must be a number in Hz"):
+        EncoderSensing(cutoff_hz="20")  # type: ignore[arg-type]

@@ -13,7 +13,7 @@ from omni_toolbox import model
 from omni_toolbox import simulate as sim
 from omni_toolbox.control import make_controller
 from omni_toolbox.disturbances import ConstantLoad, SineLoad, StepLoad, WheelFriction, world_load
-from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.exceptions import ParameterError, ParameterTypeError
 from omni_toolbox.gains import Gains
 from omni_toolbox.metrics import compute_metrics
 from omni_toolbox.params import RobotParams, stack_params
@@ -360,3 +360,26 @@ def test_one_rk4_step_per_sample_is_already_accurate() -> None:
     )
     difference = np.max(np.abs(coarse.pose - fine.pose))
     assert 0.0 < difference < 1e-9
+
+
+def test_numpy_scalars_are_accepted_like_python_numbers() -> None:
+    plain = sim.simulate_batch(
+        "pid", LINE.trajectory, LINE.initial_pose, robot=DEFAULT, duration=0.2
+    )
+    numpy = sim.simulate_batch(
+        "pid",
+        LINE.trajectory,
+        np.array(LINE.initial_pose, dtype=np.float32).astype(float),
+        robot=DEFAULT,
+        duration=np.float32(0.2),  # type: ignore[arg-type]
+        sample_time=np.float64(1e-3),
+        substeps=np.int64(1),  # type: ignore[arg-type]
+        log_every=np.int32(1),  # type: ignore[arg-type]
+    )
+    np.testing.assert_allclose(numpy.pose, plain.pose, rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize("poses", [["0.1", "0", "0"], [None, 0.0, 0.0]])
+def test_non_numeric_initial_poses_are_refused(poses: list[object]) -> None:
+    with pytest.raises(ParameterTypeError, match="initial_poses must be real numbers"):
+        sim.simulate_batch("pid", LINE.trajectory, poses, robot=DEFAULT, duration=0.1)

@@ -8,7 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from omni_toolbox.exceptions import InputFileError, TrajectoryError
+from omni_toolbox.exceptions import (
+    InputFileError,
+    ParameterError,
+    ParameterTypeError,
+    TrajectoryError,
+)
 from omni_toolbox.scenarios import SCENARIOS, scenario
 from omni_toolbox.trajectories import (
     Circle,
@@ -156,4 +161,131 @@ def test_csv_that_is_a_directory_or_binary(tmp_path: Path) -> None:
     path = tmp_path / "w.csv"
     path.write_bytes(b"t,x,y,theta\n\xff\xfe\n")
     with pytest.raises(InputFileError, match="not UTF-8"):
+        Waypoints.from_csv(path)
+
+
+@pytest.mark.parametrize(
+    ("build", "error", "message"),
+    [
+        (
+            lambda: Line(velocity=(math.nan, 0.2, 0.0)),
+            TrajectoryError,
+            r"Line\.velocity\[0\] must be finite",
+        ),
+        (
+            lambda: Line(velocity=(0.1, 0.2, 0.0), start=(0.0, math.inf, 0.0)),
+            TrajectoryError,
+            r"Line\.start\[1\] must be finite",
+        ),
+        (
+            lambda: Line(velocity=(None, 0.2, 0.0)),
+            ParameterTypeError,
+            r"Line\.velocity\[0\] must be a real number, got None",
+        ),
+        (
+            lambda: Line(velocity=("0.3", 0.2, 0.0)),
+            ParameterTypeError,
+            r"Line\.velocity\[0\] must be a real number, got '0\.3'",
+        ),
+        (
+            lambda: Line(velocity=(0.1, 0.2)),
+            TrajectoryError,
+            r"Line\.velocity must hold 3 numbers, got 2",
+        ),
+        (
+            lambda: Line(velocity="0.1,0.2,0"),
+            ParameterTypeError,
+            r"Line\.velocity must be a sequence of 3",
+        ),
+        (
+            lambda: Circle(radius=math.nan, angular_rate=1.0),
+            TrajectoryError,
+            r"Circle\.radius must be finite",
+        ),
+        (
+            lambda: Circle(radius=0.2, angular_rate="1"),
+            ParameterTypeError,
+            r"Circle\.angular_rate must be a real number",
+        ),
+        (
+            lambda: Circle(radius=0.2, angular_rate=1.0, center=(0.0, None)),
+            ParameterTypeError,
+            r"Circle\.center\[1\]",
+        ),
+        (
+            lambda: Circle(radius=0.2, angular_rate=1.0, heading=True),
+            ParameterTypeError,
+            r"Circle\.heading must be a real number",
+        ),
+        (
+            lambda: FigureEight(amplitude=10**400, angular_rate=1.0),
+            TrajectoryError,
+            r"FigureEight\.amplitude must be finite, got an integer of 401 digits",
+        ),
+        (
+            lambda: ConstantPose(pose=(0.0, 0.0, math.nan)),
+            TrajectoryError,
+            r"ConstantPose\.pose\[2\] must be finite",
+        ),
+        (
+            lambda: Waypoints(times=[0.0, "1"], poses=np.zeros((2, 3))),
+            ParameterTypeError,
+            r"Waypoints\.times must be an array of real numbers",
+        ),
+        (lambda: Waypoints(times=None, poses=None), ParameterTypeError, r"Waypoints\.times"),
+        (
+            lambda: Waypoints(times=[0.0, 1.0], poses=[[0, 0, 0], [1, None, 1]]),
+            ParameterTypeError,
+            r"Waypoints\.poses",
+        ),
+        (
+            lambda: Waypoints(times=[0.0, 1.0], poses=[[0, 0, 0], [1, math.nan, 1]]),
+            TrajectoryError,
+            r"waypoint 1: t, x, y, theta must be finite",
+        ),
+    ],
+)
+def test_bad_trajectory_values_are_refused_naming_the_argument(build, error, message) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(error, match=message):
+        build()
+    assert issubclass(error, ParameterError | ParameterTypeError)
+
+
+def test_numpy_scalars_are_accepted_like_python_numbers() -> None:
+    line = Line(velocity=np.array([0.16, 0.2, 0.0]), start=(np.float32(1.0), np.int64(2), 0))
+    assert line == Line(velocity=(0.16, 0.2, 0.0), start=(1.0, 2.0, 0.0))
+    assert all(type(v) is float for v in (*line.velocity, *line.start))
+    circle = Circle(radius=np.float64(0.2), angular_rate=np.int32(1), center=np.zeros(2))
+    np.testing.assert_array_equal(
+        reference_matrix(circle, TIMES),
+        reference_matrix(Circle(radius=0.2, angular_rate=1.0), TIMES),
+    )
+
+
+def test_a_trajectory_that_turns_non_finite_is_refused_at_the_first_bad_sample() -> None:
+    class Breaks:
+        def evaluate(self, t: np.ndarray):  # type: ignore[no-untyped-def]
+            ref = Line(velocity=(0.1, 0.0, 0.0)).evaluate(t)
+            pose = ref.pose.copy()
+            pose[np.asarray(t) > 1.0, 1] = math.nan
+            return type(ref)(pose, ref.velocity, ref.acceleration)
+
+    with pytest.raises(TrajectoryError, match=r"Breaks gives y_des = nan at t = 1\.001 s"):
+        reference_matrix(Breaks(), np.arange(2000) * 1e-3)
+
+
+def test_csv_with_a_utf8_bom_is_read(tmp_path: Path) -> None:
+    path = tmp_path / "bom.csv"
+    path.write_bytes("t,x,y,theta\n0,0,0,0\n1,0.5,0.2,0.1\n".encode("utf-8-sig"))
+    waypoints = Waypoints.from_csv(path)
+    np.testing.assert_array_equal(waypoints.times, [0.0, 1.0])
+    np.testing.assert_array_equal(waypoints.poses[1], [0.5, 0.2, 0.1])
+
+
+@pytest.mark.parametrize("header", ["t,x,y,theta,t", "t,x,x,y,theta", "theta,t,x,y,theta"])
+def test_csv_with_a_repeated_column_is_refused(tmp_path: Path, header: str) -> None:
+    repeated = next(name for name in header.split(",") if header.split(",").count(name) > 1)
+    row = ",".join(["0"] * len(header.split(",")))
+    path = write(tmp_path, f"{header}\n{row}\n{row.replace('0', '1')}\n")
+    with pytest.raises(InputFileError, match=rf"column '{repeated}' appears 2 times in the header"):
         Waypoints.from_csv(path)
