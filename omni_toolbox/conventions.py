@@ -33,11 +33,24 @@ Signs
 Mixing conventions (``e = P_w - P_des`` with eq. (35) as written) makes the
 switching term destabilising; ``tests/omni_toolbox/test_conventions.py`` checks
 these signs on the numeric model.
+
+Heading wrap
+------------
+``theta`` and ``theta_des`` may each be wrapped or not (any real number, rad):
+the laws wrap the heading error ``e_theta = theta_des - theta`` to ``(-pi, pi]``
+with :func:`wrap_angle` before it enters anything (the error itself, the ISMC's
+stored initial error of eq. (22) and the integral ``int e``), so a heading that
+crosses ``+-pi`` never reads as a ``2 pi`` error. The Python controllers, the
+simulator and the generated C evaluate the same expression. The position errors
+are not wrapped. ``e_theta' = theta_des' - theta'`` needs no wrap.
 """
 
 from __future__ import annotations
 
-from typing import Final
+import math
+from typing import Any, Final
+
+import numpy as np
 
 __all__ = [
     "AXES",
@@ -46,6 +59,7 @@ __all__ = [
     "STATE",
     "VELOCITY",
     "wheel_names",
+    "wrap_angle",
 ]
 
 AXES: Final = ("x", "y", "theta")
@@ -77,3 +91,33 @@ REFERENCE: Final = (
 def wheel_names(n_wheels: int) -> tuple[str, ...]:
     """Names of the wheel voltages ``U_C = [u_1, ..., u_n]`` (eq. (9)), 1-based as in the paper."""
     return tuple(f"u_{i + 1}" for i in range(n_wheels))
+
+
+_TWO_PI: Final = 2.0 * math.pi
+
+
+def wrap_angle(angle: Any, *, ceil: Any = np.ceil) -> Any:
+    r"""An angle wrapped to ``(-pi, pi]``, rad.
+
+    .. math::
+
+        r = a - 2 \pi \lceil (a - \pi) / (2 \pi) \rceil, \qquad
+        \operatorname{wrap}(a) = r - 2 \pi [r > \pi] + 2 \pi [r \le -\pi]
+
+    The first line removes the whole turns; rounding can leave ``r`` one ulp
+    outside the interval next to an end (``a = -pi + ulp`` gives ``pi + ulp``),
+    which the second line, exact by Sterbenz's lemma, moves back. So the result
+    is always in ``(-pi, pi]``: ``pi`` stays ``pi``, ``-pi`` becomes ``pi``, and an
+    angle already inside is returned unchanged, bit for bit (``-0.0`` becomes
+    ``+0.0``), in double and in single precision. No branch: a ``ceil``, two
+    comparisons (0 or 1) and a few multiply-adds.
+
+    Parameters
+    ----------
+    angle : float, ndarray or CasADi SX
+        Any finite angle, rad.
+    ceil : callable
+        The ``ceil`` of ``angle``'s type: ``numpy.ceil`` (default) or ``casadi.ceil``.
+    """
+    r = angle - _TWO_PI * ceil((angle - math.pi) / _TWO_PI)
+    return r - _TWO_PI * (r > math.pi) + _TWO_PI * (r <= -math.pi)

@@ -29,8 +29,9 @@ Functions built here
     The SX expression ``A_w P_w' + B_w U_C`` of the nominal model (for observers).
 
 All are SX functions with dense column-vector inputs and outputs, straight-line
-code (no loops, no branches except ``fmin``/``fmax``), ``cos``/``sin`` of theta
-evaluated once; the numbers of instructions are small (ISMC, 3 wheels: about 200).
+code (no loops or branches: ``fmin``/``fmax``, and for the heading wrap one ``ceil``
+and two comparisons worth 0 or 1), ``cos``/``sin`` of theta evaluated once; the
+numbers of instructions are small (ISMC, 3 wheels: about 210).
 
 Signals and orders (all column vectors)
 ---------------------------------------
@@ -50,7 +51,9 @@ Signals and orders (all column vectors)
 * ``s`` (3): the sliding variable (ismc: eq. (49); smc: ``e' + lambda e``);
   for pid the integral of the error ``int e`` (what the CSV logs in its s columns).
 * ``x_next``: controller state at the next sample (integral updated at ``T_s``).
-* ``e`` (3) ``= P_des - P_w`` (eq. (30)), ``e_dot`` (3) ``= P_des' - P_w'``,
+* ``e`` (3) ``= P_des - P_w`` (eq. (30)) with ``e_theta`` wrapped to ``(-pi, pi]``
+  (``conventions.wrap_angle``; ``theta`` and ``theta_des`` may be wrapped or not),
+  ``e_dot`` (3) ``= P_des' - P_w'``,
   ``U`` (3): the commanded outer-loop acceleration of eq. (33) before saturation.
 
 Parameter vector

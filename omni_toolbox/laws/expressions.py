@@ -4,7 +4,9 @@ Signals (column vectors): controller state ``x`` (``state_names(kind)``),
 measured ``pose`` and ``velocity`` (3 each), ``ref = [P_des, P_des', P_des'']``
 (9) and the law parameters ``p`` (:data:`~omni_toolbox.laws.LAW_PARAMETERS`).
 
-* Error, eq. (30): ``e = P_des - P_w``, ``e' = P_des' - P_w'``.
+* Error, eq. (30): ``e = P_des - P_w``, ``e' = P_des' - P_w'``, with the heading
+  error wrapped to ``(-pi, pi]`` (:func:`heading_error`); the wrapped ``e`` is what
+  the laws use everywhere: in ``U``, in the integral and in the ISMC's stored ``s0``.
 * PD nominal part, eq. (47): ``U_0 = -K_p e - K_d e'``.
 * ISMC, eqs. (49), (52): ``s = e' + K_d e + K_p int e - s0`` and
   ``U = U_0 - rho sat(s / Phi)``; ``Phi = 0`` gives ``sgn`` (eq. (50)), because
@@ -40,6 +42,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from omni_toolbox.conventions import wrap_angle
 from omni_toolbox.laws.parameters import LawKind, state_size
 from omni_toolbox.plant import Dynamics
 from omni_toolbox.signals import LAW_PARAMETER_LAYOUT, REFERENCE_LAYOUT, controller_state_layout
@@ -47,7 +50,7 @@ from omni_toolbox.signals import LAW_PARAMETER_LAYOUT, REFERENCE_LAYOUT, control
 if TYPE_CHECKING:
     import casadi
 
-__all__ = ["initial_expressions", "law_expressions"]
+__all__ = ["heading_error", "initial_expressions", "law_expressions"]
 
 
 def _sat(value: casadi.SX) -> casadi.SX:
@@ -61,6 +64,18 @@ def _switching(s: casadi.SX, rho: casadi.SX, phi: casadi.SX) -> casadi.SX:
     import casadi as ca
 
     return rho * _sat(s / ca.fmax(phi, np.finfo(float).tiny))
+
+
+def heading_error(reference: casadi.SX, pose: casadi.SX) -> casadi.SX:
+    """``e = P_des - P_w`` (eq. (30)) with ``e_theta`` wrapped to ``(-pi, pi]``.
+
+    The wrap (:func:`omni_toolbox.conventions.wrap_angle`) makes a heading that
+    crosses ``+-pi`` read as the small error it is, not as ``+-2 pi``.
+    """
+    import casadi as ca
+
+    e = reference - pose
+    return ca.vertcat(e[0], e[1], wrap_angle(e[2], ceil=ca.ceil))
 
 
 def law_expressions(
@@ -80,7 +95,7 @@ def law_expressions(
     g = LAW_PARAMETER_LAYOUT.split(p)
     r = REFERENCE_LAYOUT.split(ref)
     state = controller_state_layout(kind).split(x)
-    e = r["position"] - pose  # eq. (30)
+    e = heading_error(r["position"], pose)  # eq. (30), e_theta wrapped
     e_dot = r["velocity"] - velocity
     if kind == "ismc":
         s = e_dot + g["kd"] * e + g["kp"] * state["int_e"] - state["s0"]  # eq. (49)
@@ -122,6 +137,6 @@ def initial_expressions(
     r = REFERENCE_LAYOUT.split(ref)
     if kind == "ismc":
         # s(0) = 0 needs s0 = K_d e(0) + e'(0), with int e(0) = 0.
-        s0 = g["kd"] * (r["position"] - pose) + r["velocity"] - velocity
+        s0 = g["kd"] * heading_error(r["position"], pose) + r["velocity"] - velocity
         return ca.vertcat(ca.SX.zeros(3), s0)
     return ca.SX.zeros(state_size(kind))

@@ -1,7 +1,8 @@
 """The control laws as CasADi functions: parametric, baked, reset and eq. (35) alone.
 
 All are SX functions with dense column-vector inputs and outputs and
-straight-line code (no loops, no branches except ``fmin``/``fmax``); the
+straight-line code (no loops or branches: ``fmin``/``fmax``, and for the heading
+wrap one ``ceil`` and two comparisons worth 0 or 1); the
 signal orders are those of :mod:`omni_toolbox.laws`.
 """
 

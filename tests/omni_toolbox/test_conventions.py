@@ -67,3 +67,26 @@ def test_the_law_with_these_signs_gives_a_stable_error_dynamics() -> None:
     for p, d in zip(kp, kd, strict=True):
         expected_poly = np.polymul(expected_poly, [1.0, d, p])
     np.testing.assert_allclose(np.poly(closed_loop), expected_poly, rtol=1e-5)
+
+
+def test_wrap_angle_against_the_complex_argument() -> None:
+    # np.angle(exp(i a)) is an independent route to (-pi, pi].
+    rng = np.random.default_rng(3)
+    angles = np.concatenate([rng.uniform(-50, 50, 2000), rng.uniform(-4, 4, 2000)])
+    wrapped = conventions.wrap_angle(angles)
+    np.testing.assert_allclose(wrapped, np.angle(np.exp(1j * angles)), rtol=0, atol=1e-12)
+    assert np.all((wrapped > -np.pi) & (wrapped <= np.pi))
+
+
+def test_wrap_angle_is_exact_at_the_ends_and_inside() -> None:
+    pi = np.pi
+    for angle in (pi, -pi, 3 * pi, -3 * pi):
+        assert conventions.wrap_angle(angle) == pi
+    inside = np.array([np.nextafter(pi, 0), np.nextafter(-pi, 0), 0.5, -2.0, 1e-300])
+    np.testing.assert_array_equal(conventions.wrap_angle(inside), inside)
+    assert -pi < conventions.wrap_angle(np.nextafter(pi, 4)) < -pi + 1e-15
+    # In single precision (the float C export) the quotients at the ends are exact too.
+    pi_f, two_pi_f = np.float32(np.pi), np.float32(2 * np.pi)
+    assert two_pi_f == 2 * pi_f
+    assert (-pi_f - pi_f) / two_pi_f == np.float32(-1.0)
+    assert (pi_f - pi_f) / two_pi_f == np.float32(0.0)

@@ -184,3 +184,43 @@ def test_default_smc_slope_is_the_pd_natural_frequency() -> None:
     assert math.isclose(
         laws.law_parameters(ROBOT, GAINS)[laws.LAW_PARAMETERS.index("lambda_y")], 10
     )
+
+
+@pytest.mark.parametrize("kind", laws.LAW_KINDS)
+def test_a_heading_across_pi_acts_like_the_unwrapped_one(kind: laws.LawKind) -> None:
+    # theta_des = -pi + 0.01 is the heading pi + 0.01: the error is +0.02 rad, not -2 pi.
+    rng = np.random.default_rng(11)
+    law = laws.law_function(kind, ROBOT, GAINS)
+    init = laws.initial_state_function(kind, ROBOT, GAINS)
+    pose = np.array([0.1, -0.05, math.pi - 0.01])
+    velocity = rng.normal(size=3) * 0.1
+    ref = np.concatenate([[0.12, -0.02, -math.pi + 0.01], rng.normal(size=6) * 0.1])
+    unwrapped = ref.copy()
+    unwrapped[2] = math.pi + 0.01
+    for reference in (ref, unwrapped):
+        assert np.all(np.isfinite(_evaluate(init, pose, velocity, reference)[0]))
+    x0 = _evaluate(init, pose, velocity, ref)[0]
+    np.testing.assert_allclose(x0, _evaluate(init, pose, velocity, unwrapped)[0], atol=1e-12)
+    moved = pose + np.array([0.001, 0.002, -0.003])
+    state = x0 + rng.normal(size=x0.shape) * 0.01
+    wrapped_out = _evaluate(law, state, moved, velocity, ref)
+    plain_out = _evaluate(law, state, moved, velocity, unwrapped)
+    for name, a, b in zip(laws.LAW_OUTPUTS, wrapped_out, plain_out, strict=True):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12, err_msg=name)
+    e = wrapped_out[laws.LAW_OUTPUTS.index("e")]
+    assert e[2] == pytest.approx(0.023, abs=1e-12)
+
+
+def test_heading_error_wraps_whole_turns_and_keeps_the_half_open_end() -> None:
+    law = laws.law_function("pid", ROBOT, GAINS)
+    velocity, rest = np.zeros(3), np.zeros(6)
+    for theta, theta_des, expected in [
+        (0.0, math.pi, math.pi),  # the end pi is kept
+        (0.0, -math.pi, math.pi),  # -pi is the same heading: (-pi, pi]
+        (0.3, 0.3 + 6 * math.pi + 0.5, 0.5),
+        (-40.0, 0.2, 0.2 + 40.0 - 6 * 2 * math.pi),
+    ]:
+        ref = np.concatenate([[0.0, 0.0, theta_des], rest])
+        e = _evaluate(law, np.zeros(3), [0.0, 0.0, theta], velocity, ref)[3]
+        assert e[2] == pytest.approx(expected, abs=1e-12)
+        assert -math.pi < e[2] <= math.pi

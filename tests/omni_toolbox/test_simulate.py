@@ -383,3 +383,26 @@ def test_numpy_scalars_are_accepted_like_python_numbers() -> None:
 def test_non_numeric_initial_poses_are_refused(poses: list[object]) -> None:
     with pytest.raises(ParameterTypeError, match="initial_poses must be real numbers"):
         sim.simulate_batch("pid", LINE.trajectory, poses, robot=DEFAULT, duration=0.1)
+
+
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+def test_a_reference_heading_across_pi_does_not_spin_the_robot(kind: str) -> None:
+    # The reference turns through +pi at 0.3 rad/s; the robot starts at the same
+    # physical heading written one turn lower. Unwrapped, the error would read
+    # -2 pi and the robot would spin a full turn; wrapped, it just follows.
+    from omni_toolbox.conventions import wrap_angle
+    from omni_toolbox.scenarios import Scenario
+    from omni_toolbox.trajectories import Line
+
+    case = Scenario(
+        name="across pi",
+        trajectory=Line(velocity=(0.1, 0.0, 0.3), start=(0.0, 0.0, math.pi - 0.3)),
+        initial_pose=(0.0, 0.0, -math.pi - 0.3),
+        duration=2.0,
+    )
+    run = sim.simulate(kind, case, robot=DEFAULT)  # type: ignore[arg-type]
+    heading_error = wrap_angle(run.reference[:, 2] - run.pose[:, 2])
+    assert np.max(np.abs(heading_error)) < 0.02
+    turned = run.pose[-1, 2] - run.pose[0, 2]
+    assert turned == pytest.approx(0.6, abs=0.02)  # 0.3 rad/s for 2 s, not 2 pi more
+    assert np.max(np.abs(run.error[:, 2] - 2 * math.pi)) < 0.02  # one turn apart, throughout
