@@ -13,6 +13,7 @@ __all__ = [
     "CompileError",
     "DesignError",
     "InputFileError",
+    "LayoutWarning",
     "NotApplicableError",
     "OmniToolboxError",
     "ParameterError",
@@ -40,7 +41,7 @@ class InputFileError(OmniToolboxError, ValueError):
     """A file given by the user is malformed (bad TOML, unknown key, bad CSV row)."""
 
 
-class TrajectoryError(OmniToolboxError, ValueError):
+class TrajectoryError(ParameterError):
     """A reference trajectory is ill-defined (non-increasing time, NaN, missing column)."""
 
 
@@ -95,3 +96,7 @@ class ProofError(OmniToolboxError, AssertionError):
         super().__init__(
             f"({equation}) {statement} fails: residual {residual}"
         )  # str of SymPy is sstr
+
+
+class LayoutWarning(UserWarning):
+    """A wheel layout is valid but poorly conditioned (``B_k`` close to singular)."""
