@@ -3,35 +3,43 @@
 ``python -m benchmarks codegen``. Everything is measured in the same run:
 
 * ``omni_ismc_step`` exported by :func:`omni_toolbox.codegen.export_controller`
-  (double, default robot and gains), timed **in C** by a small generated
-  harness with ``clock_gettime(CLOCK_THREAD_CPUTIME_ID)`` on 1,024 varying
-  inputs (errors of 1e-4, 1e-2 and 0.3 in turn, about a quarter of the
-  voltages saturated; the state is reset every 1,024 calls), compiled with
-  ``cc -std=c99 -Wall -Wextra -Werror -pedantic -O2``. Each process times
-  chunks of 16,384 calls and keeps the fastest chunk (the machine is shared;
-  the fastest chunk is the least disturbed); the row is the median over
-  :data:`REPEATS` processes, generated and hand-written interleaved;
-* the same law written by hand (:data:`HAND_WRITTEN`, below): the symmetric
-  three-wheel closed form of ``docs/paper_equations.md`` with every constant folded, two
-  trig calls, branch-free clipping, timed by the same harness with the same flags.
-  Its outputs are checked against the export before timing.
+  (double, default robot and gains), fail-safe checks included, timed **in C**
+  by a small generated harness with ``clock_gettime(CLOCK_THREAD_CPUTIME_ID)``
+  on 1,024 varying inputs (errors of 1e-4, 1e-2 and 0.3 in turn, about a
+  quarter of the voltages saturated; the state is reset every 1,024 calls),
+  compiled with ``cc -std=c99 -Wall -Wextra -Werror -pedantic -O2``. Each
+  process times chunks of 16,384 calls and keeps the fastest chunk (the
+  machine is shared; the fastest chunk is the least disturbed); the row is the
+  median over :data:`REPEATS` processes, generated and hand-written interleaved;
+* the same law written by hand as well as we can (:data:`HAND_WRITTEN`): the
+  symmetric three-wheel closed form of ``docs/paper_equations.md`` with every
+  constant folded and every reciprocal precomputed, the state updated in place
+  (no copies), no checks, branch-free clipping, and ``cos``/``sin`` of theta
+  with one argument reduction, in two versions: the C library's (gcc merges
+  ``cos`` and ``sin`` into one ``sincos`` call) and the export's own
+  (:mod:`omni_toolbox.codegen.trig`), which is the fair comparison of the law
+  and its fail-safe wrapper alone. Both are timed by the same harness with the
+  same flags; their outputs are checked against the export before timing.
 
-Target: generated <= 1.25 x hand-written. What closed the gap: CasADi folds
-the constants but keeps ``x / M``, ``s / Phi``, ``x / K_aw`` as 13 divisions
-(38 ns against 22 ns hand-written, 1.7x); the export rewrites divisions by
-constants as multiplications (:func:`omni_toolbox.codegen.generate.reciprocal_divisions`),
-replaces CasADi's ``fmin``/``fmax`` library calls by comparisons (about 1.2x
-then) and drops CasADi's null-pointer tests on ``arg``/``res`` (about 1.13x). ``sin``
-and ``cos`` of theta are merged into one ``sincos`` call by gcc in both.
+Target: generated <= 1.25 x the best hand-written. What closed the gap: CasADi
+folds the constants but keeps ``x / M``, ``s / Phi``, ``x / K_aw`` as 13
+divisions (38 ns against 22 ns hand-written, 1.7x); the export rewrites
+divisions by constants as multiplications
+(:func:`omni_toolbox.codegen.rewrite.reciprocal_divisions`), replaces CasADi's
+``fmin``/``fmax`` library calls by comparisons (about 1.2x then), drops
+CasADi's null-pointer tests on ``arg``/``res`` (about 1.13x), and computes
+``cos``/``sin`` of theta with one reduction of its own.
 
 The flop count is CasADi's SX instruction list of the exported law classified
 by opcode (:func:`omni_toolbox.codegen.count_operations`; loads, stores and
-constants excluded). The DSP share is an **estimate, not a measurement**: a
-150 MHz TMS320F2812 (C28x, fixed point, no FPU) running the ``float`` export
-with a software floating-point library, at :data:`DSP_CYCLES` cycles per
-operation (our assumption, of the order of TI's C28x RTS float routines:
-tens of cycles per add or multiply, hundreds per divide, about a thousand per
-sin or cos), as a share of a 1 kHz loop (150,000 cycles).
+constants excluded) plus ``cos``/``sin`` of theta, counted as two ``trig``
+(the law reads them from its ``trig`` input). The DSP share is an **estimate,
+not a measurement**: a 150 MHz TMS320F2812 (C28x, fixed point, no FPU) running
+the ``float`` export with a software floating-point library, at
+:data:`DSP_CYCLES` cycles per operation (our assumption, of the order of TI's
+C28x RTS float routines: tens of cycles per add or multiply, hundreds per
+divide, about a thousand per sin or cos), as a share of a 1 kHz loop (150,000
+cycles).
 """
 
 from __future__ import annotations
@@ -45,8 +53,9 @@ import numpy as np
 
 from benchmarks.harness import Row
 from omni_toolbox.codegen import count_operations, export_controller
+from omni_toolbox.codegen.backtoback import random_inputs
 from omni_toolbox.codegen.build import STRICT_FLAGS, compile_executable
-from omni_toolbox.codegen.verify import random_inputs
+from omni_toolbox.codegen.trig import sincos_text
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -63,7 +72,9 @@ REPEATS = 7
 
 HAND_WRITTEN = r"""
 /* ISMC, eqs. (35), (47)-(52), symmetric three-wheel layout, written by hand. */
+#include <float.h>
 #include <math.h>
+TRIG_HELPER
 typedef struct { double x[6]; } hand_state;
 
 static const double KP[3] = {KP_}, KD[3] = {KD_}, RHO[3] = {RHO_}, INV_PHI[3] = {INV_PHI_};
@@ -85,9 +96,10 @@ void hand_reset(hand_state *st, const double pose[3], const double vel[3], const
 
 void hand_step(hand_state *st, const double pose[3], const double vel[3], const double ref[9],
                double voltage[3], double s[3]) {
-  double e[3], a[3], c = cos(pose[2]), sn = sin(pose[2]);
+  double e[3], a[3], c, sn;
   double bx, by, bt, v0, v1, v2, d0, d1, d2, fx, fy, fm;
   int i;
+  SINCOS
   for (i = 0; i < 3; ++i) {
     double ed = ref[3 + i] - vel[i];
     e[i] = ref[i] - pose[i];
@@ -198,7 +210,8 @@ def _inputs_header() -> str:
     )
 
 
-def _hand_source(robot: RobotParams, gains: Gains) -> str:
+def _hand_source(robot: RobotParams, gains: Gains, *, trig: str) -> str:
+    """:data:`HAND_WRITTEN` for ``robot`` and ``gains``; ``trig`` "libm" or "export"."""
     gram_xx, gram_tt = 1.5, 3.0  # B_c B_c^T of the symmetric layout
     arm, g_f, g_d = robot.body_radius, robot.force_gain, robot.damping_gain
     a_1 = -g_d * gram_xx / robot.mass
@@ -218,6 +231,14 @@ def _hand_source(robot: RobotParams, gains: Gains) -> str:
         "FT_": repr(0.0),
         "FTH_": repr(g_f * arm / robot.inertia / kp[2]),
     }
+    if trig == "libm":
+        values["TRIG_HELPER"] = ""
+        values["SINCOS"] = "c = cos(pose[2]);\n  sn = sin(pose[2]);"
+    else:
+        values["TRIG_HELPER"] = sincos_text("hand", "double")
+        values["SINCOS"] = "{\n    double trig[2];\n    hand_sincos(pose[2], trig);\n" + (
+            "    c = trig[0];\n    sn = trig[1];\n  }"
+        )
     text = HAND_WRITTEN
     for key, value in values.items():
         text = text.replace(key, value)
@@ -235,46 +256,65 @@ def _outputs(program: Path) -> np.ndarray:
 
 
 def run() -> list[Row]:
-    """Time the generated and the hand-written step; count flops; estimate the DSP share."""
+    """Time the generated and the hand-written steps; count flops; estimate the DSP share."""
     robot, gains = RobotParams.default(), Gains.default()
+    programs: dict[str, Path] = {}
     with tempfile.TemporaryDirectory(prefix="bench-codegen-") as scratch:
         root = Path(scratch)
         result = export_controller(robot, gains, root / "export", kind="ismc")
         (root / "inputs.h").write_text(_inputs_header())
-        (root / "hand.c").write_text(_hand_source(robot, gains))
         (root / "timer.c").write_text(TIMER)
         include = [root, result.directory]
-        generated = compile_executable(
+        programs["generated"] = compile_executable(
             [root / "timer.c", result.source], root / "generated", include=include
         )
-        hand = compile_executable(
-            [root / "timer.c", root / "hand.c"], root / "hand", include=include, flags=["-DHAND"]
-        )
-        difference = float(np.max(np.abs(_outputs(generated) - _outputs(hand))))
-        if not difference < 1e-9:
-            raise RuntimeError(f"hand-written law differs from the export by {difference:g}")
-        samples: dict[str, list[float]] = {"generated": [], "hand": []}
+        for trig in ("libm", "export"):
+            (root / f"hand_{trig}.c").write_text(_hand_source(robot, gains, trig=trig))
+            programs[trig] = compile_executable(
+                [root / "timer.c", root / f"hand_{trig}.c"],
+                root / f"hand_{trig}",
+                include=include,
+                flags=["-DHAND"],
+            )
+        reference = _outputs(programs["generated"])
+        difference = {
+            name: float(np.max(np.abs(_outputs(programs[name]) - reference)))
+            for name in ("libm", "export")
+        }
+        if not max(difference.values()) < 1e-9:
+            raise RuntimeError(f"hand-written law differs from the export by {difference}")
+        samples: dict[str, list[float]] = {name: [] for name in programs}
         for _ in range(REPEATS):  # interleaved, so drift affects both alike
-            samples["generated"].append(_time(generated))
-            samples["hand"].append(_time(hand))
-        trig_calls = result.source.read_text().count("sin(") + result.source.read_text().count(
-            "cos("
-        )
-    t_gen = statistics.median(samples["generated"])
-    t_hand = statistics.median(samples["hand"])
+            for name, program in programs.items():
+                samples[name].append(_time(program))
+    times = {name: statistics.median(values) for name, values in samples.items()}
     ops = count_operations(result.law)
+    ops["trig"] += 2  # cos and sin of theta, computed by the wrapper (one reduction)
     cycles = sum(DSP_CYCLES[name] * ops[name] for name in DSP_CYCLES)
     budget = DSP_CLOCK / LOOP_RATE
     flags = " ".join(STRICT_FLAGS)
+    t_gen = times["generated"]
+    best = min(times["libm"], times["export"])
     return [
-        Row("omni_ismc_step, CasADi export (C timer)", t_gen, "ns/call", flags),
-        Row("ISMC step, hand-written C (C timer)", t_hand, "ns/call", "2 trig calls"),
-        Row("generated / hand-written", t_gen / t_hand, "x", "target <= 1.25"),
-        Row("outputs generated vs hand-written", difference, "max abs", "same law"),
-        Row("trig calls in omni_ismc.c", trig_calls, "calls", "target 2"),
+        Row("omni_ismc_step, CasADi export (C timer)", t_gen, "ns/call", f"fail-safe; {flags}"),
+        Row("ISMC step, hand-written C, libm sincos", times["libm"], "ns/call", "no checks"),
+        Row("ISMC step, hand-written C, export's sincos", times["export"], "ns/call", "no checks"),
+        Row("generated / best hand-written", t_gen / best, "x", "target <= 1.25"),
+        Row(
+            "outputs generated vs hand-written",
+            max(difference.values()),
+            "max abs",
+            "same law",
+        ),
+        Row(
+            "trig operations in the CasADi law",
+            count_operations(result.law)["trig"],
+            "ops",
+            "cos/sin of theta: one reduction in omni_ismc_sincos",
+        ),
         Row(
             "flops per step (CasADi SX instructions)",
-            ops["total"],
+            ops["total"] + 2,
             "ops",
             ", ".join(f"{k} {ops[k]}" for k in ("add", "mul", "div", "compare", "trig")),
         ),

@@ -31,10 +31,10 @@ class Check:
     def line(self) -> str:
         """One line of the report."""
         if self.limit is None:
-            return f"  info  {self.name:<44} {self.value:.3g} {self.unit}".rstrip()
+            return f"  info  {self.name:<58} {self.value:.3g} {self.unit}".rstrip()
         status = "ok  " if self.passed else "FAIL"
         return (
-            f"  {status}  {self.name:<44} {self.value:.3e} <= {self.limit:.0e} {self.unit}".rstrip()
+            f"  {status}  {self.name:<58} {self.value:.3e} <= {self.limit:.0e} {self.unit}".rstrip()
         )
 
 

@@ -88,7 +88,7 @@ def example_text(
 /* x = [{vec(PLANT_STATE)}]: one sample of length T_s with the voltage u held. */
 static void plant_step(double x[{n_x}], const double u[{m}_N_WHEELS]) {{
   const double *arg[2];
-  double *res[1], x_next[{n_x}], w[{max(sz_w, 1)}];
+  double *res[1], x_next[{n_x}] = {{ 0.0 }}, w[{max(sz_w, 1)}];
   int iw[{max(sz_iw, 1)}], j;
   arg[0] = x;
   arg[1] = u;
@@ -116,8 +116,14 @@ int main(void) {{
       ref[3 + j] = ({r}) rate[j];
       ref[6 + j] = ({r}) 0.0;
     }}
-    if (k == 0) {api}_reset(&st, pose, vel, ref);
-    {api}_step(&st, pose, vel, ref, voltage, s);
+    if (k == 0 && {api}_reset(&st, pose, vel, ref) != {m}_OK) {{
+      printf("{api}_reset failed\\n");
+      return 1;
+    }}
+    if ({api}_step(&st, pose, vel, ref, voltage, s) != {m}_OK) {{
+      printf("{api}_step failed at t = %.3f s\\n", t);
+      return 1;
+    }}
     for (j = 0; j < {m}_N_WHEELS; ++j) u[j] = (double) voltage[j];
     error = hypot(start[0] + rate[0] * t - x[{pose}], start[1] + rate[1] * t - x[{pose} + 1]);
     if (k % {max(steps // 8, 1)} == 0) {{

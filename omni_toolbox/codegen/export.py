@@ -204,7 +204,7 @@ def export_controller(
     prefix = check_prefix(prefix)
     directory = _prepare(Path(out_dir))
     api = f"{prefix}_{kind}"
-    law, init = export_functions(kind, robot, gains, api=api, parametric=parametric)
+    functions = export_functions(kind, robot, gains, api=api, parametric=parametric)
     spec = ApiSpec(
         kind=kind,
         prefix=prefix,
@@ -216,7 +216,7 @@ def export_controller(
         gains_source=gains_source,
         tool_version=importlib.metadata.version("omni-toolbox"),
         casadi_version=str(ca.__version__),  # type: ignore[attr-defined]
-        code=casadi_source(law, init, api=api, real=real),
+        code=casadi_source(functions, api=api, real=real),
     )
     line = SCENARIOS["line"]
     reference = line.trajectory.evaluate(0.0)

@@ -3,47 +3,57 @@
 The law is the one symbolic definition of :mod:`omni_toolbox.laws` (the same
 that :mod:`omni_toolbox.control` and the compiled simulator evaluate), reduced
 to the outputs the C API returns (``voltage``, ``s``, ``x_next``), plus the
-reset function ``x0(pose, velocity, ref)`` (eq. (22) for ISMC). Both are
-printed by :class:`casadi.CodeGenerator` into one translation unit and then
-post-processed, for reasons CasADi's options do not cover:
+reset function ``x0(pose, velocity, ref)`` (eq. (22) for ISMC) and, with
+run-time parameters, ``setup(p) -> q`` (what the law divides by). Before
+printing, the SX functions are rewritten (:mod:`omni_toolbox.codegen.rewrite`):
 
+* every division by a constant becomes a multiplication by the constant's
+  reciprocal: constant folding leaves ``x / M``, ``s / Phi``, ``x / K_aw`` ...
+  as thirteen divisions in the ISMC law, and ``-O2`` may not rewrite them
+  itself (it is not exact). The results differ from the Python law by rounding
+  only (at most an ulp or so per operation; the back-to-back test bounds the effect);
+* with run-time parameters every division by an expression of ``p`` alone
+  becomes a multiplication by an element of ``q = setup(p)``, computed once by
+  ``<api>_set_parameters``/``<api>_reset``: the step divides by nothing;
+* ``cos(theta)`` and ``sin(theta)`` become an input ``trig``, which the wrapper
+  computes with one argument reduction (:mod:`omni_toolbox.codegen.trig`).
+
+All functions are printed by :class:`casadi.CodeGenerator` into one
+translation unit and then post-processed (:mod:`omni_toolbox.codegen.postprocess`),
+for reasons CasADi's options do not cover:
+
+* only CasADi's computing core is kept, its static ``casadi_f<k>`` bodies and
+  the static helpers they call; its entry points, ``_work`` queries and
+  sparsity tables are dropped, so nothing but the wrapper's API has external linkage;
 * ``-Wextra -Werror`` rejects CasADi's unused ``iw``, ``w`` and ``mem``
-  parameters: each unused parameter gets a ``(void)`` cast; CasADi's helpers
-  (``casadi_sq``, ...) become ``static`` and its entry points get the
-  prototypes of its ``with_header`` output, so firmware builds with
-  ``-Wmissing-prototypes``, ``-Wconversion`` or ``-Wdouble-promotion`` (float)
-  stay quiet too;
+  parameters: each unused parameter gets a ``(void)`` cast, so firmware builds
+  with ``-Wmissing-prototypes``, ``-Wconversion`` or ``-Wdouble-promotion``
+  (float) stay quiet too;
 * with ``casadi_real = float`` CasADi still prints double literals and calls
   ``sin``/``cos``/``fmax``: literals get an ``f`` suffix and math calls their
   C99 ``float`` forms (``sinf``, ``fmaxf``, ...), so the arithmetic is single
   precision throughout, as on an FPU-less DSP with a software float library
   (a literal below ``FLT_MIN``, i.e. the ``DBL_MIN`` guard of ``max(Phi, DBL_MIN)``,
   becomes ``FLT_MIN``);
-* before printing, every division by a constant in the SX graph becomes a
-  multiplication by the constant's reciprocal (:func:`reciprocal_divisions`):
-  constant folding leaves ``x / M``, ``s / Phi``, ``x / K_aw`` ... as thirteen
-  divisions in the ISMC law, and ``-O2`` may not rewrite them itself (it is not
-  exact). The results differ from the Python law by rounding only (at most an
-  ulp or so per operation; the back-to-back test bounds the effect);
 * the wrapper always passes every input and output, so CasADi's null-pointer
   tests ``arg[i] ? arg[i][j] : 0`` and ``if (res[i]!=0)`` in the law and reset
   bodies are dropped (about 5 % of the step's time);
 * CasADi's ``casadi_fmin``/``casadi_fmax`` call the C99 ``fmin``/``fmax``,
   which ``-O2`` (without ``-ffinite-math-only``) leaves as library calls. They
   are replaced by ``x < y ? x : y``. Both give the same value whenever neither
-  operand is NaN; in these laws one operand is always a constant (the bounds
-  of ``sat``, ``DBL_MIN`` and the voltage limit).
+  operand is NaN; the wrapper rejects non-finite inputs before the law runs.
 """
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Literal
 
 from omni_toolbox import laws
-from omni_toolbox.codegen import postprocess
+from omni_toolbox.codegen import postprocess, rewrite
+from omni_toolbox.codegen.rewrite import reciprocal_divisions
+from omni_toolbox.conventions import POSE
+from omni_toolbox.exceptions import GeneratedCodeError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -53,6 +63,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ExportKind",
     "GeneratedCode",
+    "LawFunctions",
     "Real",
     "casadi_source",
     "count_operations",
@@ -65,30 +76,86 @@ Real = Literal["double", "float"]
 
 
 @dataclass(frozen=True)
+class LawFunctions:
+    """The CasADi functions one export prints, after the rewrites of the module docstring.
+
+    Attributes
+    ----------
+    law : casadi.Function
+        ``(x, pose, velocity, ref[, p, q], trig) -> (voltage, s, x_next, check)``;
+        ``trig = [cos(theta), sin(theta)]``, ``check`` the sum of every element of
+        ``pose``, ``velocity``, ``ref``, ``x_next`` and ``s`` (finite unless one is not,
+        or the sum overflows).
+    init : casadi.Function
+        ``(pose, velocity, ref[, p]) -> x0``.
+    setup : casadi.Function or None
+        ``(p) -> q`` with run-time parameters, else None.
+    """
+
+    law: casadi.Function
+    init: casadi.Function
+    setup: casadi.Function | None
+
+    @property
+    def functions(self) -> tuple[casadi.Function, ...]:
+        """The functions to print, in this order: law, init, setup (if any)."""
+        return (self.law, self.init) if self.setup is None else (self.law, self.init, self.setup)
+
+
+@dataclass(frozen=True)
 class GeneratedCode:
     """What CasADi produced for one law, ready to paste into ``<api>.c``.
 
     Attributes
     ----------
     source : str
-        The CasADi code (post-processed; see the module docstring).
-    law_name, init_name : str
-        The C entry points, CasADi's signature
-        ``int name(const real** arg, real** res, casadi_int* iw, real* w, int mem)``.
-    law, init : casadi.Function
-        The functions that were generated.
+        The CasADi code (post-processed; see the module docstring): static
+        helpers and static bodies only.
+    functions : LawFunctions
+        The functions that were printed.
+    symbols : dict
+        CasADi function name -> its static C symbol; each has CasADi's signature
+        ``int f(const real** arg, real** res, casadi_int* iw, real* w, int mem)``.
     work : tuple of 4 ints
-        ``(sz_arg, sz_res, sz_iw, sz_w)`` = the maximum over both functions of
-        what the generated ``<name>_work`` reports; the wrapper sizes its local
-        arrays with them.
+        ``(sz_arg, sz_res, sz_iw, sz_w)``: the maximum over the functions of
+        what CasADi's generated ``<name>_work`` reports; the wrapper sizes its
+        local arrays with them.
     """
 
     source: str
-    law_name: str
-    init_name: str
-    law: casadi.Function
-    init: casadi.Function
+    functions: LawFunctions
+    symbols: dict[str, str]
     work: tuple[int, int, int, int]
+
+    @property
+    def law(self) -> casadi.Function:
+        """The law that was printed."""
+        return self.functions.law
+
+    @property
+    def init(self) -> casadi.Function:
+        """The reset that was printed."""
+        return self.functions.init
+
+    @property
+    def state_updates(self) -> tuple[int, ...]:
+        """The elements of ``x`` the law changes (the others it passes through unchanged)."""
+        kept = set(rewrite.passed_through(self.functions.law, "x_next", "x"))
+        n = int(self.functions.law.size1_in("x"))
+        return tuple(k for k in range(n) if k not in kept)
+
+    @property
+    def n_derived(self) -> int:
+        """Size of ``q`` (0 without run-time parameters)."""
+        setup = self.functions.setup
+        return 0 if setup is None else int(setup.size1_out(0))
+
+    def symbol(self, role: Literal["law", "init", "setup"]) -> str:
+        """The static C symbol of the law, the reset or the setup."""
+        function = getattr(self.functions, role)
+        if function is None:
+            raise GeneratedCodeError(f"this export has no {role} function")
+        return self.symbols[function.name()]
 
 
 def export_functions(
@@ -98,14 +165,20 @@ def export_functions(
     *,
     api: str,
     parametric: bool = False,
-) -> tuple[casadi.Function, casadi.Function]:
-    """The law and reset functions to print, named ``<api>_law`` and ``<api>_init``.
+) -> LawFunctions:
+    """The law, reset and (parametric) setup functions to print, named ``<api>_law`` etc.
 
-    Baked (default): ``law(x, pose, velocity, ref) -> (voltage, s, x_next)`` with
-    gains and nominal model as constants (:func:`omni_toolbox.laws.law_function`)
-    and ``init(pose, velocity, ref) -> x0``. Parametric: both take a last input
-    ``p`` in the order :data:`omni_toolbox.laws.LAW_PARAMETERS`. Divisions by
-    constants are turned into multiplications (:func:`reciprocal_divisions`).
+    Baked (default): ``law(x, pose, velocity, ref, trig) -> (voltage, s, x_next)``
+    with gains and nominal model as constants (:func:`omni_toolbox.laws.law_function`)
+    and ``init(pose, velocity, ref) -> x0``. Parametric: the law takes ``p`` (in
+    the order :data:`omni_toolbox.laws.LAW_PARAMETERS`) and ``q = setup(p)``
+    before ``trig``; the reset takes ``p``. The rewrites of the module docstring
+    are applied.
+
+    Raises
+    ------
+    GeneratedCodeError
+        If the reset divides by a parameter (the setup covers the law only).
     """
     import casadi as ca
 
@@ -117,88 +190,29 @@ def export_functions(
         reset = laws.initial_state_function(kind, robot, gains)
     symbols = [ca.SX.sym(full.name_in(i), full.size1_in(i)) for i in range(full.n_in())]
     voltage, s, x_next = full.call(symbols)[:3]
-    law = reciprocal_divisions(
+    law = rewrite.reciprocal_divisions(
         ca.Function(
             f"{api}_law", symbols, [voltage, s, x_next], full.name_in(), ["voltage", "s", "x_next"]
         )
     )
+    setup = None
+    if parametric:
+        law, setup = rewrite.hoist_parameter_divisions(law, parameter="p", name=f"{api}_setup")
+    law = rewrite.shared_trig(law, source="pose", element=POSE.index("theta"))
+    law = rewrite.with_check_sum(
+        law, inputs=("pose", "velocity", "ref"), outputs=("x_next", "s"), trusted=("x",)
+    )
     init_symbols = [ca.SX.sym(reset.name_in(i), reset.size1_in(i)) for i in range(reset.n_in())]
-    init = reciprocal_divisions(
+    init = rewrite.reciprocal_divisions(
         ca.Function(f"{api}_init", init_symbols, reset.call(init_symbols), reset.name_in(), ["x0"])
     )
-    return law, init
+    if count_operations(init)["div"]:
+        raise GeneratedCodeError(f"the reset of {kind} divides by a parameter")
+    return LawFunctions(law=law, init=init, setup=setup)
 
 
-def reciprocal_divisions(function: casadi.Function) -> casadi.Function:
-    """``function`` with each ``x / c`` (``c`` a nonzero constant) rebuilt as ``x * (1/c)``.
-
-    The SX algorithm is replayed instruction by instruction with
-    ``SX.unary``/``SX.binary``; everything else is unchanged.
-    """
-    import casadi as ca
-
-    inputs = function.sx_in()
-    outputs = [ca.SX.zeros(function.sparsity_out(i)) for i in range(function.n_out())]
-    work: dict[int, casadi.SX] = {}
-    constant: dict[int, float] = {}
-    for k in range(function.n_instructions()):
-        op = function.instruction_id(k)
-        args = function.instruction_input(k)
-        out = function.instruction_output(k)
-        if op == ca.OP_OUTPUT:
-            outputs[out[0]][out[1]] = work[args[0]]
-            continue
-        value: float | None = None
-        if op == ca.OP_CONST:
-            value = float(function.instruction_constant(k))
-            result = ca.SX(value)
-        elif op == ca.OP_INPUT:
-            result = inputs[args[0]][args[1]]
-        elif op == ca.OP_DIV and constant.get(args[1], 0.0) != 0.0:
-            result = work[args[0]] * (1.0 / constant[args[1]])
-        elif len(args) == 1:
-            result = ca.SX.unary(op, work[args[0]])
-        else:
-            result = ca.SX.binary(op, work[args[0]], work[args[1]])
-        # Work slots are reused: the output may overwrite an operand, so update last.
-        work[out[0]] = result
-        if value is None:
-            constant.pop(out[0], None)
-        else:
-            constant[out[0]] = value
-    return ca.Function(function.name(), inputs, outputs, function.name_in(), function.name_out())
-
-
-def _prototypes(law: casadi.Function, init: casadi.Function, options: dict[str, Any]) -> str:
-    """CasADi's declarations of its entry points (its ``with_header`` output), one per line.
-
-    Put before the code they keep ``-Wmissing-prototypes`` builds quiet.
-    """
-    import tempfile
-
-    import casadi as ca
-
-    name = str(options["name"])
-    generator = ca.CodeGenerator(
-        name, {k: v for k, v in options.items() if k != "name"} | {"with_header": True}
-    )
-    generator.add(law)
-    generator.add(init)
-    with tempfile.TemporaryDirectory() as scratch:
-        generator.generate(scratch + "/")
-        header = Path(scratch, f"{name}.h").read_text()
-    lines = [line for line in header.splitlines() if re.match(r"^[A-Za-z].*\);$", line)]
-    return "/* CasADi's declarations of the functions below */\n" + "\n".join(lines) + "\n\n"
-
-
-def casadi_source(
-    law: casadi.Function, init: casadi.Function, *, api: str, real: Real
-) -> GeneratedCode:
-    """Print ``law`` and ``init`` with :class:`casadi.CodeGenerator` and post-process them.
-
-    The generator is named ``<api>_casadi``, so CasADi's internal symbols are
-    ``<api>_casadi_f0`` etc. and two exports (ISMC and PID) link together.
-    """
+def casadi_source(functions: LawFunctions, *, api: str, real: Real) -> GeneratedCode:
+    """Print ``functions`` with :class:`casadi.CodeGenerator` and post-process them."""
     import casadi as ca
 
     options = {
@@ -209,32 +223,22 @@ def casadi_source(
         "verbose": False,
     }
     generator = ca.CodeGenerator(f"{api}_casadi", options)
-    generator.add(law)
-    generator.add(init)
-    source = postprocess.static_helpers(generator.dump())
-    source = postprocess.drop_null_checks(postprocess.ternary_min_max(source))
-    source = _prototypes(law, init, {**options, "name": f"{api}_casadi"}) + source
+    for function in functions.functions:
+        generator.add(function)
+    dump = generator.dump()
+    sizes = [postprocess.work_sizes(dump, f.name()) for f in functions.functions]
+    work = (
+        max(s[0] for s in sizes),
+        max(s[1] for s in sizes),
+        max(s[2] for s in sizes),
+        max(s[3] for s in sizes),
+    )
+    source = postprocess.drop_null_checks(postprocess.ternary_min_max(dump))
+    source, symbols = postprocess.function_bodies(postprocess.static_helpers(source))
     source = postprocess.void_unused_parameters(source)
     if real == "float":
         source = postprocess.single_precision(source)
-    sizes = [
-        postprocess.work_sizes(source, law.name()),
-        postprocess.work_sizes(source, init.name()),
-    ]
-    work = (
-        max(sizes[0][0], sizes[1][0]),
-        max(sizes[0][1], sizes[1][1]),
-        max(sizes[0][2], sizes[1][2]),
-        max(sizes[0][3], sizes[1][3]),
-    )
-    return GeneratedCode(
-        source=source,
-        law_name=law.name(),
-        init_name=init.name(),
-        law=law,
-        init=init,
-        work=work,
-    )
+    return GeneratedCode(source=source, functions=functions, symbols=symbols, work=work)
 
 
 _ARITHMETIC = {

@@ -4,8 +4,17 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from omni_toolbox import laws
-from omni_toolbox.codegen.spec import ApiSpec, comment_block, provenance, real_literal
+from omni_toolbox.codegen.spec import (
+    PARAMETER_LOWER_BOUNDS,
+    STATUS_CODES,
+    ApiSpec,
+    comment_block,
+    provenance,
+    real_literal,
+)
 from omni_toolbox.conventions import AXES, POSE, REFERENCE, VELOCITY, wheel_names
 
 __all__ = ["header_text"]
@@ -41,7 +50,7 @@ def _orders(spec: ApiSpec) -> list[str]:
 
 def _numbers(spec: ApiSpec) -> list[str]:
     lines = [
-        f"Sample time T_s = {spec.gains.sample_time:g} s: call *_step exactly once every T_s;",
+        f"Timing: call *_step exactly once every T_s = {spec.macro}_SAMPLE_TIME (below);",
         "the integral is advanced by forward Euler over T_s (with back-calculation",
         "anti-windup, see omni_toolbox.laws).",
         "",
@@ -66,64 +75,136 @@ def _parameter_lines(spec: ApiSpec) -> list[str]:
     return [
         "",
         f"st->p[{len(laws.LAW_PARAMETERS)}] holds gains and nominal model in this order",
-        "(omni_toolbox.laws.LAW_PARAMETERS); initialise the state with",
-        f"{spec.macro}_STATE_INIT (the values above) and change p before reset:",
-        *(f"  p[{i:2d}] {name}" for i, name in enumerate(laws.LAW_PARAMETERS)),
+        "(omni_toolbox.laws.LAW_PARAMETERS), each finite and in the range shown;",
+        f"{spec.macro}_STATE_INIT holds the design values above. Change p only through",
+        f"{spec.api}_set_parameters (or write st->p, then call {spec.api}_reset): both",
+        "check p and precompute in st->q what the step would otherwise divide by.",
+        "With run-time parameters T_s is p[sample_time] (design value",
+        f"{spec.macro}_SAMPLE_TIME).",
+        *(
+            f"  p[{i:2d}] {name:<14} {PARAMETER_LOWER_BOUNDS[name]}"
+            for i, name in enumerate(laws.LAW_PARAMETERS)
+        ),
     ]
 
 
-def header_text(spec: ApiSpec) -> str:
-    """``<api>.h``: the documented public API."""
-    r, api, m = spec.real, spec.api, spec.macro
-    lines = [*provenance(spec, f"{api}.h"), "", *_orders(spec), "", *_numbers(spec)]
-    lines += _parameter_lines(spec)
-    lines += [
+def _rules(spec: ApiSpec) -> list[str]:
+    api, m = spec.api, spec.macro
+    lines = [
+        "Heading: the heading error e_theta = theta_des - theta enters the law wrapped",
+        "to (-pi, pi] (omni_toolbox.laws), so theta and theta_des may each be given",
+        "wrapped or unwrapped (any finite value, rad). cos(theta) and sin(theta) share",
+        "one argument reduction.",
+        "",
+        "Status: every function returns 0 (" + m + "_OK) or one of the nonzero codes below.",
+        f"On {m}_ERR_INPUT or {m}_ERR_NUMERIC the step writes 0 V to every wheel",
+        "(and 0 to s) and leaves the state exactly as it was, so the next good step",
+        "continues as if the bad call had not happened; no call stores a non-finite state.",
+        "",
+        "Pointers: every argument must point to valid memory of the size shown; none may",
+        "be NULL (not checked). voltage and s must not overlap each other, an input or",
+        "*st; the inputs may overlap each other.",
         "",
         "Code rules: C99, no malloc, no global or static data written at run time;",
-        f"reentrant: all controller memory is the plain-data {api}_state.",
+        f"reentrant: all controller memory is the plain-data {api}_state. Build without",
+        "-ffast-math / -ffinite-math-only: the non-finite checks need IEEE comparisons.",
         "",
         "Usage:",
-        f"  {api}_state st;",
-        f"  {api}_reset(&st, pose, velocity, ref);        at t = 0: s = 0 (eq. (22))",
+        f"  {api}_state st = {m}_STATE_INIT;",
+        f"  {api}_reset(&st, pose, velocity, ref);        at t = 0: {_RESET_EFFECT[spec.kind]}",
         "  every T_s:",
-        f"  {api}_step(&st, pose, velocity, ref, voltage, s);",
+        f"  if ({api}_step(&st, pose, velocity, ref, voltage, s) != {m}_OK) {{ ... }}",
     ]
+    return lines
+
+
+_RESET_EFFECT = {
+    "ismc": "s = 0 (eq. (22))",
+    "pid": "int e = 0",
+}
+
+
+def _status_macros(spec: ApiSpec) -> str:
+    lines = ["/* Status codes: every function returns one of these. */"]
+    for name, (value, meaning) in STATUS_CODES.items():
+        lines.append(f"#define {spec.status(name)} {value}  /* {meaning} */")
+    return "\n".join(lines) + "\n\n"
+
+
+def _state_struct(spec: ApiSpec) -> str:
+    r, api, m = spec.real, spec.api, spec.macro
     fields = [f"    {r} x[{m}_N_STATE];  /* controller state, order above */"]
     defaults = ""
     init = "{ { 0 } }"
     if spec.parametric:
         fields.append(f"    {r} p[{m}_N_PARAMETERS];  /* gains and nominal model, order above */")
+        fields.append(f"    {r} q[{m}_N_DERIVED];  /* derived from p by set_parameters/reset */")
         values = laws.law_parameters(spec.robot, spec.gains)
+        derived = np.asarray(spec.code.functions.setup(values)).ravel()  # type: ignore[misc]
         body = ", \\\n    ".join(real_literal(v, r) for v in values)
+        derived_body = ", \\\n    ".join(real_literal(v, r) for v in derived)
         defaults = (
-            f"\n/* The design values of p. */\n"
+            f"\n/* The design values of p, and of q derived from them. */\n"
             f"#define {m}_DEFAULT_PARAMETERS {{ \\\n    {body} }}\n"
+            f"#define {m}_DEFAULT_DERIVED {{ \\\n    {derived_body} }}\n"
         )
-        init = f"{{ {{ 0 }}, {m}_DEFAULT_PARAMETERS }}"
+        init = f"{{ {{ 0 }}, {m}_DEFAULT_PARAMETERS, {m}_DEFAULT_DERIVED }}"
     return (
-        comment_block(lines)
-        + f"#ifndef {m}_H\n#define {m}_H\n\n"
-        + '#ifdef __cplusplus\nextern "C" {\n#endif\n\n'
-        + f"#define {m}_N_WHEELS {spec.n_wheels}\n"
-        + f"#define {m}_N_STATE {spec.n_state}\n"
-        + (f"#define {m}_N_PARAMETERS {len(laws.LAW_PARAMETERS)}\n" if spec.parametric else "")
-        + f"#define {m}_SAMPLE_TIME {real_literal(spec.gains.sample_time, r)}  /* s */\n"
-        + f"#define {m}_VOLTAGE_LIMIT {real_literal(spec.robot.voltage_limit, r)}  /* V */\n\n"
-        + f"typedef {r} {api}_real;\n\n"
-        + "/* Plain data, no pointers: copy it, keep it in static or stack memory. */\n"
+        "/* Plain data, no pointers: copy it, keep it in static or stack memory. */\n"
         + "typedef struct {\n"
         + "\n".join(fields)
         + f"\n}} {api}_state;\n"
         + defaults
         + f"\n/* A state with x = 0{' and p = the design values' if spec.parametric else ''}. */\n"
         + f"#define {m}_STATE_INIT {init}\n\n"
-        + "/* Start (or restart) the controller at this instant: afterwards s = 0 (eq. (22)). */\n"
-        + f"void {api}_reset({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
+    )
+
+
+def _prototypes(spec: ApiSpec) -> str:
+    r, api, m = spec.real, spec.api, spec.macro
+    text = (
+        f"/* Start (or restart) the controller at this instant: afterwards "
+        f"{_RESET_EFFECT[spec.kind]}.\n"
+        f"   {m}_ERR_INPUT/{m}_ERR_NUMERIC"
+        + (f"/{m}_ERR_PARAMETER (st->p)" if spec.parametric else "")
+        + ": st is unchanged. */\n"
+        + f"int {api}_reset({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         + f"    const {r} ref[9]);\n\n"
         + "/* One sample: eq. (35) with the law above and the voltage limit; returns the\n"
         + "   voltages and s at this sample, then advances the integral by T_s. */\n"
-        + f"void {api}_step({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
+        + f"int {api}_step({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         + f"    const {r} ref[9], {r} voltage[{m}_N_WHEELS], {r} s[3]);\n\n"
+    )
+    if spec.parametric:
+        text += (
+            f"/* Check p (finite, ranges above) and store it with what the step divides by;\n"
+            f"   {m}_ERR_PARAMETER leaves st unchanged. p may point to st->p. */\n"
+            f"int {api}_set_parameters({api}_state *st, const {r} p[{m}_N_PARAMETERS]);\n\n"
+        )
+    return text
+
+
+def header_text(spec: ApiSpec) -> str:
+    """``<api>.h``: the documented public API."""
+    r, m = spec.real, spec.macro
+    lines = [*provenance(spec, f"{spec.api}.h"), "", *_orders(spec), "", *_numbers(spec)]
+    lines += _parameter_lines(spec)
+    lines += ["", *_rules(spec)]
+    t_s = spec.gains.sample_time
+    counts = f"#define {m}_N_WHEELS {spec.n_wheels}\n#define {m}_N_STATE {spec.n_state}\n"
+    if spec.parametric:
+        counts += f"#define {m}_N_PARAMETERS {len(laws.LAW_PARAMETERS)}\n"
+        counts += f"#define {m}_N_DERIVED {spec.code.n_derived}\n"
+    return (
+        comment_block(lines)
+        + f"#ifndef {m}_H\n#define {m}_H\n\n"
+        + '#ifdef __cplusplus\nextern "C" {\n#endif\n\n'
+        + counts
+        + f"#define {m}_SAMPLE_TIME {real_literal(t_s, r)}  /* T_s = {t_s:g} s */\n"
+        + f"#define {m}_VOLTAGE_LIMIT {real_literal(spec.robot.voltage_limit, r)}  /* V */\n\n"
+        + _status_macros(spec)
+        + _state_struct(spec)
+        + _prototypes(spec)
         + "#ifdef __cplusplus\n}\n#endif\n\n"
         + f"#endif /* {m}_H */\n"
     )

@@ -33,7 +33,11 @@ _FMIN_FMAX = re.compile(
 )
 _NULL_ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 _NULL_RES = re.compile(r"if \(res\[(\d+)\]!=0\) ")
-_HELPER = re.compile(r"^static casadi_real (casadi_\w+)\(.*?\n\}\n", re.MULTILINE | re.DOTALL)
+# A helper is one line ("... { return x*x;}") or a block ending in a line "}".
+_HELPER = re.compile(
+    r"^static casadi_real (casadi_\w+)\([^)]*\) \{(?:[^\n]*\}\n|.*?\n\}\n)",
+    re.MULTILINE | re.DOTALL,
+)
 _BODY = re.compile(
     r"^/\* (?P<name>\w+):\(.*?\*/\nstatic int (?P<symbol>casadi_f\d+)\(.*?\n\}\n",
     re.MULTILINE | re.DOTALL,

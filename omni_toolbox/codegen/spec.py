@@ -8,13 +8,51 @@ The numbers come from the robot and gains, the array orders from
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Final
 
 from omni_toolbox import laws
 from omni_toolbox.codegen.generate import ExportKind, GeneratedCode, Real
+from omni_toolbox.conventions import AXES
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
-__all__ = ["LAW_TITLE", "ApiSpec", "comment_block", "provenance", "real_literal"]
+__all__ = [
+    "LAW_TITLE",
+    "PARAMETER_LOWER_BOUNDS",
+    "STATUS_CODES",
+    "ApiSpec",
+    "comment_block",
+    "provenance",
+    "real_literal",
+]
+
+STATUS_CODES: Final = {
+    "OK": (0, "success"),
+    "ERR_INPUT": (
+        1,
+        "an input is NaN or +-Inf: every voltage (and s) is set to 0, the state is unchanged",
+    ),
+    "ERR_NUMERIC": (
+        2,
+        "finite inputs so large that the result is not finite: voltages (and s) 0, state unchanged",
+    ),
+    "ERR_PARAMETER": (
+        3,
+        "a parameter is non-finite or out of range (set_parameters, reset): state unchanged",
+    ),
+}
+"""``<MACRO>_<name>`` status macros of the C API: name -> (value, meaning)."""
+
+PARAMETER_LOWER_BOUNDS: Final = {
+    **{f"{g}_{a}": ">= 0" if g in ("rho", "phi") else "> 0" for g in laws.GAIN_NAMES for a in AXES},
+    **{name: ">= 0" if name == "damping_gain" else "> 0" for name in laws.MODEL_NAMES},
+}
+"""What ``<api>_set_parameters`` accepts for each element of ``p`` (all must be finite).
+
+The ranges of :class:`~omni_toolbox.gains.AxisGains` and
+:class:`~omni_toolbox.params.RobotParams`: ``rho``, ``Phi`` (0 is the ``sgn``
+of eq. (50)) and the damping gain may be 0, everything else must be positive.
+"""
 
 LAW_TITLE = {
     "ismc": "integral sliding mode control, eqs. (35), (47)-(52)",
@@ -57,6 +95,10 @@ class ApiSpec:
     def n_state(self) -> int:
         """Size of the controller state ``x``."""
         return laws.state_size(self.kind)
+
+    def status(self, name: str) -> str:
+        """The C macro of status ``name`` (a key of :data:`STATUS_CODES`)."""
+        return f"{self.macro}_{name}"
 
 
 def real_literal(value: float, real: Real) -> str:

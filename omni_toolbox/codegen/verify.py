@@ -5,14 +5,15 @@
 1. **Compilation** of ``<api>.c`` with a small test harness under
    ``cc -std=c99 -Wall -Wextra -Werror -pedantic -O2`` into a shared library,
    loaded with :mod:`ctypes` (:mod:`omni_toolbox.codegen.harness`); the
-   work-array sizes the wrapper was generated with are checked against
-   CasADi's ``<api>_law_work``/``<api>_init_work``.
+   wrapper's work arrays are checked against the sizes CasADi's functions need.
 2. **Back-to-back** on ``samples`` random inputs (10,000 by default; one
    batched C call): ``<api>_reset`` against
    :meth:`omni_toolbox.control.Controller.initial_state` and ``<api>_step``
    against :meth:`~omni_toolbox.control.Controller.advance`
    (:mod:`omni_toolbox.codegen.backtoback`, which states the measures).
    Limits: 1e-12 (double), 1e-5 (float).
+   **Fail-safe** (:mod:`omni_toolbox.codegen.failsafe`): NaN and Inf in every
+   input, and (run-time parameters) rejected parameter vectors.
 3. **Software in the loop** on the paper's scenarios: the compiled controller
    on the project's plant against the project's compiled simulator
    (:mod:`omni_toolbox.codegen.sil`).
@@ -34,6 +35,7 @@ from omni_toolbox.codegen.build import run_tool
 from omni_toolbox.codegen.checks import B2B_LIMITS, SIL_LIMITS, Check, VerificationReport
 from omni_toolbox.codegen.example import FINAL_ERROR_KEY
 from omni_toolbox.codegen.export import ExportResult
+from omni_toolbox.codegen.failsafe import fail_safe
 from omni_toolbox.codegen.harness import CompiledController, compile_controller
 from omni_toolbox.codegen.sil import software_in_the_loop
 
@@ -111,16 +113,20 @@ def verify_export(
         compiled = compile_controller(result, build)
         spec = result.spec
         checks = [Check("cc -std=c99 -Wall -Wextra -Werror -pedantic -O2 (0 = ok)", 0.0, 0.0)]
-        # Every size the C reports at run time must fit the wrapper's static arrays.
-        mismatch = sum(
+        # The sizes CasADi's functions need must fit the wrapper's static arrays (w is
+        # not compared: the generated code keeps temporaries in locals, not in w).
+        too_small = sum(
             any(
-                got > have
-                for got, have in zip(compiled.work_sizes(name), spec.code.work, strict=True)
+                need > have
+                for need, have in zip(
+                    (f.sz_arg(), f.sz_res(), f.sz_iw()), spec.code.work[:3], strict=True
+                )
             )
-            for name in (spec.code.law_name, spec.code.init_name)
+            for f in spec.code.functions.functions
         )
-        checks.append(Check("*_work sizes exceeding the static arrays (count)", mismatch, 0.0))
+        checks.append(Check("CasADi arg/res/iw sizes exceeding the arrays", too_small, 0.0))
         checks += back_to_back(compiled, samples, seed)
+        checks += fail_safe(compiled, seed)
         if scenarios:
             checks += software_in_the_loop(compiled, scenarios)
         if make or cmake:

@@ -37,14 +37,19 @@ def test_header_declares_the_api_exactly(ismc: Path) -> None:
     code = " ".join(_code((ismc / "omni_ismc.h").read_text()).split())
     assert "} omni_ismc_state;" in code
     assert (
-        "void omni_ismc_reset(omni_ismc_state *st, const double pose[3], "
+        "int omni_ismc_reset(omni_ismc_state *st, const double pose[3], "
         "const double velocity[3], const double ref[9]);" in code
     )
     assert (
-        "void omni_ismc_step(omni_ismc_state *st, const double pose[3], const double velocity[3], "
+        "int omni_ismc_step(omni_ismc_state *st, const double pose[3], const double velocity[3], "
         "const double ref[9], double voltage[OMNI_ISMC_N_WHEELS], double s[3]);" in code
     )
     assert "#define OMNI_ISMC_N_WHEELS 3" in code
+    # Two functions, nothing else: no parameter setter without run-time parameters.
+    assert len(re.findall(r"\bint omni_ismc_\w+\(", code)) == 2
+    assert "omni_ismc_real" not in code  # no unused typedef
+    for name, value in (("OK", 0), ("ERR_INPUT", 1), ("ERR_NUMERIC", 2), ("ERR_PARAMETER", 3)):
+        assert f"#define OMNI_ISMC_{name} {value}" in code
     struct = re.search(r"typedef struct \{(.*?)\} omni_ismc_state;", code).group(1)  # type: ignore[union-attr]
     assert "*" not in struct  # plain data, no pointers
 
@@ -83,7 +88,7 @@ def test_prefix_renames_everything(tmp_path: Path) -> None:
     ]
     for path in result.files:
         assert "omni_" not in _code(path.read_text()), path.name
-    assert "void robo_pid_step(robo_pid_state *st" in result.header.read_text()
+    assert "int robo_pid_step(robo_pid_state *st" in result.header.read_text()
 
 
 def test_float_replaces_double_throughout(tmp_path: Path) -> None:
@@ -102,7 +107,17 @@ def test_parametric_header_carries_the_design_parameters(tmp_path: Path) -> None
     block = header[header.index("#define OMNI_ISMC_DEFAULT_PARAMETERS") :].split("}")[0]
     values = [float(v) for v in re.findall(r"[-+]?\d[\d.e+-]*", block.split("{")[1])]
     assert values == pytest.approx(list(laws.law_parameters(ROBOT, GAINS)), rel=1e-15)
-    assert "p[23] lambda_theta" in header
+    assert re.search(r"p\[23\] lambda_theta +> 0", header)
+    assert re.search(r"p\[11\] phi_theta +>= 0", header)
+    code = " ".join(_code(header).split())
+    assert (
+        "int omni_ismc_set_parameters(omni_ismc_state *st, "
+        "const double p[OMNI_ISMC_N_PARAMETERS]);" in code
+    )
+    assert "#define OMNI_ISMC_N_DERIVED 10" in code
+    block = header[header.index("#define OMNI_ISMC_DEFAULT_DERIVED") :].split("}")[0]
+    derived = [float(v) for v in re.findall(r"[-+]?\d[\d.e+-]*", block.split("{")[1])]
+    assert 1.0 / ROBOT.mass in derived and 1.0 / GAINS.axes[0].kp in derived
 
 
 def test_export_is_reproducible(ismc: Path, tmp_path: Path) -> None:
@@ -132,3 +147,17 @@ def test_bad_arguments(tmp_path: Path) -> None:
         export_controller(ROBOT, GAINS, tmp_path, real="long double")  # type: ignore[arg-type]
     with pytest.raises(OmniToolboxError):
         export_controller(ROBOT, GAINS, a_file / "below")
+
+
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+def test_header_states_the_sample_time_once_and_the_rules(kind: str, tmp_path: Path) -> None:
+    result = export_controller(ROBOT, GAINS, tmp_path, kind=kind)  # type: ignore[arg-type]
+    header = result.header.read_text()
+    # T_s is stated in one place: the SAMPLE_TIME macro's line.
+    assert len([line for line in header.splitlines() if re.search(r"\b0\.001\b", line)]) == 1
+    assert f"#define OMNI_{kind.upper()}_SAMPLE_TIME 0.001  /* T_s = 0.001 s */" in header
+    assert "none may\n * be NULL" in header and "must not overlap" in header
+    assert "wrapped" in header and "(-pi, pi]" in header
+    # The PID reset does not make s = 0 (that is the ISMC's eq. (22)).
+    assert ("eq. (22)" in header) == (kind == "ismc")
+    assert ("int e = 0" in header) == (kind == "pid")

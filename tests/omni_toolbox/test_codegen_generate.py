@@ -10,18 +10,14 @@ import numpy as np
 import pytest
 
 from omni_toolbox import laws
-from omni_toolbox.codegen.generate import (
-    casadi_source,
-    count_operations,
-    export_functions,
-    reciprocal_divisions,
-)
+from omni_toolbox.codegen.generate import casadi_source, count_operations, export_functions
 from omni_toolbox.codegen.postprocess import (
     float_literal,
     single_precision,
     ternary_min_max,
     void_unused_parameters,
 )
+from omni_toolbox.codegen.rewrite import hoist_parameter_divisions, reciprocal_divisions
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -35,29 +31,33 @@ def _calls(source: str, name: str) -> int:
 
 @pytest.mark.parametrize("kind", ["ismc", "pid"])
 @pytest.mark.parametrize("real", ["double", "float"])
-def test_symmetric_layout_calls_sin_and_cos_once(kind: str, real: str) -> None:
-    law, init = export_functions(kind, ROBOT, GAINS, api=f"omni_{kind}")  # type: ignore[arg-type]
-    source = casadi_source(law, init, api=f"omni_{kind}", real=real).source  # type: ignore[arg-type]
-    suffix = "f" if real == "float" else ""
-    trig = {n: _calls(source, n + suffix) for n in ("sin", "cos", "tan", "atan2")}
-    assert trig == {"sin": 1, "cos": 1, "tan": 0, "atan2": 0}  # two calls, not six
+@pytest.mark.parametrize("parametric", [False, True])
+def test_the_law_reads_cos_and_sin_of_theta_from_one_input(
+    kind: str, real: str, parametric: bool
+) -> None:
+    functions = export_functions(kind, ROBOT, GAINS, api=f"omni_{kind}", parametric=parametric)  # type: ignore[arg-type]
+    assert functions.law.name_in()[-1] == "trig" and functions.law.size1_in("trig") == 2
+    assert count_operations(functions.law)["trig"] == 0
+    source = casadi_source(functions, api=f"omni_{kind}", real=real).source  # type: ignore[arg-type]
+    for name in ("sin", "cos", "tan", "atan2", "sinf", "cosf"):
+        assert _calls(source, name) == 0, name
     if real == "float":  # single precision throughout: no double math calls left
-        assert _calls(source, "sin") == _calls(source, "cos") == _calls(source, "fmax") == 0
+        assert _calls(source, "fmax") == _calls(source, "sqrt") == 0
 
 
-def test_four_wheel_layout_also_needs_two_trig_calls() -> None:
+def test_four_wheel_layout_also_needs_only_cos_and_sin_of_theta() -> None:
     angles = tuple(k * math.pi / 2 for k in range(4))
     robot = RobotParams(**{**ROBOT.to_dict(), "wheel_angles": angles})
-    law, init = export_functions("ismc", robot, GAINS, api="omni_ismc")
-    source = casadi_source(law, init, api="omni_ismc", real="double").source
-    assert _calls(source, "sin") == 1 and _calls(source, "cos") == 1
-    assert law.size1_out(0) == 4
+    functions = export_functions("ismc", robot, GAINS, api="omni_ismc")
+    assert count_operations(functions.law)["trig"] == 0
+    assert functions.law.size1_out(0) == 4
 
 
 @pytest.mark.parametrize("parametric", [False, True])
 def test_export_functions_equal_the_law_of_the_python_controller(parametric: bool) -> None:
     """The exported (rewritten) law against laws.parametric_law_function, the Python law."""
-    law, init = export_functions("ismc", ROBOT, GAINS, api="omni_ismc", parametric=parametric)
+    functions = export_functions("ismc", ROBOT, GAINS, api="omni_ismc", parametric=parametric)
+    law, init, setup = functions.law, functions.init, functions.setup
     reference = laws.parametric_law_function("ismc", ROBOT.wheel_angles)
     reset = laws.parametric_initial_state_function("ismc")
     p = laws.law_parameters(ROBOT, GAINS)
@@ -65,16 +65,51 @@ def test_export_functions_equal_the_law_of_the_python_controller(parametric: boo
     for _ in range(50):
         x, pose, vel = rng.normal(size=6) * 0.1, rng.normal(size=3), rng.normal(size=3)
         ref = np.concatenate([pose + 0.1 * rng.normal(size=3), rng.normal(size=6)])
-        extra = [p] if parametric else []
-        got = law(x, pose, vel, ref, *extra)
+        trig = [math.cos(pose[2]), math.sin(pose[2])]
+        extra = [p, setup(p)] if setup is not None else []
+        got = law(x, pose, vel, ref, *extra, trig)
         want = reference(x, pose, vel, ref, p)[:3]
-        for a, b in zip(got, want, strict=True):
+        for a, b in zip(got[:3], want, strict=True):
             np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-14, atol=1e-14)
         np.testing.assert_allclose(
-            np.asarray(init(pose, vel, ref, *extra)),
+            np.asarray(init(pose, vel, ref, *extra[:1])),
             np.asarray(reset(pose, vel, ref, p)),
             atol=1e-15,
         )
+        # check: the sum of the changing state and s (every input reaches them)
+        expected = np.asarray(got[2]).ravel()[:3].sum() + np.asarray(got[1]).sum()
+        np.testing.assert_allclose(float(got[3]), expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+def test_run_time_parameters_leave_no_division_in_the_law(kind: str) -> None:
+    """Every division by p moves into setup(p) -> q: reciprocals of the denominators."""
+    functions = export_functions(kind, ROBOT, GAINS, api=f"omni_{kind}", parametric=True)  # type: ignore[arg-type]
+    assert functions.setup is not None
+    assert count_operations(functions.law)["div"] == 0
+    assert count_operations(functions.init)["div"] == 0
+    p = laws.law_parameters(ROBOT, GAINS)
+    q = np.asarray(functions.setup(p)).ravel()
+    assert 1.0 / ROBOT.mass in q.tolist() or pytest.approx(1.0 / ROBOT.mass) in q.tolist()
+    if kind == "pid":  # the anti-windup gain K_i sqrt(K_d / K_i) (laws), per axis
+        k_aw = GAINS.axes[0].ki_pid * math.sqrt(GAINS.axes[0].kd_pid / GAINS.axes[0].ki_pid)
+        assert np.any(np.isclose(q, 1.0 / k_aw, rtol=1e-15))
+    else:  # 1 / max(Phi, DBL_MIN) of eq. (52)
+        assert np.any(np.isclose(q, 1.0 / GAINS.axes[2].phi, rtol=1e-15))
+
+
+def test_hoisting_shares_equal_denominators() -> None:
+    x, p = ca.SX.sym("x"), ca.SX.sym("p", 2)
+    f = ca.Function(
+        "f", [x, p], [x / p[0] + ca.sin(x) / p[0] + x / (p[0] * p[1])], ["x", "p"], ["y"]
+    )
+    law, setup = hoist_parameter_divisions(f, parameter="p", name="setup")
+    assert setup.size1_out(0) == 2 and count_operations(law)["div"] == 0
+    q = setup([2.0, 5.0])
+    np.testing.assert_allclose(np.asarray(q).ravel(), [0.5, 0.1])
+    np.testing.assert_allclose(
+        float(law(0.3, [2.0, 5.0], q)), float(f(0.3, [2.0, 5.0])), rtol=1e-15
+    )
 
 
 def test_reciprocal_divisions_removes_divisions_by_constants_only() -> None:
@@ -86,8 +121,7 @@ def test_reciprocal_divisions_removes_divisions_by_constants_only() -> None:
     for values in ([1.5, -2.0], [0.3, 7.0]):
         for a, b in zip(f(*values), g(*values), strict=True):
             np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-15)
-    law, _ = export_functions("ismc", ROBOT, GAINS, api="omni_ismc")
-    assert count_operations(law)["div"] == 0
+    assert count_operations(export_functions("ismc", ROBOT, GAINS, api="omni_ismc").law)["div"] == 0
 
 
 def test_count_operations_classifies_each_instruction() -> None:
@@ -119,15 +153,26 @@ def test_single_precision_suffixes_literals_and_math_only() -> None:
 
 
 def test_min_max_helpers_become_comparisons() -> None:
-    law, init = export_functions("ismc", ROBOT, GAINS, api="omni_ismc")
-    source = casadi_source(law, init, api="omni_ismc", real="double").source
+    functions = export_functions("ismc", ROBOT, GAINS, api="omni_ismc")
+    source = casadi_source(functions, api="omni_ismc", real="double").source
     assert _calls(source, "fmax") == _calls(source, "fmin") == 0
     assert "return x > y ? x : y;" in source and "return x < y ? x : y;" in source
     assert ternary_min_max("nothing to do") == "nothing to do"
 
 
 def test_work_sizes_come_from_the_generated_work_function() -> None:
-    law, init = export_functions("ismc", ROBOT, GAINS, api="omni_ismc")
-    code = casadi_source(law, init, api="omni_ismc", real="double")
-    assert code.work[:2] == (4, 3)  # law: 4 inputs, 3 outputs
-    assert code.work[3] <= law.sz_w()  # generated code keeps temporaries in locals
+    functions = export_functions("ismc", ROBOT, GAINS, api="omni_ismc")
+    code = casadi_source(functions, api="omni_ismc", real="double")
+    assert code.work[:2] == (5, 4)  # law: x, pose, velocity, ref, trig -> voltage, s, x_next, check
+    assert code.work[3] <= functions.law.sz_w()  # generated code keeps temporaries in locals
+
+
+@pytest.mark.parametrize("parametric", [False, True])
+def test_only_static_functions_remain_of_casadi_output(parametric: bool) -> None:
+    functions = export_functions("pid", ROBOT, GAINS, api="omni_pid", parametric=parametric)
+    code = casadi_source(functions, api="omni_pid", real="float")
+    definitions = re.findall(r"^(\w[^(;=]*)\(", code.source, flags=re.MULTILINE)
+    assert definitions and all(d.startswith("static ") for d in definitions), definitions
+    assert set(code.symbols) == {f.name() for f in functions.functions}
+    assert "casadi_s0" not in code.source  # the sparsity tables went with the entry points
+    assert code.symbol("law") == code.symbols["omni_pid_law"]

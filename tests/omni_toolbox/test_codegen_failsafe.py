@@ -1,0 +1,327 @@
+"""The firmware contract of the exported C: status codes, fail-safe step, parameters, linkage,
+sanitizers, static analysis and builds with other compilers.
+
+Everything is compiled with the system ``cc``; the ARM, cppcheck and CMake tests
+skip with a reason when the tool is absent.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from omni_toolbox import laws
+from omni_toolbox.codegen import export_controller
+from omni_toolbox.codegen.backtoback import random_inputs
+from omni_toolbox.codegen.build import STRICT_FLAGS
+from omni_toolbox.codegen.failsafe import fail_safe
+from omni_toolbox.codegen.harness import compile_controller
+from omni_toolbox.codegen.spec import PARAMETER_LOWER_BOUNDS, STATUS_CODES
+from omni_toolbox.gains import Gains
+from omni_toolbox.params import RobotParams
+
+ROBOT = RobotParams.default()
+GAINS = Gains.default()
+CODE = {name: value for name, (value, _) in STATUS_CODES.items()}
+VARIANTS = [
+    (kind, real, parametric)
+    for kind in ("ismc", "pid")
+    for real in ("double", "float")
+    for parametric in (False, True)
+]
+
+
+def _export(tmp_path: Path, kind: str, real: str, parametric: bool):
+    return export_controller(
+        ROBOT,
+        GAINS,
+        tmp_path / "export",
+        kind=kind,
+        real=real,
+        parametric=parametric,  # type: ignore[arg-type]
+    )
+
+
+@pytest.mark.parametrize(("kind", "real", "parametric"), VARIANTS)
+def test_every_fail_safe_check_passes(
+    kind: str, real: str, parametric: bool, tmp_path: Path
+) -> None:
+    compiled = compile_controller(_export(tmp_path, kind, real, parametric), tmp_path / "build")
+    checks = fail_safe(compiled, seed=4)
+    assert all(c.passed for c in checks), "\n".join(c.line() for c in checks)
+    assert len(checks) == (10 if parametric else 7)
+
+
+def test_a_bad_sample_then_clean_steps_continue_as_if_it_never_happened(tmp_path: Path) -> None:
+    """NaN in theta at step 5 of 20: that step returns ERR_INPUT with 0 V; all other steps
+    equal, bit for bit, those of a controller that skipped step 5."""
+    compiled = compile_controller(_export(tmp_path, "ismc", "double", False), tmp_path / "build")
+    _, pose, velocity, ref = random_inputs(20, 6, seed=9)
+    disturbed, twin = compiled.states(1), compiled.states(1)
+    compiled.api_reset(disturbed, pose[:1], velocity[:1], ref[:1])
+    compiled.api_reset(twin, pose[:1], velocity[:1], ref[:1])
+    for k in range(20):
+        args = (pose[k : k + 1], velocity[k : k + 1], ref[k : k + 1])
+        if k == 5:
+            bad = pose[k : k + 1].copy()
+            bad[0, 2] = np.nan
+            voltage, s, status = compiled.api_step_status(disturbed, bad, *args[1:])
+            assert status[0] == CODE["ERR_INPUT"]
+            assert np.all(voltage == 0.0) and np.all(s == 0.0)
+            continue
+        got = compiled.api_step_status(disturbed, *args)
+        want = compiled.api_step_status(twin, *args)
+        assert got[2][0] == want[2][0] == CODE["OK"]
+        np.testing.assert_array_equal(got[0], want[0])
+        np.testing.assert_array_equal(got[1], want[1])
+    np.testing.assert_array_equal(compiled.state_x(disturbed, 1), compiled.state_x(twin, 1))
+
+
+def test_the_fail_safe_checks_can_fail(tmp_path: Path) -> None:
+    """A wrapper whose slow path accepts everything stores NaN and fails the checks."""
+    result = _export(tmp_path, "ismc", "double", False)
+    text = result.source.read_text()
+    broken = text.replace(
+        "    return OMNI_ISMC_ERR_INPUT;\n  }\n  if (!omni_ismc_finite(x_next",
+        "    return OMNI_ISMC_OK;\n  }\n  if (!omni_ismc_finite(x_next",
+    )
+    assert broken != text
+    result.source.write_text(broken)
+    checks = fail_safe(compile_controller(result, tmp_path / "build"), seed=4)
+    failed = {c.name for c in checks if not c.passed}
+    assert "fail-safe: state elements changed by a rejected step" in failed
+
+
+def test_finite_but_huge_inputs_return_err_numeric_and_keep_the_state(tmp_path: Path) -> None:
+    compiled = compile_controller(_export(tmp_path, "ismc", "double", False), tmp_path / "build")
+    _, pose, velocity, ref = random_inputs(3, 6, seed=2)
+    states = compiled.states(3)
+    compiled.api_reset(states, pose, velocity, ref)
+    before = compiled.state_x(states, 3)
+    huge = np.sign(velocity) * 1e308  # finite, but K_d e' overflows
+    voltage, _, status = compiled.api_step_status(states, pose, huge, ref)
+    assert np.all(status == CODE["ERR_NUMERIC"]) and np.all(voltage == 0.0)
+    np.testing.assert_array_equal(compiled.state_x(states, 3), before)
+
+
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_set_parameters_accepts_new_gains_and_the_law_follows_them(
+    real: str, tmp_path: Path
+) -> None:
+    """A new K_p through the setter: the step equals that of an export baked with it."""
+    import dataclasses
+
+    compiled = compile_controller(_export(tmp_path, "ismc", real, True), tmp_path / "build")
+    other = dataclasses.replace(
+        GAINS, axes=tuple(dataclasses.replace(a, kp=64.0, phi=0.05) for a in GAINS.axes)
+    )
+    baked = export_controller(ROBOT, other, tmp_path / "baked", real=real)  # type: ignore[arg-type]
+    reference = compile_controller(baked, tmp_path / "build-baked")
+    _, pose, velocity, ref = random_inputs(50, 6, seed=3)
+    states = compiled.states(50)
+    p = np.tile(laws.law_parameters(ROBOT, other), (50, 1))
+    assert np.all(compiled.set_parameters(states, p) == CODE["OK"])
+    assert np.all(compiled.api_reset(states, pose, velocity, ref) == CODE["OK"])
+    got = compiled.api_step(states, pose, velocity, ref)
+    fresh = reference.states(50)
+    reference.api_reset(fresh, pose, velocity, ref)
+    want = reference.api_step(fresh, pose, velocity, ref)
+    tolerance = 1e-12 if real == "double" else 1e-5
+    np.testing.assert_allclose(got[0], want[0], atol=tolerance * ROBOT.voltage_limit)
+
+
+def _defined_globals(obj: Path) -> set[str]:
+    out = subprocess.run(
+        ["nm", "-g", "--defined-only", str(obj)], capture_output=True, text=True, check=True
+    ).stdout
+    return {line.split()[-1] for line in out.splitlines() if line.strip()}
+
+
+@pytest.mark.skipif(shutil.which("nm") is None, reason="nm (binutils) not installed")
+@pytest.mark.parametrize(("kind", "real", "parametric"), VARIANTS)
+def test_only_the_declared_api_has_external_linkage(
+    kind: str, real: str, parametric: bool, tmp_path: Path
+) -> None:
+    result = _export(tmp_path, kind, real, parametric)
+    obj = tmp_path / "api.o"
+    subprocess.run(["cc", *STRICT_FLAGS, "-c", str(result.source), "-o", str(obj)], check=True)
+    api = result.api
+    expected = {f"{api}_reset", f"{api}_step"} | (
+        {f"{api}_set_parameters"} if parametric else set()
+    )
+    assert _defined_globals(obj) == expected
+    header = result.header.read_text()
+    for name in expected:
+        assert f"int {name}(" in header
+
+
+_UBSAN_MAIN = r"""
+#include <stdio.h>
+#include "{api}.h"
+#include "vectors.h"
+
+int main(void) {{
+  long i, j;
+  int accepted = 0;
+  for (i = 0; i < N_VECTORS; ++i) {{
+    {api}_state st = {macro}_STATE_INIT;
+    {real} voltage[{macro}_N_WHEELS], s[3];
+    if ({api}_set_parameters(&st, P[i]) != {macro}_OK) return 2;
+    if ({api}_reset(&st, INPUT[0], INPUT[0] + 3, INPUT[0] + 6) != {macro}_OK) return 3;
+    for (j = 0; j < N_INPUTS; ++j) (void) {api}_step(&st, INPUT[j], INPUT[j] + 3, INPUT[j] + 6,
+        voltage, s);
+    ++accepted;
+  }}
+  printf("%d\n", accepted);
+  return 0;
+}}
+"""
+
+
+def _accepted_vectors(rng: np.random.Generator, n: int) -> np.ndarray:
+    """Parameter vectors the setter must accept: every value in range, zeros where allowed,
+    some values tiny or huge."""
+    design = laws.law_parameters(ROBOT, GAINS)
+    vectors = design * np.exp(rng.uniform(-3, 3, (n, len(design))))
+    for i, name in enumerate(laws.LAW_PARAMETERS):
+        if PARAMETER_LOWER_BOUNDS[name] == ">= 0":
+            vectors[rng.random(n) < 0.3, i] = 0.0
+    vectors[0] = design
+    vectors[1] = np.where(
+        np.array([b == ">= 0" for b in PARAMETER_LOWER_BOUNDS.values()]), 0, 1e-30
+    )
+    vectors[2] = 1e30
+    return vectors
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("kind", "real"), [("ismc", "double"), ("ismc", "float"), ("pid", "float")]
+)
+def test_undefined_behaviour_sanitizer_is_clean_for_every_accepted_parameter_vector(
+    kind: str, real: str, tmp_path: Path
+) -> None:
+    result = _export(tmp_path, kind, real, True)
+    rng = np.random.default_rng(1)
+    vectors = _accepted_vectors(rng, 60)
+    _, pose, velocity, ref = random_inputs(20, laws.state_size(kind), seed=8)  # type: ignore[arg-type]
+    inputs = np.concatenate([pose, velocity, ref], axis=1)
+
+    def table(name: str, values: np.ndarray) -> str:
+        rows = ",\n".join("{" + ", ".join(repr(float(v)) for v in row) + "}" for row in values)
+        return f"static const {real} {name}[{len(values)}][{values.shape[1]}] = {{\n{rows}}};\n"
+
+    vectors_h = tmp_path / "vectors.h"
+    vectors_h.write_text(
+        f"#define N_VECTORS {len(vectors)}\n#define N_INPUTS {len(inputs)}\n"
+        + table("P", vectors if real == "double" else vectors.astype(np.float32).astype(float))
+        + table("INPUT", inputs)
+    )
+    main = tmp_path / "main.c"
+    main.write_text(_UBSAN_MAIN.format(api=result.api, macro=result.spec.macro, real=real))
+    program = tmp_path / "ubsan"
+    flags = ["-fsanitize=undefined,float-divide-by-zero", "-fno-sanitize-recover=all", "-g"]
+    subprocess.run(
+        [
+            "cc",
+            "-std=c99",
+            "-O1",
+            *flags,
+            f"-I{result.directory}",
+            f"-I{tmp_path}",
+            str(main),
+            str(result.source),
+            "-o",
+            str(program),
+            "-lm",
+        ],
+        check=True,
+    )
+    run = subprocess.run([str(program)], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert run.stderr == "" and run.stdout.strip() == str(len(vectors))
+
+
+@pytest.mark.skipif(shutil.which("cppcheck") is None, reason="cppcheck not installed")
+@pytest.mark.parametrize(("kind", "real", "parametric"), VARIANTS)
+def test_cppcheck_reports_nothing(kind: str, real: str, parametric: bool, tmp_path: Path) -> None:
+    result = _export(tmp_path, kind, real, parametric)
+    run = subprocess.run(
+        [
+            "cppcheck",
+            "--enable=warning,style",
+            "--error-exitcode=1",
+            "-q",
+            str(result.source),
+            str(result.directory / "example" / "main.c"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 0 and run.stderr == "", run.stderr
+
+
+def test_make_lib_with_the_host_tools_and_make_check(tmp_path: Path) -> None:
+    result = _export(tmp_path, "pid", "float", False)
+    directory = result.directory
+    makefile = (directory / "Makefile").read_text()
+    assert "-ffunction-sections -fdata-sections" in makefile
+    assert "-Werror" not in makefile.split("check:")[0]  # only make check uses it
+    subprocess.run(["make", "-s", "lib", "CC=cc", "AR=ar"], cwd=directory, check=True)
+    assert (directory / "libomni_pid.a").exists() and not (
+        directory / "example" / "example"
+    ).exists()
+    run = subprocess.run(["make", "-s", "check"], cwd=directory, capture_output=True, text=True)
+    assert run.returncode == 0 and run.stdout.strip().endswith(": ok"), run.stdout + run.stderr
+
+
+def test_make_check_turns_warnings_into_errors(tmp_path: Path) -> None:
+    result = _export(tmp_path, "ismc", "double", False)
+    text = result.source.read_text()
+    result.source.write_text(text + "\nstatic int unused_function(void) { return 0; }\n")
+    subprocess.run(["make", "-s", "lib"], cwd=result.directory, check=True, capture_output=True)
+    run = subprocess.run(["make", "-s", "check"], cwd=result.directory, capture_output=True)
+    assert run.returncode != 0
+
+
+@pytest.mark.skipif(
+    shutil.which("arm-none-eabi-gcc") is None,
+    reason="arm-none-eabi-gcc not installed (Debian: gcc-arm-none-eabi libnewlib-arm-none-eabi)",
+)
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_make_lib_cross_compiles_for_cortex_m(real: str, tmp_path: Path) -> None:
+    result = _export(tmp_path, "ismc", real, True)
+    run = subprocess.run(
+        [
+            "make",
+            "-s",
+            "lib",
+            "CC=arm-none-eabi-gcc",
+            "AR=arm-none-eabi-ar",
+            "TARGET_FLAGS=-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -Werror -Wall",
+        ],
+        cwd=result.directory,
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 0, run.stderr
+    symbols = subprocess.run(
+        ["arm-none-eabi-nm", "-g", "--defined-only", str(result.directory / "libomni_ismc.a")],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    names = {line.split()[-1] for line in symbols.splitlines() if " T " in line}
+    assert names == {"omni_ismc_reset", "omni_ismc_step", "omni_ismc_set_parameters"}
+
+
+def test_cmake_does_not_force_werror_on_consumers(tmp_path: Path) -> None:
+    result = _export(tmp_path, "ismc", "float", False)
+    text = (result.directory / "CMakeLists.txt").read_text()
+    assert 'option(OMNI_ISMC_WERROR "Treat warnings in omni_ismc.c as errors" OFF)' in text
+    assert text.count("-Werror") == 1 and "if(OMNI_ISMC_WERROR)" in text
+    assert "-ffunction-sections -fdata-sections" in text

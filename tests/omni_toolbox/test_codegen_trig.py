@@ -1,0 +1,70 @@
+"""The export's cos/sin of the heading (one argument reduction) against NumPy."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from omni_toolbox.codegen.build import compile_shared
+from omni_toolbox.codegen.trig import FAST_RANGE, sincos_text
+
+_DRIVER = """
+#include <float.h>
+#include <math.h>
+{helper}
+void run(long n, const {real} *theta, {real} *out) {{
+  long i;
+  for (i = 0; i < n; ++i) t_sincos(theta[i], out + 2 * i);
+}}
+"""
+
+
+def _library(real: str, tmp_path: Path) -> ctypes.CDLL:
+    source = tmp_path / f"trig_{real}.c"
+    source.write_text(_DRIVER.format(helper=sincos_text("t", real), real=real))  # type: ignore[arg-type]
+    return compile_shared([source], tmp_path / f"libtrig_{real}.so")
+
+
+def _evaluate(library: ctypes.CDLL, theta: np.ndarray, dtype: type) -> np.ndarray:
+    theta = np.ascontiguousarray(theta, dtype=dtype)
+    out = np.empty((len(theta), 2), dtype=dtype)
+    pointer = ctypes.POINTER(ctypes.c_float if dtype == np.float32 else ctypes.c_double)
+    library.run(
+        ctypes.c_long(len(theta)), theta.ctypes.data_as(pointer), out.ctypes.data_as(pointer)
+    )
+    return out.astype(float)
+
+
+@pytest.mark.parametrize(
+    ("real", "dtype", "tolerance"), [("double", np.float64, 2.3e-16), ("float", np.float32, 1.2e-7)]
+)
+def test_cos_and_sin_match_numpy_over_the_fast_range(
+    real: str, dtype: type, tolerance: float, tmp_path: Path
+) -> None:
+    library = _library(real, tmp_path)
+    rng = np.random.default_rng(0)
+    limit = FAST_RANGE[real]
+    theta = np.concatenate(
+        [
+            rng.uniform(-math.pi, math.pi, 100_000),
+            rng.uniform(-limit, limit, 100_000),
+            np.arange(-8, 9) * math.pi / 4,  # quadrant boundaries
+            [0.0, -0.0, limit, -limit, 2.0 * limit, -3e5, 1e30],  # the last three: C library
+        ]
+    ).astype(dtype)
+    got = _evaluate(library, theta, dtype)
+    exact = theta.astype(float)
+    # Absolute error; the reference is the exact value of the rounded angle.
+    assert np.max(np.abs(got[:, 0] - np.cos(exact))) <= tolerance
+    assert np.max(np.abs(got[:, 1] - np.sin(exact))) <= tolerance
+
+
+@pytest.mark.parametrize(("real", "dtype"), [("double", np.float64), ("float", np.float32)])
+def test_non_finite_angles_give_nan(real: str, dtype: type, tmp_path: Path) -> None:
+    library = _library(real, tmp_path)
+    got = _evaluate(library, np.array([np.nan, np.inf, -np.inf]), dtype)
+    assert np.all(np.isnan(got))
