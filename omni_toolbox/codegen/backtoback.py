@@ -18,6 +18,7 @@ import numpy.typing as npt
 from omni_toolbox.codegen.checks import B2B_LIMITS, Check
 from omni_toolbox.codegen.harness import CompiledController
 from omni_toolbox.control import make_controller
+from omni_toolbox.signals import REFERENCE_LAYOUT
 
 __all__ = ["back_to_back", "random_inputs"]
 
@@ -30,13 +31,12 @@ def random_inputs(n: int, n_state: int, seed: int) -> tuple[Array, Array, Array,
     scale = np.array([1e-4, 1e-2, 0.3])[np.arange(n) % 3][:, None]
     pose = np.column_stack([rng.uniform(-2, 2, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
     velocity = np.column_stack([rng.uniform(-1, 1, (n, 2)), rng.uniform(-3, 3, n)])
-    ref = np.concatenate(
-        [
-            pose + scale * rng.normal(size=(n, 3)),
-            velocity + scale * rng.normal(size=(n, 3)),
-            rng.normal(size=(n, 3)),
-        ],
-        axis=1,
+    ref = REFERENCE_LAYOUT.pack(
+        {
+            "position": pose + scale * rng.normal(size=(n, 3)),
+            "velocity": velocity + scale * rng.normal(size=(n, 3)),
+            "acceleration": rng.normal(size=(n, 3)),
+        }
     )
     x = scale * rng.normal(size=(n, n_state))
     return x, pose, velocity, ref

@@ -24,6 +24,7 @@ from omni_toolbox.codegen.backtoback import random_inputs
 from omni_toolbox.codegen.checks import Check
 from omni_toolbox.codegen.harness import CompiledController
 from omni_toolbox.codegen.spec import PARAMETER_LOWER_BOUNDS, STATUS_CODES
+from omni_toolbox.signals import CONTROLLER_INPUT_LAYOUT, REFERENCE_LAYOUT
 
 __all__ = ["BAD_VALUES", "fail_safe"]
 
@@ -31,8 +32,6 @@ Array = npt.NDArray[np.float64]
 
 BAD_VALUES = (np.nan, np.inf, -np.inf)
 """The non-finite values put into each input element."""
-
-_N_INPUTS = 3 + 3 + 9  # pose, velocity, ref
 
 
 def _inputs(compiled: CompiledController, n: int, seed: int) -> tuple[Array, Array, Array]:
@@ -42,15 +41,16 @@ def _inputs(compiled: CompiledController, n: int, seed: int) -> tuple[Array, Arr
 
 def _input_checks(compiled: CompiledController, seed: int) -> list[Check]:
     code = {name: value for name, (value, _) in STATUS_CODES.items()}
-    cases = [(column, bad) for column in range(_N_INPUTS) for bad in BAD_VALUES]
+    layout = CONTROLLER_INPUT_LAYOUT  # pose, velocity, ref
+    cases = [(column, bad) for column in range(layout.size) for bad in BAD_VALUES]
     n = len(cases)
     start = _inputs(compiled, n, seed)
     later = tuple(a + 1e-3 for a in start)
     clean = _inputs(compiled, n, seed + 1)
-    flat = np.concatenate(later, axis=1)
+    flat = layout.pack(dict(zip(layout.names, later, strict=True)))
     for row, (column, value) in enumerate(cases):
         flat[row, column] = value
-    bad_inputs = (flat[:, 0:3], flat[:, 3:6], flat[:, 6:_N_INPUTS])
+    bad_inputs = tuple(layout.split(flat).values())
     disturbed, twin = compiled.states(n), compiled.states(n)
     for states in (disturbed, twin):
         compiled.api_reset(states, *start)
@@ -110,7 +110,7 @@ def _huge_input_checks(compiled: CompiledController, seed: int) -> list[Check]:
     rng = np.random.default_rng(seed)
     velocity = velocity * 0 + big * rng.choice([-1.0, 1.0], size=velocity.shape)
     ref = ref.copy()
-    ref[:, 6:9] = big * rng.choice([-1.0, 1.0], size=(n, 3))
+    ref[:, REFERENCE_LAYOUT.slice("acceleration")] = big * rng.choice([-1.0, 1.0], size=(n, 3))
     states = compiled.states(n)
     compiled.api_reset(states, pose, np.zeros_like(velocity), ref * 0)
     compiled.api_step_status(states, pose, velocity, ref)

@@ -15,7 +15,8 @@ from omni_toolbox.codegen.spec import (
     provenance,
     real_literal,
 )
-from omni_toolbox.conventions import AXES, POSE, REFERENCE, VELOCITY, wheel_names
+from omni_toolbox.conventions import AXES, POSE, VELOCITY, wheel_names
+from omni_toolbox.signals import REFERENCE_LAYOUT
 
 __all__ = ["header_text"]
 
@@ -35,9 +36,9 @@ def _orders(spec: ApiSpec) -> list[str]:
         "Units are SI; angles in rad. Array orders (omni_toolbox.conventions):",
         f"  pose[3]      = [{', '.join(POSE)}]  m, m, rad: measured world-frame P_w",
         f"  velocity[3]  = [{', '.join(VELOCITY)}]  m/s, m/s, rad/s: measured P_w'",
-        f"  ref[9]       = [{', '.join(REFERENCE[:3])},",
-        f"                  {', '.join(REFERENCE[3:6])},",
-        f"                  {', '.join(REFERENCE[6:])}]",
+        f"  ref[9]       = [{', '.join(REFERENCE_LAYOUT.elements_of('position'))},",
+        f"                  {', '.join(REFERENCE_LAYOUT.elements_of('velocity'))},",
+        f"                  {', '.join(REFERENCE_LAYOUT.elements_of('acceleration'))}]",
         "                 = [P_des, P_des', P_des''] (eq. (29) and derivatives)",
         f"  voltage[{spec.n_wheels}]   = [{', '.join(wheel_names(spec.n_wheels))}]  V,"
         f" saturated at +-{spec.robot.voltage_limit:g} V;",
@@ -91,10 +92,8 @@ def _parameter_lines(spec: ApiSpec) -> list[str]:
 def _rules(spec: ApiSpec) -> list[str]:
     api, m = spec.api, spec.macro
     lines = [
-        "Heading: the heading error e_theta = theta_des - theta enters the law wrapped",
-        "to (-pi, pi] (omni_toolbox.laws), so theta and theta_des may each be given",
-        "wrapped or unwrapped (any finite value, rad). cos(theta) and sin(theta) share",
-        "one argument reduction.",
+        "Heading: cos(theta) and sin(theta) share one argument reduction; any finite",
+        "theta (rad) is accepted.",
         "",
         "Status: every function returns 0 (" + m + "_OK) or one of the nonzero codes below.",
         f"On {m}_ERR_INPUT or {m}_ERR_NUMERIC the step writes 0 V to every wheel",

@@ -21,9 +21,10 @@ import numpy.typing as npt
 
 from omni_toolbox.codegen.checks import SIL_LIMITS, Check
 from omni_toolbox.codegen.harness import CompiledController
-from omni_toolbox.codegen.plant import POSE_SLICE, VELOCITY_SLICE, plant_step_function
+from omni_toolbox.codegen.plant import PLANT_STATE, plant_step_function
 from omni_toolbox.conventions import AXES
 from omni_toolbox.scenarios import SCENARIOS
+from omni_toolbox.signals import REFERENCE_LAYOUT
 from omni_toolbox.simulate import Results, simulate
 
 __all__ = ["POSITION", "controller_loop", "software_in_the_loop"]
@@ -43,13 +44,16 @@ def controller_loop(compiled: CompiledController, run: Results) -> Array:
     """
     spec = compiled.result.spec
     step = plant_step_function(spec.robot, spec.gains.sample_time)
-    state = np.zeros((1, 6))
-    state[0, POSE_SLICE] = run.pose[0]
+    state = PLANT_STATE.pack({"pose": run.pose[0], "velocity": 0.0})[None, :]
     states = compiled.states(1)
     errors = np.empty((len(run.t), 2))
+    desired = REFERENCE_LAYOUT.slice("position")
     for k, ref in enumerate(run.reference[:, None, :]):
-        pose, velocity = state[:, POSE_SLICE], state[:, VELOCITY_SLICE]
-        errors[k] = ref[0, POSITION] - pose[0, POSITION]
+        pose, velocity = (
+            state[:, PLANT_STATE.slice("pose")],
+            state[:, PLANT_STATE.slice("velocity")],
+        )
+        errors[k] = ref[0, desired][POSITION] - pose[0, POSITION]
         if k == 0:
             compiled.api_reset(states, pose, velocity, ref)
         voltage, _ = compiled.api_step(states, pose, velocity, ref)

@@ -12,7 +12,8 @@ import pytest
 
 from omni_toolbox import model
 from omni_toolbox.codegen import export_controller, verify_export
-from omni_toolbox.codegen.plant import POSE_SLICE, VELOCITY_SLICE, plant_step_function
+from omni_toolbox.codegen.plant import PLANT_STATE, plant_step_function
+from omni_toolbox.conventions import STATE
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -39,7 +40,7 @@ def test_plant_step_is_rk4_of_the_numpy_model(angles: tuple[float, ...]) -> None
         voltage = rng.uniform(-20, 20, robot.n_wheels)  # inside the drive's limit
         got = np.asarray(step(state, voltage)).ravel()
         np.testing.assert_allclose(got, _numpy_rk4(robot, state, voltage, 1e-3), rtol=1e-12)
-    assert (POSE_SLICE.start, VELOCITY_SLICE.start) == (0, 3)
+    assert PLANT_STATE.elements == STATE  # the order of the NumPy model's state
 
 
 def test_example_integrates_the_generated_plant(tmp_path: Path) -> None:
