@@ -14,11 +14,14 @@ Python controllers and the compiled simulator evaluate. The public API:
 * :func:`count_operations`: the floating-point operation count of the law.
 
 Modules, in the order the data flows: ``generate`` (the CasADi functions and
-their C), ``postprocess`` (text transforms of CasADi's C), ``spec`` (what one
-export is), ``header``, ``wrapper``, ``buildfiles``, ``plant`` and
-``example`` (the files written), ``export`` (writes them); then ``build``
-(the compiler), ``harness`` (the C loaded with ctypes), ``checks``,
-``backtoback``, ``sil`` and ``verify`` (the verification).
+their C) with ``rewrite`` (SX rewrites: reciprocals, parameter divisions moved
+into a setup function, the shared ``trig`` input, the fail-safe's check sum)
+and ``postprocess`` (text transforms of CasADi's C); ``spec`` (what one export
+is, status codes, parameter ranges), ``header``, ``wrapper`` (the fail-safe C
+API) with ``trig`` (cos/sin with one argument reduction), ``buildfiles``,
+``plant`` and ``example`` (the files written), ``export`` (writes them); then
+``build`` (the compiler), ``harness`` (the C loaded with ctypes), ``checks``,
+``backtoback``, ``failsafe``, ``sil`` and ``verify`` (the verification).
 
 Importing this package does not import CasADi; the functions do.
 """
