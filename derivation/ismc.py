@@ -345,7 +345,7 @@ def prove_delayed_boundary_layer(ismc: IsmcDerivation) -> None:
     ``kappa <= 1/4``) lie in ``(-1, 1)`` iff ``sqrt(D) < 2 + a_1`` and
     ``sqrt(D) < 2 - a_1`` (both sides positive, so squared: polynomial
     inequalities); a complex pair has ``|z|^2 = a_0``. This is the rule the
-    sampled loop of the toolbox obeys (it has the delay; :mod:`design.bounds`).
+    design enforces (it analyses the loop with the delay; :mod:`design.bounds`).
     """
     z = sp.Symbol("z")
     kappa = sp.Symbol("kappa", positive=True)

@@ -42,10 +42,11 @@ Which ``kappa`` is stable depends on the timing. Inside the layer
 ``s_{k+1} = (1 - kappa) s_k``, stable for ``kappa < 2``. *With one sample of
 delay* (the state measured at sample ``k`` acts at ``k + 1``) it is
 ``s_{k+1} = s_k - kappa s_{k-1}``, stable for ``kappa < 1`` and free of ringing
-for ``kappa <= 1/4``. The sampled loop of this toolbox (the simulator, the
-generated C and the design's analysis) has the delay, so ``kappa < 1`` is the
-rule; 0.1 leaves room for the input-gain ratio of an uncertain plant, which
-multiplies ``kappa``. Proofs: ``derivation.ismc.prove_sampled_boundary_layer``
+for ``kappa <= 1/4``. The design (``design.plant``, ``design.bounds``) analyses
+the loop as a controller runs it on a DSP, with the delay, so ``kappa < 1`` is
+the rule it enforces; the simulator applies each voltage in the sample it was
+computed in (no delay), for which the rule is conservative. 0.1 leaves room for
+the input-gain ratio of an uncertain plant, which multiplies ``kappa``. Proofs: ``derivation.ismc.prove_sampled_boundary_layer``
 (no delay) and ``prove_delayed_boundary_layer`` (delay); enforced by
 ``design.bounds``.
 """
