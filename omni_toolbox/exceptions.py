@@ -12,10 +12,13 @@ __all__ = [
     "DesignError",
     "InputFileError",
     "OmniToolboxError",
+    "OutputConflictError",
+    "OutputPathError",
     "ParameterError",
     "ParameterTypeError",
     "SpecError",
     "TrajectoryError",
+    "WorkLimitError",
 ]
 
 
@@ -45,3 +48,15 @@ class SpecError(OmniToolboxError, ValueError):
 
 class DesignError(OmniToolboxError, ValueError):
     """A design step failed for a reason the user can act on."""
+
+
+class OutputPathError(OmniToolboxError, ValueError):
+    """An output path cannot be used: it is an input, a device, unwritable, or given twice."""
+
+
+class OutputConflictError(OmniToolboxError, FileExistsError):
+    """An output would replace a file the toolbox did not write, or one changed since."""
+
+
+class WorkLimitError(OmniToolboxError, ValueError):
+    """A requested amount of work exceeds a documented bound or this machine's memory."""

@@ -29,13 +29,14 @@ what the integral sliding surface adds. The report states both.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
+from omni_toolbox.app.outputs import OutputFolder, export_file_names
 from omni_toolbox.app.results import PipelineResult, SimulationCase
-from omni_toolbox.exceptions import InputFileError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import WEAKEST_SIGNS, UncertaintySpec
@@ -58,7 +59,6 @@ STAGES = ("derive", "tune", "simulate", "export", "report")
 """The stages, in order; ``progress`` is called with each name as it starts."""
 
 SCENARIO_NAMES = ("line", "circle")
-SENSING_NAMES = ("ideal", "encoder")
 
 
 def equivalent_pid_gains(gains: Gains) -> Gains:
@@ -100,17 +100,37 @@ def perturbed_plant(robot: RobotParams, uncertainty: UncertaintySpec) -> RobotPa
     return uncertainty.perturb(robot, WEAKEST_SIGNS)
 
 
+_VARIANTS = (("ideal", "nominal"), ("encoder", "nominal"), ("ideal", "perturbed"))
+"""Sensing and plant of the simulated cases, per scenario (module docstring)."""
+EXPORT_KINDS: tuple[Literal["ismc"], Literal["pid"]] = ("ismc", "pid")
+
+
+def _stem(scenario: str, sensing: str, plant: str) -> str:
+    return f"{scenario}_{sensing}" + ("" if plant == "nominal" else "_perturbed")
+
+
+def planned_outputs() -> tuple[str, ...]:
+    """Every file the pipeline writes, relative to its output folder (``app.outputs``)."""
+    names = ["gains.toml", "report.md"]
+    for scenario_name in SCENARIO_NAMES:
+        for sensing, plant in _VARIANTS:
+            stem = _stem(scenario_name, sensing, plant)
+            names += [f"{stem}.png", f"{stem}.csv"]
+    for kind in EXPORT_KINDS:
+        names += [f"c/{kind}/{name}" for name in export_file_names("omni", kind)]
+    return tuple(names)
+
+
 def _simulate_stage(
-    robot: RobotParams, gains: Gains, uncertainty: UncertaintySpec, out_dir: Path
+    robot: RobotParams, gains: Gains, uncertainty: UncertaintySpec, folder: OutputFolder
 ) -> list[SimulationCase]:
     import numpy as np
 
     from omni_toolbox.disturbances import ConstantLoad
     from omni_toolbox.metrics import compute_metrics
-    from omni_toolbox.plotting import plot_tracking
     from omni_toolbox.scenarios import scenario
     from omni_toolbox.sensing import EncoderSensing, IdealSensing, Sensing
-    from omni_toolbox.simulate import simulate, write_csv
+    from omni_toolbox.simulate import simulate
 
     equivalent = equivalent_pid_gains(gains)
     weak = perturbed_plant(robot, uncertainty)
@@ -142,15 +162,16 @@ def _simulate_stage(
             swings = {label: overshoot(r) for label, r in runs.items()}
             peak = np.max(np.abs(runs["ismc"].s), axis=0) / np.asarray(gains.column("phi"))
             layer = (float(peak[0]), float(peak[1]), float(peak[2]))
-            stem = f"{name}_{sensing_name}" + ("" if plant_name == "nominal" else "_perturbed")
-            figure = out_dir / f"{stem}.png"
-            plot_tracking(
-                [runs["pid"], runs["ismc"]],
-                figure,
-                title=f"{name}, {plant_name} plant, {sensing_name} sensing",
+            stem = _stem(name, sensing_name, plant_name)
+            pair = [runs["pid"], runs["ismc"]]
+            title = f"{name}, {plant_name} plant, {sensing_name} sensing"
+            folder.write(
+                {
+                    f"{stem}.png": functools.partial(_plot, pair, title=title),
+                    f"{stem}.csv": functools.partial(_csv, pair),
+                }
             )
-            csv = out_dir / f"{stem}.csv"
-            write_csv([runs["pid"], runs["ismc"]], csv)
+            figure, csv = folder.target(f"{stem}.png"), folder.target(f"{stem}.csv")
             cases.append(
                 SimulationCase(
                     name, sensing_name, plant_name, runs, metrics, swings, layer, figure, csv
@@ -159,14 +180,27 @@ def _simulate_stage(
     return cases
 
 
-def _export_stage(robot: RobotParams, gains: Gains, out_dir: Path) -> list[Any]:
+def _plot(runs: list[Results], path: Path, *, title: str) -> None:
+    from omni_toolbox.plotting import plot_tracking
+
+    plot_tracking(runs, path, title=title)
+
+
+def _csv(runs: list[Results], path: Path) -> None:
+    from omni_toolbox.simulate import write_csv
+
+    write_csv(runs, path)
+
+
+def _export_stage(robot: RobotParams, gains: Gains, folder: OutputFolder) -> list[Any]:
     from omni_toolbox.codegen import export_controller
     from omni_toolbox.codegen.verify import verify_precisions
 
     reports = []
-    for kind in ("ismc", "pid"):
+    for kind in EXPORT_KINDS:
         # One directory per controller: each has its own Makefile and CMakeLists.txt.
-        exported = export_controller(robot, gains, out_dir / "c" / kind, kind=kind)
+        exported = export_controller(robot, gains, folder.path / "c" / kind, kind=kind)
+        folder.record(f"c/{kind}/{name}" for name in export_file_names("omni", kind))
         # The double export is written; the float twin is verified in a scratch directory.
         reports.extend(verify_precisions(exported))
     return reports
@@ -182,6 +216,8 @@ def run_pipeline(
     velocity_envelope: tuple[float, float, float] | None = None,
     out_dir: str | Path = "omni_out",
     progress: Callable[[str], None] | None = None,
+    force: bool = False,
+    out_option: str = "out_dir",
 ) -> PipelineResult:
     """Run derive, tune, simulate, export and report (module docstring) into ``out_dir``.
 
@@ -200,9 +236,24 @@ def run_pipeline(
     velocity_envelope : 3 floats, optional
         Bound of ``|P_w'|`` that ``delta`` covers (:func:`design.tune.tune`).
     out_dir : path
-        Created if missing; existing files of the same names are replaced.
+        Created if missing. Its files are guarded by the manifest of
+        :mod:`omni_toolbox.app.outputs`: the pipeline replaces only its own
+        unchanged earlier output (:func:`planned_outputs`), and stops before any
+        work if it would replace another file.
     progress : callable, optional
         Called with each stage's name (:data:`STAGES`) as it starts.
+    force : bool
+        Replace files of the folder that the toolbox did not write, or that changed since.
+    out_option : str
+        How messages name ``out_dir`` (``"--out"`` for the command line).
+
+    Raises
+    ------
+    OutputConflictError
+        If a file to be written exists and is not the toolbox's unchanged
+        output (and ``force`` is False); nothing has been computed yet.
+    OutputPathError
+        If ``out_dir`` is a file or cannot be created.
     """
     from design.specs import PoleSpec
     from design.tune import tune
@@ -210,9 +261,6 @@ def run_pipeline(
 
     robot = RobotParams.default() if robot is None else robot
     uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InputFileError(f"{out}: the output directory is a file")
     seconds: dict[str, float] = {}
 
     def stage(name: str) -> float:
@@ -220,34 +268,35 @@ def run_pipeline(
             progress(name)
         return time.perf_counter()
 
-    start = stage("derive")
-    checks = _derive_stage(robot)
-    seconds["derive"] = time.perf_counter() - start
+    # Checked before any work; a rejected spec or an interruption removes the folders it made.
+    with OutputFolder.prepare(out_option, Path(out_dir), planned_outputs(), force=force) as folder:
+        start = stage("derive")
+        checks = _derive_stage(robot)
+        seconds["derive"] = time.perf_counter() - start
 
-    start = stage("tune")
-    design = tune(
-        robot,
-        PoleSpec(omega_n=10.0, zeta=1.0) if spec is None else spec,
-        uncertainty=uncertainty,
-        sample_time=1.0 / sample_rate,
-        bound=bound,  # type: ignore[arg-type]
-        velocity_envelope=velocity_envelope,
-    )
-    # Created only once the spec has passed the design: a rejected spec leaves nothing.
-    out.mkdir(parents=True, exist_ok=True)
-    design.gains.to_toml(out / "gains.toml")
-    seconds["tune"] = time.perf_counter() - start
+        start = stage("tune")
+        design = tune(
+            robot,
+            PoleSpec(omega_n=10.0, zeta=1.0) if spec is None else spec,
+            uncertainty=uncertainty,
+            sample_time=1.0 / sample_rate,
+            bound=bound,  # type: ignore[arg-type]
+            velocity_envelope=velocity_envelope,
+        )
+        folder.write({"gains.toml": design.gains.to_toml})
+        seconds["tune"] = time.perf_counter() - start
 
-    start = stage("simulate")
-    cases = _simulate_stage(robot, design.gains, uncertainty, out)
-    seconds["simulate"] = time.perf_counter() - start
+        start = stage("simulate")
+        cases = _simulate_stage(robot, design.gains, uncertainty, folder)
+        seconds["simulate"] = time.perf_counter() - start
 
-    start = stage("export")
-    exports = _export_stage(robot, design.gains, out)
-    seconds["export"] = time.perf_counter() - start
+        start = stage("export")
+        exports = _export_stage(robot, design.gains, folder)
+        seconds["export"] = time.perf_counter() - start
 
-    start = stage("report")
-    result = PipelineResult(out, robot, design, checks, cases, exports, seconds)
-    report = write_report(result, out / "report.md")
-    seconds["report"] = time.perf_counter() - start
-    return dataclasses.replace(result, report=report)
+        start = stage("report")
+        result = PipelineResult(folder.path, robot, design, checks, cases, exports, seconds)
+        folder.write({"report.md": lambda path: write_report(result, path)})
+        seconds["report"] = time.perf_counter() - start
+        folder.commit()
+    return dataclasses.replace(result, report=folder.target("report.md"))

@@ -27,14 +27,13 @@ from __future__ import annotations
 
 from omni_toolbox.robustness.campaign import run_campaign
 from omni_toolbox.robustness.figures import plot_histograms
-from omni_toolbox.robustness.results import CampaignResult, json_ready, summary, summary_table
+from omni_toolbox.robustness.results import CampaignResult, summary, summary_table
 from omni_toolbox.robustness.sampling import DEFAULT_POSE_SPREAD, CampaignSamples, sample_campaign
 
 __all__ = [
     "DEFAULT_POSE_SPREAD",
     "CampaignResult",
     "CampaignSamples",
-    "json_ready",
     "plot_histograms",
     "run_campaign",
     "sample_campaign",

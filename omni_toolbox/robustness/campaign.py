@@ -3,10 +3,12 @@
 The controller keeps the **nominal** robot; each plant is a sample
 (:mod:`omni_toolbox.robustness.sampling`). The runs are simulated in chunks by
 the compiled batch simulator (:func:`omni_toolbox.simulate.simulate_batch`);
-the chunks are spread over a :class:`concurrent.futures.Executor`: a local
-process pool by default, or any executor a user passes, such as a
+the chunks are spread over a local process pool by default, or over any
+:class:`concurrent.futures.Executor` a user passes, such as a
 ``dask.distributed`` client's ``get_executor()`` for campaigns that outgrow one
-machine. Each chunk is reduced to its figures by
+machine. The chunks are built as they are submitted, two per worker at a time,
+and sized by :mod:`omni_toolbox.robustness.budget`, which also refuses a
+campaign that would not fit in memory. Each chunk is reduced to its figures by
 :func:`omni_toolbox.metrics.tracking_errors` where it ran, so only a few numbers
 per sample travel back.
 """
@@ -15,9 +17,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
+import multiprocessing
+import multiprocessing.pool
+import signal
 from collections.abc import Callable, Iterator
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, as_completed, wait
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -26,18 +30,19 @@ import numpy.typing as npt
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotArrays, RobotParams
+from omni_toolbox.robustness.budget import plan_campaign
 from omni_toolbox.robustness.results import CampaignResult
 from omni_toolbox.robustness.sampling import CampaignSamples
 from omni_toolbox.scenarios import Scenario
 
-__all__ = ["CHUNK", "STEADY_WINDOW", "run_campaign"]
+__all__ = ["STEADY_WINDOW", "run_campaign"]
 
 Array = npt.NDArray[np.float64]
 
-CHUNK = 100
-"""Runs per task: about 50 MB of logged samples for a 4-s run at 1 kHz."""
 STEADY_WINDOW = 1.0
 """The final window of the steady error, s."""
+_POLL_SECONDS = 0.1
+"""How often the parent looks at its pool: the latency of an interrupt."""
 
 
 @dataclass(frozen=True)
@@ -106,6 +111,68 @@ def _chunks(size: int, chunk: int) -> Iterator[slice]:
         yield slice(start, min(start + chunk, size))
 
 
+def _ignore_interrupts() -> None:
+    """Pool workers leave Ctrl-C to the parent, which stops them all (no traceback each)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_in_pool(
+    tasks: Iterator[tuple[int, _Task]], workers: int, done: Callable[[int, _Outcome], None]
+) -> None:
+    """The tasks on a pool of our own; on any exception or interrupt the workers are killed.
+
+    At most two tasks per worker are queued at a time, so an interrupt waits for
+    no queued work and the parent holds no more than that of the campaign.
+    """
+    pool = multiprocessing.get_context().Pool(processes=workers, initializer=_ignore_interrupts)
+    try:
+        pending: dict[int, multiprocessing.pool.AsyncResult[_Outcome]] = {}
+        exhausted = False
+        while pending or not exhausted:
+            while not exhausted and len(pending) < 2 * workers:
+                try:
+                    index, task = next(tasks)
+                except StopIteration:
+                    exhausted = True
+                    break
+                pending[index] = pool.apply_async(_run_task, (task,))
+            finished = [index for index, result in pending.items() if result.ready()]
+            if not finished:
+                # A short wait keeps Ctrl-C and SIGTERM prompt in the main thread.
+                next(iter(pending.values())).wait(_POLL_SECONDS)
+                continue
+            for index in finished:
+                done(index, pending.pop(index).get())
+    except BaseException:
+        pool.terminate()
+        pool.join()
+        raise
+    pool.close()
+    pool.join()
+
+
+def _run_on_executor(
+    tasks: Iterator[tuple[int, _Task]],
+    executor: Executor,
+    window: int,
+    done: Callable[[int, _Outcome], None],
+) -> None:
+    """The tasks on the caller's executor, ``window`` at a time; queued ones cancelled on exit."""
+    pending: dict[Future[_Outcome], int] = {}
+    try:
+        for index, task in tasks:
+            pending[executor.submit(_run_task, task)] = index
+            if len(pending) >= window:
+                finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    done(pending.pop(future), future.result())
+        for future in as_completed(list(pending)):
+            done(pending.pop(future), future.result())
+    finally:
+        for future in pending:
+            future.cancel()
+
+
 def run_campaign(
     samples: CampaignSamples,
     scenario: Scenario,
@@ -138,65 +205,86 @@ def run_campaign(
         the steady errors are judged against; without it they are reported
         but not judged (:class:`~omni_toolbox.robustness.CampaignResult`).
     workers : int, optional
-        Processes of the default local pool; default ``os.cpu_count()``.
-        ``1`` runs in this process (no pool).
+        Processes of the default local pool; default every usable core, and
+        never more than those nor than there are chunks
+        (:func:`~omni_toolbox.robustness.budget.plan_campaign`). ``1`` runs in
+        this process (no pool).
     executor : concurrent.futures.Executor, optional
         Run the chunks there instead (e.g. ``dask.distributed.Client(...).get_executor()``);
-        the caller owns it. ``workers`` is then ignored.
+        the caller owns it. ``workers`` then sets how many chunks are queued at once
+        (twice that many).
     progress : callable, optional
         Called with the number of samples each finished chunk held.
+
+    Raises
+    ------
+    ParameterError
+        A bad option (named).
+    WorkLimitError
+        If the campaign would not fit in memory (the message says how many samples would).
+
+    Notes
+    -----
+    An interrupt (``KeyboardInterrupt``, or any exception in the caller's
+    thread) stops the campaign at once: the pool's processes are killed, none is
+    left behind, and nothing is returned.
     """
     if controller not in ("ismc", "pid", "smc"):
         raise ParameterError(f"controller must be one of ismc, pid, smc, got {controller!r}")
-    if workers is not None and (isinstance(workers, bool) or workers < 1):
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
         raise ParameterError(f"workers must be a whole number >= 1, got {workers!r}")
     duration = scenario.duration if duration is None else float(duration)
     if not (math.isfinite(duration) and duration > STEADY_WINDOW):
         raise ParameterError(f"duration must be > 1 s (the steady window), got {duration!r}")
     if error_bound is not None:
-        if len(error_bound) != 3 or not all(math.isfinite(b) and b > 0 for b in error_bound):
+        if len(error_bound) != 3 or not all(math.isfinite(b) and b >= 0 for b in error_bound):
             raise ParameterError(
-                f"error_bound must be 3 finite numbers > 0 (m, m, rad), got {error_bound!r}"
+                f"error_bound must be 3 finite numbers >= 0 (m, m, rad), got {error_bound!r}"
             )
         error_bound = (float(error_bound[0]), float(error_bound[1]), float(error_bound[2]))
-    pool_size = workers or os.cpu_count() or 1
-    in_process = executor is None and pool_size == 1
-    tasks = [
-        _Task(
-            controller=controller,
-            scenario=scenario,
-            robot=robot,
-            gains=gains,
-            plants=samples.plants(robot, part),
-            loads=samples.loads[part],
-            initial_poses=samples.initial_poses[part],
-            duration=duration,
-            # In a pool each process takes one core; alone, the batch uses them all.
-            threads=None if in_process else 1,
-        )
-        for part in _chunks(samples.size, CHUNK)
-    ]
+    steps = round(duration / gains.sample_time) + 1
+    plan = plan_campaign(samples.size, steps=steps, workers=workers)
+    in_process = executor is None and plan.workers == 1
+
+    def tasks() -> Iterator[tuple[int, _Task]]:
+        # Built as they are submitted: the plants of one chunk at a time.
+        for index, part in enumerate(_chunks(samples.size, plan.chunk)):
+            yield (
+                index,
+                _Task(
+                    controller=controller,
+                    scenario=scenario,
+                    robot=robot,
+                    gains=gains,
+                    plants=samples.plants(robot, part),
+                    loads=samples.loads[part],
+                    initial_poses=samples.initial_poses[part],
+                    duration=duration,
+                    # In a pool each process takes one core; alone, the batch uses them all.
+                    threads=None if in_process else 1,
+                ),
+            )
+
     outcomes: dict[int, _Outcome] = {}
+
+    def done(index: int, outcome: _Outcome) -> None:
+        outcomes[index] = outcome
+        if progress:
+            progress(outcome.max_error.shape[0])
+
     if in_process:
-        for index, task in enumerate(tasks):
-            outcomes[index] = _run_task(task)
-            if progress:
-                progress(task.initial_poses.shape[0])
+        for index, task in tasks():
+            done(index, _run_task(task))
     else:
-        _warm_up(tasks[0])
-        own = executor is None
-        pool = ProcessPoolExecutor(max_workers=pool_size) if own else executor
-        assert pool is not None
-        try:
-            futures = {pool.submit(_run_task, task): i for i, task in enumerate(tasks)}
-            for future in as_completed(futures):
-                outcomes[futures[future]] = future.result()
-                if progress:
-                    progress(tasks[futures[future]].initial_poses.shape[0])
-        finally:
-            if own:
-                pool.shutdown()
-    ordered = [outcomes[i] for i in range(len(tasks))]
+        first = next(tasks())[1]
+        _warm_up(first)
+        if executor is None:
+            _run_in_pool(tasks(), plan.workers, done)
+        else:
+            _run_on_executor(tasks(), executor, 2 * (workers or plan.workers), done)
+    ordered = [outcomes[i] for i in range(plan.chunks)]
 
     def stack(name: str) -> Array:
         return np.concatenate([getattr(o, name) for o in ordered], axis=0)

@@ -11,9 +11,7 @@ computes it; the runtime does not import the design package).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -22,7 +20,7 @@ from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.robustness.sampling import CampaignSamples
 
-__all__ = ["CampaignResult", "json_ready", "summary", "summary_table"]
+__all__ = ["CampaignResult", "summary", "summary_table"]
 
 Array = npt.NDArray[np.float64]
 Mask = npt.NDArray[np.bool_]
@@ -117,25 +115,12 @@ class CampaignResult:
         return case
 
 
-def json_ready(value: Any) -> Any:
-    """``value`` with every non-finite float replaced by None, so ``json.dumps`` is standard JSON.
-
-    ``json.dumps`` writes NaN and Infinity by default, which strict parsers refuse.
-    """
-    if isinstance(value, dict):
-        return {key: json_ready(item) for key, item in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_ready(item) for item in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def summary(result: CampaignResult) -> dict[str, object]:
     """Distributions (median, 95th percentile, max) and pass fractions, JSON-ready.
 
-    Non-finite values are None (JSON null); a fraction is None where it means
-    nothing: the bound is the ISMC's, and the steady-error fractions need ``error_bound``.
+    A fraction is None where it means nothing: the bound is the ISMC's, and the
+    steady-error fractions need ``error_bound``. Non-finite figures stay floats
+    (``omni_toolbox.app.outputs.to_json`` writes them as null).
     """
 
     def spread(values: Array) -> dict[str, list[float]]:
@@ -145,7 +130,7 @@ def summary(result: CampaignResult) -> dict[str, object]:
             "max": np.nanmax(values, axis=0).tolist(),
         }
 
-    info = {
+    info: dict[str, object] = {
         "controller": result.controller,
         "samples": result.samples.size,
         "max_error": spread(result.max_error),
@@ -161,8 +146,7 @@ def summary(result: CampaignResult) -> dict[str, object]:
         "fraction_met_bound": float(np.mean(result.met_bound)) if result.judged else None,
         "worst_case": result.worst_case(),
     }
-    ready: dict[str, object] = json_ready(info)
-    return ready
+    return info
 
 
 def _cell(value: float | None) -> str:

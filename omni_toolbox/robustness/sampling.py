@@ -23,6 +23,7 @@ import numpy.typing as npt
 
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.params import RobotArrays, RobotParams, stack_params
+from omni_toolbox.robustness.budget import check_samples_fit
 from omni_toolbox.scenarios import Scenario
 
 if TYPE_CHECKING:
@@ -83,11 +84,20 @@ def sample_campaign(
     seed: int = 0,
     pose_spread: tuple[float, float, float] = DEFAULT_POSE_SPREAD,
 ) -> CampaignSamples:
-    """Draw ``samples`` plants, loads and initial poses (module docstring), reproducibly."""
+    """Draw ``samples`` plants, loads and initial poses (module docstring), reproducibly.
+
+    Raises
+    ------
+    ParameterError
+        A bad ``samples`` or ``seed``.
+    WorkLimitError
+        If the samples would not fit in memory (:mod:`omni_toolbox.robustness.budget`).
+    """
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise ParameterError(f"samples must be a whole number >= 1, got {samples!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ParameterError(f"seed must be a whole number >= 0, got {seed!r}")
+    check_samples_fit(samples)
     rng = np.random.default_rng(seed)
     factors = {
         name: 1.0 + getattr(uncertainty, name) * rng.uniform(-1.0, 1.0, samples)

@@ -189,8 +189,8 @@ def test_bad_options(gains) -> None:  # type: ignore[no-untyped-def]
         run_campaign(drawn, LINE, robot=ROBOT, gains=gains, controller="lqr")
     with pytest.raises(ParameterError, match="duration must be > 1 s"):
         run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=0.5)
-    with pytest.raises(ParameterError, match="error_bound must be 3 finite numbers > 0"):
-        run_campaign(drawn, LINE, robot=ROBOT, gains=gains, error_bound=(1.0, 0.0, 1.0))
+    with pytest.raises(ParameterError, match="error_bound must be 3 finite numbers >= 0"):
+        run_campaign(drawn, LINE, robot=ROBOT, gains=gains, error_bound=(1.0, -1.0, 1.0))
 
 
 def test_without_an_error_bound_the_steady_errors_are_not_judged(gains) -> None:  # type: ignore[no-untyped-def]

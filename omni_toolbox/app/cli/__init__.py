@@ -8,20 +8,33 @@ import SymPy, CasADi or python-control.
 Every :class:`~omni_toolbox.exceptions.OmniToolboxError` (bad file, bad value,
 infeasible spec) becomes a one-line ``error: ...`` on stderr and exit status 2,
 as do click's own usage errors and an ``OSError`` on a path the user gave (an
-unwritable output directory, say).
+unwritable output directory, say). Messages are always one line.
+
+Python warnings raised while a command runs (numpy's ``RuntimeWarning``, say)
+are not printed in Python's two-line form: after a successful command each
+distinct one is a ``warning: ...`` line; after a failure the error says it all.
+A closed pipe on stdout (``omni-toolbox robot | head -2``) ends the command
+quietly with status 0. Ctrl-C and SIGTERM stop a command with one line and
+status 130 or 143; what it was writing is left as it was (``app.outputs``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.util
+import os
+import signal
+import sys
+import threading
+import warnings
 from typing import Any
 
 import click
 
 from omni_toolbox.exceptions import OmniToolboxError
 
-__all__ = ["main"]
+__all__ = ["Terminated", "cli", "main", "one_line"]
 
 # name -> (module under omni_toolbox.app.cli, one-line help). The order is the
 # pipeline's: parameters -> derivation -> design -> simulation -> C code.
@@ -42,7 +55,54 @@ class _UserError(click.ClickException):
     exit_code = 2
 
     def show(self, file: Any = None) -> None:
+        click.echo(f"error: {one_line(self.format_message())}", err=True)
+
+
+class _Interrupted(click.ClickException):
+    """Ctrl-C or SIGTERM: one line on stderr, status 128 + the signal number."""
+
+    def __init__(self, signal_number: int) -> None:
+        name = signal.Signals(signal_number).name
+        super().__init__(f"interrupted by {name}; nothing more was written")
+        self.exit_code = 128 + signal_number
+
+    def show(self, file: Any = None) -> None:
         click.echo(f"error: {self.format_message()}", err=True)
+
+
+class Terminated(KeyboardInterrupt):
+    """Raised in the main thread on SIGTERM (:func:`main`), so work stops as on Ctrl-C."""
+
+
+def one_line(message: str) -> str:
+    """``message`` on one line: blank lines dropped, the others joined.
+
+    A line ending in ``:`` or ``,`` (a list that click spreads over lines) runs
+    on with a space; other lines are separated by ``"; "``.
+    """
+    text = ""
+    for line in (part.strip() for part in message.splitlines()):
+        if not line:
+            continue
+        if text:
+            text += " " if text.endswith((":", ",")) else "; "
+        text += line
+    return text
+
+
+def _quiet_stdout() -> None:
+    """After a closed pipe: send what is still buffered for stdout nowhere, not to an error."""
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+
+
+def _numerical(error: Exception) -> bool:
+    """An overflow, a division by zero or a singular matrix (numpy's, if numpy is loaded)."""
+    numpy = sys.modules.get("numpy")
+    singular = numpy is not None and isinstance(error, numpy.linalg.LinAlgError)
+    return singular or isinstance(error, ArithmeticError)
 
 
 class _LazyGroup(click.Group):
@@ -66,18 +126,36 @@ class _LazyGroup(click.Group):
                 formatter.write_dl(rows)
 
     def invoke(self, ctx: click.Context) -> Any:
-        try:
-            return super().invoke(ctx)
-        except OmniToolboxError as error:
-            raise _UserError(str(error)) from None
-        except OSError as error:
-            # A path the user gave cannot be read or written (or a scheduler not reached).
-            where = f"{error.filename}: " if error.filename else ""
-            raise _UserError(f"{where}{error.strerror or error}") from None
-        except click.UsageError as error:
-            # One line, not click's usage block: name the command and where help is.
-            where = error.ctx.command_path if error.ctx else "omni-toolbox"
-            raise _UserError(f"{error.format_message()} (see '{where} --help')") from None
+        with warnings.catch_warnings(record=True) as caught:
+            try:
+                result = super().invoke(ctx)
+            except KeyboardInterrupt as interrupt:
+                number = signal.SIGTERM if isinstance(interrupt, Terminated) else signal.SIGINT
+                raise _Interrupted(number) from None
+            except BrokenPipeError:
+                _quiet_stdout()
+                raise click.exceptions.Exit(0) from None
+            except OmniToolboxError as error:
+                raise _UserError(str(error)) from None
+            except OSError as error:
+                # A path the user gave cannot be read or written (or a scheduler not reached).
+                where = f"{error.filename}: " if error.filename else ""
+                raise _UserError(f"{where}{error.strerror or error}") from None
+            except click.UsageError as error:
+                # One line, not click's usage block: name the command and where help is.
+                where = error.ctx.command_path if error.ctx else "omni-toolbox"
+                raise _UserError(f"{error.format_message()} (see '{where} --help')") from None
+            except Exception as error:
+                if not _numerical(error):
+                    raise
+                # Validation should have refused the input that led here; say so in one line.
+                raise _UserError(
+                    f"a computation failed on these inputs ({type(error).__name__}: {error}); "
+                    "a value is likely out of the range the model can handle"
+                ) from None
+        for message in dict.fromkeys(one_line(str(w.message)) for w in caught):
+            click.echo(f"warning: {message}", err=True)
+        return result
 
 
 def _module_exists(module: str) -> bool:
@@ -94,6 +172,23 @@ def cli() -> None:
     """
 
 
+def _terminate(signal_number: int, frame: object) -> None:
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> None:
-    """Entry point of the ``omni-toolbox`` console script."""
-    cli.main(args=argv, prog_name="omni-toolbox")
+    """Entry point of the ``omni-toolbox`` console script.
+
+    SIGTERM is turned into :class:`Terminated` in the main thread while the
+    command runs, so that a campaign stops its workers and writes nothing more,
+    as on Ctrl-C.
+    """
+    previous = signal.getsignal(signal.SIGTERM)
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    if in_main_thread:
+        signal.signal(signal.SIGTERM, _terminate)
+    try:
+        cli.main(args=argv, prog_name="omni-toolbox")
+    finally:
+        if in_main_thread:
+            signal.signal(signal.SIGTERM, previous)

@@ -10,6 +10,12 @@ from pathlib import Path
 
 import click
 
+from omni_toolbox.app.cli.options import force_option
+from omni_toolbox.app.outputs import atomic_write, check_file_output, check_paths_distinct
+
+MAX_SAMPLES = 1000
+"""Most random robots of ``--check`` (each takes a few milliseconds of numeric checks)."""
+
 
 @click.command("derive")
 @click.option(
@@ -40,19 +46,30 @@ import click
 )
 @click.option(
     "--samples",
-    type=click.IntRange(min=1),
+    type=click.IntRange(1, MAX_SAMPLES),
     default=10,
     show_default=True,
-    help="Random robots for the numeric checks of --check.",
+    help=f"Random robots for the numeric checks of --check, 1 to {MAX_SAMPLES}.",
 )
+@force_option
 def command(
     latex_path: Path | None,
     markdown_path: Path | None,
     check: bool,
     wheel_angles: str | None,
     samples: int,
+    force: bool,
 ) -> None:
     """Derive eqs. (1)-(9) and the ISMC law symbolically; print them numbered, or --check them."""
+    check_paths_distinct({}, {"--latex": latex_path, "--markdown": markdown_path})
+    check_file_output("--latex", latex_path, suffixes=(".tex",), kind="LaTeX file", force=force)
+    check_file_output(
+        "--markdown",
+        markdown_path,
+        suffixes=(".md", ".markdown"),
+        kind="Markdown file",
+        force=force,
+    )
     # Submodules, not the package namespace: an editable install made before
     # derivation/__init__.py existed maps ``derivation`` to a namespace package.
     from derivation import checks, ismc, model, render
@@ -78,8 +95,10 @@ def command(
         symbolic = model.derive(wheel_angles=angles)
         theory = ismc.derive_ismc()
         if latex_path is not None:
-            latex_path.write_text(render.latex_document(symbolic, theory))
+            latex = render.latex_document(symbolic, theory)
+            atomic_write(latex_path, lambda path: path.write_text(latex), option="--latex")
             click.echo(f"wrote {latex_path}")
         if markdown_path is not None:
-            markdown_path.write_text(render.markdown_document(symbolic, theory))
+            markdown = render.markdown_document(symbolic, theory)
+            atomic_write(markdown_path, lambda path: path.write_text(markdown), option="--markdown")
             click.echo(f"wrote {markdown_path}")

@@ -25,6 +25,7 @@ import click
 from omni_toolbox.app.cli.options import (
     bound_option,
     check_sample_rate,
+    force_option,
     load_robot,
     load_uncertainty,
     parse_spec,
@@ -34,6 +35,7 @@ from omni_toolbox.app.cli.options import (
     uncertainty_option,
     velocity_envelope_option,
 )
+from omni_toolbox.app.outputs import check_paths_distinct
 
 
 @click.command("design")
@@ -50,8 +52,9 @@ from omni_toolbox.app.cli.options import (
     type=click.Path(file_okay=False, path_type=Path),
     default=Path("omni_out"),
     show_default=True,
-    help="Output directory (created if missing).",
+    help="Output directory (created if missing; see the README on what it replaces).",
 )
+@force_option
 def command(
     robot: Path | None,
     uncertainty: Path | None,
@@ -59,6 +62,7 @@ def command(
     velocity_envelope: str | None,
     sample_rate: float,
     out: Path,
+    force: bool,
     **spec_values: Any,
 ) -> None:
     """Run the whole pipeline: derive, tune, simulate, export, report."""
@@ -66,6 +70,7 @@ def command(
 
     spec = parse_spec(spec_values, command="design")
     check_sample_rate(sample_rate)
+    check_paths_distinct({"--robot": robot, "--uncertainty": uncertainty}, {"--out": out})
     params = load_robot(robot)
     box = load_uncertainty(uncertainty)
     start = time.perf_counter()
@@ -84,6 +89,8 @@ def command(
         velocity_envelope=parse_velocity_envelope(velocity_envelope),
         out_dir=out,
         progress=progress,
+        force=force,
+        out_option="--out",
     )
     total = time.perf_counter() - start
     failed = [label for label, ok, _ in result.derivation_checks if not ok]

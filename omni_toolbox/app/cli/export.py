@@ -9,16 +9,21 @@ and exits with status 1 if any check fails.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import click
 
 from omni_toolbox.app.cli.options import (
+    force_option,
     gains_option,
     load_robot,
+    options_named,
     robot_option,
     warn_if_designed_for_another_robot,
 )
+from omni_toolbox.app.outputs import OutputFolder, check_paths_distinct, export_file_names
+from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 
 __all__ = ["command"]
@@ -57,6 +62,7 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     help="Gains and nominal model as constants, or in the state's parameter vector p.",
 )
 @click.option("--verify", is_flag=True, help="Compile and check the C against Python.")
+@force_option
 def command(
     robot: Path | None,
     gains_path: Path | None,
@@ -66,25 +72,40 @@ def command(
     controller: str,
     parameters: str,
     verify: bool,
+    force: bool,
 ) -> None:
     """Generate C code of the control law with CasADi; verify it."""
     from omni_toolbox.codegen import export_controller, verify_precisions
+    from omni_toolbox.codegen.export import check_prefix
 
+    prefix = _checked_prefix(prefix, check_prefix)
+    check_paths_distinct({"--robot": robot, "--gains": gains_path}, {"--out": out})
     params = load_robot(robot)
     gains, gains_source = _load_gains(gains_path)
     if gains_path is not None:
         warn_if_designed_for_another_robot(gains, params)
-    result = export_controller(
-        params,
-        gains,
-        out,
-        kind=controller,  # type: ignore[arg-type]
-        prefix=prefix,
-        real=real,  # type: ignore[arg-type]
-        parametric=parameters == "vector",
-        robot_source=f"file {robot}" if robot else "built-in default (RobotParams.default())",
-        gains_source=gains_source,
-    )
+    names = export_file_names(prefix, controller)
+    with OutputFolder.prepare("--out", out, names, force=force) as folder:
+        result = export_controller(
+            params,
+            gains,
+            out,
+            kind=controller,  # type: ignore[arg-type]
+            prefix=prefix,
+            real=real,  # type: ignore[arg-type]
+            parametric=parameters == "vector",
+            robot_source=f"file {robot}" if robot else "built-in default (RobotParams.default())",
+            gains_source=gains_source,
+        )
+        written = {path.relative_to(result.directory).as_posix() for path in result.files}
+        folder.record(sorted(written & set(names)))
+        folder.commit()
+    unplanned = sorted(written - set(names))
+    if unplanned:
+        # The export wrote a file the check above did not know of: say so, never silently.
+        click.echo(
+            f"note: the export also wrote {', '.join(unplanned)} (not in the manifest)", err=True
+        )
     click.echo(f"wrote {result.api} ({real}) to {result.directory}:")
     for path in result.files:
         click.echo(f"  {path.relative_to(result.directory)}")
@@ -94,3 +115,15 @@ def command(
             click.echo(report.format())
         if not all(r.passed for r in reports):
             raise SystemExit(1)
+
+
+MAX_PREFIX = 32
+"""Longest ``--prefix``: the C names are ``<prefix>_<controller>_step`` and the like, and
+C99 promises only 31 significant characters of an external name."""
+
+
+def _checked_prefix(prefix: str, check: Callable[[object], str]) -> str:
+    if len(prefix) > MAX_PREFIX:
+        raise ParameterError(f"--prefix must be at most {MAX_PREFIX} characters, got {len(prefix)}")
+    with options_named({"prefix": "--prefix"}):
+        return check(prefix)

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -11,7 +12,7 @@ import click
 
 from omni_toolbox.params import RobotParams
 
-__all__ = ["load_robot", "robot_option"]
+__all__ = ["force_option", "load_gains", "load_robot", "robot_option"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -40,6 +41,25 @@ def gains_option(help_text: str) -> Callable[[F], F]:
         default=None,
         help=help_text,
     )
+
+
+def force_option(function: F) -> F:
+    """A ``--force`` flag: replace existing files the command did not write (``app.outputs``)."""
+    return click.option(
+        "--force",
+        is_flag=True,
+        help="Replace existing files that omni-toolbox did not write there, or that were "
+        "changed since (never an input of the command).",
+    )(function)
+
+
+def load_gains(path: Path, robot: RobotParams) -> Any:
+    """The gains in ``path``, with a note when they were designed for another robot."""
+    from omni_toolbox.gains import Gains
+
+    gains = Gains.from_toml(path)
+    warn_if_designed_for_another_robot(gains, robot)
+    return gains
 
 
 def load_robot(path: Path | None) -> RobotParams:
@@ -132,7 +152,7 @@ def parse_spec(values: dict[str, Any], *, command: str) -> Any:
     A mixed or partial spec is a :class:`~omni_toolbox.exceptions.SpecError`.
     """
     from design.specs import LoopSpec, LQRSpec, PoleSpec, TransientSpec
-    from omni_toolbox.exceptions import SpecError
+    from omni_toolbox.exceptions import OmniToolboxError, SpecError
 
     given = [
         (form, names) for form, names in SPEC_FORMS if any(values[n] is not None for n in names)
@@ -150,14 +170,52 @@ def parse_spec(values: dict[str, Any], *, command: str) -> Any:
             f"{option_name(present)} needs {option_name(missing[0])}: give "
             f"{' and '.join(option_name(n) for n in names)} together"
         )
-    if form == "poles":
-        return PoleSpec(omega_n=values["omega_n"], zeta=values["zeta"])
-    if form == "transient":
-        return TransientSpec(settling_time=values["settling_time"], overshoot=values["overshoot"])
-    if form == "lqr":
-        q_e, q_de = float_list("lqr_q", values["lqr_q"], 2)
-        return LQRSpec(q_e=q_e, q_de=q_de, r=values["lqr_r"])
-    return LoopSpec(crossover=values["crossover"], phase_margin=values["phase_margin"])
+    try:
+        if form == "poles":
+            return PoleSpec(omega_n=values["omega_n"], zeta=values["zeta"])
+        if form == "transient":
+            return TransientSpec(
+                settling_time=values["settling_time"], overshoot=values["overshoot"]
+            )
+        if form == "lqr":
+            q_e, q_de = float_list("lqr_q", values["lqr_q"], 2)
+            return LQRSpec(q_e=q_e, q_de=q_de, r=values["lqr_r"])
+        return LoopSpec(crossover=values["crossover"], phase_margin=values["phase_margin"])
+    except OmniToolboxError as error:
+        fields = {name: option_name(name) for name in names} | {
+            "q_e": "--lqr-q",
+            "q_de": "--lqr-q",
+            "r": "--lqr-r",
+        }
+        raise type(error)(as_option_names(str(error), fields)) from None
+
+
+def as_option_names(message: str, options: Mapping[str, str]) -> str:
+    """``message`` with a leading field name (``omega_n``, ``lqr_q[1]``) as its option.
+
+    The library names its parameters (``design.specs``, ``simulate``); the user
+    typed options. ``options`` maps a field to the option as typed
+    (``{"omega_n": "--omega-n"}``); other messages are returned unchanged.
+    """
+    head, _, rest = message.partition(" ")
+    base, bracket, index = head.partition("[")
+    if base in options:
+        return f"{options[base]}{bracket}{index} {rest}"
+    return message
+
+
+@contextlib.contextmanager
+def options_named(options: Mapping[str, str]) -> Iterator[None]:
+    """Re-raise a toolbox error whose message starts with a field of ``options`` by its option."""
+    from omni_toolbox.exceptions import OmniToolboxError
+
+    try:
+        yield
+    except OmniToolboxError as error:
+        renamed = as_option_names(str(error), options)
+        if renamed == str(error):
+            raise
+        raise type(error)(renamed) from None
 
 
 def uncertainty_option(function: F) -> F:

@@ -4,17 +4,25 @@ Usage::
 
     omni-toolbox robustness [--samples 1000] [--uncertainty unc.toml] [--gains gains.toml]
         [--robot robot.toml] [--scenario line|circle] [--duration 4] [--controller ismc]
-        [--workers N | --scheduler ADDRESS] [--seed 0] [--out DIR] [--json]
+        [--workers N | --scheduler ADDRESS] [--seed 0] [--out DIR [--force]] [--json]
 
 Without ``--gains`` the gains are tuned for the uncertainty spec first
 (``omni-toolbox tune`` with its defaults), so the campaign checks the design
 against the box it was designed for. ``--scheduler`` sends the chunks to a
 ``dask.distributed`` scheduler (``pip install omni-toolbox[distributed]``).
+
+Bounds: ``--samples`` at most :data:`MAX_SAMPLES` (and what fits in half the
+memory available), ``--workers`` at most :data:`MAX_WORKERS` (and never more
+than the usable cores), ``--duration`` in (1, :data:`MAX_DURATION`] s. The
+output folder is checked before the campaign starts (``omni_toolbox.app.outputs``);
+its files are written only once the campaign is complete. Ctrl-C or SIGTERM
+stops the campaign within a fraction of a second, its worker processes with it.
 """
 
 from __future__ import annotations
 
-import json
+import contextlib
+import math
 import sys
 from concurrent.futures import Executor
 from pathlib import Path
@@ -22,33 +30,57 @@ from pathlib import Path
 import click
 
 from omni_toolbox.app.cli.options import (
+    force_option,
     gains_option,
+    load_gains,
     load_robot,
     load_uncertainty,
     robot_option,
     uncertainty_option,
 )
-from omni_toolbox.exceptions import InputFileError
+from omni_toolbox.app.outputs import OutputFolder, check_paths_distinct, to_json
+from omni_toolbox.exceptions import InputFileError, ParameterError
 from omni_toolbox.gains import Gains
+
+__all__ = ["MAX_DURATION", "MAX_SAMPLES", "MAX_WORKERS", "command", "designed_error_bound"]
+
+MAX_SAMPLES = 1_000_000
+"""Most samples of one campaign (about half an hour on two cores at 4 s each)."""
+MAX_WORKERS = 256
+"""Most worker processes one may ask for; the campaign uses no more than the usable cores."""
+MAX_DURATION = 600.0
+"""Longest simulated run, s."""
+OUTPUT_NAMES = ("robustness.png", "robustness.json")
 
 
 @click.command("robustness")
-@click.option("--samples", type=click.IntRange(min=1), default=1000, show_default=True)
+@click.option(
+    "--samples",
+    type=click.IntRange(1, MAX_SAMPLES),
+    default=1000,
+    show_default=True,
+    help=f"Plants drawn from the box, 1 to {MAX_SAMPLES:,}.",
+)
 @uncertainty_option
 @gains_option("Gains TOML from 'omni-toolbox tune'; default: tune for the uncertainty spec.")
 @robot_option()
 @click.option(
     "--scenario", type=click.Choice(["line", "circle"]), default="line", show_default=True
 )
-@click.option("--duration", type=float, default=None, help="s; default the scenario's (4 s).")
+@click.option(
+    "--duration",
+    type=float,
+    default=None,
+    help=f"s, in (1, {MAX_DURATION:g}]; default the scenario's (4 s).",
+)
 @click.option(
     "--controller", type=click.Choice(["ismc", "pid", "smc"]), default="ismc", show_default=True
 )
 @click.option(
     "--workers",
-    type=click.IntRange(min=1),
+    type=click.IntRange(1, MAX_WORKERS),
     default=None,
-    help="Local worker processes; default all cores.",
+    help=f"Local worker processes, 1 to {MAX_WORKERS}; default and at most: the usable cores.",
 )
 @click.option(
     "--scheduler",
@@ -57,7 +89,7 @@ from omni_toolbox.gains import Gains
 )
 @click.option(
     "--seed",
-    type=click.IntRange(min=0),
+    type=click.IntRange(0, 2**63 - 1),
     default=0,
     show_default=True,
     help="Random seed of the samples.",
@@ -68,6 +100,7 @@ from omni_toolbox.gains import Gains
     default=None,
     help="Write robustness.png (histograms) and robustness.json here.",
 )
+@force_option
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
 def command(
     samples: int,
@@ -81,6 +114,7 @@ def command(
     scheduler: str | None,
     seed: int,
     out: Path | None,
+    force: bool,
     as_json: bool,
 ) -> None:
     """Monte Carlo robustness campaign over the uncertainty box."""
@@ -91,37 +125,62 @@ def command(
         summary,
         summary_table,
     )
+    from omni_toolbox.robustness.budget import plan_campaign
     from omni_toolbox.scenarios import scenario as get_scenario
 
+    if duration is not None and not (math.isfinite(duration) and 1.0 < duration <= MAX_DURATION):
+        raise ParameterError(
+            f"--duration must be a number of seconds in (1, {MAX_DURATION:g}] (the last second "
+            f"is the steady window), got {duration!r}"
+        )
+    check_paths_distinct(
+        {"--robot": robot, "--uncertainty": uncertainty, "--gains": gains_path}, {"--out": out}
+    )
     params = load_robot(robot)
     spec = load_uncertainty(uncertainty)
-    if gains_path is None:
-        from design.tune import tune
-
-        gains = tune(params, uncertainty=spec).gains
-    else:
-        gains = Gains.from_toml(gains_path)
+    gains = None if gains_path is None else load_gains(gains_path, params)
     case = get_scenario(scenario)
-    drawn = sample_campaign(spec, case, samples=samples, seed=seed)
-    executor = _dask_executor(scheduler) if scheduler else None
-    with click.progressbar(length=samples, label="simulating", file=sys.stderr) as bar:
-        result = run_campaign(
-            drawn,
-            case,
-            robot=params,
-            gains=gains,
-            controller=controller,
-            duration=duration,
-            error_bound=designed_error_bound(gains),
-            workers=workers,
-            executor=executor,
-            progress=bar.update,
+    sample_time = 1e-3 if gains is None else gains.sample_time
+    steps = round((case.duration if duration is None else duration) / sample_time) + 1
+    plan = plan_campaign(samples, steps=steps, workers=None if scheduler else workers)
+    if workers is not None and not scheduler and plan.workers < workers:
+        click.echo(
+            f"note: --workers {workers}: using {plan.workers} (the usable cores, and one per "
+            f"chunk of {plan.chunk} runs at most)",
+            err=True,
         )
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        plot_histograms(result, out / "robustness.png")
-        (out / "robustness.json").write_text(json.dumps(summary(result), indent=2))
-    click.echo(json.dumps(summary(result)) if as_json else summary_table(result))
+    folder = None if out is None else OutputFolder.prepare("--out", out, OUTPUT_NAMES, force=force)
+    with folder if folder is not None else contextlib.nullcontext():
+        if gains is None:
+            from design.tune import tune
+
+            gains = tune(params, uncertainty=spec).gains
+        drawn = sample_campaign(spec, case, samples=samples, seed=seed)
+        executor = _dask_executor(scheduler) if scheduler else None
+        with click.progressbar(length=samples, label="simulating", file=sys.stderr) as bar:
+            result = run_campaign(
+                drawn,
+                case,
+                robot=params,
+                gains=gains,
+                controller=controller,
+                duration=duration,
+                error_bound=designed_error_bound(gains),
+                workers=workers,
+                executor=executor,
+                progress=bar.update,
+            )
+        info = summary(result)
+        if folder is not None:
+            text = to_json(info, indent=2) + "\n"
+            folder.write(
+                {
+                    "robustness.png": lambda path: plot_histograms(result, path),
+                    "robustness.json": lambda path: path.write_text(text, encoding="utf-8"),
+                }
+            )
+            folder.commit()
+    click.echo(to_json(info) if as_json else summary_table(result))
 
 
 def designed_error_bound(gains: Gains) -> tuple[float, float, float]:

@@ -19,26 +19,23 @@ from pathlib import Path
 import click
 
 from omni_toolbox.app.cli.options import (
+    force_option,
     gains_option,
+    load_gains,
     load_robot,
+    options_named,
     robot_option,
-    warn_if_designed_for_another_robot,
 )
-from omni_toolbox.exceptions import InputFileError, ParameterError
+from omni_toolbox.app.outputs import atomic_write, check_file_output, check_paths_distinct
+from omni_toolbox.exceptions import OutputPathError, ParameterError
 
 __all__ = ["command"]
 
 
-def _check_output(path: Path | None, what: str, suffixes: tuple[str, ...] = ()) -> None:
-    """Fail before simulating, not after: the directory must exist and the suffix be known."""
-    if path is None:
-        return
-    if not path.parent.exists():
-        raise InputFileError(f"{path}: cannot write the {what}: directory {path.parent} not found")
-    if suffixes and path.suffix.lower() not in suffixes:
-        raise InputFileError(
-            f"{path}: the {what} must end in one of {', '.join(suffixes)}, got {path.suffix!r}"
-        )
+PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps")
+"""Figure formats ``--plot`` writes (by its suffix)."""
+_FIELDS = {"duration": "--duration", "cutoff_hz": "--cutoff", "sample_time": "--sample-rate"}
+"""Library parameter names in messages, as the options the user typed."""
 
 
 @click.command("simulate")
@@ -106,6 +103,7 @@ def _check_output(path: Path | None, what: str, suffixes: tuple[str, ...] = ()) 
     default=None,
     help="Write the figure in the layout of the paper's Figs. 4-7 (.png, .pdf, .svg).",
 )
+@force_option
 def command(
     scenario: str,
     controllers: Sequence[str],
@@ -121,6 +119,7 @@ def command(
     no_anti_windup: bool,
     csv_path: Path | None,
     plot_path: Path | None,
+    force: bool,
 ) -> None:
     """Simulate PID, ISMC or SMC on the paper's scenarios; print metrics."""
     from omni_toolbox import scenarios
@@ -130,6 +129,17 @@ def command(
     from omni_toolbox.sensing import EncoderSensing, IdealSensing
     from omni_toolbox.simulate import boundary_layer_ratio, simulate, write_csv
 
+    check_paths_distinct(
+        {"--robot": robot, "--plant-robot": plant_robot, "--gains": gains_path},
+        {"--csv": csv_path, "--plot": plot_path},
+    )
+    check_file_output("--csv", csv_path, suffixes=(".csv",), kind="CSV file", force=force)
+    if plot_path is not None and plot_path.suffix.lower() not in PLOT_SUFFIXES:
+        raise OutputPathError(
+            f"--plot {plot_path}: must end in one of {', '.join(PLOT_SUFFIXES)}, "
+            f"got {plot_path.suffix!r}"
+        )
+    check_file_output("--plot", plot_path, suffixes=PLOT_SUFFIXES, kind="figure", force=force)
     nominal = load_robot(robot)
     plant = nominal if plant_robot is None else load_robot(plant_robot)
     if sample_rate is not None and not (sample_rate > 0 and sample_rate < float("inf")):
@@ -137,8 +147,7 @@ def command(
     if gains_path is None:
         gains = Gains.default(sample_time=1e-3 if sample_rate is None else 1.0 / sample_rate)
     else:
-        gains = Gains.from_toml(gains_path)
-        warn_if_designed_for_another_robot(gains, nominal)
+        gains = load_gains(gains_path, nominal)
     sample_time = gains.sample_time if sample_rate is None else 1.0 / sample_rate
     if abs(sample_time - gains.sample_time) > 1e-12 * gains.sample_time:
         click.echo(
@@ -161,47 +170,46 @@ def command(
             f"--cutoff must be below the Nyquist frequency {0.5 / sample_time:g} Hz of the "
             f"controller rate, got {cutoff:g} Hz"
         )
-    if sensing == "encoder":
-        sensor: EncoderSensing | IdealSensing = EncoderSensing(
-            cutoff_hz=cutoff,
-            velocity=velocity_estimate,  # type: ignore[arg-type]
-        )
-    else:
-        sensor = IdealSensing()
-    loads = [parse_disturbance(token) for token in disturbances]
-    _check_output(csv_path, "CSV")
-    _check_output(plot_path, "plot", (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps"))
-    chosen = list(dict.fromkeys(controllers)) or ["pid", "ismc"]
-    case = scenarios.scenario(scenario)
-    runs = [
-        simulate(
-            kind,  # type: ignore[arg-type]
-            case,
-            robot=nominal,
-            plant_robot=plant,
-            gains=gains,
-            sensing=sensor,
-            disturbances=loads,
-            duration=duration,
-            sample_time=sample_time,
-            anti_windup=not no_anti_windup,
-        )
-        for kind in chosen
-    ]
+    with options_named(_FIELDS):
+        if sensing == "encoder":
+            sensor: EncoderSensing | IdealSensing = EncoderSensing(
+                cutoff_hz=cutoff,
+                velocity=velocity_estimate,  # type: ignore[arg-type]
+            )
+        else:
+            sensor = IdealSensing()
+        loads = [parse_disturbance(token) for token in disturbances]
+        chosen = list(dict.fromkeys(controllers)) or ["pid", "ismc"]
+        case = scenarios.scenario(scenario)
+        runs = [
+            simulate(
+                kind,  # type: ignore[arg-type]
+                case,
+                robot=nominal,
+                plant_robot=plant,
+                gains=gains,
+                sensing=sensor,
+                disturbances=loads,
+                duration=duration,
+                sample_time=sample_time,
+                anti_windup=not no_anti_windup,
+            )
+            for kind in chosen
+        ]
     table = [
         (run.controller, compute_metrics(run.t, run.error, run.voltage, run.voltage_limit))
         for run in runs
     ]
     click.echo(f"scenario {scenario}, {sensing} sensing, T_s = {sample_time:g} s")
     click.echo(metrics_table(table))
-    try:
-        if csv_path is not None:
-            write_csv(runs, csv_path)
-            click.echo(f"wrote {csv_path}")
-        if plot_path is not None:
-            from omni_toolbox.plotting import plot_tracking
+    if csv_path is not None:
+        atomic_write(csv_path, lambda path: write_csv(runs, path), option="--csv")
+        click.echo(f"wrote {csv_path}")
+    if plot_path is not None:
+        from omni_toolbox.plotting import plot_tracking
 
-            plot_tracking(runs, plot_path, title=f"{scenario}: " + " vs ".join(chosen))
-            click.echo(f"wrote {plot_path}")
-    except OSError as error:
-        raise InputFileError(f"{error.filename}: cannot write ({error.strerror})") from None
+        title = f"{scenario}: " + " vs ".join(chosen)
+        atomic_write(
+            plot_path, lambda path: plot_tracking(runs, path, title=title), option="--plot"
+        )
+        click.echo(f"wrote {plot_path}")

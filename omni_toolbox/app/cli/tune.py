@@ -52,7 +52,6 @@ poles are [re, im] pairs; infinite margins are null. Keys:
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -62,6 +61,7 @@ from omni_toolbox.app.cli.options import (
     bound_option,
     check_sample_rate,
     float_list,
+    force_option,
     load_robot,
     load_uncertainty,
     parse_spec,
@@ -71,7 +71,12 @@ from omni_toolbox.app.cli.options import (
     uncertainty_option,
     velocity_envelope_option,
 )
-from omni_toolbox.exceptions import InputFileError
+from omni_toolbox.app.outputs import (
+    atomic_write,
+    check_file_output,
+    check_paths_distinct,
+    to_json,
+)
 
 _KEYS = __doc__.split("Keys:\n")[1] if __doc__ else ""
 # "\b" keeps click from re-wrapping the key table (one paragraph, no blank lines).
@@ -96,6 +101,7 @@ _EPILOG = "\b\nJSON keys (--json):\n" + _KEYS.strip("\n")
     default=None,
     help="Write the gains TOML here (read by simulate and export).",
 )
+@force_option
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 def command(
     robot: Path | None,
@@ -105,6 +111,7 @@ def command(
     bound: str,
     velocity_envelope: str | None,
     out: Path | None,
+    force: bool,
     as_json: bool,
     **spec_values: Any,
 ) -> None:
@@ -119,6 +126,8 @@ def command(
     spec = parse_spec(spec_values, command="tune")
     check_sample_rate(sample_rate)
     bounds = None if error_bound is None else float_list("error_bound", error_bound, 3)
+    check_paths_distinct({"--robot": robot, "--uncertainty": uncertainty}, {"--out": out})
+    check_file_output("--out", out, suffixes=(".toml",), kind="TOML file", force=force)
     design = tune(
         load_robot(robot),
         spec,
@@ -129,12 +138,9 @@ def command(
         velocity_envelope=parse_velocity_envelope(velocity_envelope),
     )
     if out is not None:
-        try:
-            design.gains.to_toml(out)
-        except OSError as error:
-            raise InputFileError(f"{out}: cannot write the gains file ({error.strerror})") from None
+        atomic_write(out, design.gains.to_toml, option="--out")
     if as_json:
-        click.echo(json.dumps(design_json(design)))
+        click.echo(to_json(design_json(design)))
         return
     click.echo(design_table(design))
     if out is not None:
