@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.app.cli.options import force_option
+from omni_toolbox.app.cli.options import force_option, options_named
 from omni_toolbox.app.outputs import atomic_write, check_file_output, check_paths_distinct
 
 MAX_SAMPLES = 1000
@@ -72,13 +72,31 @@ def command(
     )
     # Submodules, not the package namespace: an editable install made before
     # derivation/__init__.py existed maps ``derivation`` to a namespace package.
+    from derivation import model
+    from omni_toolbox.exceptions import OmniToolboxError
+
+    try:
+        angles = (
+            model.PAPER_WHEEL_ANGLES
+            if wheel_angles is None
+            else model.angles_from_degrees(wheel_angles)
+        )
+    except OmniToolboxError as error:
+        raise type(error)(f"--wheel-angles {wheel_angles!r}: {error}") from None
+    with options_named({"wheel_angles": "--wheel-angles"}):
+        _run(angles, check, samples, latex_path, markdown_path)
+
+
+def _run(
+    angles: tuple[object, ...],
+    check: bool,
+    samples: int,
+    latex_path: Path | None,
+    markdown_path: Path | None,
+) -> None:
+    """The derivation or its checks for ``angles``, and the documents asked for."""
     from derivation import checks, ismc, model, render
 
-    angles = (
-        model.PAPER_WHEEL_ANGLES
-        if wheel_angles is None
-        else model.angles_from_degrees(wheel_angles)
-    )
     if check:
         report = checks.run_checks(wheel_angles=angles, samples=samples)
         for line in render.report_lines(report):

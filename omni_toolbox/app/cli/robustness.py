@@ -35,6 +35,7 @@ from omni_toolbox.app.cli.options import (
     load_gains,
     load_robot,
     load_uncertainty,
+    options_named,
     robot_option,
     uncertainty_option,
 )
@@ -142,7 +143,8 @@ def command(
     case = get_scenario(scenario)
     sample_time = 1e-3 if gains is None else gains.sample_time
     steps = round((case.duration if duration is None else duration) / sample_time) + 1
-    plan = plan_campaign(samples, steps=steps, workers=None if scheduler else workers)
+    with options_named({"samples": "--samples"}):
+        plan = plan_campaign(samples, steps=steps, workers=None if scheduler else workers)
     if workers is not None and not scheduler and plan.workers < workers:
         click.echo(
             f"note: --workers {workers}: using {plan.workers} (the usable cores, and one per "
@@ -151,12 +153,12 @@ def command(
         )
     folder = None if out is None else OutputFolder.prepare("--out", out, OUTPUT_NAMES, force=force)
     with folder if folder is not None else contextlib.nullcontext():
+        executor = _dask_executor(scheduler) if scheduler else None
         if gains is None:
             from design.tune import tune
 
             gains = tune(params, uncertainty=spec).gains
         drawn = sample_campaign(spec, case, samples=samples, seed=seed)
-        executor = _dask_executor(scheduler) if scheduler else None
         with click.progressbar(length=samples, label="simulating", file=sys.stderr) as bar:
             result = run_campaign(
                 drawn,

@@ -179,6 +179,13 @@ def command(
         else:
             sensor = IdealSensing()
         loads = [parse_disturbance(token) for token in disturbances]
+        kinds = [token.partition(":")[0].strip().lower() for token in disturbances]
+        repeated = next((kind for kind in kinds if kinds.count(kind) > 1), None)
+        if repeated is not None:
+            given = " ".join(f"--disturbance {t}" for t in disturbances if t.startswith(repeated))
+            raise ParameterError(
+                f"--disturbance: at most one {repeated} load may be given, got {given}"
+            )
         chosen = list(dict.fromkeys(controllers)) or ["pid", "ismc"]
         case = scenarios.scenario(scenario)
         runs = [
