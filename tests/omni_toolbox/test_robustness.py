@@ -222,3 +222,39 @@ def test_cli_bad_uncertainty_file(tmp_path: Path) -> None:
     result = CliRunner().invoke(cli, ["robustness", "--uncertainty", str(path)])
     assert result.exit_code == 2
     assert "unknown key 'masss'" in result.output
+
+
+def test_plan_refuses_what_does_not_fit_and_says_what_would() -> None:
+    from omni_toolbox.exceptions import WorkLimitError
+    from omni_toolbox.robustness.budget import BYTES_PER_SAMPLE, plan_campaign
+
+    memory = 2 * 2**30  # 2 GiB available: 1 GiB for the campaign
+    plan = plan_campaign(1000, steps=4001, workers=None, memory=memory)
+    assert plan.chunk == 100 and plan.chunks == 10
+    with pytest.raises(WorkLimitError, match=r"at most \d+ samples fit") as refused:
+        plan_campaign(10_000_000, steps=4001, workers=None, memory=memory)
+    fit = int(str(refused.value).split("at most ")[1].split()[0])
+    # The count it names does fit.
+    assert plan_campaign(fit, steps=4001, workers=None, memory=memory).estimated_bytes <= 2**30
+    assert fit * BYTES_PER_SAMPLE < 2**30
+
+
+def test_plan_caps_workers_and_shrinks_chunks_of_long_runs() -> None:
+    from omni_toolbox.robustness.budget import CHUNK_BYTES, plan_campaign, usable_cores
+
+    assert plan_campaign(20, steps=4001, workers=1000, memory=2**40).workers == min(
+        usable_cores(), 1
+    )  # 20 samples are one chunk: one worker is all that is useful
+    many = plan_campaign(10_000, steps=4001, workers=1000, memory=2**40)
+    assert many.workers == usable_cores()
+    long = plan_campaign(10, steps=600_001, workers=None, memory=2**40)
+    assert long.chunk * 10 * 600_001 * 3 * 8 <= max(CHUNK_BYTES, 10 * 600_001 * 24)
+    assert long.chunks == 10 // long.chunk + (10 % long.chunk > 0)
+
+
+def test_an_impossible_sample_count_is_refused_before_anything_is_drawn() -> None:
+    from omni_toolbox.exceptions import WorkLimitError
+
+    # 10^12 samples would be 88 TB of draws: a WorkLimitError, not a MemoryError or a hang.
+    with pytest.raises(WorkLimitError, match="samples 1000000000000"):
+        sample_campaign(SPEC, LINE, samples=10**12)
