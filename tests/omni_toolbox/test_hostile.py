@@ -767,3 +767,24 @@ def test_a_campaign_stops_promptly_and_leaves_nothing(signal_number: int, tmp_pa
     last = error.decode().strip().splitlines()[-1]
     assert last.startswith("error: interrupted by"), last
     assert not out.exists() or not any(out.iterdir()), "an output was written"
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="fixed in compiled (the compile cache)")
+def test_a_corrupted_compile_cache_heals_itself(tmp_path: Path) -> None:
+    # Truncated libraries in the cache (a full disk, an interrupted copy) must be rebuilt
+    # with one note naming the cache, not crash every later run (SIGBUS, "invalid ELF header").
+    cache = tmp_path / "cache"
+    env = {**_env(), "OMNI_TOOLBOX_CACHE": str(cache)}
+    args = _command("simulate", "--scenario", "line", "--controller", "pid", "--duration", "1.5")
+    first = subprocess.run(args, capture_output=True, text=True, env=env, check=False)
+    assert first.returncode == 0, first.stderr
+    libraries = [path for path in cache.rglob("*.so") if path.is_file()]
+    assert libraries, "nothing was cached"
+    for path in libraries:
+        path.write_bytes(path.read_bytes()[:100])
+    second = subprocess.run(args, capture_output=True, text=True, env=env, check=False)
+    assert second.returncode == 0, second.stderr
+    assert second.stdout == first.stdout
+    notes = [line for line in second.stderr.splitlines() if line.strip()]
+    assert len(notes) == 1 and str(cache) in notes[0], second.stderr

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import click
 
+from omni_toolbox.app.cli import one_line
 from omni_toolbox.app.cli.options import (
     force_option,
     gains_option,
@@ -110,7 +111,14 @@ def command(
     for path in result.files:
         click.echo(f"  {path.relative_to(result.directory)}")
     if verify:
-        reports = verify_precisions(result)
+        from omni_toolbox.compiled import CompileError
+
+        try:
+            reports = verify_precisions(result)
+        except CompileError as error:
+            # The export was written; what failed is its check: status 1, as for a failed check.
+            click.echo(f"error: --verify: {one_line(str(error))}", err=True)
+            raise SystemExit(1) from None
         for report in reports:
             click.echo(report.format())
         if not all(r.passed for r in reports):
