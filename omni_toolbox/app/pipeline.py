@@ -35,7 +35,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-from omni_toolbox.app.outputs import OutputFolder, export_file_names
+from omni_toolbox.app.manifest import OutputFolder, export_file_names
 from omni_toolbox.app.results import PipelineResult, SimulationCase
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams

@@ -30,7 +30,7 @@ import pytest
 from click.testing import CliRunner
 
 from omni_toolbox.app.cli import cli
-from omni_toolbox.app.outputs import MANIFEST_NAME
+from omni_toolbox.app.manifest import MANIFEST_NAME
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -644,7 +644,7 @@ def test_export_rewrites_its_own_output_but_not_an_edited_file(tmp_path: Path) -
 
 
 def test_the_manifest_names_exactly_what_an_export_writes(tmp_path: Path) -> None:
-    from omni_toolbox.app.outputs import export_file_names
+    from omni_toolbox.app.manifest import export_file_names
     from omni_toolbox.codegen import export_controller
 
     for kind in ("ismc", "pid"):

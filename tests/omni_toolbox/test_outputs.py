@@ -1,4 +1,4 @@
-"""The output rules of the application (``omni_toolbox.app.outputs``), one by one."""
+"""The output rules of the application (``app.outputs``, ``app.manifest``), one by one."""
 
 from __future__ import annotations
 
@@ -8,9 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from omni_toolbox.app.manifest import MANIFEST_NAME, OutputFolder
 from omni_toolbox.app.outputs import (
-    MANIFEST_NAME,
-    OutputFolder,
     atomic_write,
     atomic_write_many,
     check_file_output,
@@ -110,3 +109,21 @@ def test_a_failed_run_removes_the_folders_it_made(tmp_path: Path) -> None:
 def test_json_is_standard() -> None:
     text = to_json({"a": [1.0, float("nan"), float("inf")], "b": {"c": -float("inf")}})
     assert json.loads(text) == {"a": [1.0, None, None], "b": {"c": None}}
+
+
+def test_a_folder_never_writes_through_a_link(tmp_path: Path) -> None:
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "c").symlink_to(elsewhere)
+    with pytest.raises(OutputPathError, match=r"c: is a symbolic link"):
+        OutputFolder.prepare("--out", out, ("c/a.txt",))
+    (out / MANIFEST_NAME).write_text(
+        json.dumps({"generator": "omni-toolbox", "files": {"../x": "0" * 64, "a": "0" * 64}})
+    )
+    (tmp_path / "x").write_text("outside")
+    with OutputFolder.prepare("--out", out, ("b.txt",)) as folder:
+        folder.write({"b.txt": lambda p: p.write_text("b")})
+        folder.commit()
+    assert set(json.loads((out / MANIFEST_NAME).read_text())["files"]) == {"b.txt"}

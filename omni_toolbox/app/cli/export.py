@@ -23,7 +23,8 @@ from omni_toolbox.app.cli.options import (
     robot_option,
     warn_if_designed_for_another_robot,
 )
-from omni_toolbox.app.outputs import OutputFolder, check_paths_distinct, export_file_names
+from omni_toolbox.app.manifest import OutputFolder, export_file_names
+from omni_toolbox.app.outputs import check_paths_distinct
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 

@@ -39,7 +39,8 @@ from omni_toolbox.app.cli.options import (
     robot_option,
     uncertainty_option,
 )
-from omni_toolbox.app.outputs import OutputFolder, check_paths_distinct, to_json
+from omni_toolbox.app.manifest import OutputFolder
+from omni_toolbox.app.outputs import check_paths_distinct, to_json
 from omni_toolbox.exceptions import InputFileError, ParameterError
 from omni_toolbox.gains import Gains
 
