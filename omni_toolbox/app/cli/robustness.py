@@ -127,7 +127,7 @@ def command(
         summary,
         summary_table,
     )
-    from omni_toolbox.robustness.budget import plan_campaign
+    from omni_toolbox.robustness.budget import plan_campaign, usable_cores
     from omni_toolbox.scenarios import scenario as get_scenario
 
     if duration is not None and not (math.isfinite(duration) and 1.0 < duration <= MAX_DURATION):
@@ -148,8 +148,8 @@ def command(
         plan = plan_campaign(samples, steps=steps, workers=None if scheduler else workers)
     if workers is not None and not scheduler and plan.workers < workers:
         click.echo(
-            f"note: --workers {workers}: using {plan.workers} (the usable cores, and one per "
-            f"chunk of {plan.chunk} runs at most)",
+            f"note: --workers {workers}: using {plan.workers}, as many as are useful "
+            f"({usable_cores()} usable cores, {plan.chunks} chunks of up to {plan.chunk} runs)",
             err=True,
         )
     folder = None if out is None else OutputFolder.prepare("--out", out, OUTPUT_NAMES, force=force)
