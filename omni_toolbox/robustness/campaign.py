@@ -112,8 +112,14 @@ def _chunks(size: int, chunk: int) -> Iterator[slice]:
 
 
 def _ignore_interrupts() -> None:
-    """Pool workers leave Ctrl-C to the parent, which stops them all (no traceback each)."""
+    """Pool workers leave Ctrl-C to the parent, which stops them all (no traceback each).
+
+    SIGTERM gets its default action back: a handler inherited from the parent
+    would run only once the compiled loop returns, where the parent's
+    ``terminate`` must end a worker at once.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _run_in_pool(
