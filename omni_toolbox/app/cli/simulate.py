@@ -34,7 +34,7 @@ __all__ = ["command"]
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps")
 """Figure formats ``--plot`` writes (by its suffix)."""
-_FIELDS = {"duration": "--duration", "cutoff_hz": "--cutoff", "sample_time": "--sample-rate"}
+_FIELDS = {"duration": "--duration", "cutoff_hz": "--cutoff"}
 """Library parameter names in messages, as the options the user typed."""
 
 
