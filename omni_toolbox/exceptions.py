@@ -17,12 +17,15 @@ __all__ = [
     "LayoutWarning",
     "NotApplicableError",
     "OmniToolboxError",
+    "OutputConflictError",
+    "OutputPathError",
     "ParameterError",
     "ParameterTypeError",
     "ProofError",
     "ShapeError",
     "SpecError",
     "TrajectoryError",
+    "WorkLimitError",
 ]
 
 
@@ -106,3 +109,13 @@ class GeneratedCodeError(OmniToolboxError, RuntimeError):
 
     Seen only with a CasADi version whose code generator prints differently;
     the message names the construct that was not found.
+class OutputPathError(OmniToolboxError, ValueError):
+    """An output path cannot be used: it is an input, a device, unwritable, or given twice."""
+
+
+class OutputConflictError(OmniToolboxError, FileExistsError):
+    """An output would replace a file the toolbox did not write, or one changed since."""
+
+
+class WorkLimitError(OmniToolboxError, ValueError):
+    """A requested amount of work exceeds a documented bound or this machine's memory."""
