@@ -104,11 +104,16 @@ class ProofError(OmniToolboxError, AssertionError):
 
 class LayoutWarning(UserWarning):
     """A wheel layout is valid but poorly conditioned (``B_k`` close to singular)."""
+
+
 class GeneratedCodeError(OmniToolboxError, RuntimeError):
     """CasADi's generated C is not in the form the exporter post-processes.
 
     Seen only with a CasADi version whose code generator prints differently;
     the message names the construct that was not found.
+    """
+
+
 class OutputPathError(OmniToolboxError, ValueError):
     """An output path cannot be used: it is an input, a device, unwritable, or given twice."""
 
