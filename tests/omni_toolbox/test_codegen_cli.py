@@ -42,10 +42,10 @@ def test_export_uses_the_gains_file(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--prefix", "9lives"], "error: prefix must be a C identifier"),
+        (["--prefix", "9lives"], "error: --prefix must be a C identifier"),
         (["--gains", "missing.toml"], "error: missing.toml: gains file not found"),
         (["--gains", "."], "error: .: gains file is a directory"),
-        (["--out", "a_file"], "error: out directory 'a_file' is a file"),
+        (["--out", "a_file"], "error: --out a_file: is a file; expected a folder"),
         (["--real", "half"], "Invalid value for '--real'"),
     ],
 )
