@@ -23,7 +23,22 @@ __all__ = [
 ]
 
 # C99 <math.h> functions CasADi may print; in float mode each becomes its f form.
-_MATH = ("sin", "cos", "tan", "sqrt", "fabs", "fmax", "fmin", "exp", "log", "tanh", "pow", "atan2")
+_MATH = (
+    "sin",
+    "cos",
+    "tan",
+    "sqrt",
+    "fabs",
+    "fmax",
+    "fmin",
+    "exp",
+    "log",
+    "tanh",
+    "pow",
+    "atan2",
+    "floor",
+    "ceil",
+)
 _MATH_CALL = re.compile(r"(?<![\w.])(" + "|".join(_MATH) + r")\(")
 _FLOAT_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
 _FUNCTION = re.compile(r"^(?P<head>[A-Za-z_][^;{}()\n]*\((?P<params>[^)]*)\)\s*)\{", re.MULTILINE)

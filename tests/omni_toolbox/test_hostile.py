@@ -142,21 +142,18 @@ CASES: list[Case] = [
         ("robot", "--robot", "r.toml"),
         "mass",
         {"r.toml": _robot(mass="1" + "0" * 400)},
-        fixed_in="params (core input validation)",
     ),
     Case(
         "robot-mass-denormal",
         ("robot", "--robot", "r.toml"),
         "mass",
         {"r.toml": _robot(mass="5e-324")},
-        fixed_in="params (core input validation)",
     ),
     Case(
         "robot-gear-ratio-overflow",
         ("robot", "--robot", "r.toml"),
         "gear_ratio",
         {"r.toml": _robot(gear_ratio="1e200")},
-        fixed_in="params (core input validation)",
     ),
     Case(
         "robot-unknown-key",
@@ -175,14 +172,12 @@ CASES: list[Case] = [
         ("robot", "--robot", "r.toml"),
         "wheel_angles",
         {"r.toml": _robot(wheel_angles="[0.0, 1e300, 2e300]")},
-        fixed_in="params (core input validation)",
     ),
     Case(
         "robot-angles-near-singular",
         ("robot", "--robot", "r.toml"),
         "wheel_angles",
         {"r.toml": _robot(wheel_angles="[0.0, 0.001745, 0.00349]")},
-        fixed_in="params (core input validation)",
     ),
     Case(
         "robot-angles-text",
@@ -308,14 +303,12 @@ CASES: list[Case] = [
         ("tune", "--robot", "r.toml"),
         "mass",
         {"r.toml": _robot(mass="5e-324")},
-        fixed_in="params (core input validation)",
     ),
     Case(
         "tune-robot-gear-overflow",
         ("tune", "--robot", "r.toml"),
         "gear_ratio",
         {"r.toml": _robot(gear_ratio="1e200")},
-        fixed_in="params (core input validation)",
     ),
     # -- simulate ----------------------------------------------------------------------------
     Case("simulate-no-scenario", ("simulate",), "--scenario"),
