@@ -763,7 +763,6 @@ def test_a_campaign_stops_promptly_and_leaves_nothing(signal_number: int, tmp_pa
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="fixed in compiled (the compile cache)")
 def test_a_corrupted_compile_cache_heals_itself(tmp_path: Path) -> None:
     # Truncated libraries in the cache (a full disk, an interrupted copy) must be rebuilt
     # with one note naming the cache, not crash every later run (SIGBUS, "invalid ELF header").
