@@ -46,7 +46,8 @@ for ``kappa <= 1/4``. The design (``design.plant``, ``design.bounds``) analyses
 the loop as a controller runs it on a DSP, with the delay, so ``kappa < 1`` is
 the rule it enforces; the simulator applies each voltage in the sample it was
 computed in (no delay), for which the rule is conservative. 0.1 leaves room for
-the input-gain ratio of an uncertain plant, which multiplies ``kappa``. Proofs: ``derivation.ismc.prove_sampled_boundary_layer``
+the input-gain ratio of an uncertain plant, which multiplies ``kappa``.
+Proofs: ``derivation.ismc.prove_sampled_boundary_layer``
 (no delay) and ``prove_delayed_boundary_layer`` (delay); enforced by
 ``design.bounds``.
 """
