@@ -17,13 +17,14 @@ import sympy as sp
 
 from derivation._algebra import vanishes
 from derivation.model import Equation
-from derivation.proofs import ProofError
+from omni_toolbox.exceptions import ProofError
 
 __all__ = [
     "ISMC_PROOFS",
     "IsmcDerivation",
     "derive_ismc",
     "prove_boundary_layer_pid",
+    "prove_delayed_boundary_layer",
     "prove_ismc",
     "prove_nominal_error_dynamics",
     "prove_sampled_boundary_layer",
@@ -316,12 +317,59 @@ def prove_transfer_function(ismc: IsmcDerivation) -> None:
 
 
 def prove_sampled_boundary_layer(ismc: IsmcDerivation) -> None:
-    """(52) sampled at ``T_s`` (Euler): ``|1 - T_s rho/Phi| < 1`` iff ``T_s rho/Phi < 2``."""
+    """(52) sampled at ``T_s`` (Euler), no delay: ``|1 - T_s rho/Phi| < 1`` iff ``T_s rho/Phi < 2``.
+
+    Without computation delay; the toolbox's loop has one sample of delay
+    (:func:`prove_delayed_boundary_layer`).
+    """
     ratio = sp.Symbol("r", positive=True)
     pole = ismc.sampled_pole.subs(ismc.T_s, ratio * ismc.Phi / ismc.rho)
-    region = sp.solve_univariate_inequality(sp.Abs(pole) < 1, ratio, relational=False)
+    # |pole| < 1 iff pole^2 < 1: a polynomial inequality in the ratio (fast, exact).
+    squared = sp.Poly(sp.expand(pole**2 - 1), ratio)
+    if squared.free_symbols_in_domain:
+        raise ProofError(52, "the Euler step depends on T_s rho/Phi alone", pole)
+    region = sp.Intersection(
+        sp.Union(*sp.solve_poly_inequality(squared, "<")), sp.Interval.open(0, sp.oo)
+    )
     if region != sp.Interval.open(0, 2):
         raise ProofError(52, "|1 - T_s rho/Phi| < 1 iff 0 < T_s rho/Phi < 2", region)
+
+
+def prove_delayed_boundary_layer(ismc: IsmcDerivation) -> None:
+    """(52) sampled with one sample of delay: stable iff ``0 < T_s rho/Phi < 1``.
+
+    The correction computed from ``s_{k-1}`` acts at sample ``k``, so the Euler step
+    of :func:`prove_sampled_boundary_layer` becomes ``s_{k+1} = s_k - kappa s_{k-1}``,
+    ``kappa = T_s rho/Phi``: characteristic polynomial ``z^2 + a_1 z + a_0`` with
+    ``a_1 = -1``, ``a_0 = kappa``. Real roots (discriminant ``D >= 0``, that is
+    ``kappa <= 1/4``) lie in ``(-1, 1)`` iff ``sqrt(D) < 2 + a_1`` and
+    ``sqrt(D) < 2 - a_1`` (both sides positive, so squared: polynomial
+    inequalities); a complex pair has ``|z|^2 = a_0``. This is the rule the
+    design enforces (it analyses the loop with the delay; :mod:`design.bounds`).
+    """
+    z = sp.Symbol("z")
+    kappa = sp.Symbol("kappa", positive=True)
+    step = ismc.sampled_pole.subs(ismc.T_s, kappa * ismc.Phi / ismc.rho)  # 1 - kappa
+    characteristic = sp.Poly(z**2 - z - (step - 1), z)
+    a_1, a_0 = characteristic.coeff_monomial(z), characteristic.coeff_monomial(1)
+    if not (a_1.is_number and (2 + a_1).is_positive and (2 - a_1).is_positive):
+        raise ProofError(52, "z^2 - z + kappa: the z coefficient is -1", a_1 + 1)
+    discriminant = sp.Poly(a_1**2 - 4 * a_0, kappa)
+    if discriminant.free_symbols_in_domain:
+        raise ProofError(52, "the delayed step depends on T_s rho/Phi alone", a_0)
+
+    def region(poly: sp.Poly, relation: str) -> sp.Set:
+        return sp.Union(*sp.solve_poly_inequality(poly, relation))
+
+    real = sp.Intersection(
+        region(discriminant, ">="),
+        region(sp.Poly((2 + a_1) ** 2, kappa) - discriminant, ">"),
+        region(sp.Poly((2 - a_1) ** 2, kappa) - discriminant, ">"),
+    )
+    complex_pair = sp.Intersection(region(discriminant, "<"), region(sp.Poly(a_0 - 1, kappa), "<"))
+    stable = sp.Intersection(sp.Union(real, complex_pair), sp.Interval.open(0, sp.oo))
+    if stable != sp.Interval.open(0, 1):
+        raise ProofError(52, "z^2 - z + kappa stable iff 0 < T_s rho/Phi < 1", stable)
 
 
 ISMC_PROOFS = (
@@ -334,7 +382,16 @@ ISMC_PROOFS = (
         prove_boundary_layer_pid,
     ),
     ((49,), "E/S = p/(p^2 + K_d p + K_p), peak gain 1/K_d", prove_transfer_function),
-    ((52,), "sampled boundary layer stable iff T_s rho/Phi < 2", prove_sampled_boundary_layer),
+    (
+        (52,),
+        "sampled boundary layer, no delay: stable iff T_s rho/Phi < 2",
+        prove_sampled_boundary_layer,
+    ),
+    (
+        (52,),
+        "sampled boundary layer, one sample of delay: stable iff T_s rho/Phi < 1",
+        prove_delayed_boundary_layer,
+    ),
 )
 """The ISMC proofs ``(equations, statement, function)``, in the order they are run."""
 

@@ -23,7 +23,22 @@ __all__ = [
 ]
 
 # C99 <math.h> functions CasADi may print; in float mode each becomes its f form.
-_MATH = ("sin", "cos", "tan", "sqrt", "fabs", "fmax", "fmin", "exp", "log", "tanh", "pow", "atan2")
+_MATH = (
+    "sin",
+    "cos",
+    "tan",
+    "sqrt",
+    "fabs",
+    "fmax",
+    "fmin",
+    "exp",
+    "log",
+    "tanh",
+    "pow",
+    "atan2",
+    "floor",
+    "ceil",
+)
 _MATH_CALL = re.compile(r"(?<![\w.])(" + "|".join(_MATH) + r")\(")
 _FLOAT_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
 _FUNCTION = re.compile(r"^(?P<head>[A-Za-z_][^;{}()\n]*\((?P<params>[^)]*)\)\s*)\{", re.MULTILINE)
@@ -33,7 +48,11 @@ _FMIN_FMAX = re.compile(
 )
 _NULL_ARG = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 _NULL_RES = re.compile(r"if \(res\[(\d+)\]!=0\) ")
-_HELPER = re.compile(r"^static casadi_real (casadi_\w+)\(.*?\n\}\n", re.MULTILINE | re.DOTALL)
+# A helper is one line ("... { return x*x;}") or a block ending in a line "}".
+_HELPER = re.compile(
+    r"^static casadi_real (casadi_\w+)\([^)]*\) \{(?:[^\n]*\}\n|.*?\n\}\n)",
+    re.MULTILINE | re.DOTALL,
+)
 _BODY = re.compile(
     r"^/\* (?P<name>\w+):\(.*?\*/\nstatic int (?P<symbol>casadi_f\d+)\(.*?\n\}\n",
     re.MULTILINE | re.DOTALL,

@@ -13,7 +13,7 @@ from omni_toolbox import model
 from omni_toolbox import simulate as sim
 from omni_toolbox.control import make_controller
 from omni_toolbox.disturbances import ConstantLoad, SineLoad, StepLoad, WheelFriction, world_load
-from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.exceptions import ParameterError, ParameterTypeError
 from omni_toolbox.gains import Gains
 from omni_toolbox.metrics import compute_metrics
 from omni_toolbox.params import RobotParams, stack_params
@@ -360,3 +360,49 @@ def test_one_rk4_step_per_sample_is_already_accurate() -> None:
     )
     difference = np.max(np.abs(coarse.pose - fine.pose))
     assert 0.0 < difference < 1e-9
+
+
+def test_numpy_scalars_are_accepted_like_python_numbers() -> None:
+    plain = sim.simulate_batch(
+        "pid", LINE.trajectory, LINE.initial_pose, robot=DEFAULT, duration=0.2
+    )
+    numpy = sim.simulate_batch(
+        "pid",
+        LINE.trajectory,
+        np.array(LINE.initial_pose, dtype=np.float32).astype(float),
+        robot=DEFAULT,
+        duration=np.float32(0.2),  # type: ignore[arg-type]
+        sample_time=np.float64(1e-3),
+        substeps=np.int64(1),  # type: ignore[arg-type]
+        log_every=np.int32(1),  # type: ignore[arg-type]
+    )
+    np.testing.assert_allclose(numpy.pose, plain.pose, rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize("poses", [["0.1", "0", "0"], [None, 0.0, 0.0]])
+def test_non_numeric_initial_poses_are_refused(poses: list[object]) -> None:
+    with pytest.raises(ParameterTypeError, match="initial_poses must be real numbers"):
+        sim.simulate_batch("pid", LINE.trajectory, poses, robot=DEFAULT, duration=0.1)
+
+
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+def test_a_reference_heading_across_pi_does_not_spin_the_robot(kind: str) -> None:
+    # The reference turns through +pi at 0.3 rad/s; the robot starts at the same
+    # physical heading written one turn lower. Unwrapped, the error would read
+    # -2 pi and the robot would spin a full turn; wrapped, it just follows.
+    from omni_toolbox.conventions import wrap_angle
+    from omni_toolbox.scenarios import Scenario
+    from omni_toolbox.trajectories import Line
+
+    case = Scenario(
+        name="across pi",
+        trajectory=Line(velocity=(0.1, 0.0, 0.3), start=(0.0, 0.0, math.pi - 0.3)),
+        initial_pose=(0.0, 0.0, -math.pi - 0.3),
+        duration=2.0,
+    )
+    run = sim.simulate(kind, case, robot=DEFAULT)  # type: ignore[arg-type]
+    heading_error = wrap_angle(run.reference[:, 2] - run.pose[:, 2])
+    assert np.max(np.abs(heading_error)) < 0.02
+    turned = run.pose[-1, 2] - run.pose[0, 2]
+    assert turned == pytest.approx(0.6, abs=0.02)  # 0.3 rad/s for 2 s, not 2 pi more
+    assert np.max(np.abs(run.error[:, 2] - 2 * math.pi)) < 0.02  # one turn apart, throughout

@@ -18,7 +18,7 @@ from omni_toolbox.exceptions import FixedPointError, InputFileError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
-__all__ = ["FixedExportResult", "export_fixed"]
+__all__ = ["FixedExportResult", "export_fixed", "fixed_file_names"]
 
 _MAKEFILE = """# Makefile: GENERATED FILE (omni-toolbox export --real fixed), do not edit.
 # make lib CC=arm-none-eabi-gcc AR=arm-none-eabi-ar builds lib{api}.a for a target.
@@ -39,6 +39,12 @@ clean:
 
 .PHONY: lib clean
 """
+
+
+def fixed_file_names(prefix: str, kind: str) -> tuple[str, ...]:
+    """The files :func:`export_fixed` writes, relative to its folder."""
+    api = f"{prefix}_{kind}"
+    return (f"{api}.h", f"{api}.c", "Makefile")
 
 
 @dataclass(frozen=True)
