@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+
+import numpy as np
 from typing import TYPE_CHECKING
 
 from omni_toolbox.codegen.fixed import trig
@@ -514,6 +516,81 @@ def _fuse_saturations(raw: list[_Raw], uses: dict[int, int]) -> None:
         raw[index] = _Raw("dead", ())
 
 
+_EVALUATE = {
+    "add": lambda a, b: a + b,
+    "sub": lambda a, b: a - b,
+    "mul": lambda a, b: a * b,
+    "div": lambda a, b: a / b,
+    "neg": lambda a: -a,
+    "twice": lambda a: 2.0 * a,
+    "sq": lambda a: a * a,
+    "ceil": np.ceil,
+    "floor": np.floor,
+    "lt": lambda a, b: (a < b).astype(float),
+    "le": lambda a, b: (a <= b).astype(float),
+    "fmin": np.minimum,
+    "fmax": np.maximum,
+}
+
+
+def _fold_heading_wrap(raw: list[_Raw], outputs: dict, bound: float) -> None:
+    """Replace the wrap of ``theta_des - theta`` by the difference itself.
+
+    With binary angles the difference is already wrapped. The nodes computed from
+    that difference alone (and constants) are evaluated in double on the checked
+    range ``|e| <= bound``; those equal to the difference there (the wrap of eq.
+    (30)) are replaced by it, and what only they used is dropped.
+    """
+    base = next(
+        (
+            i
+            for i, item in enumerate(raw)
+            if item.op == "sub"
+            and raw[item.args[0]].where == ("ref", 2)
+            and raw[item.args[1]].where == ("pose", 2)
+        ),
+        None,
+    )
+    if base is None:
+        return
+    samples = np.linspace(-bound, bound, 2001)
+    value: dict[int, np.ndarray] = {base: samples}
+    for index in range(base + 1, len(raw)):
+        item = raw[index]
+        if item.op == "const" or not item.args:
+            continue
+        if all(a in value or raw[a].op == "const" for a in item.args) and any(
+            a in value for a in item.args
+        ):
+            if item.op not in _EVALUATE:
+                raise FixedPointError(f"fixed-point export: {item.op!r} of the heading error")
+            args = [value[a] if a in value else float(raw[a].const) for a in item.args]  # type: ignore[arg-type]
+            if item.op == "mul" and len(item.args) == 1:  # a division by a constant
+                result = args[0] * float(item.const)  # type: ignore[arg-type]
+            else:
+                result = _EVALUATE[item.op](*args)
+            value[index] = np.broadcast_to(np.asarray(result, dtype=float), samples.shape)
+    identity = {
+        i for i in set(value) - {base} if np.allclose(value[i], samples, rtol=0.0, atol=1e-12)
+    }
+    for item in raw:
+        item.args = tuple(base if a in identity else a for a in item.args)
+    for key, index in outputs.items():
+        if index in identity:
+            outputs[key] = base
+    # What only the wrap used is now dead; what is left must lower on its own.
+    live: set[int] = set()
+    stack = list(outputs.values())
+    while stack:
+        index = stack.pop()
+        if index not in live:
+            live.add(index)
+            stack.extend(raw[index].args)
+    for index in range(len(raw)):
+        if index not in live:
+            raw[index] = _Raw("dead", ())
+
+
 def _accumulator_terms(raw: list[_Raw], outputs: dict, accumulators: set[int]) -> set[int]:
     """Raw ids of each accumulator update ``x + T_s * (integrand)`` and its integrand."""
     terms: set[int] = set()
@@ -566,6 +643,7 @@ def fixed_program(
     """
     raw, outputs = _read(function, arrays)
     raw = _fold(raw)
+    _fold_heading_wrap(raw, outputs, box.error[2])
     uses: dict[int, int] = {}
     for item in raw:
         for a in item.args:
