@@ -7,11 +7,13 @@ the step on each and writes the outputs back; they must equal the host model's
 bit for bit. The instructions of one step are counted exactly as in
 :mod:`omni_toolbox.firmware.emulator`: an image that calls the step twice per
 input minus one that calls it once, divided by the inputs. Flash is
-``text + data`` of the controller's object alone (its table included).
+``text + data`` of the controller's object alone (its table included), plus the
+bytes of the 64-bit multiply helper the compiler links for it (``helper_bytes``).
 """
 
 from __future__ import annotations
 
+import re
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -83,6 +85,8 @@ class FixedPilResult:
     text_bytes: int
     data_bytes: int
     by_function: dict[str, float]
+    helper_bytes: int
+    """Bytes of the compiler's run-time helpers the image links for it (``__muldi3``)."""
 
     @property
     def flash_bytes(self) -> int:
@@ -154,6 +158,11 @@ def run_fixed_pil(
         m = count_inputs
         (build / "inputs.bin").write_bytes(_inputs_blob(x[:m], pose[:m], velocity[:m], ref[:m]))
         images = (image(m, 1), image(m, 2))
+        helpers = sum(
+            size
+            for _, size, name in symbol_table(images[0])
+            if re.fullmatch(r"__aeabi_l\w+|__\w+di3", name)
+        )
         once = instructions(images[0], board, cwd=build)
         twice = instructions(images[1], board, cwd=build)
         functions: dict[str, float] = {}
@@ -173,4 +182,5 @@ def run_fixed_pil(
         text_bytes=size.text,
         data_bytes=size.data,
         by_function=functions,
+        helper_bytes=helpers,
     )
