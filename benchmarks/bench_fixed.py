@@ -44,8 +44,9 @@ def _kind(kind: str, scratch: Path) -> list[Row]:
     law = result.law
     ints, real = operating_inputs(law, gains.column("kd"), 10_000, 0)
     model = law.evaluate_step(*ints)
-    compiled = compile_fixed(result.directory, result.api, n_state=law.n_state, n_wheels=3,
-                             build=scratch)
+    compiled = compile_fixed(
+        result.directory, result.api, n_state=law.n_state, n_wheels=3, build=scratch
+    )
     same = all(np.array_equal(a, b) for a, b in zip(model, compiled.step(*ints), strict=True))
     out = laws.law_function(kind, robot, gains)(*(a.T for a in real))
     dv = float(np.max(np.abs(model[1] / 2.0**law.voltage_frac - np.asarray(out[0]).T)))
@@ -77,8 +78,9 @@ def _kind(kind: str, scratch: Path) -> list[Row]:
         if target == "cortex-m0":
             met = run.instructions_per_step <= M0_INSTRUCTIONS
             note = f"target <= {M0_INSTRUCTIONS}: {'met' if met else 'NOT met'}; {note}"
-        rows.append(Row(f"{kind} fixed {target} step, -O2", run.instructions_per_step, "instr",
-                        note))
+        rows.append(
+            Row(f"{kind} fixed {target} step, -O2", run.instructions_per_step, "instr", note)
+        )
         rows.append(
             Row(
                 f"{kind} fixed {target} flash",

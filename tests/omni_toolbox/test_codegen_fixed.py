@@ -16,7 +16,12 @@ from omni_toolbox.codegen.fixed import DEFAULT_RANGE, OperatingRange, fixed_law,
 from omni_toolbox.codegen.fixed.export import export_fixed
 from omni_toolbox.codegen.fixed.harness import compile_fixed
 from omni_toolbox.codegen.fixed.model import Events
-from omni_toolbox.codegen.fixed.verify import FLOAT_SYMBOL, FLOAT_WORD, operating_inputs, verify_fixed
+from omni_toolbox.codegen.fixed.verify import (
+    FLOAT_SYMBOL,
+    FLOAT_WORD,
+    operating_inputs,
+    verify_fixed,
+)
 from omni_toolbox.exceptions import FixedPointError, ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
@@ -49,12 +54,23 @@ def test_cortex_m0_object_has_no_float_helper(exported, tmp_path: Path) -> None:
     result, _ = exported
     obj = tmp_path / "m0.o"
     subprocess.run(
-        ["arm-none-eabi-gcc", "-mcpu=cortex-m0", "-mthumb", "-mfloat-abi=soft", "-std=c99",
-         "-O2", "-c", str(result.source), "-o", str(obj)],
+        [
+            "arm-none-eabi-gcc",
+            "-mcpu=cortex-m0",
+            "-mthumb",
+            "-mfloat-abi=soft",
+            "-std=c99",
+            "-O2",
+            "-c",
+            str(result.source),
+            "-o",
+            str(obj),
+        ],
         check=True,
     )
-    symbols = subprocess.run(["arm-none-eabi-nm", str(obj)], capture_output=True, text=True,
-                             check=True).stdout
+    symbols = subprocess.run(
+        ["arm-none-eabi-nm", str(obj)], capture_output=True, text=True, check=True
+    ).stdout
     assert "__muldi3" in symbols or "__aeabi_lmul" in symbols  # the check can see helpers
     assert not FLOAT_SYMBOL.search(symbols), symbols
 
@@ -106,13 +122,20 @@ def test_error_against_the_double_law(exported) -> None:
     )
     x, pose, velocity, ref = real
     small = np.column_stack([pose + 0.02 * (ref[:, :3] - pose), 0.02 * ref[:, 3:]])
-    ints = (law.to_int("x", 0.02 * x), law.to_int("pose", pose),
-            law.to_int("velocity", 0.02 * velocity), law.to_int("ref", small))
+    ints = (
+        law.to_int("x", 0.02 * x),
+        law.to_int("pose", pose),
+        law.to_int("velocity", 0.02 * velocity),
+        law.to_int("ref", small),
+    )
     real_small = [a / 2.0 ** np.asarray(law.state_fracs) for a in ints[:1]]
     _, _, _, x_next = law.evaluate_step(*ints)
     out_small = laws.law_function(law.kind, ROBOT, GAINS)(
-        real_small[0].T, pose.T, (0.02 * velocity).T, np.column_stack(
-            [pose + _wrapped(ints[3], ints[1], law), small[:, 3:]]).T)
+        real_small[0].T,
+        pose.T,
+        (0.02 * velocity).T,
+        np.column_stack([pose + _wrapped(ints[3], ints[1], law), small[:, 3:]]).T,
+    )
     free = np.all(np.abs(np.asarray(out_small[0]).T) < ROBOT.voltage_limit, axis=1)
     assert free.sum() > 1000
     small_integral = x_next[:, :3] / 2.0 ** np.asarray(law.state_fracs[:3])
@@ -212,9 +235,16 @@ def test_header_lists_formats_ranges_and_status(exported) -> None:
     result, _ = exported
     header = result.header.read_text()
     m = result.api.upper()
-    for text in (f"#define {m}_OK 0", f"#define {m}_ERR_INPUT 1", f"{m}_VOLTAGE_FRAC",
-                 "|e| (x, y, theta)         <= 0.5, 0.5, 0.5", "binary angle",
-                 f"largest error {trig.MAX_ERROR:.2e}", f"{m}_TO_FIXED", f"{m}_TO_ANGLE"):
+    for text in (
+        f"#define {m}_OK 0",
+        f"#define {m}_ERR_INPUT 1",
+        f"{m}_VOLTAGE_FRAC",
+        "|e| (x, y, theta)         <= 0.5, 0.5, 0.5",
+        "binary angle",
+        f"largest error {trig.MAX_ERROR:.2e}",
+        f"{m}_TO_FIXED",
+        f"{m}_TO_ANGLE",
+    ):
         assert text in header
     assert "Q26 [-0.5, 0.5]" in result.source.read_text()
 

@@ -95,9 +95,20 @@ def command(
     if gains_path is not None:
         warn_if_designed_for_another_robot(gains, params)
     if real == "fixed" or pose_range is not None:
-        _export_fixed(params, gains, out, prefix, real, controller, parameters, verify, pose_range,
-                      force=force, robot_source=f"file {robot}" if robot else "built-in default"
-                      " (RobotParams.default())", gains_source=gains_source)
+        _export_fixed(
+            params,
+            gains,
+            out,
+            prefix,
+            real,
+            controller,
+            parameters,
+            verify,
+            pose_range,
+            force=force,
+            robot_source=f"file {robot}" if robot else "built-in default (RobotParams.default())",
+            gains_source=gains_source,
+        )
         return
     names = export_file_names(prefix, controller)
     with OutputFolder.prepare("--out", out, names, force=force) as folder:

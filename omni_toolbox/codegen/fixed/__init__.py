@@ -4,7 +4,8 @@ The baked law of :mod:`omni_toolbox.laws` is lowered from its CasADi instruction
 list to integer-only C99 (``int32`` values, ``int64`` products):
 
 * :mod:`.ranges`: the declared operating range (:class:`OperatingRange`);
-* :mod:`.program`: interval analysis, a Q format per value, lowering;
+* :mod:`.graph`: the CasADi instruction list as a graph, and its rewrites;
+* :mod:`.nodes`, :mod:`.program`: interval analysis, a Q format per value, lowering;
 * :mod:`.trig`: sin/cos of a binary angle (table + interpolation, stated error);
 * :mod:`.law`: the step and reset of one law (:func:`fixed_law`);
 * :mod:`.model`: the bit-accurate NumPy model, with overflow and saturation counts;

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.codegen.fixed.program import Node, Program
+from omni_toolbox.codegen.fixed.nodes import Node, Program
 
 __all__ = ["live_nodes", "program_body", "table_text"]
 
@@ -73,7 +73,9 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
     if op in ("cos", "sin"):
         return f"fx_{op}"
     if op == "mul":
-        return f"(int32_t) {_round_shift(f'(int64_t) {a[0]} * {a[1]}', f[0] + f[1] - node.frac, True)}"
+        return (
+            f"(int32_t) {_round_shift(f'(int64_t) {a[0]} * {a[1]}', f[0] + f[1] - node.frac, True)}"
+        )
     if op == "mulk":
         k, ra, shift = node.value
         return _round_shift(f"({_round_shift(a[0], ra)} * {_literal(k)})", shift)
@@ -104,15 +106,12 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
     if op == "satdiv" and len(node.value) == 4:
         phi, k, shift, _ = node.value
         inside = _split_product(a[0], k, shift, 1)
-        return (
-            f"{a[0]} >= {phi} ? {_ONE_Q30} : ({a[0]} <= -{phi} ? -{_ONE_Q30} : {inside})"
-        )
+        return f"{a[0]} >= {phi} ? {_ONE_Q30} : ({a[0]} <= -{phi} ? -{_ONE_Q30} : {inside})"
     if op == "satdiv":
         phi, shift = node.value
         inside = _round_shift(f"(int64_t) {a[0]} * {a[1]}", shift, True)
         return (
-            f"{a[0]} >= {phi} ? {_ONE_Q30} : ({a[0]} <= -{phi} ? -{_ONE_Q30} : "
-            f"(int32_t) {inside})"
+            f"{a[0]} >= {phi} ? {_ONE_Q30} : ({a[0]} <= -{phi} ? -{_ONE_Q30} : (int32_t) {inside})"
         )
     if op in ("wadd", "wsub"):
         sign = "+" if op == "wadd" else "-"
@@ -172,12 +171,16 @@ def program_body(
             continue
         value = f"n{node.id}"
         if node.op == "err":
-            lines.append(f"  const int32_t n{node.id} = {_expression(node, nodes, name)};"
-                         f"  /* error, {_format(node)} */")
+            lines.append(
+                f"  const int32_t n{node.id} = {_expression(node, nodes, name)};"
+                f"  /* error, {_format(node)} */"
+            )
         elif node.op == "angerr":
             a, b = (name[i] for i in node.args)
-            lines.append(f"  const int32_t d{node.id} = (int32_t) ((uint32_t) {a} - (uint32_t) {b});"
-                         "  /* wrapped heading error, binary angle */")
+            lines.append(
+                f"  const int32_t d{node.id} = (int32_t) ((uint32_t) {a} - (uint32_t) {b});"
+                "  /* wrapped heading error, binary angle */"
+            )
             value = f"d{node.id}"
         checks.append(f"{value} > {node.limit} || {value} < -{node.limit}")
     if checks:
@@ -230,9 +233,7 @@ def table_text() -> str:
     values = list(trig.TABLE)
     for start in range(0, len(values), 6):
         rows.append("  " + ", ".join(str(v) for v in values[start : start + 6]))
-    return (
-        f"static const int32_t fx_sin_table[{len(values)}] = {{\n" + ",\n".join(rows) + "\n};\n"
-    )
+    return f"static const int32_t fx_sin_table[{len(values)}] = {{\n" + ",\n".join(rows) + "\n};\n"
 
 
 def sincos_text() -> str:

@@ -127,7 +127,7 @@ def export_fixed(
         ) from None
     api = f"{prefix}_{kind}"
     box = operating_range(gains, pose=pose_range)
-    law = fixed_law(kind, robot, gains, box)
+    law = fixed_law(kind, robot, gains, box)  # type: ignore[arg-type]
     texts = {
         f"{api}.h": fixed_header_text(
             law,

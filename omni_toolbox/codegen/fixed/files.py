@@ -8,8 +8,6 @@ are ``int32_t`` in the formats the header lists, with conversion macros.
 
 from __future__ import annotations
 
-
-
 from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.emit import node_table, program_body, sincos_text
 from omni_toolbox.codegen.fixed.law import FixedLaw
@@ -46,7 +44,9 @@ def _formats(law: FixedLaw, macro: str) -> tuple[list[str], str]:
             if frac is not None:
                 macros.append(f"#define {macro}_{array.upper()}_FRAC_{j} {frac}")
     wheels = ", ".join(wheel_names(len(law.step.outputs["voltage"])))
-    lines.append(f"  voltage  : [{wheels}] Q{law.voltage_frac}, saturated at +-{law.voltage_limit:g} V")
+    lines.append(
+        f"  voltage  : [{wheels}] Q{law.voltage_frac}, saturated at +-{law.voltage_limit:g} V"
+    )
     lines.append(
         "  s        : " + ", ".join(f"{a} Q{f}" for a, f in zip(AXES, law.s_fracs, strict=True))
     )
@@ -77,7 +77,7 @@ def fixed_header_text(law: FixedLaw, *, api: str, provenance: list[str], sample_
         "CasADi instruction list over this declared operating range:",
         *law.box.lines(),
         "and the voltage limit. Inside it no intermediate value can leave its format. A call",
-        f"whose |e| (after the wrap), velocity, reference velocity or acceleration is outside",
+        "whose |e| (after the wrap), velocity, reference velocity or acceleration is outside",
         f"it returns {m}_ERR_INPUT with 0 V and s = 0 and leaves the state unchanged. The",
         "integral accumulators saturate at +-" + integral + " (m s, m s, rad s);",
         "sat(s/Phi) compares s with +-Phi in s's own format before any scaling.",
@@ -124,15 +124,20 @@ def fixed_header_text(law: FixedLaw, *, api: str, provenance: list[str], sample_
         + "\n/* Conversions: a real value (of the caller's type) to an integer of Q frac, and\n"
         + "   back; a heading in turns (rad / (2 pi)) to a binary angle. */\n"
         + f"#define {m}_TO_FIXED(value, frac) ((int32_t) ((value) * (INT64_C(1) << (frac))))\n"
-        + f"#define {m}_FROM_FIXED(type, integer, frac) ((type) (integer) / (type) (INT64_C(1) << (frac)))\n"
-        + f"#define {m}_TO_ANGLE(turns) ((int32_t) (uint32_t) (int64_t) ((turns) * INT64_C(4294967296)))\n\n"
+        + f"#define {m}_FROM_FIXED(type, integer, frac) \\\n"
+        + "    ((type) (integer) / (type) (INT64_C(1) << (frac)))\n"
+        + f"#define {m}_TO_ANGLE(turns) \\\n"
+        + "    ((int32_t) (uint32_t) (int64_t) ((turns) * INT64_C(4294967296)))\n\n"
         + "/* Plain data, no pointers: copy it, keep it in static or stack memory. */\n"
         + "typedef struct {\n"
         + "\n".join(fields)
         + f"\n}} {api}_state;\n\n"
         + f"#define {m}_STATE_INIT {init}\n\n"
-        + ("/* Start the controller at this instant: afterwards s = 0 (eq. (22)). */\n"
-           if kind == "ismc" else "/* Start the controller at this instant: int e = 0. */\n")
+        + (
+            "/* Start the controller at this instant: afterwards s = 0 (eq. (22)). */\n"
+            if kind == "ismc"
+            else "/* Start the controller at this instant: int e = 0. */\n"
+        )
         + f"int {api}_reset({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"
         + "    const int32_t ref[9]);\n\n"
         + "/* One sample: the voltages and s at this sample, then the integral advances. */\n"
@@ -160,25 +165,43 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         *node_table(law),
     ]
     n_state = law.n_state
-    step_source = {"x": "st->acc[{}]", "pose": "pose[{}]", "velocity": "velocity[{}]",
-                   "ref": "ref[{}]"}
+    step_source = {
+        "x": "st->acc[{}]",
+        "pose": "pose[{}]",
+        "velocity": "velocity[{}]",
+        "ref": "ref[{}]",
+    }
     if law.kind == "ismc":
         step_source["x"] = "st->acc[{}]"
-    zero = [f"for (i = 0; i < {n_wheels}; ++i) voltage[i] = 0;",
-            "if (s != 0) { s[0] = 0; s[1] = 0; s[2] = 0; }"]
+    zero = [
+        f"for (i = 0; i < {n_wheels}; ++i) voltage[i] = 0;",
+        "if (s != 0) { s[0] = 0; s[1] = 0; s[2] = 0; }",
+    ]
     store = [f"  voltage[{j}] = {{voltage{j}}};" for j in range(n_wheels)]
     store += ["  if (s != 0) {", *(f"    s[{j}] = {{s{j}}};" for j in range(3)), "  }"]
     store += [f"  st->acc[{j}] = {{x_next{j}}};" for j in range(3)]
     store += [f"  st->s0[{j - 3}] = {{x_next{j}}};" for j in range(3, n_state)]
-    step = program_body(law.step, outputs=("voltage", "s", "x_next"), source=step_source,
-                        status_input=f"{m}_ERR_INPUT", zero=zero, store=store)
+    step = program_body(
+        law.step,
+        outputs=("voltage", "s", "x_next"),
+        source=step_source,
+        status_input=f"{m}_ERR_INPUT",
+        zero=zero,
+        store=store,
+    )
     # The stored s0 is an input of the step: read it from its field.
     for j in range(3, n_state):
         step = step.replace(f"st->acc[{j}]", f"st->s0[{j - 3}]")
     reset_store = [f"  st->acc[{j}] = 0;" for j in range(3)]
     reset_store += [f"  st->s0[{j - 3}] = {{x0{j}}};" for j in range(3, n_state)]
-    reset = program_body(law.reset, outputs=("x0",), source=step_source,
-                         status_input=f"{m}_ERR_INPUT", zero=[], store=reset_store)
+    reset = program_body(
+        law.reset,
+        outputs=("x0",),
+        source=step_source,
+        status_input=f"{m}_ERR_INPUT",
+        zero=[],
+        store=reset_store,
+    )
     return (
         comment_block(lines)
         + f'#include "{api}.h"\n\n'
@@ -195,6 +218,3 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         + step
         + f"  return {m}_OK;\n}}\n"
     )
-
-
-

@@ -86,8 +86,13 @@ class CompiledFixed:
         s = np.zeros((n, 3), dtype=np.int32)
         x_next = np.zeros((n, self.n_state), dtype=np.int64)
         getattr(self.library, f"{self.api}_test_step")(
-            ctypes.c_long(n), _pointer(x64), *(_pointer(a) for a in args),
-            _pointer(status), _pointer(voltage), _pointer(s), _pointer(x_next),
+            ctypes.c_long(n),
+            _pointer(x64),
+            *(_pointer(a) for a in args),
+            _pointer(status),
+            _pointer(voltage),
+            _pointer(s),
+            _pointer(x_next),
         )
         return (status.astype(np.int64), voltage.astype(np.int64), s.astype(np.int64), x_next)
 
@@ -101,21 +106,23 @@ class CompiledFixed:
         status = np.zeros(n, dtype=np.int32)
         x0 = np.zeros((n, self.n_state), dtype=np.int64)
         getattr(self.library, f"{self.api}_test_reset")(
-            ctypes.c_long(n), _pointer(x64), *(_pointer(a) for a in args),
-            _pointer(status), _pointer(x0),
+            ctypes.c_long(n),
+            _pointer(x64),
+            *(_pointer(a) for a in args),
+            _pointer(status),
+            _pointer(x0),
         )
         return status.astype(np.int64), x0
 
 
-def compile_fixed(directory: Path, api: str, *, n_state: int, n_wheels: int,
-                  build: Path) -> CompiledFixed:
+def compile_fixed(
+    directory: Path, api: str, *, n_state: int, n_wheels: int, build: Path
+) -> CompiledFixed:
     """Compile ``directory/<api>.c`` with :data:`HARNESS` into ``build``."""
     load = "\n".join(f"  st->s0[{j - 3}] = (int32_t) x[{j}];" for j in range(3, n_state))
     save = "\n".join(f"  x[{j}] = st->s0[{j - 3}];" for j in range(3, n_state))
     harness = build / f"{api}_fixed_harness.c"
-    harness.write_text(
-        HARNESS.format(api=api, macro=api.upper(), load_s0=load, save_s0=save)
-    )
+    harness.write_text(HARNESS.format(api=api, macro=api.upper(), load_s0=load, save_s0=save))
     library = compile_shared(
         [Path(directory) / f"{api}.c", harness],
         build / f"lib{api}_fixed.so",

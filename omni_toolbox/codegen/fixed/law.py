@@ -22,10 +22,12 @@ import numpy.typing as npt
 
 from omni_toolbox import laws
 from omni_toolbox.codegen.fixed.model import Events, run
-from omni_toolbox.codegen.fixed.program import Program, fixed_program, frac_for
+from omni_toolbox.codegen.fixed.nodes import Program, frac_for
+from omni_toolbox.codegen.fixed.program import fixed_program
 from omni_toolbox.codegen.fixed.ranges import OperatingRange
 from omni_toolbox.exceptions import FixedPointError
 from omni_toolbox.gains import Gains
+from omni_toolbox.laws import LawKind
 from omni_toolbox.params import RobotParams
 
 __all__ = ["FixedLaw", "fixed_law", "integral_bounds"]
@@ -66,7 +68,7 @@ class FixedLaw:
         Fraction bits of the output voltages.
     """
 
-    kind: str
+    kind: LawKind
     step: Program
     reset: Program
     box: OperatingRange
@@ -152,7 +154,7 @@ def _input_fracs(box: OperatingRange) -> dict[str, tuple[int | None, ...]]:
     }
 
 
-def fixed_law(kind: str, robot: RobotParams, gains: Gains, box: OperatingRange) -> FixedLaw:
+def fixed_law(kind: LawKind, robot: RobotParams, gains: Gains, box: OperatingRange) -> FixedLaw:
     """Lower law ``kind`` (baked ``robot`` and ``gains``) over ``box`` (module docstring).
 
     Raises

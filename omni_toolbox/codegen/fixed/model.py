@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.codegen.fixed import trig
-from omni_toolbox.codegen.fixed.program import Node, Program
+from omni_toolbox.codegen.fixed.nodes import Node, Program
 
 __all__ = ["Events", "rshift", "run", "split_product", "wrap32"]
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import re
 import tempfile
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,8 +24,6 @@ import numpy.typing as npt
 
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.firmware import get_target, require_tools
-from collections import Counter
-
 from omni_toolbox.firmware.emulator import instructions, profile, run_image
 from omni_toolbox.firmware.harness import copy_sources, write_linker_script
 from omni_toolbox.firmware.toolchain import compile_object, link, object_size, symbol_table
@@ -139,11 +138,10 @@ def run_fixed_pil(
 
         def image(n: int, repeat: int) -> Path:
             main = build / f"main_{n}_{repeat}.c"
-            main.write_text(
-                _MAIN.format(api=api, macro=api.upper(), n=n, load=load, save=save)
+            main.write_text(_MAIN.format(api=api, macro=api.upper(), n=n, load=load, save=save))
+            obj = compile_object(
+                main, board, main.with_suffix(".o"), include=include, flags=(f"-DREPEAT={repeat}",)
             )
-            obj = compile_object(main, board, main.with_suffix(".o"), include=include,
-                                 flags=(f"-DREPEAT={repeat}",))
             return link([controller, startup, obj], board, script, main.with_suffix(".elf"))
 
         (build / "inputs.bin").write_bytes(_inputs_blob(x, pose, velocity, ref))
@@ -153,8 +151,11 @@ def run_fixed_pil(
         got = np.frombuffer(raw, dtype=record)
         status, voltage, s, x_next = law.evaluate_step(x, pose, velocity, ref)
         expected = np.concatenate([status[:, None], voltage, s], axis=1)
-        mismatches = int(np.count_nonzero(np.any(got["out"] != expected, axis=1)
-                                          | np.any(got["x"] != x_next, axis=1)))
+        mismatches = int(
+            np.count_nonzero(
+                np.any(got["out"] != expected, axis=1) | np.any(got["x"] != x_next, axis=1)
+            )
+        )
         m = count_inputs
         (build / "inputs.bin").write_bytes(_inputs_blob(x[:m], pose[:m], velocity[:m], ref[:m]))
         images = (image(m, 1), image(m, 2))

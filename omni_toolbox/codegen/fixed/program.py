@@ -28,137 +28,36 @@ Its instruction list (``casadi.Function.instruction_id`` / ``_input`` / ``_outpu
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
-
-import numpy as np
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from omni_toolbox.codegen.fixed import trig
+from omni_toolbox.codegen.fixed.graph import (
+    Raw,
+    accumulator_terms,
+    fold_divisions,
+    fold_heading_wrap,
+    fuse_saturations,
+    read_graph,
+)
+from omni_toolbox.codegen.fixed.nodes import (
+    INPUT_ARRAYS,
+    INT32_MAX,
+    Node,
+    Program,
+    bits,
+    frac_for,
+    interval,
+    is_clamp_of,
+    short_constant,
+)
 from omni_toolbox.codegen.fixed.ranges import OperatingRange
 from omni_toolbox.exceptions import FixedPointError
 
 if TYPE_CHECKING:
     import casadi
 
-__all__ = ["INPUT_ARRAYS", "Node", "Program", "frac_for", "fixed_program"]
-
-INPUT_ARRAYS = ("x", "pose", "velocity", "ref")
-"""Input arrays of the step, in CasADi order (the reset has no ``x``)."""
-
-_INT32_MAX = 2**31 - 1
-
-
-def frac_for(magnitude: float) -> int:
-    """Fraction bits of an int32 holding ``|v| <= magnitude`` with one bit of headroom."""
-    if magnitude <= 0.0 or not math.isfinite(magnitude):
-        return 30
-    return max(-16, min(60, 29 - math.floor(math.log2(magnitude))))
-
-
-@dataclass(frozen=True)
-class Node:
-    """One value of the fixed-point program.
-
-    ``op`` is one of: ``input`` (``where = (array, element)``), ``angle`` (a binary
-    angle input), ``acc`` (an int64 accumulator of the state), ``view`` (an
-    accumulator narrowed to int32), ``const``, ``err``/``angerr`` (a wrapped
-    difference, checked against ``limit``), ``cos``/``sin``, ``mul``, ``add``,
-    ``sub``, ``neg``, ``twice``, ``fmin``/``fmax`` (with a constant), ``satdiv``
-    (``sat(s/Phi)`` in Q30), ``wadd``/``wsub`` (exact int64 sums), ``wmulc``
-    (int64 times a constant), ``accadd`` (saturated accumulator update).
-    ``value`` holds the node's integer parameters (a constant, a limit).
-    """
-
-    id: int
-    op: str
-    args: tuple[int, ...]
-    frac: int
-    lo: float
-    hi: float
-    wide: bool = False
-    value: tuple[int, ...] = ()
-    where: tuple[str, int] | None = None
-    limit: int | None = None
-
-    @property
-    def magnitude(self) -> float:
-        """``max(|lo|, |hi|)``, SI."""
-        return max(abs(self.lo), abs(self.hi))
-
-
-@dataclass(frozen=True)
-class Program:
-    """A lowered fixed-point function: nodes in evaluation order and its outputs.
-
-    ``outputs[name]`` lists ``(node id, frac)`` per element, ``frac`` the format the
-    element is written in.
-    """
-
-    name: str
-    nodes: tuple[Node, ...]
-    outputs: dict[str, tuple[tuple[int, int], ...]] = field(default_factory=dict)
-
-    def node(self, index: int) -> Node:
-        """The node with id ``index``."""
-        return self.nodes[index]
-
-    def checked(self) -> tuple[Node, ...]:
-        """The nodes whose value is tested against ``limit`` before any arithmetic."""
-        return tuple(n for n in self.nodes if n.limit is not None)
-
-    def count(self, *ops: str) -> int:
-        """Number of nodes of the kinds ``ops``."""
-        return sum(n.op in ops for n in self.nodes)
-
-
-@dataclass
-class _Raw:
-    """A node of the plain graph read from CasADi, before formats."""
-
-    op: str
-    args: tuple[int, ...]
-    const: float | None = None
-    where: tuple[str, int] | None = None
-
-
-def _read(function: casadi.Function, arrays: tuple[str, ...]) -> tuple[list[_Raw], dict]:
-    """The SSA graph of ``function``'s instruction list and its outputs."""
-    import casadi as ca
-
-    ops = {getattr(ca, name): name[3:].lower() for name in dir(ca) if name.startswith("OP_")}
-    raw: list[_Raw] = []
-    register: dict[int, int] = {}
-    outputs: dict[tuple[int, int], int] = {}
-    for k in range(function.n_instructions()):
-        op = ops.get(function.instruction_id(k), "?")
-        inputs = [int(i) for i in function.instruction_input(k)]
-        out = [int(i) for i in function.instruction_output(k)]
-        if op == "input":
-            raw.append(_Raw("input", (), where=(arrays[inputs[0]], inputs[1])))
-        elif op == "const":
-            raw.append(_Raw("const", (), const=float(function.instruction_constant(k))))
-        elif op == "output":
-            outputs[(out[0], out[1])] = register[inputs[0]]
-            continue
-        elif op == "assign":
-            register[out[0]] = register[inputs[0]]
-            continue
-        else:
-            raw.append(_Raw(op, tuple(register[i] for i in inputs)))
-        register[out[0]] = len(raw) - 1
-    return raw, outputs
-
-
-def _fold(raw: list[_Raw]) -> list[_Raw]:
-    """Divisions by constants become products by reciprocals; constant-only nodes fold."""
-    for node in raw:
-        if node.op == "div":
-            a, b = node.args
-            if raw[b].const is None:
-                raise FixedPointError("fixed-point export: division by a run-time value")
-            # One operand and a constant factor: the reciprocal becomes its own node later.
-            node.op, node.args, node.const = "mul", (a,), 1.0 / float(raw[b].const)  # type: ignore[arg-type]
-    return raw
+__all__ = ["INPUT_ARRAYS", "Node", "Program", "fixed_program", "frac_for"]
 
 
 @dataclass
@@ -170,7 +69,7 @@ class _Builder:
     accumulators: dict[int, float]
     sample_time: float
     name: str
-    raw: list[_Raw] = field(default_factory=list)
+    raw: list[Raw] = field(default_factory=list)
     nodes: list[Node] = field(default_factory=list)
     mapping: dict[int, int] = field(default_factory=dict)
     uses: dict[int, int] = field(default_factory=dict)
@@ -183,7 +82,7 @@ class _Builder:
         node = Node(id=len(self.nodes), **kwargs)  # type: ignore[arg-type]
         if not node.wide and node.op not in ("angle",):
             bound = node.magnitude * 2.0**node.frac
-            if bound >= _INT32_MAX:
+            if bound >= INT32_MAX:
                 raise FixedPointError(f"fixed-point export: node {node.op} does not fit int32")
         self.nodes.append(node)
         return node.id
@@ -213,7 +112,7 @@ class _Builder:
     def node_of(self, raw_id: int) -> Node:
         return self.nodes[self.mapping[raw_id]]
 
-    def lower(self, raw_id: int, item: _Raw, accumulator_terms: set[int]) -> int:
+    def lower(self, raw_id: int, item: Raw, accumulator_terms: set[int]) -> int:
         op, args = item.op, item.args
         if op == "const":
             return self.constant(float(item.const))  # type: ignore[arg-type]
@@ -222,18 +121,33 @@ class _Builder:
             if array == "x" and element in self.accumulators:
                 limit = self.accumulators[element]
                 frac = self.state_ranges[element][2]
-                return self.add(op="acc", args=(), frac=frac, lo=-limit, hi=limit, wide=True,
-                                where=(array, element))
+                return self.add(
+                    op="acc",
+                    args=(),
+                    frac=frac,
+                    lo=-limit,
+                    hi=limit,
+                    wide=True,
+                    where=(array, element),
+                )
             bounds = self.input_range(array, element)
             if bounds is None:
-                return self.add(op="angle", args=(), frac=32, lo=-math.pi, hi=math.pi,
-                                where=(array, element))
-            lo, hi, frac = bounds
+                return self.add(
+                    op="angle", args=(), frac=32, lo=-math.pi, hi=math.pi, where=(array, element)
+                )
+            low, high, bits = bounds
             # Positions only need their format (the error is checked); rates are checked.
             rate = array == "velocity" or (array == "ref" and element >= 3)
-            limit = round(hi * 2.0**frac) if rate else None
-            return self.add(op="input", args=(), frac=frac, lo=lo, hi=hi,
-                            where=(array, element), limit=limit)
+            check = round(high * 2.0**bits) if rate else None
+            return self.add(
+                op="input",
+                args=(),
+                frac=bits,
+                lo=low,
+                hi=high,
+                where=(array, element),
+                limit=check,
+            )
         operands = [self.operand(a, raw_id, accumulator_terms) for a in args]
         if op == "mul" and len(operands) == 1:
             operands.append(self.constant(float(item.const)))  # type: ignore[arg-type]
@@ -247,8 +161,14 @@ class _Builder:
         if op == "sub" and self.is_error(nodes):
             axis = nodes[0].where[1] % 3  # type: ignore[index]
             bound = self.box.error[axis]
-            return self.add(op="err", args=tuple(operands), frac=nodes[0].frac, lo=-bound,
-                            hi=bound, limit=math.floor(bound * 2.0 ** nodes[0].frac))
+            return self.add(
+                op="err",
+                args=tuple(operands),
+                frac=nodes[0].frac,
+                lo=-bound,
+                hi=bound,
+                limit=math.floor(bound * 2.0 ** nodes[0].frac),
+            )
         if raw_id in accumulator_terms and op in ("add", "sub"):
             return self.wide_sum(op, operands, nodes)
         if raw_id in accumulator_terms and op == "mul":
@@ -262,8 +182,9 @@ class _Builder:
         if node.op != "acc" or raw_id in accumulator_terms:
             return index
         frac = frac_for(node.hi)
-        return self.add(op="view", args=(index,), frac=frac, lo=node.lo, hi=node.hi,
-                        value=(node.frac - frac,))
+        return self.add(
+            op="view", args=(index,), frac=frac, lo=node.lo, hi=node.hi, value=(node.frac - frac,)
+        )
 
     def is_error(self, nodes: list[Node]) -> bool:
         a, b = nodes
@@ -278,15 +199,22 @@ class _Builder:
         shift = 30
         scale = round(2.0 * math.pi * 2.0 ** (frac + shift - 32))
         limit = math.floor(bound / (2.0 * math.pi) * 2.0**32)
-        return self.add(op="angerr", args=tuple(operands), frac=frac, lo=-bound, hi=bound,
-                        value=(scale, shift), limit=limit)
+        return self.add(
+            op="angerr",
+            args=tuple(operands),
+            frac=frac,
+            lo=-bound,
+            hi=bound,
+            value=(scale, shift),
+            limit=limit,
+        )
 
     def wide_sum(self, op: str, operands: list[int], nodes: list[Node]) -> int:
         frac = max(n.frac for n in nodes)
-        lo, hi = _interval(op, nodes)
+        lo, hi = interval(op, nodes)
         return self.add(op="w" + op, args=tuple(operands), frac=frac, lo=lo, hi=hi, wide=True)
 
-    def arithmetic(self, op: str, operands: list[int], nodes: list[Node], item: _Raw) -> int:
+    def arithmetic(self, op: str, operands: list[int], nodes: list[Node], item: Raw) -> int:
         if op in ("fmin", "fmax"):
             return self.clamp(op, operands, nodes)
         if op == "satdiv":
@@ -297,24 +225,24 @@ class _Builder:
             raise FixedPointError(f"fixed-point export: CasADi operation {op!r} is not supported")
         if op == "sq":
             op, operands, nodes = "mul", [operands[0], operands[0]], [nodes[0], nodes[0]]
-        lo, hi = _interval(op, nodes)
+        lo, hi = interval(op, nodes)
         if op == "twice":
             return self.add(op="twice", args=tuple(operands), frac=nodes[0].frac - 1, lo=lo, hi=hi)
         # The clamp residual and what is computed from it alone are zero unless a wheel
         # is clamped; a product with a residual factor is too.
         residual = any(i in self.residual for i in operands) and (
-            op == "mul"
-            or all(i in self.residual or self.nodes[i].op == "const" for i in operands)
+            op == "mul" or all(i in self.residual or self.nodes[i].op == "const" for i in operands)
         )
-        if op == "sub" and _is_clamp_of(self.nodes, operands[0], operands[1]):
+        if op == "sub" and is_clamp_of(self.nodes, operands[0], operands[1]):
             residual = True
         if op == "neg":
             index = self.add(op="neg", args=tuple(operands), frac=nodes[0].frac, lo=lo, hi=hi)
         elif op == "mul":
             index = self.product(operands, nodes, lo, hi, narrow=residual)
         else:
-            index = self.add(op=op, args=tuple(operands), frac=frac_for(max(abs(lo), abs(hi))),
-                             lo=lo, hi=hi)
+            index = self.add(
+                op=op, args=tuple(operands), frac=frac_for(max(abs(lo), abs(hi))), lo=lo, hi=hi
+            )
         if residual:
             self.residual.add(index)
         return index
@@ -328,31 +256,35 @@ class _Builder:
         if narrow:
             for a, c in ((0, 1), (1, 0)):
                 if nodes[c].op == "const" and nodes[c].lo != 0.0:
-                    index = self.rounded_constant_product(operands[a], nodes[a], nodes[c].lo,
-                                                          frac, lo, hi)
+                    index = self.rounded_constant_product(
+                        operands[a], nodes[a], nodes[c].lo, frac, lo, hi
+                    )
                     if index is not None:
                         return index
-            ra, rb = (max(0, _bits(n) - 15) for n in nodes)
+            ra, rb = (max(0, bits(n) - 15) for n in nodes)
             shift = nodes[0].frac - ra + nodes[1].frac - rb - frac
-            return self.add(op="mul16", args=tuple(operands), frac=frac, lo=lo, hi=hi,
-                            value=(ra, rb, shift))
+            return self.add(
+                op="mul16", args=tuple(operands), frac=frac, lo=lo, hi=hi, value=(ra, rb, shift)
+            )
         for a, c in ((0, 1), (1, 0)):
             if nodes[c].op != "const":
                 continue
-            short = _short_constant(nodes[c].lo)
+            short = short_constant(nodes[c].lo)
             if short is None:
                 continue
             k, j = short
             shift = nodes[a].frac - j - frac
             top = nodes[a].magnitude * 2.0 ** nodes[a].frac + 2.0
             if top * abs(k) < 2**30:
-                return self.add(op="mulk", args=(operands[a],), frac=frac, lo=lo, hi=hi,
-                                value=(k, 0, shift))
+                return self.add(
+                    op="mulk", args=(operands[a],), frac=frac, lo=lo, hi=hi, value=(k, 0, shift)
+                )
             split = min(shift, 16)
             if 1 <= shift <= 31 and 0 < k < 2**15 and (top / 2**split + 1) * abs(k) < 2**30:
                 # Exact in 32 bits: a = ah 2^split + al, a k = (ah k) 2^split + al k.
-                return self.add(op="mulks", args=(operands[a],), frac=frac, lo=lo, hi=hi,
-                                value=(k, shift, 1))
+                return self.add(
+                    op="mulks", args=(operands[a],), frac=frac, lo=lo, hi=hi, value=(k, shift, 1)
+                )
         return self.add(op="mul", args=tuple(operands), frac=frac, lo=lo, hi=hi)
 
     def rounded_constant_product(
@@ -361,15 +293,16 @@ class _Builder:
         """``node * value`` with ``value`` rounded to at most 15 bits, exact otherwise (split
         product in 32 bits): relative error 2^-15 of the product itself, not of its range."""
         top = node.magnitude * 2.0**node.frac + 2.0
-        for bits in range(15, 9, -1):
-            exponent = bits - 1 - math.floor(math.log2(abs(value)))
+        for width in range(15, 9, -1):
+            exponent = width - 1 - math.floor(math.log2(abs(value)))
             k = round(abs(value) * 2.0**exponent)
             shift = node.frac + exponent - frac
             split = min(shift, 16)
             if 1 <= shift <= 31 and 0 < k < 2**15 and (top / 2**split + 1) * k < 2**30:
                 sign = 1 if value > 0 else -1
-                return self.add(op="mulks", args=(operand,), frac=frac, lo=lo, hi=hi,
-                                value=(k, shift, sign))
+                return self.add(
+                    op="mulks", args=(operand,), frac=frac, lo=lo, hi=hi, value=(k, shift, sign)
+                )
         return None
 
     def clamp(self, op: str, operands: list[int], nodes: list[Node]) -> int:
@@ -377,11 +310,17 @@ class _Builder:
         if nodes[c].op != "const":
             raise FixedPointError(f"fixed-point export: {op} of two run-time values")
         value = nodes[c].lo
-        lo, hi = _interval(op, [nodes[x], nodes[c]])
-        return self.add(op=op, args=(operands[x],), frac=nodes[x].frac, lo=lo, hi=hi,
-                        value=(round(value * 2.0 ** nodes[x].frac),))
+        lo, hi = interval(op, [nodes[x], nodes[c]])
+        return self.add(
+            op=op,
+            args=(operands[x],),
+            frac=nodes[x].frac,
+            lo=lo,
+            hi=hi,
+            value=(round(value * 2.0 ** nodes[x].frac),),
+        )
 
-    def saturation(self, operands: list[int], nodes: list[Node], item: _Raw) -> int:
+    def saturation(self, operands: list[int], nodes: list[Node], item: Raw) -> int:
         phi = float(item.const)  # type: ignore[arg-type]
         s = nodes[0]
         limit = max(1, round(phi * 2.0**s.frac))
@@ -391,12 +330,24 @@ class _Builder:
         shift = s.frac + exponent - 30
         split = min(shift, 16)
         if 1 <= shift <= 31 and 0 < k < 2**15 and (limit / 2**split + 1) * k < 2**30:
-            return self.add(op="satdiv", args=(operands[0],), frac=30, lo=-1.0, hi=1.0,
-                            value=(limit, k, shift, 0))
+            return self.add(
+                op="satdiv",
+                args=(operands[0],),
+                frac=30,
+                lo=-1.0,
+                hi=1.0,
+                value=(limit, k, shift, 0),
+            )
         inverse = self.constant(1.0 / phi)
         c = self.nodes[inverse]
-        return self.add(op="satdiv", args=(operands[0], inverse), frac=30, lo=-1.0, hi=1.0,
-                        value=(limit, s.frac + c.frac - 30))
+        return self.add(
+            op="satdiv",
+            args=(operands[0], inverse),
+            frac=30,
+            lo=-1.0,
+            hi=1.0,
+            value=(limit, s.frac + c.frac - 30),
+        )
 
     def increment(self, operands: list[int], nodes: list[Node]) -> int:
         """``T_s * integrand`` into the accumulator format (int64 times a constant)."""
@@ -411,8 +362,15 @@ class _Builder:
         shift = bits - 1 - math.floor(math.log2(abs(gain)))
         scale = round(gain * 2.0**shift)
         lo, hi = sorted((integrand.lo * factor, integrand.hi * factor))
-        return self.add(op="wmulc", args=(operands[w],), frac=target, lo=lo, hi=hi, wide=True,
-                        value=(scale, shift))
+        return self.add(
+            op="wmulc",
+            args=(operands[w],),
+            frac=target,
+            lo=lo,
+            hi=hi,
+            wide=True,
+            value=(scale, shift),
+        )
 
     def accumulator_frac(self, integrand_frac: int, factor: float) -> int:
         # One LSB of the integrand times T_s must be >= 2 LSB of the accumulator.
@@ -425,190 +383,15 @@ class _Builder:
         if self.strict and nodes[acc].frac != nodes[inc].frac:
             raise FixedPointError("fixed-point export: accumulator formats disagree")
         limit = round(nodes[acc].hi * 2.0 ** nodes[acc].frac)
-        return self.add(op="accadd", args=(operands[acc], operands[inc]), frac=nodes[acc].frac,
-                        lo=nodes[acc].lo, hi=nodes[acc].hi, wide=True, value=(limit,))
-
-
-def _bits(node: Node) -> int:
-    """Magnitude bits of the integers of ``node`` (sign excluded)."""
-    return math.ceil(math.log2(node.magnitude * 2.0**node.frac + 2.0))
-
-
-def _short_constant(value: float, *, max_bits: int = 12) -> tuple[int, int] | None:
-    """``(k, j)`` with ``value = k 2^j``, ``k`` odd of at most ``max_bits`` bits, or None."""
-    if value == 0.0 or not math.isfinite(value):
-        return None
-    numerator, denominator = float(value).as_integer_ratio()
-    if denominator & (denominator - 1):
-        return None
-    j = -(denominator.bit_length() - 1)
-    while numerator % 2 == 0:
-        numerator //= 2
-        j += 1
-    if abs(numerator).bit_length() > max_bits:
-        return None
-    return numerator, j
-
-
-def _is_clamp_of(nodes: list[Node], clamped: int, original: int) -> bool:
-    """``clamped`` is ``original`` through fmin/fmax only (their difference is the residual)."""
-    node = nodes[clamped]
-    if node.op not in ("fmin", "fmax"):
-        return False
-    while node.op in ("fmin", "fmax"):
-        if node.args[0] == original:
-            return True
-        node = nodes[node.args[0]]
-    return False
-
-
-def _interval(op: str, nodes: list[Node]) -> tuple[float, float]:
-    a = nodes[0]
-    if op in ("neg",):
-        return -a.hi, -a.lo
-    if op == "twice":
-        return 2.0 * a.lo, 2.0 * a.hi
-    b = nodes[1]
-    if op == "add":
-        return a.lo + b.lo, a.hi + b.hi
-    if op == "sub":
-        return a.lo - b.hi, a.hi - b.lo
-    if op == "mul":
-        products = (a.lo * b.lo, a.lo * b.hi, a.hi * b.lo, a.hi * b.hi)
-        return min(products), max(products)
-    if op == "fmin":
-        return min(a.lo, b.lo), min(a.hi, b.hi)
-    if op == "fmax":
-        return max(a.lo, b.lo), max(a.hi, b.hi)
-    raise FixedPointError(f"fixed-point export: no interval rule for {op!r}")
-
-
-def _fuse_saturations(raw: list[_Raw], uses: dict[int, int]) -> None:
-    """``fmin(fmax(s * (1/Phi), -1), 1)`` -> one ``satdiv`` node (eq. (52))."""
-    consumer: dict[int, int] = {}
-    for index, item in enumerate(raw):
-        for a in item.args:
-            consumer[a] = index
-    for index, item in enumerate(raw):
-        if item.op != "mul" or uses.get(index, 0) != 1:
-            continue
-        constants = [a for a in item.args if raw[a].const is not None]
-        if len(item.args) == 1 and item.const is not None:
-            factor, signal = float(item.const), item.args[0]
-        elif len(constants) == 1:
-            factor = float(raw[constants[0]].const)  # type: ignore[arg-type]
-            signal = next(a for a in item.args if a not in constants)
-        else:
-            continue
-        upper = consumer.get(index)
-        if upper is None or raw[upper].op != "fmax" or uses.get(upper, 0) != 1:
-            continue
-        top = consumer.get(upper)
-        if top is None or raw[top].op != "fmin":
-            continue
-        low = [raw[a].const for a in raw[upper].args if a != index]
-        high = [raw[a].const for a in raw[top].args if a != upper]
-        if low != [-1.0] or high != [1.0]:
-            continue
-        phi = 1.0 / factor
-        raw[top] = _Raw("satdiv", (signal,), const=phi)
-        raw[upper] = _Raw("dead", ())
-        raw[index] = _Raw("dead", ())
-
-
-_EVALUATE = {
-    "add": lambda a, b: a + b,
-    "sub": lambda a, b: a - b,
-    "mul": lambda a, b: a * b,
-    "div": lambda a, b: a / b,
-    "neg": lambda a: -a,
-    "twice": lambda a: 2.0 * a,
-    "sq": lambda a: a * a,
-    "ceil": np.ceil,
-    "floor": np.floor,
-    "lt": lambda a, b: (a < b).astype(float),
-    "le": lambda a, b: (a <= b).astype(float),
-    "fmin": np.minimum,
-    "fmax": np.maximum,
-}
-
-
-def _fold_heading_wrap(raw: list[_Raw], outputs: dict, bound: float) -> None:
-    """Replace the wrap of ``theta_des - theta`` by the difference itself.
-
-    With binary angles the difference is already wrapped. The nodes computed from
-    that difference alone (and constants) are evaluated in double on the checked
-    range ``|e| <= bound``; those equal to the difference there (the wrap of eq.
-    (30)) are replaced by it, and what only they used is dropped.
-    """
-    base = next(
-        (
-            i
-            for i, item in enumerate(raw)
-            if item.op == "sub"
-            and raw[item.args[0]].where == ("ref", 2)
-            and raw[item.args[1]].where == ("pose", 2)
-        ),
-        None,
-    )
-    if base is None:
-        return
-    samples = np.linspace(-bound, bound, 2001)
-    value: dict[int, np.ndarray] = {base: samples}
-    for index in range(base + 1, len(raw)):
-        item = raw[index]
-        if item.op == "const" or not item.args:
-            continue
-        if all(a in value or raw[a].op == "const" for a in item.args) and any(
-            a in value for a in item.args
-        ):
-            if item.op not in _EVALUATE:
-                raise FixedPointError(f"fixed-point export: {item.op!r} of the heading error")
-            args = [value[a] if a in value else float(raw[a].const) for a in item.args]  # type: ignore[arg-type]
-            if item.op == "mul" and len(item.args) == 1:  # a division by a constant
-                result = args[0] * float(item.const)  # type: ignore[arg-type]
-            else:
-                result = _EVALUATE[item.op](*args)
-            value[index] = np.broadcast_to(np.asarray(result, dtype=float), samples.shape)
-    identity = {
-        i for i in set(value) - {base} if np.allclose(value[i], samples, rtol=0.0, atol=1e-12)
-    }
-    for item in raw:
-        item.args = tuple(base if a in identity else a for a in item.args)
-    for key, index in outputs.items():
-        if index in identity:
-            outputs[key] = base
-    # What only the wrap used is now dead; what is left must lower on its own.
-    live: set[int] = set()
-    stack = list(outputs.values())
-    while stack:
-        index = stack.pop()
-        if index not in live:
-            live.add(index)
-            stack.extend(raw[index].args)
-    for index in range(len(raw)):
-        if index not in live:
-            raw[index] = _Raw("dead", ())
-
-
-def _accumulator_terms(raw: list[_Raw], outputs: dict, accumulators: set[int]) -> set[int]:
-    """Raw ids of each accumulator update ``x + T_s * (integrand)`` and its integrand."""
-    terms: set[int] = set()
-    for (slot, element), index in outputs.items():
-        if slot != 2 or element not in accumulators:
-            continue
-        update = raw[index]
-        if update.op not in ("add", "sub"):
-            raise FixedPointError("fixed-point export: integral update is not a sum")
-        update.op = "acc_" + update.op
-        terms.add(index)
-        for a in update.args:
-            if raw[a].op == "mul":
-                terms.add(a)
-                for b in raw[a].args:
-                    if raw[b].op in ("add", "sub"):
-                        terms.add(b)
-    return terms
+        return self.add(
+            op="accadd",
+            args=(operands[acc], operands[inc]),
+            frac=nodes[acc].frac,
+            lo=nodes[acc].lo,
+            hi=nodes[acc].hi,
+            wide=True,
+            value=(limit,),
+        )
 
 
 def fixed_program(
@@ -641,15 +424,15 @@ def fixed_program(
         False: accept accumulator formats that differ from their increments' (a first
         pass that only learns those formats).
     """
-    raw, outputs = _read(function, arrays)
-    raw = _fold(raw)
-    _fold_heading_wrap(raw, outputs, box.error[2])
+    raw, outputs = read_graph(function, arrays)
+    raw = fold_divisions(raw)
+    fold_heading_wrap(raw, outputs, box.error[2])
     uses: dict[int, int] = {}
     for item in raw:
         for a in item.args:
             uses[a] = uses.get(a, 0) + 1
-    _fuse_saturations(raw, uses)
-    terms = _accumulator_terms(raw, outputs, set(accumulators)) if "x" in arrays else set()
+    fuse_saturations(raw, uses)
+    terms = accumulator_terms(raw, outputs, set(accumulators)) if "x" in arrays else set()
     builder = _Builder(box, state_ranges, accumulators, sample_time, function.name(), raw)
     builder.strict = check
     for index, item in enumerate(raw):
@@ -658,7 +441,7 @@ def fixed_program(
         builder.mapping[index] = builder.lower(index, item, terms)
     result: dict[str, list[tuple[int, int]]] = {}
     names = function.name_out()
-    for (slot, element), index in sorted(outputs.items()):
+    for (slot, _), index in sorted(outputs.items()):
         node = builder.node_of(index)
         frac = node.frac
         if node.wide and names[slot] not in ("x_next", "x0"):
@@ -669,10 +452,3 @@ def fixed_program(
         nodes=tuple(builder.nodes),
         outputs={k: tuple(v) for k, v in result.items()},
     )
-
-
-def with_output_format(program: Program, name: str, frac: int) -> Program:
-    """``program`` with output ``name`` written in Q ``frac`` (all elements)."""
-    outputs = dict(program.outputs)
-    outputs[name] = tuple((node, frac) for node, _ in outputs[name])
-    return replace(program, outputs=outputs)

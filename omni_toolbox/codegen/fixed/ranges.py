@@ -67,8 +67,7 @@ class OperatingRange:
         """The box as text lines (header comment)."""
         return [
             f"  |x|, |y| of pose and ref  <= {self.pose:g} m",
-            f"  |e| (x, y, theta)         <= {', '.join(f'{v:g}' for v in self.error)}"
-            " m, m, rad",
+            f"  |e| (x, y, theta)         <= {', '.join(f'{v:g}' for v in self.error)} m, m, rad",
             f"  |P_w'|, |P_des'|          <= {', '.join(f'{v:g}' for v in self.velocity)}"
             " m/s, m/s, rad/s",
             f"  |P_des''|                 <= {', '.join(f'{v:g}' for v in self.acceleration)}"

@@ -29,10 +29,13 @@ _D_SHIFT = 9  # table differences are below 2^24: 15 bits after this shift
 _T_SHIFT = _FRACTION_BITS - 15  # the position inside a segment, 15 bits
 _P_SHIFT = _FRACTION_BITS - _D_SHIFT - _T_SHIFT
 
-TABLE: tuple[int, ...] = tuple(
-    round(math.sin(i * math.pi / 2 / 2**SEGMENT_BITS) * 2**FRAC)
-    for i in range(2**SEGMENT_BITS + 1)
-) + (2**FRAC,)
+TABLE: tuple[int, ...] = (
+    *(
+        round(math.sin(i * math.pi / 2 / 2**SEGMENT_BITS) * 2**FRAC)
+        for i in range(2**SEGMENT_BITS + 1)
+    ),
+    2**FRAC,
+)
 """``round(sin(i pi/2 / 2^SEGMENT_BITS) 2^30)``, ``i = 0..2^SEGMENT_BITS``, plus a pad entry."""
 
 

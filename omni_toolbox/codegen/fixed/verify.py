@@ -63,9 +63,7 @@ def operating_inputs(
 
     pose = np.column_stack([u(box.pose, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
     error = u(box.error, (n, 3))
-    ref = np.column_stack(
-        [pose + error, u(box.velocity, (n, 3)), u(box.acceleration, (n, 3))]
-    )
+    ref = np.column_stack([pose + error, u(box.velocity, (n, 3)), u(box.acceleration, (n, 3))])
     velocity = u(box.velocity, (n, 3))
     x = np.zeros((n, law.n_state))
     x[:, :3] = u(law.integral_bounds, (n, 3))
@@ -84,7 +82,9 @@ def operating_inputs(
         fracs = law.state_fracs if array == "x" else law.input_fracs[array]
         out = np.empty(values.shape)
         for j, frac in enumerate(fracs):
-            out[:, j] = values[:, j] * (2.0 * np.pi / 2**32) if frac is None else values[:, j] / 2.0**frac
+            out[:, j] = (
+                values[:, j] * (2.0 * np.pi / 2**32) if frac is None else values[:, j] / 2.0**frac
+            )
         real.append(out)
     wrapped = np.angle(np.exp(1j * (real[3][:, 2] - real[1][:, 2])))
     real[3][:, 2] = real[1][:, 2] + wrapped
@@ -123,8 +123,10 @@ def _loop(compiled: CompiledFixed, law: FixedLaw, result: FixedExportResult, nam
     for k, ref in enumerate(run.reference):
         pose, velocity = state[None, :3], state[None, 3:6]
         errors[k] = ref[:2] - pose[0, :2]
-        p, v, r = law.to_int("pose", pose), law.to_int("velocity", velocity), law.to_int(
-            "ref", ref[None, :]
+        p, v, r = (
+            law.to_int("pose", pose),
+            law.to_int("velocity", velocity),
+            law.to_int("ref", ref[None, :]),
         )
         if k == 0:
             _, x = compiled.reset(x, p, v, r)
@@ -146,12 +148,16 @@ def verify_fixed(
     with tempfile.TemporaryDirectory(prefix="omni-verify-fixed-") as scratch:
         build = Path(scratch)
         compiled = compile_fixed(
-            result.directory, result.api, n_state=law.n_state,
-            n_wheels=len(law.step.outputs["voltage"]), build=build,
+            result.directory,
+            result.api,
+            n_state=law.n_state,
+            n_wheels=len(law.step.outputs["voltage"]),
+            build=build,
         )
         subprocess.run(
             ["cc", "-std=c99", "-O2", "-c", str(result.source), "-o", str(build / "c.o")],
-            check=True, capture_output=True,
+            check=True,
+            capture_output=True,
         )
         checks = [Check("cc -std=c99 -Wall -Wextra -Werror -pedantic -O2 (0 = ok)", 0.0, 0.0)]
         checks += _no_float_checks(result, build / "c.o")
@@ -160,15 +166,23 @@ def verify_fixed(
         events = Events()
         model = law.evaluate_step(x, pose, velocity, ref, events=events)
         c = compiled.step(x, pose, velocity, ref)
-        differ = sum(int(np.count_nonzero(np.any(np.atleast_2d((a != b).T).T, axis=-1)))
-                     for a, b in zip(model, c, strict=True))
+        differ = sum(
+            int(np.count_nonzero(np.any(np.atleast_2d((a != b).T).T, axis=-1)))
+            for a, b in zip(model, c, strict=True)
+        )
         reset_model = law.evaluate_reset(pose, velocity, ref, x)
         reset_c = compiled.reset(x, pose, velocity, ref)
-        differ += sum(int(np.count_nonzero(a != b)) for a, b in zip(reset_model, reset_c, strict=True))
+        differ += sum(
+            int(np.count_nonzero(a != b)) for a, b in zip(reset_model, reset_c, strict=True)
+        )
         checks.append(Check("C != bit-accurate model (values, step and reset)", float(differ), 0.0))
         status = model[0]
-        checks.append(Check("inputs rejected as outside the range (count)", float(np.sum(status)), 0.0))
-        checks.append(Check("model: values outside their range or int32", float(events.unintended), 0.0))
+        checks.append(
+            Check("inputs rejected as outside the range (count)", float(np.sum(status)), 0.0)
+        )
+        checks.append(
+            Check("model: values outside their range or int32", float(events.unintended), 0.0)
+        )
         function = laws.law_function(law.kind, result.robot, result.gains)
         out = function(real[0].T, real[1].T, real[2].T, real[3].T)
         voltage = np.asarray(out[0]).T
@@ -182,8 +196,12 @@ def verify_fixed(
         for name in scenarios:
             difference = _loop(compiled, law, result, name)
             checks.append(
-                Check(f"SIL {name}: |e_C - e_simulator| (position)", difference,
-                      FIXED_LIMITS["sil"], "m")
+                Check(
+                    f"SIL {name}: |e_C - e_simulator| (position)",
+                    difference,
+                    FIXED_LIMITS["sil"],
+                    "m",
+                )
             )
     return VerificationReport(
         api=result.api, real="fixed", directory=result.directory, checks=tuple(checks)
