@@ -10,7 +10,9 @@ gains with ``--real fixed`` (:mod:`omni_toolbox.codegen.fixed`):
   (``mps2-an386``), exact (QEMU trace, two builds differenced over 20 inputs),
   with 300 back-to-back inputs on the target that must equal the host model;
 * **flash**: ``text + data`` of the controller object (its sin/cos table included)
-  and the libgcc 64-bit multiply it links on the M0.
+  and the libgcc 64-bit multiply it links on the M0;
+* **closed loop on the target**: the circle scenario on the M0 with the plant of eq. (9)
+  on the target (:mod:`omni_toolbox.codegen.fixed.pil_loop`) against the host loop.
 
 Targets: Cortex-M0 at most 2,000 instructions per step and 4 KB of flash; max |dV|
 at most 5 mV. Without the cross tools the target rows say so.
@@ -70,6 +72,17 @@ def _kind(kind: str, scratch: Path) -> list[Row]:
         require_tools()
     except ToolchainError as error:
         return [*rows, Row(f"{kind} fixed on target", float("nan"), "", f"skipped: {error}")]
+    from omni_toolbox.codegen.fixed.pil_loop import closed_loop_pil
+
+    loop = closed_loop_pil(law, result.directory, result.api, robot, gains, scenario="circle")
+    rows.append(
+        Row(
+            f"{kind} fixed cortex-m0 closed loop (circle)",
+            loop,
+            "m",
+            "max |P_target - P_host|, plant on the target; target <= 1e-5",
+        )
+    )
     few = tuple(a[:300] for a in ints)
     for target in ("cortex-m0", "cortex-m4f"):
         run = run_fixed_pil(law, result.directory, result.api, few, target=target)  # type: ignore[arg-type]

@@ -91,3 +91,22 @@ def test_make_lib_builds_a_static_library(tmp_path: Path) -> None:
     subprocess.run(["make", "-s", "clean"], cwd=tmp_path, check=True)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(p.name for p in result.files)
     assert np.isfinite(result.law.integral_bounds).all()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not TOOLS, reason="needs gcc-arm-none-eabi and qemu-system-arm")
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+def test_closed_loop_on_target_agrees_with_host(tmp_path: Path, kind: str) -> None:
+    from omni_toolbox.codegen.fixed.pil_loop import closed_loop_pil
+
+    result = export_fixed(ROBOT, GAINS, tmp_path, kind=kind)
+    difference = closed_loop_pil(
+        result.law,
+        result.directory,
+        result.api,
+        ROBOT,
+        GAINS,
+        scenario="circle",
+        target="cortex-m0",
+    )
+    assert difference <= 1e-5  # measured: 0 (bit for bit)

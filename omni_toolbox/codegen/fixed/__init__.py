@@ -10,7 +10,9 @@ list to integer-only C99 (``int32`` values, ``int64`` products):
 * :mod:`.law`: the step and reset of one law (:func:`fixed_law`);
 * :mod:`.model`: the bit-accurate NumPy model, with overflow and saturation counts;
 * :mod:`.emit`, :mod:`.files`: the C text; :mod:`.harness`: the C driven by ctypes;
-* :mod:`.export`: writes an export; :mod:`.verify`: its verification.
+* :mod:`.export`: writes an export; :mod:`.verify`: its verification;
+* :mod:`.montecarlo`: the model on campaign plants; :mod:`.pil`, :mod:`.pil_loop`: on
+  emulated Cortex-M (back to back and instructions; closed loop with the plant on target).
 """
 
 from __future__ import annotations
