@@ -174,7 +174,7 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
     if law.kind == "ismc":
         step_source["x"] = "st->acc[{}]"
     zero = [
-        f"for (i = 0; i < {n_wheels}; ++i) voltage[i] = 0;",
+        " ".join(f"voltage[{j}] = 0;" for j in range(n_wheels)),
         "if (s != 0) { s[0] = 0; s[1] = 0; s[2] = 0; }",
     ]
     store = [f"  voltage[{j}] = {{voltage{j}}};" for j in range(n_wheels)]
@@ -214,7 +214,6 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         + f"  return {m}_OK;\n}}\n\n"
         + f"int {api}_step({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"
         + f"    const int32_t ref[9], int32_t voltage[{m}_N_WHEELS], int32_t s[3]) {{\n"
-        + "  int i;\n"
         + step
         + f"  return {m}_OK;\n}}\n"
     )
