@@ -99,6 +99,8 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
         return f"-{a[0]}"
     if op == "twice":
         return a[0]
+    if op == "scale":
+        return a[0] if node.value[0] > 0 else f"-{a[0]}"
     if op in ("fmin", "fmax"):
         c = _literal(node.value[0])
         compare = "<" if op == "fmin" else ">"

@@ -9,6 +9,7 @@ wrap by themselves); :func:`fuse_saturations` makes ``sat(s/Phi)`` one node;
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -27,6 +28,7 @@ __all__ = [
     "fold_heading_wrap",
     "fuse_saturations",
     "read_graph",
+    "share_constant_products",
 ]
 
 
@@ -78,6 +80,55 @@ def fold_divisions(raw: list[Raw]) -> list[Raw]:
             # One operand and a constant factor: the reciprocal becomes its own node later.
             node.op, node.args, node.const = "mul", (a,), 1.0 / float(raw[b].const)  # type: ignore[arg-type]
     return raw
+
+
+def _factor(raw: list[Raw], item: Raw) -> tuple[int, float] | None:
+    """``(x, c)`` if ``item`` is ``x * c`` with a constant ``c``, else None."""
+    if item.op != "mul":
+        return None
+    if len(item.args) == 1 and item.const is not None:
+        return item.args[0], float(item.const)
+    constants = [a for a in item.args if raw[a].op == "const"]
+    if len(item.args) == 2 and len(constants) == 1:
+        other = next(a for a in item.args if a != constants[0])
+        return other, float(raw[constants[0]].const)  # type: ignore[arg-type]
+    return None
+
+
+def share_constant_products(raw: list[Raw]) -> None:
+    """Fewer products by constants: chains fold, and power-of-two ratios share one product.
+
+    ``(x c1) c2`` with the inner product used once becomes ``x (c1 c2)``; of the
+    products ``x c_i`` of one ``x`` whose factors differ by a power of two (up to
+    sign, within 1e-12), or are equal, the later ones become a ``scale`` node of
+    the first (an exact change of format, no multiply).
+    """
+    uses: dict[int, int] = {}
+    for item in raw:
+        for a in item.args:
+            uses[a] = uses.get(a, 0) + 1
+    for index, item in enumerate(raw):
+        outer = _factor(raw, item)
+        if outer is None:
+            continue
+        inner = _factor(raw, raw[outer[0]])
+        if inner is not None and uses.get(outer[0], 0) == 1:
+            raw[outer[0]] = Raw("dead", ())
+            raw[index] = Raw("mul", (inner[0],), const=inner[1] * outer[1])
+    first: dict[int, list[tuple[int, float]]] = {}
+    for index, item in enumerate(raw):
+        factor = _factor(raw, item)
+        if factor is None or factor[1] == 0.0:
+            continue
+        x, c = factor
+        for base, base_c in first.get(x, []):
+            ratio = c / base_c
+            k = round(math.log2(abs(ratio)))
+            if abs(abs(ratio) / 2.0**k - 1.0) <= 1e-12:
+                raw[index] = Raw("scale", (base,), const=math.copysign(2.0**k, ratio))
+                break
+        else:
+            first.setdefault(x, []).append((index, c))
 
 
 def fuse_saturations(raw: list[Raw], uses: dict[int, int]) -> None:

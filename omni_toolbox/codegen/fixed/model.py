@@ -112,6 +112,8 @@ def _evaluate(node: Node, v: list[IntArray], nodes: tuple[Node, ...], inputs, ev
         return -args[0]
     if op == "twice":
         return args[0]
+    if op == "scale":
+        return node.value[0] * args[0]
     if op in ("fmin", "fmax"):
         c = node.value[0]
         active = args[0] > c if op == "fmin" else args[0] < c

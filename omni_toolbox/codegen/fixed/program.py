@@ -39,6 +39,7 @@ from omni_toolbox.codegen.fixed.graph import (
     fold_heading_wrap,
     fuse_saturations,
     read_graph,
+    share_constant_products,
 )
 from omni_toolbox.codegen.fixed.nodes import (
     INPUT_ARRAYS,
@@ -221,6 +222,8 @@ class _Builder:
             return self.saturation(operands, nodes, item)
         if op in ("acc_add", "acc_sub"):
             return self.accumulate(op, operands, nodes)
+        if op == "scale":
+            return self.scale(operands, nodes, float(item.const))  # type: ignore[arg-type]
         if op not in ("add", "sub", "mul", "neg", "twice", "sq"):
             raise FixedPointError(f"fixed-point export: CasADi operation {op!r} is not supported")
         if op == "sq":
@@ -253,6 +256,16 @@ class _Builder:
         """A product: 16 x 16 bits on the clamp residual (zero unless a wheel is clamped,
         the anti-windup term), one 32-bit multiply by a short exact constant, else int64."""
         frac = frac_for(max(abs(lo), abs(hi)))
+        # The damping feed-forward (a measured velocity times a constant, eq. (35)) is
+        # small against the voltages: its constant rounded to 15 bits costs < 1 mV.
+        for a, c in ((0, 1), (1, 0)):
+            velocity = nodes[a].op == "input" and (nodes[a].where or ("",))[0] == "velocity"
+            if velocity and nodes[c].op == "const" and short_constant(nodes[c].lo) is None:
+                index = self.rounded_constant_product(
+                    operands[a], nodes[a], nodes[c].lo, frac, lo, hi
+                )
+                if index is not None:
+                    return index
         if narrow:
             for a, c in ((0, 1), (1, 0)):
                 if nodes[c].op == "const" and nodes[c].lo != 0.0:
@@ -304,6 +317,22 @@ class _Builder:
                     op="mulks", args=(operand,), frac=frac, lo=lo, hi=hi, value=(k, shift, sign)
                 )
         return None
+
+    def scale(self, operands: list[int], nodes: list[Node], factor: float) -> int:
+        """``x * (+-2^k)``: the same integer (negated) in a format ``k`` bits coarser."""
+        k = round(math.log2(abs(factor)))
+        lo, hi = sorted((nodes[0].lo * factor, nodes[0].hi * factor))
+        index = self.add(
+            op="scale",
+            args=(operands[0],),
+            frac=nodes[0].frac - k,
+            lo=lo,
+            hi=hi,
+            value=(1 if factor > 0 else -1,),
+        )
+        if operands[0] in self.residual:
+            self.residual.add(index)
+        return index
 
     def clamp(self, op: str, operands: list[int], nodes: list[Node]) -> int:
         x, c = (0, 1) if nodes[1].op == "const" else (1, 0)
@@ -427,6 +456,7 @@ def fixed_program(
     raw, outputs = read_graph(function, arrays)
     raw = fold_divisions(raw)
     fold_heading_wrap(raw, outputs, box.error[2])
+    share_constant_products(raw)
     uses: dict[int, int] = {}
     for item in raw:
         for a in item.args:
