@@ -7,8 +7,10 @@ gains with ``--real fixed`` (:mod:`omni_toolbox.codegen.fixed`):
   the same inputs through the compiled C) against the double law over 10,000 random
   inputs of the operating range; and ``max |ds| / Phi`` for the ISMC;
 * **instructions per step** on the emulated Cortex-M0 (``microbit``) and Cortex-M4F
-  (``mps2-an386``), exact (QEMU trace, two builds differenced over 20 inputs),
-  with 300 back-to-back inputs on the target that must equal the host model;
+  (``mps2-an386``), exact (QEMU trace, two builds differenced over 20 inputs): on
+  inputs of normal tracking (``s`` inside the boundary layer, no clamp: the costlier
+  path) and on random inputs of the box (mostly saturated), with 300 back-to-back
+  inputs on the target that must equal the host model;
 * **flash**: ``text + data`` of the controller object (its sin/cos table included)
   and the libgcc 64-bit multiply it links on the M0;
 * **closed loop on the target**: the circle scenario on the M0 with the plant of eq. (9)
@@ -29,7 +31,7 @@ from benchmarks.harness import Row
 from omni_toolbox import laws
 from omni_toolbox.codegen.fixed.export import export_fixed
 from omni_toolbox.codegen.fixed.harness import compile_fixed
-from omni_toolbox.codegen.fixed.verify import operating_inputs
+from omni_toolbox.codegen.fixed.verify import layer_inputs, operating_inputs
 from omni_toolbox.exceptions import ToolchainError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
@@ -84,22 +86,30 @@ def _kind(kind: str, scratch: Path) -> list[Row]:
         )
     )
     few = tuple(a[:300] for a in ints)
+    layer = layer_inputs(law, gains.column("kd"), 20, 1)
     for target in ("cortex-m0", "cortex-m4f"):
         run = run_fixed_pil(law, result.directory, result.api, few, target=target)  # type: ignore[arg-type]
-        agree = "bit for bit" if run.mismatches == 0 else f"{run.mismatches} MISMATCHES"
-        note = f"300 inputs on target: {agree}"
-        if target == "cortex-m0":
-            met = run.instructions_per_step <= M0_INSTRUCTIONS
-            note = f"target <= {M0_INSTRUCTIONS}: {'met' if met else 'NOT met'}; {note}"
-        rows.append(
-            Row(f"{kind} fixed {target} step, -O2", run.instructions_per_step, "instr", note)
-        )
+        typical = run_fixed_pil(law, result.directory, result.api, layer, target=target)
+        agree = "bit for bit" if run.mismatches + typical.mismatches == 0 else "MISMATCHES"
+        for case, counted in (("inside the layer", typical), ("random box inputs", run)):
+            note = f"{case}; target equals host model {agree}"
+            if target == "cortex-m0":
+                met = counted.instructions_per_step <= M0_INSTRUCTIONS
+                note = f"target <= {M0_INSTRUCTIONS}: {'met' if met else 'NOT met'}; {note}"
+            rows.append(
+                Row(
+                    f"{kind} fixed {target} step ({case.split()[0]})",
+                    counted.instructions_per_step,
+                    "instr",
+                    note,
+                )
+            )
         rows.append(
             Row(
                 f"{kind} fixed {target} flash",
                 run.flash_bytes,
                 "B",
-                f"text + data with the {520} B table"
+                "text + data with the 520 B table"
                 + (f"; + {run.helper_bytes} B libgcc 64-bit multiply" if run.helper_bytes else "")
                 + (f"; target <= {FLASH_BYTES}" if target == "cortex-m0" else ""),
             )

@@ -54,9 +54,20 @@ def test_pil_agrees_bit_for_bit(tmp_path: Path, target: str) -> None:
 
 @pytest.mark.slow
 @pytest.mark.skipif(not TOOLS, reason="needs gcc-arm-none-eabi and qemu-system-arm")
-def test_cortex_m0_budget(tmp_path: Path) -> None:
-    run = _pil(tmp_path, "cortex-m0")  # measured: about 1,970 instructions, 3,760 bytes
-    assert run.instructions_per_step <= 2000 and run.flash_bytes <= 4096
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+def test_cortex_m0_budget(tmp_path: Path, kind: str) -> None:
+    from omni_toolbox.codegen.fixed.pil import run_fixed_pil
+    from omni_toolbox.codegen.fixed.verify import layer_inputs
+
+    result = export_fixed(ROBOT, GAINS, tmp_path, kind=kind)
+    for inputs in (
+        layer_inputs(result.law, GAINS.column("kd"), 20, 1),  # normal tracking
+        operating_inputs(result.law, GAINS.column("kd"), 20, 2)[0],  # mostly saturated
+    ):
+        run = run_fixed_pil(result.law, result.directory, result.api, inputs, target="cortex-m0")
+        assert run.mismatches == 0
+        assert run.instructions_per_step <= 2000
+        assert run.flash_bytes + run.helper_bytes <= 4096
 
 
 def test_cli_export_fixed_verify(tmp_path: Path) -> None:

@@ -31,7 +31,14 @@ from omni_toolbox.codegen.fixed.harness import CompiledFixed, compile_fixed
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.codegen.fixed.model import Events
 
-__all__ = ["FIXED_LIMITS", "FLOAT_SYMBOL", "FLOAT_WORD", "operating_inputs", "verify_fixed"]
+__all__ = [
+    "FIXED_LIMITS",
+    "FLOAT_SYMBOL",
+    "FLOAT_WORD",
+    "layer_inputs",
+    "operating_inputs",
+    "verify_fixed",
+]
 
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -89,6 +96,27 @@ def operating_inputs(
     wrapped = np.angle(np.exp(1j * (real[3][:, 2] - real[1][:, 2])))
     real[3][:, 2] = real[1][:, 2] + wrapped
     return ints, (real[0], real[1], real[2], real[3])
+
+
+def layer_inputs(
+    law: FixedLaw, gains_kd: tuple[float, ...], n: int, seed: int
+) -> tuple[IntArray, IntArray, IntArray, IntArray]:
+    """``n`` integer inputs of normal operation: small errors, the state of a reset there.
+
+    Position errors of 0.1 % and velocity errors of 1 % of the box, so ``s`` is inside the
+    boundary layer and (almost) no wheel clamps: the path a tracking step takes.
+    """
+    _, (_, pose, velocity, ref) = operating_inputs(law, gains_kd, n, seed)
+    ref = np.column_stack(
+        [
+            pose + 1e-3 * (ref[:, :3] - pose),
+            velocity + 1e-2 * (ref[:, 3:6] - velocity),
+            1e-2 * ref[:, 6:],
+        ]
+    )
+    p, v, r = law.to_int("pose", pose), law.to_int("velocity", velocity), law.to_int("ref", ref)
+    _, x = law.evaluate_reset(p, v, r, np.zeros((n, law.n_state), dtype=np.int64))
+    return x, p, v, r
 
 
 def _no_float_checks(result: FixedExportResult, compiled_object: Path) -> list[Check]:
