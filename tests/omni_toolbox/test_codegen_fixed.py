@@ -213,12 +213,12 @@ def test_no_integral_increment_is_lost() -> None:
 def test_sin_cos_table_error_is_stated_and_near_its_bound() -> None:
     h = math.pi / 2 / 2**trig.SEGMENT_BITS
     # h^2/8 of the interpolation plus the 15-bit cut of its two factors (< 2^-15 h)
-    assert 0.9 * h**2 / 8 <= trig.MAX_ERROR <= h**2 / 8 + 2.0**-15 * h
+    assert 0.9 * h**2 / 8 <= trig.max_error() <= h**2 / 8 + 2.0**-15 * h
     counts = np.array([0, 2**30, -(2**31), -(2**30), 123456789])
     cos, sin = trig.sincos(counts)
     theta = counts * 2 * math.pi / 2**32
-    np.testing.assert_allclose(cos / 2**30, np.cos(theta), atol=trig.MAX_ERROR)
-    np.testing.assert_allclose(sin / 2**30, np.sin(theta), atol=trig.MAX_ERROR)
+    np.testing.assert_allclose(cos / 2**30, np.cos(theta), atol=trig.max_error())
+    np.testing.assert_allclose(sin / 2**30, np.sin(theta), atol=trig.max_error())
 
 
 def test_saturation_compares_s_with_phi_before_scaling() -> None:
@@ -241,7 +241,7 @@ def test_header_lists_formats_ranges_and_status(exported) -> None:
         f"{m}_VOLTAGE_FRAC",
         "|e| (x, y, theta)         <= 0.5, 0.5, 0.5",
         "binary angle",
-        f"largest error {trig.MAX_ERROR:.2e}",
+        f"largest error {trig.max_error():.2e}",
         f"{m}_TO_FIXED",
         f"{m}_TO_ANGLE",
     ):

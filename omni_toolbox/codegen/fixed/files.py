@@ -86,7 +86,7 @@ def fixed_header_text(law: FixedLaw, *, api: str, provenance: list[str], sample_
         "by itself). The heading error theta_des - theta is the wrapped difference, in",
         "[-pi, pi): (pi - 0.01, -pi + 0.01) acts exactly like (pi - 0.01, pi + 0.01).",
         f"sin/cos: a {len(trig.TABLE)}-entry quarter-wave table (Q30) with linear interpolation;",
-        f"largest error {trig.MAX_ERROR:.2e}.",
+        f"largest error {trig.max_error():.2e}.",
         "",
         *format_lines,
         "Arrays: pose[3] = [x, y, theta], velocity[3], ref[9] = [P_des, P_des', P_des''],",

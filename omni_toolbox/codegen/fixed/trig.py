@@ -11,12 +11,13 @@ C function ``fx_sincos`` the emitter writes.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["FRAC", "MAX_ERROR", "SEGMENT_BITS", "TABLE", "sincos", "table_bytes"]
+__all__ = ["FRAC", "SEGMENT_BITS", "TABLE", "max_error", "sincos", "table_bytes"]
 
 IntArray = npt.NDArray[np.int64]
 
@@ -68,8 +69,13 @@ def sincos(angle: IntArray) -> tuple[IntArray, IntArray]:
     return cos, sin
 
 
-def _max_error() -> float:
-    """Largest ``|table - exact|`` of sin and cos over a dense grid of every segment."""
+@functools.cache
+def max_error() -> float:
+    """Largest ``|table - exact|`` of sin and cos over a dense grid of every segment.
+
+    About ``h^2/8`` with ``h = pi/2 / 2^SEGMENT_BITS``, plus the 15-bit cut of the
+    interpolation's factors; measured once per process (about a second).
+    """
     counts = np.arange(0, 2**32, 2**32 // 2**22, dtype=np.int64) + 12345
     cos, sin = sincos(counts)
     theta = counts * (2.0 * math.pi / 2**32)
@@ -79,7 +85,3 @@ def _max_error() -> float:
             np.max(np.abs(cos / 2.0**FRAC - np.cos(theta))),
         )
     )
-
-
-MAX_ERROR = _max_error()
-"""Measured largest error of ``sincos`` (about ``h^2/8``, ``h = pi/2 / 2^SEGMENT_BITS``)."""
