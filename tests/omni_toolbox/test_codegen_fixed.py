@@ -269,3 +269,17 @@ def test_pose_range_sets_the_pose_format(tmp_path: Path) -> None:
     narrow = export_fixed(ROBOT, GAINS, tmp_path / "a", pose_range=2.0).law
     wide = export_fixed(ROBOT, GAINS, tmp_path / "b", pose_range=100.0).law
     assert narrow.input_fracs["pose"][0] == 28 and wide.input_fracs["pose"][0] == 23
+
+
+@pytest.mark.parametrize(
+    "angles", [(0.0, math.pi / 2, math.pi, 3 * math.pi / 2), (0.1, 1.7, 3.3, 4.9)]
+)
+def test_four_wheel_robots_verify(tmp_path: Path, angles: tuple[float, ...]) -> None:
+    import dataclasses
+
+    robot = dataclasses.replace(ROBOT, wheel_angles=angles)
+    gains = Gains.default(robot=robot)
+    # Regular layouts have products by rounding residues (cos(pi/2) = 6e-17): sums of
+    # values 40+ octaves apart must not overflow their int64 alignment.
+    report = verify_fixed(export_fixed(robot, gains, tmp_path, kind="ismc"), samples=2000)
+    assert report.passed, report.format()

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.codegen.fixed.nodes import Node, Program
+from omni_toolbox.codegen.fixed.nodes import Node, Program, sum_plan
 
 __all__ = ["live_nodes", "program_body", "table_text"]
 
@@ -43,6 +43,21 @@ def _split_product(a: str, k: int, shift: int, sign: int) -> str:
     total = f"({high} + {inner})"
     total = total if shift == split else f"({total} >> {shift - split})"
     return total if sign > 0 else f"-{total}"
+
+
+def top_of(fracs: list[int], cap: int) -> int:
+    """The alignment of an int64 sum (:func:`.nodes.sum_plan`)."""
+    return sum_plan(cap, fracs[0], fracs[1])[2]
+
+
+def _aligned(a: list[str], f: list[int], plan: tuple[int, int, int], sign: str) -> str:
+    """C of the two operands rounded by ``pre``, aligned to ``top`` in int64, summed."""
+    pre_a, pre_b, top = plan
+    terms = []
+    for name, frac, pre in ((a[0], f[0], pre_a), (a[1], f[1], pre_b)):
+        value = _round_shift(name, pre) if pre else name
+        terms.append(f"(int64_t) {value} * {_literal(1 << (top - frac + pre), True)}")
+    return f"{terms[0]} {sign} {terms[1]}"
 
 
 def live_nodes(program: Program, outputs: tuple[str, ...]) -> set[int]:
@@ -89,12 +104,10 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
         ka, kb = f[0] - node.frac, f[1] - node.frac
         if 0 <= ka <= 30 and 0 <= kb <= 30:
             return f"{_round_shift(a[0], ka)} {sign} {_round_shift(a[1], kb)}"
-        top = max(f)
-        total = (
-            f"(int64_t) {a[0]} * {_literal(1 << (top - f[0]), True)} {sign} "
-            f"(int64_t) {a[1]} * {_literal(1 << (top - f[1]), True)}"
+        total = _aligned(a, f, sum_plan(node.frac + 30, f[0], f[1]), sign)
+        return (
+            f"(int32_t) {_round_shift(f'({total})', top_of(f, node.frac + 30) - node.frac, True)}"
         )
-        return f"(int32_t) {_round_shift(f'({total})', top - node.frac, True)}"
     if op == "neg":
         return f"-{a[0]}"
     if op == "twice":
@@ -117,10 +130,7 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
         )
     if op in ("wadd", "wsub"):
         sign = "+" if op == "wadd" else "-"
-        return (
-            f"(int64_t) {a[0]} * {_literal(1 << (node.frac - f[0]), True)} {sign} "
-            f"(int64_t) {a[1]} * {_literal(1 << (node.frac - f[1]), True)}"
-        )
+        return _aligned(a, f, sum_plan(node.value[0], f[0], f[1]), sign)
     if op == "wmulc":
         scale, shift = node.value
         return _round_shift(f"{a[0]} * {_literal(scale, True)}", shift, True)

@@ -99,9 +99,9 @@ def share_constant_products(raw: list[Raw]) -> None:
     """Fewer products by constants: chains fold, and power-of-two ratios share one product.
 
     ``(x c1) c2`` with the inner product used once becomes ``x (c1 c2)``; of the
-    products ``x c_i`` of one ``x`` whose factors differ by a power of two (up to
-    sign, within 1e-12), or are equal, the later ones become a ``scale`` node of
-    the first (an exact change of format, no multiply).
+    products ``x c_i`` of one ``x`` whose factors differ by a power of two of at most
+    4 octaves (up to sign, within 1e-12), or are equal, the later ones become a
+    ``scale`` node of the first (an exact change of format, no multiply).
     """
     uses: dict[int, int] = {}
     for item in raw:
@@ -124,7 +124,9 @@ def share_constant_products(raw: list[Raw]) -> None:
         for base, base_c in first.get(x, []):
             ratio = c / base_c
             k = round(math.log2(abs(ratio)))
-            if abs(abs(ratio) / 2.0**k - 1.0) <= 1e-12:
+            # Only near ratios: a base many octaves smaller (e.g. a rounding residue
+            # such as cos(pi/2) = 6e-17) would keep none of the other product's bits.
+            if abs(k) <= 4 and abs(abs(ratio) / 2.0**k - 1.0) <= 1e-12:
                 raw[index] = Raw("scale", (base,), const=math.copysign(2.0**k, ratio))
                 break
         else:

@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.codegen.fixed import trig
-from omni_toolbox.codegen.fixed.nodes import Node, Program
+from omni_toolbox.codegen.fixed.nodes import Node, Program, sum_plan
 
 __all__ = ["Events", "rshift", "run", "split_product", "wrap32"]
 
@@ -73,8 +73,9 @@ def _sum(node: Node, a: IntArray, b: IntArray, fa: int, fb: int, sign: int) -> I
     ka, kb = fa - node.frac, fb - node.frac
     if 0 <= ka <= 30 and 0 <= kb <= 30:
         return rshift(a, ka) + sign * rshift(b, kb)
-    top = max(fa, fb)
-    total = a * (1 << (top - fa)) + sign * (b * (1 << (top - fb)))
+    pre_a, pre_b, top = sum_plan(node.frac + 30, fa, fb)
+    a, b = rshift(a, pre_a), rshift(b, pre_b)
+    total = a * (1 << (top - fa + pre_a)) + sign * (b * (1 << (top - fb + pre_b)))
     return rshift(total, top - node.frac)
 
 
@@ -131,7 +132,9 @@ def _evaluate(node: Node, v: list[IntArray], nodes: tuple[Node, ...], inputs, ev
         return np.where(s >= phi, 1 << 30, np.where(s <= -phi, -(1 << 30), inside))
     if op in ("wadd", "wsub"):
         sign = 1 if op == "wadd" else -1
-        return args[0] * (1 << (node.frac - fr[0])) + sign * args[1] * (1 << (node.frac - fr[1]))
+        pre_a, pre_b, top = sum_plan(node.value[0], fr[0], fr[1])
+        a, b = rshift(args[0], pre_a), rshift(args[1], pre_b)
+        return a * (1 << (top - fr[0] + pre_a)) + sign * b * (1 << (top - fr[1] + pre_b))
     if op == "wmulc":
         scale, shift = node.value
         return rshift(args[0] * scale, shift)

@@ -21,6 +21,7 @@ __all__ = [
     "interval",
     "is_clamp_of",
     "short_constant",
+    "sum_plan",
 ]
 
 INPUT_ARRAYS = ("x", "pose", "velocity", "ref")
@@ -124,6 +125,17 @@ def is_clamp_of(nodes: list[Node], clamped: int, original: int) -> bool:
             return True
         node = nodes[node.args[0]]
     return False
+
+
+def sum_plan(cap: int, fa: int, fb: int) -> tuple[int, int, int]:
+    """How an int64 sum aligns its operands: ``(pre_a, pre_b, top)``.
+
+    An operand finer than ``cap`` fraction bits is first rounded to ``cap``
+    (``pre`` bits, its part below is far under the result's LSB); both are then
+    aligned to ``top``, the finer of the two.
+    """
+    pre_a, pre_b = max(0, fa - cap), max(0, fb - cap)
+    return pre_a, pre_b, max(fa - pre_a, fb - pre_b)
 
 
 def interval(op: str, nodes: list[Node]) -> tuple[float, float]:

@@ -51,6 +51,7 @@ from omni_toolbox.codegen.fixed.nodes import (
     interval,
     is_clamp_of,
     short_constant,
+    sum_plan,
 )
 from omni_toolbox.codegen.fixed.ranges import OperatingRange
 from omni_toolbox.exceptions import FixedPointError
@@ -59,6 +60,16 @@ if TYPE_CHECKING:
     import casadi
 
 __all__ = ["INPUT_ARRAYS", "Node", "Program", "fixed_program", "frac_for"]
+
+
+def _check_sum(nodes: list[Node], frac: int) -> None:
+    """The int64 path of a sum must not overflow (:func:`.nodes.sum_plan`)."""
+    ka, kb = nodes[0].frac - frac, nodes[1].frac - frac
+    if 0 <= ka <= 30 and 0 <= kb <= 30:
+        return
+    top = sum_plan(frac + 30, nodes[0].frac, nodes[1].frac)[2]
+    if max(n.magnitude for n in nodes) * 2.0 ** (top + 1) >= 2.0**62:
+        raise FixedPointError("fixed-point export: a sum whose alignment overflows int64")
 
 
 @dataclass
@@ -211,9 +222,12 @@ class _Builder:
         )
 
     def wide_sum(self, op: str, operands: list[int], nodes: list[Node]) -> int:
-        frac = max(n.frac for n in nodes)
+        cap = min(n.frac for n in nodes) + 30
+        _, _, frac = sum_plan(cap, nodes[0].frac, nodes[1].frac)
         lo, hi = interval(op, nodes)
-        return self.add(op="w" + op, args=tuple(operands), frac=frac, lo=lo, hi=hi, wide=True)
+        return self.add(
+            op="w" + op, args=tuple(operands), frac=frac, lo=lo, hi=hi, wide=True, value=(cap,)
+        )
 
     def arithmetic(self, op: str, operands: list[int], nodes: list[Node], item: Raw) -> int:
         if op in ("fmin", "fmax"):
@@ -243,9 +257,9 @@ class _Builder:
         elif op == "mul":
             index = self.product(operands, nodes, lo, hi, narrow=residual)
         else:
-            index = self.add(
-                op=op, args=tuple(operands), frac=frac_for(max(abs(lo), abs(hi))), lo=lo, hi=hi
-            )
+            frac = frac_for(max(abs(lo), abs(hi)))
+            _check_sum(nodes, frac)
+            index = self.add(op=op, args=tuple(operands), frac=frac, lo=lo, hi=hi)
         if residual:
             self.residual.add(index)
         return index
