@@ -13,11 +13,14 @@ __all__ = [
     "GeneratedCodeError",
     "InputFileError",
     "OmniToolboxError",
+    "OutputConflictError",
+    "OutputPathError",
     "ParameterError",
     "ParameterTypeError",
     "SpecError",
     "ToolchainError",
     "TrajectoryError",
+    "WorkLimitError",
 ]
 
 
@@ -47,6 +50,18 @@ class SpecError(OmniToolboxError, ValueError):
 
 class DesignError(OmniToolboxError, ValueError):
     """A design step failed for a reason the user can act on."""
+
+
+class OutputPathError(OmniToolboxError, ValueError):
+    """An output path cannot be used: it is an input, a device, unwritable, or given twice."""
+
+
+class OutputConflictError(OmniToolboxError, FileExistsError):
+    """An output would replace a file the toolbox did not write, or one changed since."""
+
+
+class WorkLimitError(OmniToolboxError, ValueError):
+    """A requested amount of work exceeds a documented bound or this machine's memory."""
 
 
 class GeneratedCodeError(OmniToolboxError, RuntimeError):
