@@ -103,8 +103,9 @@ def run_host(
     """
     lengths = _loop_lengths(result, scenarios)
     exe = directory / "pil_host"
-    command = ["cc", "-std=c99", "-O2", "-DPIL_HOST", f"-I{result.directory}", f"-I{directory}"]
-    command += [str(directory / "harness.c"), str(result.source), "-o", str(exe), "-lm"]
+    command = ["cc", "-std=c99", "-O2", "-DPIL_HOST", f"-I{result.directory.resolve()}"]
+    command += [f"-I{directory}"]
+    command += [str(directory / "harness.c"), str(result.source.resolve()), "-o", str(exe), "-lm"]
     toolchain.run(command, cwd=directory)
     toolchain.run([str(exe)], cwd=directory, timeout=timeout)
     return HostRun(
@@ -133,10 +134,11 @@ def build_images(
     shared_trig: bool,
 ) -> Images:
     """The controller object, the PIL image and the two count images for ``target``."""
-    include = [result.directory, directory]
+    # Absolute: the tools run in the build directory, the export may be given relative.
+    include = [result.directory.resolve(), directory]
     script = harness.write_linker_script(directory, target)
     harness.write_table(directory, result, table)
-    source = result.source
+    source = result.source.resolve()
     if shared_trig:
         source = directory / result.source.name
         source.write_text(share_trig_reduction(result.source.read_text()))

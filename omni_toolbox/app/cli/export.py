@@ -4,7 +4,10 @@ Writes ``<prefix>_<controller>.h/.c``, ``Makefile``, ``CMakeLists.txt`` and
 ``example/main.c`` into ``--out`` (see :mod:`omni_toolbox.codegen.export`).
 ``--verify`` compiles and checks the export and its twin in the other
 precision (:func:`omni_toolbox.codegen.verify_precisions`), prints the report
-and exits with status 1 if any check fails.
+and exits with status 1 if any check fails. ``--pil TARGET`` (repeatable) builds the
+export for that Cortex-M core and runs it under QEMU
+(:func:`omni_toolbox.firmware.run_pil`); ``--json`` prints those results as JSON
+(the other lines then go to stderr); exit status 1 if a target fails.
 """
 
 from __future__ import annotations
@@ -22,7 +25,12 @@ from omni_toolbox.app.cli.options import (
     robot_option,
     warn_if_designed_for_another_robot,
 )
-from omni_toolbox.app.outputs import OutputFolder, check_paths_distinct, export_file_names
+from omni_toolbox.app.outputs import (
+    OutputFolder,
+    check_paths_distinct,
+    export_file_names,
+    to_json,
+)
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 
@@ -62,6 +70,16 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     help="Gains and nominal model as constants, or in the state's parameter vector p.",
 )
 @click.option("--verify", is_flag=True, help="Compile and check the C against Python.")
+@click.option(
+    "--pil",
+    "pil_targets",
+    multiple=True,
+    type=click.Choice(["cortex-m4f", "cortex-m3", "cortex-m0"]),
+    metavar="TARGET",
+    help="Processor in the loop: build for cortex-m4f, cortex-m3 or cortex-m0 and run it"
+    " under qemu-system-arm against the host build (repeatable).",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the --pil results as JSON.")
 @force_option
 def command(
     robot: Path | None,
@@ -72,11 +90,19 @@ def command(
     controller: str,
     parameters: str,
     verify: bool,
+    pil_targets: tuple[str, ...],
+    as_json: bool,
     force: bool,
 ) -> None:
     """Generate C code of the control law with CasADi; verify it."""
     from omni_toolbox.codegen import export_controller, verify_precisions
     from omni_toolbox.codegen.export import check_prefix
+    from omni_toolbox.firmware import require_tools, run_pil
+
+    if as_json and not pil_targets:
+        raise click.UsageError("--json needs --pil TARGET")
+    if pil_targets:
+        require_tools()  # before writing anything
 
     prefix = _checked_prefix(prefix, check_prefix)
     check_paths_distinct({"--robot": robot, "--gains": gains_path}, {"--out": out})
@@ -106,15 +132,21 @@ def command(
         click.echo(
             f"note: the export also wrote {', '.join(unplanned)} (not in the manifest)", err=True
         )
-    click.echo(f"wrote {result.api} ({real}) to {result.directory}:")
+    click.echo(f"wrote {result.api} ({real}) to {result.directory}:", err=as_json)
     for path in result.files:
-        click.echo(f"  {path.relative_to(result.directory)}")
+        click.echo(f"  {path.relative_to(result.directory)}", err=as_json)
+    failed = False
     if verify:
         reports = verify_precisions(result)
         for report in reports:
-            click.echo(report.format())
-        if not all(r.passed for r in reports):
-            raise SystemExit(1)
+            click.echo(report.format(), err=as_json)
+        failed = not all(r.passed for r in reports)
+    if pil_targets:
+        pil = run_pil(result, pil_targets)
+        click.echo(to_json(pil.to_dict(), indent=2) if as_json else pil.format())
+        failed = failed or not pil.passed
+    if failed:
+        raise SystemExit(1)
 
 
 MAX_PREFIX = 32
