@@ -36,6 +36,9 @@ class TargetResult:
         Deepest stack of ``<api>_step`` by ``-fstack-usage`` over the object's call graph.
     stack_bytes_measured : int
         Deepest stack of the step on the target (painted stack; libm included).
+    linked_bytes : int
+        Flash the controller object takes in the linked image (unused sections dropped
+        by ``--gc-sections``; from the linker map).
     libm_bytes : int
         Flash newlib's libm adds for the controller (the linker map).
     max_voltage_difference : float
@@ -61,6 +64,7 @@ class TargetResult:
     bss_bytes: int
     stack_bytes: int
     stack_bytes_measured: int
+    linked_bytes: int
     libm_bytes: int
     max_voltage_difference: float
     max_s_relative_difference: float
@@ -98,6 +102,7 @@ class TargetResult:
             "bss_bytes": self.bss_bytes,
             "stack_bytes": self.stack_bytes,
             "stack_bytes_measured": self.stack_bytes_measured,
+            "linked_bytes": self.linked_bytes,
             "libm_bytes": self.libm_bytes,
             "max_voltage_difference": self.max_voltage_difference,
             "max_s_relative_difference": self.max_s_relative_difference,
@@ -146,13 +151,14 @@ class PilReport:
         )
         columns = (
             f"  {'target':<11} {'board':<11} {'instr/step':>10} {'text/data/bss':>13}"
-            f" {'stack':>9} {'libm':>5} {'max |dV|':>8} {'s rel.':>7} {'loop max':>8}"
+            f" {'stack':>9} {'linked':>6} {'libm':>5} {'max |dV|':>8} {'s rel.':>7} {'loop max':>8}"
             f" {'loop end':>8}  result"
         )
         rows = [
             f"  {r.target.name:<11} {r.target.board:<11} {r.instructions_per_step:>10.1f}"
             f" {f'{r.text_bytes}/{r.data_bytes}/{r.bss_bytes}':>13}"
-            f" {f'{r.stack_bytes}/{r.stack_bytes_measured}':>9} {r.libm_bytes:>5}"
+            f" {f'{r.stack_bytes}/{r.stack_bytes_measured}':>9} {r.linked_bytes:>6}"
+            f" {r.libm_bytes:>5}"
             f" {r.max_voltage_difference:>8.1e} {r.max_s_relative_difference:>7.0e}"
             f" {r.closed_loop_max_difference_m:>8.1e} {r.closed_loop_final_difference_m:>8.1e}"
             f"  {'ok' if r.passed else 'FAIL'}"
@@ -160,7 +166,8 @@ class PilReport:
         ]
         units = [
             "  bytes: text/data/bss of the controller object; stack: -fstack-usage/painted on the",
-            "  target (libm included); libm: flash newlib's libm adds. |dV| in V, loop in m.",
+            "  target (libm included); linked: the controller's flash in the image; libm: flash",
+            "  newlib's libm adds. |dV| in V, loop in m.",
         ]
         tail = "  => " + ("PASSED" if self.passed else "FAILED")
         return "\n".join([head, columns, *rows, *units, tail])

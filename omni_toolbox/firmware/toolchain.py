@@ -26,6 +26,7 @@ __all__ = [
     "compile_object",
     "library_bytes",
     "link",
+    "object_bytes",
     "object_size",
     "require_tools",
     "run",
@@ -163,15 +164,25 @@ _MAP_SECTION = re.compile(
 )
 
 
-def library_bytes(map_file: Path, library: str) -> int:
-    """Bytes of code and data the link took from ``library`` (``libm.a``, say), from the map."""
+def _linked_sections(map_file: Path) -> list[tuple[int, str]]:
+    """``(size, input file)`` of every code or data section the link kept (from the map)."""
     text = map_file.read_text()
     linked = text[text.find("Linker script and memory map") :]
+    return [(int(size, 16), source) for _, size, source in _MAP_SECTION.findall(linked)]
+
+
+def library_bytes(map_file: Path, library: str) -> int:
+    """Bytes of code and data the link took from ``library`` (``libm.a``, say), from the map."""
     return sum(
-        int(size, 16)
-        for _, size, source in _MAP_SECTION.findall(linked)
+        size
+        for size, source in _linked_sections(map_file)
         if f"/{library}(" in source or source.startswith(f"{library}(")
     )
+
+
+def object_bytes(map_file: Path, obj: Path) -> int:
+    """Bytes of code and data the link kept of the object ``obj`` (unused sections dropped)."""
+    return sum(size for size, source in _linked_sections(map_file) if Path(source) == obj)
 
 
 def symbol_table(elf: Path) -> list[tuple[int, int, str]]:

@@ -218,6 +218,7 @@ def _row(**changes: float) -> TargetResult:
         bss_bytes=0,
         stack_bytes=128,
         stack_bytes_measured=160,
+        linked_bytes=1500,
         libm_bytes=4000,
         max_voltage_difference=1e-5,
         max_s_relative_difference=0.0,
