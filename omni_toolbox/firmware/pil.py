@@ -216,7 +216,7 @@ def _target_run(
         bss_bytes=size.bss,
         stack_bytes=stack,
         stack_bytes_measured=measured,
-        linked_bytes=toolchain.object_bytes(images.count1.with_suffix(".map"), images.controller),
+        linked_bytes=toolchain.object_bytes(images.pil.with_suffix(".map"), images.controller),
         libm_bytes=toolchain.library_bytes(images.count1.with_suffix(".map"), "libm.a"),
         max_voltage_difference=_largest(steps.voltage, host.steps.voltage),
         max_s_relative_difference=_relative(steps.s, host.steps.s),

@@ -37,8 +37,8 @@ class TargetResult:
     stack_bytes_measured : int
         Deepest stack of the step on the target (painted stack; libm included).
     linked_bytes : int
-        Flash the controller object takes in the linked image (unused sections dropped
-        by ``--gc-sections``; from the linker map).
+        Flash the controller object (reset and step) takes in the linked PIL image
+        (unused sections dropped by ``--gc-sections``; from the linker map).
     libm_bytes : int
         Flash newlib's libm adds for the controller (the linker map).
     max_voltage_difference : float
