@@ -9,6 +9,7 @@ line turns into a one-line message and exit status 2.
 from __future__ import annotations
 
 __all__ = [
+    "CompileError",
     "DesignError",
     "GeneratedCodeError",
     "InputFileError",
@@ -62,6 +63,10 @@ class OutputConflictError(OmniToolboxError, FileExistsError):
 
 class WorkLimitError(OmniToolboxError, ValueError):
     """A requested amount of work exceeds a documented bound or this machine's memory."""
+
+
+class CompileError(OmniToolboxError, RuntimeError):
+    """The system C compiler failed or is missing, or a compiled library failed to run."""
 
 
 class GeneratedCodeError(OmniToolboxError, RuntimeError):
