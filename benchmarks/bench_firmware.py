@@ -9,16 +9,14 @@ scenarios, which must pass; the figures do not depend on the input count):
   counts of two builds that step 16 inputs once or twice, over 16. QEMU models no
   cycles; every instruction takes at least one cycle, so instructions / clock is
   a lower bound on the time of a step.
-* **flash**: ``arm-none-eabi-size`` text + data of the controller object, and
-  what newlib's libm adds (``sinf``/``cosf`` and their argument reduction, from
-  the linker map);
+* **flash**: ``arm-none-eabi-size`` text + data of the controller object, what of
+  it the linked image keeps, and what newlib's libm adds (``sinf``/``cosf``, the
+  export's fallback for headings beyond 8192 rad, from the linker map);
 * **stack**: ``-fstack-usage`` over the object's call graph, and the painted stack
   on the target (libm included).
 
-Target: Cortex-M4F at most 300 instructions per step. The ``shared trig`` rows
-rewrite the export's ``cosf``/``sinf`` pair into one reduction
-(:mod:`omni_toolbox.firmware.trig`), a measurement of that generator change.
-Without the cross tools the module reports one row saying so.
+Target: Cortex-M4F at most 300 instructions per step. Without the cross tools the
+module reports one row saying so.
 """
 
 from __future__ import annotations
@@ -48,19 +46,16 @@ def run() -> list[Row]:
     with tempfile.TemporaryDirectory(prefix="omni-bench-firmware-") as scratch:
         result = export_controller(RobotParams.default(), Gains.default(), scratch, real="float")
         base = run_pil(result, ["cortex-m4f", "cortex-m0"], samples=1_000)
-        shared = run_pil(result, ["cortex-m4f"], samples=1_000, shared_trig=True)
-        small = run_pil(result, ["cortex-m4f"], samples=1_000, shared_trig=True, optimization="-Os")
+        small = run_pil(result, ["cortex-m4f"], samples=1_000, optimization="-Os")
     m4f, m0 = base.results
-    (m4f_shared,) = shared.results
     (m4f_small,) = small.results
-    passed = all(r.passed for r in (*base.results, m4f_shared, m4f_small))
-    check = "" if passed else "; PIL FAILED"
+    check = "" if base.passed and small.passed else "; PIL FAILED"
 
     def verdict(value: float) -> str:
         return f"target <= {M4F_TARGET}: {'met' if value <= M4F_TARGET else 'NOT met'}{check}"
 
     m0_share = m0.instructions_per_step / M0_CLOCK / PERIOD
-    return [
+    rows = [
         Row(
             "M4F float step, -O2",
             m4f.instructions_per_step,
@@ -68,24 +63,10 @@ def run() -> list[Row]:
             verdict(m4f.instructions_per_step),
         ),
         Row(
-            "M4F float step, -O2, shared trig",
-            m4f_shared.instructions_per_step,
-            "instr",
-            verdict(m4f_shared.instructions_per_step) + " (one sin/cos reduction)",
-        ),
-        Row(
-            "M4F float step, -Os, shared trig",
+            "M4F float step, -Os",
             m4f_small.instructions_per_step,
             "instr",
             verdict(m4f_small.instructions_per_step),
-        ),
-        Row("M4F controller flash", m4f.text_bytes + m4f.data_bytes, "B", "text + data, -O2"),
-        Row("M4F libm flash", m4f.libm_bytes, "B", "newlib sinf/cosf + reduction"),
-        Row(
-            "M4F stack",
-            m4f.stack_bytes,
-            "B",
-            f"-fstack-usage; painted {m4f.stack_bytes_measured} B with libm",
         ),
         Row(
             "M0 float step, -O2",
@@ -94,12 +75,26 @@ def run() -> list[Row]:
             f">= {100 * m0_share:.0f}% of a {PERIOD * 1e3:g} ms period at"
             f" {M0_CLOCK / 1e6:g} MHz{check}",
         ),
-        Row("M0 controller flash", m0.text_bytes + m0.data_bytes, "B", "text + data, -O2"),
-        Row("M0 libm flash", m0.libm_bytes, "B", "newlib soft-float sinf/cosf"),
-        Row(
-            "M0 stack",
-            m0.stack_bytes,
-            "B",
-            f"-fstack-usage; painted {m0.stack_bytes_measured} B with libm",
-        ),
     ]
+    for name, row in (("M4F", m4f), ("M0", m0)):
+        rows += [
+            Row(
+                f"{name} controller flash",
+                row.text_bytes + row.data_bytes,
+                "B",
+                f"text + data of the object, -O2; {row.linked_bytes} B linked",
+            ),
+            Row(
+                f"{name} libm flash",
+                row.libm_bytes,
+                "B",
+                "newlib sinf/cosf (large-heading fallback)",
+            ),
+            Row(
+                f"{name} stack",
+                row.stack_bytes,
+                "B",
+                f"-fstack-usage; {row.stack_bytes_measured} B painted on the target",
+            ),
+        ]
+    return rows

@@ -45,7 +45,6 @@ from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.firmware import emulator, harness, toolchain
 from omni_toolbox.firmware.results import S_FLOOR, PilReport, TargetResult
 from omni_toolbox.firmware.targets import Target, get_target
-from omni_toolbox.firmware.trig import share_trig_reduction
 
 __all__ = ["HostRun", "Images", "build_images", "prepare", "run_host", "run_pil"]
 
@@ -131,7 +130,6 @@ def build_images(
     *,
     optimization: str,
     flags: Sequence[str],
-    shared_trig: bool,
 ) -> Images:
     """The controller object, the PIL image and the two count images for ``target``."""
     # Absolute: the tools run in the build directory, the export may be given relative.
@@ -139,9 +137,6 @@ def build_images(
     script = harness.write_linker_script(directory, target)
     harness.write_table(directory, result, table)
     source = result.source.resolve()
-    if shared_trig:
-        source = directory / result.source.name
-        source.write_text(share_trig_reduction(result.source.read_text()))
     controller = toolchain.compile_object(
         source,
         target,
@@ -181,7 +176,6 @@ def _target_run(
     *,
     optimization: str,
     flags: Sequence[str],
-    shared_trig: bool,
     table: Array,
     lengths: tuple[int, ...],
     faults: int,
@@ -194,7 +188,6 @@ def _target_run(
         table,
         optimization=optimization,
         flags=flags,
-        shared_trig=shared_trig,
     )
     size = toolchain.object_size(images.controller)
     stack = toolchain.stack_usage(images.controller.with_suffix(".ci"), f"{result.api}_step")
@@ -238,7 +231,6 @@ def run_pil(
     scenarios: Sequence[str] = ("line", "circle"),
     optimization: str = "-O2",
     flags: Sequence[str] = (),
-    shared_trig: bool = False,
     count_samples: int = 64,
     timeout: float = 300.0,
 ) -> PilReport:
@@ -260,10 +252,6 @@ def run_pil(
         Optimisation level of the controller object on the target.
     flags : sequence of str
         Extra ``arm-none-eabi-gcc`` flags for the controller object.
-    shared_trig : bool
-        Build the controller with its ``cosf``/``sinf`` pair rewritten into one
-        reduction (:func:`omni_toolbox.firmware.trig.share_trig_reduction`; float
-        exports); the host build keeps the export as it is.
     count_samples : int
         Inputs of the instruction-count builds
         (:func:`~omni_toolbox.firmware.harness.count_inputs`, from ``seed``).
@@ -316,7 +304,6 @@ def run_pil(
                     host,
                     optimization=optimization,
                     flags=tuple(flags),
-                    shared_trig=shared_trig,
                     table=harness.count_inputs(count_samples, result.spec.n_state, seed=seed),
                     lengths=lengths,
                     faults=faults,

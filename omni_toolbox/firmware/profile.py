@@ -27,7 +27,6 @@ def step_profile(
     *,
     optimization: str = "-O2",
     flags: Sequence[str] = (),
-    shared_trig: bool = False,
     count_samples: int = 64,
     seed: int = 0,
     timeout: float = 300.0,
@@ -50,7 +49,6 @@ def step_profile(
             table,
             optimization=optimization,
             flags=flags,
-            shared_trig=shared_trig,
         )
         per_image = [
             emulator.profile(

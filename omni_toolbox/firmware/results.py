@@ -165,9 +165,9 @@ class PilReport:
             for r in self.results
         ]
         units = [
-            "  bytes: text/data/bss of the controller object; stack: -fstack-usage/painted on the",
-            "  target (libm included); linked: the controller's flash in the image; libm: flash",
-            "  newlib's libm adds. |dV| in V, loop in m.",
+            "  bytes: text/data/bss of the controller object; stack: -fstack-usage/painted on",
+            "  the target (libm included when it runs); linked: the controller's flash in the",
+            "  image; libm: flash newlib's libm adds. |dV| in V, loop in m.",
         ]
         tail = "  => " + ("PASSED" if self.passed else "FAILED")
         return "\n".join([head, columns, *rows, *units, tail])

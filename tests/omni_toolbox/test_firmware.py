@@ -1,4 +1,4 @@
-"""The firmware building blocks: targets, tool check, trig rewrite, stack graph, inputs, counting.
+"""The firmware building blocks: targets, tool check, stack graph, inputs, exact counting.
 
 The tests that need ``arm-none-eabi-gcc`` and ``qemu-system-arm`` skip, naming the
 Debian packages, where those are absent; the others always run.
@@ -6,9 +6,7 @@ Debian packages, where those are absent; the others always run.
 
 from __future__ import annotations
 
-import ctypes
 import math
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -25,9 +23,6 @@ from omni_toolbox.firmware import (
     toolchain,
 )
 from omni_toolbox.firmware.results import PilReport, TargetResult
-from omni_toolbox.firmware.trig import share_trig_reduction
-
-DATA = Path(__file__).parents[2] / "omni_toolbox" / "firmware" / "data"
 
 
 def _tools_reason() -> str | None:
@@ -84,86 +79,6 @@ def test_missing_tools_is_one_line_naming_the_debian_packages(
     for package in DEBIAN_PACKAGES:
         assert package in message
     assert isinstance(caught.value, OmniToolboxError) and isinstance(caught.value, RuntimeError)
-
-
-# -- the shared trig reduction -----------------------------------------------------------------
-
-_SOURCE = """static int f(const float** arg, float** res) {
-  float a00, a01, a02, a03;
-  a00=arg[0][0];
-  a01=cosf(a00);
-  a02=2.f;
-  a03=(a02*a01);
-  a02=sinf(a00);
-  res[0][0]=(a03+a02);
-  return 0;
-}
-"""
-
-
-def test_trig_pair_becomes_one_call_and_the_sine_lands_where_it_was() -> None:
-    text = share_trig_reduction(_SOURCE)
-    assert "=cosf(" not in text and "=sinf(" not in text
-    assert text.startswith('#include "sincosf.h"\n')
-    lines = [line.strip() for line in text.splitlines()]
-    call = lines.index("pil_sincosf(a00, &pil_sin_a00, &a01);")
-    assert lines.index("a02=pil_sin_a00;") > lines.index("a03=(a02*a01);") > call
-
-
-def test_trig_pair_of_a_reassigned_angle_is_left_alone() -> None:
-    source = _SOURCE.replace("a02=2.f;", "a00=2.f;")
-    with pytest.raises(ToolchainError, match="no cosf/sinf pair"):
-        share_trig_reduction(source)
-
-
-@pytest.mark.skipif(
-    subprocess.run(["which", "cc"], capture_output=True).returncode != 0, reason="no cc"
-)
-def test_pil_sincosf_against_double_precision(tmp_path: Path) -> None:
-    """Within 1 ulp of 1.0 of sin/cos in double on [-200, 200] (2 ulp of the value where it
-    is not near a zero); libm beyond and for NaN."""
-    source = tmp_path / "sc.c"
-    source.write_text(
-        '#include "sincosf.h"\n'
-        "void run(long n, const float *x, float *s, float *c) {\n"
-        "  long i;\n  for (i = 0; i < n; ++i) pil_sincosf(x[i], s + i, c + i);\n}\n"
-    )
-    library = tmp_path / "sc.so"
-    subprocess.run(
-        [
-            "cc",
-            "-std=c99",
-            "-O2",
-            "-Wall",
-            "-Wextra",
-            "-Werror",
-            "-pedantic",
-            "-fPIC",
-            "-shared",
-            f"-I{DATA}",
-            str(source),
-            "-o",
-            str(library),
-            "-lm",
-        ],
-        check=True,
-    )
-    run = ctypes.CDLL(str(library)).run
-    x = np.concatenate(
-        [np.linspace(-200, 200, 200_001), [-math.pi, math.pi / 2, 0.0, 1e-30, 250.0, -1e6]]
-    ).astype(np.float32)
-    x = np.append(x, np.float32(np.nan))
-    s, c = np.empty_like(x), np.empty_like(x)
-    pointer = ctypes.POINTER(ctypes.c_float)
-    run(ctypes.c_long(len(x)), *(a.ctypes.data_as(pointer) for a in (x, s, c)))
-    exact = x[:-1].astype(np.float64)
-    for got, want in ((s[:-1], np.sin(exact)), (c[:-1], np.cos(exact))):
-        error = np.abs(got - want)
-        assert np.max(error) <= 2.0**-23
-        away = np.abs(want) >= 1e-3
-        ulp = np.spacing(np.abs(want[away]).astype(np.float32)).astype(np.float64)
-        assert np.max(error[away] / ulp) <= 2.0
-    assert math.isnan(s[-1]) and math.isnan(c[-1])
 
 
 # -- the stack over the call graph --------------------------------------------------------------

@@ -42,14 +42,15 @@ def test_pil_json_per_target(tmp_path: Path) -> None:
 @needs_tools
 @pytest.mark.slow
 def test_pil_table_for_two_targets(tmp_path: Path) -> None:
-    result = _invoke("--out", str(tmp_path), "--pil", "cortex-m3", "--pil", "cortex-m0")
+    out = str(tmp_path)
+    result = _invoke("--real", "float", "--out", out, "--pil", "cortex-m4f", "--pil", "cortex-m3")
     assert result.exit_code == 0, result.output
     lines = result.stdout.splitlines()
-    assert lines[0] == "wrote omni_ismc (double) to " + str(tmp_path) + ":"
+    assert lines[0] == f"wrote omni_ismc (float) to {out}:"
     rows = [line.split() for line in lines if line.startswith("  cortex-")]
     assert [(r[0], r[1], r[-1]) for r in rows] == [
+        ("cortex-m4f", "mps2-an386", "ok"),
         ("cortex-m3", "mps2-an385", "ok"),
-        ("cortex-m0", "microbit", "ok"),
     ]
     assert lines[-1] == "  => PASSED"
 

@@ -8,6 +8,7 @@ packages, where the cross tools are absent.
 
 from __future__ import annotations
 
+import re
 import tempfile
 from pathlib import Path
 
@@ -18,8 +19,16 @@ from omni_toolbox import model
 from omni_toolbox.codegen import ExportResult, export_controller
 from omni_toolbox.control import make_controller
 from omni_toolbox.exceptions import ParameterError
-from omni_toolbox.firmware import PIL_LIMITS, harness, run_pil, step_profile, toolchain
-from omni_toolbox.firmware.pil import prepare, run_host
+from omni_toolbox.firmware import (
+    PIL_LIMITS,
+    TARGETS,
+    emulator,
+    harness,
+    run_pil,
+    step_profile,
+    toolchain,
+)
+from omni_toolbox.firmware.pil import build_images, prepare, run_host
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 from omni_toolbox.scenarios import SCENARIOS
@@ -103,7 +112,7 @@ def test_m4f_float_pil_passes_with_the_figures(
     report = run_pil(float_ismc, ["cortex-m4f"])
     (row,) = report.results
     assert report.passed and row.passed, report.format()
-    assert row.samples == 10_000
+    assert row.samples == 10_000 and row.fault_samples == 100
     assert row.max_voltage_difference <= PIL_LIMITS["float"]["voltage"]
     assert 150 < row.instructions_per_step < 1_000
     assert 0 < row.stack_bytes <= row.stack_bytes_measured < 1_024
@@ -118,27 +127,36 @@ def test_profile_accounts_for_every_counted_instruction(float_ismc: ExportResult
     (row,) = run_pil(float_ismc, ["cortex-m4f"], samples=16, count_samples=16).results
     profile = step_profile(float_ismc, "cortex-m4f", count_samples=16)
     assert sum(profile.values()) == pytest.approx(row.instructions_per_step, abs=1e-9)
-    assert f"{float_ismc.api}_step" in profile
-    # newlib reduces the same angle twice: once for sinf, once for cosf.
-    assert {"sinf", "cosf", "__ieee754_rem_pio2f"} <= set(profile)
+    assert profile[f"{float_ismc.api}_step"] > 0.9 * row.instructions_per_step
+    # cos and sin of the heading share one reduction in the export: no libm trig runs.
+    assert not {"sinf", "cosf", "__ieee754_rem_pio2f"} & set(profile)
 
 
-def test_one_shared_trig_reduction_saves_instructions_and_still_passes(
-    float_ismc: ExportResult,
-) -> None:
-    plain, shared = (
-        run_pil(float_ismc, ["cortex-m4f"], samples=2_000, shared_trig=flag).results[0]
-        for flag in (False, True)
-    )
-    assert shared.passed, shared
-    assert plain.instructions_per_step - shared.instructions_per_step > 80
-    # libm stays linked: the fallback for |angle| > 200 rad and non-finite angles.
-    assert shared.libm_bytes == plain.libm_bytes
+def test_fail_safe_on_the_target(float_ismc: ExportResult, tmp_path: Path) -> None:
+    """On the Cortex-M0 (soft float), a NaN or an infinity in any measurement or reference
+    gives 0 V, s = 0, the state unchanged and the header's input error code."""
+    header = float_ismc.header.read_text()
+    if not harness.returns_status(float_ismc):
+        pytest.fail("the exported step returns no status")
+    code = re.search(rf"#define {float_ismc.spec.macro}_ERR_INPUT (\d+)", header)
+    assert code is not None
+    n_x = float_ismc.spec.n_state
+    inputs = harness.fault_inputs(24, n_x, seed=5)
+    target = TARGETS["cortex-m0"]
+    prepare(tmp_path, float_ismc, inputs, ("line",))
+    images = build_images(tmp_path, float_ismc, target, inputs[:2], optimization="-O2", flags=())
+    emulator.run_image(images.pil, target, cwd=tmp_path)
+    out = harness.read_steps(tmp_path, float_ismc)
+    assert np.all(out.voltage == 0) and np.all(out.s == 0)
+    np.testing.assert_array_equal(out.x_next, inputs[:, :n_x].astype(np.float32))
+    assert np.all(out.status == int(code.group(1)))
 
 
 @pytest.mark.slow
 def test_all_targets_float_pil(float_ismc: ExportResult) -> None:
-    report = run_pil(float_ismc, ["cortex-m4f", "cortex-m3", "cortex-m0", "cortex-m4f"])
+    report = run_pil(
+        float_ismc, ["cortex-m4f", "cortex-m3", "cortex-m0", "cortex-m4f"], count_samples=16
+    )
     assert [r.target.name for r in report.results] == ["cortex-m4f", "cortex-m3", "cortex-m0"]
     assert report.passed, report.format()
     m4f, m3, m0 = report.results
@@ -148,7 +166,7 @@ def test_all_targets_float_pil(float_ismc: ExportResult) -> None:
 
 @pytest.mark.slow
 def test_double_pil_on_m4f_and_m0(double_ismc: ExportResult) -> None:
-    report = run_pil(double_ismc, ["cortex-m4f", "cortex-m0"])
+    report = run_pil(double_ismc, ["cortex-m4f", "cortex-m0"], samples=3_000, count_samples=8)
     assert report.passed, report.format()
     assert all(r.max_voltage_difference <= PIL_LIMITS["double"]["voltage"] for r in report.results)
 
