@@ -21,8 +21,9 @@
    The stack is also measured on the target by painting it (deepest step,
    libm included).
 3. **Closed loop** on the target: the paper's scenarios, the controller against
-   the nominal plant of eq. (9) in double precision (RK4 over ``T_s``, voltage
-   held) in the same firmware; the largest and the final difference of the
+   the plant of the export's example (eq. (9) from the project's CasADi model, one
+   RK4 step over ``T_s`` with the voltage held, printed to C in double precision)
+   in the same firmware; the largest and the final difference of the
    position error ``P_des - P_w`` from the host run of the same program, m.
 4. **Instructions per step**, exact: two count builds step each of
    ``count_samples`` inputs from a table in flash once or twice (two states, the
@@ -83,6 +84,7 @@ def prepare(
     directory.mkdir(parents=True, exist_ok=True)
     harness.copy_sources(directory)
     harness.write_config(directory, result)
+    harness.write_plant(directory, result)
     harness.write_inputs(directory, result, inputs, scenarios)
 
 

@@ -1,4 +1,4 @@
-"""Processor in the loop: exports built for emulated Cortex-M and compared with host and Python.
+"""Processor in the loop: exports built for emulated Cortex-M, compared with host and Python.
 
 The host harness is checked against independent Python (the controller of
 :mod:`omni_toolbox.control` and the NumPy plant of :mod:`omni_toolbox.model`), so

@@ -3,7 +3,7 @@
  * Part of omni_toolbox.firmware (package data); built for the target (semihosting
  * file I/O) and, with -DPIL_HOST, for the host (stdio), from the same source, so
  * that both run the same inputs through the same code. pil_config.h (generated per
- * export) names the API, the real type and the nominal plant of eq. (9).
+ * export) names the API and the real type; pil_plant.h is the plant of eq. (9).
  *
  * Default build, two tasks in one run:
  *   b2b.in  -> b2b.out   independent steps: each record x[N_STATE], pose[3],
@@ -52,42 +52,19 @@ static void pil_write0(const char *text) { (void) fputs(text, stderr); }
 #endif
 
 #ifndef PIL_COPIES
-#include <math.h>
+#include "pil_plant.h"
 
-static const double PIL_COS_D[PIL_N_WHEELS] = PIL_COS_D_VALUES;
-static const double PIL_SIN_D[PIL_N_WHEELS] = PIL_SIN_D_VALUES;
-
-/* d/dt [pose, velocity] of eq. (9), through the wheel forces of eqs. (3)-(8). */
-static void pil_plant(const double x[6], const double u[PIL_N_WHEELS], double dx[6]) {
-  double c = cos(x[2]), s = sin(x[2]);
-  double bx = c * x[3] + s * x[4], by = -s * x[3] + c * x[4];
-  double fx = 0.0, fy = 0.0, moment = 0.0;
-  int i;
-  for (i = 0; i < PIL_N_WHEELS; ++i) {
-    double rim = PIL_COS_D[i] * bx + PIL_SIN_D[i] * by + PIL_ARM * x[5];
-    double force = PIL_FORCE_GAIN * u[i] - PIL_DAMPING_GAIN * rim;
-    fx += PIL_COS_D[i] * force;
-    fy += PIL_SIN_D[i] * force;
-    moment += PIL_ARM * force;
-  }
-  dx[0] = x[3];
-  dx[1] = x[4];
-  dx[2] = x[5];
-  dx[3] = (c * fx - s * fy) / PIL_MASS;
-  dx[4] = (s * fx + c * fy) / PIL_MASS;
-  dx[5] = moment / PIL_INERTIA;
-}
-
-/* One sample of RK4 with the voltage held. */
-static void pil_rk4(double x[6], const double u[PIL_N_WHEELS], double h) {
-  double k[4][6], y[6];
-  int stage, j;
-  for (stage = 0; stage < 4; ++stage) {
-    double a = stage == 0 ? 0.0 : (stage == 3 ? h : 0.5 * h);
-    for (j = 0; j < 6; ++j) y[j] = x[j] + (stage == 0 ? 0.0 : a * k[stage - 1][j]);
-    pil_plant(y, u, k[stage]);
-  }
-  for (j = 0; j < 6; ++j) x[j] += h / 6.0 * (k[0][j] + 2.0 * k[1][j] + 2.0 * k[2][j] + k[3][j]);
+/* One sample of the plant: PIL_PLANT_STEP is CasADi's C of one RK4 step of eq. (9)
+   (omni_toolbox.codegen.plant, the plant of the export's example), voltage held. */
+static void pil_plant_step(double x[6], const double u[PIL_N_WHEELS]) {
+  const double *arg[2];
+  double *res[1], x_next[6] = {0.0}, w[PIL_PLANT_SZ_W];
+  int iw[PIL_PLANT_SZ_IW], j;
+  arg[0] = x;
+  arg[1] = u;
+  res[0] = x_next;
+  (void) PIL_PLANT_STEP(arg, res, iw, w, 0);
+  for (j = 0; j < 6; ++j) x[j] = x_next[j];
 }
 
 static pil_real pil_in[PIL_BATCH][PIL_IN];
@@ -167,7 +144,7 @@ static int pil_closed_loop(void) {
         if (k + i == 0) (void) PIL_CALL_RESET(&st, pose, velocity, reference);
         (void) PIL_CALL_STEP(&st, pose, velocity, reference, voltage, s);
         for (j = 0; j < PIL_N_WHEELS; ++j) u[j] = (double) voltage[j];
-        pil_rk4(x, u, PIL_SAMPLE_TIME);
+        pil_plant_step(x, u);
       }
       if (pil_write(out, error, (unsigned long) done * sizeof error[0]) != done * sizeof error[0])
         return 2;
