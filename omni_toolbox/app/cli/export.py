@@ -17,6 +17,7 @@ from pathlib import Path
 
 import click
 
+from omni_toolbox.app.cli import one_line
 from omni_toolbox.app.cli.options import (
     force_option,
     gains_option,
@@ -25,12 +26,8 @@ from omni_toolbox.app.cli.options import (
     robot_option,
     warn_if_designed_for_another_robot,
 )
-from omni_toolbox.app.outputs import (
-    OutputFolder,
-    check_paths_distinct,
-    export_file_names,
-    to_json,
-)
+from omni_toolbox.app.manifest import OutputFolder, export_file_names
+from omni_toolbox.app.outputs import check_paths_distinct, to_json
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 
@@ -137,7 +134,14 @@ def command(
         click.echo(f"  {path.relative_to(result.directory)}", err=as_json)
     failed = False
     if verify:
-        reports = verify_precisions(result)
+        from omni_toolbox.compiled import CompileError
+
+        try:
+            reports = verify_precisions(result)
+        except CompileError as error:
+            # The export was written; what failed is its check: status 1, as for a failed check.
+            click.echo(f"error: --verify: {one_line(str(error))}", err=True)
+            raise SystemExit(1) from None
         for report in reports:
             click.echo(report.format(), err=as_json)
         failed = not all(r.passed for r in reports)

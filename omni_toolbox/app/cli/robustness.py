@@ -35,10 +35,12 @@ from omni_toolbox.app.cli.options import (
     load_gains,
     load_robot,
     load_uncertainty,
+    options_named,
     robot_option,
     uncertainty_option,
 )
-from omni_toolbox.app.outputs import OutputFolder, check_paths_distinct, to_json
+from omni_toolbox.app.manifest import OutputFolder
+from omni_toolbox.app.outputs import check_paths_distinct, to_json
 from omni_toolbox.exceptions import InputFileError, ParameterError
 from omni_toolbox.gains import Gains
 
@@ -125,7 +127,7 @@ def command(
         summary,
         summary_table,
     )
-    from omni_toolbox.robustness.budget import plan_campaign
+    from omni_toolbox.robustness.budget import plan_campaign, usable_cores
     from omni_toolbox.scenarios import scenario as get_scenario
 
     if duration is not None and not (math.isfinite(duration) and 1.0 < duration <= MAX_DURATION):
@@ -142,21 +144,22 @@ def command(
     case = get_scenario(scenario)
     sample_time = 1e-3 if gains is None else gains.sample_time
     steps = round((case.duration if duration is None else duration) / sample_time) + 1
-    plan = plan_campaign(samples, steps=steps, workers=None if scheduler else workers)
+    with options_named({"samples": "--samples"}):
+        plan = plan_campaign(samples, steps=steps, workers=None if scheduler else workers)
     if workers is not None and not scheduler and plan.workers < workers:
         click.echo(
-            f"note: --workers {workers}: using {plan.workers} (the usable cores, and one per "
-            f"chunk of {plan.chunk} runs at most)",
+            f"note: --workers {workers}: using {plan.workers}, as many as are useful "
+            f"({usable_cores()} usable cores, {plan.chunks} chunks of up to {plan.chunk} runs)",
             err=True,
         )
     folder = None if out is None else OutputFolder.prepare("--out", out, OUTPUT_NAMES, force=force)
     with folder if folder is not None else contextlib.nullcontext():
+        executor = _dask_executor(scheduler) if scheduler else None
         if gains is None:
             from design.tune import tune
 
             gains = tune(params, uncertainty=spec).gains
         drawn = sample_campaign(spec, case, samples=samples, seed=seed)
-        executor = _dask_executor(scheduler) if scheduler else None
         with click.progressbar(length=samples, label="simulating", file=sys.stderr) as bar:
             result = run_campaign(
                 drawn,
