@@ -6,12 +6,13 @@ built with ``arm-none-eabi-gcc`` and run under ``qemu-system-arm`` by
 scenarios, which must pass; the figures do not depend on the input count):
 
 * **instructions per step**, exact: the difference of the traced instruction
-  counts of two builds that step 16 inputs once or twice, over 16. QEMU models no
+  counts of two builds that step 64 inputs once or twice, over 64. QEMU models no
   cycles; every instruction takes at least one cycle, so instructions / clock is
   a lower bound on the time of a step.
 * **flash**: ``arm-none-eabi-size`` text + data of the controller object, what of
   it the linked image keeps, and what newlib's libm adds (``sinf``/``cosf``, the
-  export's fallback for headings beyond 8192 rad, from the linker map);
+  export's fallback for headings beyond 8192 rad, and ``ceilf`` of the heading
+  wrap; from the linker map);
 * **stack**: ``-fstack-usage`` over the object's call graph, and the painted stack
   on the target (libm included).
 
@@ -88,7 +89,7 @@ def run() -> list[Row]:
                 f"{name} libm flash",
                 row.libm_bytes,
                 "B",
-                "newlib sinf/cosf (large-heading fallback)",
+                "newlib: sinf/cosf for headings beyond 8192 rad, ceilf of the wrap",
             ),
             Row(
                 f"{name} stack",
