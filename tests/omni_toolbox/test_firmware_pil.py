@@ -79,10 +79,17 @@ def _python_loop(kind: str, name: str) -> np.ndarray:
     return errors
 
 
-@pytest.mark.parametrize("kind", ["ismc", "pid"])
-def test_host_harness_agrees_with_python(tmp_path: Path, kind: str) -> None:
-    """The harness's record layout and its plant are the law's and eq. (9)'s."""
-    result = export_controller(ROBOT, GAINS, tmp_path / "export", kind=kind)  # type: ignore[arg-type]
+@pytest.mark.parametrize(("kind", "parametric"), [("ismc", False), ("pid", False), ("ismc", True)])
+def test_host_harness_agrees_with_python(tmp_path: Path, kind: str, parametric: bool) -> None:
+    """The harness's record layout and its plant are the law's and eq. (9)'s (and the
+    parameter-vector state's initial value is the design)."""
+    result = export_controller(
+        ROBOT,
+        GAINS,
+        tmp_path / "export",
+        kind=kind,  # type: ignore[arg-type]
+        parametric=parametric,
+    )
     inputs = harness.operating_inputs(500, result.spec.n_state, seed=1)
     prepare(tmp_path / "host", result, inputs, ("line",))
     host = run_host(tmp_path / "host", result, scenarios=("line",))
