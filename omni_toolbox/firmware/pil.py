@@ -46,6 +46,7 @@ from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.firmware import emulator, harness, toolchain
 from omni_toolbox.firmware.results import S_FLOOR, PilReport, TargetResult
 from omni_toolbox.firmware.targets import Target, get_target
+from omni_toolbox.scenarios import SCENARIOS
 
 __all__ = ["HostRun", "Images", "build_images", "prepare", "run_host", "run_pil"]
 
@@ -89,8 +90,6 @@ def prepare(
 
 
 def _loop_lengths(result: ExportResult, scenarios: tuple[str, ...]) -> tuple[int, ...]:
-    from omni_toolbox.scenarios import SCENARIOS
-
     t_s = result.spec.gains.sample_time
     return tuple(round(SCENARIOS[n].duration / t_s) + 1 for n in scenarios)
 
@@ -265,7 +264,7 @@ def run_pil(
     ToolchainError
         A tool is missing (one line naming the Debian packages), fails or times out.
     ParameterError
-        Bad target name, ``samples``, ``count_samples`` or ``optimization``.
+        Bad target or scenario name, ``samples``, ``count_samples`` or ``optimization``.
     """
     chosen = [get_target(name) for name in dict.fromkeys(targets)]
     if not chosen:
@@ -278,8 +277,14 @@ def run_pil(
             f"optimization must be one of {', '.join(toolchain.OPTIMIZATIONS)},"
             f" got {optimization!r}"
         )
-    toolchain.require_tools()
     names = tuple(scenarios)
+    unknown = [name for name in names if name not in SCENARIOS]
+    if unknown:
+        raise ParameterError(
+            f"scenarios must be names in {', '.join(SCENARIOS)},"
+            f" got {', '.join(map(repr, unknown))}"
+        )
+    toolchain.require_tools()
     inputs = harness.operating_inputs(samples, result.spec.n_state, seed=seed)
     if harness.returns_status(result):
         # A step with a status has a fail-safe path: run it too, on both builds.

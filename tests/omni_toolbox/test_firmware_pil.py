@@ -195,6 +195,10 @@ def test_parametric_pid_pil(tmp_path: Path) -> None:
         ({"samples": 0}, "samples must be an integer >= 1"),
         ({"count_samples": 1.5}, "count_samples must be an integer >= 1"),
         ({"optimization": "-O9"}, "optimization must be one of -O2, -Os, -O3"),
+        (
+            {"scenarios": ("line", "spiral")},
+            "scenarios must be names in line, circle, got 'spiral'",
+        ),
     ],
 )
 def test_bad_options(float_ismc: ExportResult, options: dict[str, object], match: str) -> None:
