@@ -21,8 +21,9 @@
    The stack is also measured on the target by painting it (deepest step,
    libm included).
 3. **Closed loop** on the target: the paper's scenarios, the controller against
-   the nominal plant of eq. (9) in double precision (RK4 over ``T_s``, voltage
-   held) in the same firmware; the largest and the final difference of the
+   the plant of the export's example (eq. (9) from the project's CasADi model, one
+   RK4 step over ``T_s`` with the voltage held, printed to C in double precision)
+   in the same firmware; the largest and the final difference of the
    position error ``P_des - P_w`` from the host run of the same program, m.
 4. **Instructions per step**, exact: two count builds step each of
    ``count_samples`` inputs from a table in flash once or twice (two states, the
@@ -45,7 +46,7 @@ from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.firmware import emulator, harness, toolchain
 from omni_toolbox.firmware.results import S_FLOOR, PilReport, TargetResult
 from omni_toolbox.firmware.targets import Target, get_target
-from omni_toolbox.firmware.trig import share_trig_reduction
+from omni_toolbox.scenarios import SCENARIOS
 
 __all__ = ["HostRun", "Images", "build_images", "prepare", "run_host", "run_pil"]
 
@@ -84,12 +85,11 @@ def prepare(
     directory.mkdir(parents=True, exist_ok=True)
     harness.copy_sources(directory)
     harness.write_config(directory, result)
+    harness.write_plant(directory, result)
     harness.write_inputs(directory, result, inputs, scenarios)
 
 
 def _loop_lengths(result: ExportResult, scenarios: tuple[str, ...]) -> tuple[int, ...]:
-    from omni_toolbox.scenarios import SCENARIOS
-
     t_s = result.spec.gains.sample_time
     return tuple(round(SCENARIOS[n].duration / t_s) + 1 for n in scenarios)
 
@@ -103,8 +103,9 @@ def run_host(
     """
     lengths = _loop_lengths(result, scenarios)
     exe = directory / "pil_host"
-    command = ["cc", "-std=c99", "-O2", "-DPIL_HOST", f"-I{result.directory}", f"-I{directory}"]
-    command += [str(directory / "harness.c"), str(result.source), "-o", str(exe), "-lm"]
+    command = ["cc", "-std=c99", "-O2", "-DPIL_HOST", f"-I{result.directory.resolve()}"]
+    command += [f"-I{directory}"]
+    command += [str(directory / "harness.c"), str(result.source.resolve()), "-o", str(exe), "-lm"]
     toolchain.run(command, cwd=directory)
     toolchain.run([str(exe)], cwd=directory, timeout=timeout)
     return HostRun(
@@ -130,16 +131,13 @@ def build_images(
     *,
     optimization: str,
     flags: Sequence[str],
-    shared_trig: bool,
 ) -> Images:
     """The controller object, the PIL image and the two count images for ``target``."""
-    include = [result.directory, directory]
+    # Absolute: the tools run in the build directory, the export may be given relative.
+    include = [result.directory.resolve(), directory]
     script = harness.write_linker_script(directory, target)
     harness.write_table(directory, result, table)
-    source = result.source
-    if shared_trig:
-        source = directory / result.source.name
-        source.write_text(share_trig_reduction(result.source.read_text()))
+    source = result.source.resolve()
     controller = toolchain.compile_object(
         source,
         target,
@@ -179,7 +177,6 @@ def _target_run(
     *,
     optimization: str,
     flags: Sequence[str],
-    shared_trig: bool,
     table: Array,
     lengths: tuple[int, ...],
     faults: int,
@@ -192,7 +189,6 @@ def _target_run(
         table,
         optimization=optimization,
         flags=flags,
-        shared_trig=shared_trig,
     )
     size = toolchain.object_size(images.controller)
     stack = toolchain.stack_usage(images.controller.with_suffix(".ci"), f"{result.api}_step")
@@ -214,6 +210,7 @@ def _target_run(
         bss_bytes=size.bss,
         stack_bytes=stack,
         stack_bytes_measured=measured,
+        linked_bytes=toolchain.object_bytes(images.pil.with_suffix(".map"), images.controller),
         libm_bytes=toolchain.library_bytes(images.count1.with_suffix(".map"), "libm.a"),
         max_voltage_difference=_largest(steps.voltage, host.steps.voltage),
         max_s_relative_difference=_relative(steps.s, host.steps.s),
@@ -235,7 +232,6 @@ def run_pil(
     scenarios: Sequence[str] = ("line", "circle"),
     optimization: str = "-O2",
     flags: Sequence[str] = (),
-    shared_trig: bool = False,
     count_samples: int = 64,
     timeout: float = 300.0,
 ) -> PilReport:
@@ -257,10 +253,6 @@ def run_pil(
         Optimisation level of the controller object on the target.
     flags : sequence of str
         Extra ``arm-none-eabi-gcc`` flags for the controller object.
-    shared_trig : bool
-        Build the controller with its ``cosf``/``sinf`` pair rewritten into one
-        reduction (:func:`omni_toolbox.firmware.trig.share_trig_reduction`; float
-        exports); the host build keeps the export as it is.
     count_samples : int
         Inputs of the instruction-count builds
         (:func:`~omni_toolbox.firmware.harness.count_inputs`, from ``seed``).
@@ -272,7 +264,7 @@ def run_pil(
     ToolchainError
         A tool is missing (one line naming the Debian packages), fails or times out.
     ParameterError
-        Bad target name, ``samples``, ``count_samples`` or ``optimization``.
+        Bad target or scenario name, ``samples``, ``count_samples`` or ``optimization``.
     """
     chosen = [get_target(name) for name in dict.fromkeys(targets)]
     if not chosen:
@@ -285,8 +277,14 @@ def run_pil(
             f"optimization must be one of {', '.join(toolchain.OPTIMIZATIONS)},"
             f" got {optimization!r}"
         )
-    toolchain.require_tools()
     names = tuple(scenarios)
+    unknown = [name for name in names if name not in SCENARIOS]
+    if unknown:
+        raise ParameterError(
+            f"scenarios must be names in {', '.join(SCENARIOS)},"
+            f" got {', '.join(map(repr, unknown))}"
+        )
+    toolchain.require_tools()
     inputs = harness.operating_inputs(samples, result.spec.n_state, seed=seed)
     if harness.returns_status(result):
         # A step with a status has a fail-safe path: run it too, on both builds.
@@ -313,7 +311,6 @@ def run_pil(
                     host,
                     optimization=optimization,
                     flags=tuple(flags),
-                    shared_trig=shared_trig,
                     table=harness.count_inputs(count_samples, result.spec.n_state, seed=seed),
                     lengths=lengths,
                     faults=faults,

@@ -121,3 +121,15 @@ def test_closed_loop_on_target_agrees_with_host(tmp_path: Path, kind: str) -> No
         target="cortex-m0",
     )
     assert difference <= 1e-5  # measured: 0 (bit for bit)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not TOOLS, reason="needs gcc-arm-none-eabi and qemu-system-arm")
+def test_cli_pil_fixed(tmp_path: Path) -> None:
+    result = CliRunner().invoke(
+        cli, ["export", "--real", "fixed", "--out", str(tmp_path), "--pil", "cortex-m0"]
+    )
+    assert result.exit_code == 0, result.output
+    row = next(line for line in result.output.splitlines() if line.strip().startswith("cortex-m0"))
+    tracking, random = (float(v) for v in row.split()[1:3])
+    assert tracking <= 2000 and random <= 2000 and row.rstrip().endswith("ok")

@@ -4,7 +4,10 @@ Writes ``<prefix>_<controller>.h/.c``, ``Makefile``, ``CMakeLists.txt`` and
 ``example/main.c`` into ``--out`` (see :mod:`omni_toolbox.codegen.export`).
 ``--verify`` compiles and checks the export and its twin in the other
 precision (:func:`omni_toolbox.codegen.verify_precisions`), prints the report
-and exits with status 1 if any check fails.
+and exits with status 1 if any check fails. ``--pil TARGET`` (repeatable) builds the
+export for that Cortex-M core and runs it under QEMU
+(:func:`omni_toolbox.firmware.run_pil`); ``--json`` prints those results as JSON
+(the other lines then go to stderr); exit status 1 if a target fails.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from omni_toolbox.app.cli.options import (
     warn_if_designed_for_another_robot,
 )
 from omni_toolbox.app.manifest import OutputFolder, export_file_names
-from omni_toolbox.app.outputs import check_paths_distinct
+from omni_toolbox.app.outputs import check_paths_distinct, to_json
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 
@@ -71,6 +74,16 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     metavar="M",
     help="--real fixed: largest |x|, |y| of pose and reference, m (default 10).",
 )
+@click.option(
+    "--pil",
+    "pil_targets",
+    multiple=True,
+    type=click.Choice(["cortex-m4f", "cortex-m3", "cortex-m0"]),
+    metavar="TARGET",
+    help="Processor in the loop: build for cortex-m4f, cortex-m3 or cortex-m0 and run it"
+    " under qemu-system-arm against the host build (repeatable).",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the --pil results as JSON.")
 @force_option
 def command(
     robot: Path | None,
@@ -82,11 +95,19 @@ def command(
     parameters: str,
     verify: bool,
     pose_range: float | None,
+    pil_targets: tuple[str, ...],
+    as_json: bool,
     force: bool,
 ) -> None:
     """Generate C code of the control law with CasADi; verify it."""
     from omni_toolbox.codegen import export_controller, verify_precisions
     from omni_toolbox.codegen.export import check_prefix
+    from omni_toolbox.firmware import require_tools, run_pil
+
+    if as_json and not pil_targets:
+        raise click.UsageError("--json needs --pil TARGET")
+    if pil_targets:
+        require_tools()  # before writing anything
 
     prefix = _checked_prefix(prefix, check_prefix)
     check_paths_distinct({"--robot": robot, "--gains": gains_path}, {"--out": out})
@@ -106,6 +127,7 @@ def command(
             verify,
             pose_range,
             force=force,
+            pil_targets=pil_targets,
             robot_source=f"file {robot}" if robot else "built-in default (RobotParams.default())",
             gains_source=gains_source,
         )
@@ -132,9 +154,10 @@ def command(
         click.echo(
             f"note: the export also wrote {', '.join(unplanned)} (not in the manifest)", err=True
         )
-    click.echo(f"wrote {result.api} ({real}) to {result.directory}:")
+    click.echo(f"wrote {result.api} ({real}) to {result.directory}:", err=as_json)
     for path in result.files:
-        click.echo(f"  {path.relative_to(result.directory)}")
+        click.echo(f"  {path.relative_to(result.directory)}", err=as_json)
+    failed = False
     if verify:
         from omni_toolbox.compiled import CompileError
 
@@ -145,9 +168,14 @@ def command(
             click.echo(f"error: --verify: {one_line(str(error))}", err=True)
             raise SystemExit(1) from None
         for report in reports:
-            click.echo(report.format())
-        if not all(r.passed for r in reports):
-            raise SystemExit(1)
+            click.echo(report.format(), err=as_json)
+        failed = not all(r.passed for r in reports)
+    if pil_targets:
+        pil = run_pil(result, pil_targets)
+        click.echo(to_json(pil.to_dict(), indent=2) if as_json else pil.format())
+        failed = failed or not pil.passed
+    if failed:
+        raise SystemExit(1)
 
 
 MAX_PREFIX = 32
@@ -174,6 +202,7 @@ def _export_fixed(
     pose_range: float | None,
     *,
     force: bool,
+    pil_targets: tuple[str, ...] = (),
     robot_source: str,
     gains_source: str,
 ) -> None:
@@ -202,8 +231,16 @@ def _export_fixed(
     click.echo(f"wrote {result.api} (fixed) to {result.directory}:")
     for path in result.files:
         click.echo(f"  {path.relative_to(result.directory)}")
+    failed = False
     if verify:
         report = verify_fixed(result)
         click.echo(report.format())
-        if not report.passed:
-            raise SystemExit(1)
+        failed = not report.passed
+    if pil_targets:
+        from omni_toolbox.codegen.fixed.pil import fixed_pil_lines
+
+        lines, passed = fixed_pil_lines(result, pil_targets)
+        click.echo("\n".join(lines))
+        failed = failed or not passed
+    if failed:
+        raise SystemExit(1)

@@ -18,17 +18,24 @@ import tempfile
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.codegen.fixed.law import FixedLaw
+
+if TYPE_CHECKING:
+    from omni_toolbox.codegen.fixed.export import FixedExportResult
 from omni_toolbox.firmware import get_target, require_tools
 from omni_toolbox.firmware.emulator import instructions, profile, run_image
 from omni_toolbox.firmware.harness import copy_sources, write_linker_script
 from omni_toolbox.firmware.toolchain import compile_object, link, object_size, symbol_table
 
-__all__ = ["FixedPilResult", "run_fixed_pil"]
+__all__ = ["FIXED_PIL_LIMITS", "FixedPilResult", "fixed_pil_lines", "run_fixed_pil"]
+
+FIXED_PIL_LIMITS = {"loop": 1e-5}
+"""Largest closed-loop position difference target - host, m (as for float)."""
 
 IntArray = npt.NDArray[np.int64]
 
@@ -119,6 +126,7 @@ def run_fixed_pil(
     where the instructions of a step go (slower).
     """
     require_tools()
+    directory = Path(directory).resolve()  # the compiler runs in the scratch directory
     board = get_target(target)
     x, pose, velocity, ref = inputs
     n_state = law.n_state
@@ -185,3 +193,47 @@ def run_fixed_pil(
         by_function=functions,
         helper_bytes=helpers,
     )
+
+
+def fixed_pil_lines(result: FixedExportResult, targets: tuple[str, ...]) -> tuple[list[str], bool]:
+    """The ``--pil`` table of a fixed-point export (``FixedExportResult``) and whether it passed.
+
+    Per target: 300 random inputs of the box back to back (must be bit for bit),
+    instructions per step on tracking inputs (``s`` inside the layer) and on the
+    random ones, flash, and the circle scenario in closed loop with the plant on the
+    target (:mod:`.pil_loop`), within :data:`FIXED_PIL_LIMITS` of the host loop.
+    """
+    from omni_toolbox.codegen.fixed.pil_loop import closed_loop_pil
+    from omni_toolbox.codegen.fixed.verify import layer_inputs, operating_inputs
+
+    law = result.law
+    gains = result.gains
+    ints = operating_inputs(law, gains.column("kd"), 300, 0)[0]
+    layer = layer_inputs(law, gains.column("kd"), 20, 1)
+    lines = [
+        f"processor in the loop: {result.api} (fixed, arm-none-eabi-gcc -O2) against the host"
+        " model",
+        "  target      instr/step (tracking, random)  flash+helper  b2b    loop max  result",
+    ]
+    passed = True
+    for target in targets:
+        box = run_fixed_pil(law, result.directory, result.api, ints, target=target)
+        track = run_fixed_pil(law, result.directory, result.api, layer, target=target)
+        loop = closed_loop_pil(
+            law,
+            result.directory,
+            result.api,
+            result.robot,
+            gains,
+            scenario="circle",
+            target=target,
+        )
+        ok = box.mismatches == 0 and track.mismatches == 0 and loop <= FIXED_PIL_LIMITS["loop"]
+        passed = passed and ok
+        lines.append(
+            f"  {target:<11} {track.instructions_per_step:>9.1f} {box.instructions_per_step:>9.1f}"
+            f"            {box.flash_bytes:>5}+{box.helper_bytes:<4}  "
+            f"{'same' if box.mismatches == 0 else 'DIFF':<6} {loop:8.1e}  {'ok' if ok else 'FAIL'}"
+        )
+    lines.append(f"  => {'PASSED' if passed else 'FAILED'}")
+    return lines, passed

@@ -130,6 +130,7 @@ def closed_loop_pil(
     from omni_toolbox.scenarios import SCENARIOS
 
     require_tools()
+    directory = Path(directory).resolve()  # the compiler runs in the scratch directory
     board = get_target(target)
     case = SCENARIOS[scenario]
     steps = round(case.duration / gains.sample_time)
