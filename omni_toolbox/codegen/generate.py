@@ -38,6 +38,8 @@ for reasons CasADi's options do not cover:
 * the wrapper always passes every input and output, so CasADi's null-pointer
   tests ``arg[i] ? arg[i][j] : 0`` and ``if (res[i]!=0)`` in the law and reset
   bodies are dropped (about 5 % of the step's time);
+* ``ceil`` (of the heading wrap) becomes a file-local helper without a library
+  call (:func:`~omni_toolbox.codegen.postprocess.fast_ceil`);
 * CasADi's ``casadi_fmin``/``casadi_fmax`` call the C99 ``fmin``/``fmax``,
   which ``-O2`` (without ``-ffinite-math-only``) leaves as library calls. They
   are replaced by ``x < y ? x : y``. Both give the same value whenever neither
@@ -235,7 +237,7 @@ def casadi_source(functions: LawFunctions, *, api: str, real: Real) -> Generated
     )
     source = postprocess.drop_null_checks(postprocess.ternary_min_max(dump))
     source, symbols = postprocess.function_bodies(postprocess.static_helpers(source))
-    source = postprocess.void_unused_parameters(source)
+    source = postprocess.fast_ceil(postprocess.void_unused_parameters(source), real)
     if real == "float":
         source = postprocess.single_precision(source)
     return GeneratedCode(source=source, functions=functions, symbols=symbols, work=work)

@@ -13,6 +13,7 @@ from omni_toolbox.exceptions import GeneratedCodeError
 
 __all__ = [
     "drop_null_checks",
+    "fast_ceil",
     "float_literal",
     "function_bodies",
     "single_precision",
@@ -23,7 +24,22 @@ __all__ = [
 ]
 
 # C99 <math.h> functions CasADi may print; in float mode each becomes its f form.
-_MATH = ("sin", "cos", "tan", "sqrt", "fabs", "fmax", "fmin", "exp", "log", "tanh", "pow", "atan2")
+_MATH = (
+    "sin",
+    "cos",
+    "tan",
+    "sqrt",
+    "fabs",
+    "fmax",
+    "fmin",
+    "exp",
+    "log",
+    "tanh",
+    "pow",
+    "atan2",
+    "ceil",
+    "floor",
+)
 _MATH_CALL = re.compile(r"(?<![\w.])(" + "|".join(_MATH) + r")\(")
 _FLOAT_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
 _FUNCTION = re.compile(r"^(?P<head>[A-Za-z_][^;{}()\n]*\((?P<params>[^)]*)\)\s*)\{", re.MULTILINE)
@@ -100,6 +116,37 @@ def float_literal(match: re.Match[str]) -> str:
         # FLT_MAX keeps s * FLT_MAX finite-or-saturating and exactly 0 at s = 0.
         return "3.40282347e+38f"
     return f"{match.group(1)}f"
+
+
+_CEIL_CALL = re.compile(r"(?<![\w.])ceil\(")
+_CEIL_LIMIT = {"double": ("4503599627370496.0", "long long"), "float": ("8388608.0f", "long")}
+
+
+def fast_ceil(source: str, real: str) -> str:
+    """CasADi's ``ceil(x)`` calls as a file-local ``casadi_ceil`` without a library call.
+
+    ``-O2`` leaves C99 ``ceil`` a library call on targets without a rounding
+    instruction (Cortex-M4F, x86-64 before SSE4.1). The helper truncates through
+    an integer conversion and adds 1 where that was below ``x``: the same value
+    as ``ceil`` (up to the sign of a zero result) for ``|x| < 2^52`` (``2^23`` in
+    float), where the conversion is exact; a larger ``x`` is an integer already
+    and NaN is returned as is.
+    """
+    if not _CEIL_CALL.search(source):
+        return source
+    limit, integer = _CEIL_LIMIT[real]
+    helper = (
+        "/* = the C99 ceil of x, up to the sign of a zero result */\n"
+        "static casadi_real casadi_ceil(casadi_real x) {\n"
+        "  casadi_real t;\n"
+        f"  if (!(x > -{limit} && x < {limit})) return x;  /* integral already, or NaN */\n"
+        f"  t = (casadi_real) ({integer}) x;  /* rounded toward zero */\n"
+        "  return t < x ? t + 1 : t;\n"
+        "}\n\n"
+    )
+    body = _CEIL_CALL.sub("casadi_ceil(", source)
+    first = body.find("static ")
+    return body[:first] + helper + body[first:] if first >= 0 else helper + body
 
 
 def drop_null_checks(source: str) -> str:

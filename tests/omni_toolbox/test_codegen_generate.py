@@ -10,7 +10,12 @@ import numpy as np
 import pytest
 
 from omni_toolbox import laws
-from omni_toolbox.codegen.generate import casadi_source, count_operations, export_functions
+from omni_toolbox.codegen.generate import (
+    LawFunctions,
+    casadi_source,
+    count_operations,
+    export_functions,
+)
 from omni_toolbox.codegen.postprocess import (
     float_literal,
     single_precision,
@@ -176,3 +181,34 @@ def test_only_static_functions_remain_of_casadi_output(parametric: bool) -> None
     assert set(code.symbols) == {f.name() for f in functions.functions}
     assert "casadi_s0" not in code.source  # the sparsity tables went with the entry points
     assert code.symbol("law") == code.symbols["omni_pid_law"]
+
+
+@pytest.mark.parametrize(("real", "dtype"), [("double", np.float64), ("float", np.float32)])
+def test_ceil_becomes_a_helper_equal_to_c99_ceil(real: str, dtype: type, tmp_path) -> None:
+    import ctypes
+
+    from omni_toolbox.codegen.build import compile_shared
+
+    a = ca.SX.sym("a")
+    f = ca.Function("c", [a], [ca.ceil(a)], ["a"], ["y"])
+    functions = LawFunctions(law=f, init=f, setup=None)
+    code = casadi_source(functions, api="t", real=real)  # type: ignore[arg-type]
+    assert _calls(code.source, "ceil") == _calls(code.source, "ceilf") == 0
+    driver = tmp_path / "ceil.c"
+    driver.write_text(
+        f"#include <math.h>\n#define casadi_real {real}\n#define casadi_int int\n{code.source}\n"
+        f"void run(long n, const {real} *x, {real} *y) {{\n  long i;\n"
+        f"  for (i = 0; i < n; ++i) {{\n    const {real} *arg[1];\n    {real} *res[1];\n"
+        f"    arg[0] = x + i;\n    res[0] = y + i;\n"
+        f"    (void) {code.symbols['c']}(arg, res, 0, 0, 0);\n"
+        "  }\n}\n"
+    )
+    library = compile_shared([driver], tmp_path / "libceil.so")
+    rng = np.random.default_rng(0)
+    x = np.concatenate(
+        [rng.uniform(-5, 5, 1000), np.arange(-4, 5), [0.5, -0.5, 1e30, -1e30, 2.0**60, np.nan]]
+    ).astype(dtype)
+    y = np.empty_like(x)
+    pointer = ctypes.POINTER(ctypes.c_float if dtype == np.float32 else ctypes.c_double)
+    library.run(ctypes.c_long(len(x)), x.ctypes.data_as(pointer), y.ctypes.data_as(pointer))
+    np.testing.assert_array_equal(y, np.ceil(x))  # NaN compares equal to NaN here
