@@ -13,6 +13,7 @@ __all__ = [
     "DesignError",
     "GeneratedCodeError",
     "InputFileError",
+    "LayoutWarning",
     "OmniToolboxError",
     "ParameterError",
     "ParameterTypeError",
@@ -37,7 +38,7 @@ class InputFileError(OmniToolboxError, ValueError):
     """A file given by the user is malformed (bad TOML, unknown key, bad CSV row)."""
 
 
-class TrajectoryError(OmniToolboxError, ValueError):
+class TrajectoryError(ParameterError):
     """A reference trajectory is ill-defined (non-increasing time, NaN, missing column)."""
 
 
@@ -51,6 +52,10 @@ class DesignError(OmniToolboxError, ValueError):
 
 class CompileError(OmniToolboxError, RuntimeError):
     """The system C compiler failed or is missing, or a compiled library failed to run."""
+
+
+class LayoutWarning(UserWarning):
+    """A wheel layout is valid but poorly conditioned (``B_k`` close to singular)."""
 
 
 class GeneratedCodeError(OmniToolboxError, RuntimeError):
