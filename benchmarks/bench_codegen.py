@@ -86,11 +86,21 @@ static const double FTH = FTH_;
 
 static double clip(double v, double lo, double hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
+/* The heading error wrapped to (-pi, pi], omni_toolbox.conventions.wrap_angle. */
+static double wrap(double e) {
+  double r;
+  if (fabs(e) < 3.141592653589793) return e + 0.0;
+  r = e - 6.283185307179586 * ceil((e - 3.141592653589793) * 0.15915494309189535);
+  return r - 6.283185307179586 * (r > 3.141592653589793)
+         + 6.283185307179586 * (r <= -3.141592653589793);
+}
+
 void hand_reset(hand_state *st, const double pose[3], const double vel[3], const double ref[9]) {
   int i;
   for (i = 0; i < 3; ++i) {
     st->x[i] = 0.0;
-    st->x[3 + i] = KD[i] * (ref[i] - pose[i]) + ref[3 + i] - vel[i];
+    double e = i == 2 ? wrap(ref[i] - pose[i]) : ref[i] - pose[i];
+    st->x[3 + i] = KD[i] * e + ref[3 + i] - vel[i];
   }
 }
 
@@ -102,7 +112,7 @@ void hand_step(hand_state *st, const double pose[3], const double vel[3], const 
   SINCOS
   for (i = 0; i < 3; ++i) {
     double ed = ref[3 + i] - vel[i];
-    e[i] = ref[i] - pose[i];
+    e[i] = i == 2 ? wrap(ref[i] - pose[i]) : ref[i] - pose[i];
     s[i] = ed + KD[i] * e[i] + KP[i] * st->x[i] - st->x[3 + i];
     /* a = P_des'' - A_w P_w' - U with U = -K_p e - K_d e' - rho sat(s / Phi) */
     a[i] = ref[6 + i] + DAMP[i] * vel[i] + KP[i] * e[i] + KD[i] * ed

@@ -25,8 +25,16 @@ __all__ = ["back_to_back", "random_inputs"]
 Array = npt.NDArray[np.float64]
 
 
-def random_inputs(n: int, n_state: int, seed: int) -> tuple[Array, Array, Array, Array]:
-    """``(x, pose, velocity, ref)`` for ``n`` samples; errors of 1e-4, 1e-2 and 0.3 in turn."""
+def random_inputs(
+    n: int, n_state: int, seed: int, *, turns: bool = True
+) -> tuple[Array, Array, Array, Array]:
+    """``(x, pose, velocity, ref)`` for ``n`` samples; errors of 1e-4, 1e-2 and 0.3 in turn.
+
+    With ``turns``, every fourth ``theta_des`` is off by one turn (+-2 pi), which the
+    heading wrap removes. The float back-to-back test leaves them out: single precision
+    resolves a heading error near 2 pi only to 2.4e-7 rad, which ``K_d`` turns into
+    about the whole float limit.
+    """
     rng = np.random.default_rng(seed)
     scale = np.array([1e-4, 1e-2, 0.3])[np.arange(n) % 3][:, None]
     pose = np.column_stack([rng.uniform(-2, 2, (n, 2)), rng.uniform(-math.pi, math.pi, n)])
@@ -39,6 +47,11 @@ def random_inputs(n: int, n_state: int, seed: int) -> tuple[Array, Array, Array,
         }
     )
     x = scale * rng.normal(size=(n, n_state))
+    # Every fourth reference heading is a whole turn away (an unwrapped reference):
+    # the law's heading wrap must make no difference.
+    offset = rng.choice([-1.0, 1.0], size=n) * (np.arange(n) % 4 == 3)
+    if turns:
+        ref[:, REFERENCE_LAYOUT.index("theta_des")] += 2.0 * math.pi * offset
     return x, pose, velocity, ref
 
 
@@ -50,7 +63,7 @@ def back_to_back(compiled: CompiledController, samples: int, seed: int) -> list[
     """The back-to-back checks of ``compiled`` on ``samples`` inputs drawn with ``seed``."""
     spec = compiled.result.spec
     limit = B2B_LIMITS[spec.real]
-    inputs = random_inputs(samples, spec.n_state, seed)
+    inputs = random_inputs(samples, spec.n_state, seed, turns=spec.real == "double")
     # Python sees exactly the values C sees (rounded to float for float exports).
     x, pose, velocity, ref = (np.asarray(a, compiled.dtype).astype(float) for a in inputs)
     controller = make_controller(spec.kind, spec.robot, spec.gains)

@@ -54,10 +54,11 @@ from typing import TYPE_CHECKING, Literal
 from omni_toolbox import laws
 from omni_toolbox.codegen import postprocess, rewrite
 from omni_toolbox.codegen.rewrite import reciprocal_divisions
-from omni_toolbox.conventions import POSE
+from omni_toolbox.conventions import POSE, wrap_angle
 from omni_toolbox.exceptions import GeneratedCodeError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
+from omni_toolbox.signals import REFERENCE_LAYOUT
 
 if TYPE_CHECKING:
     import casadi
@@ -92,16 +93,21 @@ class LawFunctions:
         ``(pose, velocity, ref[, p]) -> x0``.
     setup : casadi.Function or None
         ``(p) -> q`` with run-time parameters, else None.
+    wrap : casadi.Function or None
+        ``(theta_des, theta) -> e_theta``, the laws' wrapped heading error, when
+        the law reads it from its ``heading`` input (before ``trig``); else None.
     """
 
     law: casadi.Function
     init: casadi.Function
     setup: casadi.Function | None
+    wrap: casadi.Function | None = None
 
     @property
     def functions(self) -> tuple[casadi.Function, ...]:
-        """The functions to print, in this order: law, init, setup (if any)."""
-        return (self.law, self.init) if self.setup is None else (self.law, self.init, self.setup)
+        """The functions to print, in this order: law, init, setup and wrap (if any)."""
+        extra = tuple(f for f in (self.setup, self.wrap) if f is not None)
+        return (self.law, self.init, *extra)
 
 
 @dataclass(frozen=True)
@@ -200,6 +206,7 @@ def export_functions(
     setup = None
     if parametric:
         law, setup = rewrite.hoist_parameter_divisions(law, parameter="p", name=f"{api}_setup")
+    law, wrap = _shared_heading_error(law, api)
     law = rewrite.shared_trig(law, source="pose", element=POSE.index("theta"))
     law = rewrite.with_check_sum(
         law, inputs=("pose", "velocity", "ref"), outputs=("x_next", "s"), trusted=("x",)
@@ -210,7 +217,32 @@ def export_functions(
     )
     if count_operations(init)["div"]:
         raise GeneratedCodeError(f"the reset of {kind} divides by a parameter")
-    return LawFunctions(law=law, init=init, setup=setup)
+    return LawFunctions(law=law, init=init, setup=setup, wrap=wrap)
+
+
+def _shared_heading_error(
+    law: casadi.Function, api: str
+) -> tuple[casadi.Function, casadi.Function | None]:
+    """The law reading ``wrap_angle(theta_des - theta)`` from an input ``heading``, and the wrap.
+
+    The wrapper computes it with a fast path for an error already in ``(-pi, pi]``
+    (which the wrap returns unchanged) and the wrap's own code otherwise.
+    """
+    import casadi as ca
+
+    target, angle = ca.SX.sym("theta_des"), ca.SX.sym("theta")
+    wrap = rewrite.reciprocal_divisions(
+        ca.Function(
+            f"{api}_wrap",
+            [target, angle],
+            [wrap_angle(target - angle, ceil=ca.ceil)],
+            ["theta_des", "theta"],
+            ["e_theta"],
+        )
+    )
+    operands = (("ref", REFERENCE_LAYOUT.index("theta_des")), ("pose", POSE.index("theta")))
+    law, found = rewrite.shared_subexpression(law, wrap, operands=operands, name="heading")
+    return law, (wrap if found else None)
 
 
 def casadi_source(functions: LawFunctions, *, api: str, real: Real) -> GeneratedCode:

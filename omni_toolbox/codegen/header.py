@@ -92,8 +92,11 @@ def _parameter_lines(spec: ApiSpec) -> list[str]:
 def _rules(spec: ApiSpec) -> list[str]:
     api, m = spec.api, spec.macro
     lines = [
-        "Heading: cos(theta) and sin(theta) share one argument reduction; any finite",
-        "theta (rad) is accepted.",
+        "Heading: the heading error e_theta = theta_des - theta enters the law wrapped to",
+        "(-pi, pi] (omni_toolbox.conventions.wrap_angle, as in the Python controllers and",
+        "the simulator), so theta and theta_des may each be wrapped or not (any finite",
+        "value, rad): theta = pi - 0.01 with theta_des = -pi + 0.01 is an error of",
+        "+0.02 rad, not 0.02 - 2 pi. cos(theta) and sin(theta) share one argument reduction.",
         "",
         "Status: every function returns 0 (" + m + "_OK) or one of the nonzero codes below.",
         f"On {m}_ERR_INPUT or {m}_ERR_NUMERIC the step writes 0 V to every wheel",

@@ -7,6 +7,8 @@ rounding (each rewrite states its effect):
 
 * :func:`reciprocal_divisions`: ``x / c`` with ``c`` a nonzero constant becomes
   ``x * (1/c)``;
+* :func:`shared_subexpression`: one given expression of input elements (the
+  heading wrap) becomes a new input, which the caller computes with a fast path;
 * :func:`shared_trig`: ``cos`` and ``sin`` of one input element become a new
   input ``trig = [cos, sin]``, so the caller computes both with one argument
   reduction (:mod:`omni_toolbox.codegen.trig`);
@@ -31,6 +33,7 @@ __all__ = [
     "hoist_parameter_divisions",
     "passed_through",
     "reciprocal_divisions",
+    "shared_subexpression",
     "shared_trig",
     "strict_inputs",
     "with_check_sum",
@@ -135,6 +138,45 @@ def shared_trig(function: casadi.Function, *, source: str, element: int) -> casa
 
     outputs = _replay(function, inputs, rule, work)
     return _rebuilt(function, inputs, outputs, [*function.name_in(), "trig"])
+
+
+def shared_subexpression(
+    function: casadi.Function,
+    pattern: casadi.Function,
+    *,
+    operands: tuple[tuple[str, int], ...],
+    name: str,
+) -> tuple[casadi.Function, bool]:
+    """``function`` with every occurrence of ``pattern(operands)`` read from a new last input.
+
+    ``pattern`` is a scalar SX function of ``len(operands)`` scalars; each
+    operand is an input element ``(input name, element)`` of ``function``. An
+    instruction whose value is structurally that expression (``casadi.is_equal``)
+    becomes the new input ``name``, which the caller computes (e.g. with a fast
+    path the SX cannot express). Returns the function and whether the
+    expression was found (unchanged function, and False, if not).
+    """
+    import casadi as ca
+
+    inputs = function.sx_in()
+    target = pattern.call([inputs[function.name_in().index(n)][k] for n, k in operands])[0]
+    new = ca.SX.sym(name)
+    work: dict[int, casadi.SX] = {}
+    found: list[bool] = []
+
+    def rule(op: int, args: list[int], default: Callable[[], casadi.SX]) -> casadi.SX | None:
+        if op in (ca.OP_CONST, ca.OP_INPUT):
+            return None
+        value = default()
+        if ca.is_equal(value, target, 64):
+            found.append(True)
+            return new
+        return value
+
+    outputs = _replay(function, [*inputs, new], rule, work)
+    if not found:
+        return function, False
+    return _rebuilt(function, [*inputs, new], outputs, [*function.name_in(), name]), True
 
 
 def hoist_parameter_divisions(

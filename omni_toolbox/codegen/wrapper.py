@@ -17,8 +17,17 @@ overflowed; only then are the values tested one by one, which decides between
 
 from __future__ import annotations
 
-from omni_toolbox.codegen.spec import PARAMETER_LOWER_BOUNDS, ApiSpec, comment_block, provenance
+import math
+
+from omni_toolbox.codegen.spec import (
+    PARAMETER_LOWER_BOUNDS,
+    ApiSpec,
+    comment_block,
+    provenance,
+    real_literal,
+)
 from omni_toolbox.codegen.trig import sincos_text
+from omni_toolbox.signals import REFERENCE_LAYOUT
 
 __all__ = ["source_text"]
 
@@ -143,22 +152,64 @@ static int {api}_classify(const {r} pose[3], const {r} velocity[3], const {r} re
 """
 
 
+_LAW_ARGUMENTS = {
+    "x": "st->x",
+    "pose": "pose",
+    "velocity": "velocity",
+    "ref": "ref",
+    "p": "st->p",
+    "q": "st->q",
+    "heading": "&heading",
+    "trig": "trig",
+}
+"""What the step passes for each input of the law, by the law's input names."""
+
+
+def _heading_helper(spec: ApiSpec) -> str:
+    """``<api>_heading_error``: the law's wrapped heading error, with a fast path."""
+    if spec.code.functions.wrap is None:
+        return ""
+    api, r = spec.api, spec.real
+    pi = real_literal(math.pi, r)
+    fabs = "fabsf" if r == "float" else "fabs"
+    return f"""/* e_theta = theta_des - theta wrapped to (-pi, pi] (conventions.wrap_angle): an
+   error strictly inside, which the wrap returns unchanged (-0 as +0), costs one
+   comparison; any other (+-pi included) goes through the wrap's CasADi code. */
+static {r} {api}_heading_error({r} theta_des, {r} theta) {{
+  const casadi_real *arg[{spec.macro}_SZ_ARG] = {{ 0 }};
+  casadi_real *res[{spec.macro}_SZ_RES] = {{ 0 }};
+  casadi_int iw[{spec.macro}_SZ_IW];
+  casadi_real w[{spec.macro}_SZ_W];
+  {r} e = theta_des - theta;
+  if ({fabs}(e) < {pi}) return e + 0;
+  arg[0] = &theta_des;
+  arg[1] = &theta;
+  res[0] = &e;
+  (void) {spec.code.symbol("wrap")}(arg, res, iw, w, 0);
+  return e;
+}}
+
+"""
+
+
 def _step(spec: ApiSpec) -> str:
     api, r, m = spec.api, spec.real, spec.macro
-    n_in = 4
-    parameters = ""
-    if spec.parametric:
-        parameters = "  arg[4] = st->p;\n  arg[5] = st->q;\n"
-        n_in = 6
+    law = spec.code.functions.law
+    heading = ""
+    if "heading" in law.name_in():
+        theta_des = REFERENCE_LAYOUT.index("theta_des")
+        heading = f"  {r} heading = {api}_heading_error(ref[{theta_des}], pose[2]);\n"
+    arguments = "".join(
+        f"  arg[{i}] = {_LAW_ARGUMENTS[name]};\n" for i, name in enumerate(law.name_in())
+    )
     return (
         f"int {api}_step({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         f"    const {r} ref[9], {r} voltage[{m}_N_WHEELS], {r} s[3]) {{\n"
         + _work_arrays(spec)
         + f"  {r} trig[2], x_next[{m}_N_STATE] = {{ 0 }}, sum = 0;\n"
+        + heading
         + f"  {api}_sincos(pose[2], trig);\n"
-        + "  arg[0] = st->x;\n  arg[1] = pose;\n  arg[2] = velocity;\n  arg[3] = ref;\n"
-        + parameters
-        + f"  arg[{n_in}] = trig;\n"
+        + arguments
         + "  res[0] = voltage;\n  res[1] = s;\n  res[2] = x_next;\n  res[3] = &sum;\n"
         + f"  (void) {spec.code.symbol('law')}(arg, res, iw, w, 0);\n"
         + "  /* sum: of the inputs, the next state and s (the voltages are clipped to finite\n"
@@ -202,6 +253,7 @@ def source_text(spec: ApiSpec) -> str:
         + f"#define {m}_SZ_IW {max(sz_iw, 1)}\n#define {m}_SZ_W {max(sz_w, 1)}\n\n"
         + sincos_text(api, r)
         + "\n"
+        + _heading_helper(spec)
         + _finite_helper(spec)
         + (_setter(spec) if spec.parametric else "")
         + _reset(spec)

@@ -157,6 +157,7 @@ def test_header_states_the_sample_time_once_and_the_rules(kind: str, tmp_path: P
     assert len([line for line in header.splitlines() if re.search(r"\b0\.001\b", line)]) == 1
     assert f"#define OMNI_{kind.upper()}_SAMPLE_TIME 0.001  /* T_s = 0.001 s */" in header
     assert "none may\n * be NULL" in header and "must not overlap" in header
+    assert "wrapped to\n * (-pi, pi]" in header and "may each be wrapped or not" in header
     # The PID reset does not make s = 0 (that is the ISMC's eq. (22)).
     assert ("eq. (22)" in header) == (kind == "ismc")
     assert ("int e = 0" in header) == (kind == "pid")

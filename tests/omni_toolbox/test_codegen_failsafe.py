@@ -325,3 +325,35 @@ def test_cmake_does_not_force_werror_on_consumers(tmp_path: Path) -> None:
     assert 'option(OMNI_ISMC_WERROR "Treat warnings in omni_ismc.c as errors" OFF)' in text
     assert text.count("-Werror") == 1 and "if(OMNI_ISMC_WERROR)" in text
     assert "-ffunction-sections -fdata-sections" in text
+
+
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_heading_wrap_in_c_as_in_the_laws(kind: str, real: str, tmp_path: Path) -> None:
+    """(theta, theta_des) = (pi - 0.01, -pi + 0.01) acts like (pi - 0.01, pi + 0.01), in the C
+    as in the Python controller, for reset and step (and several turns away too)."""
+    import math
+
+    from omni_toolbox.control import make_controller
+
+    compiled = compile_controller(_export(tmp_path, kind, real, False), tmp_path / "build")
+    pose = np.array([[0.1, -0.2, math.pi - 0.01]] * 4)
+    velocity = np.array([[0.05, 0.02, 0.3]] * 4)
+    ref = np.zeros((4, 9))
+    ref[:, 0:2] = [0.12, -0.18]
+    ref[:, 2] = [math.pi + 0.01, -math.pi + 0.01, 5 * math.pi + 0.01, -7 * math.pi + 0.01]
+    ref[:, 5] = 0.25
+    states = compiled.states(4)
+    assert np.all(compiled.api_reset(states, pose, velocity, ref) == CODE["OK"])
+    voltage, s, status = compiled.api_step_status(states, pose, velocity, ref)
+    assert np.all(status == CODE["OK"])
+    tolerance = 1e-9 if real == "double" else 2e-4  # theta_des of 7 pi in float: ulp 2e-6
+    np.testing.assert_allclose(voltage, np.repeat(voltage[:1], 4, axis=0), atol=tolerance * 24)
+    np.testing.assert_allclose(s, np.repeat(s[:1], 4, axis=0), atol=tolerance)
+    assert abs(voltage[0]).max() < 24.0  # not saturated: the error is 0.02 rad, not 2 pi
+    controller = make_controller(kind, ROBOT, GAINS)  # type: ignore[arg-type]
+    cast = (np.asarray(a, compiled.dtype).astype(float) for a in (pose, velocity, ref))
+    pose_c, velocity_c, ref_c = cast
+    controller.reset(pose_c, velocity_c, ref_c)
+    out = controller.step(0.0, pose_c, velocity_c, ref_c[:, 0:3], ref_c[:, 3:6], ref_c[:, 6:9])
+    np.testing.assert_allclose(voltage, out.voltage, atol=tolerance * 24)

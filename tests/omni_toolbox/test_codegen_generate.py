@@ -72,7 +72,9 @@ def test_export_functions_equal_the_law_of_the_python_controller(parametric: boo
         ref = np.concatenate([pose + 0.1 * rng.normal(size=3), rng.normal(size=6)])
         trig = [math.cos(pose[2]), math.sin(pose[2])]
         extra = [p, setup(p)] if setup is not None else []
-        got = law(x, pose, vel, ref, *extra, trig)
+        assert functions.wrap is not None  # the law reads the wrapped heading error
+        heading = functions.wrap(ref[2], pose[2])
+        got = law(x, pose, vel, ref, *extra, heading, trig)
         want = reference(x, pose, vel, ref, p)[:3]
         for a, b in zip(got[:3], want, strict=True):
             np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-14, atol=1e-14)
@@ -81,9 +83,20 @@ def test_export_functions_equal_the_law_of_the_python_controller(parametric: boo
             np.asarray(reset(pose, vel, ref, p)),
             atol=1e-15,
         )
-        # check: the sum of the changing state and s (every input reaches them)
-        expected = np.asarray(got[2]).ravel()[:3].sum() + np.asarray(got[1]).sum()
-        np.testing.assert_allclose(float(got[3]), expected, rtol=1e-12, atol=1e-12)
+        assert math.isfinite(float(got[3]))  # check: finite for finite values
+    # ... and NaN when any of pose, velocity, ref is NaN (the wrapper's one test).
+    x, pose, vel = np.zeros(6), np.zeros(3), np.zeros(3)
+    ref = np.zeros(9)
+    extra = [p, setup(p)] if setup is not None else []
+    for name, vector in (("pose", pose), ("velocity", vel), ("ref", ref)):
+        for k in range(len(vector)):
+            saved = vector[k]
+            vector[k] = np.nan
+            heading = functions.wrap(ref[2], pose[2])
+            trig = [math.cos(pose[2]), math.sin(pose[2])]
+            check = float(law(x, pose, vel, ref, *extra, heading, trig)[3])
+            assert math.isnan(check), (name, k)
+            vector[k] = saved
 
 
 @pytest.mark.parametrize("kind", ["ismc", "pid"])
@@ -168,7 +181,7 @@ def test_min_max_helpers_become_comparisons() -> None:
 def test_work_sizes_come_from_the_generated_work_function() -> None:
     functions = export_functions("ismc", ROBOT, GAINS, api="omni_ismc")
     code = casadi_source(functions, api="omni_ismc", real="double")
-    assert code.work[:2] == (5, 4)  # law: x, pose, velocity, ref, trig -> voltage, s, x_next, check
+    assert code.work[:2] == (6, 4)  # law: x, pose, velocity, ref, heading, trig -> 4 outputs
     assert code.work[3] <= functions.law.sz_w()  # generated code keeps temporaries in locals
 
 
