@@ -6,8 +6,8 @@ Each checks its inputs and its results before it stores anything (status
 codes of :data:`omni_toolbox.codegen.spec.STATUS_CODES`): a non-finite input
 or result writes 0 V and keeps the state.
 
-Finiteness is tested with ``0 * v``, which is ``+-0`` for a finite ``v`` and
-NaN for NaN or ``+-Inf``. The step, where time counts, tests one number: the
+Finiteness is tested with ``v - v``, which is 0 for a finite ``v`` and NaN
+for NaN or ``+-Inf``. The step, where time counts, tests one number: the
 law's ``check`` output (:func:`omni_toolbox.codegen.rewrite.with_check_sum`),
 the sum of all its inputs and results, computed inside the law where the
 values are in registers. The sum is finite unless a value is not, or the sum
@@ -34,12 +34,11 @@ __all__ = ["source_text"]
 
 def _finite_helper(spec: ApiSpec) -> str:
     r, api = spec.real, spec.api
-    zero = "0.0f" if r == "float" else "0.0"
-    return f"""/* 1 if every v[i] is finite: 0 * v is +-0 for finite v and NaN for NaN or +-Inf. */
+    return f"""/* 1 if every v[i] is finite: v - v is 0 for finite v and NaN for NaN or +-Inf. */
 static int {api}_finite(const {r} *v, int n) {{
   int i;
   for (i = 0; i < n; ++i) {{
-    if (!(v[i] * {zero} <= 0)) return 0;
+    if (!(v[i] - v[i] <= 0)) return 0;
   }}
   return 1;
 }}
