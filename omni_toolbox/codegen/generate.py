@@ -158,8 +158,8 @@ class GeneratedCode:
         setup = self.functions.setup
         return 0 if setup is None else int(setup.size1_out(0))
 
-    def symbol(self, role: Literal["law", "init", "setup"]) -> str:
-        """The static C symbol of the law, the reset or the setup."""
+    def symbol(self, role: Literal["law", "init", "setup", "wrap"]) -> str:
+        """The static C symbol of the law, the reset, the setup or the heading wrap."""
         function = getattr(self.functions, role)
         if function is None:
             raise GeneratedCodeError(f"this export has no {role} function")
