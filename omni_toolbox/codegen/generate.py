@@ -208,8 +208,16 @@ def export_functions(
         law, setup = rewrite.hoist_parameter_divisions(law, parameter="p", name=f"{api}_setup")
     law, wrap = _shared_heading_error(law, api)
     law = rewrite.shared_trig(law, source="pose", element=POSE.index("theta"))
+    theta = ("pose", POSE.index("theta"))
+    derived: dict[str, tuple[tuple[str, int], ...]] = {"trig": (theta,)}
+    if wrap is not None:
+        derived["heading"] = (("ref", REFERENCE_LAYOUT.index("theta_des")), theta)
     law = rewrite.with_check_sum(
-        law, inputs=("pose", "velocity", "ref"), outputs=("x_next", "s"), trusted=("x",)
+        law,
+        inputs=("pose", "velocity", "ref"),
+        outputs=("x_next", "s"),
+        trusted=("x",),
+        derived=derived,
     )
     init_symbols = [ca.SX.sym(reset.name_in(i), reset.size1_in(i)) for i in range(reset.n_in())]
     init = rewrite.reciprocal_divisions(

@@ -338,6 +338,7 @@ def with_check_sum(
     inputs: tuple[str, ...],
     outputs: tuple[str, ...],
     trusted: tuple[str, ...] = (),
+    derived: dict[str, tuple[tuple[str, int], ...]] | None = None,
 ) -> casadi.Function:
     """``function`` with one more (last) output ``check``: finite iff the values are.
 
@@ -345,7 +346,10 @@ def with_check_sum(
     ``outputs`` and of those elements of ``inputs`` whose non-finiteness does
     not necessarily reach ``outputs`` (:func:`strict_inputs`). Output elements
     that are an input element of ``trusted`` unchanged (an input the caller
-    knows to be finite, e.g. the stored state) are left out. ``check`` is NaN
+    knows to be finite, e.g. the stored state) are left out. ``derived`` names
+    inputs the caller computes from input elements, non-finite whenever one of
+    those is (the wrapped heading error, cos and sin of the heading): when such
+    an input reaches ``outputs``, so do the elements it is computed from. ``check`` is NaN
     or ``+-Inf`` whenever one of the named inputs or outputs is (and when the
     sum overflows), and finite otherwise.
     """
@@ -354,6 +358,10 @@ def with_check_sum(
     symbols = function.sx_in()
     results = function.call(symbols)
     covered = strict_inputs(function, outputs)
+    for name, sources in (derived or {}).items():
+        index = function.name_in().index(name)
+        if any(i == index for i, _ in covered):
+            covered |= {(function.name_in().index(n), k) for n, k in sources}
     terms = [
         symbols[i][k]
         for i in (function.name_in().index(n) for n in inputs)
