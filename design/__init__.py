@@ -15,12 +15,23 @@ margins, transients), :mod:`design.report` (JSON and table).
 
 Examples
 --------
->>> from design import PoleSpec, tune
->>> design = tune(spec=PoleSpec(omega_n=10.0, zeta=1.0), sample_time=1e-3)
+>>> from design import PoleSpec, UncertaintySpec, tune
+>>> small = UncertaintySpec(mass=0.05, inertia=0.05, torque_constant=0.02,
+...                         armature_resistance=0.05, wheel_radius=0.01, force=1, torque=0.1)
+>>> design = tune(spec=PoleSpec(omega_n=4.0, zeta=1.0), uncertainty=small)
 >>> design.gains.column("kp"), design.gains.column("ki_pid")
-((100.0, 100.0, 100.0), (1000.0, 1000.0, 1000.0))
+((16.0, 16.0, 16.0), (64.0, 64.0, 64.0))
+>>> design.certified, design.bound_used
+(True, 'layer')
 >>> round(design.axes[0].pd.phase_margin_deg, 1)
 76.3
+
+The default robot at ``omega_n = 10`` on the paper's scenarios saturates its
+drives during the initial transient, so :func:`tune` refuses it unless told
+``allow_saturation=True``; the design is then marked not certified:
+
+>>> tune(allow_saturation=True).gains.certified
+False
 """
 
 from __future__ import annotations

@@ -4,10 +4,11 @@ Velocity envelope
 -----------------
 With ``bound="layer"`` only the reference envelope enters (the error
 velocity is inside the loop). With ``bound="voltage"``, ``delta`` depends
-on the robot's velocity ``P_w'``. By default the envelope
-is, per axis, the largest reference speed of the paper's scenarios (line and
-circle, Section VI: 0.314 m/s on x and y, 0 on theta) plus the error
-velocity that ``|s| <= Phi`` permits from rest on the reference
+on the robot's velocity ``P_w' = P_des' - e'``. By default the envelope
+is, per axis, the largest ``|P_des' - e_0'|`` over the design scenarios (the
+reference speed with the initial error's transient ``e_0`` of
+:mod:`design.transient`; the paper's line and circle, Section VI, by default)
+plus the error velocity that ``|s| <= Phi`` permits
 (:func:`design.bounds.error_gains`). ``Phi`` grows with ``delta``, so the two
 are solved as a fixed point. It contracts when the layer is thin enough;
 for the default robot at 1 kHz the theta allowance (14.5 rad/s) dwarfs the
@@ -24,18 +25,66 @@ import numpy as np
 
 from design.bounds import error_gains
 from design.perturbation import PerturbationBound, perturbation_bound
+from design.transient import ScenarioSamples, free_response
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.params import RobotParams
-from omni_toolbox.scenarios import SCENARIOS
+from omni_toolbox.scenarios import SCENARIOS, Scenario, scenario
 from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = [
     "EnvelopeDivergesError",
     "reference_acceleration_envelope",
     "reference_velocity_envelope",
+    "resolve_scenarios",
+    "samples_peaks",
+    "transient_velocity_envelope",
     "velocity_fixed_point",
 ]
+
+ScenarioLike = Scenario | str
+
+
+def resolve_scenarios(scenarios: ScenarioLike | Sequence[ScenarioLike]) -> tuple[Scenario, ...]:
+    """Scenarios by name (``omni_toolbox.scenarios``) or as given; at least one.
+
+    Any :class:`~omni_toolbox.trajectories.Trajectory` becomes a design scenario as
+    ``Scenario(name, trajectory, initial_pose, duration)``.
+    """
+    items = [scenarios] if isinstance(scenarios, Scenario | str) else list(scenarios)
+    if not items:
+        raise SpecError("scenarios must name at least one design scenario, got none")
+    resolved = []
+    for item in items:
+        if isinstance(item, str):
+            resolved.append(scenario(item))
+        elif isinstance(item, Scenario):
+            resolved.append(item)
+        else:
+            raise SpecError(
+                f"scenarios must be scenario names or Scenario objects, got {item!r} of type "
+                f"{type(item).__name__}"
+            )
+    return tuple(resolved)
+
+
+def samples_peaks(cases: Sequence[ScenarioSamples], which: str) -> tuple[float, float, float]:
+    """Largest ``|P_des'|`` (``which="velocity"``) or ``|P_des''|`` per axis over ``cases``."""
+    peaks = np.max([np.max(np.abs(getattr(c.reference, which)), axis=0) for c in cases], axis=0)
+    return (float(peaks[0]), float(peaks[1]), float(peaks[2]))
+
+
+def transient_velocity_envelope(
+    cases: Sequence[ScenarioSamples], pd: Sequence[tuple[float, float]]
+) -> tuple[float, float, float]:
+    """Largest ``|P_des'(t) - e_0'(t)|`` per axis over ``cases`` (module docstring), m/s, rad/s."""
+    kp = np.array([g[0] for g in pd])
+    kd = np.array([g[1] for g in pd])
+    peaks = np.zeros(3)
+    for case in cases:
+        _, rate = free_response(kp, kd, case.error, case.rate, case.times)
+        peaks = np.maximum(peaks, np.max(np.abs(case.reference.velocity - rate), axis=0))
+    return (float(peaks[0]), float(peaks[1]), float(peaks[2]))
 
 
 def reference_velocity_envelope(

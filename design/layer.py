@@ -55,12 +55,14 @@ axes and turns with ``theta``); :func:`layer_bound` refuses others.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from design.perturbation import _corner_scalars, _scalars
+from design.transient import expm_small, orbit
 from omni_toolbox import model
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
@@ -68,10 +70,14 @@ from omni_toolbox.gains import AxisGains
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import UncertaintySpec
 
-__all__ = ["GRID", "LayerBound", "layer_bound", "layer_gain"]
+__all__ = ["FLOOR_ERROR", "GRID", "LayerBound", "initial_response", "layer_bound", "layer_gain"]
 
 GRID = 7
 """Points per side of the ``(r, c)`` grid for ``max ||T||_1``."""
+
+FLOOR_ERROR = 1e-3
+"""Floor of ``delta``: ``|1 - r|_max K_p`` times this error (1 mm, 1 mrad), the perturbation
+the worst input gain of the box makes of the PD correction of so small an error."""
 
 Array = npt.NDArray[np.float64]
 _BLOCK = 64
@@ -91,28 +97,26 @@ class LayerBound:
     """``[r_min, r_max]``."""
     damping_range: tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
     """``[c_min, c_max]`` per axis, 1/s."""
+    transient: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """``max |s_0|``: the largest ``|s|`` the initial errors excite over the grid, m/s or rad/s."""
+    floored: tuple[bool, bool, bool] = (False, False, False)
+    """Axes whose ``delta`` is the floor of :data:`FLOOR_ERROR`."""
 
 
-def layer_gain(
+def _closed_loop(
     gains: AxisGains, sample_time: float, ratio: Array, damping: Array
-) -> tuple[Array, Array]:
-    """``||T||_1`` from ``w_0`` to ``s`` and the spectral radius, per ``(r, c)`` pair.
-
-    ``ratio`` and ``damping`` are arrays of one shape ``S``; both results have shape ``S``.
-    """
-    from scipy.linalg import expm
-
+) -> tuple[Array, Array, Array]:
+    """The sampled layer loop per ``(r, c)``: its matrix on ``[z, e, e', U_{k-1}]``, ``B_w``
+    of ``w_0`` and the spectral radius; ``ratio``, ``damping`` flat of length ``count``."""
     kp_eq, ki_eq, kd_eq = gains.equivalent_pid
-    r = np.ravel(ratio)
-    c = np.ravel(damping)
-    count = r.size
+    count = ratio.size
     # Van Loan: expm([[A, B], [0, 0]] T_s) gives A_d and B_d of [e, e'] with inputs [U, w_0].
     block = np.zeros((count, 4, 4))
     block[:, 0, 1] = 1.0
-    block[:, 1, 1] = -c
-    block[:, 1, 2] = r
+    block[:, 1, 1] = -damping
+    block[:, 1, 2] = ratio
     block[:, 1, 3] = 1.0
-    phi = expm(block * sample_time)
+    phi = expm_small(block * sample_time)
     a_d, b_u, b_w = phi[:, :2, :2], phi[:, :2, 2], phi[:, :2, 3]
     # Closed loop on [z, e, e', U_{k-1}]: z += T_s e; U_k = -(K_p' e + K_d' e' + K_i' z).
     closed = np.zeros((count, 4, 4))
@@ -122,11 +126,34 @@ def layer_gain(
     closed[:, 1:3, 3] = b_u
     closed[:, 3, :3] = -np.array([ki_eq, kp_eq, kd_eq])
     radius = np.max(np.abs(np.linalg.eigvals(closed)), axis=-1)
+    return closed, b_w, radius
+
+
+def _decay_steps(radius: Array) -> int:
+    """Samples until the slowest mode has decayed by 1e-9 (the tail left is below that)."""
+    return math.ceil(math.log(1e-9) / math.log(max(float(np.max(radius)), 1e-3)))
+
+
+def layer_gain(
+    gains: AxisGains, sample_time: float, ratio: Array, damping: Array
+) -> tuple[Array, Array]:
+    """``||T||_1`` from ``w_0`` to ``s`` and the spectral radius, per ``(r, c)`` pair.
+
+    ``ratio`` and ``damping`` are arrays of one shape ``S``; both results have shape ``S``.
+    """
+    loop = _closed_loop(gains, sample_time, np.ravel(ratio), np.ravel(damping))
+    total, radius = _impulse_l1(gains, loop)
+    return total.reshape(np.shape(ratio)), radius.reshape(np.shape(ratio))
+
+
+def _impulse_l1(gains: AxisGains, loop: tuple[Array, Array, Array]) -> tuple[Array, Array]:
+    """``sum_k |s_k|`` of the response to a unit ``w_0`` impulse, and the radius (flat)."""
+    closed, b_w, radius = loop
+    count = closed.shape[0]
     output = np.array([gains.kp, gains.kd, 1.0, 0.0])  # s = K_p z + K_d e + e'
     if np.any(radius >= 1.0):
-        return np.full(np.shape(ratio), math.inf), radius.reshape(np.shape(ratio))
-    # Until the slowest mode has decayed by 1e-9; the tail left is below that fraction.
-    steps = math.ceil(math.log(1e-9) / math.log(max(float(np.max(radius)), 1e-3)))
+        return np.full(count, math.inf), radius
+    steps = _decay_steps(radius)
     # Blocks of _BLOCK samples: x_{k+m} = A^m x_k turns the time loop into few matmuls.
     block = np.zeros((count, 4, _BLOCK))
     block[:, 1:3, 0] = b_w
@@ -139,8 +166,46 @@ def layer_gain(
     for _ in range(math.ceil(steps / _BLOCK)):
         response.append(np.einsum("i,bim->bm", output, block))
         block = power @ block
-    total = np.sum(np.abs(np.concatenate(response, axis=1)), axis=1)
-    return total.reshape(np.shape(ratio)), radius.reshape(np.shape(ratio))
+    return np.sum(np.abs(np.concatenate(response, axis=1)), axis=1), radius
+
+
+def initial_response(
+    gains: AxisGains,
+    sample_time: float,
+    ratio: Array,
+    damping: Array,
+    loop: tuple[Array, Array, Array] | None = None,
+) -> tuple[Array, Array]:
+    """``s_k`` of the layer loop from a unit initial error and from a unit initial rate.
+
+    The surface of eq. (49) subtracts ``K_d e(0) + e'(0)``, so the law inside the
+    layer is the equivalent PID plus the constant ``(rho/Phi)(K_d e(0) + e'(0))``;
+    the first command (sample 0) is ``-K_p e(0) - K_d e'(0)`` (``s(0) = 0``). Off
+    the nominal plant that start excites ``s``. Returns two arrays of shape
+    ``(count, steps)`` for ``(e(0), e'(0)) = (1, 0)`` and ``(0, 1)``; ``s`` is
+    linear in the initial error. ``ratio``, ``damping`` are flat of length ``count``.
+    """
+    closed, _, radius = loop or _closed_loop(gains, sample_time, ratio, damping)
+    count = closed.shape[0]
+    if np.any(radius >= 1.0):
+        raise SpecError(
+            f"the sampled boundary layer is unstable (|z| = {np.max(radius):.4g}); use a "
+            "smaller kappa, less uncertainty or a higher sample rate"
+        )
+    steps = _decay_steps(radius)
+    gain = gains.rho / gains.phi
+    responses = []
+    for error, rate in ((1.0, 0.0), (0.0, 1.0)):
+        offset = gains.kd * error + rate
+        augmented = np.zeros((count, 5, 5))
+        augmented[:, :4, :4] = closed
+        augmented[:, 3, 4] = gain * offset
+        augmented[:, 4, 4] = 1.0
+        start = np.tile([0.0, error, rate, -gains.kp * error - gains.kd * rate, 1.0], (count, 1))
+        states = orbit(augmented, start, steps)  # (count, steps, 5)
+        output = np.array([gains.kp, gains.kd, 1.0, 0.0, -offset])
+        responses.append(states @ output)
+    return responses[0], responses[1]
 
 
 def layer_bound(
@@ -152,8 +217,13 @@ def layer_bound(
     kappa: float,
     velocity_envelope: tuple[float, float, float],
     acceleration_envelope: tuple[float, float, float],
+    initial: Sequence[tuple[npt.ArrayLike, npt.ArrayLike]] = (),
 ) -> LayerBound:
-    """``delta`` per axis for the linear boundary layer (module docstring)."""
+    """``delta`` per axis for the linear boundary layer (module docstring).
+
+    ``initial`` holds the initial error ``(e(0), e'(0))`` of each design scenario
+    (m, m, rad and per s).
+    """
     if not model.has_symmetric_layout(robot):
         raise SpecError(
             "bound 'layer' needs three wheels 120 deg apart (A_w diagonal and constant); "
@@ -174,15 +244,27 @@ def layer_bound(
         + np.maximum(np.abs(c_low), np.abs(c_high)) * np.asarray(velocity_envelope)
         + np.max(h, axis=0) * loads
     )
-    gains_l1: list[float] = []
-    done: dict[tuple[float, ...], float] = {}
+    starts = [(np.asarray(e, dtype=float), np.asarray(de, dtype=float)) for e, de in initial]
+    grid: dict[tuple[float, ...], tuple[float, Array, Array]] = {}
+    layer, transient = np.zeros(3), np.zeros(3)
     for index, (kp, kd) in enumerate(pd):
-        key = (kp, kd, float(c_low[index]), float(c_high[index]))
-        if key not in done:  # x and y usually share everything
-            done[key] = _grid_gain(AXES[index], kp, kd, sample_time, kappa, (r_min, r_max), key[2:])
-        gains_l1.append(done[key])
-    layer = np.array(gains_l1)
-    delta = kappa / sample_time * layer * w0
+        # x and y share their grid; rounding keeps round-off from splitting them.
+        key = (kp, kd, float(f"{c_low[index]:.12g}"), float(f"{c_high[index]:.12g}"))
+        if key not in grid:
+            grid[key] = _grid_gain(
+                AXES[index], kp, kd, sample_time, kappa, (r_min, r_max), key[2:], bool(starts)
+            )
+        layer[index], unit_error, unit_rate = grid[key]
+        for error, rate in starts:
+            response = error[index] * unit_error + rate[index] * unit_rate
+            transient[index] = max(transient[index], float(np.max(np.abs(response), initial=0.0)))
+    delta = kappa / sample_time * (layer * w0 + transient)
+    # An axis the scenarios do not excite would get rho = 0 off the nominal plant; keep the
+    # perturbation of the worst input gain at a small acceleration request (module docstring).
+    kp_axes = np.array([kp for kp, _ in pd])
+    floor = max(abs(1.0 - r_min), abs(1.0 - r_max)) * kp_axes * FLOOR_ERROR
+    floored = tuple(bool(f) for f in (delta < floor))
+    delta = np.maximum(delta, floor)
     return LayerBound(
         delta=_triple(delta),
         w0_bound=_triple(w0),
@@ -191,6 +273,8 @@ def layer_bound(
         damping_range=tuple(  # type: ignore[arg-type]
             (float(lo), float(hi)) for lo, hi in zip(c_low, c_high, strict=True)
         ),
+        transient=_triple(transient),
+        floored=floored,  # type: ignore[arg-type]
     )
 
 
@@ -202,20 +286,30 @@ def _grid_gain(
     kappa: float,
     ratios: tuple[float, float],
     dampings: tuple[float, float],
-) -> float:
-    """``max ||T||_1`` over the ``(r, c)`` grid of one axis; unstable points are SpecError."""
+    with_start: bool,
+) -> tuple[float, Array, Array]:
+    """``max ||T||_1`` over the ``(r, c)`` grid of one axis, and the unit initial responses.
+
+    The responses (:func:`initial_response`) have shape ``(GRID^2, steps)``; empty
+    when ``with_start`` is false. Unstable grid points are a SpecError.
+    """
     layer = AxisGains(kp=kp, kd=kd, rho=kappa, phi=sample_time, kp_pid=1, ki_pid=1, kd_pid=1)
     r_grid, c_grid = np.meshgrid(
         np.linspace(ratios[0], ratios[1], GRID), np.linspace(dampings[0], dampings[1], GRID)
     )
-    norms, radius = layer_gain(layer, sample_time, r_grid, c_grid)
+    loop = _closed_loop(layer, sample_time, np.ravel(r_grid), np.ravel(c_grid))
+    norms, radius = _impulse_l1(layer, loop)
     if not np.all(np.isfinite(norms)):
         raise SpecError(
             f"axis {axis}: a plant of the uncertainty box makes the sampled boundary layer "
             f"unstable (|z| = {np.max(radius):.4g}); use a smaller kappa, less uncertainty or "
             "a higher sample rate"
         )
-    return float(np.max(norms))
+    if not with_start:
+        empty = np.zeros((r_grid.size, 0))
+        return float(np.max(norms)), empty, empty
+    unit_error, unit_rate = initial_response(layer, sample_time, np.ravel(r_grid), np.ravel(c_grid))
+    return float(np.max(norms)), unit_error, unit_rate
 
 
 def _triple(values: Array) -> tuple[float, float, float]:

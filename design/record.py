@@ -6,11 +6,13 @@ records how the gains were designed (provenance).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
 from design.analysis import LoopReport, TransientReport
 from design.bounds import SwitchingBounds
+from design.certificate import Certificate
 from design.layer import LayerBound
 from design.perturbation import PerturbationBound
 from design.specs import PDSpec
@@ -40,17 +42,61 @@ class AxisDesign:
 
 @dataclass(frozen=True, slots=True)
 class Design:
-    """The result of :func:`tune`: the gains record and the report data."""
+    """The result of :func:`design.tune.tune`: the gains record and the report data.
+
+    Attributes
+    ----------
+    gains : Gains
+        What ``tune --out`` writes; ``gains.certified`` and ``gains.certificate`` repeat
+        :attr:`certificate`.
+    axes : tuple of 3 AxisDesign
+        Per axis x, y, theta.
+    perturbation : PerturbationBound
+        The voltage-range bound of ``delta`` (:mod:`design.perturbation`). When
+        ``bound_method == "layer"`` it is evaluated on the reference envelope, for
+        comparison only: it is not what ``rho`` was sized from.
+    envelope_source : str
+        How the velocity envelope was obtained (:mod:`design.envelope`).
+    bound_method : {"voltage", "layer"}
+        Which analysis gave ``delta`` (the ``bound_used`` of the JSON).
+    layer : LayerBound or None
+        The boundary-layer analysis (:mod:`design.layer`) when ``bound_method == "layer"``.
+    certificate : Certificate or None
+        Whether ``|s| <= Phi`` and the error bound hold on the design scenarios
+        (:mod:`design.certificate`): the worst-case voltage per wheel against the
+        limit, the authority and demand per axis, and a one-line reason. None only
+        for a Design built by hand.
+    bound_reason : str
+        Why ``bound_method`` was used: the option given, or what ``auto`` tried.
+    rejected : tuple of (str, str)
+        The bounds ``auto`` tried and did not use, each with the one-line reason.
+    scenarios : tuple of str
+        Names of the design scenarios (reference and initial pose) everything is for.
+    initial_error : tuple of 3 float
+        Largest ``|e(0)|`` over the design scenarios, m, m, rad.
+    """
 
     gains: Gains
     axes: tuple[AxisDesign, AxisDesign, AxisDesign]
     perturbation: PerturbationBound
     envelope_source: str
-    """How the velocity envelope was obtained (:mod:`design.envelope`)."""
     bound_method: BoundMethod = "voltage"
-    """Which analysis gave ``delta``: ``"voltage"`` or ``"layer"``."""
     layer: LayerBound | None = None
-    """The boundary-layer analysis (:mod:`design.layer`) when ``bound_method == "layer"``."""
+    certificate: Certificate | None = None
+    bound_reason: str = ""
+    rejected: tuple[tuple[str, str], ...] = ()
+    scenarios: tuple[str, ...] = ()
+    initial_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def certified(self) -> bool:
+        """True when the certificate holds (no wheel needs more than the voltage limit)."""
+        return self.certificate is not None and self.certificate.certified
+
+    @property
+    def bound_used(self) -> str:
+        """``"voltage"`` or ``"layer"``: the bound ``rho`` was sized from."""
+        return str(self.bound_method)
 
     def column(self, getter: Any) -> list[Any]:
         """``getter(axis_design)`` over the axes x, y, theta."""
@@ -68,7 +114,10 @@ def spec_record(
     bound: PerturbationBound,
     delta: tuple[float, float, float],
     method: BoundMethod,
+    *,
+    scenarios: Sequence[str] = (),
 ) -> dict[str, Any]:
+    """The ``[spec]`` table: the spec, the options, ``delta`` and what it covers."""
     record: dict[str, Any] = (
         dict(specs[0].to_dict())
         if specs[0] == specs[1] == specs[2]
@@ -92,6 +141,8 @@ def spec_record(
         velocity_envelope=list(bound.velocity_envelope),
         voltage=bound.voltage,
     )
+    if scenarios:
+        record["scenarios"] = list(scenarios)
     if error_bound is not None:
         record["error_bound"] = list(error_bound)
     return record

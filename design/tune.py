@@ -9,16 +9,37 @@ Steps per axis (order ``conventions.AXES``):
    voltage range (:mod:`design.perturbation`); ``bound="layer"`` takes the
    ``U``- and ``e'``-dependent part of ``d`` into the linear boundary-layer
    loop and bounds the rest (:mod:`design.layer`), much tighter, for
-   symmetric three-wheel robots. The layer bound assumes the loop stays
-   linear (no voltage saturation) and starts on the reference; the voltage
-   bound holds under saturation too, but is conservative (for the default
-   robot: a theta error bound of 0.47 rad against the layer's 8.6 mrad) and
-   for stiffer robots its velocity fixed point (below) may not converge.
-   ``bound="auto"`` (the default) takes ``"voltage"``, and ``"layer"`` only
-   where that fixed point diverges on a symmetric three-wheel robot;
+   symmetric three-wheel robots, and covers the transient from the initial
+   error of every design scenario. The voltage bound is conservative (for
+   the default robot a theta error bound of 0.47 rad against the layer's
+   8.6 mrad) and for stiffer robots its velocity fixed point may not
+   converge (:mod:`design.envelope`);
 4. the loops analysed by python-control (:mod:`design.analysis`): the PD, the
    PID and the ISMC inside its boundary layer (``AxisGains.equivalent_pid``),
-   each in continuous time and sampled with one sample of delay.
+   each in continuous time and sampled with one sample of delay;
+5. the **certificate** (:mod:`design.certificate`): the worst-case voltage of
+   every wheel on the design scenarios (``scenarios``, the paper's line and
+   circle from their initial poses by default), for every plant of the box and
+   every load within its bounds, against ``voltage_limit``. Both bounds assume
+   the drives do not saturate; here that assumption is checked.
+
+What is certified, and when
+---------------------------
+A design is certified when no wheel needs more than ``voltage_limit``: then,
+for every plant of the box, loads within its bounds and ideal sensing, on each
+design scenario from its initial pose, ``|s| <= Phi`` at every sample and the
+error stays within the envelope of :mod:`design.transient`, which ends within
+the printed ``error_bound = ||h||_1 Phi``. Otherwise :func:`tune` raises
+:class:`~omni_toolbox.exceptions.SpecError` with one line naming the wheel, the
+volts needed and available, the axis asking more than the drives give, and
+what would fix it, unless ``allow_saturation=True``: then it returns the
+design marked ``certified=False`` with that reason (``Design.certificate``,
+``Gains.certified``, ``Gains.certificate``).
+
+``bound="auto"`` (the default) uses the first bound that certifies, the
+voltage bound and then (symmetric three-wheel robots) the layer bound; when
+none does, the one with the smaller voltage need (with ``allow_saturation``).
+``Design.bound_reason`` and ``Design.rejected`` say what it tried and why.
 
 A spec the sample rate cannot honour raises
 :class:`~omni_toolbox.exceptions.SpecError` with a one-line message: the
@@ -26,9 +47,11 @@ loop checks of :mod:`design.loop_checks`, and the sampled-data and
 error-bound conflict of :mod:`design.bounds`. The velocity envelope that
 ``delta`` covers is described in :mod:`design.envelope`.
 
-Modules: this one runs the steps; :mod:`design.record` holds what it
-returns (:class:`Design`); :mod:`design.envelope` the envelopes;
-:mod:`design.loop_checks` the acceptance checks.
+Modules: this one chooses the bound; :mod:`design.candidate` carries one
+bound through steps 3-5; :mod:`design.axes` designs one axis;
+:mod:`design.record` holds what :func:`tune` returns (:class:`Design`);
+:mod:`design.envelope` the envelopes; :mod:`design.transient` the initial
+error's transient; :mod:`design.loop_checks` the acceptance checks.
 """
 
 from __future__ import annotations
@@ -36,39 +59,38 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from design.analysis import analyse_loop, error_transient
-from design.bounds import switching_bounds
+from design.axes import check_options, per_axis
+from design.candidate import Candidate, Setting, layer_candidate, voltage_candidate
 from design.envelope import (
-    EnvelopeDivergesError,
+    ScenarioLike,
     reference_acceleration_envelope,
     reference_velocity_envelope,
-    velocity_fixed_point,
+    resolve_scenarios,
 )
-from design.layer import layer_bound
 from design.loop_checks import (
     MAX_BANDWIDTH_FRACTION,
     MIN_GAIN_MARGIN,
     MIN_PHASE_MARGIN_DEG,
-    check_layer,
     check_linear_loops,
 )
-from design.perturbation import PerturbationBound, perturbation_bound
-from design.pid import pid_gains
 from design.record import AxisDesign, BoundMethod, Design, spec_record
 from design.specs import PDSpec, PoleSpec, pd_gains
+from design.transient import sample_scenario
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
-from omni_toolbox.gains import DEFAULT_KAPPA, AxisGains, Gains
+from omni_toolbox.gains import DEFAULT_KAPPA, Gains
 from omni_toolbox.model import has_symmetric_layout
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = [
     "DEFAULT_MARGIN",
+    "DEFAULT_SCENARIOS",
     "DEFAULT_SPEC",
     "MAX_BANDWIDTH_FRACTION",
     "MIN_GAIN_MARGIN",
     "MIN_PHASE_MARGIN_DEG",
+    "REMEDY",
     "AxisDesign",
     "BoundMethod",
     "Design",
@@ -80,18 +102,17 @@ __all__ = [
 DEFAULT_MARGIN = 0.2
 """``rho = (1 + margin) delta + eta``: 20 % above the bound."""
 
-_UNITS = ("m", "m", "rad")
-
 DEFAULT_SPEC = PoleSpec(omega_n=10.0, zeta=1.0)
 """``omega_n = 10 rad/s``, ``zeta = 1``: the spec of ``Gains.default()``."""
 
+DEFAULT_SCENARIOS = ("line", "circle")
+"""The paper's two scenarios (Section VI), from their initial poses."""
 
-def _per_axis(spec: PDSpec | Sequence[PDSpec]) -> tuple[PDSpec, PDSpec, PDSpec]:
-    if isinstance(spec, Sequence):
-        if len(spec) != 3:
-            raise SpecError(f"spec must be one spec or 3 (x, y, theta), got {len(spec)}")
-        return (spec[0], spec[1], spec[2])
-    return (spec, spec, spec)
+REMEDY = (
+    "lower the bandwidth, use a smaller uncertainty box or loads, a slower path, a higher "
+    "voltage_limit, or allow saturation (uncertified gains)"
+)
+"""What fixes a design whose drives saturate, as the refusal says it."""
 
 
 def tune(
@@ -109,8 +130,10 @@ def tune(
     voltage: float | None = None,
     bound: BoundMethod = "auto",
     acceleration_envelope: tuple[float, float, float] | None = None,
+    scenarios: ScenarioLike | Sequence[ScenarioLike] = DEFAULT_SCENARIOS,
+    allow_saturation: bool = False,
 ) -> Design:
-    """Design PD, PID and switching gains for every axis (module docstring).
+    """Design PD, PID and switching gains for every axis, and certify them (module docstring).
 
     Parameters
     ----------
@@ -131,29 +154,37 @@ def tune(
     error_bound : tuple of 3 float, optional
         Target ultimate bounds of ``|e|``, m, m, rad; None: no target.
     velocity_envelope : tuple of 3 float, optional
-        Bound of ``|P_w'|``, m/s, m/s, rad/s; default: module docstring.
+        Bound of ``|P_w'|``, m/s, m/s, rad/s; default from the design scenarios
+        (:mod:`design.envelope`).
     voltage : float, optional
-        Voltage range ``|u_k| <= V`` that ``delta`` covers; default the robot's limit.
+        Voltage range ``|u_k| <= V`` that the voltage bound covers; default the robot's limit.
     bound : {"auto", "voltage", "layer"}
         ``"voltage"``: ``delta`` bounds ``|d|`` over the voltage range
         (:mod:`design.perturbation`). ``"layer"``: the tighter bound for the
         linear boundary layer (:mod:`design.layer`; symmetric three-wheel robots).
-        ``"auto"`` (default): ``"voltage"``, or ``"layer"`` where the voltage
-        bound's velocity fixed point diverges on a symmetric three-wheel robot.
+        ``"auto"`` (default): the first that certifies (module docstring).
     acceleration_envelope : tuple of 3 float, optional
         Bound of ``|P_des''|`` for ``bound="layer"``, m/s^2, rad/s^2; default
-        the paper scenarios'.
+        the design scenarios'.
+    scenarios : str, Scenario or sequence of them
+        The trajectories the design is for, each from its initial pose (at rest):
+        names of ``omni_toolbox.scenarios`` or ``Scenario(name, trajectory,
+        initial_pose, duration)`` for any ``Trajectory``. Default both paper scenarios.
+    allow_saturation : bool
+        Return a design whose drives saturate, marked not certified, instead of
+        raising.
 
     Raises
     ------
     SpecError
-        If the sample rate cannot honour the spec (module docstring).
+        If the sample rate cannot honour the spec, or the design is not certified
+        and ``allow_saturation`` is false (module docstring).
     """
     robot = RobotParams.default() if robot is None else robot
     uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty
-    _check_options(sample_time, alpha, kappa, margin, eta, error_bound)
-    specs = _per_axis(spec)
-    pd = [pd_gains(s) for s in specs]
+    check_options(sample_time, alpha, kappa, margin, eta, error_bound)
+    specs = per_axis(spec)
+    pd = tuple(pd_gains(s) for s in specs)
     for axis, (kp, kd) in zip(AXES, pd, strict=True):
         # The linear loops first: a spec the sample rate cannot honour is the likelier fault.
         check_linear_loops(axis, kp, kd, sample_time, alpha)
@@ -161,171 +192,99 @@ def tune(
         raise SpecError(f"voltage must be a finite number > 0 V, got {voltage!r}")
     if bound not in ("auto", "voltage", "layer"):
         raise SpecError(f"bound must be 'auto', 'voltage' or 'layer', got {bound!r}")
-    layer = None
-    perturbation: PerturbationBound | None = None
-    source = "given"
-    if bound in ("auto", "voltage") and velocity_envelope is None:
-        try:
-            perturbation = velocity_fixed_point(
-                robot,
-                uncertainty,
-                pd,
-                reference=reference_velocity_envelope(),
-                voltage=voltage,
-                layer_time=sample_time / kappa,
-                margin=margin,
-                eta=eta,
-            )
-            bound, source = (
-                "voltage",
-                "paper scenarios line+circle reference speed + error velocity allowed by Phi",
-            )
-        except EnvelopeDivergesError:
-            # auto: the voltage bound holds even under saturation, so it comes first;
-            # where its fixed point diverges the boundary-layer bound is the fallback.
-            if bound == "voltage" or not has_symmetric_layout(robot):
-                raise
-            bound = "layer"
-            source = "paper scenarios line+circle reference (the voltage bound diverged)"
-    elif bound in ("auto", "voltage") and velocity_envelope is not None:
-        perturbation = perturbation_bound(
-            robot, uncertainty, velocity_envelope=velocity_envelope, voltage=voltage
-        )
-        bound = "voltage"
-    if bound == "layer":
-        envelope = velocity_envelope or reference_velocity_envelope()
-        layer = layer_bound(
-            robot,
-            uncertainty,
-            (pd[0], pd[1], pd[2]),
-            sample_time=sample_time,
-            kappa=kappa,
-            velocity_envelope=envelope,
-            acceleration_envelope=acceleration_envelope or reference_acceleration_envelope(),
-        )
-        # The voltage-range figures, for comparison, over the same reference envelope.
-        perturbation = perturbation_bound(
-            robot, uncertainty, velocity_envelope=envelope, voltage=voltage
-        )
-        delta = layer.delta
-        if velocity_envelope is None and source == "given":
-            source = "paper scenarios line+circle reference"
-    else:
-        assert perturbation is not None
-        delta = perturbation.delta
-    axes = tuple(
-        _design_axis(
-            index,
-            pd[index],
-            delta[index],
-            perturbation.input_gain_ratio,
-            sample_time=sample_time,
-            alpha=alpha,
-            kappa=kappa,
-            margin=margin,
-            eta=eta,
-            target=None if error_bound is None else error_bound[index],
-        )
-        for index in range(3)
-    )
-    record = spec_record(
-        specs, sample_time, alpha, kappa, margin, eta, error_bound, perturbation, delta, bound
-    )
-    gains = Gains(
-        sample_time=sample_time,
-        axes=tuple(a.gains for a in axes),  # type: ignore[arg-type]
+    setting = Setting(
         robot=robot,
-        spec=record,
-        uncertainty=uncertainty.to_dict(),
-    )
-    return Design(
-        gains=gains,
-        axes=axes,  # type: ignore[arg-type]
-        perturbation=perturbation,
-        envelope_source=source,
-        bound_method=bound,
-        layer=layer,
-    )
-
-
-def _check_options(
-    sample_time: float,
-    alpha: float,
-    kappa: float,
-    margin: float,
-    eta: float,
-    error_bound: tuple[float, float, float] | None,
-) -> None:
-    checks = [
-        ("sample_time", sample_time, sample_time > 0.0, "> 0 s"),
-        ("alpha", alpha, alpha > 0.0, "> 0"),
-        ("kappa", kappa, 0.0 < kappa < 1.0, "in (0, 1)"),
-        ("margin", margin, margin >= 0.0, ">= 0"),
-        ("eta", eta, eta >= 0.0, ">= 0"),
-    ]
-    for name, value, ok, expected in checks:
-        if not (math.isfinite(value) and ok):
-            raise SpecError(f"{name} must be a finite number {expected}, got {value!r}")
-    if error_bound is not None and (
-        len(error_bound) != 3 or not all(math.isfinite(b) and b > 0.0 for b in error_bound)
-    ):
-        raise SpecError(
-            f"error_bound must be 3 finite numbers > 0 (m, m, rad), got {error_bound!r}"
-        )
-
-
-def _design_axis(
-    index: int,
-    pd: tuple[float, float],
-    delta: float,
-    gain_ratios: tuple[float, float],
-    *,
-    sample_time: float,
-    alpha: float,
-    kappa: float,
-    margin: float,
-    eta: float,
-    target: float | None,
-) -> AxisDesign:
-    axis = AXES[index]
-    kp, kd = pd
-    pd_report, pid_report = check_linear_loops(axis, kp, kd, sample_time, alpha)
-    kp_pid, ki_pid, kd_pid = pid_gains(kp, kd, alpha=alpha)
-    bounds = switching_bounds(
-        delta,
-        axis=axis,
-        unit=_UNITS[index],
-        kp=kp,
-        kd=kd,
+        uncertainty=uncertainty,
+        pd=pd,  # type: ignore[arg-type]
+        cases=tuple(sample_scenario(case) for case in resolve_scenarios(scenarios)),
         sample_time=sample_time,
+        alpha=alpha,
         kappa=kappa,
         margin=margin,
         eta=eta,
-        gain_ratio=gain_ratios[1],
-        target_error=target,
+        targets=(None, None, None) if error_bound is None else tuple(error_bound),  # type: ignore[arg-type]
+        velocity_envelope=velocity_envelope,
+        acceleration_envelope=acceleration_envelope,
+        voltage=voltage,
     )
-    gains = AxisGains(
-        kp=kp,
-        kd=kd,
-        rho=bounds.rho,
-        phi=bounds.phi,
-        kp_pid=kp_pid,
-        ki_pid=ki_pid,
-        kd_pid=kd_pid,
+    chosen, reason, rejected = _choose(setting, bound, allow_saturation)
+    record = spec_record(
+        specs,
+        sample_time,
+        alpha,
+        kappa,
+        margin,
+        eta,
+        error_bound,
+        chosen.perturbation,
+        chosen.delta,
+        chosen.bound,  # type: ignore[arg-type]
+        scenarios=setting.names,
     )
-    if gains.rho == 0.0:
-        # No uncertainty, no switching: the ISMC is the PD of eq. (47) (Phi = 0 is unused).
-        layer = pd_report
-    else:
-        eq_kp, eq_ki, eq_kd = gains.equivalent_pid
-        layer = analyse_loop(eq_kp, eq_kd, eq_ki, sample_time)
-        check_layer(axis, layer, sample_time, gain_ratios)
-    return AxisDesign(
-        axis=axis,
+    certificate = chosen.certificate
+    gains = Gains(
+        sample_time=sample_time,
+        axes=tuple(a.gains for a in chosen.axes),  # type: ignore[arg-type]
+        robot=robot,
+        spec=record,
+        uncertainty=uncertainty.to_dict(),
+        certified=certificate.certified,
+        certificate=certificate.reason,
+    )
+    initial = [max(abs(float(c.error[i])) for c in setting.cases) for i in range(3)]
+    return Design(
         gains=gains,
-        pd=pd_report,
-        pid=pid_report,
-        equivalent_pid=layer,
-        transient=error_transient(kp, kd, sample_time),
-        bounds=bounds,
+        axes=chosen.axes,
+        perturbation=chosen.perturbation,
+        envelope_source=chosen.source,
+        bound_method=chosen.bound,  # type: ignore[arg-type]
+        layer=chosen.layer,
+        certificate=certificate,
+        bound_reason=reason,
+        rejected=tuple(rejected),
+        scenarios=setting.names,
+        initial_error=(initial[0], initial[1], initial[2]),
     )
+
+
+def _choose(
+    setting: Setting, bound: str, allow_saturation: bool
+) -> tuple[Candidate, str, list[tuple[str, str]]]:
+    """The candidate ``bound`` asks for (module docstring), why, and what was rejected."""
+    symmetric = has_symmetric_layout(setting.robot)
+    names = ["voltage", "layer"] if bound == "auto" else [bound]
+    if bound == "auto" and not symmetric:
+        names = ["voltage"]
+    builders = {"voltage": voltage_candidate, "layer": layer_candidate}
+    tried: list[Candidate] = []
+    rejected: list[tuple[str, str]] = []
+    for name in names:
+        try:
+            candidate = builders[name](setting)
+        except SpecError as error:
+            if bound != "auto":
+                raise
+            rejected.append((name, str(error)))
+            continue
+        if candidate.certificate.certified:
+            if bound != "auto":
+                return candidate, "given (--bound)", rejected
+            why = "auto: the first bound that certifies" + (
+                f" (voltage bound not used: {rejected[0][1]})" if rejected else ""
+            )
+            return candidate, why, rejected
+        tried.append(candidate)
+        rejected.append((name, candidate.certificate.reason))
+    if not tried:
+        # auto and every bound failed outright: the first failure is the likelier fault.
+        raise SpecError(rejected[0][1])
+    best = min(tried, key=lambda c: max(c.need.voltage_needed))
+    if not allow_saturation:
+        raise SpecError(f"{best.bound} bound {best.certificate.reason}; {REMEDY}")
+    rejected = [(name, why) for name, why in rejected if name != best.bound]
+    why = (
+        "given (--bound), not certified"
+        if bound != "auto"
+        else "auto: no bound certifies; the one with the smaller voltage need"
+    )
+    return best, why, rejected

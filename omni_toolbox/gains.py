@@ -17,6 +17,23 @@ Default gains (:meth:`Gains.default`), used until ``omni-toolbox tune`` is run:
   with about 20 % parameter error on the paper's references.
 * ``Phi`` from the sampled-data rule of :data:`DEFAULT_KAPPA`:
   ``T_s rho / Phi = kappa = 0.1``, so ``Phi = 10 T_s rho``.
+
+Certification (written by ``tune``): ``certified`` is True when the design's
+certificate holds (``|s| <= Phi`` and the error bound for every plant of the
+uncertainty box and every load within its bounds, on the design scenarios from
+their initial poses, because no wheel needs more than the voltage limit),
+False when ``tune`` was told to write gains whose certificate does not hold
+(``--allow-saturation``), and None when unknown (the defaults, or a file written
+before the field existed). ``certificate`` is the one-line statement or reason,
+e.g. ``"not certified: the drives saturate (wheel 2 needs 31 V of 24 V ...)"``.
+
+Sanity (checked on construction, so on every file read): every gain finite and
+positive (``rho``, ``Phi`` may be 0); the continuous PD and PID closed loops
+slower than the Nyquist frequency ``pi / T_s`` (:data:`NYQUIST`); the boundary
+layer ``T_s rho / Phi < 2`` (unstable at any timing otherwise, see
+:data:`DEFAULT_KAPPA`); ``rho >= delta`` where the ``[spec]`` table records the
+``delta`` it was sized from (eq. (51)); the ``[robot]`` and ``[uncertainty]``
+tables valid robot and uncertainty specs. Errors name the table and the key.
 """
 
 from __future__ import annotations
@@ -27,12 +44,15 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import InputFileError, ParameterError, ParameterTypeError
 from omni_toolbox.params import RobotParams
 from omni_toolbox.tomlio import read_toml
+from omni_toolbox.uncertainty import UncertaintySpec
 
-__all__ = ["DEFAULT_KAPPA", "AxisGains", "Gains"]
+__all__ = ["DEFAULT_KAPPA", "NYQUIST", "AxisGains", "Gains"]
 
 DEFAULT_KAPPA = 0.1
 """Default ``kappa = T_s rho / Phi`` of the boundary layer of eq. (52).
@@ -46,12 +66,18 @@ for ``kappa <= 1/4``. The design (``design.plant``, ``design.bounds``) analyses
 the loop as a controller runs it on a DSP, with the delay, so ``kappa < 1`` is
 the rule it enforces; the simulator applies each voltage in the sample it was
 computed in (no delay), for which the rule is conservative. 0.1 leaves room for
-the input-gain ratio of an uncertain plant, which multiplies ``kappa``. Proofs: ``derivation.ismc.prove_sampled_boundary_layer``
-(no delay) and ``prove_delayed_boundary_layer`` (delay); enforced by
-``design.bounds``.
+the input-gain ratio of an uncertain plant, which multiplies ``kappa``. Proofs:
+``derivation.ismc.prove_sampled_boundary_layer`` (no delay) and
+``prove_delayed_boundary_layer`` (delay); enforced by ``design.bounds``.
 """
 
 _DEFAULT_RHO = (2.0, 2.0, 20.0)
+
+NYQUIST = math.pi
+"""Closed-loop poles of the PD and the PID must lie within ``NYQUIST / T_s`` rad/s."""
+
+_UNITS = ("m/s^2", "m/s^2", "rad/s^2")
+_SCALARS = (bool, int, float, str)
 
 
 def _check_gain(name: str, value: object, *, allow_zero: bool = False) -> float:
@@ -66,6 +92,61 @@ def _check_gain(name: str, value: object, *, allow_zero: bool = False) -> float:
         expected = ">= 0" if allow_zero else "> 0"
         raise ParameterError(f"{name} must be a finite number {expected}{unit}, got {value!r}")
     return number
+
+
+def _fastest_pole(coefficients: list[float]) -> float:
+    """Largest ``|p|`` of the polynomial's roots, rad/s."""
+    return float(np.max(np.abs(np.roots(coefficients))))
+
+
+def _check_sanity(
+    axis_name: str, axis: AxisGains, sample_time: float, spec: Mapping[str, Any]
+) -> None:
+    """The sanity rules of the module docstring for one axis."""
+    limit = NYQUIST / sample_time
+    where = f"[{axis_name}]"
+    loops = (
+        ("kp, kd", "PD", [1.0, axis.kd, axis.kp]),
+        ("kp_pid, ki_pid, kd_pid", "PID", [1.0, axis.kd_pid, axis.kp_pid, axis.ki_pid]),
+    )
+    for keys, name, polynomial in loops:
+        with np.errstate(all="ignore"):
+            fastest = _fastest_pole(polynomial)
+        if not fastest <= limit:
+            raise ParameterError(
+                f"{where} {keys}: the {name} closed loop has a pole at {fastest:.4g} rad/s, above "
+                f"the Nyquist frequency {limit:.4g} rad/s of sample_time {sample_time:g} s; "
+                "lower the gains or raise the sample rate"
+            )
+    if axis.phi > 0.0 and not sample_time * axis.rho / axis.phi < 2.0:
+        raise ParameterError(
+            f"{where} rho, phi: T_s rho / Phi = {sample_time * axis.rho / axis.phi:.4g} must be "
+            "< 2 (the sampled boundary layer is unstable at any timing); widen phi"
+        )
+    delta = spec.get("delta")
+    if isinstance(delta, list) and len(delta) == len(AXES):
+        index = AXES.index(axis_name)
+        recorded = delta[index]
+        if isinstance(recorded, int | float) and axis.rho < float(recorded) * (1.0 - 1e-12):
+            raise ParameterError(
+                f"{where} rho {axis.rho:.6g} {_UNITS[index]} is below the delta "
+                f"{float(recorded):.6g} {_UNITS[index]} recorded in [spec]: eq. (51) needs "
+                "rho > delta"
+            )
+
+
+def _check_spec_values(spec: Mapping[str, Any]) -> None:
+    """``[spec]`` holds flat TOML values: numbers, strings, booleans and lists of them."""
+    for key, value in spec.items():
+        items = value if isinstance(value, list) else [value]
+        if not isinstance(key, str) or not all(isinstance(v, _SCALARS) for v in items):
+            raise InputFileError(
+                f"[spec] {key}: must be a number, a string, a boolean or a list of them, "
+                f"got {value!r}"
+            )
+        numbers = [v for v in items if isinstance(v, float)]
+        if not all(math.isfinite(v) for v in numbers):
+            raise InputFileError(f"[spec] {key}: must be finite, got {value!r}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -127,7 +208,12 @@ class Gains:
     spec : dict
         The design spec (provenance; free-form, flat TOML values).
     uncertainty : dict
-        The uncertainty spec the bounds cover (provenance).
+        The uncertainty spec the bounds cover (provenance); validated as an
+        :class:`~omni_toolbox.uncertainty.UncertaintySpec` when not empty.
+    certified : bool or None
+        Whether the design's certificate holds (module docstring); None: unknown.
+    certificate : str
+        One line: what is certified, or why not (module docstring); "" when unknown.
     """
 
     sample_time: float
@@ -135,6 +221,8 @@ class Gains:
     robot: RobotParams | None = None
     spec: Mapping[str, Any] = field(default_factory=dict)
     uncertainty: Mapping[str, Any] = field(default_factory=dict)
+    certified: bool | None = None
+    certificate: str = ""
 
     def __post_init__(self) -> None:
         t_s = _check_gain("sample_time", self.sample_time)
@@ -142,8 +230,26 @@ class Gains:
         if len(self.axes) != len(AXES) or not all(isinstance(a, AxisGains) for a in self.axes):
             raise ParameterTypeError(f"axes must be 3 AxisGains (x, y, theta), got {self.axes!r}")
         object.__setattr__(self, "axes", tuple(self.axes))
+        if not isinstance(self.spec, Mapping) or not isinstance(self.uncertainty, Mapping):
+            raise ParameterTypeError("spec and uncertainty must be mappings (TOML tables)")
         object.__setattr__(self, "spec", dict(self.spec))
         object.__setattr__(self, "uncertainty", dict(self.uncertainty))
+        if self.robot is not None and not isinstance(self.robot, RobotParams):
+            raise ParameterTypeError(f"robot must be a RobotParams or None, got {self.robot!r}")
+        if self.certified is not None and not isinstance(self.certified, bool):
+            raise ParameterTypeError(
+                f"certified must be true or false, got {self.certified!r} of type "
+                f"{type(self.certified).__name__}"
+            )
+        if not isinstance(self.certificate, str) or "\n" in self.certificate:
+            raise ParameterTypeError(
+                f"certificate must be one line of text, got {self.certificate!r}"
+            )
+        _check_spec_values(self.spec)
+        if self.uncertainty:
+            UncertaintySpec.from_mapping(self.uncertainty, source="[uncertainty]")
+        for axis_name, axis in zip(AXES, self.axes, strict=True):
+            _check_sanity(axis_name, axis, t_s, self.spec)
 
     @classmethod
     def default(cls, sample_time: float = 1e-3, robot: RobotParams | None = None) -> Gains:
@@ -172,6 +278,10 @@ class Gains:
     def to_dict(self) -> dict[str, Any]:
         """A TOML-ready mapping: ``sample_time``, one table per axis, and provenance tables."""
         data: dict[str, Any] = {"sample_time": self.sample_time}
+        if self.certified is not None:
+            data["certified"] = self.certified
+        if self.certificate:
+            data["certificate"] = self.certificate
         for axis_name, axis in zip(AXES, self.axes, strict=True):
             data[axis_name] = {
                 name: getattr(axis, name)
@@ -195,7 +305,7 @@ class Gains:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str = "gains") -> Gains:
         """Inverse of :meth:`to_dict`; unknown or missing keys are errors naming the key."""
-        allowed = {"sample_time", "spec", "uncertainty", "robot", *AXES}
+        allowed = {"sample_time", "spec", "uncertainty", "robot", "certified", "certificate", *AXES}
         unknown = sorted(set(data) - allowed)
         if unknown:
             raise InputFileError(
@@ -224,15 +334,24 @@ class Gains:
             except (ParameterError, ParameterTypeError) as error:
                 raise type(error)(f"{source}: [{axis_name}] {error}") from None
         robot = data.get("robot")
+        for table in ("robot", "spec", "uncertainty"):
+            if table in data and not isinstance(data[table], Mapping):
+                raise InputFileError(f"{source}: [{table}] must be a table")
+        # The [robot] table names itself (and the file) in its own messages.
+        parsed = (
+            None if robot is None else RobotParams.from_mapping(robot, source=f"{source}: [robot]")
+        )
         try:
             return cls(
                 sample_time=data["sample_time"],
                 axes=tuple(axes),  # type: ignore[arg-type]
-                robot=None if robot is None else RobotParams.from_mapping(robot, source=source),
+                robot=parsed,
                 spec=data.get("spec", {}),
                 uncertainty=data.get("uncertainty", {}),
+                certified=data.get("certified"),
+                certificate=data.get("certificate", ""),
             )
-        except (ParameterError, ParameterTypeError) as error:
+        except (ParameterError, ParameterTypeError, InputFileError) as error:
             raise type(error)(f"{source}: {error}") from None
 
     @classmethod

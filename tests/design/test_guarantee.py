@@ -11,14 +11,21 @@ the voltage range delta covers, and the velocity inside the envelope.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
-from design.tune import tune
+from design.tune import tune as design_tune
 from design.uncertainty import RELATIVE_PARAMETERS, UncertaintySpec
 from omni_toolbox import model
 from omni_toolbox.params import RobotParams, stack_params
 from omni_toolbox.scenarios import SCENARIOS
+
+
+def tune(*args: Any, **kwargs: Any) -> Any:
+    """``design.tune.tune`` that returns uncertified designs: these tests check other things."""
+    return design_tune(*args, **{"allow_saturation": True, **kwargs})
 
 
 def _load(t: float, force: float, torque: float, signs: np.ndarray) -> np.ndarray:

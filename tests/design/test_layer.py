@@ -2,18 +2,26 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import control
 import numpy as np
 import pytest
 
 from design.layer import layer_bound, layer_gain
 from design.perturbation import _scalars
-from design.tune import tune
+from design.tune import tune as design_tune
 from design.uncertainty import RELATIVE_PARAMETERS, UncertaintySpec
 from omni_toolbox import model
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import AxisGains
 from omni_toolbox.params import RobotParams
+
+
+def tune(*args: Any, **kwargs: Any) -> Any:
+    """``design.tune.tune`` that returns uncertified designs: these tests check other things."""
+    return design_tune(*args, **{"allow_saturation": True, **kwargs})
+
 
 LAYER = AxisGains(kp=100.0, kd=20.0, rho=0.1, phi=1e-3, kp_pid=1, ki_pid=1, kd_pid=1)
 

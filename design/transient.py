@@ -1,0 +1,159 @@
+"""The error a design must cover: the initial error's transient plus what ``|s| <= Phi`` allows.
+
+With the surface of eq. (49), ``s' = e'' + K_d e' + K_p e`` and ``s(0) = 0``,
+so for any plant, any load and any control, as long as the surface is the
+ISMC's,
+
+.. math::
+
+    e(t) = e_0(t) + (h * s)(t), \\qquad e'(t) = e_0'(t) + (h' * s)(t),
+
+where ``e_0`` is the free response of the nominal error dynamics
+``e'' + K_d e' + K_p e = 0`` (eq. (47), ``docs/paper_equations.md``) from the
+initial error ``e(0) = P_des(0) - P_w(0)``, ``e'(0) = P_des'(0)`` (the robot
+starts at rest), and ``h`` is the impulse response of ``p/(p^2 + K_d p + K_p)``.
+Hence ``|s| <= Phi`` gives the **error envelope**
+
+.. math::
+
+    |e(t)| \\le |e_0(t)| + \\|h\\|_1 \\Phi, \\qquad |e'(t)| \\le |e_0'(t)| + (1 + \\|g\\|_1) \\Phi
+
+(the gains of :func:`design.bounds.error_gains`): the transient from the
+initial pose decays with the PD poles, and the printed bound ``||h||_1 Phi``
+is what remains. :func:`error_envelope` evaluates it on the sampled reference
+of each design scenario; :mod:`design.envelope` (the velocity the voltage
+bound covers) and :mod:`design.certificate` (the voltage the law needs) use it.
+
+The heading error is wrapped to ``(-pi, pi]`` (``docs/paper_equations.md``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from omni_toolbox.scenarios import Scenario
+from omni_toolbox.trajectories import Reference
+
+__all__ = [
+    "REFERENCE_SAMPLES",
+    "ScenarioSamples",
+    "error_envelope",
+    "expm_small",
+    "free_response",
+    "initial_error",
+    "orbit",
+    "sample_scenario",
+]
+
+Array = npt.NDArray[np.float64]
+
+REFERENCE_SAMPLES = 4001
+"""Samples of each design scenario's reference over its duration (1 ms for the paper's 4 s)."""
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class ScenarioSamples:
+    """One design scenario's reference on a uniform time grid, and its initial error."""
+
+    scenario: Scenario
+    times: Array
+    """``(N,)``, s, from 0 to the scenario's duration."""
+    reference: Reference
+    """``P_des``, ``P_des'``, ``P_des''`` at ``times``, each ``(N, 3)``."""
+    error: Array
+    """``e(0) = P_des(0) - P_w(0)``, m, m, rad (heading wrapped)."""
+    rate: Array
+    """``e'(0) = P_des'(0)``: the robot starts at rest, m/s, m/s, rad/s."""
+
+
+def initial_error(scenario: Scenario) -> tuple[Array, Array]:
+    """``e(0)`` and ``e'(0)`` of eq. (30) for a robot at rest at the scenario's initial pose."""
+    start = scenario.trajectory.evaluate(0.0)
+    error = np.asarray(start.pose, dtype=float) - np.asarray(scenario.initial_pose, dtype=float)
+    error[2] = math.remainder(float(error[2]), 2.0 * math.pi)
+    return error, np.asarray(start.velocity, dtype=float).copy()
+
+
+def sample_scenario(scenario: Scenario, samples: int = REFERENCE_SAMPLES) -> ScenarioSamples:
+    """The reference of ``scenario`` at ``samples`` uniform times and its initial error."""
+    times = np.linspace(0.0, float(scenario.duration), samples)
+    reference = scenario.trajectory.evaluate(times)
+    error, rate = initial_error(scenario)
+    return ScenarioSamples(scenario, times, reference, error, rate)
+
+
+def orbit(step: Array, start: Array, count: int) -> Array:
+    """``x_k = step^k x_0`` for ``k = 0 .. count - 1``, by doubling (few matrix products).
+
+    ``step`` has shape ``(..., n, n)``, ``start`` ``(..., n)``; the result
+    ``(..., count, n)``.
+    """
+    states = start[..., None, :]
+    power = step
+    while states.shape[-2] < count:
+        # [x_0 .. x_{m-1}] -> [x_0 .. x_{2m-1}] with x_{m+j} = step^m x_j.
+        states = np.concatenate([states, states @ np.swapaxes(power, -1, -2)], axis=-2)
+        power = power @ power
+    return states[..., :count, :]
+
+
+def expm_small(matrices: Array) -> Array:
+    """``exp(A)`` of a batch of small matrices ``(..., n, n)``: scaling and squaring of Taylor.
+
+    Scaled until the 1-norm is at most 1/2, then 18 Taylor terms (truncation below
+    ``0.5^18 / 18!``, far under round-off) and squared back. Pure NumPy: SciPy's
+    ``expm`` costs milliseconds per call on small matrices when BLAS threads are busy.
+    """
+    norm = float(np.max(np.sum(np.abs(matrices), axis=-2), initial=0.0))
+    squarings = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    scaled = matrices / 2.0**squarings
+    identity = np.broadcast_to(np.eye(matrices.shape[-1]), matrices.shape)
+    result = identity.copy()
+    term = identity.copy()
+    for k in range(1, 19):
+        term = term @ scaled / k
+        result = result + term
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
+def free_response(
+    kp: Array, kd: Array, error: Array, rate: Array, times: Array
+) -> tuple[Array, Array]:
+    """``e_0(t)`` and ``e_0'(t)`` of ``e'' + K_d e' + K_p e = 0`` per axis, each ``(N, 3)``.
+
+    ``kp``, ``kd``, ``error``, ``rate`` have shape ``(3,)``; ``times`` is a
+    uniform grid from 0. Exact at the grid points (matrix exponential of one
+    grid step, then :func:`orbit`).
+    """
+    step = float(times[1] - times[0]) if len(times) > 1 else 0.0
+    system = np.zeros((3, 2, 2))
+    system[:, 0, 1] = 1.0
+    system[:, 1, 0] = -np.asarray(kp, dtype=float)
+    system[:, 1, 1] = -np.asarray(kd, dtype=float)
+    transition = expm_small(system * step)
+    start = np.stack([np.asarray(error, dtype=float), np.asarray(rate, dtype=float)], axis=-1)
+    states = orbit(transition, start, len(times))  # (3, N, 2)
+    return states[:, :, 0].T.copy(), states[:, :, 1].T.copy()
+
+
+def error_envelope(
+    samples: ScenarioSamples,
+    kp: Array,
+    kd: Array,
+    phi: Array,
+    gains: tuple[Array, Array],
+) -> tuple[Array, Array]:
+    """Bounds of ``|e(t)|`` and ``|e'(t)|`` on the scenario's grid (module docstring), ``(N, 3)``.
+
+    ``gains`` are the L-inf gains ``(||h||_1, 1 + ||g||_1)`` per axis from ``s``
+    to ``e`` and ``e'`` (:func:`design.bounds.error_gains`); ``phi`` is ``Phi``.
+    """
+    e0, de0 = free_response(kp, kd, samples.error, samples.rate, samples.times)
+    to_error, to_rate = gains
+    return np.abs(e0) + to_error * phi, np.abs(de0) + to_rate * phi
