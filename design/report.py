@@ -48,7 +48,25 @@ are ``[re, im]`` pairs; infinite margins are ``null``):
                                ``gain_margin*``, ``gain_margin_lower*``, ``phase_margin*``,
                                ``crossover*``, ``bandwidth``), each a list over the axes
 ``spec``, ``uncertainty``      the design spec and the uncertainty box (provenance)
+``certified``                  true when the certificate holds (:mod:`design.certificate`): no
+                               wheel needs more than ``voltage_limit`` on the design scenarios
+``certificate``                one line: what is certified, or why not
+``bound_used``                 ``"voltage"`` or ``"layer"`` (the same as ``bound_method``)
+``bound_reason``               why: ``"given (--bound)"`` or what ``auto`` tried
+``rejected``                   ``[[bound, reason], ...]`` the bounds ``auto`` tried and did not use
+``authority``                  acceleration the drives give per axis at rest at full voltage,
+                               m/s^2, m/s^2, rad/s^2 (least favourable heading)
+``demand``                     largest acceleration the law may ask per axis, same units
+``voltage_needed``             worst-case ``|u_k|`` per wheel (a list over the wheels), V
+``voltage_limit``              the drives' limit, V (a number)
+``scenarios``                  the design scenarios (reference and initial pose), names
+``initial_error``              largest ``|e(0)|`` over them, m, m, rad
+``layer_transient``            largest ``|s|`` the initial errors excite in the layer loop (m/s,
+                               rad/s); ``null`` unless ``bound_method`` is ``"layer"``
 =============================  ==================================================================
+
+``error_bound`` is the printed bound: with ``certified`` true, the error on each
+design scenario ends within it for every plant of the box (:mod:`design.tune`).
 """
 
 from __future__ import annotations
@@ -140,7 +158,27 @@ def design_json(design: Design) -> dict[str, Any]:
     }
     data["spec"] = dict(gains.spec)
     data["uncertainty"] = dict(gains.uncertainty)
+    data.update(_certificate(design))
     return data
+
+
+def _certificate(design: Design) -> dict[str, Any]:
+    certificate = design.certificate
+    layer = design.layer
+    return {
+        "certified": design.certified,
+        "certificate": "" if certificate is None else certificate.reason,
+        "bound_used": design.bound_used,
+        "bound_reason": design.bound_reason,
+        "rejected": [[name, why] for name, why in design.rejected],
+        "authority": None if certificate is None else list(certificate.authority),
+        "demand": None if certificate is None else list(certificate.demand),
+        "voltage_needed": None if certificate is None else list(certificate.voltage_needed),
+        "voltage_limit": None if certificate is None else certificate.voltage_limit,
+        "scenarios": list(design.scenarios),
+        "initial_error": list(design.initial_error),
+        "layer_transient": None if layer is None else list(layer.transient),
+    }
 
 
 def _fmt(value: Any) -> str:
@@ -173,30 +211,51 @@ _ROWS = (
     ("gain margin, sampled", "gain_margin_discrete"),
     ("phase margin, sampled [deg]", "phase_margin_discrete_deg"),
     ("Switching (eqs. (50)-(52))", None),
-    ("delta (eq. (51)), used", "delta"),
+    ("delta (eq. (51)), used [m/s^2, rad/s^2]", "delta"),
+    ("rho [m/s^2, rad/s^2]", "rho"),
+    ("Phi [m/s, rad/s]", "phi"),
+    ("kappa = T_s rho / Phi", "kappa"),
+    ("kappa x max gain ratio", "kappa_effective"),
+    ("error bound ||h||_1 Phi [m, rad]", "error_bound"),
+    ("Phi / kd [m, rad]", "error_bound_peak"),
+    ("initial error |e(0)| [m, rad]", "initial_error"),
+    ("Authority (at rest, full voltage)", None),
+    ("drives give [m/s^2, rad/s^2]", "authority"),
+    ("law may ask [m/s^2, rad/s^2]", "demand"),
+)
+
+_VOLTAGE_ROWS = (
     ("delta over the voltage range", "delta_voltage"),
     ("  from (A^ - A) P'", "delta_damping"),
     ("  from (B^ - B) U_C", "delta_input"),
     ("  from H F", "delta_load"),
     ("  at box corners", "delta_corners"),
-    ("velocity envelope", "velocity_envelope"),
-    ("rho", "rho"),
-    ("Phi", "phi"),
-    ("kappa = T_s rho / Phi", "kappa"),
-    ("kappa x max gain ratio", "kappa_effective"),
-    ("error bound ||h||_1 Phi", "error_bound"),
-    ("Phi / kd", "error_bound_peak"),
+    ("velocity envelope [m/s, rad/s]", "velocity_envelope"),
+)
+
+_LAYER_ROWS = (
+    ("delta, boundary layer", "delta_layer"),
+    ("  max |w_0|", "layer_w0_bound"),
+    ("  max ||T||_1 [s]", "layer_gain"),
+    ("  max |s| from e(0) [m/s, rad/s]", "layer_transient"),
 )
 
 
 def _rows(data: dict[str, Any]) -> list[tuple[str, list[str] | None]]:
     rows: list[tuple[str, list[str] | None]] = []
     for label, key in _ROWS:
+        if key is not None and data[key] is None:
+            continue
         rows.append((label, None if key is None else [_fmt(v) for v in data[key]]))
-        if key == "delta_corners" and data["delta_layer"] is not None:
-            rows.append(("delta, boundary layer", [_fmt(v) for v in data["delta_layer"]]))
-            rows.append(("  max |w_0|", [_fmt(v) for v in data["layer_w0_bound"]]))
-            rows.append(("  max ||T||_1 [s]", [_fmt(v) for v in data["layer_gain"]]))
+        if key == "delta" and data["bound_used"] == "voltage":
+            rows.extend((lab, [_fmt(v) for v in data[k]]) for lab, k in _VOLTAGE_ROWS)
+        if key == "delta" and data["bound_used"] == "layer":
+            rows.extend((lab, [_fmt(v) for v in data[k]]) for lab, k in _LAYER_ROWS)
+    if data["bound_used"] == "layer":
+        # Computed on the reference envelope, not the one a voltage design would use:
+        # shown apart, as what the voltage-range analysis gives there, not as a rival.
+        rows.append(("Voltage-range analysis on the reference envelope (not used)", None))
+        rows.extend((lab, [_fmt(v) for v in data[k]]) for lab, k in _VOLTAGE_ROWS)
     rows.append(("PID (eq. (36)); ISMC in its layer (equivalent PID)", None))
     for group, title in (("pid", "PID"), ("equivalent_pid", "equivalent")):
         for key, label in (
@@ -218,10 +277,15 @@ def design_table(design: Design) -> str:
     label_width = max(len(label) for label, cells in rows if cells is not None)
     width = max(len(cell) for _, cells in rows if cells is not None for cell in cells)
     header = f"{'':<{label_width}}  " + "  ".join(f"{a:>{width}}" for a in ("x", "y", "theta"))
+    volts = ", ".join(f"{v:.3g}" for v in data["voltage_needed"] or [])
     lines = [
+        data["certificate"] or "certificate: not computed",
         f"T_s = {data['sample_time']:g} s; spec {data['spec'].get('method')}; "
-        f"delta by {data['bound_method']}"
+        f"delta by the {data['bound_used']} bound ({data['bound_reason']}); "
+        f"design scenarios {', '.join(data['scenarios'])}",
+        f"voltage needed per wheel {volts} V of {data['voltage_limit']:g} V",
     ]
+    lines.extend(f"not used: {name} bound: {why}" for name, why in data["rejected"])
     for label, cells in rows:
         if cells is None:
             lines.extend(["", label, header])

@@ -139,7 +139,9 @@ def test_a_too_small_rho_lets_s_leave_the_layer() -> None:
     weak = tuple(
         dataclasses.replace(a, rho=a.rho * 1e-3, phi=a.phi * 1e-3) for a in design.gains.axes
     )
-    weak_design = dataclasses.replace(design, gains=dataclasses.replace(design.gains, axes=weak))
+    # Gains refuse rho below the delta their [spec] records, so these carry no record.
+    weak_gains = dataclasses.replace(design.gains, axes=weak, spec={})
+    weak_design = dataclasses.replace(design, gains=weak_gains)
     robots = [r for r in box.corners(nominal) for _ in range(2)]
     peaks = _simulate(weak_design, nominal, robots, "circle", np.zeros(3), box, duration=1.0)
     assert np.any(peaks["s"] > np.array(weak_design.gains.column("phi")))

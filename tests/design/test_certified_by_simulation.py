@@ -1,0 +1,93 @@
+"""Certified designs confirmed by the simulator: every corner of the box, both paper scenarios.
+
+For a design ``tune`` certifies, on each paper scenario from its initial pose
+(at rest), with the box's loads applied at their bounds (both signs), at every
+corner of the box, with ideal sensing: ``|s| <= Phi`` at every sample, the
+steady error (last 0.5 s) within the printed ``||h||_1 Phi``, and no wheel
+above the voltage the certificate says it needs (so none saturates).
+The simulator (``omni_toolbox.simulate``) is independent of the design code.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from design.specs import PoleSpec
+from design.tune import tune
+from omni_toolbox.disturbances import ConstantLoad
+from omni_toolbox.params import RobotParams, stack_params
+from omni_toolbox.scenarios import SCENARIOS
+from omni_toolbox.simulate import simulate_batch
+from omni_toolbox.uncertainty import UncertaintySpec
+
+SMALL = UncertaintySpec(
+    mass=0.05,
+    inertia=0.05,
+    torque_constant=0.02,
+    armature_resistance=0.05,
+    wheel_radius=0.01,
+    force=1.0,
+    torque=0.1,
+)
+# The box of the "layer bound loses the transient" case, on drives that never saturate.
+TRANSIENT_BOX = UncertaintySpec(
+    mass=0.2,
+    inertia=0.2,
+    torque_constant=0.1,
+    armature_resistance=0.1,
+    wheel_radius=0.02,
+    force=0.0,
+    torque=0.0,
+)
+
+
+def _confirm(robot: RobotParams, box: UncertaintySpec, **options: object) -> None:
+    design = tune(robot, uncertainty=box, **options)  # type: ignore[arg-type]
+    assert design.certified, design.certificate
+    corners = box.corners(robot)
+    phi = np.array(design.gains.column("phi"))
+    bound = np.array([axis.bounds.error_bound for axis in design.axes])
+    need = np.array(design.certificate.voltage_needed)  # type: ignore[union-attr]
+    loads = [
+        ConstantLoad(fx=sign * box.force, fy=-sign * box.force / 2, m=sign * box.torque)
+        for sign in (1.0, -1.0)
+    ]
+    for name in ("line", "circle"):
+        case = SCENARIOS[name]
+        for load in loads:
+            runs = simulate_batch(
+                "ismc",
+                case.trajectory,
+                case.initial_pose,
+                robot=robot,
+                plant_robot=stack_params(corners),
+                gains=design.gains,
+                disturbances=[[load]] * len(corners),
+                duration=case.duration,
+            )
+            assert np.all(np.max(np.abs(runs.s), axis=(0, 1)) <= phi), name
+            steady = runs.t >= case.duration - 0.5
+            assert np.all(np.max(np.abs(runs.error[:, steady]), axis=(0, 1)) <= bound), name
+            assert np.all(np.max(np.abs(runs.voltage), axis=(0, 1)) <= need), name
+            assert np.max(np.abs(runs.voltage)) < robot.voltage_limit
+            # Not vacuous: the box's plants do move s.
+            assert np.max(np.abs(runs.s)) > 1e-3 * float(np.min(phi))
+
+
+@pytest.mark.slow
+def test_layer_bound_with_the_transient_holds_where_theta_des_is_constant() -> None:
+    """Theta starts 9.26 deg (line) and 8.1 deg (circle) off: rho_theta must not be 0."""
+    robot = dataclasses.replace(RobotParams.default(), voltage_limit=1e6)
+    design = tune(robot, uncertainty=TRANSIENT_BOX, bound="layer")
+    rho, phi = design.gains.column("rho"), design.gains.column("phi")
+    assert rho[2] > 0.0 and phi[2] > 0.0
+    _confirm(robot, TRANSIENT_BOX, bound="layer")
+
+
+@pytest.mark.slow
+def test_a_certified_default_robot_design_holds_with_the_loads() -> None:
+    """The default robot with a small box at omega_n = 4: auto certifies (layer bound)."""
+    _confirm(RobotParams.default(), SMALL, spec=PoleSpec(omega_n=4.0, zeta=1.0))
