@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
 
-from omni_toolbox.exceptions import InputFileError, ParameterError
+from omni_toolbox.exceptions import InputFileError, ParameterError, ParameterTypeError
 from omni_toolbox.gains import AxisGains, Gains
 from omni_toolbox.params import RobotParams
 
@@ -68,3 +69,71 @@ def test_gains_file_errors_name_the_file_table_and_key(tmp_path: Path) -> None:
         ParameterError, match=r"gains\.toml: sample_time must be a finite number > 0 s"
     ):
         Gains.from_toml(path)
+
+
+def _axis(**changes: float) -> AxisGains:
+    values = {"kp": 100.0, "kd": 20.0, "rho": 2.0, "phi": 0.02, "kp_pid": 300.0}
+    values.update(ki_pid=1000.0, kd_pid=30.0)
+    values.update(changes)
+    return AxisGains(**values)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"kp": 1e300}, r"\[x\] kp, kd: the PD closed loop has a pole at 1e\+150 rad/s, above"),
+        ({"kd": 1e5}, r"\[x\] kp, kd: the PD closed loop"),
+        ({"ki_pid": 1e15}, r"\[x\] kp_pid, ki_pid, kd_pid: the PID closed loop"),
+        ({"rho": 50.0}, r"\[x\] rho, phi: T_s rho / Phi = 2.5 must be < 2"),
+        ({"kp": math.inf}, "kp must be a finite number > 0"),
+        ({"rho": -1.0}, "rho must be a finite number >= 0"),
+    ],
+)
+def test_insane_gains_are_refused_naming_the_key(change: dict, message: str) -> None:  # type: ignore[type-arg]
+    with pytest.raises(ParameterError, match=message):
+        Gains(sample_time=1e-3, axes=(_axis(**change), _axis(), _axis()))
+
+
+def test_rho_is_checked_against_the_recorded_delta() -> None:
+    axes = (_axis(), _axis(), _axis())
+    Gains(sample_time=1e-3, axes=axes, spec={"delta": [1.5, 2.0, 0.5]})  # type: ignore[arg-type]
+    with pytest.raises(ParameterError, match=r"\[y\] rho 2 m/s\^2 is below the delta 2.5 m/s\^2"):
+        Gains(sample_time=1e-3, axes=axes, spec={"delta": [1.5, 2.5, 0.5]})  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("table", "text", "error", "message"),
+    [
+        (
+            "uncertainty",
+            "mass = 2.0",
+            ParameterError,
+            r"g\.toml: \[uncertainty\]: uncertainty mass",
+        ),
+        ("uncertainty", "masss = 0.1", InputFileError, r"g\.toml: \[uncertainty\]: unknown key"),
+        ("robot", "mass = -1.0", ParameterError, r"g\.toml: \[robot\]: mass must be"),
+        ("spec", "delta = [{a = 1}]", InputFileError, r"g\.toml: \[spec\] delta: must be"),
+    ],
+)
+def test_embedded_tables_are_validated(
+    tmp_path: Path, table: str, text: str, error: type[Exception], message: str
+) -> None:
+    gains = Gains.default(robot=RobotParams.default())
+    data = gains.to_dict()
+    data["uncertainty"] = {"mass": 0.1}
+    key, value = text.split(" = ", 1)
+    import tomllib
+
+    data[table] = {**data.get(table, {}), key: tomllib.loads(f"v = {value}")["v"]}
+    with pytest.raises(error) as info:
+        Gains.from_dict(data, source="g.toml")
+    assert "\n" not in str(info.value)
+    assert info.match(message)
+    assert str(info.value).count("g.toml") == 1
+
+
+def test_certified_must_be_a_boolean(tmp_path: Path) -> None:
+    data = Gains.default().to_dict()
+    data["certified"] = "yes"
+    with pytest.raises(ParameterTypeError, match="certified must be true or false"):
+        Gains.from_dict(data, source="g.toml")
