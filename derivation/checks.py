@@ -27,12 +27,36 @@ from derivation.ismc import ISMC_PROOFS, derive_ismc
 from derivation.kane import KaneModel, derive_kane
 from derivation.model import PAPER_WHEEL_ANGLES, SymbolicModel, derive
 from derivation.proofs import Proof, ProofError, applicable_proofs, prove_routes_agree
+from omni_toolbox import model as numeric
 from omni_toolbox.params import RobotParams
 
-__all__ = ["JACOBIAN_TOLERANCE", "MATRIX_TOLERANCE", "CheckReport", "CheckResult", "run_checks"]
+__all__ = [
+    "CONDITIONING_FACTOR",
+    "INVERTED",
+    "JACOBIAN_TOLERANCE",
+    "MATRIX_TOLERANCE",
+    "MAX_SCALED_TOLERANCE",
+    "CheckReport",
+    "CheckResult",
+    "run_checks",
+]
 
 MATRIX_TOLERANCE = 1e-12
-"""Largest relative error accepted between lambdified and numeric matrices."""
+"""Largest relative error accepted between lambdified and numeric matrices.
+
+For a matrix computed through an inverse (:data:`INVERTED`) round-off grows with
+the conditioning of what is inverted, so there the tolerance is
+``max(MATRIX_TOLERANCE, CONDITIONING_FACTOR * eps * cond(B_k B_k^T))`` for the
+worst sampled robot: a valid but nearly degenerate layout (wheels at 0, 1, 2
+deg: ``cond(B_k B_k^T)`` about 1e10) then does not read as a failed derivation.
+"""
+CONDITIONING_FACTOR = 100.0
+"""Round-off allowance of a linear solve, in units of ``eps cond`` (a loose, standard bound)."""
+INVERTED = ("(5) T",)
+"""The compared matrices computed through an inverse: ``T = (R B_k B_k^T R^T)^{-1} R B_k``."""
+MAX_SCALED_TOLERANCE = 1e-2
+"""Cap of the scaled tolerance: beyond it the comparison would prove nothing, and the
+detail names the conditioning of the layout instead."""
 JACOBIAN_TOLERANCE = 1e-6
 """Largest relative error accepted between the symbolic Jacobian and central differences."""
 
@@ -132,16 +156,26 @@ def _numeric_checks(model: SymbolicModel, *, samples: int, seed: int) -> list[Ch
     rng = np.random.default_rng(seed)
     worst: dict[str, float] = {}
     tolerance: dict[str, float] = {}
+    worst_condition = 1.0
 
     def record(errors: dict[str, float], limit: float) -> None:
         for key, value in errors.items():
             worst[key] = max(worst.get(key, 0.0), value)
-            tolerance[key] = limit
+            tolerance[key] = max(tolerance.get(key, 0.0), limit)
 
     for _ in range(samples):
         robot = _random_robot(rng, lambdified)
         theta = float(rng.uniform(-math.pi, math.pi))
-        record(compare_matrices(lambdified, robot, theta), MATRIX_TOLERANCE)
+        wheels = numeric.wheel_matrix(robot)
+        condition = float(np.linalg.cond(wheels @ wheels.T))
+        worst_condition = max(worst_condition, condition)
+        scaled = min(
+            MAX_SCALED_TOLERANCE,
+            max(MATRIX_TOLERANCE, CONDITIONING_FACTOR * np.finfo(float).eps * condition),
+        )
+        errors = compare_matrices(lambdified, robot, theta)
+        record({k: v for k, v in errors.items() if k not in INVERTED}, MATRIX_TOLERANCE)
+        record({k: v for k, v in errors.items() if k in INVERTED}, scaled)
         pose = np.array([rng.normal(), rng.normal(), theta])
         velocity = rng.normal(size=3)
         voltages = rng.uniform(-24.0, 24.0, size=model.n_wheels)
@@ -155,7 +189,12 @@ def _numeric_checks(model: SymbolicModel, *, samples: int, seed: int) -> list[Ch
     for key, value in worst.items():
         number = int(key[1 : key.index(")")])
         name = f"{key[key.index(')') + 2 :]} = omni_toolbox.model"
-        detail = f"max rel. error {value:.1e} over {samples} robots (tol {tolerance[key]:.0e})"
+        scaled = (
+            f" scaled by cond(B_k B_k^T) up to {worst_condition:.1e}" if key in INVERTED else ""
+        )
+        detail = (
+            f"max rel. error {value:.1e} over {samples} robots (tol {tolerance[key]:.0e}{scaled})"
+        )
         results.append(CheckResult(number, "numeric", name, value <= tolerance[key], detail))
     return results
 

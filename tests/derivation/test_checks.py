@@ -58,3 +58,18 @@ def test_numeric_mismatch_names_the_equation(monkeypatch: pytest.MonkeyPatch) ->
     assert report.failed_equations == (5,)
     (failure,) = [r for r in report if not r.passed]
     assert failure.kind == "numeric" and failure.name.startswith("T ")
+
+
+@pytest.mark.parametrize("degrees", ["0,10,20", "0,1,2"])
+def test_an_ill_conditioned_but_valid_layout_is_not_a_failed_derivation(degrees: str) -> None:
+    from derivation.checks import MATRIX_TOLERANCE
+    from derivation.model import angles_from_degrees
+
+    report = run_checks(wheel_angles=angles_from_degrees(degrees), samples=4)
+    assert report.passed, [r.detail for r in report if not r.passed]
+    (kinematics,) = [r for r in report if r.kind == "numeric" and r.name.startswith("T ")]
+    assert "scaled by cond(B_k B_k^T)" in kinematics.detail
+    # The paper's layout keeps a tight tolerance: the scaling follows the conditioning.
+    paper = [r for r in run_checks(samples=4) if r.kind == "numeric" and r.name.startswith("T ")]
+    tolerance = float(paper[0].detail.split("(tol ")[1].split()[0])
+    assert tolerance <= 10 * MATRIX_TOLERANCE
