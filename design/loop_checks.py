@@ -23,11 +23,14 @@ from omni_toolbox.exceptions import SpecError
 
 __all__ = [
     "MAX_BANDWIDTH_FRACTION",
+    "MIN_DAMPING",
     "MIN_GAIN_MARGIN",
     "MIN_PHASE_MARGIN_DEG",
+    "MIN_POLE_RATE",
     "check_layer",
     "check_linear_loops",
     "check_loop",
+    "check_pd_gains",
 ]
 
 MIN_PHASE_MARGIN_DEG = 30.0
@@ -36,6 +39,42 @@ MIN_GAIN_MARGIN = 2.0
 """Floor of every sampled gain margin, a factor (6 dB)."""
 MAX_BANDWIDTH_FRACTION = 0.2
 """Largest closed-loop bandwidth as a fraction of the Nyquist frequency ``pi / T_s``."""
+MIN_POLE_RATE = 1e-3
+"""Slowest PD closed-loop pole accepted, rad/s (slower: the error would take hours to settle)."""
+MIN_DAMPING = 0.05
+"""Smallest PD damping ratio ``K_d / (2 sqrt(K_p))`` accepted before the loop analysis."""
+
+
+def check_pd_gains(axis: str, kp: float, kd: float, sample_time: float) -> None:
+    """The PD gains a spec gave are usable: finite, positive, poles in a sane range.
+
+    Checked before the python-control analysis, which misbehaves (warnings,
+    overflow) on gains far outside what any sample rate can honour.
+    """
+    where = f"axis {axis}: the spec gives K_p = {kp:.4g} 1/s^2, K_d = {kd:.4g} 1/s"
+    if not (math.isfinite(kp) and math.isfinite(kd) and kp > 0.0 and kd > 0.0):
+        raise SpecError(f"{where}; both must be finite and > 0: change the spec")
+    fastest = (
+        0.5 * (kd + math.sqrt(max(kd * kd - 4.0 * kp, 0.0))) if kd * kd >= 4 * kp else math.sqrt(kp)
+    )
+    slowest = kp / fastest
+    nyquist = math.pi / sample_time
+    if fastest > MAX_BANDWIDTH_FRACTION * nyquist:
+        raise SpecError(
+            f"{where}: a closed-loop pole at {fastest:.4g} rad/s is above "
+            f"{MAX_BANDWIDTH_FRACTION:g} of the Nyquist frequency {nyquist:.4g} rad/s at "
+            f"T_s = {sample_time:g} s; lower the bandwidth or raise the sample rate"
+        )
+    if slowest < MIN_POLE_RATE:
+        raise SpecError(
+            f"{where}: a closed-loop pole at {slowest:.4g} rad/s is slower than "
+            f"{MIN_POLE_RATE:g} rad/s; raise the bandwidth"
+        )
+    if kd / (2.0 * math.sqrt(kp)) < MIN_DAMPING:
+        raise SpecError(
+            f"{where}: damping ratio {kd / (2.0 * math.sqrt(kp)):.3g} is below {MIN_DAMPING:g}; "
+            "raise the damping"
+        )
 
 
 def check_loop(name: str, axis: str, report: LoopReport, sample_time: float) -> None:

@@ -57,7 +57,10 @@ error's transient; :mod:`design.loop_checks` the acceptance checks.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
+
+import numpy as np
 
 from design.axes import check_options, per_axis
 from design.candidate import Candidate, Setting, layer_candidate, voltage_candidate
@@ -72,6 +75,7 @@ from design.loop_checks import (
     MIN_GAIN_MARGIN,
     MIN_PHASE_MARGIN_DEG,
     check_linear_loops,
+    check_pd_gains,
 )
 from design.record import AxisDesign, BoundMethod, Design, spec_record
 from design.specs import PDSpec, PoleSpec, pd_gains
@@ -184,9 +188,10 @@ def tune(
     uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty
     check_options(sample_time, alpha, kappa, margin, eta, error_bound)
     specs = per_axis(spec)
-    pd = tuple(pd_gains(s) for s in specs)
+    pd = tuple(_pd_gains(s) for s in specs)
     for axis, (kp, kd) in zip(AXES, pd, strict=True):
         # The linear loops first: a spec the sample rate cannot honour is the likelier fault.
+        check_pd_gains(axis, kp, kd, sample_time)
         check_linear_loops(axis, kp, kd, sample_time, alpha)
     if voltage is not None and not (math.isfinite(voltage) and voltage > 0.0):
         raise SpecError(f"voltage must be a finite number > 0 V, got {voltage!r}")
@@ -245,6 +250,26 @@ def tune(
         scenarios=setting.names,
         initial_error=(initial[0], initial[1], initial[2]),
     )
+
+
+def _pd_gains(spec: PDSpec) -> tuple[float, float]:
+    """:func:`design.specs.pd_gains`, with numeric failure on extreme specs as a SpecError."""
+    try:
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            kp, kd = pd_gains(spec)
+    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
+        given = " ".join(
+            f"--{key.replace('_percent', '').replace('_deg', '').replace('_', '-')} "
+            + (",".join(f"{v:g}" for v in value) if isinstance(value, list) else f"{value:g}")
+            for key, value in spec.to_dict().items()
+            if key != "method"
+        )
+        raise SpecError(
+            f"the spec {given} gives no usable PD gains ({error}); choose values nearer the "
+            "robot's time scale (e.g. --omega-n 10 --zeta 1)"
+        ) from None
+    return float(kp), float(kd)
 
 
 def _choose(

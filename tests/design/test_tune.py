@@ -190,3 +190,24 @@ def test_auto_falls_back_to_the_layer_bound_where_the_voltage_bound_diverges() -
     assert design.rejected[0][0] == "voltage"
     assert "the velocity envelope diverges" in design.rejected[0][1]
     assert "voltage bound not used" in design.bound_reason or "no bound" in design.bound_reason
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [
+        PoleSpec(omega_n=1e300, zeta=1.0),
+        PoleSpec(omega_n=1e-300, zeta=1.0),
+        PoleSpec(omega_n=10.0, zeta=1e300),
+        PoleSpec(omega_n=10.0, zeta=1e-300),
+        LoopSpec(crossover=1e300, phase_margin_deg=60.0),
+    ],
+)
+def test_extreme_specs_are_one_line_spec_errors_without_warnings(spec: object) -> None:
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(SpecError) as info:
+            tune(spec=spec)
+    assert "\n" not in str(info.value)
+    assert "axis x" in str(info.value) or "--" in str(info.value)
