@@ -199,7 +199,7 @@ def test_auto_falls_back_to_the_layer_bound_where_the_voltage_bound_diverges() -
         PoleSpec(omega_n=1e-300, zeta=1.0),
         PoleSpec(omega_n=10.0, zeta=1e300),
         PoleSpec(omega_n=10.0, zeta=1e-300),
-        LoopSpec(crossover=1e300, phase_margin_deg=60.0),
+        LoopSpec(crossover=1e300, phase_margin=60.0),
     ],
 )
 def test_extreme_specs_are_one_line_spec_errors_without_warnings(spec: object) -> None:
