@@ -44,7 +44,7 @@ def run() -> list[Row]:
         analysis.l1_norm.cache_clear()
         perturbation._corner_scalars.cache_clear()
         perturbation._heading_tables.cache_clear()
-        tune_design(uncertainty=box)
+        tune_design(uncertainty=box, allow_saturation=True)
 
     library = median_seconds(cold_tune, repeat=5)
 
@@ -54,7 +54,7 @@ def run() -> list[Row]:
         analysis.l1_norm.cache_clear()
         perturbation._corner_scalars.cache_clear()
         perturbation._heading_tables.cache_clear()
-        tune_design(uncertainty=box, bound="layer")
+        tune_design(uncertainty=box, bound="layer", allow_saturation=True)
 
     layer = median_seconds(cold_layer, repeat=5)
     python = sys.executable
