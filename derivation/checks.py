@@ -189,11 +189,9 @@ def _numeric_checks(model: SymbolicModel, *, samples: int, seed: int) -> list[Ch
     for key, value in worst.items():
         number = int(key[1 : key.index(")")])
         name = f"{key[key.index(')') + 2 :]} = omni_toolbox.model"
-        scaled = (
-            f" scaled by cond(B_k B_k^T) up to {worst_condition:.1e}" if key in INVERTED else ""
-        )
+        note = f" scaled by cond(B_k B_k^T) up to {worst_condition:.1e}" if key in INVERTED else ""
         detail = (
-            f"max rel. error {value:.1e} over {samples} robots (tol {tolerance[key]:.0e}{scaled})"
+            f"max rel. error {value:.1e} over {samples} robots (tol {tolerance[key]:.0e}{note})"
         )
         results.append(CheckResult(number, "numeric", name, value <= tolerance[key], detail))
     return results
