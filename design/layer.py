@@ -2,10 +2,10 @@
 
 :mod:`design.perturbation` bounds ``d`` over the whole voltage range, since
 ``d`` depends on ``U`` (multiplicative uncertainty). Inside the layer,
-``|s| < Phi``, the law of eq. (52) is linear: with ``e(0) = e'(0) = 0``
-(so ``s(0) = 0``) it is the PID ``U = -(K_p' e + K_d' e' + K_i' int e)`` of
-``AxisGains.equivalent_pid``, whose gains depend only on
-``rho / Phi = kappa / T_s``. For a symmetric three-wheel robot (``A_w``
+``|s| < Phi``, the law of eq. (52) is linear: it is the PID
+``U = -(K_p' e + K_d' e' + K_i' int e)`` of ``AxisGains.equivalent_pid`` plus
+the constant ``(rho/Phi)(K_d e(0) + e'(0))`` the surface of eq. (49) carries
+(``s(0) = 0``), with gains that depend only on ``rho / Phi = kappa / T_s``. For a symmetric three-wheel robot (``A_w``
 diagonal and constant, eq. (9)) each axis of the real closed loop is then
 linear, with ``r = beta/beta_hat`` the input-gain ratio and ``alpha`` the
 real damping coefficient (:mod:`design.perturbation`):
@@ -36,6 +36,8 @@ How each part is computed:
   lies in ``[alpha_min - r_max alpha_hat, alpha_max - r_min alpha_hat] G_ii``;
   then ``|1 - r|_max a + |c|_max v + h_max F_bar`` with ``a``, ``v`` the
   reference acceleration and velocity envelopes.
+* ``max |s_0|``: sampled on the same grid as ``||T||_1``, from the first
+  command ``-K_p e(0) - K_d e'(0)``, until the loop has decayed.
 * ``max ||T||_1``: **sampled** on a ``GRID x GRID`` grid of the rectangle of
   ``(r, c)``, each loop sampled at ``T_s`` exactly as the DSP runs it
   (ZOH, one sample of computation delay, rectangle-rule integral), ``w_0``
