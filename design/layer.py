@@ -5,7 +5,8 @@
 ``|s| < Phi``, the law of eq. (52) is linear: it is the PID
 ``U = -(K_p' e + K_d' e' + K_i' int e)`` of ``AxisGains.equivalent_pid`` plus
 the constant ``(rho/Phi)(K_d e(0) + e'(0))`` the surface of eq. (49) carries
-(``s(0) = 0``), with gains that depend only on ``rho / Phi = kappa / T_s``. For a symmetric three-wheel robot (``A_w``
+(``s(0) = 0``), with gains that depend only on ``rho / Phi = kappa / T_s``. For a
+symmetric three-wheel robot (``A_w``
 diagonal and constant, eq. (9)) each axis of the real closed loop is then
 linear, with ``r = beta/beta_hat`` the input-gain ratio and ``alpha`` the
 real damping coefficient (:mod:`design.perturbation`):
