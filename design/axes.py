@@ -102,7 +102,9 @@ def design_axis(
         # No uncertainty, no switching: the ISMC is the PD of eq. (47) (Phi = 0 is unused).
         layer = pd_report
     else:
-        eq_kp, eq_ki, eq_kd = gains.equivalent_pid
+        # 12 significant digits: rho/Phi = kappa/T_s up to round-off on every axis and for
+        # every bound tried, so the cached analysis is shared instead of repeated.
+        eq_kp, eq_ki, eq_kd = (float(f"{g:.12g}") for g in gains.equivalent_pid)
         layer = analyse_loop(eq_kp, eq_kd, eq_ki, sample_time)
         check_layer(axis, layer, sample_time, gain_ratios)
     return AxisDesign(

@@ -25,7 +25,7 @@ import numpy as np
 
 from design.bounds import error_gains
 from design.perturbation import PerturbationBound, perturbation_bound
-from design.transient import ScenarioSamples, free_response
+from design.transient import ScenarioSamples
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.params import RobotParams
@@ -82,7 +82,7 @@ def transient_velocity_envelope(
     kd = np.array([g[1] for g in pd])
     peaks = np.zeros(3)
     for case in cases:
-        _, rate = free_response(kp, kd, case.error, case.rate, case.times)
+        _, rate = case.free(kp, kd)
         peaks = np.maximum(peaks, np.max(np.abs(case.reference.velocity - rate), axis=0))
     return (float(peaks[0]), float(peaks[1]), float(peaks[2]))
 

@@ -132,9 +132,9 @@ def _closed_loop(
     return closed, b_w, radius
 
 
-def _decay_steps(radius: Array) -> int:
-    """Samples until the slowest mode has decayed by 1e-9 (the tail left is below that)."""
-    return math.ceil(math.log(1e-9) / math.log(max(float(np.max(radius)), 1e-3)))
+def _decay_steps(radius: Array, fraction: float = 1e-9) -> int:
+    """Samples until the slowest mode has decayed by ``fraction`` (the tail is below it)."""
+    return math.ceil(math.log(fraction) / math.log(max(float(np.max(radius)), 1e-3)))
 
 
 def layer_gain(
@@ -195,7 +195,9 @@ def initial_response(
             f"the sampled boundary layer is unstable (|z| = {np.max(radius):.4g}); use a "
             "smaller kappa, less uncertainty or a higher sample rate"
         )
-    steps = _decay_steps(radius)
+    # Only the peak of |s| counts, and it comes early (the start excites the loop, which
+    # then decays); 1e-4 of the slowest mode is far below what the 20 % margin absorbs.
+    steps = _decay_steps(radius, 1e-4)
     gain = gains.rho / gains.phi
     responses = []
     for error, rate in ((1.0, 0.0), (0.0, 1.0)):

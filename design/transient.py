@@ -30,7 +30,7 @@ The heading error is wrapped to ``(-pi, pi]`` (``docs/paper_equations.md``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -68,6 +68,14 @@ class ScenarioSamples:
     """``e(0) = P_des(0) - P_w(0)``, m, m, rad (heading wrapped)."""
     rate: Array
     """``e'(0) = P_des'(0)``: the robot starts at rest, m/s, m/s, rad/s."""
+    _free: dict[tuple[float, ...], tuple[Array, Array]] = field(default_factory=dict, repr=False)
+
+    def free(self, kp: Array, kd: Array) -> tuple[Array, Array]:
+        """:func:`free_response` from this scenario's initial error; cached per gains."""
+        key = (*np.asarray(kp, dtype=float).tolist(), *np.asarray(kd, dtype=float).tolist())
+        if key not in self._free:
+            self._free[key] = free_response(kp, kd, self.error, self.rate, self.times)
+        return self._free[key]
 
 
 def initial_error(scenario: Scenario) -> tuple[Array, Array]:
@@ -154,6 +162,6 @@ def error_envelope(
     ``gains`` are the L-inf gains ``(||h||_1, 1 + ||g||_1)`` per axis from ``s``
     to ``e`` and ``e'`` (:func:`design.bounds.error_gains`); ``phi`` is ``Phi``.
     """
-    e0, de0 = free_response(kp, kd, samples.error, samples.rate, samples.times)
+    e0, de0 = samples.free(kp, kd)
     to_error, to_rate = gains
     return np.abs(e0) + to_error * phi, np.abs(de0) + to_rate * phi
