@@ -10,16 +10,22 @@ from __future__ import annotations
 
 __all__ = [
     "CallOrderError",
+    "CompileError",
     "DesignError",
+    "GeneratedCodeError",
     "InputFileError",
+    "LayoutWarning",
     "NotApplicableError",
     "OmniToolboxError",
+    "OutputConflictError",
+    "OutputPathError",
     "ParameterError",
     "ParameterTypeError",
     "ProofError",
     "ShapeError",
     "SpecError",
     "TrajectoryError",
+    "WorkLimitError",
 ]
 
 
@@ -39,7 +45,7 @@ class InputFileError(OmniToolboxError, ValueError):
     """A file given by the user is malformed (bad TOML, unknown key, bad CSV row)."""
 
 
-class TrajectoryError(OmniToolboxError, ValueError):
+class TrajectoryError(ParameterError):
     """A reference trajectory is ill-defined (non-increasing time, NaN, missing column)."""
 
 
@@ -49,6 +55,10 @@ class SpecError(OmniToolboxError, ValueError):
 
 class DesignError(OmniToolboxError, ValueError):
     """A design step failed for a reason the user can act on."""
+
+
+class CompileError(OmniToolboxError, RuntimeError):
+    """The system C compiler failed or is missing, or a compiled library failed to run."""
 
 
 class ShapeError(OmniToolboxError, ValueError):
@@ -90,3 +100,27 @@ class ProofError(OmniToolboxError, AssertionError):
         super().__init__(
             f"({equation}) {statement} fails: residual {residual}"
         )  # str of SymPy is sstr
+
+
+class LayoutWarning(UserWarning):
+    """A wheel layout is valid but poorly conditioned (``B_k`` close to singular)."""
+
+
+class GeneratedCodeError(OmniToolboxError, RuntimeError):
+    """CasADi's generated C is not in the form the exporter post-processes.
+
+    Seen only with a CasADi version whose code generator prints differently;
+    the message names the construct that was not found.
+    """
+
+
+class OutputPathError(OmniToolboxError, ValueError):
+    """An output path cannot be used: it is an input, a device, unwritable, or given twice."""
+
+
+class OutputConflictError(OmniToolboxError, FileExistsError):
+    """An output would replace a file the toolbox did not write, or one changed since."""
+
+
+class WorkLimitError(OmniToolboxError, ValueError):
+    """A requested amount of work exceeds a documented bound or this machine's memory."""

@@ -12,16 +12,18 @@ Vector orders are those of :mod:`omni_toolbox.conventions`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, NamedTuple
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Final, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.conventions import STATE, wheel_names
-from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.exceptions import ParameterError, ParameterTypeError
 from omni_toolbox.params import RobotArrays, RobotParams
 
 __all__ = [
+    "SYMMETRY_TOLERANCE",
     "Coefficients",
     "acceleration",
     "as_nlsys",
@@ -44,6 +46,24 @@ Array = npt.NDArray[np.float64]
 Robot = RobotParams | RobotArrays
 
 
+def _real_array(name: str, value: object) -> Array:
+    """``value`` as a finite float array, else an error naming the argument ``name``.
+
+    Python and NumPy numbers and arrays of them are accepted; ``None``, strings,
+    booleans and non-finite values are not.
+    """
+    array = np.asarray(value)
+    if array.dtype.kind not in "iuf":
+        raise ParameterTypeError(
+            f"{name} must be a real number or an array of real numbers, got {value!r} "
+            f"(type {type(value).__name__})"
+        )
+    array = array.astype(float)
+    if not np.all(np.isfinite(array)):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+    return array
+
+
 def _as_matrix_scalar(value: float | Array) -> Array:
     """Append two unit axes, so a per-robot constant of shape (B,) scales (B, r, c) matrices."""
     return np.asarray(value, dtype=float)[..., None, None]
@@ -54,7 +74,7 @@ def rotation(theta: float | npt.ArrayLike) -> Array:
 
     ``R = [[c, -s, 0], [s, c, 0], [0, 0, 1]]`` with ``c = cos(theta)``, ``s = sin(theta)``.
     """
-    theta = np.asarray(theta, dtype=float)
+    theta = _real_array("theta", theta)
     c, s = np.cos(theta), np.sin(theta)
     zero, one = np.zeros_like(theta), np.ones_like(theta)
     rows = [
@@ -143,7 +163,7 @@ def wheel_speeds(params: Robot, theta: float | npt.ArrayLike, velocity: npt.Arra
     ``gear_ratio`` times faster.
     """
     world = _world_wheel_matrix(params, theta)
-    rim = np.einsum("...ji,...j->...i", world, np.asarray(velocity, dtype=float))
+    rim = np.einsum("...ji,...j->...i", world, _real_array("velocity", velocity))
     return rim / np.asarray(params.wheel_radius, dtype=float)[..., None]
 
 
@@ -174,14 +194,13 @@ def acceleration(
     -------
     ndarray, shape (..., 3)
     """
-    pose = np.asarray(pose, dtype=float)
+    pose = _real_array("pose", pose)
     damping, input_matrix = dynamics_matrices(params, pose[..., 2])
-    result = np.einsum("...ij,...j->...i", damping, np.asarray(velocity, dtype=float))
-    result = result + np.einsum("...ij,...j->...i", input_matrix, np.asarray(voltage, dtype=float))
+    result = np.einsum("...ij,...j->...i", damping, _real_array("velocity", velocity))
+    result = result + np.einsum("...ij,...j->...i", input_matrix, _real_array("voltage", voltage))
     if disturbance is not None:
-        result = result + np.einsum(
-            "...ij,...j->...i", inverse_mass_matrix(params), np.asarray(disturbance, dtype=float)
-        )
+        load = _real_array("disturbance", disturbance)
+        result = result + np.einsum("...ij,...j->...i", inverse_mass_matrix(params), load)
     return result
 
 
@@ -192,7 +211,7 @@ def state_derivative(
     disturbance: npt.ArrayLike | None = None,
 ) -> Array:
     """Time derivative of the plant state ``[P_w, P_w']``, eq. (9); order ``conventions.STATE``."""
-    state = np.asarray(state, dtype=float)
+    state = _real_array("state", state)
     pose, velocity = state[..., :3], state[..., 3:]
     return np.concatenate(
         [velocity, acceleration(params, pose, velocity, voltage, disturbance)], axis=-1
@@ -225,20 +244,36 @@ class Coefficients(NamedTuple):
     """``g K_t L / (R_w I_z R_a)``, (rad/s^2)/V. The paper uses it without defining it."""
 
 
-def _is_symmetric_three_wheel(angles: Array) -> bool:
+SYMMETRY_TOLERANCE: Final = 1e-9
+"""Largest ``|sum_i exp(i d_i)|`` and ``|sum_i exp(2 i d_i)|`` of a symmetric layout.
+
+Both sums vanish exactly for three drive directions 120 deg apart; the tolerance
+admits angles rounded to double precision (or to about 1e-9 rad) and nothing else.
+"""
+
+
+def has_symmetric_layout(layout: Robot | Sequence[float] | npt.ArrayLike) -> bool:
+    """True for three wheels 120 deg apart, in any order and offset: eq. (9) has closed forms.
+
+    Then ``B_k B_k^T = diag(3/2, 3/2, 3 L^2)``, ``A_w = diag(a_1, a_1, a_2)`` is
+    constant and :func:`coefficients` applies. This is the one definition of a
+    symmetric layout in the toolbox (:data:`SYMMETRY_TOLERANCE`).
+
+    Parameters
+    ----------
+    layout : RobotParams, RobotArrays or sequence of float
+        A robot (or a batch sharing one layout), or its wheel angles in rad.
+    """
+    angles = getattr(layout, "wheel_angles", layout)
+    angles = np.asarray(angles, dtype=float)
     if angles.shape[-1] != 3:
         return False
-    # Three drive directions 120 deg apart, in any order and with any offset:
-    # then sum of exp(i d) and of exp(2 i d) vanish, so B_k B_k^T = diag(3/2, 3/2, 3 L^2).
+    # The sums of exp(i d) and exp(2 i d) vanish exactly for three directions 120 deg
+    # apart, in any order and with any offset; then B_k B_k^T = diag(3/2, 3/2, 3 L^2).
     phasors = np.exp(1j * angles)
     first = np.abs(phasors.sum(axis=-1))
     second = np.abs((phasors**2).sum(axis=-1))
-    return bool(np.all(first < 1e-9) and np.all(second < 1e-9))
-
-
-def has_symmetric_layout(params: Robot) -> bool:
-    """True for three wheels 120 deg apart, in any order and offset: eq. (9) has closed forms."""
-    return _is_symmetric_three_wheel(np.asarray(params.wheel_angles, dtype=float))
+    return bool(np.all(first <= SYMMETRY_TOLERANCE) and np.all(second <= SYMMETRY_TOLERANCE))
 
 
 def coefficients(params: Robot) -> Coefficients:
