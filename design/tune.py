@@ -114,7 +114,7 @@ DEFAULT_SCENARIOS = ("line", "circle")
 
 REMEDY = (
     "lower the bandwidth, use a smaller uncertainty box or loads, a slower path, a higher "
-    "voltage_limit, or allow saturation (uncertified gains)"
+    "voltage_limit, or allow saturation (--allow-saturation: uncertified gains)"
 )
 """What fixes a design whose drives saturate, as the refusal says it."""
 

@@ -1,4 +1,4 @@
-"""``omni-toolbox tune`` (omni_toolbox/cli/tune.py): table, JSON schema, gains file, errors."""
+"""``omni-toolbox tune`` (omni_toolbox/app/cli/tune.py): table, JSON schema, gains file, errors."""
 
 from __future__ import annotations
 
@@ -22,8 +22,11 @@ REQUIRED = (
 EXAMPLE = str(Path(__file__).resolve().parents[2] / "examples" / "uncertainty.toml")
 
 
-def _run(*args: str):  # type: ignore[no-untyped-def]
-    return CliRunner().invoke(cli, ["tune", *args])
+def _run(*args: str, allow: bool = True):  # type: ignore[no-untyped-def]
+    """``tune`` with ``--allow-saturation`` unless ``allow`` is false: the default robot's
+    design is not certified (its drives saturate at the start of both paper scenarios)."""
+    extra = ["--allow-saturation"] if allow and "--help" not in args else []
+    return CliRunner().invoke(cli, ["tune", *args, *extra])
 
 
 def test_json_is_one_object_with_the_documented_keys(tmp_path: Path) -> None:
@@ -130,8 +133,10 @@ def test_every_json_key_is_in_the_command_help() -> None:
 def test_bound_layer_is_tighter_and_reported() -> None:
     voltage = json.loads(_run("--json", "--bound", "voltage").output)
     layer = json.loads(_run("--json", "--bound", "layer").output)
-    # auto takes the voltage bound wherever its fixed point converges (the default robot).
-    assert json.loads(_run("--json").output)["phi"] == voltage["phi"]
+    # Neither certifies the default robot; auto takes the smaller voltage need, the layer's.
+    auto = json.loads(_run("--json").output)
+    assert auto["phi"] == layer["phi"] and auto["bound_used"] == "layer"
+    assert auto["rejected"][0][0] == "voltage"
     assert voltage["bound_method"] == "voltage" and voltage["delta_layer"] is None
     assert layer["bound_method"] == "layer"
     assert layer["delta"] == pytest.approx(layer["delta_layer"])
@@ -139,3 +144,49 @@ def test_bound_layer_is_tighter_and_reported() -> None:
     result = _run("--bound", "tight")
     assert result.exit_code == 2
     assert "'tight' is not one of 'auto', 'voltage', 'layer'" in result.output
+
+
+SMALL_BOX = "mass = 0.05\ninertia = 0.05\ntorque_constant = 0.02\narmature_resistance = 0.05\n" + (
+    "wheel_radius = 0.01\nforce = 1.0\ntorque = 0.1\n"
+)
+
+
+def test_drives_that_saturate_are_refused_in_one_line_with_exit_2(tmp_path: Path) -> None:
+    robot = tmp_path / "v3.toml"
+    from omni_toolbox.params import RobotParams
+
+    RobotParams(**{**RobotParams.default().to_dict(), "voltage_limit": 3.0}).to_toml(robot)
+    out = tmp_path / "g3.toml"
+    result = _run("--robot", str(robot), "--out", str(out), allow=False)
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ")
+    assert "not certified: the drives saturate (wheel" in lines[0] and "of 3 V" in lines[0]
+    assert "--allow-saturation" in lines[0]
+    assert not out.exists()
+    result = _run("--robot", str(robot), "--out", str(out))
+    assert result.exit_code == 0, result.output
+    assert result.output.startswith("not certified: the drives saturate")
+    gains = Gains.from_toml(out)
+    assert gains.certified is False and "of 3 V" in gains.certificate
+    assert "certified = false" in out.read_text()
+
+
+def test_a_certified_design_is_written_certified(tmp_path: Path) -> None:
+    box = tmp_path / "small.toml"
+    box.write_text(SMALL_BOX)
+    out = tmp_path / "g.toml"
+    args = ("--uncertainty", str(box), "--omega-n", "4", "--zeta", "1", "--out", str(out))
+    result = _run(*args, "--json", allow=False)
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert data["certified"] is True and data["bound_used"] == "layer"
+    assert max(data["voltage_needed"]) <= data["voltage_limit"] == 24.0
+    assert len(data["authority"]) == 3 and len(data["error_bound"]) == 3
+    assert Gains.from_toml(out).certified is True
+
+
+def test_help_says_what_is_certified() -> None:
+    help_text = _run("--help").output
+    assert "--allow-saturation" in help_text
+    assert "certified" in help_text and "voltage_limit" in help_text

@@ -243,8 +243,8 @@ def bound_option(function: F) -> F:
         default="auto",
         show_default=True,
         help="delta over the whole voltage range, or the tighter boundary-layer bound "
-        "(symmetric three-wheel robots; design.layer); auto: the voltage bound, and the "
-        "layer bound only where the voltage bound's velocity fixed point diverges.",
+        "(symmetric three-wheel robots; design.layer); auto: the first that certifies "
+        "(voltage, then layer), named with the reason in the output.",
     )(function)
 
 
@@ -254,7 +254,8 @@ def velocity_envelope_option(function: F) -> F:
         "--velocity-envelope",
         default=None,
         help="Bound of |P_w'| that delta covers, X,Y,THETA in m/s, m/s, rad/s; default: the "
-        "paper scenarios' reference speed plus the error velocity Phi allows.",
+        "paper scenarios' reference speed with the initial transient plus the error velocity "
+        "Phi allows.",
     )(function)
 
 

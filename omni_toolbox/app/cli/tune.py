@@ -6,12 +6,20 @@ Usage::
         [--omega-n 10 --zeta 1 | --settling-time TS --overshoot PCT |
          --lqr-q Q_E,Q_DE --lqr-r R | --crossover WC --phase-margin PM]
         [--uncertainty unc.toml] [--sample-rate 1000] [--error-bound X,Y,THETA]
-        [--bound auto|voltage|layer]
+        [--bound auto|voltage|layer] [--allow-saturation]
         [--out gains.toml] [--json]
 
 One spec form, given whole, for every axis; none means ``--omega-n 10 --zeta 1``.
 A partial or mixed spec, a bad file or a spec the sample rate cannot honour
 is one line ``error: ...`` on stderr and exit status 2.
+
+What is certified (``design.tune``): the design is for the paper's line and
+circle, each from its initial pose. It is certified when no wheel needs more
+than ``voltage_limit`` there, for every plant of the uncertainty box and every
+load within its bounds: then, with ideal sensing, ``|s| <= Phi`` at every
+sample and the error ends within ``error_bound``. Otherwise ``tune`` exits 2
+naming the wheel, the volts needed and available and what would fix it;
+``--allow-saturation`` writes the gains anyway, marked ``certified = false``.
 
 ``--json`` prints one JSON object and nothing else (full table in
 :mod:`design.report`). Per-axis values are lists over x, y, theta; complex
@@ -20,15 +28,25 @@ poles are [re, im] pairs; infinite margins are null. Keys:
   sample_time             T_s, s (one number); axes: ["x", "y", "theta"]
   kp, kd                  PD gains, eq. (47), 1/s^2, 1/s
   rho, phi                switching gain and boundary layer, eq. (52)
-  delta                   perturbation bound used, eq. (51); bound_method:
-                          "voltage" or "layer" (--bound; auto takes voltage,
-                          and layer only where the voltage bound's velocity
-                          fixed point diverges)
+  certified               true when the certificate holds (see above)
+  certificate             one line: what is certified, or why not
+  bound_used, bound_method   "voltage" or "layer", the bound rho is sized
+                          from; bound_reason: why (--bound, or what auto
+                          tried: the first that certifies); rejected:
+                          [[bound, reason], ...] tried and not used
+  authority               acceleration the drives give per axis at rest at
+                          full voltage (m/s^2, m/s^2, rad/s^2); demand: the
+                          largest the law may ask, same units
+  voltage_needed          worst-case |u| per wheel (a list over wheels), V;
+                          voltage_limit: the drives' limit, V
+  scenarios, initial_error   design scenarios and largest |e(0)| (m, m, rad)
+  delta                   perturbation bound used, eq. (51)
   delta_voltage           bound over the voltage range; delta_damping,
                           delta_input, delta_load: its three parts;
                           delta_corners: largest |d| at the box corners
-  delta_layer, layer_w0_bound, layer_gain   boundary-layer bound, max |w_0|,
-                          max ||T||_1 (null unless --bound layer)
+  delta_layer, layer_w0_bound, layer_gain, layer_transient   boundary-layer
+                          bound, max |w_0|, max ||T||_1, max |s| from e(0)
+                          (null unless the layer bound is used)
   kp_pid, ki_pid, kd_pid  comparison PID, eq. (36)
   poles_continuous        PD closed-loop poles, s-plane
   poles_discrete          the same sampled with one sample of delay, z-plane
@@ -40,7 +58,7 @@ poles are [re, im] pairs; infinite margins are null. Keys:
   gain_margin_discrete, gain_margin_lower_discrete,
   phase_margin_discrete_deg, crossover_discrete   the same, sampled + delay
   bandwidth               -3 dB bandwidth of the PD closed loop, rad/s
-  error_bound             ||h||_1 Phi, bound of |e| from rest on the reference
+  error_bound             ||h||_1 Phi: the printed bound the error ends within
   error_bound_peak        Phi / K_d (sinusoidal peak gain)
   kappa, kappa_effective  T_s rho / Phi, and times the largest gain ratio
   velocity_envelope       bound of |P_w'| used for delta; voltage: V covered
@@ -96,6 +114,11 @@ _EPILOG = "\b\nJSON keys (--json):\n" + _KEYS.strip("\n")
 @bound_option
 @velocity_envelope_option
 @click.option(
+    "--allow-saturation",
+    is_flag=True,
+    help="Write gains whose drives would saturate, marked not certified, instead of exit 2.",
+)
+@click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
@@ -110,6 +133,7 @@ def command(
     error_bound: str | None,
     bound: str,
     velocity_envelope: str | None,
+    allow_saturation: bool,
     out: Path | None,
     force: bool,
     as_json: bool,
@@ -119,6 +143,12 @@ def command(
 
     One spec form for every axis: --omega-n/--zeta, --settling-time/--overshoot,
     --lqr-q/--lqr-r or --crossover/--phase-margin (default --omega-n 10 --zeta 1).
+
+    Certified: when no wheel needs more than voltage_limit on the paper's line and
+    circle from their initial poses, for every plant of the uncertainty box and every
+    load within its bounds; then, with ideal sensing, |s| <= Phi at every sample and
+    the error ends within error_bound. Otherwise exit 2 naming the wheel, the volts
+    and the fix; --allow-saturation writes the gains marked not certified.
     """
     from design.report import design_json, design_table
     from design.tune import tune
@@ -136,6 +166,7 @@ def command(
         error_bound=bounds,  # type: ignore[arg-type]
         bound=bound,  # type: ignore[arg-type]
         velocity_envelope=parse_velocity_envelope(velocity_envelope),
+        allow_saturation=allow_saturation,
     )
     if out is not None:
         atomic_write(out, design.gains.to_toml, option="--out")
