@@ -17,6 +17,9 @@ _ROOT = Path(__file__).resolve().parents[1]
 _UNCERTAINTY = _ROOT / "examples" / "uncertainty.toml"
 # What the ``omni-toolbox`` console script runs.
 _ENTRY = "import sys; from omni_toolbox.cli import main; main(sys.argv[1:])"
+# The default robot with the example box is not certified (its drives saturate at the start
+# of the paper scenarios): time the design all the same.
+_UNCERTIFIED = ["--allow-saturation"]
 
 
 def _subprocess_seconds(args: list[str], repeat: int = 5) -> float:
@@ -61,10 +64,20 @@ def run() -> list[Row]:
     import_control = _subprocess_seconds([python, "-c", "import control"])
     bare = _subprocess_seconds([python, "-c", "pass"])
     cli = _subprocess_seconds(
-        [python, "-c", _ENTRY, "tune", "--uncertainty", str(_UNCERTAINTY), "--json"]
+        [python, "-c", _ENTRY, "tune", "--uncertainty", str(_UNCERTAINTY), "--json", *_UNCERTIFIED]
     )
     cli_layer = _subprocess_seconds(
-        [python, "-c", _ENTRY, "tune", "--uncertainty", str(_UNCERTAINTY), "--bound", "layer"]
+        [
+            python,
+            "-c",
+            _ENTRY,
+            "tune",
+            "--uncertainty",
+            str(_UNCERTAINTY),
+            "--bound",
+            "layer",
+            *_UNCERTIFIED,
+        ]
     )
     return [
         Row("design.tune.tune, cold caches", library, "s"),
