@@ -27,13 +27,15 @@ False when ``tune`` was told to write gains whose certificate does not hold
 before the field existed). ``certificate`` is the one-line statement or reason,
 e.g. ``"not certified: the drives saturate (wheel 2 needs 31 V of 24 V ...)"``.
 
-Sanity (checked on construction, so on every file read): every gain finite and
-positive (``rho``, ``Phi`` may be 0); the continuous PD and PID closed loops
-slower than the Nyquist frequency ``pi / T_s`` (:data:`NYQUIST`); the boundary
-layer ``T_s rho / Phi < 2`` (unstable at any timing otherwise, see
-:data:`DEFAULT_KAPPA`); ``rho >= delta`` where the ``[spec]`` table records the
-``delta`` it was sized from (eq. (51)); the ``[robot]`` and ``[uncertainty]``
-tables valid robot and uncertainty specs. Errors name the table and the key.
+Sanity, on construction: every gain finite and positive (``rho``, ``Phi`` may
+be 0); ``rho >= delta`` where the ``[spec]`` table records the
+``delta`` it was sized from (eq. (51)), and ``rho > 0`` on every axis the
+recorded ``[uncertainty]`` perturbs; the ``[robot]`` and ``[uncertainty]``
+tables valid robot and uncertainty specs. On reading a file, also against its own
+``sample_time``: the continuous PD and PID closed loops slower than the Nyquist
+frequency ``pi / T_s`` (:data:`NYQUIST`) and the boundary layer
+``T_s rho / Phi < 2`` (unstable at any timing otherwise, see
+:data:`DEFAULT_KAPPA`). Errors name the table and the key.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import InputFileError, ParameterError, ParameterTypeError
 from omni_toolbox.params import RobotParams
 from omni_toolbox.tomlio import read_toml
-from omni_toolbox.uncertainty import UncertaintySpec
+from omni_toolbox.uncertainty import RELATIVE_PARAMETERS, UncertaintySpec
 
 __all__ = ["DEFAULT_KAPPA", "NYQUIST", "AxisGains", "Gains"]
 
@@ -99,10 +101,8 @@ def _fastest_pole(coefficients: list[float]) -> float:
     return float(np.max(np.abs(np.roots(coefficients))))
 
 
-def _check_sanity(
-    axis_name: str, axis: AxisGains, sample_time: float, spec: Mapping[str, Any]
-) -> None:
-    """The sanity rules of the module docstring for one axis."""
+def _check_rate(axis_name: str, axis: AxisGains, sample_time: float) -> None:
+    """The rate rules of the module docstring for one axis (a file's own ``sample_time``)."""
     limit = NYQUIST / sample_time
     where = f"[{axis_name}]"
     loops = (
@@ -123,6 +123,11 @@ def _check_sanity(
             f"{where} rho, phi: T_s rho / Phi = {sample_time * axis.rho / axis.phi:.4g} must be "
             "< 2 (the sampled boundary layer is unstable at any timing); widen phi"
         )
+
+
+def _check_delta(axis_name: str, axis: AxisGains, spec: Mapping[str, Any]) -> None:
+    """``rho >= delta`` where ``[spec]`` records the ``delta`` it was sized from (eq. (51))."""
+    where = f"[{axis_name}]"
     delta = spec.get("delta")
     if isinstance(delta, list) and len(delta) == len(AXES):
         index = AXES.index(axis_name)
@@ -133,6 +138,13 @@ def _check_sanity(
                 f"{float(recorded):.6g} {_UNITS[index]} recorded in [spec]: eq. (51) needs "
                 "rho > delta"
             )
+
+
+def _uncertain(box: UncertaintySpec, axis_name: str) -> bool:
+    """Whether the box perturbs ``axis_name``: any model error, or a load on that axis."""
+    model_error = any(getattr(box, name) > 0.0 for name in RELATIVE_PARAMETERS)
+    load = box.torque if axis_name == "theta" else box.force
+    return model_error or load > 0.0
 
 
 def _check_spec_values(spec: Mapping[str, Any]) -> None:
@@ -246,10 +258,18 @@ class Gains:
                 f"certificate must be one line of text, got {self.certificate!r}"
             )
         _check_spec_values(self.spec)
-        if self.uncertainty:
+        box = (
             UncertaintySpec.from_mapping(self.uncertainty, source="[uncertainty]")
+            if self.uncertainty
+            else None
+        )
         for axis_name, axis in zip(AXES, self.axes, strict=True):
-            _check_sanity(axis_name, axis, t_s, self.spec)
+            _check_delta(axis_name, axis, self.spec)
+            if box is not None and axis.rho == 0.0 and _uncertain(box, axis_name):
+                raise ParameterError(
+                    f"[{axis_name}] rho must be > 0: the [uncertainty] table records errors "
+                    "on this axis that eq. (51) must cover (rho > delta > 0)"
+                )
 
     @classmethod
     def default(cls, sample_time: float = 1e-3, robot: RobotParams | None = None) -> Gains:
@@ -342,7 +362,7 @@ class Gains:
             None if robot is None else RobotParams.from_mapping(robot, source=f"{source}: [robot]")
         )
         try:
-            return cls(
+            gains = cls(
                 sample_time=data["sample_time"],
                 axes=tuple(axes),  # type: ignore[arg-type]
                 robot=parsed,
@@ -351,8 +371,13 @@ class Gains:
                 certified=data.get("certified"),
                 certificate=data.get("certificate", ""),
             )
+            # A file's gains must suit its own sample time; a simulation at another
+            # rate re-times them (and says so) without this check.
+            for axis_name, axis in zip(AXES, gains.axes, strict=True):
+                _check_rate(axis_name, axis, gains.sample_time)
         except (ParameterError, ParameterTypeError, InputFileError) as error:
             raise type(error)(f"{source}: {error}") from None
+        return gains
 
     @classmethod
     def from_toml(cls, path: str | Path) -> Gains:

@@ -91,7 +91,32 @@ def _axis(**changes: float) -> AxisGains:
 )
 def test_insane_gains_are_refused_naming_the_key(change: dict, message: str) -> None:  # type: ignore[type-arg]
     with pytest.raises(ParameterError, match=message):
-        Gains(sample_time=1e-3, axes=(_axis(**change), _axis(), _axis()))
+        data = Gains(sample_time=1e-3, axes=(_axis(**change), _axis(), _axis())).to_dict()
+        Gains.from_dict(data, source="g.toml")
+
+
+def test_gains_re_timed_in_code_are_not_refused_for_their_new_rate() -> None:
+    """A simulation at another rate re-times the gains (and warns); only files are checked."""
+    import dataclasses
+
+    slow = dataclasses.replace(Gains.default(), sample_time=0.025)  # T_s rho / Phi = 2.5
+    assert slow.sample_time == 0.025
+    with pytest.raises(ParameterError, match=r"g\.toml: \[x\] rho, phi: T_s rho / Phi = 2.5"):
+        Gains.from_dict(slow.to_dict(), source="g.toml")
+
+
+def test_rho_zero_is_refused_where_the_recorded_box_perturbs_the_axis() -> None:
+    from omni_toolbox.uncertainty import UncertaintySpec
+
+    axes = (_axis(rho=0.0, phi=0.0), _axis(), _axis())
+    Gains(sample_time=1e-3, axes=axes)  # type: ignore[arg-type]  # nothing recorded: a PD
+    with pytest.raises(ParameterError, match=r"\[x\] rho must be > 0: the \[uncertainty\]"):
+        Gains(sample_time=1e-3, axes=axes, uncertainty=UncertaintySpec.default().to_dict())  # type: ignore[arg-type]
+    exact = UncertaintySpec(
+        mass=0, inertia=0, torque_constant=0, armature_resistance=0, wheel_radius=0, force=0,
+        torque=0.1,
+    )  # fmt: skip
+    Gains(sample_time=1e-3, axes=axes, uncertainty=exact.to_dict())  # type: ignore[arg-type]
 
 
 def test_rho_is_checked_against_the_recorded_delta() -> None:

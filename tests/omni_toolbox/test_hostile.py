@@ -249,7 +249,6 @@ CASES: list[Case] = [
         "tune-omega-huge",
         ("tune", "--omega-n", "1e300", "--zeta", "1"),
         "--omega-n",
-        fixed_in="design (spec validation)",
     ),
     Case("tune-zeta-zero", ("tune", "--omega-n", "10", "--zeta", "0"), "--zeta"),
     Case(
@@ -429,14 +428,12 @@ CASES: list[Case] = [
         ("simulate", "--scenario", "line", "--gains", "g.toml"),
         "rho",
         {"g.toml": _gains_field("x", "rho", "0.0")},
-        fixed_in="gains (gains validation)",
     ),
     Case(
         "simulate-gains-bad-robot-table",
         ("simulate", "--scenario", "line", "--gains", "g.toml"),
         "mass",
         {"g.toml": _gains_field("robot", "mass", "-6.0")},
-        fixed_in="gains (gains validation)",
         once="g.toml",
     ),
     Case(
@@ -444,7 +441,6 @@ CASES: list[Case] = [
         ("simulate", "--scenario", "line", "--gains", "g.toml"),
         "uncertainty",
         {"g.toml": _gains_field("uncertainty", "mass", "7.0")},
-        fixed_in="gains (gains validation)",
     ),
     Case(
         "simulate-gains-dev-zero",
@@ -651,7 +647,7 @@ def test_the_manifest_names_exactly_what_an_export_writes(tmp_path: Path) -> Non
 def test_tune_replaces_its_own_gains_file(tmp_path: Path) -> None:
     out = tmp_path / "g.toml"
     for _ in range(2):
-        result = CliRunner().invoke(cli, ["tune", "--out", str(out)])
+        result = CliRunner().invoke(cli, ["tune", "--out", str(out), "--allow-saturation"])
         assert result.exit_code == 0, result.stderr
     assert Gains.from_toml(out).sample_time == pytest.approx(1e-3)
     assert [p.name for p in tmp_path.iterdir()] == ["g.toml"]  # no temporary file left
@@ -663,7 +659,7 @@ def test_json_output_is_standard_json(tmp_path: Path) -> None:
     result = CliRunner().invoke(cli, [*args, "--controller", "pid", "--json"])
     assert result.exit_code == 0, result.stderr
     json.loads(result.stdout, parse_constant=_refuse_constant)
-    tuned = CliRunner().invoke(cli, ["tune", "--json"])
+    tuned = CliRunner().invoke(cli, ["tune", "--json", "--allow-saturation"])
     assert tuned.exit_code == 0, tuned.stderr
     json.loads(tuned.stdout, parse_constant=_refuse_constant)
 
