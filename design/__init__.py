@@ -3,7 +3,10 @@
 Not imported by ``import omni_toolbox`` (it loads python-control). Entry point
 :func:`design.tune.tune`; the ``omni-toolbox tune`` command is its thin CLI.
 
-Modules: :mod:`design.tune` (the steps), :mod:`design.record` (what it returns),
+Modules: :mod:`design.tune` (the steps, the choice of bound), :mod:`design.candidate`
+(one bound carried through), :mod:`design.axes` (one axis), :mod:`design.record`
+(what it returns), :mod:`design.certificate` (authority, voltage needed, certified
+or not), :mod:`design.transient` (the initial error's transient),
 :mod:`design.envelope` (velocity envelopes), :mod:`design.loop_checks` (the
 sampled-loop acceptance checks), :mod:`design.plant` (eq. (46) and its sampled, delayed loops),
 :mod:`design.specs` (four PD spec forms), :mod:`design.pid` (the comparison
