@@ -17,6 +17,9 @@ _ROOT = Path(__file__).resolve().parents[1]
 _UNCERTAINTY = _ROOT / "examples" / "uncertainty.toml"
 # What the ``omni-toolbox`` console script runs.
 _ENTRY = "import sys; from omni_toolbox.cli import main; main(sys.argv[1:])"
+# The default robot with the example box is not certified (its drives saturate at the start
+# of the paper scenarios): time the design all the same.
+_UNCERTIFIED = ["--allow-saturation"]
 
 
 def _subprocess_seconds(args: list[str], repeat: int = 5) -> float:
@@ -44,7 +47,7 @@ def run() -> list[Row]:
         analysis.l1_norm.cache_clear()
         perturbation._corner_scalars.cache_clear()
         perturbation._heading_tables.cache_clear()
-        tune_design(uncertainty=box)
+        tune_design(uncertainty=box, allow_saturation=True)
 
     library = median_seconds(cold_tune, repeat=5)
 
@@ -54,17 +57,27 @@ def run() -> list[Row]:
         analysis.l1_norm.cache_clear()
         perturbation._corner_scalars.cache_clear()
         perturbation._heading_tables.cache_clear()
-        tune_design(uncertainty=box, bound="layer")
+        tune_design(uncertainty=box, bound="layer", allow_saturation=True)
 
     layer = median_seconds(cold_layer, repeat=5)
     python = sys.executable
     import_control = _subprocess_seconds([python, "-c", "import control"])
     bare = _subprocess_seconds([python, "-c", "pass"])
     cli = _subprocess_seconds(
-        [python, "-c", _ENTRY, "tune", "--uncertainty", str(_UNCERTAINTY), "--json"]
+        [python, "-c", _ENTRY, "tune", "--uncertainty", str(_UNCERTAINTY), "--json", *_UNCERTIFIED]
     )
     cli_layer = _subprocess_seconds(
-        [python, "-c", _ENTRY, "tune", "--uncertainty", str(_UNCERTAINTY), "--bound", "layer"]
+        [
+            python,
+            "-c",
+            _ENTRY,
+            "tune",
+            "--uncertainty",
+            str(_UNCERTAINTY),
+            "--bound",
+            "layer",
+            *_UNCERTIFIED,
+        ]
     )
     return [
         Row("design.tune.tune, cold caches", library, "s"),
