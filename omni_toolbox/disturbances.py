@@ -65,10 +65,14 @@ Array = npt.NDArray[np.float64]
 def _finite(cls_name: str, name: str, value: object, *, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
         raise ParameterError(f"{cls_name}.{name} must be a real number, got {value!r}")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:  # an integer beyond the float range
+        number = math.inf
     if not math.isfinite(number) or (positive and number <= 0.0):
         expected = "a finite number > 0" if positive else "a finite number"
-        raise ParameterError(f"{cls_name}.{name} must be {expected}, got {value!r}")
+        shown = repr(value) if len(repr(value)) <= 40 else "an integer beyond the float range"
+        raise ParameterError(f"{cls_name}.{name} must be {expected}, got {shown}")
     return number
 
 

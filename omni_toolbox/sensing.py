@@ -83,9 +83,13 @@ class EncoderSensing:
             cutoff, int | float | np.integer | np.floating
         ):
             raise ParameterError(f"cutoff_hz must be a number in Hz, got {cutoff!r}")
-        if not math.isfinite(float(cutoff)) or cutoff <= 0:
-            raise ParameterError(f"cutoff_hz must be a finite number > 0 Hz, got {cutoff!r}")
-        object.__setattr__(self, "cutoff_hz", float(cutoff))
+        try:
+            number = float(cutoff)
+        except OverflowError:  # an integer beyond the float range
+            number = math.inf
+        if not math.isfinite(number) or number <= 0:
+            raise ParameterError(f"cutoff_hz must be a finite number > 0 Hz, got {number:g}")
+        object.__setattr__(self, "cutoff_hz", number)
         if self.velocity not in ("filter", "observer"):
             raise ParameterError(f"velocity must be 'filter' or 'observer', got {self.velocity!r}")
 

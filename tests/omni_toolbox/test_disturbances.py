@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -78,3 +80,9 @@ def test_no_disturbance_means_no_load_and_no_friction() -> None:
     rim = ca.SX.sym("v", 3)
     friction = ca.Function("f", [rim], [friction_expression(rim, ca.DM(p))])
     np.testing.assert_array_equal(np.asarray(friction([1.0, -2.0, 0.5])).ravel(), 0.0)
+
+
+@pytest.mark.parametrize("value", [10**400, math.inf, math.nan])
+def test_loads_beyond_the_float_range_are_refused(value: float) -> None:
+    with pytest.raises(ParameterError, match=r"ConstantLoad\.fx must be a finite number"):
+        ConstantLoad(fx=value)

@@ -226,3 +226,6 @@ def test_numpy_scalars_are_accepted_for_the_cutoff() -> None:
         assert EncoderSensing(cutoff_hz=cutoff) == EncoderSensing(cutoff_hz=20.0)  # type: ignore[arg-type]
     with pytest.raises(ParameterError, match="cutoff_hz must be a number in Hz"):
         EncoderSensing(cutoff_hz="20")  # type: ignore[arg-type]
+    for value in (10**400, math.inf, math.nan):
+        with pytest.raises(ParameterError, match="cutoff_hz must be a finite number > 0 Hz"):
+            EncoderSensing(cutoff_hz=value)
