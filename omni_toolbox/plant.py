@@ -115,12 +115,15 @@ def _geometry(wheel_angles: tuple[float, ...]) -> Geometry:
     angles = np.asarray(wheel_angles, dtype=float)
     b_c = np.vstack([np.cos(angles), np.sin(angles), np.ones_like(angles)])
     gram = b_c @ b_c.T
+    allocation = np.linalg.solve(gram, b_c).T
+    for shared in (gram, allocation):  # cached and shared: read-only
+        shared.setflags(write=False)
     return Geometry(
         wheel_angles=wheel_angles,
         cosines=tuple(float(v) for v in b_c[0]),
         sines=tuple(float(v) for v in b_c[1]),
         gram=gram,
-        allocation=np.linalg.solve(gram, b_c).T,
+        allocation=allocation,
         symmetric=has_symmetric_layout(wheel_angles),
     )
 
@@ -269,7 +272,7 @@ def derivative_expression(
 
     layout = plant_state_layout(len(wheel_angles))
     x = layout.split(state)
-    params = {k: v for k, v in PLANT_PARAMETER_LAYOUT.split(p_plant).items()}
+    params = PLANT_PARAMETER_LAYOUT.split(p_plant)
     dynamics = Dynamics(wheel_angles, x["pose"][2], params)
     rim = dynamics.rim_speeds(x["velocity"])
     limit = params["voltage_limit"]
