@@ -94,3 +94,19 @@ def test_errors() -> None:
         make_controller("lqr", ROBOT)  # type: ignore[arg-type]
     with pytest.raises(ParameterError, match=r"pose must have shape \(3,\) or \(B, 3\)"):
         ISMC(ROBOT).reset(np.zeros(2), np.zeros(3), np.zeros(9))
+
+
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+def test_the_controllers_wrap_the_heading_error(kind: laws.LawKind) -> None:
+    # (theta, theta_des) = (pi - 0.01, -pi + 0.01) acts like (pi - 0.01, pi + 0.01).
+    pose = np.array([0.0, 0.0, np.pi - 0.01])
+    outputs = []
+    for theta_des in (-np.pi + 0.01, np.pi + 0.01):
+        controller = make_controller(kind, ROBOT, GAINS)
+        ref = np.array([0.01, 0.0, theta_des, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0])
+        controller.reset(pose, np.zeros(3), ref)
+        outputs.append(controller.step(0.0, pose, np.zeros(3), ref[:3], ref[3:6], ref[6:]))
+    wrapped, plain = outputs
+    np.testing.assert_allclose(wrapped.voltage, plain.voltage, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(wrapped.s, plain.s, rtol=0, atol=1e-12)
+    assert wrapped.e[0, 2] == pytest.approx(0.02, abs=1e-12)
