@@ -130,9 +130,7 @@ def _run(command: list[str]) -> subprocess.CompletedProcess[str]:
     try:
         return subprocess.run(command, capture_output=True, text=True, check=False)
     except (FileNotFoundError, PermissionError, NotADirectoryError):
-        raise CompilerMissingError(
-            f"no C compiler: {command[0]!r} could not be started (set $CC to a C compiler)"
-        ) from None
+        raise CompilerMissingError(f"no C compiler: {command[0]!r} could not be started") from None
 
 
 def build_library(source: str, entry: Entry, *, openmp: bool = True) -> bool:
