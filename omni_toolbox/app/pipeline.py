@@ -12,7 +12,7 @@
    The robot's voltage limit applies throughout;
 4. **export**: C code of the ISMC and PID laws, compiled and verified against
    Python in double and in single precision (:mod:`omni_toolbox.codegen`);
-5. **report**: ``report.md`` with the tables and figures (:mod:`omni_toolbox.report`).
+5. **report**: ``report.md`` with the tables and figures (:mod:`omni_toolbox.app.report`).
 
 Where the ISMC's advantage comes from
 -------------------------------------
@@ -29,21 +29,20 @@ what the integral sliding surface adds. The report states both.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
-from omni_toolbox.exceptions import InputFileError
+from omni_toolbox.app.manifest import OutputFolder, export_file_names
+from omni_toolbox.app.results import PipelineResult, SimulationCase
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
+from omni_toolbox.uncertainty import WEAKEST_SIGNS, UncertaintySpec
 
 if TYPE_CHECKING:
     from design.specs import PDSpec
-    from design.tune import Design
-    from design.uncertainty import UncertaintySpec
-    from omni_toolbox.metrics import Metrics
     from omni_toolbox.simulate import Results
 
 __all__ = [
@@ -60,54 +59,6 @@ STAGES = ("derive", "tune", "simulate", "export", "report")
 """The stages, in order; ``progress`` is called with each name as it starts."""
 
 SCENARIO_NAMES = ("line", "circle")
-SENSING_NAMES = ("ideal", "encoder")
-
-
-@dataclass(frozen=True)
-class SimulationCase:
-    """One scenario, sensing and plant: the runs, their metrics and the files written."""
-
-    scenario: str
-    sensing: str
-    plant: str
-    """``"nominal"`` or ``"perturbed"`` (module docstring)."""
-    runs: dict[str, Results]
-    """``"pid"``, ``"ismc"`` and (ideal sensing) ``"pid_equivalent"``."""
-    metrics: dict[str, Metrics]
-    overshoot: dict[str, tuple[float, float, float]]
-    """Per run, per axis: how far the error swings past zero against its initial sign (m, rad)."""
-    s_over_phi: tuple[float, float, float]
-    """The ISMC run's ``max |s| / Phi`` per axis (its certificate is ``<= 1``, section 2)."""
-    figure: Path
-    csv: Path
-
-
-@dataclass(frozen=True)
-class PipelineResult:
-    """Everything the pipeline produced; files are under ``out_dir``."""
-
-    out_dir: Path
-    robot: RobotParams
-    design: Design
-    derivation_checks: list[tuple[str, bool, str]]
-    """``(label, passed, detail)`` per check of the derive stage."""
-    cases: list[SimulationCase]
-    exports: list[Any]
-    """One verification report per exported controller."""
-    stage_seconds: dict[str, float] = field(default_factory=dict)
-    report: Path | None = None
-
-    @property
-    def gains(self) -> Gains:
-        """The designed gains (also in ``out_dir/gains.toml``)."""
-        return self.design.gains
-
-    @property
-    def passed(self) -> bool:
-        """True when every check passed (derivation, C verification)."""
-        return all(ok for _, ok, _ in self.derivation_checks) and all(
-            bool(getattr(report, "passed", True)) for report in self.exports
-        )
 
 
 def equivalent_pid_gains(gains: Gains) -> Gains:
@@ -139,30 +90,47 @@ def overshoot(run: Results) -> tuple[float, float, float]:
 
 
 def perturbed_plant(robot: RobotParams, uncertainty: UncertaintySpec) -> RobotParams:
-    """The weakest corner of the box: heavier, weaker motors, more resistance, bigger wheels."""
-    kt = robot.torque_constant * (1.0 - uncertainty.torque_constant)
-    return dataclasses.replace(
-        robot,
-        mass=robot.mass * (1.0 + uncertainty.mass),
-        inertia=robot.inertia * (1.0 + uncertainty.inertia),
-        torque_constant=kt,
-        back_emf_constant=kt,
-        armature_resistance=robot.armature_resistance * (1.0 + uncertainty.armature_resistance),
-        wheel_radius=robot.wheel_radius * (1.0 + uncertainty.wheel_radius),
-    )
+    """The weakest corner of the box: heavier, weaker motors, more resistance, bigger wheels.
+
+    Every parameter at the end of its range that lowers the traction
+    (:data:`omni_toolbox.uncertainty.WEAKEST_SIGNS`), built by
+    :meth:`~omni_toolbox.uncertainty.UncertaintySpec.perturb`, so ``K_b``
+    moves with ``K_t`` by the same factor.
+    """
+    return uncertainty.perturb(robot, WEAKEST_SIGNS)
+
+
+_VARIANTS = (("ideal", "nominal"), ("encoder", "nominal"), ("ideal", "perturbed"))
+"""Sensing and plant of the simulated cases, per scenario (module docstring)."""
+EXPORT_KINDS: tuple[Literal["ismc"], Literal["pid"]] = ("ismc", "pid")
+
+
+def _stem(scenario: str, sensing: str, plant: str) -> str:
+    return f"{scenario}_{sensing}" + ("" if plant == "nominal" else "_perturbed")
+
+
+def planned_outputs() -> tuple[str, ...]:
+    """Every file the pipeline writes, relative to its output folder (``app.outputs``)."""
+    names = ["gains.toml", "report.md"]
+    for scenario_name in SCENARIO_NAMES:
+        for sensing, plant in _VARIANTS:
+            stem = _stem(scenario_name, sensing, plant)
+            names += [f"{stem}.png", f"{stem}.csv"]
+    for kind in EXPORT_KINDS:
+        names += [f"c/{kind}/{name}" for name in export_file_names("omni", kind)]
+    return tuple(names)
 
 
 def _simulate_stage(
-    robot: RobotParams, gains: Gains, uncertainty: UncertaintySpec, out_dir: Path
+    robot: RobotParams, gains: Gains, uncertainty: UncertaintySpec, folder: OutputFolder
 ) -> list[SimulationCase]:
     import numpy as np
 
     from omni_toolbox.disturbances import ConstantLoad
     from omni_toolbox.metrics import compute_metrics
-    from omni_toolbox.plotting import plot_tracking
     from omni_toolbox.scenarios import scenario
     from omni_toolbox.sensing import EncoderSensing, IdealSensing, Sensing
-    from omni_toolbox.simulate import simulate, write_csv
+    from omni_toolbox.simulate import simulate
 
     equivalent = equivalent_pid_gains(gains)
     weak = perturbed_plant(robot, uncertainty)
@@ -194,15 +162,16 @@ def _simulate_stage(
             swings = {label: overshoot(r) for label, r in runs.items()}
             peak = np.max(np.abs(runs["ismc"].s), axis=0) / np.asarray(gains.column("phi"))
             layer = (float(peak[0]), float(peak[1]), float(peak[2]))
-            stem = f"{name}_{sensing_name}" + ("" if plant_name == "nominal" else "_perturbed")
-            figure = out_dir / f"{stem}.png"
-            plot_tracking(
-                [runs["pid"], runs["ismc"]],
-                figure,
-                title=f"{name}, {plant_name} plant, {sensing_name} sensing",
+            stem = _stem(name, sensing_name, plant_name)
+            pair = [runs["pid"], runs["ismc"]]
+            title = f"{name}, {plant_name} plant, {sensing_name} sensing"
+            folder.write(
+                {
+                    f"{stem}.png": functools.partial(_plot, pair, title=title),
+                    f"{stem}.csv": functools.partial(_csv, pair),
+                }
             )
-            csv = out_dir / f"{stem}.csv"
-            write_csv([runs["pid"], runs["ismc"]], csv)
+            figure, csv = folder.target(f"{stem}.png"), folder.target(f"{stem}.csv")
             cases.append(
                 SimulationCase(
                     name, sensing_name, plant_name, runs, metrics, swings, layer, figure, csv
@@ -211,14 +180,27 @@ def _simulate_stage(
     return cases
 
 
-def _export_stage(robot: RobotParams, gains: Gains, out_dir: Path) -> list[Any]:
+def _plot(runs: list[Results], path: Path, *, title: str) -> None:
+    from omni_toolbox.plotting import plot_tracking
+
+    plot_tracking(runs, path, title=title)
+
+
+def _csv(runs: list[Results], path: Path) -> None:
+    from omni_toolbox.simulate import write_csv
+
+    write_csv(runs, path)
+
+
+def _export_stage(robot: RobotParams, gains: Gains, folder: OutputFolder) -> list[Any]:
     from omni_toolbox.codegen import export_controller
     from omni_toolbox.codegen.verify import verify_precisions
 
     reports = []
-    for kind in ("ismc", "pid"):
+    for kind in EXPORT_KINDS:
         # One directory per controller: each has its own Makefile and CMakeLists.txt.
-        exported = export_controller(robot, gains, out_dir / "c" / kind, kind=kind)
+        exported = export_controller(robot, gains, folder.path / "c" / kind, kind=kind)
+        folder.record(f"c/{kind}/{name}" for name in export_file_names("omni", kind))
         # The double export is written; the float twin is verified in a scratch directory.
         reports.extend(verify_precisions(exported))
     return reports
@@ -234,6 +216,8 @@ def run_pipeline(
     velocity_envelope: tuple[float, float, float] | None = None,
     out_dir: str | Path = "omni_out",
     progress: Callable[[str], None] | None = None,
+    force: bool = False,
+    out_option: str = "out_dir",
 ) -> PipelineResult:
     """Run derive, tune, simulate, export and report (module docstring) into ``out_dir``.
 
@@ -252,20 +236,31 @@ def run_pipeline(
     velocity_envelope : 3 floats, optional
         Bound of ``|P_w'|`` that ``delta`` covers (:func:`design.tune.tune`).
     out_dir : path
-        Created if missing; existing files of the same names are replaced.
+        Created if missing. Its files are guarded by the manifest of
+        :mod:`omni_toolbox.app.outputs`: the pipeline replaces only its own
+        unchanged earlier output (:func:`planned_outputs`), and stops before any
+        work if it would replace another file.
     progress : callable, optional
         Called with each stage's name (:data:`STAGES`) as it starts.
+    force : bool
+        Replace files of the folder that the toolbox did not write, or that changed since.
+    out_option : str
+        How messages name ``out_dir`` (``"--out"`` for the command line).
+
+    Raises
+    ------
+    OutputConflictError
+        If a file to be written exists and is not the toolbox's unchanged
+        output (and ``force`` is False); nothing has been computed yet.
+    OutputPathError
+        If ``out_dir`` is a file or cannot be created.
     """
     from design.specs import PoleSpec
     from design.tune import tune
-    from design.uncertainty import UncertaintySpec
-    from omni_toolbox.report import write_report
+    from omni_toolbox.app.report import write_report
 
     robot = RobotParams.default() if robot is None else robot
     uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InputFileError(f"{out}: the output directory is a file")
     seconds: dict[str, float] = {}
 
     def stage(name: str) -> float:
@@ -273,34 +268,35 @@ def run_pipeline(
             progress(name)
         return time.perf_counter()
 
-    start = stage("derive")
-    checks = _derive_stage(robot)
-    seconds["derive"] = time.perf_counter() - start
+    # Checked before any work; a rejected spec or an interruption removes the folders it made.
+    with OutputFolder.prepare(out_option, Path(out_dir), planned_outputs(), force=force) as folder:
+        start = stage("derive")
+        checks = _derive_stage(robot)
+        seconds["derive"] = time.perf_counter() - start
 
-    start = stage("tune")
-    design = tune(
-        robot,
-        PoleSpec(omega_n=10.0, zeta=1.0) if spec is None else spec,
-        uncertainty=uncertainty,
-        sample_time=1.0 / sample_rate,
-        bound=bound,  # type: ignore[arg-type]
-        velocity_envelope=velocity_envelope,
-    )
-    # Created only once the spec has passed the design: a rejected spec leaves nothing.
-    out.mkdir(parents=True, exist_ok=True)
-    design.gains.to_toml(out / "gains.toml")
-    seconds["tune"] = time.perf_counter() - start
+        start = stage("tune")
+        design = tune(
+            robot,
+            PoleSpec(omega_n=10.0, zeta=1.0) if spec is None else spec,
+            uncertainty=uncertainty,
+            sample_time=1.0 / sample_rate,
+            bound=bound,  # type: ignore[arg-type]
+            velocity_envelope=velocity_envelope,
+        )
+        folder.write({"gains.toml": design.gains.to_toml})
+        seconds["tune"] = time.perf_counter() - start
 
-    start = stage("simulate")
-    cases = _simulate_stage(robot, design.gains, uncertainty, out)
-    seconds["simulate"] = time.perf_counter() - start
+        start = stage("simulate")
+        cases = _simulate_stage(robot, design.gains, uncertainty, folder)
+        seconds["simulate"] = time.perf_counter() - start
 
-    start = stage("export")
-    exports = _export_stage(robot, design.gains, out)
-    seconds["export"] = time.perf_counter() - start
+        start = stage("export")
+        exports = _export_stage(robot, design.gains, folder)
+        seconds["export"] = time.perf_counter() - start
 
-    start = stage("report")
-    result = PipelineResult(out, robot, design, checks, cases, exports, seconds)
-    report = write_report(result, out / "report.md")
-    seconds["report"] = time.perf_counter() - start
-    return dataclasses.replace(result, report=report)
+        start = stage("report")
+        result = PipelineResult(folder.path, robot, design, checks, cases, exports, seconds)
+        folder.write({"report.md": lambda path: write_report(result, path)})
+        seconds["report"] = time.perf_counter() - start
+        folder.commit()
+    return dataclasses.replace(result, report=folder.target("report.md"))
