@@ -25,7 +25,10 @@ Command-line syntax (:func:`parse_disturbance`)::
     sine:fy=1.5,freq=2[,phase=0]
     friction:viscous=0.5,coulomb=0.3[,speed=0.01]
 
-Omitted loads are 0; ``t`` (step) and ``freq`` (sine) are required.
+Omitted loads are 0; ``t`` (step) and ``freq`` (sine) are required. Every value
+must be finite; loads, friction coefficients, ``freq`` and ``speed`` at most
+:data:`MAX_MAGNITUDE` in magnitude (1e6 N, N m, N s/m, Hz, m/s: far beyond any
+mobile robot, and small enough that the simulated state stays finite).
 """
 
 from __future__ import annotations
@@ -47,6 +50,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "DISTURBANCE_PARAMETERS",
+    "MAX_MAGNITUDE",
     "ConstantLoad",
     "Disturbance",
     "SineLoad",
@@ -61,6 +65,12 @@ __all__ = [
 
 Array = npt.NDArray[np.float64]
 
+MAX_MAGNITUDE: Final = 1e6
+"""Largest magnitude of a load, friction coefficient, ``freq`` or ``speed`` (SI units)."""
+
+# The switch-on time and the phase only shift a load in time; any finite value will do.
+_UNBOUNDED: Final = ("t", "phase")
+
 
 def _finite(cls_name: str, name: str, value: object, *, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
@@ -73,6 +83,10 @@ def _finite(cls_name: str, name: str, value: object, *, positive: bool = False) 
         expected = "a finite number > 0" if positive else "a finite number"
         shown = repr(value) if len(repr(value)) <= 40 else "an integer beyond the float range"
         raise ParameterError(f"{cls_name}.{name} must be {expected}, got {shown}")
+    if name not in _UNBOUNDED and abs(number) > MAX_MAGNITUDE:
+        raise ParameterError(
+            f"{cls_name}.{name} must be at most {MAX_MAGNITUDE:.0e} in magnitude, got {value!r}"
+        )
     return number
 
 

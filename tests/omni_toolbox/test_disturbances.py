@@ -86,3 +86,12 @@ def test_no_disturbance_means_no_load_and_no_friction() -> None:
 def test_loads_beyond_the_float_range_are_refused(value: float) -> None:
     with pytest.raises(ParameterError, match=r"ConstantLoad\.fx must be a finite number"):
         ConstantLoad(fx=value)
+
+
+@pytest.mark.parametrize(
+    "token", ["constant:fx=1e300", "step:m=-2e6,t=1", "sine:fy=1,freq=1e7", "friction:viscous=1e9"]
+)
+def test_loads_beyond_the_documented_magnitude_are_refused(token: str) -> None:
+    with pytest.raises(ParameterError, match=r"must be at most 1e\+06 in magnitude"):
+        parse_disturbance(token)
+    assert parse_disturbance("step:fx=1e6,t=1e300") == StepLoad(t=1e300, fx=1e6)

@@ -375,7 +375,6 @@ CASES: list[Case] = [
         "simulate-load-huge",
         ("simulate", "--scenario", "line", "--disturbance", "constant:fx=1e300"),
         "fx",
-        fixed_in="disturbances (core input validation)",
     ),
     Case(
         "simulate-csv-is-robot",
