@@ -3,13 +3,15 @@
 1. **derive**: derive eqs. (1)-(9) and the ISMC law symbolically and check them
    against the numeric model (:mod:`derivation`);
 2. **tune**: PD, PID and switching gains with python-control (:mod:`design`);
-3. **simulate**: both paper scenarios, PID against ISMC: with ideal and with
+3. **simulate**: both paper scenarios, the tuned PID, the ISMC and the
+   *equivalent PID* of the ISMC's boundary layer (below): with ideal and with
    encoder sensing (velocity from the model-based observer) on the nominal
    plant, and with ideal sensing on a *perturbed* plant (the weakest corner
    of the uncertainty box: every parameter at the end of its range that
-   lowers the traction, and the largest constant load of the box). With ideal
-   sensing the *equivalent PID* of the ISMC's boundary layer runs too (below).
-   The robot's voltage limit applies throughout;
+   lowers the traction, and the box's largest constant load,
+   :func:`perturbed_case`). The robot's voltage limit applies throughout.
+   Each case gets two figures: the paper's layout (paths and errors) and the
+   wheel voltages with ``s / Phi`` (:mod:`omni_toolbox.plotting`);
 4. **export**: C code of the ISMC and PID laws, compiled and verified against
    Python in double and in single precision (:mod:`omni_toolbox.codegen`);
 5. **report**: ``report.md`` with the tables and figures (:mod:`omni_toolbox.app.report`).
@@ -29,27 +31,34 @@ what the integral sliding surface adds. The report states both.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from omni_toolbox.app.results import PipelineResult, SimulationCase
+from omni_toolbox.app.results import PerturbedPlant, PipelineResult, SimulationCase
 from omni_toolbox.exceptions import InputFileError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import WEAKEST_SIGNS, UncertaintySpec
 
 if TYPE_CHECKING:
+    from derivation.checks import CheckReport
     from design.specs import PDSpec
+    from design.tune import Design
+    from omni_toolbox.sensing import EncoderSensing
     from omni_toolbox.simulate import Results
 
 __all__ = [
     "STAGES",
+    "PerturbedPlant",
     "PipelineResult",
     "SimulationCase",
     "equivalent_pid_gains",
     "overshoot",
+    "peak_after",
+    "perturbed_case",
     "perturbed_plant",
     "run_pipeline",
 ]
@@ -70,10 +79,10 @@ def equivalent_pid_gains(gains: Gains) -> Gains:
     return dataclasses.replace(gains, axes=tuple(axes))  # type: ignore[arg-type]
 
 
-def _derive_stage(robot: RobotParams) -> list[tuple[str, bool, str]]:
+def _derive_stage(robot: RobotParams) -> CheckReport:
     from derivation.checks import run_checks
 
-    return [(c.label, c.passed, c.detail) for c in run_checks(wheel_angles=robot.wheel_angles)]
+    return run_checks(wheel_angles=robot.wheel_angles)
 
 
 def overshoot(run: Results) -> tuple[float, float, float]:
@@ -89,6 +98,21 @@ def overshoot(run: Results) -> tuple[float, float, float]:
     return float(swing[0]), float(swing[1]), float(swing[2])
 
 
+def peak_after(run: Results, start: Sequence[float]) -> tuple[float, float, float]:
+    """``max |e|`` per axis over the samples with ``t >= start[axis]`` (m, m, rad).
+
+    The peak error once the transient from the initial offset is over; NaN for
+    an axis whose window holds no sample.
+    """
+    import numpy as np
+
+    peaks = []
+    for axis in range(3):
+        window = np.abs(run.error[run.t >= start[axis], axis])
+        peaks.append(float(np.max(window)) if window.size else math.nan)
+    return peaks[0], peaks[1], peaks[2]
+
+
 def perturbed_plant(robot: RobotParams, uncertainty: UncertaintySpec) -> RobotParams:
     """The weakest corner of the box: heavier, weaker motors, more resistance, bigger wheels.
 
@@ -100,27 +124,46 @@ def perturbed_plant(robot: RobotParams, uncertainty: UncertaintySpec) -> RobotPa
     return uncertainty.perturb(robot, WEAKEST_SIGNS)
 
 
+def perturbed_case(robot: RobotParams, uncertainty: UncertaintySpec) -> PerturbedPlant:
+    """The plant of the perturbed cases: :func:`perturbed_plant` and the box's largest loads.
+
+    The load is constant in the world frame: the box's whole force on x
+    (``F_x = force``, ``F_y = 0``) and its whole torque.
+    """
+    load = (float(uncertainty.force), 0.0, float(uncertainty.torque))
+    return PerturbedPlant(perturbed_plant(robot, uncertainty), load)
+
+
+_RUN_LABELS = {"pid": "PID (tuned)", "ismc": "ISMC", "pid_equivalent": "PID (ISMC-equivalent)"}
+_RUN_STYLES = {"pid": "--", "ismc": "-", "pid_equivalent": ":"}
+
+
 def _simulate_stage(
-    robot: RobotParams, gains: Gains, uncertainty: UncertaintySpec, out_dir: Path
+    robot: RobotParams,
+    design: Design,
+    perturbed: PerturbedPlant,
+    encoder: EncoderSensing,
+    out_dir: Path,
 ) -> list[SimulationCase]:
     import numpy as np
 
     from omni_toolbox.disturbances import ConstantLoad
     from omni_toolbox.metrics import compute_metrics
-    from omni_toolbox.plotting import plot_tracking
+    from omni_toolbox.plotting import plot_signals, plot_tracking
     from omni_toolbox.scenarios import scenario
-    from omni_toolbox.sensing import EncoderSensing, IdealSensing, Sensing
+    from omni_toolbox.sensing import IdealSensing, Sensing
     from omni_toolbox.simulate import simulate, write_csv
 
+    gains = design.gains
+    phi = gains.column("phi")
+    transient_end = tuple(float(axis.transient.settling_time) for axis in design.axes)
     equivalent = equivalent_pid_gains(gains)
-    weak = perturbed_plant(robot, uncertainty)
-    load = [ConstantLoad(fx=uncertainty.force, fy=0.0, m=uncertainty.torque)]
+    fx, fy, torque = perturbed.load
+    load = [ConstantLoad(fx=fx, fy=fy, m=torque)]
     variants: tuple[tuple[str, str, Sensing, RobotParams, list[ConstantLoad]], ...] = (
         ("ideal", "nominal", IdealSensing(), robot, []),
-        # The model-based observer: with the filtered difference, the ISMC's high
-        # equivalent derivative gain amplifies the encoder quantisation (chattering).
-        ("encoder", "nominal", EncoderSensing(velocity="observer"), robot, []),
-        ("ideal", "perturbed", IdealSensing(), weak, load),
+        ("encoder", "nominal", encoder, robot, []),
+        ("ideal", "perturbed", IdealSensing(), perturbed.robot, load),
     )
     cases = []
     for name in SCENARIO_NAMES:
@@ -133,27 +176,43 @@ def _simulate_stage(
                 "disturbances": loads,
             }
             runs = {kind: simulate(kind, case, gains=gains, **options) for kind in ("pid", "ismc")}
-            if sensing_name == "ideal":
-                runs["pid_equivalent"] = simulate("pid", case, gains=equivalent, **options)
+            runs["pid_equivalent"] = simulate("pid", case, gains=equivalent, **options)
             metrics = {
                 label: compute_metrics(r.t, r.error, r.voltage, r.voltage_limit)
                 for label, r in runs.items()
             }
-            swings = {label: overshoot(r) for label, r in runs.items()}
-            peak = np.max(np.abs(runs["ismc"].s), axis=0) / np.asarray(gains.column("phi"))
-            layer = (float(peak[0]), float(peak[1]), float(peak[2]))
+            first = np.abs(runs["ismc"].error[0])
+            peak = np.max(np.abs(runs["ismc"].s), axis=0) / np.asarray(phi)
             stem = f"{name}_{sensing_name}" + ("" if plant_name == "nominal" else "_perturbed")
+            title = f"{name}, {plant_name} plant, {sensing_name} sensing"
+            ordered = [runs[k] for k in _RUN_LABELS]
+            drawing: dict[str, Any] = {
+                "labels": list(_RUN_LABELS.values()),
+                "styles": list(_RUN_STYLES.values()),
+            }
             figure = out_dir / f"{stem}.png"
-            plot_tracking(
-                [runs["pid"], runs["ismc"]],
-                figure,
-                title=f"{name}, {plant_name} plant, {sensing_name} sensing",
-            )
+            plot_tracking(ordered, figure, title=title, **drawing)
+            signals = out_dir / f"{stem}_signals.png"
+            plot_signals(ordered, signals, phi=phi, title=title, **drawing)
             csv = out_dir / f"{stem}.csv"
             write_csv([runs["pid"], runs["ismc"]], csv)
             cases.append(
                 SimulationCase(
-                    name, sensing_name, plant_name, runs, metrics, swings, layer, figure, csv
+                    scenario=name,
+                    sensing=sensing_name,
+                    plant=plant_name,
+                    runs=runs,
+                    metrics=metrics,
+                    overshoot={label: overshoot(r) for label, r in runs.items()},
+                    initial_error=(float(first[0]), float(first[1]), float(first[2])),
+                    transient_end=(transient_end[0], transient_end[1], transient_end[2]),
+                    peak_after_transient={
+                        label: peak_after(r, transient_end) for label, r in runs.items()
+                    },
+                    s_over_phi=(float(peak[0]), float(peak[1]), float(peak[2])),
+                    figure=figure,
+                    signals_figure=signals,
+                    csv=csv,
                 )
             )
     return cases
@@ -207,6 +266,7 @@ def run_pipeline(
     from design.specs import PoleSpec
     from design.tune import tune
     from omni_toolbox.app.report import write_report
+    from omni_toolbox.sensing import EncoderSensing
 
     robot = RobotParams.default() if robot is None else robot
     uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty
@@ -239,7 +299,11 @@ def run_pipeline(
     seconds["tune"] = time.perf_counter() - start
 
     start = stage("simulate")
-    cases = _simulate_stage(robot, design.gains, uncertainty, out)
+    perturbed = perturbed_case(robot, uncertainty)
+    # The model-based observer: with the filtered difference, the ISMC's high
+    # equivalent derivative gain amplifies the encoder quantisation (chattering).
+    encoder = EncoderSensing(velocity="observer")
+    cases = _simulate_stage(robot, design, perturbed, encoder, out)
     seconds["simulate"] = time.perf_counter() - start
 
     start = stage("export")
@@ -247,7 +311,18 @@ def run_pipeline(
     seconds["export"] = time.perf_counter() - start
 
     start = stage("report")
-    result = PipelineResult(out, robot, design, checks, cases, exports, seconds)
+    result = PipelineResult(
+        out,
+        robot,
+        design,
+        [(c.label, c.passed, c.detail) for c in checks],
+        cases,
+        exports,
+        seconds,
+        derivation=checks,
+        perturbed=perturbed,
+        encoder=encoder,
+    )
     report = write_report(result, out / "report.md")
     seconds["report"] = time.perf_counter() - start
     return dataclasses.replace(result, report=report)

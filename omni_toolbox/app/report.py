@@ -2,36 +2,44 @@
 
 The report is plain Markdown with the figures embedded by relative path, so it
 reads the same in a browser, an editor or a repository viewer. Its numbers come
-from the :class:`~omni_toolbox.app.results.PipelineResult`; nothing is recomputed here.
+from the :class:`~omni_toolbox.app.results.PipelineResult`; nothing is
+recomputed here beyond formatting and the comparisons of
+:mod:`omni_toolbox.app.comparison`. Every quantity carries its unit; where
+the axes differ (m against rad) the unit is in the cell.
 """
 
 from __future__ import annotations
 
 import math
-import statistics
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from omni_toolbox.app.comparison import (
+    MATERIAL_IMPROVEMENT,
+    NUMERICAL_ZERO,
+    advantage_from_gains,
+)
+from omni_toolbox.app.markdown import fmt, table
+from omni_toolbox.app.report_sections import (
+    advantage_section,
+    certificate_lines,
+    derivation_section,
+)
 from omni_toolbox.conventions import AXES
 
 if TYPE_CHECKING:
     from omni_toolbox.app.results import PipelineResult, SimulationCase
 
-__all__ = ["advantage_from_gains", "write_report"]
+__all__ = [
+    "MATERIAL_IMPROVEMENT",
+    "NUMERICAL_ZERO",
+    "advantage_from_gains",
+    "write_report",
+]
 
-_LABELS = {"pid": "PID (tuned)", "ismc": "ISMC", "pid_equivalent": "PID (ISMC-equivalent gains)"}
-
-
-def _fmt(value: Any) -> str:
-    """A cell: numbers to 4 significant digits, lists joined, None (a JSON inf margin) as inf."""
-    if value is None:
-        return "inf"
-    if isinstance(value, list | tuple):
-        return ", ".join(_fmt(v) for v in value)
-    if isinstance(value, float):
-        return "inf" if math.isinf(value) else f"{value:.4g}"
-    return str(value)
+RUN_LABELS = {"pid": "PID (tuned)", "ismc": "ISMC", "pid_equivalent": "PID (ISMC-equivalent gains)"}
+_AXIS_UNITS = ("m", "m", "rad")
 
 
 def _fmt_poles(poles: Sequence[Sequence[float]]) -> str:
@@ -45,92 +53,70 @@ def _fmt_poles(poles: Sequence[Sequence[float]]) -> str:
 
 def _pairs(mapping: dict[str, Any]) -> str:
     """``key = value, ...`` for a flat record (spec, uncertainty)."""
-    return ", ".join(f"{key} = {_fmt(value)}" for key, value in mapping.items())
+    return ", ".join(f"{key} = {fmt(value)}" for key, value in mapping.items())
 
 
-def _table(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> list[str]:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(_fmt(cell) for cell in row) + " |" for row in rows]
-    return [*lines, ""]
-
-
-MATERIAL_IMPROVEMENT = 0.05
-"""ISMC must beat the tuned PID by this fraction of the PID's value for a share to be given."""
-NUMERICAL_ZERO = 1e-9
-"""Values below this (m, rad, s) count as zero: both controllers at the integration floor."""
-
-
-def advantage_from_gains(values: dict[str, Sequence[float]], axis: int) -> float | None:
-    """Share of ISMC's improvement over the tuned PID that the equivalent PID also gets.
-
-    ``values`` maps ``"pid"``, ``"ismc"`` and ``"pid_equivalent"`` to one metric
-    per axis (lower is better). The share is ``(m_pid - m_equivalent) /
-    (m_pid - m_ismc)`` on ``axis``. None when it would mean nothing: a value is
-    not finite (a run that never settles), both PID and ISMC are at
-    :data:`NUMERICAL_ZERO`, or ISMC is not better than the PID by at least
-    :data:`MATERIAL_IMPROVEMENT`.
-    """
-    pid, ismc, equivalent = (values[k][axis] for k in ("pid", "ismc", "pid_equivalent"))
-    if not all(math.isfinite(v) for v in (pid, ismc, equivalent)):
-        return None
-    if max(abs(pid), abs(ismc)) < NUMERICAL_ZERO:
-        return None
-    gain = pid - ismc
-    if not gain > MATERIAL_IMPROVEMENT * abs(pid):
-        return None
-    return float((pid - equivalent) / gain)
+_ROBOT_UNITS = {
+    "mass": "kg",
+    "inertia": "kg m^2",
+    "body_radius": "m",
+    "wheel_radius": "m",
+    "torque_constant": "N m/A",
+    "armature_resistance": "ohm",
+    "gear_ratio": "",
+    "back_emf_constant": "V s/rad",
+    "wheel_angles": "rad",
+    "voltage_limit": "V",
+    "encoder_ppr": "pulses/rev",
+}
 
 
 def _robot_section(result: PipelineResult) -> list[str]:
-    rows = [(name, value) for name, value in result.robot.to_dict().items()]
+    rows = [
+        (name, value, _ROBOT_UNITS.get(name, "")) for name, value in result.robot.to_dict().items()
+    ]
     return [
         "## Robot",
         "",
-        "The nominal robot the controllers use (SI units). The built-in default is an",
+        "The nominal robot the controllers use. The built-in default is an",
         "assumption: the paper publishes no parameters.",
         "",
-        *_table(["field", "value"], rows),
+        *table(["field", "value", "unit"], rows),
     ]
 
 
-def _derivation_section(result: PipelineResult) -> list[str]:
-    failed = [label for label, ok, _ in result.derivation_checks if not ok]
-    verdict = "all passed" if not failed else f"FAILED: {', '.join(failed)}"
-    rows = [
-        (label, "ok" if ok else "FAILED", detail) for label, ok, detail in result.derivation_checks
-    ]
-    return [
-        "## 1. Derivation (SymPy)",
-        "",
-        f"Eqs. (1)-(9) and the ISMC law derived symbolically and checked against the numeric "
-        f"model: {verdict}.",
-        "",
-        *_table(["check", "result", "detail"], rows),
-    ]
+def _units(*units: str) -> tuple[str, str, str]:
+    """Per-axis units: one for all three, or x/y and theta."""
+    return (units[0], units[0], units[0]) if len(units) == 1 else (units[0], units[0], units[1])
 
 
-_GAIN_ROWS = (
-    ("K_p [1/s^2]", "kp"),
-    ("K_d [1/s]", "kd"),
-    ("delta used (eq. (51); see the bound above)", "delta"),
-    ("rho (eq. (52))", "rho"),
-    ("Phi (eq. (52))", "phi"),
-    ("T_s rho / Phi", "kappa"),
-    ("error bound ||h||_1 Phi", "error_bound"),
-    ("Phi / K_d", "error_bound_peak"),
-    ("PID K_p", "kp_pid"),
-    ("PID K_i", "ki_pid"),
-    ("PID K_d", "kd_pid"),
-    ("PD poles, continuous", "poles_continuous"),
-    ("PD poles, sampled (z)", "poles_discrete"),
-    ("damping, continuous", "damping_continuous"),
-    ("settling time [s]", "settling_time"),
-    ("overshoot [%]", "overshoot_percent"),
-    ("gain margin, continuous", "gain_margin"),
-    ("phase margin, continuous [deg]", "phase_margin_deg"),
-    ("gain margin, sampled + delay", "gain_margin_discrete"),
-    ("phase margin, sampled + delay [deg]", "phase_margin_discrete_deg"),
+_GAIN_ROWS: tuple[tuple[str, str, tuple[str, str, str]], ...] = (
+    ("K_p (eq. (47))", "kp", _units("1/s^2")),
+    ("K_d (eq. (47))", "kd", _units("1/s")),
+    ("delta used (eq. (51))", "delta", _units("m/s^2", "rad/s^2")),
+    ("rho (eq. (52))", "rho", _units("m/s^2", "rad/s^2")),
+    ("Phi (eq. (52))", "phi", _units("m/s", "rad/s")),
+    ("T_s rho / Phi", "kappa", _units("")),
+    ("error bound ||h||_1 Phi", "error_bound", _units("m", "rad")),
+    ("Phi / K_d (sinusoidal s only)", "error_bound_peak", _units("m", "rad")),
+    ("PID K_p (eq. (36))", "kp_pid", _units("1/s^2")),
+    ("PID K_i (eq. (36))", "ki_pid", _units("1/s^3")),
+    ("PID K_d (eq. (36))", "kd_pid", _units("1/s")),
+    ("PD poles, continuous", "poles_continuous", _units("rad/s")),
+    ("PD poles, sampled (z)", "poles_discrete", _units("")),
+    ("damping, continuous", "damping_continuous", _units("")),
+    ("settling time 2 %", "settling_time", _units("s")),
+    ("overshoot", "overshoot_percent", _units("%")),
+    ("gain margin, continuous", "gain_margin", _units("")),
+    ("phase margin, continuous", "phase_margin_deg", _units("deg")),
+    ("gain margin, sampled + delay", "gain_margin_discrete", _units("")),
+    ("phase margin, sampled + delay", "phase_margin_discrete_deg", _units("deg")),
 )
+
+
+def _cell(value: Any, unit: str, *, poles: bool = False) -> str:
+    text = _fmt_poles(value) if poles else fmt(value)
+    return f"{text} {unit}".rstrip()
 
 
 def _design_section(result: PipelineResult) -> list[str]:
@@ -138,102 +124,168 @@ def _design_section(result: PipelineResult) -> list[str]:
 
     data = design_json(result.design)
     rows = [
-        (label, *(_fmt_poles(v) if key.startswith("poles") else v for v in data[key]))
-        for label, key in _GAIN_ROWS
+        (
+            label,
+            *(
+                _cell(v, u, poles=key.startswith("poles"))
+                for v, u in zip(data[key], units, strict=True)
+            ),
+        )
+        for label, key, units in _GAIN_ROWS
     ]
     equivalent = data["equivalent_pid"]
-    rows += [
-        ("equivalent PID K_p", *equivalent["kp"]),
-        ("equivalent PID K_i", *equivalent["ki"]),
-        ("equivalent PID K_d", *equivalent["kd"]),
-        ("equivalent PID phase margin, sampled [deg]", *equivalent["phase_margin_discrete_deg"]),
-        ("equivalent PID gain margin, sampled", *equivalent["gain_margin_discrete"]),
-    ]
+    for label, key, unit in (
+        ("equivalent PID K_p", "kp", "1/s^2"),
+        ("equivalent PID K_i", "ki", "1/s^3"),
+        ("equivalent PID K_d", "kd", "1/s"),
+        ("equivalent PID phase margin, sampled", "phase_margin_discrete_deg", "deg"),
+        ("equivalent PID gain margin, sampled", "gain_margin_discrete", ""),
+    ):
+        rows.append((label, *(_cell(v, unit) for v in equivalent[key])))
+    envelope = ", ".join(
+        f"{v:.4g} {u}"
+        for v, u in zip(data["velocity_envelope"], ("m/s", "m/s", "rad/s"), strict=True)
+    )
     return [
         "## 2. Gains (python-control)",
         "",
         f"Sample time T_s = {data['sample_time']:g} s; spec: {_pairs(data['spec'])}; "
-        f"uncertainty box: {_pairs(data['uncertainty'])}.",
+        f"uncertainty box (relative errors; force in N, torque in N m): "
+        f"{_pairs(data['uncertainty'])}.",
         f"delta by the {data['bound_method']} bound (`design.tune`, `--bound`), over "
-        f"velocities up to {_fmt(data['velocity_envelope'])} ({result.design.envelope_source}).",
+        f"velocities up to {envelope} ({result.design.envelope_source}).",
         "Written to `gains.toml`.",
         "",
-        *_table(["quantity", *AXES], rows),
+        *table(["quantity", *AXES], rows),
     ]
 
 
-_METRIC_ROWS = (
-    ("IAE", "iae", True),
-    ("RMS error", "rms", True),
-    ("max error", "max_error", True),
-    ("steady error (last 1 s)", "steady_state_error", True),
-    ("settling time [s]", "settling_time", True),
-    ("effort [V^2 s]", "effort", False),
-    ("chattering [V]", "chattering", False),
-    ("peak voltage [V]", "peak_voltage", False),
-    ("time in saturation [s]", "saturation_time", False),
+def _metric_cell(value: float) -> str:
+    """A metric value; below :data:`NUMERICAL_ZERO` it is the integration floor, not a number."""
+    if math.isfinite(value) and abs(value) < NUMERICAL_ZERO:
+        return f"~0 (< {NUMERICAL_ZERO:.0e})"
+    return fmt(value)
+
+
+_ERROR_ROWS: tuple[tuple[str, str, tuple[str, str, str]], ...] = (
+    ("IAE", "iae", ("m s", "m s", "rad s")),
+    ("RMS error", "rms", _AXIS_UNITS),
+    ("steady error (max over the last 1 s)", "steady_state_error", _AXIS_UNITS),
+    ("settling time (1 mm, 0.1 deg band)", "settling_time", ("s", "s", "s")),
+)
+_VOLTAGE_ROWS = (
+    ("effort", "effort", "V^2 s"),
+    ("chattering (total variation of U_C)", "chattering", "V"),
+    ("peak voltage", "peak_voltage", "V"),
+    ("time in saturation", "saturation_time", "s"),
 )
 
 
 def _metrics_table(case: SimulationCase) -> list[str]:
     labels = list(case.metrics)
     rows: list[list[Any]] = []
-    for title, name, per_axis in _METRIC_ROWS:
-        if per_axis:
-            for i, axis in enumerate(AXES):
-                rows.append(
-                    [f"{title}, {axis}", *(getattr(case.metrics[k], name)[i] for k in labels)]
-                )
-        else:
-            rows.append([title, *(getattr(case.metrics[k], name) for k in labels)])
     for i, axis in enumerate(AXES):
-        rows.append([f"overshoot, {axis}", *(case.overshoot[k][i] for k in labels)])
-    for i, axis in enumerate(AXES):
-        cells = [case.s_over_phi[i] if k == "ismc" else "n/a" for k in labels]
-        rows.append([f"max abs(s)/Phi, {axis}", *cells])
-    return _table(["metric (m, rad)", *(_LABELS.get(k, k) for k in labels)], rows)
-
-
-def _certificate_scope(result: PipelineResult) -> str:
-    """The conditions under which the certificate of section 2 holds, by the bound used."""
-    if result.design.bound_method == "layer":
-        return "without voltage saturation and from a start on the reference"
-    return "at any voltage within the limit and velocities within the envelope"
-
-
-def _certificate_note(bound_method: str) -> str:
-    """What the certificate says about the runs below, for the bound ``delta`` was taken by."""
-    if bound_method == "layer":
-        return (
-            "delta is the boundary-layer bound (the voltage bound's velocity fixed point "
-            "diverged), so the certificate |s| <= Phi of section 2 assumes no voltage "
-            "saturation and a start on the reference. These runs start off the reference "
-            "and saturate the drives for the first tens of milliseconds, so it does not "
-            "apply to them as such; the last rows of each table show how far the ISMC's s "
-            "actually went (1 = the layer's edge)."
+        rows.append(
+            [f"initial error abs(e(0)), {axis} [{_AXIS_UNITS[i]}]"]
+            + [case.initial_error[i]] * len(labels)
         )
-    return (
-        "delta bounds the perturbation over the whole voltage range, so the certificate "
-        "|s| <= Phi of section 2 covers saturated samples too, for velocities within the "
-        "envelope of section 2 and from s(0) = 0; whether the error then stays within "
-        "||h||_1 Phi while the drives saturate is a separate question (the anti-windup "
-        "changes the integral that s measures). The last rows of each table show how far "
-        "the ISMC's s actually went (1 = the layer's edge)."
-    )
+    for i, axis in enumerate(AXES):
+        title = f"peak abs(e) after t = {case.transient_end[i]:.3g} s, {axis} [{_AXIS_UNITS[i]}]"
+        rows.append([title, *(_metric_cell(case.peak_after_transient[k][i]) for k in labels)])
+    for title, name, units in _ERROR_ROWS:
+        for i, axis in enumerate(AXES):
+            cells = [_metric_cell(getattr(case.metrics[k], name)[i]) for k in labels]
+            rows.append([f"{title}, {axis} [{units[i]}]", *cells])
+    for i, axis in enumerate(AXES):
+        cells = [_metric_cell(case.overshoot[k][i]) for k in labels]
+        rows.append([f"overshoot past zero, {axis} [{_AXIS_UNITS[i]}]", *cells])
+    for title, name, unit in _VOLTAGE_ROWS:
+        rows.append([f"{title} [{unit}]", *(getattr(case.metrics[k], name) for k in labels)])
+    for i, axis in enumerate(AXES):
+        cells = [case.s_over_phi[i] if k == "ismc" else "n/a (no s)" for k in labels]
+        rows.append([f"max abs(s)/Phi, {axis} [1]", *cells])
+    return table(["metric", *(RUN_LABELS.get(k, k) for k in labels)], rows)
+
+
+def _plant_lines(result: PipelineResult) -> list[str]:
+    """The perturbed plant's parameters and load, and the encoder runs' sensing."""
+    lines: list[str] = []
+    if result.perturbed is not None:
+        nominal, weak = result.robot.to_dict(), result.perturbed.robot.to_dict()
+        rows = []
+        for name in (
+            "mass",
+            "inertia",
+            "torque_constant",
+            "back_emf_constant",
+            "armature_resistance",
+            "wheel_radius",
+        ):
+            change = 100.0 * (weak[name] / nominal[name] - 1.0)
+            rows.append(
+                (
+                    name,
+                    f"{nominal[name]:.4g}",
+                    f"{weak[name]:.4g}",
+                    f"{change:+.1f} %",
+                    _ROBOT_UNITS[name],
+                )
+            )
+        fx, fy, torque = result.perturbed.load
+        lines += [
+            "The perturbed plant is the weakest corner of the uncertainty box (every parameter "
+            "at the end of its range that lowers the acceleration per volt; "
+            "`omni_toolbox.app.pipeline.perturbed_case`); the controllers still use the "
+            "nominal robot:",
+            "",
+            *table(["parameter", "nominal", "perturbed plant", "change", "unit"], rows),
+            f"It also carries a constant world-frame load F_x = {fx:g} N, F_y = {fy:g} N, "
+            f"M = {torque:g} N m (the box's largest force, along x, and its largest torque).",
+            "",
+        ]
+    if result.encoder is not None:
+        robot = result.robot
+        counts = robot.counts_per_wheel_turn
+        rim = 2.0 * math.pi * robot.wheel_radius / counts
+        sample_time = result.gains.sample_time
+        pole = math.exp(-2.0 * math.pi * result.encoder.cutoff_hz * sample_time)
+        estimator = (
+            f"a model-based observer (the nominal eq. (9) driven by the applied voltages, "
+            f"corrected by the odometry pose; both error poles at z = {pole:.4f}, a "
+            f"{result.encoder.cutoff_hz:g} Hz bandwidth)"
+            if result.encoder.velocity == "observer"
+            else f"the pose difference through a {result.encoder.cutoff_hz:g} Hz first-order "
+            "low-pass filter"
+        )
+        lines += [
+            f"Encoder sensing: {robot.encoder_ppr} pulses/rev with x4 decoding, {counts} counts "
+            f"per wheel turn ({1e6 * rim:.1f} um at the rim); the pose from wheel odometry with "
+            f"the nominal R_w and L; the velocity from {estimator} "
+            "(`omni_toolbox.sensing.EncoderSensing`).",
+            "",
+        ]
+    return lines
 
 
 def _simulation_section(result: PipelineResult) -> list[str]:
+    transient = result.cases[0].transient_end if result.cases else (math.nan,) * 3
     lines = [
         "## 3. Simulation of the paper's scenarios",
         "",
         f"The paper's initial poses, robot at rest at t = 0, the robot's "
-        f"{result.robot.voltage_limit:g} V limit. The nominal plant "
-        "is the robot above; the perturbed plant is the weakest corner of the uncertainty "
-        "box with its largest constant load (`omni_toolbox.app.pipeline.perturbed_plant`). "
-        "Figures in the layout of the paper's Figs. 4-7: PID dashed, ISMC solid.",
+        f"{result.robot.voltage_limit:g} V limit on every wheel. Three controllers: the tuned "
+        "PID (dashed), the ISMC (solid) and a PID with the ISMC's equivalent gains "
+        "(dotted, section 4). The first figure of each case is in the layout of the paper's "
+        "Figs. 4-7; the second shows the wheel voltages of each run and the ISMC's s / Phi "
+        "per axis (the certificate is |s| <= Phi, the dashed lines at +-1).",
         "",
-        _certificate_note(result.design.bound_method),
+        *_plant_lines(result),
+        f"The initial error is the scenario's initial pose against the reference, the same for "
+        f'every run. "After the transient" means from the PD design\'s 2 % settling time on '
+        f"({', '.join(f'{t:.3g} s' for t in transient)} for x, y, theta). Values below "
+        f"{NUMERICAL_ZERO:.0e} (m, rad) are the integration floor and are printed as ~0.",
         "",
+        *certificate_lines(result, where="simulation"),
     ]
     for case in result.cases:
         lines += [
@@ -241,111 +293,14 @@ def _simulation_section(result: PipelineResult) -> list[str]:
             "",
             f"![{case.scenario} {case.plant} {case.sensing}]({case.figure.name})",
             "",
-            f"Samples: `{case.csv.name}`.",
+            f"![{case.scenario} {case.plant} {case.sensing}: voltages and s]"
+            f"({case.signals_figure.name})",
+            "",
+            f"Samples of the tuned PID and the ISMC: `{case.csv.name}`.",
             "",
             *_metrics_table(case),
         ]
     return lines
-
-
-_ADVANTAGE_METRICS = (
-    ("overshoot", "overshoot"),
-    ("settling time", "settling_time"),
-    ("steady error", "steady_state_error"),
-    ("IAE", "iae"),
-)
-
-
-def _metric(case: SimulationCase, name: str) -> dict[str, Sequence[float]]:
-    if name == "overshoot":
-        return dict(case.overshoot)
-    return {label: getattr(m, name) for label, m in case.metrics.items()}
-
-
-def _share(values: dict[str, Sequence[float]], axis: int) -> str:
-    share = advantage_from_gains(values, axis)
-    if share is not None:
-        return f"{100 * share:.0f} %"
-    pid, ismc, equivalent = (values[k][axis] for k in ("pid", "ismc", "pid_equivalent"))
-    if not all(math.isfinite(v) for v in (pid, ismc, equivalent)):
-        return "n/a (a run never settles)"
-    if max(abs(pid), abs(ismc)) < NUMERICAL_ZERO:
-        return "n/a (both at numerical zero)"
-    return f"ISMC not better ({ismc:.3g} vs PID {pid:.3g})"
-
-
-def _advantage_section(result: PipelineResult) -> list[str]:
-    lines = [
-        "## 4. How much of ISMC's advantage comes from its equivalent gains",
-        "",
-        "Inside its boundary layer the ISMC is a linear PID with gains K_p + rho K_d/Phi, "
-        "rho K_p/Phi and K_d + rho/Phi (section 2), far above the tuned PID's, which has "
-        "the bandwidth of ISMC's PD part. A PID with exactly the equivalent gains was "
-        "simulated too (ideal sensing). It is not the ISMC itself: it starts its integral "
-        "at 0 where the ISMC stores its initial error terms (s(0) = 0), and its anti-windup "
-        "gain is sqrt(K_i K_d) where the ISMC's is K_p, which matters while the drives "
-        "saturate at the start. Each cell is (m_PID - m_equivalent) / (m_PID - m_ISMC) for "
-        "that metric: 100 % means the equivalent gains alone explain all of ISMC's "
-        f"improvement over the tuned PID, above 100 % that the equivalent PID does even "
-        f"better than ISMC. A share is given only where ISMC beats the tuned PID by at "
-        f"least {100 * MATERIAL_IMPROVEMENT:.0f} %.",
-        "",
-    ]
-    rows = []
-    shares: dict[str, list[float]] = {title: [] for title, _ in _ADVANTAGE_METRICS}
-    not_better: dict[str, int] = {title: 0 for title, _ in _ADVANTAGE_METRICS}
-    for case in result.cases:
-        if "pid_equivalent" not in case.metrics:
-            continue
-        for title, name in _ADVANTAGE_METRICS:
-            values = _metric(case, name)
-            rows.append(
-                [f"{case.scenario}, {case.plant}", title, *(_share(values, i) for i in range(3))]
-            )
-            for i in range(3):
-                share = advantage_from_gains(values, i)
-                if share is not None:
-                    shares[title].append(share)
-                elif _share(values, i).startswith("ISMC not better"):
-                    not_better[title] += 1
-    lines += _table(["scenario, plant", "metric", *AXES], rows)
-    summary_rows = [
-        [
-            title,
-            len(shares[title]),
-            "n/a" if not shares[title] else f"{100 * statistics.median(shares[title]):.0f} %",
-            not_better[title],
-        ]
-        for title, _ in _ADVANTAGE_METRICS
-    ]
-    lines += _table(
-        ["metric", "cells where ISMC is better", "median share", "cells where ISMC is not better"],
-        summary_rows,
-    )
-    pooled = [v for values in shares.values() for v in values]
-    median = statistics.median(pooled) if pooled else math.nan
-    if not pooled:
-        verdict = "ISMC did not beat the tuned PID by a material margin in any cell."
-    elif median >= 0.5:
-        verdict = (
-            f"In plain words: where ISMC beats the tuned PID, a PID with ISMC's equivalent "
-            f"gains gets a median {100 * median:.0f} % of that improvement (per metric in the "
-            "table above). Most of ISMC's advantage in this comparison therefore comes from "
-            "its high equivalent gains inside the boundary layer, not from the sliding mode "
-            "as such. What the integral sliding surface adds is the certificate of section "
-            f"2: for every plant in the uncertainty box, {_certificate_scope(result)}, "
-            "|s| <= Phi bounds the error by ||h||_1 Phi; a PID with the "
-            "same gains has no such certificate. The price of the high gains shows with "
-            "encoder sensing: quantisation noise is amplified (the chattering rows of "
-            "section 3)."
-        )
-    else:
-        verdict = (
-            f"In plain words: where ISMC beats the tuned PID, a PID with ISMC's equivalent "
-            f"gains gets a median of only {100 * median:.0f} % of that improvement: here most "
-            "of the advantage comes from the sliding surface, not from the equivalent gains."
-        )
-    return [*lines, verdict, ""]
 
 
 def _export_section(result: PipelineResult) -> list[str]:
@@ -367,7 +322,7 @@ def _export_section(result: PipelineResult) -> list[str]:
 
 def _timing_section(result: PipelineResult) -> list[str]:
     rows = [(stage, f"{seconds:.2f}") for stage, seconds in result.stage_seconds.items()]
-    return ["## Stage times", "", *_table(["stage", "s"], rows)]
+    return ["## Stage times", "", *table(["stage", "s"], rows)]
 
 
 def write_report(result: PipelineResult, path: Path) -> Path:
@@ -375,15 +330,16 @@ def write_report(result: PipelineResult, path: Path) -> Path:
     lines = [
         "# omni-toolbox design report",
         "",
+        *certificate_lines(result, where="opening"),
         "Integral sliding mode control (Kao, Chiou and Ho, ASCC 2011) designed for one "
         "robot by `omni-toolbox design`. Everything here was computed by that command; "
-        f"overall result: {'all checks passed' if result.passed else 'SOME CHECKS FAILED'}.",
+        f"checks: {'all passed' if result.passed else 'SOME FAILED'}.",
         "",
         *_robot_section(result),
-        *_derivation_section(result),
+        *derivation_section(result),
         *_design_section(result),
         *_simulation_section(result),
-        *_advantage_section(result),
+        *advantage_section(result),
         *_export_section(result),
         *_timing_section(result),
     ]

@@ -14,30 +14,57 @@ from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
 if TYPE_CHECKING:
+    from derivation.checks import CheckReport
     from design.tune import Design
     from omni_toolbox.metrics import Metrics
+    from omni_toolbox.sensing import EncoderSensing
     from omni_toolbox.simulate import Results
 
-__all__ = ["PipelineResult", "SimulationCase"]
+__all__ = ["PerturbedPlant", "PipelineResult", "SimulationCase"]
+
+Triple = tuple[float, float, float]
 
 
 @dataclass(frozen=True)
 class SimulationCase:
-    """One scenario, sensing and plant: the runs, their metrics and the files written."""
+    """One scenario, sensing and plant: the runs, their metrics and the files written.
+
+    Per-run records are keyed like :attr:`runs`; per-axis values are in the
+    order x, y, theta (m, m, rad).
+    """
 
     scenario: str
     sensing: str
     plant: str
-    """``"nominal"`` or ``"perturbed"`` (module docstring)."""
+    """``"nominal"`` or ``"perturbed"`` (:class:`PerturbedPlant`)."""
     runs: dict[str, Results]
-    """``"pid"``, ``"ismc"`` and (ideal sensing) ``"pid_equivalent"``."""
+    """``"pid"``, ``"ismc"`` and ``"pid_equivalent"`` (a PID with the ISMC's equivalent gains)."""
     metrics: dict[str, Metrics]
-    overshoot: dict[str, tuple[float, float, float]]
-    """Per run, per axis: how far the error swings past zero against its initial sign (m, rad)."""
-    s_over_phi: tuple[float, float, float]
-    """The ISMC run's ``max |s| / Phi`` per axis (its certificate is ``<= 1``, section 2)."""
+    overshoot: dict[str, Triple]
+    """How far the error swings past zero against its initial sign."""
+    initial_error: Triple
+    """``|e(0)|``, the same for every run: the scenario's initial pose against the reference."""
+    transient_end: Triple
+    """Start of the "after the transient" window per axis, s: the PD design's 2 % settling time."""
+    peak_after_transient: dict[str, Triple]
+    """``max |e|`` over ``t >= transient_end``."""
+    s_over_phi: Triple
+    """The ISMC run's ``max |s| / Phi`` per axis (its certificate is ``<= 1``)."""
     figure: Path
+    """Paths and errors in the layout of the paper's Figs. 4-7."""
+    signals_figure: Path
+    """Its companion: wheel voltages and ``s / Phi`` (``omni_toolbox.plotting.plot_signals``)."""
     csv: Path
+
+
+@dataclass(frozen=True)
+class PerturbedPlant:
+    """The plant of the "perturbed" cases: a corner of the uncertainty box and a constant load."""
+
+    robot: RobotParams
+    """The true robot: the weakest corner (``UncertaintySpec.weakest_corner``)."""
+    load: Triple
+    """Constant world-frame load ``F_x`` (N), ``F_y`` (N), ``M`` (N m)."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +81,11 @@ class PipelineResult:
     """One verification report per exported controller."""
     stage_seconds: dict[str, float] = field(default_factory=dict)
     report: Path | None = None
+    derivation: CheckReport | None = None
+    """The derive stage's checks with the equation each supports (``derivation.checks``)."""
+    perturbed: PerturbedPlant | None = None
+    encoder: EncoderSensing | None = None
+    """The sensing of the ``"encoder"`` cases."""
 
     @property
     def gains(self) -> Gains:

@@ -14,6 +14,8 @@ from omni_toolbox.app.pipeline import (
     STAGES,
     equivalent_pid_gains,
     overshoot,
+    peak_after,
+    perturbed_case,
     perturbed_plant,
     run_pipeline,
 )
@@ -47,6 +49,7 @@ def test_files_written(outcome) -> None:  # type: ignore[no-untyped-def]
     for scenario in ("line", "circle"):
         for stem in ("ideal", "encoder", "ideal_perturbed"):
             assert (out / f"{scenario}_{stem}.png").stat().st_size > 20_000
+            assert (out / f"{scenario}_{stem}_signals.png").stat().st_size > 20_000
             header = (out / f"{scenario}_{stem}.csv").read_text().splitlines()[0]
             assert header.startswith("controller,t,x,y,theta,x_des")
     for kind in ("ismc", "pid"):
@@ -150,3 +153,74 @@ def test_cli_rejects_mixed_specs_and_a_file_as_out(tmp_path: Path) -> None:
     blocker.write_text("")
     result = runner.invoke(cli, ["design", "--out", str(blocker)])
     assert result.exit_code == 2
+
+
+@pytest.mark.slow
+def test_initial_error_is_the_scenario_offset_and_separate_from_the_later_peak(outcome) -> None:  # type: ignore[no-untyped-def]
+    import numpy as np
+
+    from omni_toolbox.scenarios import scenario
+
+    result, _ = outcome
+    for case in result.cases:
+        paper = scenario(case.scenario)
+        offset = np.abs(paper.trajectory.evaluate(np.array([0.0])).pose[0] - paper.initial_pose)
+        assert case.initial_error == pytest.approx(tuple(offset), rel=1e-12)
+        assert case.transient_end == pytest.approx(
+            tuple(a.transient.settling_time for a in result.design.axes)
+        )
+        for label, run in case.runs.items():
+            assert case.peak_after_transient[label] == peak_after(run, case.transient_end)
+            # Once the start is over the error is a fraction of the initial offset.
+            assert max(np.divide(case.peak_after_transient[label], offset)) < 0.5
+    text = result.report.read_text()
+    assert "| initial error abs(e(0)), x [m] | 0.0865 | 0.0865 | 0.0865 |" in text
+    assert "max error" not in text
+
+
+@pytest.mark.slow
+def test_report_states_the_plants_the_sensing_and_the_units(outcome) -> None:  # type: ignore[no-untyped-def]
+    result, _ = outcome
+    text = result.report.read_text()
+    weak = result.perturbed.robot
+    assert f"| mass | 6 | {weak.mass:.4g} | +20.0 % | kg |" in text
+    assert f"| armature_resistance | 7.1 | {weak.armature_resistance:.4g} | +20.0 % | ohm |" in text
+    assert "F_x = 2 N, F_y = 0 N, M = 0.2 N m" in text
+    assert "model-based observer" in text and "2000 counts per wheel turn" in text
+    for unit_row in (
+        "| delta used (eq. (51)) | 16.72 m/s^2 | 16.72 m/s^2 | 533.3 rad/s^2 |",
+        "| Phi (eq. (52)) | 0.2006 m/s | 0.2006 m/s | 6.399 rad/s |",
+        "| error bound ||h||_1 Phi | 0.01476 m | 0.01476 m | 0.4709 rad |",
+    ):
+        assert unit_row in text
+    # One derivation row per equation.
+    for number in (1, 5, 9, 49, 52):
+        assert text.count(f"\n| ({number}) |") == 1
+    # Every case plots the equivalent PID beside ISMC and the tuned PID.
+    assert all(set(case.runs) == {"pid", "ismc", "pid_equivalent"} for case in result.cases)
+
+
+def test_peak_after_the_transient_against_a_closed_form() -> None:
+    import numpy as np
+
+    t = np.linspace(0.0, 2.0, 2001)
+    decay = np.exp(-3.0 * t)
+
+    class Run:
+        pass
+
+    run = Run()
+    run.t = t  # type: ignore[attr-defined]
+    run.error = np.stack([0.1 * decay, -0.2 * decay, 0.3 * np.cos(2 * np.pi * t)], axis=1)  # type: ignore[attr-defined]
+    x, y, theta = peak_after(run, (0.5, 1.0, 0.75))  # type: ignore[arg-type]
+    assert x == pytest.approx(0.1 * np.exp(-1.5), rel=1e-12)
+    assert y == pytest.approx(0.2 * np.exp(-3.0), rel=1e-12)
+    assert theta == pytest.approx(0.3, rel=1e-12)  # cos(2 pi t) = 1 again at t = 1
+    assert np.isnan(peak_after(run, (5.0, 0.0, 0.0))[0])  # type: ignore[arg-type]
+
+
+def test_perturbed_case_carries_the_largest_loads() -> None:
+    box = UncertaintySpec(force=3.0, torque=0.4)
+    case = perturbed_case(RobotParams.default(), box)
+    assert case.load == (3.0, 0.0, 0.4)
+    assert case.robot == perturbed_plant(RobotParams.default(), box)

@@ -1,0 +1,289 @@
+"""Sections of ``report.md`` that interpret rather than list: the derivation, the certificate,
+and where ISMC's advantage comes from (:mod:`omni_toolbox.app.report` assembles them)."""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Literal
+
+from omni_toolbox.app.comparison import (
+    MATERIAL_IMPROVEMENT,
+    Comparison,
+    compare,
+    pose_resolution,
+)
+from omni_toolbox.app.markdown import table
+from omni_toolbox.conventions import AXES
+
+if TYPE_CHECKING:
+    from omni_toolbox.app.results import PipelineResult, SimulationCase
+
+__all__ = ["EQUATION_TITLES", "advantage_section", "certificate_lines", "derivation_section"]
+
+EQUATION_TITLES = {
+    1: "Newton in the world frame, H = diag(1/M_t, 1/M_t, 1/I_z)",
+    2: "body-frame force and moment from the wheel forces",
+    3: "[f_x, f_y, M] = B_k f",
+    4: "P_w'' = H R(theta) B_k f",
+    5: "kinematics P_w' = T(theta) R_w omega",
+    6: "DC motor torque",
+    7: "wheel force f = tau_m / R_w",
+    8: "wheel force from the voltage",
+    9: "the model P_w'' = A_w P_w' + B_w(theta) U_C",
+    21: "z_s' of the integral sliding surface",
+    22: "z_s(0) = -s_0(x(0)), so s(0) = 0",
+    23: "the integral sliding variable s",
+    24: "switching control u_1 = -Gamma sgn(s)",
+    47: "PD law U_0 = -K_p e - K_d e'",
+    49: "the robot's sliding variable s",
+    52: "boundary layer U = -K_p e - K_d e' - rho sat(s/Phi)",
+}
+"""A short title per checked equation (``/docs`` and the paper's numbering)."""
+
+
+def derivation_section(result: PipelineResult) -> list[str]:
+    """One row per equation; each proof stated once, by number, with the equations it supports."""
+    failed = [label for label, ok, _ in result.derivation_checks if not ok]
+    verdict = "all passed" if not failed else f"FAILED: {', '.join(failed)}"
+    lines = [
+        "## 1. Derivation (SymPy)",
+        "",
+        f"Eqs. (1)-(9) and the ISMC law derived symbolically and checked against the numeric "
+        f"model (`omni_toolbox.model`): {verdict}.",
+        "",
+    ]
+    report = result.derivation
+    if report is None:  # a result built by hand: only the labels are known
+        rows = [(label, "ok" if ok else "FAILED", d) for label, ok, d in result.derivation_checks]
+        return [*lines, *table(["check", "result", "detail"], rows)]
+    proofs: dict[str, list[int]] = {}
+    proof_ok: dict[str, bool] = {}
+    for check in report.results:
+        if check.kind == "proof":
+            proofs.setdefault(check.name, []).append(check.equation)
+            proof_ok[check.name] = proof_ok.get(check.name, True) and check.passed
+    number = {name: k + 1 for k, name in enumerate(proofs)}
+    rows = []
+    for equation in report.equations:
+        checks = report.for_equation(equation)
+        cited = sorted({number[c.name] for c in checks if c.kind == "proof"})
+        numeric = [
+            f"{c.name.removesuffix(' = omni_toolbox.model')}: {c.detail}"
+            for c in checks
+            if c.kind == "numeric"
+        ]
+        rows.append(
+            (
+                f"({equation})",
+                EQUATION_TITLES.get(equation, ""),
+                ", ".join(f"P{k}" for k in cited) or "-",
+                "; ".join(numeric) or "-",
+                "ok" if all(c.passed for c in checks) else "FAILED",
+            )
+        )
+    lines += table(
+        ["eq.", "what", "proofs", "numeric checks (against omni_toolbox.model)", "result"], rows
+    )
+    proof_rows = [
+        (
+            f"P{number[name]}",
+            name,
+            ", ".join(f"({e})" for e in sorted(set(equations))),
+            "ok" if proof_ok[name] else "FAILED",
+        )
+        for name, equations in proofs.items()
+    ]
+    lines += ["The proofs, each once:", ""]
+    lines += table(["proof", "statement", "supports", "result"], proof_rows)
+    return lines
+
+
+def _axis_certificates(result: PipelineResult) -> list[tuple[str, bool, str]]:
+    """``(axis, certified, why not)`` per axis, as the design decided it."""
+    design = result.design
+    certified = getattr(design, "certified", None)
+    if certified is None:
+        return [(axis, True, "") for axis in AXES]
+    reasons = getattr(design, "reasons", ("", "", ""))
+    flags = getattr(design, "axis_certified", (certified,) * 3)
+    return [(axis, bool(ok), str(why)) for axis, ok, why in zip(AXES, flags, reasons, strict=True)]
+
+
+Where = Literal["opening", "simulation", "advantage"]
+
+
+def certificate_lines(result: PipelineResult, *, where: Where) -> list[str]:
+    """What the certificate covers, for the place in the report that asks."""
+    axes = _axis_certificates(result)
+    missing = [(axis, why) for axis, ok, why in axes if not ok]
+    if where == "opening":
+        if not missing:
+            return []
+        lines = ["**Not certified.**"]
+        lines += [f"- axis {axis}: {why}" for axis, why in missing]
+        return [*lines, "", "The rest of the report is valid as measured, not as guaranteed.", ""]
+    return []
+
+
+_ADVANTAGE_METRICS: tuple[tuple[str, str, str], ...] = (
+    ("overshoot", "overshoot", "pose"),
+    ("peak after the transient", "peak_after_transient", "pose"),
+    ("settling time", "settling_time", "time"),
+    ("steady error", "steady_state_error", "pose"),
+    ("IAE", "iae", "integral"),
+)
+
+
+def _values(case: SimulationCase, name: str) -> dict[str, Sequence[float]]:
+    if name == "overshoot":
+        return dict(case.overshoot)
+    if name == "peak_after_transient":
+        return dict(case.peak_after_transient)
+    return {label: getattr(m, name) for label, m in case.metrics.items()}
+
+
+def _resolution(result: PipelineResult, case: SimulationCase, kind: str, axis: int) -> float:
+    """The smallest difference of a metric that counts (:mod:`omni_toolbox.app.comparison`)."""
+    run = case.runs["ismc"]
+    if kind == "time":
+        return float(run.sample_time)
+    step = pose_resolution(result.robot)[axis]
+    if kind == "integral":
+        return step * float(run.t[-1] - run.t[0])
+    return step
+
+
+def _unit(kind: str, axis: int) -> str:
+    if kind == "time":
+        return "s"
+    base = "rad" if AXES[axis] == "theta" else "m"
+    return f"{base} s" if kind == "integral" else base
+
+
+def advantage_section(result: PipelineResult) -> list[str]:
+    """ISMC against the tuned PID and a PID with the ISMC's equivalent gains, cell by cell."""
+    step = pose_resolution(result.robot)
+    lines = [
+        "## 4. How much of ISMC's advantage comes from its equivalent gains",
+        "",
+        "Inside its boundary layer the ISMC is a linear PID with gains K_p + rho K_d/Phi, "
+        "rho K_p/Phi and K_d + rho/Phi (section 2), far above the tuned PID's, which has "
+        "the bandwidth of ISMC's PD part. A PID with exactly the equivalent gains ran beside "
+        "them in every case of section 3. It is not the ISMC itself: it starts its integral "
+        "at 0 where the ISMC stores its initial error terms (s(0) = 0), and its anti-windup "
+        "gain is sqrt(K_i K_d) where the ISMC's is K_p, which matters while the drives "
+        "saturate at the start.",
+        "",
+        "Each cell asks how much of ISMC's improvement over the tuned PID the equivalent PID "
+        "also gets, (m_PID - m_equivalent) / (m_PID - m_ISMC), lower values being better. A "
+        "percentage is given only where it is one: where ISMC's improvement is real (more "
+        f"than {100 * MATERIAL_IMPROVEMENT:.0f} % of the PID's value and more than the "
+        "resolution) and the equivalent PID lands between the tuned PID and the ISMC. The "
+        f"resolution is one encoder count of one wheel: {1e6 * step[0]:.1f} um on x and y, "
+        f"{1e3 * step[2]:.3g} mrad on theta (times the run's duration for IAE), and one "
+        "sample for settling times; a smaller difference could not be measured on the robot "
+        "and is reported as no difference.",
+        "",
+    ]
+    rows = []
+    cells: dict[str, list[Comparison]] = {title: [] for title, _, _ in _ADVANTAGE_METRICS}
+    for case in result.cases:
+        if "pid_equivalent" not in case.metrics:
+            continue
+        for title, name, kind in _ADVANTAGE_METRICS:
+            values = _values(case, name)
+            found = [
+                compare(values, i, resolution=_resolution(result, case, kind, i)) for i in range(3)
+            ]
+            cells[title] += found
+            rows.append(
+                [
+                    f"{case.scenario}, {case.plant}, {case.sensing}",
+                    title,
+                    *(c.text(_unit(kind, i)) for i, c in enumerate(found)),
+                ]
+            )
+    lines += table(["case", "metric", *AXES], rows)
+    lines += _summary(cells)
+    lines += _verdict(result, cells)
+    return lines
+
+
+def _summary(cells: dict[str, list[Comparison]]) -> list[str]:
+    header = [
+        "metric",
+        "no difference",
+        "ISMC not better",
+        "ISMC better",
+        "equivalent gets none",
+        "part (median)",
+        "all",
+        "all, and more",
+    ]
+    rows = []
+    for title, found in cells.items():
+        count = {
+            kind: sum(c.kind == kind for c in found)
+            for kind in ("below_resolution", "not_better", "none", "part", "all", "beyond")
+        }
+        better = count["none"] + count["part"] + count["all"] + count["beyond"]
+        parts = [c.share for c in found if c.kind == "part" and c.share is not None]
+        median = f" ({100 * statistics.median(parts):.0f} %)" if parts else ""
+        rows.append(
+            [
+                title,
+                count["below_resolution"],
+                count["not_better"],
+                better,
+                count["none"],
+                f"{count['part']}{median}",
+                count["all"],
+                count["beyond"],
+            ]
+        )
+    return table(header, rows)
+
+
+def _verdict(result: PipelineResult, cells: dict[str, list[Comparison]]) -> list[str]:
+    found = [c for group in cells.values() for c in group]
+    better = [c for c in found if c.kind in ("none", "part", "all", "beyond")]
+    half = [
+        c
+        for c in better
+        if c.kind in ("all", "beyond") or (c.kind == "part" and (c.share or 0) >= 0.5)
+    ]
+    lines: list[str] = []
+    if not better:
+        lines.append(
+            "In plain words: ISMC did not beat the tuned PID by a material margin in any cell."
+        )
+    else:
+        most = len(half) > len(better) / 2
+        lines.append(
+            f"In plain words: in {len(better)} of {len(found)} cells ISMC beats the tuned PID by "
+            f"a real margin; in {len(half)} of those the PID with ISMC's equivalent gains gets at "
+            "least half of that improvement. "
+            + (
+                "Most of ISMC's advantage in this comparison therefore comes from its high "
+                "equivalent gains inside the boundary layer, not from the sliding mode as such."
+                if most
+                else "Here most of the advantage does not come from the equivalent gains alone."
+            )
+        )
+    lines += [""]
+    encoder = [c for c in result.cases if c.sensing == "encoder" and "pid_equivalent" in c.metrics]
+    if encoder:
+        parts = [
+            f"{c.scenario}: tuned PID {c.metrics['pid'].chattering:.4g} V, ISMC "
+            f"{c.metrics['ismc'].chattering:.4g} V, equivalent PID "
+            f"{c.metrics['pid_equivalent'].chattering:.4g} V"
+            for c in encoder
+        ]
+        lines += [
+            "The price of high gains shows with encoder sensing, as chattering (the total "
+            "variation of the wheel voltages): " + "; ".join(parts) + ".",
+            "",
+        ]
+    lines += certificate_lines(result, where="advantage")
+    return lines
