@@ -139,11 +139,13 @@ def summary(result: CampaignResult) -> dict[str, object]:
     """
 
     def spread(values: Array) -> dict[str, list[float]]:
-        return {
-            "median": np.nanmedian(values, axis=0).tolist(),
-            "p95": np.nanpercentile(values, 95, axis=0).tolist(),
-            "max": np.nanmax(values, axis=0).tolist(),
-        }
+        # A diverged run's inf makes the percentile's interpolation inf - inf: NaN, then null.
+        with np.errstate(invalid="ignore"):
+            return {
+                "median": np.nanmedian(values, axis=0).tolist(),
+                "p95": np.nanpercentile(values, 95, axis=0).tolist(),
+                "max": np.nanmax(values, axis=0).tolist(),
+            }
 
     info = {
         "controller": result.controller,
