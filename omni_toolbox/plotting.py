@@ -169,7 +169,7 @@ def plot_signals(
     from matplotlib.figure import Figure
 
     figure = Figure(figsize=(11, 6.5), layout="constrained")
-    top, bottom = figure.subfigures(2, 1)
+    top, bottom = np.asarray(figure.subfigures(2, 1)).ravel()
     volt_axes = top.subplots(1, len(results), squeeze=False, sharey=True)[0]
     s_axes = bottom.subplots(1, 3, squeeze=False)[0]
     for ax, run, label in zip(volt_axes, results, names, strict=True):

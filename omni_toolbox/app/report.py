@@ -202,8 +202,8 @@ def _metrics_table(case: SimulationCase) -> list[str]:
     for title, name, unit in _VOLTAGE_ROWS:
         rows.append([f"{title} [{unit}]", *(getattr(case.metrics[k], name) for k in labels)])
     for i, axis in enumerate(AXES):
-        cells = [case.s_over_phi[i] if k == "ismc" else "n/a (no s)" for k in labels]
-        rows.append([f"max abs(s)/Phi, {axis} [1]", *cells])
+        ratios: list[Any] = [case.s_over_phi[i] if k == "ismc" else "n/a (no s)" for k in labels]
+        rows.append([f"max abs(s)/Phi, {axis} [1]", *ratios])
     return table(["metric", *(RUN_LABELS.get(k, k) for k in labels)], rows)
 
 

@@ -55,8 +55,8 @@ def derivation_section(result: PipelineResult) -> list[str]:
     ]
     report = result.derivation
     if report is None:  # a result built by hand: only the labels are known
-        rows = [(label, "ok" if ok else "FAILED", d) for label, ok, d in result.derivation_checks]
-        return [*lines, *table(["check", "result", "detail"], rows)]
+        plain = [(label, "ok" if ok else "FAILED", d) for label, ok, d in result.derivation_checks]
+        return [*lines, *table(["check", "result", "detail"], plain)]
     proofs: dict[str, list[int]] = {}
     proof_ok: dict[str, bool] = {}
     for check in report.results:
@@ -113,17 +113,72 @@ def _axis_certificates(result: PipelineResult) -> list[tuple[str, bool, str]]:
 Where = Literal["opening", "simulation", "advantage"]
 
 
+def _scope(result: PipelineResult) -> str:
+    """The conditions of the certificate, by the bound ``delta`` was taken by."""
+    if result.design.bound_method == "layer":
+        return (
+            "delta is the boundary-layer bound: it covers the loop while it stays linear "
+            "(no wheel at its voltage limit)"
+        )
+    return (
+        "delta bounds the perturbation over the whole voltage range, for velocities within "
+        "the envelope of section 2"
+    )
+
+
 def certificate_lines(result: PipelineResult, *, where: Where) -> list[str]:
-    """What the certificate covers, for the place in the report that asks."""
+    """What the certificate covers, for the place in the report that asks.
+
+    ``"opening"``: nothing when every axis is certified, else which axis is not
+    and why; ``"simulation"``: what the certificate says about the runs of
+    section 3; ``"advantage"``: what the sliding surface adds over a PID with
+    the same gains.
+    """
     axes = _axis_certificates(result)
     missing = [(axis, why) for axis, ok, why in axes if not ok]
+    held = [axis for axis, ok, _ in axes if ok]
     if where == "opening":
         if not missing:
             return []
-        lines = ["**Not certified.**"]
+        lines = [
+            "**Not certified.** The design's guarantee (|s| <= Phi, hence the error bound "
+            "of section 2) does not hold on every axis:"
+        ]
         lines += [f"- axis {axis}: {why}" for axis, why in missing]
-        return [*lines, "", "The rest of the report is valid as measured, not as guaranteed.", ""]
-    return []
+        return [
+            *lines,
+            "",
+            "The design carried on with these axes marked (`gains.toml` records it); their "
+            "numbers below are measured, not guaranteed.",
+            "",
+        ]
+    if where == "simulation":
+        covered = ", ".join(held) if held else "no axis"
+        return [
+            f"The certificate of section 2 covers {covered}: {_scope(result)}, for every plant "
+            "of the box with loads within its bounds, |s| <= Phi from s(0) = 0 and the steady "
+            "error within ||h||_1 Phi. The rows max abs(s)/Phi show how far the ISMC's s went "
+            "(1 = the layer's edge).",
+            "",
+        ]
+    if not held:
+        return [
+            "No axis of this design is certified, so here the ISMC adds no guarantee over a "
+            "PID with the same gains either.",
+            "",
+        ]
+    return [
+        "What the integral sliding surface adds is the certificate of section 2 on "
+        f"{', '.join(held)}: for every plant in the uncertainty box, {_scope(result)}, "
+        "|s| <= Phi bounds the error by ||h||_1 Phi; a PID with the same gains has no such "
+        "certificate."
+        + (
+            f" Axes {', '.join(a for a, _ in missing)} are not certified (see the top)."
+            if missing
+            else ""
+        ),
+        "",
+    ]
 
 
 _ADVANTAGE_METRICS: tuple[tuple[str, str, str], ...] = (
