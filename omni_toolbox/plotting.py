@@ -100,7 +100,9 @@ def plot_tracking(
     names, lines = _names(results, labels, styles)
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(10, 7.5), layout="constrained")
+    figure = Figure(figsize=(10, 7.5))
+    # Fixed margins, not a layout engine: its extra pass costs as much as drawing.
+    figure.subplots_adjust(left=0.08, right=0.98, bottom=0.07, top=0.93, hspace=0.25, wspace=0.22)
     axes = figure.subplots(2, 2)
     path_axes, ex_axes, ey_axes, et_axes = axes.ravel()
     reference = results[0].reference
@@ -167,11 +169,19 @@ def plot_signals(
         raise ParameterError(f"phi must be 3 numbers > 0 (m/s, m/s, rad/s), got {list(phi)!r}")
     names, lines = _names(results, labels, styles)
     from matplotlib.figure import Figure
+    from matplotlib.ticker import FormatStrFormatter, NullFormatter
 
-    figure = Figure(figsize=(11, 6.5), layout="constrained")
-    top, bottom = np.asarray(figure.subfigures(2, 1)).ravel()
-    volt_axes = top.subplots(1, len(results), squeeze=False, sharey=True)[0]
-    s_axes = bottom.subplots(1, 3, squeeze=False)[0]
+    # A fixed grid rather than a layout engine: the engine's extra pass over the log-scale
+    # ticks doubled the drawing time, which the design pipeline pays per case.
+    figure = Figure(figsize=(11, 6.5))
+    count = len(results)
+    grid = figure.add_gridspec(
+        2, 3 * count, left=0.07, right=0.98, bottom=0.08, top=0.9, hspace=0.38, wspace=1.2
+    )
+    volt_axes = [figure.add_subplot(grid[0, 3 * k : 3 * k + 3]) for k in range(count)]
+    for ax in volt_axes[1:]:
+        ax.sharey(volt_axes[0])
+    s_axes = [figure.add_subplot(grid[1, count * k : count * k + count]) for k in range(3)]
     for ax, run, label in zip(volt_axes, results, names, strict=True):
         for i in range(run.voltage.shape[1]):
             ax.plot(run.t, run.voltage[:, i], lw=0.8, label=f"u_{i + 1}")
@@ -196,8 +206,12 @@ def plot_signals(
             ax.semilogy(run.t, np.maximum(ratio, S_FLOOR), style, lw=0.8, label=label)
         ax.axhline(1.0, color="tab:red", ls="--", lw=0.8, label="|s| = Phi")
         ax.set_ylim(bottom=S_FLOOR)
+        # Plain "1e-06" labels: the default 10^k labels go through mathtext, which costs
+        # seconds per figure on a loaded machine; minor ticks stay unlabelled.
+        ax.yaxis.set_major_formatter(FormatStrFormatter("%.0e"))
+        ax.yaxis.set_minor_formatter(NullFormatter())
         unit = "rad/s" if axis == "theta" else "m/s"
-        ax.set(xlabel="t (s)", ylabel=f"|s_{axis}| / Phi_{axis}")
+        ax.set(xlabel="t (s)", ylabel="|s| / Phi" if col == 0 else "")
         ax.set_title(f"{axis}: peak {peak:.3g}, Phi = {widths[col]:.4g} {unit}", fontsize="medium")
         ax.grid(True, alpha=0.3)
         if sliding:

@@ -2,7 +2,9 @@
 
 1. **derive**: derive eqs. (1)-(9) and the ISMC law symbolically and check them
    against the numeric model (:mod:`derivation`);
-2. **tune**: PD, PID and switching gains with python-control (:mod:`design`);
+2. **tune**: PD, PID and switching gains with python-control, and their
+   certificate (:mod:`design`); a design whose drives saturate is carried on
+   marked not certified (``allow_saturation``), not refused;
 3. **simulate**: both paper scenarios, the tuned PID, the ISMC and the
    *equivalent PID* of the ISMC's boundary layer (below): with ideal and with
    encoder sensing (velocity from the model-based observer) on the nominal
@@ -292,6 +294,9 @@ def run_pipeline(
         sample_time=1.0 / sample_rate,
         bound=bound,  # type: ignore[arg-type]
         velocity_envelope=velocity_envelope,
+        # The pipeline does not stop for drives that cannot deliver: it carries on with the
+        # design marked not certified, and the report opens by saying so.
+        allow_saturation=True,
     )
     # Created only once the spec has passed the design: a rejected spec leaves nothing.
     out.mkdir(parents=True, exist_ok=True)

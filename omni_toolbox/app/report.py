@@ -24,6 +24,7 @@ from omni_toolbox.app.markdown import fmt, table
 from omni_toolbox.app.report_sections import (
     advantage_section,
     certificate_lines,
+    certificate_table,
     derivation_section,
 )
 from omni_toolbox.conventions import AXES
@@ -157,6 +158,7 @@ def _design_section(result: PipelineResult) -> list[str]:
         "Written to `gains.toml`.",
         "",
         *table(["quantity", *AXES], rows),
+        *certificate_table(result),
     ]
 
 

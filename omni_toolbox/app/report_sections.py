@@ -19,7 +19,14 @@ from omni_toolbox.conventions import AXES
 if TYPE_CHECKING:
     from omni_toolbox.app.results import PipelineResult, SimulationCase
 
-__all__ = ["EQUATION_TITLES", "advantage_section", "certificate_lines", "derivation_section"]
+__all__ = [
+    "EQUATION_TITLES",
+    "advantage_section",
+    "axis_certificates",
+    "certificate_lines",
+    "certificate_table",
+    "derivation_section",
+]
 
 EQUATION_TITLES = {
     1: "Newton in the world frame, H = diag(1/M_t, 1/M_t, 1/I_z)",
@@ -99,31 +106,96 @@ def derivation_section(result: PipelineResult) -> list[str]:
     return lines
 
 
-def _axis_certificates(result: PipelineResult) -> list[tuple[str, bool, str]]:
-    """``(axis, certified, why not)`` per axis, as the design decided it."""
-    design = result.design
-    certified = getattr(design, "certified", None)
-    if certified is None:
+_ACCELERATION = ("m/s^2", "m/s^2", "rad/s^2")
+
+
+def _because(reason: str) -> str:
+    """The certificate's reason without its "not certified: " lead, capitalised."""
+    text = reason.removeprefix("not certified: ")
+    return text[:1].upper() + text[1:]
+
+
+def axis_certificates(result: PipelineResult) -> list[tuple[str, bool, str]]:
+    """``(axis, certified, why not)`` per axis, from the design's certificate.
+
+    A saturated wheel perturbs every axis through ``B_w``, so when any wheel
+    saturates no axis is certified; the axes whose demand exceeds their
+    authority are named as the cause, the others as within theirs.
+    """
+    certificate = result.design.certificate
+    if certificate is None:
+        return [(axis, False, "the design carries no certificate") for axis in AXES]
+    if certificate.certified:
         return [(axis, True, "") for axis in AXES]
-    reasons = getattr(design, "reasons", ("", "", ""))
-    flags = getattr(design, "axis_certified", (certified,) * 3)
-    return [(axis, bool(ok), str(why)) for axis, ok, why in zip(AXES, flags, reasons, strict=True)]
+    wheels = ", ".join(str(k) for k in certificate.saturating_wheels) or "none"
+    rows = []
+    for i, axis in enumerate(AXES):
+        asks = (
+            f"the law may ask {certificate.demand[i]:.4g} {_ACCELERATION[i]}, the drives give "
+            f"{certificate.authority[i]:.4g} {_ACCELERATION[i]} at rest"
+        )
+        if axis in certificate.limiting_axes:
+            why = f"beyond the drives: {asks}"
+        else:
+            why = (
+                f"within its authority ({asks}), but wheel(s) {wheels} saturate and a "
+                "saturated wheel perturbs every axis"
+            )
+        rows.append((axis, False, why))
+    return rows
+
+
+def certificate_table(result: PipelineResult) -> list[str]:
+    """Section 2's certificate: the bound used and why, voltages needed, authority per axis."""
+    design = result.design
+    certificate = design.certificate
+    lines = [
+        "### Certificate",
+        "",
+        f"Bound used: {design.bound_used} ({design.bound_reason or 'as given'}).",
+    ]
+    lines += [f"Not used: {bound} bound, {why}." for bound, why in design.rejected]
+    if certificate is None:
+        return [*lines, "", "No certificate was computed for this design.", ""]
+    lines += [
+        "",
+        f"{certificate.reason[0].upper()}{certificate.reason[1:]}.",
+        "",
+        "Worst case over every plant of the box and load within its bounds, on "
+        f"{', '.join(certificate.scenarios)} from their initial poses "
+        f"(initial error up to {', '.join(f'{v:.4g}' for v in design.initial_error)} m, m, rad):",
+        "",
+    ]
+    wheels = [
+        (f"wheel {k + 1}", f"{v:.4g} V", f"{certificate.voltage_limit:g} V",
+         "saturates" if v > certificate.voltage_limit else "ok")
+        for k, v in enumerate(certificate.voltage_needed)
+    ]  # fmt: skip
+    lines += table(["wheel", "voltage needed", "limit", ""], wheels)
+    axes = [
+        (
+            axis,
+            f"{certificate.demand[i]:.4g} {_ACCELERATION[i]}",
+            f"{certificate.authority[i]:.4g} {_ACCELERATION[i]}",
+            "ok" if ok else "not certified",
+        )
+        for i, (axis, ok, _) in enumerate(axis_certificates(result))
+    ]
+    lines += table(["axis", "demand (largest acceleration asked)", "authority at rest", ""], axes)
+    return lines
 
 
 Where = Literal["opening", "simulation", "advantage"]
 
 
 def _scope(result: PipelineResult) -> str:
-    """The conditions of the certificate, by the bound ``delta`` was taken by."""
+    """How ``delta`` was bounded, in words."""
     if result.design.bound_method == "layer":
         return (
-            "delta is the boundary-layer bound: it covers the loop while it stays linear "
-            "(no wheel at its voltage limit)"
+            "delta by the boundary-layer bound, which covers the transient from the initial "
+            "error and needs unsaturated drives, checked by the voltage each wheel needs"
         )
-    return (
-        "delta bounds the perturbation over the whole voltage range, for velocities within "
-        "the envelope of section 2"
-    )
+    return "delta by the voltage bound, over the whole voltage range and the velocity envelope"
 
 
 def certificate_lines(result: PipelineResult, *, where: Where) -> list[str]:
@@ -134,31 +206,42 @@ def certificate_lines(result: PipelineResult, *, where: Where) -> list[str]:
     section 3; ``"advantage"``: what the sliding surface adds over a PID with
     the same gains.
     """
-    axes = _axis_certificates(result)
+    axes = axis_certificates(result)
     missing = [(axis, why) for axis, ok, why in axes if not ok]
     held = [axis for axis, ok, _ in axes if ok]
     if where == "opening":
         if not missing:
             return []
+        certificate = result.design.certificate
+        reason = "" if certificate is None else f" {_because(certificate.reason)}."
         lines = [
-            "**Not certified.** The design's guarantee (|s| <= Phi, hence the error bound "
-            "of section 2) does not hold on every axis:"
+            f"**Not certified.**{reason} The guarantee (|s| <= Phi, hence the error bound of "
+            "section 2) does not hold on these axes:",
+            "",
         ]
-        lines += [f"- axis {axis}: {why}" for axis, why in missing]
+        lines += [f"- {axis}: {why}" for axis, why in missing]
         return [
             *lines,
             "",
-            "The design carried on with these axes marked (`gains.toml` records it); their "
-            "numbers below are measured, not guaranteed.",
+            "`design` carried on with the design marked not certified (`gains.toml` records "
+            "it); the numbers below are measured, not guaranteed.",
             "",
         ]
     if where == "simulation":
-        covered = ", ".join(held) if held else "no axis"
+        if missing:
+            return [
+                "Nothing here is certified (see the top of the report): the drives saturate, so "
+                "neither |s| <= Phi nor the error bound is guaranteed for these runs. The rows "
+                "max abs(s)/Phi show how far the ISMC's s actually went (1 = the layer's edge).",
+                "",
+            ]
         return [
-            f"The certificate of section 2 covers {covered}: {_scope(result)}, for every plant "
-            "of the box with loads within its bounds, |s| <= Phi from s(0) = 0 and the steady "
-            "error within ||h||_1 Phi. The rows max abs(s)/Phi show how far the ISMC's s went "
-            "(1 = the layer's edge).",
+            f"The certificate of section 2 holds ({_scope(result)}): for every plant of the "
+            "box with loads within its bounds, on the design scenarios from their initial "
+            "poses, with ideal sensing, |s| <= Phi at every sample and the steady error "
+            "within ||h||_1 Phi. The ideal-sensing runs below are instances of it; the encoder "
+            "runs measure a quantised pose, which it does not cover. The rows max abs(s)/Phi "
+            "show how far the ISMC's s went (1 = the layer's edge).",
             "",
         ]
     if not held:
