@@ -20,6 +20,7 @@ import numpy.typing as npt
 
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.gains import Gains
 from omni_toolbox.robustness.sampling import CampaignSamples
 
 __all__ = ["CampaignResult", "json_ready", "summary", "summary_table"]
@@ -131,11 +132,14 @@ def json_ready(value: Any) -> Any:
     return value
 
 
-def summary(result: CampaignResult) -> dict[str, object]:
+def summary(result: CampaignResult, *, gains: Gains | None = None) -> dict[str, object]:
     """Distributions (median, 95th percentile, max) and pass fractions, JSON-ready.
 
     Non-finite values are None (JSON null); a fraction is None where it means
     nothing: the bound is the ISMC's, and the steady-error fractions need ``error_bound``.
+    With ``gains``, also ``gains_certified`` (true, false, or null when unknown)
+    and ``gains_certificate`` (``Gains.certificate``): for gains that are not
+    certified the fractions measure the design, they do not confirm a guarantee.
     """
 
     def spread(values: Array) -> dict[str, list[float]]:
@@ -147,7 +151,7 @@ def summary(result: CampaignResult) -> dict[str, object]:
                 "max": np.nanmax(values, axis=0).tolist(),
             }
 
-    info = {
+    info: dict[str, Any] = {
         "controller": result.controller,
         "samples": result.samples.size,
         "max_error": spread(result.max_error),
@@ -163,6 +167,9 @@ def summary(result: CampaignResult) -> dict[str, object]:
         "fraction_met_bound": float(np.mean(result.met_bound)) if result.judged else None,
         "worst_case": result.worst_case(),
     }
+    if gains is not None:
+        info["gains_certified"] = gains.certified
+        info["gains_certificate"] = gains.certificate
     ready: dict[str, object] = json_ready(info)
     return ready
 
@@ -171,11 +178,18 @@ def _cell(value: float | None) -> str:
     return f"{'n/a':>11}" if value is None else f"{value:>11.3g}"
 
 
-def summary_table(result: CampaignResult) -> str:
-    """A plain-text report of :func:`summary`."""
+def summary_table(result: CampaignResult, *, gains: Gains | None = None) -> str:
+    """A plain-text report of :func:`summary`; first the certificate of ``gains`` if not held."""
     info = summary(result)
     units = ("m", "m", "rad")
-    lines = [
+    lines = []
+    if gains is not None and gains.certified is False:
+        reason = gains.certificate.removeprefix("not certified: ") or "no reason recorded"
+        lines.append(
+            f"NOT CERTIFIED ({reason}): the fractions below measure the design, "
+            "they do not confirm a guarantee"
+        )
+    lines += [
         f"{result.controller.upper()}: {result.samples.size} samples",
         f"{'quantity':<28} {'axis':<6} {'median':>11} {'p95':>11} {'max':>11}",
     ]

@@ -104,7 +104,7 @@ def test_a_saturated_design_stays_in_the_layer_and_still_misses_the_bound() -> N
     # simulated alone.
     robot = RobotParams.default()
     box = UncertaintySpec.default()
-    gains = tune(robot, uncertainty=box).gains
+    gains = tune(robot, uncertainty=box, allow_saturation=True).gains
     weak_drives = dataclasses.replace(robot, voltage_limit=3.0)
     line = SCENARIOS["line"]
     drawn = sample_campaign(box, line, samples=3, seed=2)

@@ -62,6 +62,7 @@ def command(
     **spec_values: Any,
 ) -> None:
     """Run the whole pipeline: derive, tune, simulate, export, report."""
+    from omni_toolbox.app.notes import certificate_note
     from omni_toolbox.app.pipeline import STAGES, run_pipeline
 
     spec = parse_spec(spec_values, command="design")
@@ -88,6 +89,9 @@ def command(
     total = time.perf_counter() - start
     failed = [label for label, ok, _ in result.derivation_checks if not ok]
     failed += [report.api + f" ({report.real})" for report in result.exports if not report.passed]
+    note = certificate_note(result.gains)
+    if note is not None:
+        click.echo(f"{note} (report.md opens with it)", err=True)
     click.echo(f"done in {total:.1f} s: report {result.report}")
     click.echo(f"gains {out / 'gains.toml'}, C code {out / 'c'}")
     if failed:

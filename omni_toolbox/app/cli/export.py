@@ -19,6 +19,7 @@ from omni_toolbox.app.cli.options import (
     robot_option,
     warn_if_designed_for_another_robot,
 )
+from omni_toolbox.app.notes import certificate_note
 from omni_toolbox.gains import Gains
 
 __all__ = ["command"]
@@ -74,6 +75,9 @@ def command(
     gains, gains_source = _load_gains(gains_path)
     if gains_path is not None:
         warn_if_designed_for_another_robot(gains, params)
+    note = certificate_note(gains)
+    if note is not None:
+        click.echo(note, err=True)
     result = export_controller(
         params,
         gains,

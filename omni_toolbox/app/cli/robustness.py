@@ -28,6 +28,7 @@ from omni_toolbox.app.cli.options import (
     robot_option,
     uncertainty_option,
 )
+from omni_toolbox.app.notes import certificate_note
 from omni_toolbox.exceptions import InputFileError
 from omni_toolbox.gains import Gains
 
@@ -98,9 +99,13 @@ def command(
     if gains_path is None:
         from design.tune import tune
 
-        gains = tune(params, uncertainty=spec).gains
+        # A design whose drives saturate is still measured, and said to be not certified.
+        gains = tune(params, uncertainty=spec, allow_saturation=True).gains
     else:
         gains = Gains.from_toml(gains_path)
+    note = certificate_note(gains)
+    if note is not None:
+        click.echo(note, err=True)
     case = get_scenario(scenario)
     drawn = sample_campaign(spec, case, samples=samples, seed=seed)
     executor = _dask_executor(scheduler) if scheduler else None
@@ -120,8 +125,11 @@ def command(
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         plot_histograms(result, out / "robustness.png")
-        (out / "robustness.json").write_text(json.dumps(summary(result), indent=2))
-    click.echo(json.dumps(summary(result)) if as_json else summary_table(result))
+        (out / "robustness.json").write_text(
+            json.dumps(summary(result, gains=gains), indent=2, allow_nan=False)
+        )
+    info = summary(result, gains=gains)
+    click.echo(json.dumps(info, allow_nan=False) if as_json else summary_table(result, gains=gains))
 
 
 def designed_error_bound(gains: Gains) -> tuple[float, float, float]:

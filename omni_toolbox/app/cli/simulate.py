@@ -24,6 +24,7 @@ from omni_toolbox.app.cli.options import (
     robot_option,
     warn_if_designed_for_another_robot,
 )
+from omni_toolbox.app.notes import certificate_note
 from omni_toolbox.exceptions import InputFileError, ParameterError
 
 __all__ = ["command"]
@@ -139,6 +140,9 @@ def command(
     else:
         gains = Gains.from_toml(gains_path)
         warn_if_designed_for_another_robot(gains, nominal)
+        note = certificate_note(gains)
+        if note is not None:
+            click.echo(note, err=True)
     sample_time = gains.sample_time if sample_rate is None else 1.0 / sample_rate
     if abs(sample_time - gains.sample_time) > 1e-12 * gains.sample_time:
         click.echo(

@@ -1,0 +1,34 @@
+"""The one line every command prints for gains whose certificate does not hold.
+
+``tune --allow-saturation`` (and ``design``, which never stops for it) write
+gains marked ``certified = false`` with the reason (``Gains.certificate``).
+``simulate``, ``robustness``, ``export`` and ``design`` say so on stderr with
+:func:`certificate_note`; ``report.md`` opens with it.
+"""
+
+from __future__ import annotations
+
+from omni_toolbox.gains import Gains
+
+__all__ = ["certificate_note", "certificate_reason"]
+
+
+def certificate_reason(gains: Gains) -> str:
+    """Why ``gains`` are not certified, without the leading "not certified: "."""
+    reason = gains.certificate.removeprefix("not certified: ").strip()
+    return reason or "no reason recorded"
+
+
+def certificate_note(gains: Gains) -> str | None:
+    """``"note: ... NOT CERTIFIED ..."`` for gains marked not certified, else None.
+
+    Gains whose certification is unknown (``certified is None``: the documented
+    defaults, files written before the field existed) get no note: nothing
+    was claimed for them either way.
+    """
+    if gains.certified is not False:
+        return None
+    return (
+        f"note: these gains are NOT CERTIFIED ({certificate_reason(gains)}): "
+        "|s| <= Phi and the error bound are not guaranteed"
+    )
