@@ -187,12 +187,16 @@ def test_report_states_the_plants_the_sensing_and_the_units(outcome) -> None:  #
     assert f"| armature_resistance | 7.1 | {weak.armature_resistance:.4g} | +20.0 % | ohm |" in text
     assert "F_x = 2 N, F_y = 0 N, M = 0.2 N m" in text
     assert "model-based observer" in text and "2000 counts per wheel turn" in text
-    for unit_row in (
-        "| delta used (eq. (51)) | 16.72 m/s^2 | 16.72 m/s^2 | 533.3 rad/s^2 |",
-        "| Phi (eq. (52)) | 0.2006 m/s | 0.2006 m/s | 6.399 rad/s |",
-        "| error bound ||h||_1 Phi | 0.01476 m | 0.01476 m | 0.4709 rad |",
+    delta = [axis.bounds.delta for axis in result.design.axes]
+    phi = result.gains.column("phi")
+    bound = [axis.bounds.error_bound for axis in result.design.axes]
+    for label, values, units in (
+        ("delta used (eq. (51))", delta, ("m/s^2", "m/s^2", "rad/s^2")),
+        ("Phi (eq. (52))", phi, ("m/s", "m/s", "rad/s")),
+        ("error bound ||h||_1 Phi", bound, ("m", "m", "rad")),
     ):
-        assert unit_row in text
+        cells = " | ".join(f"{v:.4g} {u}" for v, u in zip(values, units, strict=True))
+        assert f"| {label} | {cells} |" in text
     # One derivation row per equation.
     for number in (1, 5, 9, 49, 52):
         assert text.count(f"\n| ({number}) |") == 1
@@ -224,3 +228,32 @@ def test_perturbed_case_carries_the_largest_loads() -> None:
     case = perturbed_case(RobotParams.default(), box)
     assert case.load == (3.0, 0.0, 0.4)
     assert case.robot == perturbed_plant(RobotParams.default(), box)
+
+
+@pytest.mark.slow
+def test_an_uncertified_design_carries_on_and_the_report_opens_with_it(outcome) -> None:  # type: ignore[no-untyped-def]
+    # The default robot on the paper's paths: x and y would need more than its drives give,
+    # so design does not stop, marks the gains, and the report opens with the axes.
+    result, _ = outcome
+    robot = result.robot
+    certificate = result.design.certificate
+    assert not result.design.certified and not certificate.certified
+    assert Gains.from_toml(result.out_dir / "gains.toml").certified is False
+    # Authority along x at rest, closed form 3 b_1 V with b_1 = n K_t / (2 R_w M_t R_a).
+    b_1 = (
+        robot.gear_ratio
+        * robot.torque_constant
+        / (2 * robot.wheel_radius * robot.mass * robot.armature_resistance)
+    )
+    assert certificate.authority[0] == pytest.approx(3 * b_1 * robot.voltage_limit, rel=1e-12)
+    text = result.report.read_text()
+    opening = text.split("## Robot")[0]
+    assert "**Not certified.**" in opening
+    for axis in certificate.limiting_axes:
+        i = ("x", "y", "theta").index(axis)
+        unit = "rad/s^2" if axis == "theta" else "m/s^2"
+        assert (
+            f"- {axis}: beyond the drives: the law may ask {certificate.demand[i]:.4g} {unit}, "
+            f"the drives give {certificate.authority[i]:.4g} {unit} at rest"
+        ) in opening
+    assert "Nothing here is certified" in text

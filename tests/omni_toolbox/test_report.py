@@ -11,7 +11,12 @@ import pytest
 from derivation.checks import CheckReport, CheckResult
 from omni_toolbox.app.comparison import compare, pose_resolution
 from omni_toolbox.app.report import advantage_from_gains
-from omni_toolbox.app.report_sections import derivation_section
+from omni_toolbox.app.report_sections import (
+    axis_certificates,
+    certificate_lines,
+    certificate_table,
+    derivation_section,
+)
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.params import RobotParams
 
@@ -125,3 +130,65 @@ def test_one_derivation_row_per_equation_and_each_proof_once() -> None:
     assert text.count("routes agree") == 1 and text.count("det B_w > 0") == 1
     assert "| P1 | routes agree | (1), (4), (9) | ok |" in text
     assert "| P2 | det B_w > 0 | (9) | FAILED |" in text
+
+
+def _certified_result(certified: bool):  # type: ignore[no-untyped-def]
+    from design.certificate import Certificate
+
+    reason = (
+        "certified (layer bound): |s| <= Phi and |e| within the error bound ...; worst wheel "
+        "19.4 V of 24 V"
+        if certified
+        else "not certified: the drives saturate (wheel 2 needs 163.1 V of 24 V on circle at "
+        "t = 0.068 s; axis x may ask 63.36 m/s^2, the drives give 10.25 m/s^2 at rest)"
+    )
+    certificate = Certificate(
+        certified=certified,
+        reason=reason,
+        voltage_needed=(17.3, 19.4, 18.6) if certified else (161.2, 163.1, 162.0),
+        voltage_limit=24.0,
+        authority=(10.25, 10.25, 230.7),
+        demand=(8.28, 9.66, 12.33) if certified else (63.36, 58.01, 122.4),
+        saturating_wheels=() if certified else (1, 2, 3),
+        limiting_axes=() if certified else ("x", "y"),
+        scenarios=("line", "circle"),
+    )
+    design = SimpleNamespace(
+        certificate=certificate,
+        certified=certified,
+        bound_method="layer",
+        bound_used="layer",
+        bound_reason="auto: the voltage bound does not certify",
+        rejected=(("voltage", "not certified: the drives saturate (...)"),),
+        initial_error=(0.1681, 0.1455, 0.1617),
+    )
+    return SimpleNamespace(design=design)
+
+
+def test_an_uncertified_report_opens_with_the_axes_and_why() -> None:
+    result = _certified_result(False)
+    opening = "\n".join(certificate_lines(result, where="opening"))  # type: ignore[arg-type]
+    assert opening.startswith("**Not certified.** The drives saturate (wheel 2 needs 163.1 V")
+    assert "- x: beyond the drives: the law may ask 63.36 m/s^2, the drives give 10.25" in opening
+    assert "- y: beyond the drives: the law may ask 58.01 m/s^2" in opening
+    assert "- theta: within its authority" in opening and "wheel(s) 1, 2, 3 saturate" in opening
+    assert [ok for _, ok, _ in axis_certificates(result)] == [False, False, False]  # type: ignore[arg-type]
+    simulation = "\n".join(certificate_lines(result, where="simulation"))  # type: ignore[arg-type]
+    assert simulation.startswith("Nothing here is certified")
+    table = "\n".join(certificate_table(result))  # type: ignore[arg-type]
+    assert "| wheel 2 | 163.1 V | 24 V | saturates |" in table
+    assert "| x | 63.36 m/s^2 | 10.25 m/s^2 | not certified |" in table
+    assert "Not used: voltage bound, not certified" in table
+
+
+def test_a_certified_report_says_nothing_at_the_top_and_states_the_certificate() -> None:
+    result = _certified_result(True)
+    assert certificate_lines(result, where="opening") == []  # type: ignore[arg-type]
+    assert all(ok for _, ok, _ in axis_certificates(result))  # type: ignore[arg-type]
+    simulation = "\n".join(certificate_lines(result, where="simulation"))  # type: ignore[arg-type]
+    assert simulation.startswith("The certificate of section 2 holds (delta by the boundary-layer")
+    advantage = "\n".join(certificate_lines(result, where="advantage"))  # type: ignore[arg-type]
+    assert "certificate of section 2 on x, y, theta" in advantage
+    table = "\n".join(certificate_table(result))  # type: ignore[arg-type]
+    assert "| wheel 2 | 19.4 V | 24 V | ok |" in table
+    assert "| theta | 12.33 rad/s^2 | 230.7 rad/s^2 | ok |" in table
