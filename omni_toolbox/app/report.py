@@ -153,8 +153,14 @@ def _design_section(result: PipelineResult) -> list[str]:
         f"Sample time T_s = {data['sample_time']:g} s; spec: {_pairs(data['spec'])}; "
         f"uncertainty box (relative errors; force in N, torque in N m): "
         f"{_pairs(data['uncertainty'])}.",
-        f"delta by the {data['bound_method']} bound (`design.tune`, `--bound`), over "
-        f"velocities up to {envelope} ({result.design.envelope_source}).",
+        f"delta by the {data['bound_method']} bound (`design.tune`, `--bound`; why: the "
+        f"certificate below), over velocities up to {envelope} "
+        f"({result.design.envelope_source})"
+        + (
+            "; the error velocity is inside the layer's loop."
+            if data["bound_method"] == "layer"
+            else "."
+        ),
         "Written to `gains.toml`.",
         "",
         *table(["quantity", *AXES], rows),
