@@ -102,7 +102,7 @@ def plot_tracking(
 
     figure = Figure(figsize=(10, 7.5))
     # Fixed margins, not a layout engine: its extra pass costs as much as drawing.
-    figure.subplots_adjust(left=0.08, right=0.98, bottom=0.07, top=0.93, hspace=0.25, wspace=0.22)
+    figure.subplots_adjust(left=0.09, right=0.98, bottom=0.07, top=0.92, hspace=0.25, wspace=0.24)
     axes = figure.subplots(2, 2)
     path_axes, ex_axes, ey_axes, et_axes = axes.ravel()
     reference = results[0].reference
