@@ -22,15 +22,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from omni_toolbox.codegen.buildfiles import cmake_text, makefile_text
+from omni_toolbox.codegen.example import example_text
 from omni_toolbox.codegen.generate import ExportKind, Real, casadi_source, export_functions
-from omni_toolbox.codegen.templates import (
-    ApiSpec,
-    cmake_text,
-    example_text,
-    header_text,
-    makefile_text,
-    source_text,
-)
+from omni_toolbox.codegen.header import header_text
+from omni_toolbox.codegen.spec import ApiSpec
+from omni_toolbox.codegen.wrapper import source_text
 from omni_toolbox.exceptions import InputFileError, ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
@@ -207,7 +204,7 @@ def export_controller(
     prefix = check_prefix(prefix)
     directory = _prepare(Path(out_dir))
     api = f"{prefix}_{kind}"
-    law, init = export_functions(kind, robot, gains, api=api, parametric=parametric)
+    functions = export_functions(kind, robot, gains, api=api, parametric=parametric)
     spec = ApiSpec(
         kind=kind,
         prefix=prefix,
@@ -219,7 +216,7 @@ def export_controller(
         gains_source=gains_source,
         tool_version=importlib.metadata.version("omni-toolbox"),
         casadi_version=str(ca.__version__),  # type: ignore[attr-defined]
-        code=casadi_source(law, init, api=api, real=real),
+        code=casadi_source(functions, api=api, real=real),
     )
     line = SCENARIOS["line"]
     reference = line.trajectory.evaluate(0.0)

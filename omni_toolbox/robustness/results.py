@@ -11,9 +11,7 @@ computes it; the runtime does not import the design package).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -23,7 +21,7 @@ from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.robustness.sampling import CampaignSamples
 
-__all__ = ["CampaignResult", "json_ready", "summary", "summary_table"]
+__all__ = ["CampaignResult", "summary", "summary_table"]
 
 Array = npt.NDArray[np.float64]
 Mask = npt.NDArray[np.bool_]
@@ -118,32 +116,19 @@ class CampaignResult:
         return case
 
 
-def json_ready(value: Any) -> Any:
-    """``value`` with every non-finite float replaced by None, so ``json.dumps`` is standard JSON.
-
-    ``json.dumps`` writes NaN and Infinity by default, which strict parsers refuse.
-    """
-    if isinstance(value, dict):
-        return {key: json_ready(item) for key, item in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_ready(item) for item in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def summary(result: CampaignResult, *, gains: Gains | None = None) -> dict[str, object]:
     """Distributions (median, 95th percentile, max) and pass fractions, JSON-ready.
 
-    Non-finite values are None (JSON null); a fraction is None where it means
-    nothing: the bound is the ISMC's, and the steady-error fractions need ``error_bound``.
-    With ``gains``, also ``gains_certified`` (true, false, or null when unknown)
-    and ``gains_certificate`` (``Gains.certificate``): for gains that are not
+    A fraction is None where it means nothing: the bound is the ISMC's, and the
+    steady-error fractions need ``error_bound``. Non-finite figures stay floats
+    (``omni_toolbox.app.outputs.to_json`` writes them as null). With ``gains``,
+    also ``gains_certified`` (true, false, or None when unknown) and
+    ``gains_certificate`` (``Gains.certificate``): for gains that are not
     certified the fractions measure the design, they do not confirm a guarantee.
     """
 
     def spread(values: Array) -> dict[str, list[float]]:
-        # A diverged run's inf makes the percentile's interpolation inf - inf: NaN, then null.
+        # A diverged run's inf makes the percentile's interpolation inf - inf: NaN (null).
         with np.errstate(invalid="ignore"):
             return {
                 "median": np.nanmedian(values, axis=0).tolist(),
@@ -151,7 +136,7 @@ def summary(result: CampaignResult, *, gains: Gains | None = None) -> dict[str, 
                 "max": np.nanmax(values, axis=0).tolist(),
             }
 
-    info: dict[str, Any] = {
+    info: dict[str, object] = {
         "controller": result.controller,
         "samples": result.samples.size,
         "max_error": spread(result.max_error),
@@ -170,8 +155,7 @@ def summary(result: CampaignResult, *, gains: Gains | None = None) -> dict[str, 
     if gains is not None:
         info["gains_certified"] = gains.certified
         info["gains_certificate"] = gains.certificate
-    ready: dict[str, object] = json_ready(info)
-    return ready
+    return info
 
 
 def _cell(value: float | None) -> str:

@@ -1,4 +1,6 @@
-"""What a campaign reports: the three fractions, standard JSON, and a design that is not met."""
+"""What a campaign reports: the three fractions, standard JSON, and a design that is not met.
+
+The JSON is written by ``omni_toolbox.app.outputs.to_json`` (non-finite figures as null)."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ import pytest
 
 from design.tune import tune
 from omni_toolbox.app.cli.robustness import designed_error_bound
+from omni_toolbox.app.outputs import to_json
 from omni_toolbox.disturbances import ConstantLoad
 from omni_toolbox.metrics import compute_metrics
 from omni_toolbox.params import RobotParams
@@ -80,8 +83,8 @@ def test_the_json_is_standard_with_diverged_runs() -> None:
     s_ratio = np.array([[0.1, 0.1, 0.1], [np.nan, np.inf, 0.1]])
     steady = np.array([[0.001, 0.001, 0.01], [np.inf, np.nan, 0.01]])
     info = summary(_result(s_ratio, steady))
-    text = json.dumps(info, allow_nan=False)  # raises ValueError on NaN or Infinity
-    parsed = json.loads(text)
+    text = to_json(info)  # what robustness --json and robustness.json hold
+    parsed = json.loads(text, parse_constant=lambda name: pytest.fail(f"non-standard {name}"))
     assert parsed["s_over_phi"]["max"][1] is None
     assert parsed["steady_error"]["max"][0] is None
     # A diverged run meets nothing: NaN and inf compare as not within the bound.
@@ -93,7 +96,7 @@ def test_the_json_is_standard_with_diverged_runs() -> None:
 def test_a_pid_campaign_has_no_fractions_and_standard_json() -> None:
     info = summary(_result(np.full((2, 3), np.nan), np.full((2, 3), 0.001), controller="pid"))
     assert info["fraction_met_layer"] is None and info["fraction_met_bound"] is None
-    json.dumps(info, allow_nan=False)
+    json.loads(to_json(info), parse_constant=lambda name: pytest.fail(f"non-standard {name}"))
 
 
 @pytest.mark.slow
