@@ -38,7 +38,8 @@ SHORT = 2.5  # s: a 1-s steady window after the transient (2 % settling at 0.6 s
 
 @pytest.fixture(scope="module")
 def gains():  # type: ignore[no-untyped-def]
-    return tune(ROBOT, uncertainty=SPEC).gains
+    # The default box saturates the default drives: measured, not certified.
+    return tune(ROBOT, uncertainty=SPEC, allow_saturation=True).gains
 
 
 def test_samples_stay_in_the_box() -> None:
