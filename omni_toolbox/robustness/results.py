@@ -18,6 +18,7 @@ import numpy.typing as npt
 
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.gains import Gains
 from omni_toolbox.robustness.sampling import CampaignSamples
 
 __all__ = ["CampaignResult", "summary", "summary_table"]
@@ -115,20 +116,25 @@ class CampaignResult:
         return case
 
 
-def summary(result: CampaignResult) -> dict[str, object]:
+def summary(result: CampaignResult, *, gains: Gains | None = None) -> dict[str, object]:
     """Distributions (median, 95th percentile, max) and pass fractions, JSON-ready.
 
     A fraction is None where it means nothing: the bound is the ISMC's, and the
     steady-error fractions need ``error_bound``. Non-finite figures stay floats
-    (``omni_toolbox.app.outputs.to_json`` writes them as null).
+    (``omni_toolbox.app.outputs.to_json`` writes them as null). With ``gains``,
+    also ``gains_certified`` (true, false, or None when unknown) and
+    ``gains_certificate`` (``Gains.certificate``): for gains that are not
+    certified the fractions measure the design, they do not confirm a guarantee.
     """
 
     def spread(values: Array) -> dict[str, list[float]]:
-        return {
-            "median": np.nanmedian(values, axis=0).tolist(),
-            "p95": np.nanpercentile(values, 95, axis=0).tolist(),
-            "max": np.nanmax(values, axis=0).tolist(),
-        }
+        # A diverged run's inf makes the percentile's interpolation inf - inf: NaN (null).
+        with np.errstate(invalid="ignore"):
+            return {
+                "median": np.nanmedian(values, axis=0).tolist(),
+                "p95": np.nanpercentile(values, 95, axis=0).tolist(),
+                "max": np.nanmax(values, axis=0).tolist(),
+            }
 
     info: dict[str, object] = {
         "controller": result.controller,
@@ -146,6 +152,9 @@ def summary(result: CampaignResult) -> dict[str, object]:
         "fraction_met_bound": float(np.mean(result.met_bound)) if result.judged else None,
         "worst_case": result.worst_case(),
     }
+    if gains is not None:
+        info["gains_certified"] = gains.certified
+        info["gains_certificate"] = gains.certificate
     return info
 
 
@@ -153,11 +162,18 @@ def _cell(value: float | None) -> str:
     return f"{'n/a':>11}" if value is None else f"{value:>11.3g}"
 
 
-def summary_table(result: CampaignResult) -> str:
-    """A plain-text report of :func:`summary`."""
+def summary_table(result: CampaignResult, *, gains: Gains | None = None) -> str:
+    """A plain-text report of :func:`summary`; first the certificate of ``gains`` if not held."""
     info = summary(result)
     units = ("m", "m", "rad")
-    lines = [
+    lines = []
+    if gains is not None and gains.certified is False:
+        reason = gains.certificate.removeprefix("not certified: ") or "no reason recorded"
+        lines.append(
+            f"NOT CERTIFIED ({reason}): the fractions below measure the design, "
+            "they do not confirm a guarantee"
+        )
+    lines += [
         f"{result.controller.upper()}: {result.samples.size} samples",
         f"{'quantity':<28} {'axis':<6} {'median':>11} {'p95':>11} {'max':>11}",
     ]

@@ -40,6 +40,7 @@ from omni_toolbox.app.cli.options import (
     uncertainty_option,
 )
 from omni_toolbox.app.manifest import OutputFolder
+from omni_toolbox.app.notes import certificate_note
 from omni_toolbox.app.outputs import check_paths_distinct, to_json
 from omni_toolbox.exceptions import InputFileError, ParameterError
 from omni_toolbox.gains import Gains
@@ -158,7 +159,11 @@ def command(
         if gains is None:
             from design.tune import tune
 
-            gains = tune(params, uncertainty=spec).gains
+            # A design whose drives saturate is still measured, and said to be not certified.
+            gains = tune(params, uncertainty=spec, allow_saturation=True).gains
+        note = certificate_note(gains)
+        if note is not None:
+            click.echo(note, err=True)
         drawn = sample_campaign(spec, case, samples=samples, seed=seed)
         with click.progressbar(length=samples, label="simulating", file=sys.stderr) as bar:
             result = run_campaign(
@@ -173,7 +178,7 @@ def command(
                 executor=executor,
                 progress=bar.update,
             )
-        info = summary(result)
+        info = summary(result, gains=gains)
         if folder is not None:
             text = to_json(info, indent=2) + "\n"
             folder.write(
@@ -183,7 +188,7 @@ def command(
                 }
             )
             folder.commit()
-    click.echo(to_json(info) if as_json else summary_table(result))
+    click.echo(to_json(info) if as_json else summary_table(result, gains=gains))
 
 
 def designed_error_bound(gains: Gains) -> tuple[float, float, float]:
