@@ -62,6 +62,13 @@ def _numbers(spec: ApiSpec) -> list[str]:
         lines.append(f"  {name:<7} = [{values}]")
     if spec.gains.robot is not None and spec.gains.robot != spec.robot:
         lines += ["", "NOTE: the gains record names a different design robot than the one below."]
+    if spec.gains.certified is False:
+        reason = (spec.gains.certificate or "").removeprefix("not certified: ")
+        lines += [
+            "",
+            f"NOT CERTIFIED: {reason}.",
+            "|s| <= Phi and the error bound ||h||_1 Phi are not guaranteed with these gains.",
+        ]
     lines += ["", "Nominal robot of eq. (35) (the model the law inverts):"]
     for name, value in spec.robot.to_dict().items():
         lines.append(f"  {name:<20} = {value}")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 
@@ -161,3 +162,16 @@ def test_header_states_the_sample_time_once_and_the_rules(kind: str, tmp_path: P
     # The PID reset does not make s = 0 (that is the ISMC's eq. (22)).
     assert ("eq. (22)" in header) == (kind == "ismc")
     assert ("int e = 0" in header) == (kind == "pid")
+
+
+def test_header_says_when_the_gains_are_not_certified(tmp_path: Path) -> None:
+    uncertified = dataclasses.replace(
+        Gains.default(), certified=False, certificate="not certified: the drives saturate (x)"
+    )
+    result = export_controller(RobotParams.default(), uncertified, tmp_path / "u")
+    header = next(p for p in result.files if p.name.endswith(".h")).read_text()
+    assert "NOT CERTIFIED: the drives saturate (x)." in header
+    certified = export_controller(RobotParams.default(), Gains.default(), tmp_path / "c")
+    assert (
+        "NOT CERTIFIED" not in next(p for p in certified.files if p.name.endswith(".h")).read_text()
+    )
