@@ -2,14 +2,18 @@
 
 1. **derive**: derive eqs. (1)-(9) and the ISMC law symbolically and check them
    against the numeric model (:mod:`derivation`);
-2. **tune**: PD, PID and switching gains with python-control (:mod:`design`);
-3. **simulate**: both paper scenarios, PID against ISMC: with ideal and with
+2. **tune**: PD, PID and switching gains with python-control, and their
+   certificate (:mod:`design`); a design whose drives saturate is carried on
+   marked not certified (``allow_saturation``), not refused;
+3. **simulate**: both paper scenarios, the tuned PID, the ISMC and the
+   *equivalent PID* of the ISMC's boundary layer (below): with ideal and with
    encoder sensing (velocity from the model-based observer) on the nominal
    plant, and with ideal sensing on a *perturbed* plant (the weakest corner
    of the uncertainty box: every parameter at the end of its range that
-   lowers the traction, and the largest constant load of the box). With ideal
-   sensing the *equivalent PID* of the ISMC's boundary layer runs too (below).
-   The robot's voltage limit applies throughout;
+   lowers the traction, and the box's largest constant load,
+   :func:`perturbed_case`). The robot's voltage limit applies throughout.
+   Each case gets two figures: the paper's layout (paths and errors) and the
+   wheel voltages with ``s / Phi`` (:mod:`omni_toolbox.plotting`);
 4. **export**: C code of the ISMC and PID laws, compiled and verified against
    Python in double and in single precision (:mod:`omni_toolbox.codegen`);
 5. **report**: ``report.md`` with the tables and figures (:mod:`omni_toolbox.app.report`).
@@ -30,28 +34,36 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from omni_toolbox.app.manifest import OutputFolder, export_file_names
-from omni_toolbox.app.results import PipelineResult, SimulationCase
+from omni_toolbox.app.results import PerturbedPlant, PipelineResult, SimulationCase
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import WEAKEST_SIGNS, UncertaintySpec
 
 if TYPE_CHECKING:
+    from derivation.checks import CheckReport
     from design.specs import PDSpec
+    from design.tune import Design
+    from omni_toolbox.sensing import EncoderSensing
     from omni_toolbox.simulate import Results
 
 __all__ = [
     "STAGES",
+    "PerturbedPlant",
     "PipelineResult",
     "SimulationCase",
     "equivalent_pid_gains",
     "overshoot",
+    "peak_after",
+    "perturbed_case",
     "perturbed_plant",
+    "planned_outputs",
     "run_pipeline",
 ]
 
@@ -70,10 +82,10 @@ def equivalent_pid_gains(gains: Gains) -> Gains:
     return dataclasses.replace(gains, axes=tuple(axes))  # type: ignore[arg-type]
 
 
-def _derive_stage(robot: RobotParams) -> list[tuple[str, bool, str]]:
+def _derive_stage(robot: RobotParams) -> CheckReport:
     from derivation.checks import run_checks
 
-    return [(c.label, c.passed, c.detail) for c in run_checks(wheel_angles=robot.wheel_angles)]
+    return run_checks(wheel_angles=robot.wheel_angles)
 
 
 def overshoot(run: Results) -> tuple[float, float, float]:
@@ -89,6 +101,21 @@ def overshoot(run: Results) -> tuple[float, float, float]:
     return float(swing[0]), float(swing[1]), float(swing[2])
 
 
+def peak_after(run: Results, start: Sequence[float]) -> tuple[float, float, float]:
+    """``max |e|`` per axis over the samples with ``t >= start[axis]`` (m, m, rad).
+
+    The peak error once the transient from the initial offset is over; NaN for
+    an axis whose window holds no sample.
+    """
+    import numpy as np
+
+    peaks = []
+    for axis in range(3):
+        window = np.abs(run.error[run.t >= start[axis], axis])
+        peaks.append(float(np.max(window)) if window.size else math.nan)
+    return peaks[0], peaks[1], peaks[2]
+
+
 def perturbed_plant(robot: RobotParams, uncertainty: UncertaintySpec) -> RobotParams:
     """The weakest corner of the box: heavier, weaker motors, more resistance, bigger wheels.
 
@@ -98,6 +125,16 @@ def perturbed_plant(robot: RobotParams, uncertainty: UncertaintySpec) -> RobotPa
     moves with ``K_t`` by the same factor.
     """
     return uncertainty.perturb(robot, WEAKEST_SIGNS)
+
+
+def perturbed_case(robot: RobotParams, uncertainty: UncertaintySpec) -> PerturbedPlant:
+    """The plant of the perturbed cases: :func:`perturbed_plant` and the box's largest loads.
+
+    The load is constant in the world frame: the box's whole force on x
+    (``F_x = force``, ``F_y = 0``) and its whole torque.
+    """
+    load = (float(uncertainty.force), 0.0, float(uncertainty.torque))
+    return PerturbedPlant(perturbed_plant(robot, uncertainty), load)
 
 
 _VARIANTS = (("ideal", "nominal"), ("encoder", "nominal"), ("ideal", "perturbed"))
@@ -115,32 +152,41 @@ def planned_outputs() -> tuple[str, ...]:
     for scenario_name in SCENARIO_NAMES:
         for sensing, plant in _VARIANTS:
             stem = _stem(scenario_name, sensing, plant)
-            names += [f"{stem}.png", f"{stem}.csv"]
+            names += [f"{stem}.png", f"{stem}_signals.png", f"{stem}.csv"]
     for kind in EXPORT_KINDS:
         names += [f"c/{kind}/{name}" for name in export_file_names("omni", kind)]
     return tuple(names)
 
 
+_RUN_LABELS = {"pid": "PID (tuned)", "ismc": "ISMC", "pid_equivalent": "PID (ISMC-equivalent)"}
+_RUN_STYLES = {"pid": "--", "ismc": "-", "pid_equivalent": ":"}
+
+
 def _simulate_stage(
-    robot: RobotParams, gains: Gains, uncertainty: UncertaintySpec, folder: OutputFolder
+    robot: RobotParams,
+    design: Design,
+    perturbed: PerturbedPlant,
+    encoder: EncoderSensing,
+    folder: OutputFolder,
 ) -> list[SimulationCase]:
     import numpy as np
 
     from omni_toolbox.disturbances import ConstantLoad
     from omni_toolbox.metrics import compute_metrics
     from omni_toolbox.scenarios import scenario
-    from omni_toolbox.sensing import EncoderSensing, IdealSensing, Sensing
+    from omni_toolbox.sensing import IdealSensing, Sensing
     from omni_toolbox.simulate import simulate
 
+    gains = design.gains
+    phi = gains.column("phi")
+    transient_end = tuple(float(axis.transient.settling_time) for axis in design.axes)
     equivalent = equivalent_pid_gains(gains)
-    weak = perturbed_plant(robot, uncertainty)
-    load = [ConstantLoad(fx=uncertainty.force, fy=0.0, m=uncertainty.torque)]
+    fx, fy, torque = perturbed.load
+    load = [ConstantLoad(fx=fx, fy=fy, m=torque)]
     variants: tuple[tuple[str, str, Sensing, RobotParams, list[ConstantLoad]], ...] = (
         ("ideal", "nominal", IdealSensing(), robot, []),
-        # The model-based observer: with the filtered difference, the ISMC's high
-        # equivalent derivative gain amplifies the encoder quantisation (chattering).
-        ("encoder", "nominal", EncoderSensing(velocity="observer"), robot, []),
-        ("ideal", "perturbed", IdealSensing(), weak, load),
+        ("encoder", "nominal", encoder, robot, []),
+        ("ideal", "perturbed", IdealSensing(), perturbed.robot, load),
     )
     cases = []
     for name in SCENARIO_NAMES:
@@ -153,28 +199,44 @@ def _simulate_stage(
                 "disturbances": loads,
             }
             runs = {kind: simulate(kind, case, gains=gains, **options) for kind in ("pid", "ismc")}
-            if sensing_name == "ideal":
-                runs["pid_equivalent"] = simulate("pid", case, gains=equivalent, **options)
+            runs["pid_equivalent"] = simulate("pid", case, gains=equivalent, **options)
             metrics = {
                 label: compute_metrics(r.t, r.error, r.voltage, r.voltage_limit)
                 for label, r in runs.items()
             }
-            swings = {label: overshoot(r) for label, r in runs.items()}
-            peak = np.max(np.abs(runs["ismc"].s), axis=0) / np.asarray(gains.column("phi"))
-            layer = (float(peak[0]), float(peak[1]), float(peak[2]))
+            first = np.abs(runs["ismc"].error[0])
+            peak = np.max(np.abs(runs["ismc"].s), axis=0) / np.asarray(phi)
             stem = _stem(name, sensing_name, plant_name)
-            pair = [runs["pid"], runs["ismc"]]
             title = f"{name}, {plant_name} plant, {sensing_name} sensing"
+            ordered = [runs[k] for k in _RUN_LABELS]
             folder.write(
                 {
-                    f"{stem}.png": functools.partial(_plot, pair, title=title),
-                    f"{stem}.csv": functools.partial(_csv, pair),
+                    f"{stem}.png": functools.partial(_plot, ordered, title=title),
+                    f"{stem}_signals.png": functools.partial(
+                        _plot_signals, ordered, title=title, phi=phi
+                    ),
+                    f"{stem}.csv": functools.partial(_csv, [runs["pid"], runs["ismc"]]),
                 }
             )
-            figure, csv = folder.target(f"{stem}.png"), folder.target(f"{stem}.csv")
+            figure, signals = folder.target(f"{stem}.png"), folder.target(f"{stem}_signals.png")
+            csv = folder.target(f"{stem}.csv")
             cases.append(
                 SimulationCase(
-                    name, sensing_name, plant_name, runs, metrics, swings, layer, figure, csv
+                    scenario=name,
+                    sensing=sensing_name,
+                    plant=plant_name,
+                    runs=runs,
+                    metrics=metrics,
+                    overshoot={label: overshoot(r) for label, r in runs.items()},
+                    initial_error=(float(first[0]), float(first[1]), float(first[2])),
+                    transient_end=(transient_end[0], transient_end[1], transient_end[2]),
+                    peak_after_transient={
+                        label: peak_after(r, transient_end) for label, r in runs.items()
+                    },
+                    s_over_phi=(float(peak[0]), float(peak[1]), float(peak[2])),
+                    figure=figure,
+                    signals_figure=signals,
+                    csv=csv,
                 )
             )
     return cases
@@ -183,7 +245,26 @@ def _simulate_stage(
 def _plot(runs: list[Results], path: Path, *, title: str) -> None:
     from omni_toolbox.plotting import plot_tracking
 
-    plot_tracking(runs, path, title=title)
+    plot_tracking(
+        runs,
+        path,
+        title=title,
+        labels=list(_RUN_LABELS.values()),
+        styles=list(_RUN_STYLES.values()),
+    )
+
+
+def _plot_signals(runs: list[Results], path: Path, *, title: str, phi: Sequence[float]) -> None:
+    from omni_toolbox.plotting import plot_signals
+
+    plot_signals(
+        runs,
+        path,
+        phi=phi,
+        title=title,
+        labels=list(_RUN_LABELS.values()),
+        styles=list(_RUN_STYLES.values()),
+    )
 
 
 def _csv(runs: list[Results], path: Path) -> None:
@@ -258,6 +339,7 @@ def run_pipeline(
     from design.specs import PoleSpec
     from design.tune import tune
     from omni_toolbox.app.report import write_report
+    from omni_toolbox.sensing import EncoderSensing
 
     robot = RobotParams.default() if robot is None else robot
     uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty
@@ -282,12 +364,19 @@ def run_pipeline(
             sample_time=1.0 / sample_rate,
             bound=bound,  # type: ignore[arg-type]
             velocity_envelope=velocity_envelope,
+            # The pipeline does not stop for drives that cannot deliver: it carries on with
+            # the design marked not certified, and the report opens by saying so.
+            allow_saturation=True,
         )
         folder.write({"gains.toml": design.gains.to_toml})
         seconds["tune"] = time.perf_counter() - start
 
         start = stage("simulate")
-        cases = _simulate_stage(robot, design.gains, uncertainty, folder)
+        perturbed = perturbed_case(robot, uncertainty)
+        # The model-based observer: with the filtered difference, the ISMC's high
+        # equivalent derivative gain amplifies the encoder quantisation (chattering).
+        encoder = EncoderSensing(velocity="observer")
+        cases = _simulate_stage(robot, design, perturbed, encoder, folder)
         seconds["simulate"] = time.perf_counter() - start
 
         start = stage("export")
@@ -295,7 +384,18 @@ def run_pipeline(
         seconds["export"] = time.perf_counter() - start
 
         start = stage("report")
-        result = PipelineResult(folder.path, robot, design, checks, cases, exports, seconds)
+        result = PipelineResult(
+            folder.path,
+            robot,
+            design,
+            [(c.label, c.passed, c.detail) for c in checks],
+            cases,
+            exports,
+            seconds,
+            derivation=checks,
+            perturbed=perturbed,
+            encoder=encoder,
+        )
         folder.write({"report.md": lambda path: write_report(result, path)})
         seconds["report"] = time.perf_counter() - start
         folder.commit()

@@ -7,6 +7,8 @@ rounding (each rewrite states its effect):
 
 * :func:`reciprocal_divisions`: ``x / c`` with ``c`` a nonzero constant becomes
   ``x * (1/c)``;
+* :func:`shared_subexpression`: one given expression of input elements (the
+  heading wrap) becomes a new input, which the caller computes with a fast path;
 * :func:`shared_trig`: ``cos`` and ``sin`` of one input element become a new
   input ``trig = [cos, sin]``, so the caller computes both with one argument
   reduction (:mod:`omni_toolbox.codegen.trig`);
@@ -31,6 +33,7 @@ __all__ = [
     "hoist_parameter_divisions",
     "passed_through",
     "reciprocal_divisions",
+    "shared_subexpression",
     "shared_trig",
     "strict_inputs",
     "with_check_sum",
@@ -135,6 +138,45 @@ def shared_trig(function: casadi.Function, *, source: str, element: int) -> casa
 
     outputs = _replay(function, inputs, rule, work)
     return _rebuilt(function, inputs, outputs, [*function.name_in(), "trig"])
+
+
+def shared_subexpression(
+    function: casadi.Function,
+    pattern: casadi.Function,
+    *,
+    operands: tuple[tuple[str, int], ...],
+    name: str,
+) -> tuple[casadi.Function, bool]:
+    """``function`` with every occurrence of ``pattern(operands)`` read from a new last input.
+
+    ``pattern`` is a scalar SX function of ``len(operands)`` scalars; each
+    operand is an input element ``(input name, element)`` of ``function``. An
+    instruction whose value is structurally that expression (``casadi.is_equal``)
+    becomes the new input ``name``, which the caller computes (e.g. with a fast
+    path the SX cannot express). Returns the function and whether the
+    expression was found (unchanged function, and False, if not).
+    """
+    import casadi as ca
+
+    inputs = function.sx_in()
+    target = pattern.call([inputs[function.name_in().index(n)][k] for n, k in operands])[0]
+    new = ca.SX.sym(name)
+    work: dict[int, casadi.SX] = {}
+    found: list[bool] = []
+
+    def rule(op: int, args: list[int], default: Callable[[], casadi.SX]) -> casadi.SX | None:
+        if op in (ca.OP_CONST, ca.OP_INPUT):
+            return None
+        value = default()
+        if ca.is_equal(value, target, 64):
+            found.append(True)
+            return new
+        return value
+
+    outputs = _replay(function, [*inputs, new], rule, work)
+    if not found:
+        return function, False
+    return _rebuilt(function, [*inputs, new], outputs, [*function.name_in(), name]), True
 
 
 def hoist_parameter_divisions(
@@ -296,6 +338,7 @@ def with_check_sum(
     inputs: tuple[str, ...],
     outputs: tuple[str, ...],
     trusted: tuple[str, ...] = (),
+    derived: dict[str, tuple[tuple[str, int], ...]] | None = None,
 ) -> casadi.Function:
     """``function`` with one more (last) output ``check``: finite iff the values are.
 
@@ -303,7 +346,10 @@ def with_check_sum(
     ``outputs`` and of those elements of ``inputs`` whose non-finiteness does
     not necessarily reach ``outputs`` (:func:`strict_inputs`). Output elements
     that are an input element of ``trusted`` unchanged (an input the caller
-    knows to be finite, e.g. the stored state) are left out. ``check`` is NaN
+    knows to be finite, e.g. the stored state) are left out. ``derived`` names
+    inputs the caller computes from input elements, non-finite whenever one of
+    those is (the wrapped heading error, cos and sin of the heading): when such
+    an input reaches ``outputs``, so do the elements it is computed from. ``check`` is NaN
     or ``+-Inf`` whenever one of the named inputs or outputs is (and when the
     sum overflows), and finite otherwise.
     """
@@ -312,6 +358,10 @@ def with_check_sum(
     symbols = function.sx_in()
     results = function.call(symbols)
     covered = strict_inputs(function, outputs)
+    for name, sources in (derived or {}).items():
+        index = function.name_in().index(name)
+        if any(i == index for i, _ in covered):
+            covered |= {(function.name_in().index(n), k) for n, k in sources}
     terms = [
         symbols[i][k]
         for i in (function.name_in().index(n) for n in inputs)

@@ -27,6 +27,7 @@ from omni_toolbox.app.cli.options import (
     warn_if_designed_for_another_robot,
 )
 from omni_toolbox.app.manifest import OutputFolder, export_file_names
+from omni_toolbox.app.notes import certificate_note
 from omni_toolbox.app.outputs import check_paths_distinct, to_json
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
@@ -115,6 +116,9 @@ def command(
     gains, gains_source = _load_gains(gains_path)
     if gains_path is not None:
         warn_if_designed_for_another_robot(gains, params)
+    note = certificate_note(gains)
+    if note is not None:
+        click.echo(note, err=True)
     if real == "fixed" or pose_range is not None:
         _export_fixed(
             params,
