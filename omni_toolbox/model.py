@@ -12,6 +12,7 @@ Vector orders are those of :mod:`omni_toolbox.conventions`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Final, NamedTuple
 
@@ -52,14 +53,19 @@ def _real_array(name: str, value: object) -> Array:
     Python and NumPy numbers and arrays of them are accepted; ``None``, strings,
     booleans and non-finite values are not.
     """
-    array = np.asarray(value)
-    if array.dtype.kind not in "iuf":
-        raise ParameterTypeError(
-            f"{name} must be a real number or an array of real numbers, got {value!r} "
-            f"(type {type(value).__name__})"
-        )
-    array = array.astype(float)
-    if not np.all(np.isfinite(array)):
+    if isinstance(value, np.ndarray) and value.dtype == np.float64:
+        array = value  # the common case, checked without a copy
+    else:
+        array = np.asarray(value)
+        if array.dtype.kind not in "iuf":
+            raise ParameterTypeError(
+                f"{name} must be a real number or an array of real numbers, got {value!r} "
+                f"(type {type(value).__name__})"
+            )
+        array = array.astype(float, copy=False)
+    # A Python loop is faster than a ufunc for the few numbers of one state.
+    small = array.size <= 64
+    if not (all(map(math.isfinite, array.ravel().tolist())) if small else np.isfinite(array).all()):
         raise ParameterError(f"{name} must be finite, got {value!r}")
     return array
 
@@ -74,7 +80,10 @@ def rotation(theta: float | npt.ArrayLike) -> Array:
 
     ``R = [[c, -s, 0], [s, c, 0], [0, 0, 1]]`` with ``c = cos(theta)``, ``s = sin(theta)``.
     """
-    theta = _real_array("theta", theta)
+    return _rotation(_real_array("theta", theta))
+
+
+def _rotation(theta: Array) -> Array:
     c, s = np.cos(theta), np.sin(theta)
     zero, one = np.zeros_like(theta), np.ones_like(theta)
     rows = [
@@ -105,9 +114,9 @@ def inverse_mass_matrix(params: Robot) -> Array:
     return diagonal[..., :, None] * np.eye(3)
 
 
-def _world_wheel_matrix(params: Robot, theta: float | npt.ArrayLike) -> Array:
-    """``R(theta) B_k``: wheel drive directions and moment arms in the world frame (eq. (4))."""
-    return rotation(theta) @ wheel_matrix(params)
+def _world_wheel_matrix(params: Robot, theta: Array) -> Array:
+    """``R(theta) B_k`` for a checked ``theta``: world drive directions and arms (eq. (4))."""
+    return _rotation(theta) @ wheel_matrix(params)
 
 
 def dynamics_matrices(params: Robot, theta: float | npt.ArrayLike) -> tuple[Array, Array]:
@@ -134,6 +143,11 @@ def dynamics_matrices(params: Robot, theta: float | npt.ArrayLike) -> tuple[Arra
     B_w : ndarray, shape S + (3, n)
         Input matrix, (m/s^2)/V for x, y and (rad/s^2)/V for theta.
     """
+    return _dynamics(params, _real_array("theta", theta))
+
+
+def _dynamics(params: Robot, theta: Array) -> tuple[Array, Array]:
+    """:func:`dynamics_matrices` for a checked ``theta``."""
     world = _world_wheel_matrix(params, theta)
     mass_inverse = inverse_mass_matrix(params)
     input_matrix = _as_matrix_scalar(params.force_gain) * (mass_inverse @ world)
@@ -150,7 +164,7 @@ def kinematics_matrix(params: Robot, theta: float | npt.ArrayLike) -> Array:
     wheels it is the inverse of ``(R B_k)^T``; for more wheels the
     least-squares (pseudo-) inverse ``(R B_k (R B_k)^T)^{-1} R B_k``.
     """
-    world = _world_wheel_matrix(params, theta)
+    world = _world_wheel_matrix(params, _real_array("theta", theta))
     gram = world @ np.swapaxes(world, -1, -2)
     solution: Array = np.linalg.solve(gram, world).astype(np.float64, copy=False)
     return solution
@@ -162,7 +176,7 @@ def wheel_speeds(params: Robot, theta: float | npt.ArrayLike, velocity: npt.Arra
     ``omega = (R B_k)^T P_w' / R_w``. These are wheel speeds; the motor turns
     ``gear_ratio`` times faster.
     """
-    world = _world_wheel_matrix(params, theta)
+    world = _world_wheel_matrix(params, _real_array("theta", theta))
     rim = np.einsum("...ji,...j->...i", world, _real_array("velocity", velocity))
     return rim / np.asarray(params.wheel_radius, dtype=float)[..., None]
 
@@ -194,12 +208,24 @@ def acceleration(
     -------
     ndarray, shape (..., 3)
     """
-    pose = _real_array("pose", pose)
-    damping, input_matrix = dynamics_matrices(params, pose[..., 2])
-    result = np.einsum("...ij,...j->...i", damping, _real_array("velocity", velocity))
-    result = result + np.einsum("...ij,...j->...i", input_matrix, _real_array("voltage", voltage))
-    if disturbance is not None:
-        load = _real_array("disturbance", disturbance)
+    load = None if disturbance is None else _real_array("disturbance", disturbance)
+    return _acceleration(
+        params,
+        _real_array("pose", pose),
+        _real_array("velocity", velocity),
+        _real_array("voltage", voltage),
+        load,
+    )
+
+
+def _acceleration(
+    params: Robot, pose: Array, velocity: Array, voltage: Array, load: Array | None
+) -> Array:
+    """:func:`acceleration` for checked inputs."""
+    damping, input_matrix = _dynamics(params, pose[..., 2])
+    result = np.einsum("...ij,...j->...i", damping, velocity)
+    result = result + np.einsum("...ij,...j->...i", input_matrix, voltage)
+    if load is not None:
         result = result + np.einsum("...ij,...j->...i", inverse_mass_matrix(params), load)
     return result
 
@@ -212,10 +238,10 @@ def state_derivative(
 ) -> Array:
     """Time derivative of the plant state ``[P_w, P_w']``, eq. (9); order ``conventions.STATE``."""
     state = _real_array("state", state)
+    load = None if disturbance is None else _real_array("disturbance", disturbance)
     pose, velocity = state[..., :3], state[..., 3:]
-    return np.concatenate(
-        [velocity, acceleration(params, pose, velocity, voltage, disturbance)], axis=-1
-    )
+    accel = _acceleration(params, pose, velocity, _real_array("voltage", voltage), load)
+    return np.concatenate([velocity, accel], axis=-1)
 
 
 def input_allocation(params: Robot, theta: float | npt.ArrayLike) -> Array:

@@ -226,11 +226,12 @@ class Layout:
                     f"{self.name}.{item.name} must have {item.size} elements, "
                     f"got shape {part.shape}"
                 )
-            parts.append(part)
-        if not parts:
-            return np.zeros(0)
-        shape = np.broadcast_shapes(*(part.shape[:-1] for part in parts))
-        return np.concatenate([np.broadcast_to(p, shape + p.shape[-1:]) for p in parts], axis=-1)
+            parts.append((self._offsets[item.name], part))
+        shape = np.broadcast_shapes(*(part.shape[:-1] for _, part in parts))
+        packed = np.empty((*shape, self.size))
+        for (start, stop), part in parts:
+            packed[..., start:stop] = part
+        return packed
 
     def _bounds(self, name: str) -> tuple[int, int]:
         try:

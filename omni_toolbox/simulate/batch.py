@@ -11,7 +11,8 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from typing import Final
+from functools import lru_cache
+from typing import TYPE_CHECKING, Final
 
 import numpy as np
 import numpy.typing as npt
@@ -33,6 +34,9 @@ from omni_toolbox.signals import (
 from omni_toolbox.simulate.closed_loop import IDEAL, Structure, compiled_closed_loop
 from omni_toolbox.simulate.results import BatchResults, Results
 from omni_toolbox.trajectories import Trajectory, reference_matrix
+
+if TYPE_CHECKING:
+    import casadi
 
 __all__ = ["Disturbances", "boundary_layer_ratio", "simulate", "simulate_batch"]
 
@@ -255,6 +259,12 @@ def simulate_batch(
     )
 
 
+@lru_cache(maxsize=16)
+def _mapped_initial_state(controller: laws.LawKind, batch: int) -> casadi.Function:
+    """The reset of eq. (22) mapped over ``batch`` runs (built once per kind and size)."""
+    return laws.parametric_initial_state_function(controller).map(batch)
+
+
 def _initial_controller_state(
     controller: laws.LawKind, poses: Array, ref_0: Array, p_law: Array
 ) -> Array:
@@ -262,8 +272,7 @@ def _initial_controller_state(
     batch, size = poses.shape[0], laws.state_size(controller)
     if not size:
         return np.zeros((batch, 0))
-    init = laws.parametric_initial_state_function(controller).map(batch)
-    x_ctrl = init(
+    x_ctrl = _mapped_initial_state(controller, batch)(
         poses.T,
         np.zeros((3, batch)),
         np.tile(ref_0[:, None], batch),
