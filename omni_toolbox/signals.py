@@ -107,6 +107,9 @@ class Layout:
     _offsets: dict[str, tuple[int, int]] = field(
         init=False, repr=False, compare=False, hash=False, default_factory=dict
     )
+    _derived: dict[str, Any] = field(
+        init=False, repr=False, compare=False, hash=False, default_factory=dict
+    )
 
     def __post_init__(self) -> None:
         start = 0
@@ -115,6 +118,8 @@ class Layout:
             start += item.size
         names = [f.name for f in self.fields]
         elements = [e for f in self.fields for e in f.elements]
+        # Computed once: read on every pack and split.
+        self._derived.update(names=tuple(names), elements=tuple(elements), size=len(elements))
         for kind, items in (("field", names), ("element", elements)):
             repeated = sorted({n for n in items if items.count(n) > 1})
             if repeated:
@@ -142,17 +147,20 @@ class Layout:
     @property
     def names(self) -> tuple[str, ...]:
         """Field names, in order."""
-        return tuple(f.name for f in self.fields)
+        names: tuple[str, ...] = self._derived["names"]
+        return names
 
     @property
     def elements(self) -> tuple[str, ...]:
         """Element names of the whole vector, in order (its documented order)."""
-        return tuple(e for f in self.fields for e in f.elements)
+        elements: tuple[str, ...] = self._derived["elements"]
+        return elements
 
     @property
     def size(self) -> int:
         """Length of the packed vector."""
-        return sum(f.size for f in self.fields)
+        size: int = self._derived["size"]
+        return size
 
     def width(self, name: str) -> int:
         """Number of elements of field ``name`` (0 for an empty field)."""
@@ -227,7 +235,10 @@ class Layout:
                     f"got shape {part.shape}"
                 )
             parts.append((self._offsets[item.name], part))
-        shape = np.broadcast_shapes(*(part.shape[:-1] for _, part in parts))
+        shapes = {part.shape[:-1] for _, part in parts}
+        if len(shapes) == 1 and len(parts) == len(self.fields):
+            return np.concatenate([part for _, part in parts], axis=-1)  # nothing to broadcast
+        shape = np.broadcast_shapes(*shapes)
         packed = np.empty((*shape, self.size))
         for (start, stop), part in parts:
             packed[..., start:stop] = part
