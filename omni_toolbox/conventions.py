@@ -94,6 +94,7 @@ def wheel_names(n_wheels: int) -> tuple[str, ...]:
 
 
 _TWO_PI: Final = 2.0 * math.pi
+_PER_TWO_PI: Final = 1.0 / _TWO_PI  # a product, not a division: the correction keeps it exact
 
 
 def wrap_angle(angle: Any, *, ceil: Any = np.ceil) -> Any:
@@ -101,12 +102,13 @@ def wrap_angle(angle: Any, *, ceil: Any = np.ceil) -> Any:
 
     .. math::
 
-        r = a - 2 \pi \lceil (a - \pi) / (2 \pi) \rceil, \qquad
+        r = a - 2 \pi \lceil (a - \pi) \cdot \tfrac{1}{2 \pi} \rceil, \qquad
         \operatorname{wrap}(a) = r - 2 \pi [r > \pi] + 2 \pi [r \le -\pi]
 
-    The first line removes the whole turns; rounding can leave ``r`` one ulp
-    outside the interval next to an end (``a = -pi + ulp`` gives ``pi + ulp``),
-    which the second line, exact by Sterbenz's lemma, moves back. So the result
+    The first line removes the whole turns (a product with the rounded ``1/(2 pi)``,
+    cheaper than a division); rounding can leave ``r`` one step outside the
+    interval next to an end (``a = -pi + ulp`` gives ``pi + ulp``), which the second
+    line, exact by Sterbenz's lemma, moves back. So the result
     is always in ``(-pi, pi]``: ``pi`` stays ``pi``, ``-pi`` becomes ``pi``, and an
     angle already inside is returned unchanged, bit for bit (``-0.0`` becomes
     ``+0.0``), in double and in single precision. No branch: a ``ceil``, two
@@ -119,5 +121,5 @@ def wrap_angle(angle: Any, *, ceil: Any = np.ceil) -> Any:
     ceil : callable
         The ``ceil`` of ``angle``'s type: ``numpy.ceil`` (default) or ``casadi.ceil``.
     """
-    r = angle - _TWO_PI * ceil((angle - math.pi) / _TWO_PI)
+    r = angle - _TWO_PI * ceil((angle - math.pi) * _PER_TWO_PI)
     return r - _TWO_PI * (r > math.pi) + _TWO_PI * (r <= -math.pi)

@@ -85,8 +85,26 @@ def test_wrap_angle_is_exact_at_the_ends_and_inside() -> None:
     inside = np.array([np.nextafter(pi, 0), np.nextafter(-pi, 0), 0.5, -2.0, 1e-300])
     np.testing.assert_array_equal(conventions.wrap_angle(inside), inside)
     assert -pi < conventions.wrap_angle(np.nextafter(pi, 4)) < -pi + 1e-15
-    # In single precision (the float C export) the quotients at the ends are exact too.
-    pi_f, two_pi_f = np.float32(np.pi), np.float32(2 * np.pi)
-    assert two_pi_f == 2 * pi_f
-    assert (-pi_f - pi_f) / two_pi_f == np.float32(-1.0)
-    assert (pi_f - pi_f) / two_pi_f == np.float32(0.0)
+
+
+def test_wrap_angle_in_single_precision_arithmetic() -> None:
+    # The float C export evaluates the same expression in float: replay it in float32.
+    f = np.float32
+    pi, two_pi, per_two_pi = f(np.pi), f(2 * np.pi), f(1 / (2 * np.pi))
+
+    def wrap32(a: np.ndarray) -> np.ndarray:
+        r = a - two_pi * np.ceil((a - pi) * per_two_pi)
+        return r - two_pi * (r > pi).astype(f) + two_pi * (r <= -pi).astype(f)
+
+    assert wrap32(np.array([pi, -pi], dtype=f)).tolist() == [pi, pi]
+    rng = np.random.default_rng(5)
+    inside = rng.uniform(-np.pi, np.pi, 100_000).astype(f)
+    inside = np.concatenate([inside, np.nextafter(-pi, f(0))[None], np.nextafter(pi, f(0))[None]])
+    inside = inside[(inside > -pi) & (inside <= pi)]
+    np.testing.assert_array_equal(wrap32(inside), inside)
+    wide = rng.uniform(-60, 60, 100_000).astype(f)
+    wrapped = wrap32(wide)
+    assert np.all((wrapped > -pi) & (wrapped <= pi))
+    # The same angle as the input (up to float rounding), compared across the cut at +-pi.
+    difference = wrapped.astype(float) - wide.astype(float)
+    np.testing.assert_allclose(np.angle(np.exp(1j * difference)), 0.0, atol=2e-5)
