@@ -10,7 +10,12 @@ import numpy as np
 import pytest
 
 from omni_toolbox import laws
-from omni_toolbox.codegen.generate import casadi_source, count_operations, export_functions
+from omni_toolbox.codegen.generate import (
+    LawFunctions,
+    casadi_source,
+    count_operations,
+    export_functions,
+)
 from omni_toolbox.codegen.postprocess import (
     float_literal,
     single_precision,
@@ -67,7 +72,9 @@ def test_export_functions_equal_the_law_of_the_python_controller(parametric: boo
         ref = np.concatenate([pose + 0.1 * rng.normal(size=3), rng.normal(size=6)])
         trig = [math.cos(pose[2]), math.sin(pose[2])]
         extra = [p, setup(p)] if setup is not None else []
-        got = law(x, pose, vel, ref, *extra, trig)
+        assert functions.wrap is not None  # the law reads the wrapped heading error
+        heading = functions.wrap(ref[2], pose[2])
+        got = law(x, pose, vel, ref, *extra, heading, trig)
         want = reference(x, pose, vel, ref, p)[:3]
         for a, b in zip(got[:3], want, strict=True):
             np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-14, atol=1e-14)
@@ -76,9 +83,20 @@ def test_export_functions_equal_the_law_of_the_python_controller(parametric: boo
             np.asarray(reset(pose, vel, ref, p)),
             atol=1e-15,
         )
-        # check: the sum of the changing state and s (every input reaches them)
-        expected = np.asarray(got[2]).ravel()[:3].sum() + np.asarray(got[1]).sum()
-        np.testing.assert_allclose(float(got[3]), expected, rtol=1e-12, atol=1e-12)
+        assert math.isfinite(float(got[3]))  # check: finite for finite values
+    # ... and NaN when any of pose, velocity, ref is NaN (the wrapper's one test).
+    x, pose, vel = np.zeros(6), np.zeros(3), np.zeros(3)
+    ref = np.zeros(9)
+    extra = [p, setup(p)] if setup is not None else []
+    for name, vector in (("pose", pose), ("velocity", vel), ("ref", ref)):
+        for k in range(len(vector)):
+            saved = vector[k]
+            vector[k] = np.nan
+            heading = functions.wrap(ref[2], pose[2])
+            trig = [math.cos(pose[2]), math.sin(pose[2])]
+            check = float(law(x, pose, vel, ref, *extra, heading, trig)[3])
+            assert math.isnan(check), (name, k)
+            vector[k] = saved
 
 
 @pytest.mark.parametrize("kind", ["ismc", "pid"])
@@ -163,7 +181,7 @@ def test_min_max_helpers_become_comparisons() -> None:
 def test_work_sizes_come_from_the_generated_work_function() -> None:
     functions = export_functions("ismc", ROBOT, GAINS, api="omni_ismc")
     code = casadi_source(functions, api="omni_ismc", real="double")
-    assert code.work[:2] == (5, 4)  # law: x, pose, velocity, ref, trig -> voltage, s, x_next, check
+    assert code.work[:2] == (6, 4)  # law: x, pose, velocity, ref, heading, trig -> 4 outputs
     assert code.work[3] <= functions.law.sz_w()  # generated code keeps temporaries in locals
 
 
@@ -176,3 +194,34 @@ def test_only_static_functions_remain_of_casadi_output(parametric: bool) -> None
     assert set(code.symbols) == {f.name() for f in functions.functions}
     assert "casadi_s0" not in code.source  # the sparsity tables went with the entry points
     assert code.symbol("law") == code.symbols["omni_pid_law"]
+
+
+@pytest.mark.parametrize(("real", "dtype"), [("double", np.float64), ("float", np.float32)])
+def test_ceil_becomes_a_helper_equal_to_c99_ceil(real: str, dtype: type, tmp_path) -> None:
+    import ctypes
+
+    from omni_toolbox.codegen.build import compile_shared
+
+    a = ca.SX.sym("a")
+    f = ca.Function("c", [a], [ca.ceil(a)], ["a"], ["y"])
+    functions = LawFunctions(law=f, init=f, setup=None)
+    code = casadi_source(functions, api="t", real=real)  # type: ignore[arg-type]
+    assert _calls(code.source, "ceil") == _calls(code.source, "ceilf") == 0
+    driver = tmp_path / "ceil.c"
+    driver.write_text(
+        f"#include <math.h>\n#define casadi_real {real}\n#define casadi_int int\n{code.source}\n"
+        f"void run(long n, const {real} *x, {real} *y) {{\n  long i;\n"
+        f"  for (i = 0; i < n; ++i) {{\n    const {real} *arg[1];\n    {real} *res[1];\n"
+        f"    arg[0] = x + i;\n    res[0] = y + i;\n"
+        f"    (void) {code.symbols['c']}(arg, res, 0, 0, 0);\n"
+        "  }\n}\n"
+    )
+    library = compile_shared([driver], tmp_path / "libceil.so")
+    rng = np.random.default_rng(0)
+    x = np.concatenate(
+        [rng.uniform(-5, 5, 1000), np.arange(-4, 5), [0.5, -0.5, 1e30, -1e30, 2.0**60, np.nan]]
+    ).astype(dtype)
+    y = np.empty_like(x)
+    pointer = ctypes.POINTER(ctypes.c_float if dtype == np.float32 else ctypes.c_double)
+    library.run(ctypes.c_long(len(x)), x.ctypes.data_as(pointer), y.ctypes.data_as(pointer))
+    np.testing.assert_array_equal(y, np.ceil(x))  # NaN compares equal to NaN here
