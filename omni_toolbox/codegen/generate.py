@@ -38,6 +38,8 @@ for reasons CasADi's options do not cover:
 * the wrapper always passes every input and output, so CasADi's null-pointer
   tests ``arg[i] ? arg[i][j] : 0`` and ``if (res[i]!=0)`` in the law and reset
   bodies are dropped (about 5 % of the step's time);
+* ``ceil`` (of the heading wrap) becomes a file-local helper without a library
+  call (:func:`~omni_toolbox.codegen.postprocess.fast_ceil`);
 * CasADi's ``casadi_fmin``/``casadi_fmax`` call the C99 ``fmin``/``fmax``,
   which ``-O2`` (without ``-ffinite-math-only``) leaves as library calls. They
   are replaced by ``x < y ? x : y``. Both give the same value whenever neither
@@ -52,10 +54,11 @@ from typing import TYPE_CHECKING, Literal
 from omni_toolbox import laws
 from omni_toolbox.codegen import postprocess, rewrite
 from omni_toolbox.codegen.rewrite import reciprocal_divisions
-from omni_toolbox.conventions import POSE
+from omni_toolbox.conventions import POSE, wrap_angle
 from omni_toolbox.exceptions import GeneratedCodeError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
+from omni_toolbox.signals import REFERENCE_LAYOUT
 
 if TYPE_CHECKING:
     import casadi
@@ -90,16 +93,21 @@ class LawFunctions:
         ``(pose, velocity, ref[, p]) -> x0``.
     setup : casadi.Function or None
         ``(p) -> q`` with run-time parameters, else None.
+    wrap : casadi.Function or None
+        ``(theta_des, theta) -> e_theta``, the laws' wrapped heading error, when
+        the law reads it from its ``heading`` input (before ``trig``); else None.
     """
 
     law: casadi.Function
     init: casadi.Function
     setup: casadi.Function | None
+    wrap: casadi.Function | None = None
 
     @property
     def functions(self) -> tuple[casadi.Function, ...]:
-        """The functions to print, in this order: law, init, setup (if any)."""
-        return (self.law, self.init) if self.setup is None else (self.law, self.init, self.setup)
+        """The functions to print, in this order: law, init, setup and wrap (if any)."""
+        extra = tuple(f for f in (self.setup, self.wrap) if f is not None)
+        return (self.law, self.init, *extra)
 
 
 @dataclass(frozen=True)
@@ -150,8 +158,8 @@ class GeneratedCode:
         setup = self.functions.setup
         return 0 if setup is None else int(setup.size1_out(0))
 
-    def symbol(self, role: Literal["law", "init", "setup"]) -> str:
-        """The static C symbol of the law, the reset or the setup."""
+    def symbol(self, role: Literal["law", "init", "setup", "wrap"]) -> str:
+        """The static C symbol of the law, the reset, the setup or the heading wrap."""
         function = getattr(self.functions, role)
         if function is None:
             raise GeneratedCodeError(f"this export has no {role} function")
@@ -198,9 +206,18 @@ def export_functions(
     setup = None
     if parametric:
         law, setup = rewrite.hoist_parameter_divisions(law, parameter="p", name=f"{api}_setup")
+    law, wrap = _shared_heading_error(law, api)
     law = rewrite.shared_trig(law, source="pose", element=POSE.index("theta"))
+    theta = ("pose", POSE.index("theta"))
+    derived: dict[str, tuple[tuple[str, int], ...]] = {"trig": (theta,)}
+    if wrap is not None:
+        derived["heading"] = (("ref", REFERENCE_LAYOUT.index("theta_des")), theta)
     law = rewrite.with_check_sum(
-        law, inputs=("pose", "velocity", "ref"), outputs=("x_next", "s"), trusted=("x",)
+        law,
+        inputs=("pose", "velocity", "ref"),
+        outputs=("x_next", "s"),
+        trusted=("x",),
+        derived=derived,
     )
     init_symbols = [ca.SX.sym(reset.name_in(i), reset.size1_in(i)) for i in range(reset.n_in())]
     init = rewrite.reciprocal_divisions(
@@ -208,7 +225,32 @@ def export_functions(
     )
     if count_operations(init)["div"]:
         raise GeneratedCodeError(f"the reset of {kind} divides by a parameter")
-    return LawFunctions(law=law, init=init, setup=setup)
+    return LawFunctions(law=law, init=init, setup=setup, wrap=wrap)
+
+
+def _shared_heading_error(
+    law: casadi.Function, api: str
+) -> tuple[casadi.Function, casadi.Function | None]:
+    """The law reading ``wrap_angle(theta_des - theta)`` from an input ``heading``, and the wrap.
+
+    The wrapper computes it with a fast path for an error already in ``(-pi, pi]``
+    (which the wrap returns unchanged) and the wrap's own code otherwise.
+    """
+    import casadi as ca
+
+    target, angle = ca.SX.sym("theta_des"), ca.SX.sym("theta")
+    wrap = rewrite.reciprocal_divisions(
+        ca.Function(
+            f"{api}_wrap",
+            [target, angle],
+            [wrap_angle(target - angle, ceil=ca.ceil)],
+            ["theta_des", "theta"],
+            ["e_theta"],
+        )
+    )
+    operands = (("ref", REFERENCE_LAYOUT.index("theta_des")), ("pose", POSE.index("theta")))
+    law, found = rewrite.shared_subexpression(law, wrap, operands=operands, name="heading")
+    return law, (wrap if found else None)
 
 
 def casadi_source(functions: LawFunctions, *, api: str, real: Real) -> GeneratedCode:
@@ -235,7 +277,7 @@ def casadi_source(functions: LawFunctions, *, api: str, real: Real) -> Generated
     )
     source = postprocess.drop_null_checks(postprocess.ternary_min_max(dump))
     source, symbols = postprocess.function_bodies(postprocess.static_helpers(source))
-    source = postprocess.void_unused_parameters(source)
+    source = postprocess.fast_ceil(postprocess.void_unused_parameters(source), real)
     if real == "float":
         source = postprocess.single_precision(source)
     return GeneratedCode(source=source, functions=functions, symbols=symbols, work=work)

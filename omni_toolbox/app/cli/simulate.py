@@ -26,6 +26,7 @@ from omni_toolbox.app.cli.options import (
     options_named,
     robot_option,
 )
+from omni_toolbox.app.notes import certificate_note
 from omni_toolbox.app.outputs import atomic_write, check_file_output, check_paths_distinct
 from omni_toolbox.exceptions import OutputPathError, ParameterError
 
@@ -148,6 +149,9 @@ def command(
         gains = Gains.default(sample_time=1e-3 if sample_rate is None else 1.0 / sample_rate)
     else:
         gains = load_gains(gains_path, nominal)
+        note = certificate_note(gains)
+        if note is not None:
+            click.echo(note, err=True)
     sample_time = gains.sample_time if sample_rate is None else 1.0 / sample_rate
     if abs(sample_time - gains.sample_time) > 1e-12 * gains.sample_time:
         click.echo(
