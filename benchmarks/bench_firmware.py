@@ -11,8 +11,7 @@ scenarios, which must pass; the figures do not depend on the input count):
   a lower bound on the time of a step.
 * **flash**: ``arm-none-eabi-size`` text + data of the controller object, what of
   it the linked image keeps, and what newlib's libm adds (``sinf``/``cosf``, the
-  export's fallback for headings beyond 8192 rad, and ``ceilf`` of the heading
-  wrap; from the linker map);
+  export's fallback for headings beyond 8192 rad; from the linker map);
 * **stack**: ``-fstack-usage`` over the object's call graph, and the painted stack
   on the target (libm included).
 
@@ -89,7 +88,7 @@ def run() -> list[Row]:
                 f"{name} libm flash",
                 row.libm_bytes,
                 "B",
-                "newlib: sinf/cosf for headings beyond 8192 rad, ceilf of the wrap",
+                "newlib libm: sinf/cosf for headings beyond 8192 rad",
             ),
             Row(
                 f"{name} stack",
