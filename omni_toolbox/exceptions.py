@@ -11,6 +11,7 @@ from __future__ import annotations
 __all__ = [
     "DesignError",
     "InputFileError",
+    "LogError",
     "OmniToolboxError",
     "ParameterError",
     "ParameterTypeError",
@@ -45,3 +46,7 @@ class SpecError(OmniToolboxError, ValueError):
 
 class DesignError(OmniToolboxError, ValueError):
     """A design step failed for a reason the user can act on."""
+
+
+class LogError(OmniToolboxError, ValueError):
+    """A logged run cannot be used for identification (bad columns, time, values or excitation)."""

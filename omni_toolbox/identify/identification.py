@@ -1,0 +1,369 @@
+"""``identify``: from logged runs to a robot, its confidence intervals and an uncertainty box.
+
+The steps (each in its own module):
+
+1. check that the logs excite every body axis (:func:`check_excitation`);
+2. equation-error start (:mod:`.equation_error`);
+3. output-error fit of the groups, the Coulomb friction of each wheel and each
+   log's initial velocity and encoder zeros (:mod:`.output_error`);
+4. the physical parameters and what the logs cannot determine (:mod:`.physical`);
+5. the fit % on each estimation log and, with the parameters held, on each
+   validation log (only its initial conditions are fitted).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from omni_toolbox.exceptions import LogError
+from omni_toolbox.identify._plant import FRICTION_SPEED
+from omni_toolbox.identify.currents import current_group
+from omni_toolbox.identify.equation_error import equation_error
+from omni_toolbox.identify.logs import Log
+from omni_toolbox.identify.output_error import Fit, fit_output_error, fit_percent
+from omni_toolbox.identify.physical import (
+    FIXABLE,
+    GROUPS,
+    Physical,
+    check_fixes,
+    equal_constants_applies,
+    pinned_groups,
+    solve_physical,
+)
+from omni_toolbox.params import RobotParams
+
+__all__ = ["EXCITATION_THRESHOLD", "Identification", "check_excitation", "identify"]
+
+Array = npt.NDArray[np.float64]
+
+EXCITATION_THRESHOLD = 1e-3
+"""Share of the voltage power below which a body axis counts as not excited."""
+
+_Z95 = 1.959963984540054
+_REMEDY = (
+    "weigh the robot and pass --fix mass=KG (or fix inertia or armature_resistance), "
+    "or log the wheel currents i_1..i_n"
+)
+
+
+def check_excitation(logs: Sequence[Log], robot: RobotParams) -> None:
+    """Raise :class:`LogError` when the logs leave a body axis (x, y, theta) unexcited.
+
+    Each axis is driven by its generalised voltage ``B_c u`` (``B_c`` the rows
+    ``cos d_i``, ``sin d_i``, ``1`` of eq. (3)); an axis whose share of the
+    voltage power is below :data:`EXCITATION_THRESHOLD` cannot be identified.
+    """
+    angles = np.asarray(robot.wheel_angles)
+    b_c = np.vstack([np.cos(angles), np.sin(angles), np.ones_like(angles)])
+    voltage = np.vstack([log.voltage for log in logs])
+    power = float(np.mean(voltage**2))
+    names = ", ".join(log.name for log in logs)
+    if power == 0.0:
+        raise LogError(f"{names}: every voltage is 0: nothing is excited")
+    share = np.mean((voltage @ b_c.T) ** 2, axis=0) / np.sum(b_c**2, axis=1) / power
+    if share[2] < EXCITATION_THRESHOLD:
+        raise LogError(f"{names}: theta not excited: inertia cannot be identified")
+    if share[0] < EXCITATION_THRESHOLD and share[1] < EXCITATION_THRESHOLD:
+        raise LogError(
+            f"{names}: x and y not excited: mass (the force gain over mass) cannot be identified"
+        )
+    for log in logs:
+        assert log.wheel_angle is not None
+        spread = np.ptp(log.wheel_angle, axis=0)
+        quantum = 2 * math.pi / (log.counts_per_turn or 1e9)
+        if np.any(spread < 10 * quantum) or np.any(spread == 0.0):
+            wheel = int(np.argmin(spread)) + 1
+            raise LogError(f"{log.name}: wheel {wheel} hardly moves: its motion cannot be fitted")
+
+
+@dataclass(frozen=True)
+class Identification:
+    """Everything ``identify`` found; :meth:`to_json` is the ``--json`` object."""
+
+    robot: RobotParams
+    physical: Physical
+    fit: Fit
+    groups: dict[str, dict[str, Any]]
+    coulomb_voltage: tuple[tuple[float, float, float], ...]
+    coulomb_force: tuple[tuple[float, float, float] | None, ...]
+    fit_percent: dict[str, float]
+    pose_fit_percent: dict[str, float]
+    validation_fit_percent: dict[str, float]
+    validation: tuple[Fit, ...]
+    fixed: dict[str, float]
+    assumptions: tuple[str, ...]
+    logs: tuple[Log, ...] = field(repr=False)
+    validation_logs: tuple[Log, ...] = field(repr=False)
+
+    @property
+    def not_identifiable(self) -> tuple[str, ...]:
+        """Parameters the logs (with the fixes) cannot determine."""
+        return tuple(
+            name
+            for name, ok in zip(FIXABLE, self.physical.identifiable, strict=True)
+            if not ok and name not in self.fixed
+        )
+
+    @property
+    def remedy(self) -> str | None:
+        """The measurement that would make the missing parameters identifiable."""
+        return _REMEDY if self.not_identifiable else None
+
+    def parameters(self) -> dict[str, float]:
+        """The physical parameters (the written robot's values; fixed ones as given)."""
+        return {name: float(getattr(self.robot, name)) for name in FIXABLE}
+
+    def ci95(self) -> dict[str, list[float] | None]:
+        """95 % intervals; ``[v, v]`` for fixed values, None where not identifiable."""
+        result: dict[str, list[float] | None] = {}
+        for name in FIXABLE:
+            if name in self.fixed:
+                result[name] = [self.fixed[name], self.fixed[name]]
+                continue
+            interval = self.physical.ci95(name)
+            result[name] = None if interval is None else [interval[0], interval[1]]
+        return result
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``--json`` object (keys as documented in ``omni-toolbox identify --help``)."""
+        friction = []
+        for i, (volts, force) in enumerate(
+            zip(self.coulomb_voltage, self.coulomb_force, strict=True)
+        ):
+            friction.append(
+                {
+                    "wheel": i + 1,
+                    "force": None if force is None else force[0],
+                    "ci95": None if force is None else [force[1], force[2]],
+                    "voltage": volts[0],
+                    "voltage_ci95": [volts[1], volts[2]],
+                }
+            )
+        return {
+            "parameters": self.parameters(),
+            "ci95": self.ci95(),
+            "groups": self.groups,
+            "coulomb_friction": friction,
+            "fit_percent": self.fit_percent,
+            "pose_fit_percent": self.pose_fit_percent,
+            "validation_fit_percent": self.validation_fit_percent,
+            "not_identifiable": list(self.not_identifiable),
+            "remedy": self.remedy,
+            "fixed": self.fixed,
+            "assumptions": list(self.assumptions),
+        }
+
+
+def _start(logs: Sequence[Log], robot: RobotParams, speed: float) -> tuple[Array, list[Array]]:
+    initial = equation_error(logs, robot, speed=speed)
+    if initial.valid:
+        groups = [initial.force_over_mass, initial.force_over_inertia, initial.back_emf]
+        coulomb = np.clip(initial.coulomb, 0.0, None)
+    else:
+        g = robot.force_gain
+        groups = [g / robot.mass, g * robot.body_radius / robot.inertia, robot.damping_gain / g]
+        coulomb = np.zeros(robot.n_wheels)
+    return np.concatenate([np.log(groups), coulomb]), list(initial.initial_velocity)
+
+
+def _pose_fit(log: Log, simulated: Array) -> float:
+    """Fit % of the simulated pose (from the logged initial pose) against the logged one."""
+    assert log.pose is not None
+    start = log.pose[0]
+    c, s = math.cos(start[2]), math.sin(start[2])
+    world = np.column_stack(
+        [
+            start[0] + c * simulated[:, 0] - s * simulated[:, 1],
+            start[1] + s * simulated[:, 0] + c * simulated[:, 1],
+            start[2] + simulated[:, 2],
+        ]
+    )
+    return fit_percent(log.pose, world)
+
+
+def identify(
+    logs: Sequence[Log],
+    *,
+    robot: RobotParams,
+    fix: Mapping[str, float] | None = None,
+    validate: Sequence[Log] = (),
+    friction_speed: float = FRICTION_SPEED,
+) -> Identification:
+    """Identify the robot from logged runs (module docstring).
+
+    Parameters
+    ----------
+    logs : sequence of Log
+        Estimation logs (with wheel angles), fitted together.
+    robot : RobotParams
+        Geometry (exact: ``body_radius``, ``wheel_radius``, ``wheel_angles``,
+        ``gear_ratio``, ``encoder_ppr``, ``voltage_limit``) and starting guesses.
+    fix : mapping, optional
+        Known values of some of :data:`FIXABLE` (SI).
+    validate : sequence of Log
+        Held-out logs: only their initial conditions are fitted.
+    friction_speed : float
+        Rim speed of the smooth Coulomb model ``tanh(v/speed)``, m/s.
+    """
+    if not logs:
+        raise LogError("identify needs at least one log")
+    fixed = check_fixes(dict(fix or {}))
+    check_excitation(logs, robot)
+    n = robot.n_wheels
+    currents = all(log.current is not None for log in logs)
+    assume = equal_constants_applies(fixed, currents=currents)
+    beta, velocities = _start(logs, robot, friction_speed)
+    pins = pinned_groups(robot, fixed, assume=assume)
+    free = [True] * (3 + n)
+    for index, value in pins.items():
+        beta[index], free[index] = value, False
+    fit = fit_output_error(logs, robot, beta, velocities, free=free, speed=friction_speed)
+    groups, cov = fit.beta[:3].copy(), fit.covariance[:3, :3].copy()
+    free_groups = list(free[:3])
+    if currents:
+        value, variance = current_group(logs, robot, back_emf=math.exp(fit.beta[2]))
+        groups = np.append(groups, value)
+        cov = np.pad(cov, ((0, 1), (0, 1)))
+        cov[-1, -1] = variance
+        free_groups.append(True)
+    physical = solve_physical(
+        robot, groups, cov, fixes=fixed, currents=currents, free=free_groups
+    )
+    values = {name: float(np.exp(z)) for name, z in zip(FIXABLE, physical.log_value, strict=True)}
+    values.update(fixed)
+    identified = RobotParams(
+        mass=values["mass"],
+        inertia=values["inertia"],
+        body_radius=robot.body_radius,
+        wheel_radius=robot.wheel_radius,
+        torque_constant=values["torque_constant"],
+        armature_resistance=values["armature_resistance"],
+        gear_ratio=robot.gear_ratio,
+        back_emf_constant=values["back_emf_constant"],
+        wheel_angles=robot.wheel_angles,
+        voltage_limit=robot.voltage_limit,
+        encoder_ppr=robot.encoder_ppr,
+    )
+    group_table: dict[str, dict[str, Any]] = {}
+    for g, (name, unit, definition) in enumerate(GROUPS):
+        sigma = math.sqrt(max(float(fit.covariance[g, g]), 0.0))
+        group_table[name] = {
+            "value": float(np.exp(fit.beta[g])),
+            "ci95": [
+                float(np.exp(fit.beta[g] - _Z95 * sigma)),
+                float(np.exp(fit.beta[g] + _Z95 * sigma)),
+            ],
+            "unit": unit,
+            "definition": definition,
+            "estimated": bool(free[g]),
+        }
+    volts, forces = _friction(fit, physical, identified, free_groups)
+    fits = {
+        log.name: fit_percent(log.wheel_angle, sim.phi + zero)  # type: ignore[arg-type]
+        for log, sim, zero in zip(logs, fit.simulations, fit.zeros, strict=True)
+    }
+    poses = {
+        log.name: _pose_fit(log, sim.pose)
+        for log, sim in zip(logs, fit.simulations, strict=True)
+        if log.pose is not None
+    }
+    held: list[Fit] = []
+    validation = {}
+    for log in validate:
+        start = _start([log], robot, friction_speed)[1]
+        one = fit_output_error([log], robot, fit.beta, start, free=[False] * (3 + n), speed=friction_speed)
+        held.append(one)
+        validation[log.name] = fit_percent(log.wheel_angle, one.simulations[0].phi + one.zeros[0])  # type: ignore[arg-type]
+        if log.pose is not None:
+            poses[log.name] = _pose_fit(log, one.simulations[0].pose)
+    return Identification(
+        robot=identified,
+        physical=physical,
+        fit=fit,
+        groups=group_table,
+        coulomb_voltage=volts,
+        coulomb_force=forces,
+        fit_percent=fits,
+        pose_fit_percent=poses,
+        validation_fit_percent=validation,
+        validation=tuple(held),
+        fixed=fixed,
+        assumptions=_assumptions(physical, fixed, currents, logs, robot, friction_speed, fit),
+        logs=tuple(logs),
+        validation_logs=tuple(validate),
+    )
+
+
+def _friction(
+    fit: Fit, physical: Physical, robot: RobotParams, free_groups: Sequence[bool]
+) -> tuple[tuple[tuple[float, float, float], ...], tuple[tuple[float, float, float] | None, ...]]:
+    """Coulomb friction per wheel: volts ``e_i`` and, where the mass is known, newtons ``e_i g``."""
+    n = robot.n_wheels
+    volts = []
+    forces: list[tuple[float, float, float] | None] = []
+    mass_known = physical.identifiable[FIXABLE.index("mass")]
+    # d ln(M_t) / d beta: through the groups the physical solve used.
+    d_mass = np.zeros(3 + n)
+    d_mass[:3] = physical.sensitivity[FIXABLE.index("mass"), :3]
+    for i in range(n):
+        e = float(fit.beta[3 + i])
+        sigma = math.sqrt(max(float(fit.covariance[3 + i, 3 + i]), 0.0))
+        volts.append((e, e - _Z95 * sigma, e + _Z95 * sigma))
+        if not mass_known:
+            forces.append(None)
+            continue
+        g = math.exp(fit.beta[0]) * robot.mass  # force gain g = (g/M_t) M_t, N/V
+        gradient = e * g * d_mass
+        gradient[0] += e * g  # d(e g)/d ln(g/M_t)
+        gradient[3 + i] += g
+        sigma_f = math.sqrt(max(float(gradient @ fit.covariance @ gradient), 0.0))
+        forces.append((e * g, e * g - _Z95 * sigma_f, e * g + _Z95 * sigma_f))
+    return tuple(volts), tuple(forces)
+
+
+def _assumptions(
+    physical: Physical,
+    fixed: Mapping[str, float],
+    currents: bool,
+    logs: Sequence[Log],
+    robot: RobotParams,
+    speed: float,
+    fit: Fit,
+) -> tuple[str, ...]:
+    notes = [
+        "geometry exact as in --robot: body_radius, wheel_radius, wheel_angles, gear_ratio, "
+        "encoder_ppr; voltage_limit is the drive's clipping",
+        "model: eq. (9) with rim friction -F_i tanh(v_i / speed), speed "
+        f"{speed:g} m/s; no wheel inertia, inductance or slip",
+        "viscous rim friction cannot be told from back-EMF damping without currents: it is "
+        "part of back_emf_constant",
+        "the logged u_i are the applied voltages, clipped at voltage_limit by the model",
+        "output-error fit on the wheel angles; per log the initial body velocity and encoder "
+        "zeros are estimated; covariance: sandwich (J^T J)^-1 Omega (J^T J)^-1 with Omega the "
+        f"Bartlett long-run covariance of the scores over {fit.lag} samples",
+    ]
+    if physical.assumed_equal_constants:
+        notes.append("back_emf_constant = torque_constant (ideal DC motor, SI units)")
+    if not currents:
+        notes.append("no currents logged: K_t and R_a follow only through a fixed value")
+    saturated = sum(
+        int(np.sum(np.abs(log.voltage) >= 0.999 * robot.voltage_limit)) for log in logs
+    )
+    if saturated:
+        notes.append(
+            f"{saturated} samples at the voltage limit: left out of the equation-error start"
+        )
+    if physical.overdetermined:
+        notes.append(
+            "the fixed values over-determine the groups: the parameters are their "
+            "weighted least-squares compromise"
+        )
+    for name, value in fixed.items():
+        notes.append(f"{name} fixed at {value:g}")
+    return tuple(notes)
