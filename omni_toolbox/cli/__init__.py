@@ -33,6 +33,9 @@ _COMMANDS: dict[str, tuple[str, str]] = {
     "export": ("export", "Generate C code of the control law with CasADi; verify it."),
     "design": ("design", "Run the whole pipeline: derive, tune, simulate, export, report."),
     "robustness": ("robustness", "Monte Carlo robustness campaign over the uncertainty box."),
+    "excite": ("excite", "Design a voltage profile that excites every axis, for identify."),
+    "play": ("play", "Play a voltage profile open loop on the simulated robot; log it."),
+    "identify": ("identify", "Identify the robot from logs: parameters, 95 % CIs, a box."),
 }
 
 

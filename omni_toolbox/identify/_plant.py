@@ -88,23 +88,25 @@ def _rk4(derivative: object, state: casadi.SX, h: casadi.SX | float) -> casadi.S
 
 
 @lru_cache(maxsize=8)
-def _open_loop_step(wheel_angles: tuple[float, ...]) -> casadi.Function:
-    """``step(x, [t, h, u], p_plant, p_dist) -> x_next``: RK4 of eq. (9) with ZOH voltage."""
+def _open_loop_stepper(wheel_angles: tuple[float, ...]) -> Stepper:
+    """Compiled ``step(x, [t, h, u], [p_plant, p_dist]) -> (x_next, x)``: RK4 of eq. (9), ZOH."""
     import casadi as ca
 
     n = len(wheel_angles)
     plant = plant_function(wheel_angles)
+    n_plant = len(PLANT_PARAMETERS)
     x = ca.SX.sym("x", 6 + n)
     w = ca.SX.sym("w", 2 + n)
-    p_plant = ca.SX.sym("p_plant", len(PLANT_PARAMETERS))
-    p_dist = ca.SX.sym("p_dist", len(DISTURBANCE_PARAMETERS))
+    p = ca.SX.sym("p", n_plant + len(DISTURBANCE_PARAMETERS))
+    p_plant, p_dist = p[:n_plant], p[n_plant:]
     t, h, u = w[0], w[1], w[2:]
     k_1 = plant(x, u, t, p_plant, p_dist)
     k_2 = plant(x + 0.5 * h * k_1, u, t + 0.5 * h, p_plant, p_dist)
     k_3 = plant(x + 0.5 * h * k_2, u, t + 0.5 * h, p_plant, p_dist)
     k_4 = plant(x + h * k_3, u, t + h, p_plant, p_dist)
     x_next = x + (h / 6.0) * (k_1 + 2.0 * k_2 + 2.0 * k_3 + k_4)
-    return ca.Function("open_loop_step", [x, w, p_plant, p_dist], [x_next])
+    step = ca.Function(f"omni_open_loop_{n}", [x, w, p], [x_next, x], ["X", "u", "p"], ["X_next", "y"])
+    return compile_stepper(step)
 
 
 def simulate_open_loop(
@@ -119,7 +121,7 @@ def simulate_open_loop(
 
     Eq. (9) with the loads and rim friction of ``disturbances``, the voltage
     ``voltage[k]`` held over ``[t_k, t_{k+1})`` and clipped at the robot's
-    limit, one RK4 step per sample (CasADi ``mapaccum``, no Python loop).
+    limit, one RK4 step per sample (compiled CasADi C, no Python loop).
 
     Parameters
     ----------
@@ -143,14 +145,13 @@ def simulate_open_loop(
     x0 = np.zeros(6 + n) if initial_state is None else np.asarray(initial_state, dtype=float)
     if steps < 2:
         return x0[None, :].copy()
-    h = np.diff(t)
-    inputs = np.vstack([t[:-1], h, voltage[:-1].T])
-    step = _open_loop_step(tuple(robot.wheel_angles))
-    run = step.mapaccum("open_loop", steps - 1)
-    states = np.asarray(
-        run(x0, inputs, plant_parameters(robot), disturbance_parameters(disturbances))
+    h = np.append(np.diff(t), 0.0)  # the last step is not taken
+    inputs = np.column_stack([t, h, voltage])
+    params = np.concatenate([plant_parameters(robot), disturbance_parameters(disturbances)])
+    _, states = _open_loop_stepper(tuple(robot.wheel_angles)).run(
+        x0[None, :], inputs, params[None, :], threads=1
     )
-    return np.vstack([x0[None, :], states.T])
+    return np.asarray(states[0])
 
 
 @lru_cache(maxsize=8)

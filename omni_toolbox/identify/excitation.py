@@ -101,7 +101,7 @@ def _multisine(t: Array, n: int, f_lo: float, f_hi: float, rng: np.random.Genera
 
 
 def _prbs(t: Array, n: int, f_hi: float, rng: np.random.Generator) -> Array:
-    bit = 1.0 / (2.0 * f_hi)  # Manchester: one sign change per half bit at f_hi
+    bit = 1.5 / f_hi  # a Manchester code's power peaks near 0.74 / bit: at half of f_hi
     index = np.floor(t / bit).astype(int)
     half = (t / bit - index) >= 0.5
     bits = rng.choice((-1.0, 1.0), size=(index[-1] + 1, n))

@@ -1,0 +1,84 @@
+"""``omni-toolbox excite``: a per-wheel voltage profile for identification.
+
+Usage::
+
+    omni-toolbox excite [--robot R] --duration S [--amplitude V] [--kind multisine|prbs]
+        [--max-travel M] [--seed N] [--sample-rate HZ] --out excite.csv
+
+Writes CSV ``t,u_1,...,u_n`` at the sample rate and prints the amplitude, the
+frequency band and the travel predicted on the nominal robot.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from omni_toolbox.cli.options import check_sample_rate, load_robot, robot_option
+
+__all__ = ["command"]
+
+
+@click.command("excite")
+@robot_option(help_text="Nominal robot (TOML): voltage limit and poles; default: built-in robot.")
+@click.option("--duration", type=float, required=True, help="Length of the profile, s.")
+@click.option(
+    "--amplitude",
+    type=float,
+    default=None,
+    help="Peak voltage per wheel, V; default half the voltage limit (lowered to keep --max-travel).",
+)
+@click.option(
+    "--kind", type=click.Choice(["multisine", "prbs"]), default="multisine", show_default=True
+)
+@click.option(
+    "--max-travel",
+    type=float,
+    default=0.5,
+    show_default=True,
+    help="Largest distance from the start on the nominal robot, m.",
+)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option("--sample-rate", type=float, default=1000.0, show_default=True, help="Hz.")
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    required=True,
+    help="CSV to write (t,u_1,...,u_n).",
+)
+def command(
+    robot: Path | None,
+    duration: float,
+    amplitude: float | None,
+    kind: str,
+    max_travel: float,
+    seed: int,
+    sample_rate: float,
+    out: Path,
+) -> None:
+    """Design a voltage profile that excites every body axis within a travel limit."""
+    from omni_toolbox.identify import design_excitation, write_log
+
+    nominal = load_robot(robot)
+    excitation = design_excitation(
+        nominal,
+        duration=duration,
+        amplitude=amplitude,
+        kind=kind,  # type: ignore[arg-type]
+        max_travel=max_travel,
+        sample_rate=check_sample_rate(sample_rate),
+        seed=seed,
+    )
+    write_log(out, excitation.t, excitation.voltage)
+    low, high = excitation.band
+    click.echo(
+        f"{kind}: {len(excitation.t)} samples at {sample_rate:g} Hz, amplitude "
+        f"{excitation.amplitude:.3g} V (limit {nominal.voltage_limit:g} V)"
+    )
+    click.echo(f"band (90 % of the power): {low:.3g} - {high:.3g} Hz")
+    click.echo(
+        f"predicted travel on the nominal robot: {excitation.predicted_travel:.3g} m "
+        f"(max {max_travel:g} m), heading change up to {excitation.predicted_rotation:.3g} rad"
+    )
+    click.echo(f"wrote {out}")

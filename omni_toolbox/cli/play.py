@@ -1,0 +1,91 @@
+"""``omni-toolbox play``: a voltage profile open loop on the simulated robot, logged.
+
+Usage::
+
+    omni-toolbox play PROFILE.csv [--plant-robot TRUE.toml] [--sensing ideal|encoder]
+        [--disturbance SPEC ...] [--seed N] [--with-pose] [--with-currents] --out log.csv
+
+Writes the identification log format (README, "From logs to tune"):
+``t, u_i`` and ``count_i`` (encoder sensing) or ``phi_i`` (ideal), then
+``x, y, theta`` and ``i_i`` when asked for.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import click
+
+from omni_toolbox.cli.options import load_robot, robot_option
+
+__all__ = ["command"]
+
+
+@click.command("play")
+@click.argument("profile", type=click.Path(dir_okay=False, path_type=Path))
+@robot_option("--plant-robot", help_text="The true robot (TOML); default: the built-in robot.")
+@click.option(
+    "--sensing",
+    type=click.Choice(["ideal", "encoder"]),
+    default="ideal",
+    show_default=True,
+    help="ideal: exact wheel angles (phi_i); encoder: x4 counts (count_i), 4 encoder_ppr a turn.",
+)
+@click.option(
+    "--disturbance",
+    "disturbances",
+    multiple=True,
+    help="Repeatable, as for simulate: constant:fx=1 | step:fx=2,t=1 | sine:fy=1.5,freq=2 | "
+    "friction:viscous=0.5,coulomb=0.3[,speed=0.01] (rim friction per wheel, N s/m and N).",
+)
+@click.option(
+    "--seed",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Seed of the encoder zeros (where in its first count each wheel starts).",
+)
+@click.option("--with-pose", is_flag=True, help="Also log the true pose x, y, theta.")
+@click.option("--with-currents", is_flag=True, help="Also log the wheel currents i_1..i_n.")
+@click.option(
+    "--out", type=click.Path(dir_okay=False, path_type=Path), required=True, help="Log CSV."
+)
+def command(
+    profile: Path,
+    plant_robot: Path | None,
+    sensing: str,
+    disturbances: Sequence[str],
+    seed: int,
+    with_pose: bool,
+    with_currents: bool,
+    out: Path,
+) -> None:
+    """Play a voltage profile open loop on the simulated robot; write the log."""
+    from omni_toolbox.disturbances import parse_disturbance
+    from omni_toolbox.identify import play, read_profile, write_log
+
+    plant = load_robot(plant_robot)
+    loads = [parse_disturbance(token) for token in disturbances]
+    voltages = read_profile(profile, n_wheels=plant.n_wheels)
+    log, counts = play(
+        voltages.t,
+        voltages.voltage,
+        robot=plant,
+        sensing=sensing,  # type: ignore[arg-type]
+        disturbances=loads,
+        seed=seed,
+        with_pose=with_pose,
+        with_currents=with_currents,
+    )
+    write_log(
+        out,
+        log.t,
+        log.voltage,
+        counts=counts,
+        wheel_angle=log.wheel_angle if counts is None else None,
+        pose=log.pose,
+        current=log.current,
+    )
+    click.echo(f"played {log.n_samples} samples ({log.t[-1] - log.t[0]:.3g} s), {sensing} sensing")
+    click.echo(f"wrote {out}")
