@@ -49,9 +49,7 @@ def run() -> list[Row]:
             logs.append(log)
             paths.append(str(path))
         guess.to_toml(scratch / "guess.toml")
-        library = median_seconds(
-            lambda: identify(logs, robot=guess, fix={"mass": 3.5}), repeat=3
-        )
+        library = median_seconds(lambda: identify(logs, robot=guess, fix={"mass": 3.5}), repeat=3)
         command = [
             sys.executable, "-c", _ENTRY, "identify", *paths, "--robot",
             str(scratch / "guess.toml"), "--fix", "mass=3.5", "--out", str(scratch / "id.toml"),

@@ -27,7 +27,8 @@ __all__ = ["command"]
     "--amplitude",
     type=float,
     default=None,
-    help="Peak voltage per wheel, V; default half the voltage limit (lowered to keep --max-travel).",
+    help="Peak voltage per wheel, V; default half the voltage limit "
+    "(lowered to keep --max-travel).",
 )
 @click.option(
     "--kind", type=click.Choice(["multisine", "prbs"]), default="multisine", show_default=True

@@ -39,7 +39,9 @@ def _parse_fix(tokens: Sequence[str]) -> dict[str, float]:
         except ValueError:
             value = math.nan
         if not equals or not math.isfinite(value):
-            raise ParameterError(f"--fix {token!r}: expected NAME=VALUE with a number, e.g. mass=4.2")
+            raise ParameterError(
+                f"--fix {token!r}: expected NAME=VALUE with a number, e.g. mass=4.2"
+            )
         if name in fixes:
             raise ParameterError(f"--fix {token!r}: {name} given twice")
         fixes[name] = value
@@ -100,6 +102,7 @@ def command(
 ) -> None:
     """Identify the robot's parameters from logged voltages and encoder counts."""
     from omni_toolbox.identify import (
+        Log,
         identify,
         plot_fit,
         read_log,
@@ -112,7 +115,7 @@ def command(
     for path, what in ((out, "robot"), (uncertainty_out, "uncertainty"), (plot_path, "plot")):
         _check_output(path, what)
 
-    def read(path: Path):  # type: ignore[no-untyped-def]
+    def read(path: Path) -> Log:
         return read_log(path, n_wheels=guess.n_wheels, counts_per_turn=guess.counts_per_wheel_turn)
 
     result = identify(

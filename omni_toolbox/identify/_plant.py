@@ -105,7 +105,9 @@ def _open_loop_stepper(wheel_angles: tuple[float, ...]) -> Stepper:
     k_3 = plant(x + 0.5 * h * k_2, u, t + 0.5 * h, p_plant, p_dist)
     k_4 = plant(x + h * k_3, u, t + h, p_plant, p_dist)
     x_next = x + (h / 6.0) * (k_1 + 2.0 * k_2 + 2.0 * k_3 + k_4)
-    step = ca.Function(f"omni_open_loop_{n}", [x, w, p], [x_next, x], ["X", "u", "p"], ["X_next", "y"])
+    step = ca.Function(
+        f"omni_open_loop_{n}", [x, w, p], [x_next, x], ["X", "u", "p"], ["X_next", "y"]
+    )
     return compile_stepper(step)
 
 
@@ -246,7 +248,9 @@ def _sensitivity_step(wheel_angles: tuple[float, ...]) -> casadi.Function:
     big_x = ca.vertcat(x, ca.vec(sens))
     y = ca.vertcat(x[0:3], x[6:], ca.vec(sens[6:, :]))
     outputs = ca.cse([ca.vertcat(x_next, ca.vec(s_next)), y])
-    return ca.Function(f"omni_identify_{n}", [big_x, u, p], outputs, ["X", "u", "p"], ["X_next", "y"])
+    return ca.Function(
+        f"omni_identify_{n}", [big_x, u, p], outputs, ["X", "u", "p"], ["X_next", "y"]
+    )
 
 
 def sensitivity_stepper(wheel_angles: Sequence[float]) -> Stepper:

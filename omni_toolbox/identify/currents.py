@@ -24,7 +24,9 @@ from omni_toolbox.params import RobotParams
 __all__ = ["current_group"]
 
 
-def current_group(logs: Sequence[Log], robot: RobotParams, *, back_emf: float) -> tuple[float, float]:
+def current_group(
+    logs: Sequence[Log], robot: RobotParams, *, back_emf: float
+) -> tuple[float, float]:
     """``(ln(1/R_a), its variance)`` from the logged currents of every log."""
     regressor, target = [], []
     for log in logs:

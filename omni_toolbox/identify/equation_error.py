@@ -61,7 +61,7 @@ class InitialEstimate:
 
 
 def _window(log: Log) -> int:
-    samples = max(7, int(round(SMOOTHING / log.sample_time)))
+    samples = max(7, round(SMOOTHING / log.sample_time))
     samples = min(samples, log.n_samples)
     return samples if samples % 2 else samples - 1  # an odd window, centred on each sample
 
@@ -74,7 +74,9 @@ def body_motion(log: Log, robot: RobotParams) -> tuple[Array, Array, Array]:
     omega = savgol_filter(log.wheel_angle, window, 3, deriv=1, delta=h, axis=0)
     omega_dot = savgol_filter(log.wheel_angle, window, 3, deriv=2, delta=h, axis=0)
     angles = np.asarray(robot.wheel_angles)
-    b_k_t = np.column_stack([np.cos(angles), np.sin(angles), np.full(len(angles), robot.body_radius)])
+    b_k_t = np.column_stack(
+        [np.cos(angles), np.sin(angles), np.full(len(angles), robot.body_radius)]
+    )
     inverse = np.linalg.pinv(b_k_t)  # rim speeds -> body velocity, eq. (5)
     rim = robot.wheel_radius * omega
     return rim, rim @ inverse.T, (robot.wheel_radius * omega_dot) @ inverse.T

@@ -179,7 +179,7 @@ def design_excitation(
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ParameterError(f"--seed must be a whole number >= 0, got {seed!r}")
     sample_time = 1.0 / sample_rate
-    t = np.arange(round(duration * sample_rate) + 1) * sample_time
+    t: Array = np.arange(round(duration * sample_rate) + 1, dtype=float) * sample_time
     damping, _ = model.dynamics_matrices(robot, 0.0)
     poles = np.abs(np.linalg.eigvals(damping)) / (2.0 * math.pi)  # Hz
     f_hi = min(2.0 * float(np.max(poles)), 0.1 * sample_rate)

@@ -232,9 +232,7 @@ def identify(
         cov = np.pad(cov, ((0, 1), (0, 1)))
         cov[-1, -1] = variance
         free_groups.append(True)
-    physical = solve_physical(
-        robot, groups, cov, fixes=fixed, currents=currents, free=free_groups
-    )
+    physical = solve_physical(robot, groups, cov, fixes=fixed, currents=currents, free=free_groups)
     values = {name: float(np.exp(z)) for name, z in zip(FIXABLE, physical.log_value, strict=True)}
     values.update(fixed)
     identified = RobotParams(
@@ -277,7 +275,9 @@ def identify(
     validation = {}
     for log in validate:
         start = _start([log], robot, friction_speed)[1]
-        one = fit_output_error([log], robot, fit.beta, start, free=[False] * (3 + n), speed=friction_speed)
+        one = fit_output_error(
+            [log], robot, fit.beta, start, free=[False] * (3 + n), speed=friction_speed
+        )
         held.append(one)
         validation[log.name] = fit_percent(log.wheel_angle, one.simulations[0].phi + one.zeros[0])  # type: ignore[arg-type]
         if log.pose is not None:
@@ -352,9 +352,7 @@ def _assumptions(
         notes.append("back_emf_constant = torque_constant (ideal DC motor, SI units)")
     if not currents:
         notes.append("no currents logged: K_t and R_a follow only through a fixed value")
-    saturated = sum(
-        int(np.sum(np.abs(log.voltage) >= 0.999 * robot.voltage_limit)) for log in logs
-    )
+    saturated = sum(int(np.sum(np.abs(log.voltage) >= 0.999 * robot.voltage_limit)) for log in logs)
     if saturated:
         notes.append(
             f"{saturated} samples at the voltage limit: left out of the equation-error start"

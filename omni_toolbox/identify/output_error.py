@@ -27,6 +27,7 @@ textbook form is then overconfident.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -253,8 +254,10 @@ def fit_output_error(
     rows = [0]
     for log in logs:
         rows.append(rows[-1] + log.n_samples * n)
-    jacobians = [jacobian[a:b].reshape(-1, n, jacobian.shape[1]) for a, b in zip(rows, rows[1:])]
-    residuals = [residual[a:b].reshape(-1, n) for a, b in zip(rows, rows[1:])]
+    jacobians = [
+        jacobian[a:b].reshape(-1, n, jacobian.shape[1]) for a, b in itertools.pairwise(rows)
+    ]
+    residuals = [residual[a:b].reshape(-1, n) for a, b in itertools.pairwise(rows)]
     sandwich, white, lag = covariance(jacobians, residuals, jacobian.shape[1])
     cov = np.zeros((n_beta, n_beta))
     cov_white = np.zeros((n_beta, n_beta))

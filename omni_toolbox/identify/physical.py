@@ -124,9 +124,13 @@ def check_fixes(fixes: Mapping[str, float]) -> dict[str, float]:
     checked = {}
     for name, value in fixes.items():
         if name not in FIXABLE:
-            raise ParameterError(f"--fix {name}: unknown parameter; expected one of {', '.join(FIXABLE)}")
-        if isinstance(value, bool) or not isinstance(value, int | float) or not (
-            math.isfinite(value) and value > 0.0
+            raise ParameterError(
+                f"--fix {name}: unknown parameter; expected one of {', '.join(FIXABLE)}"
+            )
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not (math.isfinite(value) and value > 0.0)
         ):
             raise ParameterError(f"--fix {name}={value!r}: expected a finite number > 0 (SI)")
         checked[name] = float(value)
@@ -144,7 +148,9 @@ def equal_constants_applies(fixes: Mapping[str, float], *, currents: bool) -> bo
     return bool(np.all(_determined(np.vstack([base, assume]))))
 
 
-def pinned_groups(robot: RobotParams, fixes: Mapping[str, float], *, assume: bool) -> dict[int, float]:
+def pinned_groups(
+    robot: RobotParams, fixes: Mapping[str, float], *, assume: bool
+) -> dict[int, float]:
     """Groups of the fit that the fixes (and the assumption) alone determine: index -> ln value."""
     a, b = group_equations(robot, currents=False)
     eye = np.eye(len(FIXABLE))

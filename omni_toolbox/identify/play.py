@@ -85,7 +85,7 @@ def play(
         quantum = 2.0 * math.pi / robot.counts_per_wheel_turn
         zero = np.random.default_rng(seed).uniform(0.0, quantum, robot.n_wheels)
         counts = encoder_counts(robot, angle + zero)
-        angle = counts * quantum
+        angle = counts.astype(float) * quantum
     current = None
     if with_currents:
         speed = model.wheel_speeds(robot, states[:, 2], states[:, 3:6])  # wheel rad/s

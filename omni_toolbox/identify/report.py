@@ -89,10 +89,14 @@ def plot_fit(result: Identification, path: str | Path | None = None) -> Figure:
         style = "--" if held else "-"
         for wheel in range(log.n_wheels):
             item.plot(log.t, log.wheel_angle[:, wheel], color="0.6", lw=2.0)  # type: ignore[index]
-            item.plot(log.t, sim.phi[:, wheel] + zero[wheel], style, lw=1.0, label=f"wheel {wheel + 1}")
+            item.plot(
+                log.t, sim.phi[:, wheel] + zero[wheel], style, lw=1.0, label=f"wheel {wheel + 1}"
+            )
         percent = (result.validation_fit_percent if held else result.fit_percent)[log.name]
         kind = "validation" if held else "estimation"
-        item.set(xlabel="t (s)", ylabel="phi (rad)", title=f"{log.name} ({kind}): fit {percent:.2f} %")
+        item.set(
+            xlabel="t (s)", ylabel="phi (rad)", title=f"{log.name} ({kind}): fit {percent:.2f} %"
+        )
         item.grid(True, alpha=0.3)
         item.legend(fontsize="small", loc="upper right")
     if path is not None:

@@ -103,7 +103,9 @@ def test_bad_logs_are_named(tmp_path: Path, header: str, edit: str | None, messa
 
 def test_wheel_count_must_match_robot(tmp_path: Path) -> None:
     path = _write(tmp_path, HEADER, _good_rows())
-    with pytest.raises(LogError, match="3 wheel voltage columns u_1..u_3, the robot has 4 wheels"):
+    with pytest.raises(
+        LogError, match=r"3 wheel voltage columns u_1\.\.u_3, the robot has 4 wheels"
+    ):
         read_log(path, n_wheels=4, counts_per_turn=COUNTS)
 
 
@@ -125,7 +127,9 @@ def test_unexcited_axes_are_named() -> None:
     # Voltages summing to zero at every sample: no moment, so theta is not excited.
     balanced = voltage - voltage.mean(axis=1, keepdims=True)
     log = Log("run.csv", t, balanced, wheel_angle=counts * 1e-2)
-    with pytest.raises(LogError, match="run.csv: theta not excited: inertia cannot be identified"):
+    with pytest.raises(
+        LogError, match=r"run\.csv: theta not excited: inertia cannot be identified"
+    ):
         check_excitation([log], ROBOT)
     # The same voltage on every wheel: pure rotation, neither x nor y is driven.
     spin = np.repeat(voltage[:, :1], 3, axis=1)

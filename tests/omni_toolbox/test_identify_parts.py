@@ -145,9 +145,7 @@ def _groups(robot):  # type: ignore[no-untyped-def]
 def test_physical_solve_against_the_closed_forms() -> None:
     groups = _groups(TRUE)
     cov = np.diag([1e-6, 4e-6, 1e-6])
-    fixed = solve_physical(
-        GUESS, groups, cov, fixes={"mass": 3.5}, currents=False, free=[True] * 3
-    )
+    fixed = solve_physical(GUESS, groups, cov, fixes={"mass": 3.5}, currents=False, free=[True] * 3)
     assert all(fixed.identifiable)
     assert fixed.assumed_equal_constants
     for name in FIXABLE:
