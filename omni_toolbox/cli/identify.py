@@ -48,9 +48,19 @@ def _parse_fix(tokens: Sequence[str]) -> dict[str, float]:
     return fixes
 
 
+_PLOT_SUFFIXES = (".png", ".pdf", ".svg")
+
+
 def _check_output(path: Path | None, what: str) -> None:
-    if path is not None and not path.parent.exists():
+    """Fail before fitting, not after: the directory must exist (and a plot's suffix be known)."""
+    if path is None:
+        return
+    if not path.parent.exists():
         raise InputFileError(f"{path}: cannot write the {what}: directory {path.parent} not found")
+    if what == "plot" and path.suffix.lower() not in _PLOT_SUFFIXES:
+        raise InputFileError(
+            f"{path}: the plot must end in one of {', '.join(_PLOT_SUFFIXES)}, got {path.suffix!r}"
+        )
 
 
 @click.command("identify")
@@ -89,6 +99,13 @@ def _check_output(path: Path | None, what: str) -> None:
     default=None,
     help="Write measured against simulated wheel angles (.png, .pdf, .svg).",
 )
+@click.option(
+    "--friction-speed",
+    type=float,
+    default=None,
+    help="Rim speed of the smooth Coulomb model -F tanh(v / speed), m/s, if known; "
+    "default: estimated.",
+)
 @click.option("--json", "as_json", is_flag=True, help="One JSON object on stdout, nothing else.")
 def command(
     logs: Sequence[Path],
@@ -98,6 +115,7 @@ def command(
     out: Path | None,
     uncertainty_out: Path | None,
     plot_path: Path | None,
+    friction_speed: float | None,
     as_json: bool,
 ) -> None:
     """Identify the robot's parameters from logged voltages and encoder counts."""
@@ -123,6 +141,7 @@ def command(
         robot=guess,
         fix=fixed,
         validate=[read(path) for path in validation],
+        friction_speed=friction_speed,
     )
     notes: list[str] = []
     if out is not None:

@@ -46,6 +46,7 @@ if TYPE_CHECKING:
     import casadi
 
 __all__ = [
+    "COULOMB_START",
     "FRICTION_SPEED",
     "GROUP_PARAMETERS",
     "N_INITIAL",
@@ -60,9 +61,18 @@ Array = npt.NDArray[np.float64]
 FRICTION_SPEED: Final = WheelFriction().speed
 """Rim speed of the smooth Coulomb model ``tanh(v / speed)``, m/s: the simulator's default."""
 
-GROUP_PARAMETERS: Final = ("log_force_over_mass", "log_force_over_inertia", "log_back_emf")
+GROUP_PARAMETERS: Final = (
+    "log_force_over_mass",
+    "log_force_over_inertia",
+    "log_back_emf",
+    "log_friction_speed",
+)
 """The first entries of the model parameter vector: ``ln(g/M_t)``, ``ln(g L/I_z)``,
-``ln(K_b N / R_w)``; the Coulomb friction of each wheel in volts follows."""
+``ln(K_b N / R_w)`` and the log of the Coulomb model's rim speed ``ln(speed / (m/s))``;
+the Coulomb friction of each wheel in volts follows (from :data:`COULOMB_START`)."""
+
+COULOMB_START: Final = len(GROUP_PARAMETERS)
+"""Index of the first wheel's Coulomb friction (V) in the model parameter vector."""
 
 N_INITIAL: Final = 3
 """Initial body velocity ``[v_x, v_y, omega]`` (m/s, m/s, rad/s): estimated per log."""
@@ -202,7 +212,8 @@ def _model_derivative(
 
     With ``M_t = 1`` and ``g -> g/M_t`` the translation is exact; the yaw inertia
     ``L (g/M_t) / (g L/I_z)`` makes the rotation exact too. Coulomb friction of
-    wheel ``i`` is a voltage ``e_i tanh(v_i / speed)`` (``e_i = F_i / g``)
+    wheel ``i`` is a voltage ``e_i tanh(v_i / speed)`` (``e_i = F_i / g``; the
+    width ``speed`` is a parameter too)
     subtracted after the drive's clipping, because the traction is
     ``g (u - kb v - e tanh(v/speed))`` at each rim.
     """
@@ -210,9 +221,9 @@ def _model_derivative(
 
     n = len(wheel_angles)
     plant = plant_function(wheel_angles)
-    arm, radius, limit, speed = (constants[i] for i in range(4))
-    over_mass, over_inertia, back_emf = (ca.exp(beta[i]) for i in range(3))
-    coulomb = beta[3 : 3 + n]
+    arm, radius, limit = (constants[i] for i in range(3))
+    over_mass, over_inertia, back_emf, speed = (ca.exp(beta[i]) for i in range(4))
+    coulomb = beta[COULOMB_START : COULOMB_START + n]
     p_plant = ca.vertcat(
         1.0, arm * over_mass / over_inertia, arm, radius, over_mass, over_mass * back_emf,
         _LARGE_VOLTAGE,
@@ -229,13 +240,13 @@ def _sensitivity_step(wheel_angles: tuple[float, ...]) -> casadi.Function:
 
     n = len(wheel_angles)
     n_state = 6 + n
-    n_beta = 3 + n
+    n_beta = COULOMB_START + n
     n_theta = N_INITIAL + n_beta
     x = ca.SX.sym("x", n_state)
     sens = ca.SX.sym("S", n_state, n_theta)
     u = ca.SX.sym("u", n)
-    p = ca.SX.sym("p", n_beta + 5)
-    beta, constants, h = p[0:n_beta], p[n_beta : n_beta + 4], p[n_beta + 4]
+    p = ca.SX.sym("p", n_beta + 4)
+    beta, constants, h = p[0:n_beta], p[n_beta : n_beta + 3], p[n_beta + 3]
 
     def derivative(state: casadi.SX) -> casadi.SX:
         return _model_derivative(wheel_angles, state, u, beta, constants)
@@ -258,14 +269,14 @@ def sensitivity_stepper(wheel_angles: Sequence[float]) -> Stepper:
 
     ``run(X0, inputs, params)`` with
 
-    * ``X0 = [x (6 + n), vec(S) ((6 + n) x (3 + 3 + n), column-major)]``,
+    * ``X0 = [x (6 + n), vec(S) ((6 + n) x (3 + 4 + n), column-major)]``,
       ``x = [P_w, P_w', phi]`` and ``S = dx/dtheta``,
-      ``theta = [v_0 (3), beta (3 + n)]``;
+      ``theta = [v_0 (3), beta (4 + n)]``;
     * ``inputs`` the voltages ``(B, N, n)`` (ZOH);
-    * ``params = [beta (3 + n), L, R_w, voltage_limit, friction speed, T_s]``,
-      ``beta = [ln(g/M_t), ln(g L/I_z), ln(K_b N/R_w), e_1..e_n (V)]``;
+    * ``params = [beta (4 + n), L, R_w, voltage_limit, T_s]``,
+      ``beta = [ln(g/M_t), ln(g L/I_z), ln(K_b N/R_w), ln(speed), e_1..e_n (V)]``;
 
-    logs ``y = [pose (3), phi (n), vec(dphi/dtheta) (n x (6 + n), column-major)]``
+    logs ``y = [pose (3), phi (n), vec(dphi/dtheta) (n x (7 + n), column-major)]``
     at each sample before its step.
     """
     return _sensitivity_stepper(tuple(float(a) for a in wheel_angles))

@@ -21,8 +21,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox.exceptions import LogError
-from omni_toolbox.identify._plant import FRICTION_SPEED
+from omni_toolbox.exceptions import LogError, ParameterError
+from omni_toolbox.identify._plant import COULOMB_START, FRICTION_SPEED
 from omni_toolbox.identify.currents import current_group
 from omni_toolbox.identify.equation_error import equation_error
 from omni_toolbox.identify.logs import Log
@@ -92,6 +92,7 @@ class Identification:
     groups: dict[str, dict[str, Any]]
     coulomb_voltage: tuple[tuple[float, float, float], ...]
     coulomb_force: tuple[tuple[float, float, float] | None, ...]
+    friction_speed: tuple[float, float, float] | None
     fit_percent: dict[str, float]
     pose_fit_percent: dict[str, float]
     validation_fit_percent: dict[str, float]
@@ -145,11 +146,15 @@ class Identification:
                     "voltage_ci95": [volts[1], volts[2]],
                 }
             )
+        speed = self.friction_speed
         return {
             "parameters": self.parameters(),
             "ci95": self.ci95(),
             "groups": self.groups,
             "coulomb_friction": friction,
+            "friction_speed": None
+            if speed is None
+            else {"value": speed[0], "ci95": [speed[1], speed[2]], "unit": "m/s"},
             "fit_percent": self.fit_percent,
             "pose_fit_percent": self.pose_fit_percent,
             "validation_fit_percent": self.validation_fit_percent,
@@ -161,6 +166,8 @@ class Identification:
 
 
 def _start(logs: Sequence[Log], robot: RobotParams, speed: float) -> tuple[Array, list[Array]]:
+    """The model vector and initial velocities to start from (the equation error, or the
+    ``--robot`` guess where it gives a non-positive group)."""
     initial = equation_error(logs, robot, speed=speed)
     if initial.valid:
         groups = [initial.force_over_mass, initial.force_over_inertia, initial.back_emf]
@@ -169,7 +176,9 @@ def _start(logs: Sequence[Log], robot: RobotParams, speed: float) -> tuple[Array
         g = robot.force_gain
         groups = [g / robot.mass, g * robot.body_radius / robot.inertia, robot.damping_gain / g]
         coulomb = np.zeros(robot.n_wheels)
-    return np.concatenate([np.log(groups), coulomb]), list(initial.initial_velocity)
+    return np.concatenate([np.log(groups), [math.log(speed)], coulomb]), list(
+        initial.initial_velocity
+    )
 
 
 def _pose_fit(log: Log, simulated: Array) -> float:
@@ -193,7 +202,7 @@ def identify(
     robot: RobotParams,
     fix: Mapping[str, float] | None = None,
     validate: Sequence[Log] = (),
-    friction_speed: float = FRICTION_SPEED,
+    friction_speed: float | None = None,
 ) -> Identification:
     """Identify the robot from logged runs (module docstring).
 
@@ -208,22 +217,29 @@ def identify(
         Known values of some of :data:`FIXABLE` (SI).
     validate : sequence of Log
         Held-out logs: only their initial conditions are fitted.
-    friction_speed : float
-        Rim speed of the smooth Coulomb model ``tanh(v/speed)``, m/s.
+    friction_speed : float, optional
+        Rim speed of the smooth Coulomb model ``tanh(v/speed)``, m/s, if known;
+        by default it is estimated (starting from the simulator's 0.01 m/s).
     """
     if not logs:
         raise LogError("identify needs at least one log")
     fixed = check_fixes(dict(fix or {}))
+    if friction_speed is not None and not (math.isfinite(friction_speed) and friction_speed > 0):
+        raise ParameterError(
+            f"--friction-speed must be a finite number > 0 m/s, got {friction_speed!r}"
+        )
     check_excitation(logs, robot)
     n = robot.n_wheels
     currents = all(log.current is not None for log in logs)
     assume = equal_constants_applies(fixed, currents=currents)
-    beta, velocities = _start(logs, robot, friction_speed)
+    speed = FRICTION_SPEED if friction_speed is None else friction_speed
+    beta, velocities = _start(logs, robot, speed)
     pins = pinned_groups(robot, fixed, assume=assume)
-    free = [True] * (3 + n)
+    free = [True] * (COULOMB_START + n)
     for index, value in pins.items():
         beta[index], free[index] = value, False
-    fit = fit_output_error(logs, robot, beta, velocities, free=free, speed=friction_speed)
+    free[COULOMB_START - 1] = friction_speed is None
+    fit = fit_output_error(logs, robot, beta, velocities, free=free)
     groups, cov = fit.beta[:3].copy(), fit.covariance[:3, :3].copy()
     free_groups = list(free[:3])
     if currents:
@@ -274,10 +290,8 @@ def identify(
     held: list[Fit] = []
     validation = {}
     for log in validate:
-        start = _start([log], robot, friction_speed)[1]
-        one = fit_output_error(
-            [log], robot, fit.beta, start, free=[False] * (3 + n), speed=friction_speed
-        )
+        start = _start([log], robot, speed)[1]
+        one = fit_output_error([log], robot, fit.beta, start, free=[False] * len(fit.beta))
         held.append(one)
         validation[log.name] = fit_percent(log.wheel_angle, one.simulations[0].phi + one.zeros[0])  # type: ignore[arg-type]
         if log.pose is not None:
@@ -289,6 +303,7 @@ def identify(
         groups=group_table,
         coulomb_voltage=volts,
         coulomb_force=forces,
+        friction_speed=_speed(fit) if friction_speed is None else None,
         fit_percent=fits,
         pose_fit_percent=poses,
         validation_fit_percent=validation,
@@ -300,6 +315,14 @@ def identify(
     )
 
 
+def _speed(fit: Fit) -> tuple[float, float, float]:
+    """The Coulomb model's rim speed (m/s) with its 95 % interval (log-normal)."""
+    k = COULOMB_START - 1
+    sigma = math.sqrt(max(float(fit.covariance[k, k]), 0.0))
+    value = float(fit.beta[k])
+    return math.exp(value), math.exp(value - _Z95 * sigma), math.exp(value + _Z95 * sigma)
+
+
 def _friction(
     fit: Fit, physical: Physical, robot: RobotParams, free_groups: Sequence[bool]
 ) -> tuple[tuple[tuple[float, float, float], ...], tuple[tuple[float, float, float] | None, ...]]:
@@ -309,11 +332,12 @@ def _friction(
     forces: list[tuple[float, float, float] | None] = []
     mass_known = physical.identifiable[FIXABLE.index("mass")]
     # d ln(M_t) / d beta: through the groups the physical solve used.
-    d_mass = np.zeros(3 + n)
+    d_mass = np.zeros(len(fit.beta))
     d_mass[:3] = physical.sensitivity[FIXABLE.index("mass"), :3]
     for i in range(n):
-        e = float(fit.beta[3 + i])
-        sigma = math.sqrt(max(float(fit.covariance[3 + i, 3 + i]), 0.0))
+        k = COULOMB_START + i
+        e = float(fit.beta[k])
+        sigma = math.sqrt(max(float(fit.covariance[k, k]), 0.0))
         volts.append((e, e - _Z95 * sigma, e + _Z95 * sigma))
         if not mass_known:
             forces.append(None)
@@ -321,7 +345,7 @@ def _friction(
         g = math.exp(fit.beta[0]) * robot.mass  # force gain g = (g/M_t) M_t, N/V
         gradient = e * g * d_mass
         gradient[0] += e * g  # d(e g)/d ln(g/M_t)
-        gradient[3 + i] += g
+        gradient[k] += g
         sigma_f = math.sqrt(max(float(gradient @ fit.covariance @ gradient), 0.0))
         forces.append((e * g, e * g - _Z95 * sigma_f, e * g + _Z95 * sigma_f))
     return tuple(volts), tuple(forces)
@@ -333,14 +357,15 @@ def _assumptions(
     currents: bool,
     logs: Sequence[Log],
     robot: RobotParams,
-    speed: float,
+    speed: float | None,
     fit: Fit,
 ) -> tuple[str, ...]:
+    width = "estimated" if speed is None else f"{speed:g} m/s (given)"
     notes = [
         "geometry exact as in --robot: body_radius, wheel_radius, wheel_angles, gear_ratio, "
         "encoder_ppr; voltage_limit is the drive's clipping",
-        "model: eq. (9) with rim friction -F_i tanh(v_i / speed), speed "
-        f"{speed:g} m/s; no wheel inertia, inductance or slip",
+        f"model: eq. (9) with rim friction -F_i tanh(v_i / speed), speed {width}; "
+        "no wheel inertia, inductance or slip",
         "viscous rim friction cannot be told from back-EMF damping without currents: it is "
         "part of back_emf_constant",
         "the logged u_i are the applied voltages, clipped at voltage_limit by the model",

@@ -2,8 +2,10 @@
 
 Parameters ``theta`` of the fit:
 
-* the model vector ``beta = [ln(g/M_t), ln(g L/I_z), ln(K_b N/R_w), e_1..e_n]``
-  shared by every log (the entries the caller pins are left out);
+* the model vector ``beta = [ln(g/M_t), ln(g L/I_z), ln(K_b N/R_w), ln(speed),
+  e_1..e_n]`` shared by every log (the entries the caller pins are left out);
+  ``e_i`` is wheel ``i``'s Coulomb friction in volts and ``speed`` the rim speed
+  of its smooth model ``tanh(v / speed)``;
 * per log, the unknown initial body velocity ``v_0`` (3) and the zero of each
   wheel angle ``o_i`` (the encoders' zero is arbitrary; it also absorbs the
   mean quantisation error ``q/2`` of a floor quantiser).
@@ -36,7 +38,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import least_squares
 
-from omni_toolbox.identify._plant import N_INITIAL, sensitivity_stepper
+from omni_toolbox.identify._plant import COULOMB_START, N_INITIAL, sensitivity_stepper
 from omni_toolbox.identify.logs import Log
 from omni_toolbox.params import RobotParams
 
@@ -48,7 +50,7 @@ Array = npt.NDArray[np.float64]
 @dataclass(frozen=True)
 class Simulation:
     """The model's response to one log: ``pose (N, 3)`` from a zero pose, ``phi (N, n)``
-    (without the zeros ``o``), and ``dphi/dtheta_log`` ``(N, n, 3 + 3 + n)`` over
+    (without the zeros ``o``), and ``dphi/dtheta_log`` ``(N, n, 3 + 4 + n)`` over
     ``[v_0, beta]``."""
 
     pose: Array
@@ -85,24 +87,22 @@ def simulate_logs(
     robot: RobotParams,
     beta: Array,
     initial_velocity: Sequence[Array],
-    *,
-    speed: float,
 ) -> list[Simulation]:
     """Simulate every log's voltages through the model (``_plant.sensitivity_stepper``)."""
     n = robot.n_wheels
-    n_state, n_theta = 6 + n, N_INITIAL + 3 + n
+    n_state, n_theta = 6 + n, N_INITIAL + COULOMB_START + n
     stepper = sensitivity_stepper(robot.wheel_angles)
     longest = max(log.n_samples for log in logs)
     inputs = np.zeros((len(logs), longest, n))
     x0 = np.zeros((len(logs), n_state * (1 + n_theta)))
-    params = np.zeros((len(logs), len(beta) + 5))
+    params = np.zeros((len(logs), len(beta) + 4))
     start = np.zeros((n_state, n_theta))
     start[3:6, 0:3] = np.eye(3)  # the initial velocity is theta's first block
     for b, (log, velocity) in enumerate(zip(logs, initial_velocity, strict=True)):
         inputs[b, : log.n_samples] = log.voltage
         x0[b, 3:6] = velocity
         x0[b, n_state:] = start.ravel(order="F")
-        constants = [robot.body_radius, robot.wheel_radius, robot.voltage_limit, speed]
+        constants = [robot.body_radius, robot.wheel_radius, robot.voltage_limit]
         params[b] = np.concatenate([beta, constants, [log.sample_time]])
     _, y = stepper.run(x0, inputs, params, threads=min(len(logs), 2))
     result = []
@@ -176,7 +176,6 @@ def fit_output_error(
     initial_velocity: Sequence[Array],
     *,
     free: Sequence[bool],
-    speed: float,
     max_evaluations: int = 60,
 ) -> Fit:
     """Output-error least squares over every log at once (module docstring).
@@ -187,14 +186,12 @@ def fit_output_error(
         With wheel angles.
     robot : RobotParams
         Geometry (``L``, ``R_w``, wheel angles) and the voltage limit.
-    beta : ndarray, shape (3 + n,)
+    beta : ndarray, shape (4 + n,)
         Starting (and, where ``free`` is False, pinned) model vector.
     initial_velocity : sequence of ndarray, shape (3,)
         Starting body velocity of each log.
-    free : sequence of bool, length 3 + n
+    free : sequence of bool, length 4 + n
         Which entries of ``beta`` to estimate; all False fits only the initial conditions.
-    speed : float
-        Rim speed of the smooth Coulomb model, m/s.
     """
     n = robot.n_wheels
     n_beta = len(beta)
@@ -216,7 +213,7 @@ def fit_output_error(
         if key not in cache:
             cache.clear()
             full, velocities, zeros = unpack(theta)
-            sims = simulate_logs(logs, robot, full, velocities, speed=speed)
+            sims = simulate_logs(logs, robot, full, velocities)
             residual = np.concatenate(
                 [(s.phi + o - y).ravel() for s, o, y in zip(sims, zeros, measured, strict=True)]
             )

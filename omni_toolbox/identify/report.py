@@ -58,6 +58,9 @@ def report_text(result: Identification) -> str:
         if force is not None:
             text += f"  = {force[0]:.4g} N  95 % [{force[1]:.4g}, {force[2]:.4g}]"
         lines.append(text)
+    if result.friction_speed is not None:
+        value, low, high = result.friction_speed
+        lines.append(f"  its rim speed (tanh width): {value:.3g} m/s  95 % [{low:.3g}, {high:.3g}]")
     for title, table in (
         ("fit % (wheel angles), estimation", result.fit_percent),
         ("fit % (wheel angles), validation", result.validation_fit_percent),
