@@ -50,8 +50,8 @@ __all__ = [
     "FRICTION_SPEED",
     "GROUP_PARAMETERS",
     "N_INITIAL",
+    "Disturbance",
     "encoder_counts",
-    "friction_speed",
     "sensitivity_stepper",
     "simulate_open_loop",
 ]
@@ -78,14 +78,6 @@ N_INITIAL: Final = 3
 """Initial body velocity ``[v_x, v_y, omega]`` (m/s, m/s, rad/s): estimated per log."""
 
 _LARGE_VOLTAGE: Final = 1e9  # the model clips at the robot's limit itself
-
-
-def friction_speed(disturbances: Sequence[Disturbance]) -> float:
-    """The tanh speed of the first :class:`WheelFriction` in ``disturbances`` (m/s)."""
-    for item in disturbances:
-        if isinstance(item, WheelFriction):
-            return float(item.speed)
-    return float(FRICTION_SPEED)
 
 
 def _rk4(derivative: object, state: casadi.SX, h: casadi.SX | float) -> casadi.SX:

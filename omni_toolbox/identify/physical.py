@@ -94,19 +94,25 @@ class Physical:
         )
 
 
-def group_equations(robot: RobotParams, *, currents: bool) -> tuple[Array, Array]:
-    """``A, b`` with ``groups = A ln(p) + b`` (module docstring), ``p`` over :data:`FIXABLE`."""
-    n_g, r_w, arm = robot.gear_ratio, robot.wheel_radius, robot.body_radius
+def _group_rows(*, currents: bool) -> Array:
+    """``A`` of :func:`group_equations`: it does not depend on the robot."""
     rows = [
         [-1.0, 0.0, 1.0, 0.0, -1.0],
         [0.0, -1.0, 1.0, 0.0, -1.0],
         [0.0, 0.0, 0.0, 1.0, 0.0],
     ]
-    offsets = [math.log(n_g / r_w), math.log(n_g * arm / r_w), math.log(n_g / r_w)]
     if currents:
         rows.append([0.0, 0.0, 0.0, 0.0, -1.0])
+    return np.array(rows)
+
+
+def group_equations(robot: RobotParams, *, currents: bool) -> tuple[Array, Array]:
+    """``A, b`` with ``groups = A ln(p) + b`` (module docstring), ``p`` over :data:`FIXABLE`."""
+    n_g, r_w, arm = robot.gear_ratio, robot.wheel_radius, robot.body_radius
+    offsets = [math.log(n_g / r_w), math.log(n_g * arm / r_w), math.log(n_g / r_w)]
+    if currents:
         offsets.append(0.0)
-    return np.array(rows), np.array(offsets)
+    return _group_rows(currents=currents), np.array(offsets)
 
 
 def _determined(rows: Array) -> Array:
@@ -139,7 +145,7 @@ def check_fixes(fixes: Mapping[str, float]) -> dict[str, float]:
 
 def equal_constants_applies(fixes: Mapping[str, float], *, currents: bool) -> bool:
     """Whether ``K_b = K_t`` is taken: only where it makes every parameter identifiable."""
-    a = group_equations(RobotParams.default(), currents=currents)[0]
+    a = _group_rows(currents=currents)
     fix_rows = np.array([np.eye(len(FIXABLE))[FIXABLE.index(n)] for n in fixes]).reshape(-1, 5)
     base = np.vstack([a, fix_rows])
     if np.all(_determined(base)):

@@ -20,9 +20,8 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox import model
-from omni_toolbox.disturbances import Disturbance
 from omni_toolbox.exceptions import ParameterError
-from omni_toolbox.identify._plant import encoder_counts, simulate_open_loop
+from omni_toolbox.identify._plant import Disturbance, encoder_counts, simulate_open_loop
 from omni_toolbox.identify.logs import Log
 from omni_toolbox.params import RobotParams
 

@@ -6,6 +6,7 @@ quantisation and Coulomb friction, as a real robot's would.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -165,20 +166,33 @@ def test_without_a_fixed_value_only_the_groups(logs: dict[str, Path]) -> None:
     assert robot.mass != pytest.approx(TRUE.mass, rel=0.05)  # the logs could not tell
 
 
-def test_currents_separate_the_motor_constants() -> None:
+def _runs_with_currents(robot: RobotParams) -> list:  # type: ignore[type-arg]
     runs = []
     for seed in (5, 6):
         excitation = design_excitation(GUESS, duration=10, seed=seed)
         log, _ = play(
-            excitation.t, excitation.voltage, robot=TRUE, sensing="encoder", seed=seed,
+            excitation.t, excitation.voltage, robot=robot, sensing="encoder", seed=seed,
             disturbances=[WheelFriction(coulomb=COULOMB)], with_currents=True,
             name=f"run{seed}",
         )  # fmt: skip
         runs.append(log)
-    result = identify(runs, robot=GUESS)
+    return runs
+
+
+def test_currents_separate_the_motor_constants() -> None:
+    result = identify(_runs_with_currents(TRUE), robot=GUESS)
     assert result.not_identifiable == ()
+    assert result.physical.assumed_equal_constants  # K_b = K_t closes the set
     for name in FIXABLE:
         assert result.parameters()[name] == pytest.approx(float(getattr(TRUE, name)), rel=0.02)
+
+
+def test_currents_and_a_mass_tell_k_b_from_k_t() -> None:
+    unlike = dataclasses.replace(TRUE, back_emf_constant=1.15 * TRUE.torque_constant)
+    result = identify(_runs_with_currents(unlike), robot=GUESS, fix={"mass": TRUE.mass})
+    assert not result.physical.assumed_equal_constants
+    for name in FIXABLE:
+        assert result.parameters()[name] == pytest.approx(float(getattr(unlike, name)), rel=0.02)
 
 
 def test_unknown_initial_velocity_and_saturated_samples() -> None:
