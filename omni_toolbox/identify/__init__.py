@@ -1,8 +1,8 @@
 """Identification of the robot from logged runs: excite, play, identify.
 
 From logged wheel voltages and encoder counts to a robot file, confidence
-intervals and an uncertainty box for ``tune`` (``docs/paper_equations.md``,
-identifiability):
+intervals and an uncertainty box for ``tune`` (what the logs can determine:
+:mod:`omni_toolbox.identify.physical`):
 
 * :func:`design_excitation` (``omni-toolbox excite``): a per-wheel voltage
   profile that drives every body axis within a travel limit;

@@ -4,7 +4,7 @@ An ideal DC motor without inductance draws ``i = (u - K_b N omega) / R_a``. With
 the back-EMF per rim speed ``kb = K_b N / R_w`` already identified from the
 motion, ``K_b N omega = kb v`` (``v`` the rim speed), so one regression of
 ``i`` on ``u - kb v`` gives ``1/R_a``; it is the extra equation that separates
-``K_t`` from ``R_a`` (``docs/paper_equations.md``, identifiability). Samples at
+``K_t`` from ``R_a`` (:mod:`omni_toolbox.identify.physical`). Samples at
 the voltage limit are left out; the variance is the least-squares one,
 ``sigma^2 / sum x^2``, over the samples of every log.
 """

@@ -2,7 +2,7 @@
 
 With the geometry known (``L``, ``R_w``, the wheel angles, the gear ratio ``N``),
 eq. (9) seen from voltages and wheel motion depends on the parameters only
-through three groups (``docs/paper_equations.md``, identifiability), in logs:
+through three groups (derived below; not in the paper), in logs:
 
 .. math::
 
