@@ -118,7 +118,20 @@ def command(
     friction_speed: float | None,
     as_json: bool,
 ) -> None:
-    """Identify the robot's parameters from logged voltages and encoder counts."""
+    """Identify the robot's parameters from logged voltages and encoder counts.
+
+    \b
+    Logs: CSV t, u_1..u_n, count_1..count_n (or phi_1..phi_n, rad), optional
+    x, y, theta and i_1..i_n (README, "From logs to tune"). From voltages and
+    encoders alone only g/M_t, g L/I_z and K_b are identifiable; --fix mass=KG
+    (with K_b = K_t) or logged currents give every parameter.
+
+    \b
+    --json keys: parameters, ci95 (name: [low, high], null where not
+    identifiable), groups, coulomb_friction, friction_speed, fit_percent,
+    pose_fit_percent, validation_fit_percent, not_identifiable, remedy, fixed,
+    assumptions.
+    """
     from omni_toolbox.identify import (
         Log,
         identify,
