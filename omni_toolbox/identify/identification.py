@@ -303,7 +303,7 @@ def identify(
         groups=group_table,
         coulomb_voltage=volts,
         coulomb_force=forces,
-        friction_speed=_speed(fit) if friction_speed is None else None,
+        friction_speed=_speed(fit) if friction_speed is None and _has_friction(fit, n) else None,
         fit_percent=fits,
         pose_fit_percent=poses,
         validation_fit_percent=validation,
@@ -313,6 +313,15 @@ def identify(
         logs=tuple(logs),
         validation_logs=tuple(validate),
     )
+
+
+def _has_friction(fit: Fit, n: int) -> bool:
+    """Whether some wheel's Coulomb friction is significantly nonzero (beyond its 95 % interval)."""
+    for i in range(n):
+        k = COULOMB_START + i
+        if abs(fit.beta[k]) > _Z95 * math.sqrt(max(float(fit.covariance[k, k]), 0.0)):
+            return True
+    return False
 
 
 def _speed(fit: Fit) -> tuple[float, float, float]:
@@ -361,6 +370,8 @@ def _assumptions(
     fit: Fit,
 ) -> tuple[str, ...]:
     width = "estimated" if speed is None else f"{speed:g} m/s (given)"
+    if speed is None and not _has_friction(fit, robot.n_wheels):
+        width = "not identifiable (no Coulomb friction found)"
     notes = [
         "geometry exact as in --robot: body_radius, wheel_radius, wheel_angles, gear_ratio, "
         "encoder_ppr; voltage_limit is the drive's clipping",
