@@ -182,9 +182,14 @@ def _start(logs: Sequence[Log], robot: RobotParams, speed: float) -> tuple[Array
 
 
 def _pose_fit(log: Log, simulated: Array) -> float:
-    """Fit % of the simulated pose (from the logged initial pose) against the logged one."""
+    """Fit % of the simulated pose (from the logged initial pose) against the logged one.
+
+    The logged heading is unwrapped first: motion capture often reports it in (-pi, pi].
+    """
     assert log.pose is not None
-    start = log.pose[0]
+    logged = log.pose.copy()
+    logged[:, 2] = np.unwrap(logged[:, 2])
+    start = logged[0]
     c, s = math.cos(start[2]), math.sin(start[2])
     world = np.column_stack(
         [
@@ -193,7 +198,7 @@ def _pose_fit(log: Log, simulated: Array) -> float:
             start[2] + simulated[:, 2],
         ]
     )
-    return fit_percent(log.pose, world)
+    return fit_percent(logged, world)
 
 
 def identify(
