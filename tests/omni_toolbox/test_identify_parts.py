@@ -169,3 +169,36 @@ def test_a_fixed_back_emf_pins_its_group() -> None:
     pins = pinned_groups(TRUE, {"back_emf_constant": 0.018}, assume=False)
     assert list(pins) == [2]
     assert math.exp(pins[2]) == pytest.approx(0.018 * 19 / 0.024)
+
+
+def test_compiled_sensitivities_match_finite_differences() -> None:
+    from omni_toolbox.identify.logs import Log
+    from omni_toolbox.identify.output_error import simulate_logs
+
+    t = np.arange(600) * 1e-3
+    voltage = np.column_stack([6 * np.sin(9 * t), 5 * np.cos(5 * t), -4 * np.sin(13 * t)])
+    log = Log("run", t, voltage, wheel_angle=np.zeros((600, 3)))
+    g = TRUE.force_gain
+    beta = np.array(
+        [
+            math.log(g / TRUE.mass),
+            math.log(g * TRUE.body_radius / TRUE.inertia),
+            math.log(TRUE.damping_gain / g),
+            math.log(0.01),
+            0.05,
+            0.07,
+            0.03,
+        ]
+    )
+    velocity = np.array([0.05, -0.02, 0.3])
+    base = simulate_logs([log], TRUE, beta, [velocity])[0]
+    theta = np.concatenate([velocity, beta])
+    step = 1e-6
+    for j in range(len(theta)):
+        up, down = theta.copy(), theta.copy()
+        up[j] += step
+        down[j] -= step
+        phi_up = simulate_logs([log], TRUE, up[3:], [up[:3]])[0].phi
+        phi_down = simulate_logs([log], TRUE, down[3:], [down[:3]])[0].phi
+        numeric = (phi_up - phi_down) / (2 * step)
+        np.testing.assert_allclose(base.sensitivity[:, :, j], numeric, atol=1e-6, rtol=1e-4)
