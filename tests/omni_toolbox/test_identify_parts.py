@@ -4,7 +4,8 @@
 * the excitation's limits and its predicted travel;
 * the sandwich covariance against a Monte Carlo of a linear regression with
   autocorrelated noise (where the textbook covariance is too small);
-* the physical solve against the closed forms of the groups.
+* the physical solve against the closed forms of the groups;
+* the compiled forward sensitivities against central differences.
 """
 
 from __future__ import annotations
