@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -104,7 +105,7 @@ def simulate_logs(
         x0[b, n_state:] = start.ravel(order="F")
         constants = [robot.body_radius, robot.wheel_radius, robot.voltage_limit]
         params[b] = np.concatenate([beta, constants, [log.sample_time]])
-    _, y = stepper.run(x0, inputs, params, threads=min(len(logs), 2))
+    _, y = stepper.run(x0, inputs, params, threads=min(len(logs), os.cpu_count() or 1))
     result = []
     for b, log in enumerate(logs):
         rows = y[b, : log.n_samples]
