@@ -10,7 +10,7 @@ Cases (line scenario, 4 s at 1 kHz = 4,001 controller steps, ISMC, ideal sensing
   (mass, inertia, armature resistance +-20 %), full logging and every 10th sample;
 * the one-off cost: building the CasADi step and compiling it to C.
 
-Targets (issue 4): a single run <= 9 ms; a batch >= 4e6 controller steps/s on 2 cores.
+Targets: a single run <= 9 ms; a batch >= 4e6 controller steps/s on 2 cores.
 """
 
 from __future__ import annotations
@@ -23,13 +23,22 @@ import time
 import numpy as np
 
 from benchmarks.harness import Row, median_seconds
-from omni_toolbox import model
+from omni_toolbox import laws, model
 from omni_toolbox import simulate as sim
 from omni_toolbox.compiled import compile_stepper
 from omni_toolbox.control import ISMC
+from omni_toolbox.disturbances import disturbance_parameters
 from omni_toolbox.gains import Gains
+from omni_toolbox.integrate import rk4_step
 from omni_toolbox.params import RobotParams, stack_params
+from omni_toolbox.plant import plant_parameters
 from omni_toolbox.scenarios import scenario
+from omni_toolbox.signals import (
+    CLOSED_LOOP_PARAMETER_LAYOUT,
+    SENSING_PARAMETER_LAYOUT,
+    closed_loop_state_layout,
+)
+from omni_toolbox.simulate.closed_loop import IDEAL, Structure, build_closed_loop
 from omni_toolbox.trajectories import reference_matrix
 
 BATCH = 2000
@@ -56,11 +65,9 @@ def numpy_loop(robot: RobotParams, gains: Gains, duration: float = 4.0) -> np.nd
         voltage = np.clip(command, -robot.voltage_limit, robot.voltage_limit)
         integral = integral + t_s * (e + input_matrix @ (voltage - command) / kp)
         poses[k] = x[:3]
-        k1 = model.state_derivative(robot, x, voltage)
-        k2 = model.state_derivative(robot, x + 0.5 * t_s * k1, voltage)
-        k3 = model.state_derivative(robot, x + 0.5 * t_s * k2, voltage)
-        k4 = model.state_derivative(robot, x + t_s * k3, voltage)
-        x = x + t_s / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        x = rk4_step(
+            lambda state, t, u=voltage: model.state_derivative(robot, state, u), x, 0.0, t_s
+        )
     return poses
 
 
@@ -89,8 +96,8 @@ def run() -> list[Row]:
 
     # One-off cost: the SX closed-loop step and its C compilation (no cache).
     start = time.perf_counter()
-    step = sim._closed_loop.__wrapped__(  # uncached build of the CasADi function
-        sim._Layout("ismc", sim.IDEAL, robot.wheel_angles, True, 1, False, False)
+    step = build_closed_loop.__wrapped__(  # uncached build of the CasADi function
+        Structure("ismc", IDEAL, robot.wheel_angles, True, 1, False, False)
     )
     build = time.perf_counter() - start
     compile_seconds = compile_stepper(step, cache=False).compile_seconds
@@ -104,14 +111,19 @@ def run() -> list[Row]:
     stepper = compile_stepper(step)
     t = np.arange(steps) * gains.sample_time
     inputs = np.concatenate([t[:, None], reference_matrix(line.trajectory, t)], axis=1)
-    x0 = np.concatenate([line.initial_pose, np.zeros(6)])
-    init = sim.laws.parametric_initial_state_function("ismc")
-    p_law = sim.laws.law_parameters(robot, gains)
-    x0 = np.concatenate(
-        [x0, np.asarray(init(line.initial_pose, np.zeros(3), inputs[0, 1:], p_law)).ravel()]
+    init = laws.parametric_initial_state_function("ismc")
+    p_law = laws.law_parameters(robot, gains)
+    x_ctrl = np.asarray(init(line.initial_pose, np.zeros(3), inputs[0, 1:], p_law)).ravel()
+    x0 = closed_loop_state_layout("ismc", "ideal", robot.n_wheels).pack(
+        {"plant": np.concatenate([line.initial_pose, np.zeros(6)]), "controller": x_ctrl}
     )
-    params = np.concatenate(
-        [p_law, sim.plant_parameters(robot), sim.disturbance_parameters(()), np.zeros(7)]
+    params = CLOSED_LOOP_PARAMETER_LAYOUT.pack(
+        {
+            "law": p_law,
+            "plant": plant_parameters(robot),
+            "disturbance": disturbance_parameters(()),
+            "sensing": np.zeros(SENSING_PARAMETER_LAYOUT.size),
+        }
     )[None, :]
     core = median_seconds(lambda: stepper.run(x0[None, :], inputs, params, threads=1), repeat=21)
 

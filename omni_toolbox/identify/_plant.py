@@ -5,7 +5,8 @@ imported here and nowhere else, so a move of the plant or the sensing model
 touches this module only:
 
 * the CasADi plant of eq. (9) with loads and rim friction
-  (:func:`omni_toolbox.simulate.plant_function`, its parameter orders);
+  (:mod:`omni_toolbox.plant`: its derivative and its RK4 sample, its parameter
+  order) and the one RK4 (:func:`omni_toolbox.integrate.rk4_step`);
 * the encoder quantisation of :mod:`omni_toolbox.sensing`;
 * the disturbance vector of :mod:`omni_toolbox.disturbances`;
 * the compiled time loop of :mod:`omni_toolbox.compiled`.
@@ -38,9 +39,15 @@ from omni_toolbox.disturbances import (
     WheelFriction,
     disturbance_parameters,
 )
+from omni_toolbox.integrate import rk4_step
 from omni_toolbox.params import RobotParams
+from omni_toolbox.plant import (
+    PLANT_PARAMETERS,
+    derivative_function,
+    plant_parameters,
+    step_function,
+)
 from omni_toolbox.sensing import EncoderSensing, measure_expression, sensing_parameters
-from omni_toolbox.simulate import PLANT_PARAMETERS, plant_function, plant_parameters
 
 if TYPE_CHECKING:
     import casadi
@@ -80,33 +87,18 @@ N_INITIAL: Final = 3
 _LARGE_VOLTAGE: Final = 1e9  # the model clips at the robot's limit itself
 
 
-def _rk4(derivative: object, state: casadi.SX, h: casadi.SX | float) -> casadi.SX:
-    f = derivative  # (state) -> state_dot
-    k_1 = f(state)  # type: ignore[operator]
-    k_2 = f(state + 0.5 * h * k_1)  # type: ignore[operator]
-    k_3 = f(state + 0.5 * h * k_2)  # type: ignore[operator]
-    k_4 = f(state + h * k_3)  # type: ignore[operator]
-    return state + (h / 6.0) * (k_1 + 2.0 * k_2 + 2.0 * k_3 + k_4)
-
-
 @lru_cache(maxsize=8)
 def _open_loop_stepper(wheel_angles: tuple[float, ...]) -> Stepper:
     """Compiled ``step(x, [t, h, u], [p_plant, p_dist]) -> (x_next, x)``: RK4 of eq. (9), ZOH."""
     import casadi as ca
 
     n = len(wheel_angles)
-    plant = plant_function(wheel_angles)
+    plant_step = step_function(wheel_angles)
     n_plant = len(PLANT_PARAMETERS)
     x = ca.SX.sym("x", 6 + n)
     w = ca.SX.sym("w", 2 + n)
     p = ca.SX.sym("p", n_plant + len(DISTURBANCE_PARAMETERS))
-    p_plant, p_dist = p[:n_plant], p[n_plant:]
-    t, h, u = w[0], w[1], w[2:]
-    k_1 = plant(x, u, t, p_plant, p_dist)
-    k_2 = plant(x + 0.5 * h * k_1, u, t + 0.5 * h, p_plant, p_dist)
-    k_3 = plant(x + 0.5 * h * k_2, u, t + 0.5 * h, p_plant, p_dist)
-    k_4 = plant(x + h * k_3, u, t + h, p_plant, p_dist)
-    x_next = x + (h / 6.0) * (k_1 + 2.0 * k_2 + 2.0 * k_3 + k_4)
+    x_next = plant_step(x, w[2:], w[0], w[1], p[:n_plant], p[n_plant:])
     step = ca.Function(
         f"omni_open_loop_{n}", [x, w, p], [x_next, x], ["X", "u", "p"], ["X_next", "y"]
     )
@@ -212,7 +204,7 @@ def _model_derivative(
     import casadi as ca
 
     n = len(wheel_angles)
-    plant = plant_function(wheel_angles)
+    plant = derivative_function(wheel_angles)
     arm, radius, limit = (constants[i] for i in range(3))
     over_mass, over_inertia, back_emf, speed = (ca.exp(beta[i]) for i in range(4))
     coulomb = beta[COULOMB_START : COULOMB_START + n]
@@ -240,10 +232,10 @@ def _sensitivity_step(wheel_angles: tuple[float, ...]) -> casadi.Function:
     p = ca.SX.sym("p", n_beta + 4)
     beta, constants, h = p[0:n_beta], p[n_beta : n_beta + 3], p[n_beta + 3]
 
-    def derivative(state: casadi.SX) -> casadi.SX:
+    def derivative(state: casadi.SX, _: casadi.SX) -> casadi.SX:
         return _model_derivative(wheel_angles, state, u, beta, constants)
 
-    x_next = _rk4(derivative, x, h)
+    x_next = rk4_step(derivative, x, 0.0, h)
     # Forward sensitivities: S_{k+1} = (dF/dx) S_k + [0, dF/dbeta].
     s_next = ca.mtimes(ca.jacobian(x_next, x), sens) + ca.horzcat(
         ca.SX.zeros(n_state, N_INITIAL), ca.jacobian(x_next, beta)

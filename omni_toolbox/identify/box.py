@@ -35,6 +35,7 @@ import numpy as np
 
 from omni_toolbox.identify.identification import Identification
 from omni_toolbox.identify.physical import GROUPS
+from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = ["uncertainty_box", "write_uncertainty"]
 
@@ -82,6 +83,7 @@ def uncertainty_box(result: Identification) -> tuple[dict[str, float], list[str]
         force = max(force, float(np.linalg.norm((np.array(signs) * upper) @ directions)))
     box["force"] = force
     box["torque"] = float(robot.body_radius * upper.sum())
+    UncertaintySpec.from_mapping(box, source="identified box")  # what tune will read
     return box, notes
 
 

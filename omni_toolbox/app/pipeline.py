@@ -1,0 +1,302 @@
+"""The whole design pipeline behind ``omni-toolbox design``, one stage after another.
+
+1. **derive**: derive eqs. (1)-(9) and the ISMC law symbolically and check them
+   against the numeric model (:mod:`derivation`);
+2. **tune**: PD, PID and switching gains with python-control (:mod:`design`);
+3. **simulate**: both paper scenarios, PID against ISMC: with ideal and with
+   encoder sensing (velocity from the model-based observer) on the nominal
+   plant, and with ideal sensing on a *perturbed* plant (the weakest corner
+   of the uncertainty box: every parameter at the end of its range that
+   lowers the traction, and the largest constant load of the box). With ideal
+   sensing the *equivalent PID* of the ISMC's boundary layer runs too (below).
+   The robot's voltage limit applies throughout;
+4. **export**: C code of the ISMC and PID laws, compiled and verified against
+   Python in double and in single precision (:mod:`omni_toolbox.codegen`);
+5. **report**: ``report.md`` with the tables and figures (:mod:`omni_toolbox.app.report`).
+
+Where the ISMC's advantage comes from
+-------------------------------------
+Inside its boundary layer the ISMC is a linear PID with gains
+``K_p + rho K_d / Phi``, ``rho K_p / Phi`` and ``K_d + rho / Phi``
+(``AxisGains.equivalent_pid``), far higher than the tuned PID's. The pipeline
+therefore also runs a PID with exactly those gains; that PID against the tuned
+one shows what the high gains alone buy. It is not the ISMC itself (its
+integral starts at 0 rather than at the stored initial error terms, and its
+anti-windup gain differs), so ISMC against it bounds, rather than isolates,
+what the integral sliding surface adds. The report states both.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+from omni_toolbox.app.manifest import OutputFolder, export_file_names
+from omni_toolbox.app.results import PipelineResult, SimulationCase
+from omni_toolbox.gains import Gains
+from omni_toolbox.params import RobotParams
+from omni_toolbox.uncertainty import WEAKEST_SIGNS, UncertaintySpec
+
+if TYPE_CHECKING:
+    from design.specs import PDSpec
+    from omni_toolbox.simulate import Results
+
+__all__ = [
+    "STAGES",
+    "PipelineResult",
+    "SimulationCase",
+    "equivalent_pid_gains",
+    "overshoot",
+    "perturbed_plant",
+    "run_pipeline",
+]
+
+STAGES = ("derive", "tune", "simulate", "export", "report")
+"""The stages, in order; ``progress`` is called with each name as it starts."""
+
+SCENARIO_NAMES = ("line", "circle")
+
+
+def equivalent_pid_gains(gains: Gains) -> Gains:
+    """``gains`` with the PID gains replaced by the ISMC's boundary-layer equivalents."""
+    axes = []
+    for axis in gains.axes:
+        kp, ki, kd = axis.equivalent_pid
+        axes.append(dataclasses.replace(axis, kp_pid=kp, ki_pid=ki, kd_pid=kd))
+    return dataclasses.replace(gains, axes=tuple(axes))  # type: ignore[arg-type]
+
+
+def _derive_stage(robot: RobotParams) -> list[tuple[str, bool, str]]:
+    from derivation.checks import run_checks
+
+    return [(c.label, c.passed, c.detail) for c in run_checks(wheel_angles=robot.wheel_angles)]
+
+
+def overshoot(run: Results) -> tuple[float, float, float]:
+    """Largest swing of the error past zero, against the sign of the initial error, per axis.
+
+    0 for an error that decays without crossing zero (the nominal PD response
+    at ``zeta = 1``); a PID integrating the initial error overshoots.
+    """
+    import numpy as np
+
+    sign = np.sign(run.error[0])
+    swing = np.max(np.maximum(-sign * run.error, 0.0), axis=0)
+    return float(swing[0]), float(swing[1]), float(swing[2])
+
+
+def perturbed_plant(robot: RobotParams, uncertainty: UncertaintySpec) -> RobotParams:
+    """The weakest corner of the box: heavier, weaker motors, more resistance, bigger wheels.
+
+    Every parameter at the end of its range that lowers the traction
+    (:data:`omni_toolbox.uncertainty.WEAKEST_SIGNS`), built by
+    :meth:`~omni_toolbox.uncertainty.UncertaintySpec.perturb`, so ``K_b``
+    moves with ``K_t`` by the same factor.
+    """
+    return uncertainty.perturb(robot, WEAKEST_SIGNS)
+
+
+_VARIANTS = (("ideal", "nominal"), ("encoder", "nominal"), ("ideal", "perturbed"))
+"""Sensing and plant of the simulated cases, per scenario (module docstring)."""
+EXPORT_KINDS: tuple[Literal["ismc"], Literal["pid"]] = ("ismc", "pid")
+
+
+def _stem(scenario: str, sensing: str, plant: str) -> str:
+    return f"{scenario}_{sensing}" + ("" if plant == "nominal" else "_perturbed")
+
+
+def planned_outputs() -> tuple[str, ...]:
+    """Every file the pipeline writes, relative to its output folder (``app.outputs``)."""
+    names = ["gains.toml", "report.md"]
+    for scenario_name in SCENARIO_NAMES:
+        for sensing, plant in _VARIANTS:
+            stem = _stem(scenario_name, sensing, plant)
+            names += [f"{stem}.png", f"{stem}.csv"]
+    for kind in EXPORT_KINDS:
+        names += [f"c/{kind}/{name}" for name in export_file_names("omni", kind)]
+    return tuple(names)
+
+
+def _simulate_stage(
+    robot: RobotParams, gains: Gains, uncertainty: UncertaintySpec, folder: OutputFolder
+) -> list[SimulationCase]:
+    import numpy as np
+
+    from omni_toolbox.disturbances import ConstantLoad
+    from omni_toolbox.metrics import compute_metrics
+    from omni_toolbox.scenarios import scenario
+    from omni_toolbox.sensing import EncoderSensing, IdealSensing, Sensing
+    from omni_toolbox.simulate import simulate
+
+    equivalent = equivalent_pid_gains(gains)
+    weak = perturbed_plant(robot, uncertainty)
+    load = [ConstantLoad(fx=uncertainty.force, fy=0.0, m=uncertainty.torque)]
+    variants: tuple[tuple[str, str, Sensing, RobotParams, list[ConstantLoad]], ...] = (
+        ("ideal", "nominal", IdealSensing(), robot, []),
+        # The model-based observer: with the filtered difference, the ISMC's high
+        # equivalent derivative gain amplifies the encoder quantisation (chattering).
+        ("encoder", "nominal", EncoderSensing(velocity="observer"), robot, []),
+        ("ideal", "perturbed", IdealSensing(), weak, load),
+    )
+    cases = []
+    for name in SCENARIO_NAMES:
+        case = scenario(name)
+        for sensing_name, plant_name, sensing, plant, loads in variants:
+            options: dict[str, Any] = {
+                "robot": robot,
+                "plant_robot": plant,
+                "sensing": sensing,
+                "disturbances": loads,
+            }
+            runs = {kind: simulate(kind, case, gains=gains, **options) for kind in ("pid", "ismc")}
+            if sensing_name == "ideal":
+                runs["pid_equivalent"] = simulate("pid", case, gains=equivalent, **options)
+            metrics = {
+                label: compute_metrics(r.t, r.error, r.voltage, r.voltage_limit)
+                for label, r in runs.items()
+            }
+            swings = {label: overshoot(r) for label, r in runs.items()}
+            peak = np.max(np.abs(runs["ismc"].s), axis=0) / np.asarray(gains.column("phi"))
+            layer = (float(peak[0]), float(peak[1]), float(peak[2]))
+            stem = _stem(name, sensing_name, plant_name)
+            pair = [runs["pid"], runs["ismc"]]
+            title = f"{name}, {plant_name} plant, {sensing_name} sensing"
+            folder.write(
+                {
+                    f"{stem}.png": functools.partial(_plot, pair, title=title),
+                    f"{stem}.csv": functools.partial(_csv, pair),
+                }
+            )
+            figure, csv = folder.target(f"{stem}.png"), folder.target(f"{stem}.csv")
+            cases.append(
+                SimulationCase(
+                    name, sensing_name, plant_name, runs, metrics, swings, layer, figure, csv
+                )
+            )
+    return cases
+
+
+def _plot(runs: list[Results], path: Path, *, title: str) -> None:
+    from omni_toolbox.plotting import plot_tracking
+
+    plot_tracking(runs, path, title=title)
+
+
+def _csv(runs: list[Results], path: Path) -> None:
+    from omni_toolbox.simulate import write_csv
+
+    write_csv(runs, path)
+
+
+def _export_stage(robot: RobotParams, gains: Gains, folder: OutputFolder) -> list[Any]:
+    from omni_toolbox.codegen import export_controller
+    from omni_toolbox.codegen.verify import verify_precisions
+
+    reports = []
+    for kind in EXPORT_KINDS:
+        # One directory per controller: each has its own Makefile and CMakeLists.txt.
+        exported = export_controller(robot, gains, folder.path / "c" / kind, kind=kind)
+        folder.record(f"c/{kind}/{name}" for name in export_file_names("omni", kind))
+        # The double export is written; the float twin is verified in a scratch directory.
+        reports.extend(verify_precisions(exported))
+    return reports
+
+
+def run_pipeline(
+    robot: RobotParams | None = None,
+    *,
+    spec: PDSpec | None = None,
+    uncertainty: UncertaintySpec | None = None,
+    sample_rate: float = 1000.0,
+    bound: str = "auto",
+    velocity_envelope: tuple[float, float, float] | None = None,
+    out_dir: str | Path = "omni_out",
+    progress: Callable[[str], None] | None = None,
+    force: bool = False,
+    out_option: str = "out_dir",
+) -> PipelineResult:
+    """Run derive, tune, simulate, export and report (module docstring) into ``out_dir``.
+
+    Parameters
+    ----------
+    robot : RobotParams, optional
+        Default ``RobotParams.default()``.
+    spec : PDSpec, optional
+        The PD spec of :func:`design.tune.tune`; default ``omega_n = 10``, ``zeta = 1``.
+    uncertainty : UncertaintySpec, optional
+        Default the documented default box.
+    sample_rate : float
+        Controller rate, Hz.
+    bound : {"auto", "voltage", "layer"}
+        How ``delta`` is bounded (:func:`design.tune.tune`).
+    velocity_envelope : 3 floats, optional
+        Bound of ``|P_w'|`` that ``delta`` covers (:func:`design.tune.tune`).
+    out_dir : path
+        Created if missing. Its files are guarded by the manifest of
+        :mod:`omni_toolbox.app.outputs`: the pipeline replaces only its own
+        unchanged earlier output (:func:`planned_outputs`), and stops before any
+        work if it would replace another file.
+    progress : callable, optional
+        Called with each stage's name (:data:`STAGES`) as it starts.
+    force : bool
+        Replace files of the folder that the toolbox did not write, or that changed since.
+    out_option : str
+        How messages name ``out_dir`` (``"--out"`` for the command line).
+
+    Raises
+    ------
+    OutputConflictError
+        If a file to be written exists and is not the toolbox's unchanged
+        output (and ``force`` is False); nothing has been computed yet.
+    OutputPathError
+        If ``out_dir`` is a file or cannot be created.
+    """
+    from design.specs import PoleSpec
+    from design.tune import tune
+    from omni_toolbox.app.report import write_report
+
+    robot = RobotParams.default() if robot is None else robot
+    uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty
+    seconds: dict[str, float] = {}
+
+    def stage(name: str) -> float:
+        if progress is not None:
+            progress(name)
+        return time.perf_counter()
+
+    # Checked before any work; a rejected spec or an interruption removes the folders it made.
+    with OutputFolder.prepare(out_option, Path(out_dir), planned_outputs(), force=force) as folder:
+        start = stage("derive")
+        checks = _derive_stage(robot)
+        seconds["derive"] = time.perf_counter() - start
+
+        start = stage("tune")
+        design = tune(
+            robot,
+            PoleSpec(omega_n=10.0, zeta=1.0) if spec is None else spec,
+            uncertainty=uncertainty,
+            sample_time=1.0 / sample_rate,
+            bound=bound,  # type: ignore[arg-type]
+            velocity_envelope=velocity_envelope,
+        )
+        folder.write({"gains.toml": design.gains.to_toml})
+        seconds["tune"] = time.perf_counter() - start
+
+        start = stage("simulate")
+        cases = _simulate_stage(robot, design.gains, uncertainty, folder)
+        seconds["simulate"] = time.perf_counter() - start
+
+        start = stage("export")
+        exports = _export_stage(robot, design.gains, folder)
+        seconds["export"] = time.perf_counter() - start
+
+        start = stage("report")
+        result = PipelineResult(folder.path, robot, design, checks, cases, exports, seconds)
+        folder.write({"report.md": lambda path: write_report(result, path)})
+        seconds["report"] = time.perf_counter() - start
+        folder.commit()
+    return dataclasses.replace(result, report=folder.target("report.md"))
