@@ -24,6 +24,7 @@ from omni_toolbox.app.cli.options import (
     warn_if_designed_for_another_robot,
 )
 from omni_toolbox.app.manifest import OutputFolder, export_file_names
+from omni_toolbox.app.notes import certificate_note
 from omni_toolbox.app.outputs import check_paths_distinct
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
@@ -86,6 +87,9 @@ def command(
     gains, gains_source = _load_gains(gains_path)
     if gains_path is not None:
         warn_if_designed_for_another_robot(gains, params)
+    note = certificate_note(gains)
+    if note is not None:
+        click.echo(note, err=True)
     names = export_file_names(prefix, controller)
     with OutputFolder.prepare("--out", out, names, force=force) as folder:
         result = export_controller(
