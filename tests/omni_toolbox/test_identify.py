@@ -112,7 +112,11 @@ def test_fixed_mass_recovers_every_parameter(logs: dict[str, Path]) -> None:
     robot = RobotParams.from_toml(root / "id.toml")
     assert robot.inertia == pytest.approx(TRUE.inertia, rel=0.02)
     invoke("robot", "--robot", str(root / "id.toml"))
-    invoke("tune", "--robot", str(root / "id.toml"), "--uncertainty", str(root / "unc.toml"))
+    # At omega_n = 10 rad/s this 12 V robot would saturate on the circle (tune refuses that).
+    invoke(
+        "tune", "--robot", str(root / "id.toml"), "--uncertainty", str(root / "unc.toml"),
+        "--omega-n", "6", "--zeta", "1",
+    )  # fmt: skip
 
 
 def test_uncertainty_box_covers_the_intervals_and_the_friction(logs: dict[str, Path]) -> None:
