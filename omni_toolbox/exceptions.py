@@ -16,6 +16,7 @@ __all__ = [
     "GeneratedCodeError",
     "InputFileError",
     "LayoutWarning",
+    "LogError",
     "NotApplicableError",
     "OmniToolboxError",
     "OutputConflictError",
@@ -134,3 +135,7 @@ class ToolchainError(OmniToolboxError, RuntimeError):
 
 class FixedPointError(OmniToolboxError, ValueError):
     """A law cannot be lowered to fixed point (an operation or range it does not support)."""
+
+
+class LogError(OmniToolboxError, ValueError):
+    """A logged run cannot be used for identification (bad columns, time, values or excitation)."""
