@@ -197,8 +197,13 @@ def test_inverse_rows_closed_form(robot: RobotParams, theta: float) -> None:
 def test_allocation_is_minimum_norm_right_inverse(robot: RobotParams, theta: float) -> None:
     _, input_matrix = model.dynamics_matrices(robot, theta)
     allocation = model.input_allocation(robot, theta)
-    assert_rel(input_matrix @ allocation, np.eye(3), 1e-9)
-    assert_rel(allocation, np.linalg.pinv(input_matrix), 1e-9)
+    # Rounding of a right inverse grows with the conditioning of B_w (heavy robots with
+    # little inertia reach cond ~ 1e3): eps cond for B A = I, eps cond^2 against another
+    # algorithm's pseudo-inverse. Factors measured over 3000 examples: 250 and 20.
+    condition = np.linalg.cond(input_matrix)
+    eps = np.finfo(float).eps
+    assert_rel(input_matrix @ allocation, np.eye(3), max(1e-9, 1e4 * eps * condition))
+    assert_rel(allocation, np.linalg.pinv(input_matrix), max(1e-9, 1e3 * eps * condition**2))
 
 
 @given(robots(), angles_rad)
