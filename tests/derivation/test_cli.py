@@ -84,7 +84,7 @@ def test_bad_wheel_angles_are_user_errors(angles: str, message: str) -> None:
 def test_import_stays_light() -> None:
     """Importing omni_toolbox and the derive command module must not import SymPy."""
     code = (
-        "import sys, omni_toolbox, omni_toolbox.cli, omni_toolbox.cli.derive; "
+        "import sys, omni_toolbox, omni_toolbox.cli, omni_toolbox.app.cli.derive; "
         "assert 'sympy' not in sys.modules, 'sympy imported'"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
