@@ -94,7 +94,32 @@ def voltage_candidate(setting: Setting) -> Candidate:
             f"{'+'.join(setting.names)}: reference speed with the initial transient + error "
             "velocity allowed by Phi"
         )
-    return _finish(setting, "voltage", bound.delta, bound, None, source)
+    return _finish(
+        setting, "voltage", bound.delta, bound, None, source, refusal=_sampled_transient(setting)
+    )
+
+
+def _sampled_transient(setting: Setting) -> str | None:
+    """Why the voltage bound cannot certify these design scenarios, or None.
+
+    The sampled surface picks up, besides the response to ``d``, a term of about
+    ``(T_s / 2) K_d U`` from the PD transient of the initial error (one sample of delay
+    and the hold), which is not proportional to ``delta``. The layer bound carries it
+    (``LayerBound.transient``); the voltage bound's ``delta`` does not, so measured
+    ``|s|`` exceeded ``Phi`` up to 40-fold on tiny boxes. Until that term is part of the
+    voltage bound, it certifies only scenarios that start without error.
+    """
+    started = [
+        case.scenario.name
+        for case in setting.cases
+        if np.any(case.error != 0.0) or np.any(case.rate != 0.0)
+    ]
+    if not started:
+        return None
+    return (
+        f"{', '.join(started)} start(s) with an error, and the voltage bound does not cover "
+        "the sampled transient it excites in s (|s| may exceed Phi); use the layer bound"
+    )
 
 
 def layer_candidate(setting: Setting) -> Candidate:
@@ -126,6 +151,8 @@ def _finish(
     bound: PerturbationBound,
     layer: LayerBound | None,
     source: str,
+    *,
+    refusal: str | None = None,
 ) -> Candidate:
     axes = tuple(
         design_axis(
@@ -153,7 +180,15 @@ def _finish(
         (case, *error_envelope(case, kp, kd, phi, (to_error, to_rate))) for case in setting.cases
     ]
     need = voltage_need(setting.robot, cases, kp=kp, kd=kd, rho=rho)
-    certificate = certify(setting.robot, need, scenarios=setting.names, bound=name)
+    certificate = certify(
+        setting.robot,
+        need,
+        scenarios=setting.names,
+        bound=name,
+        # Only the voltage bound sizes delta for |u| <= V: the need must stay within it.
+        voltage=setting.voltage if name == "voltage" else None,
+        refusal=refusal,
+    )
     return Candidate(
         bound=name,
         delta=delta,

@@ -113,6 +113,8 @@ class Certificate:
         Axes whose demand exceeds their authority.
     scenarios : tuple of str
         The design scenarios the certificate is for (their references and initial poses).
+    refused : bool
+        Not certified because the bound's assumptions fail, whatever the voltages.
     """
 
     certified: bool
@@ -124,6 +126,8 @@ class Certificate:
     saturating_wheels: tuple[int, ...]
     limiting_axes: tuple[str, ...]
     scenarios: tuple[str, ...]
+    refused: bool = False
+    """True when the bound's own assumptions fail on the design scenarios (not the drives)."""
 
 
 def _allocation(robot: RobotParams) -> tuple[Array, Array]:
@@ -243,9 +247,20 @@ def certify(
     *,
     scenarios: Sequence[str],
     bound: str,
+    voltage: float | None = None,
+    refusal: str | None = None,
 ) -> Certificate:
-    """The :class:`Certificate` of a design whose worst-case voltages are ``need``."""
+    """The :class:`Certificate` of a design whose worst-case voltages are ``need``.
+
+    ``voltage`` is the range ``|u_k| <= V`` the design's ``delta`` was sized for
+    (the voltage bound): the need is checked against ``min(V, voltage_limit)``, since a
+    wheel above ``V`` leaves the range ``delta`` covers. ``refusal``, when given, is why
+    the bound's own assumptions fail on the design scenarios: the design is then not
+    certified whatever the voltages.
+    """
     limit = float(robot.voltage_limit)
+    if voltage is not None:
+        limit = min(limit, float(voltage))
     authority = axis_authority(robot)
     volts = np.asarray(need.voltage_needed)
     saturating = tuple(int(k) + 1 for k in np.flatnonzero(volts > limit))
@@ -253,6 +268,11 @@ def certify(
         AXES[i] for i in range(3) if need.demand[i] > authority[i] and need.demand[i] > 0.0
     )
     where = ", ".join(scenarios)
+    if refusal is not None:
+        return Certificate(
+            False, f"not certified: {refusal}", tuple(volts.tolist()), limit,
+            authority, need.demand, saturating, limiting, tuple(scenarios), refused=True,
+        )  # fmt: skip
     if not saturating:
         reason = (
             f"certified ({bound} bound): |s| <= Phi and |e| within the error bound for every "
@@ -273,8 +293,9 @@ def certify(
     else:
         culprit = f"feedforward alone {need.feedforward[wheel]:.3g} V"
     reason = (
-        f"not certified: the drives saturate (wheel {wheel + 1} needs {volts[wheel]:.4g} V of "
-        f"{limit:g} V on {need.worst_scenario} at t = {need.worst_time:.3g} s; {culprit})"
+        f"not certified: the drives saturate (wheel {wheel + 1} may need up to "
+        f"{volts[wheel]:.4g} V (worst case over the box) of {limit:g} V on "
+        f"{need.worst_scenario} at t = {need.worst_time:.3g} s; {culprit})"
     )
     return Certificate(
         False, reason, tuple(volts.tolist()), limit, authority, need.demand, saturating, limiting,

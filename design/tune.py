@@ -301,11 +301,12 @@ def _choose(
         tried.append(candidate)
         rejected.append((name, candidate.certificate.reason))
     if not tried:
-        # auto and every bound failed outright: the first failure is the likelier fault.
-        raise SpecError(rejected[0][1])
-    best = min(tried, key=lambda c: max(c.need.voltage_needed))
+        # auto and every bound failed outright: say why for each.
+        raise SpecError(_reasons(rejected))
+    # A bound whose own assumptions fail is no design at all: prefer those that only saturate.
+    best = min(tried, key=lambda c: (c.certificate.refused, max(c.need.voltage_needed)))
     if not allow_saturation:
-        raise SpecError(f"{best.bound} bound {best.certificate.reason}; {REMEDY}")
+        raise SpecError(f"{_reasons(rejected)}; {REMEDY}")
     rejected = [(name, why) for name, why in rejected if name != best.bound]
     why = (
         "given (--bound), not certified"
@@ -313,3 +314,11 @@ def _choose(
         else "auto: no bound certifies; the one with the smaller voltage need"
     )
     return best, why, rejected
+
+
+def _reasons(rejected: list[tuple[str, str]]) -> str:
+    """Every rejected bound with its reason, on one line (``auto`` reports all it tried)."""
+    return "; ".join(
+        f"{name} bound {why}" if why.startswith("not certified") else f"{name} bound: {why}"
+        for name, why in rejected
+    )

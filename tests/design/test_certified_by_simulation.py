@@ -18,6 +18,7 @@ import pytest
 from design.specs import PoleSpec
 from design.tune import tune
 from omni_toolbox.disturbances import ConstantLoad
+from omni_toolbox.exceptions import SpecError
 from omni_toolbox.params import RobotParams, stack_params
 from omni_toolbox.scenarios import SCENARIOS
 from omni_toolbox.simulate import simulate_batch
@@ -91,3 +92,42 @@ def test_layer_bound_with_the_transient_holds_where_theta_des_is_constant() -> N
 def test_a_certified_default_robot_design_holds_with_the_loads() -> None:
     """The default robot with a small box at omega_n = 4: auto certifies (layer bound)."""
     _confirm(RobotParams.default(), SMALL, spec=PoleSpec(omega_n=4.0, zeta=1.0))
+
+
+# Model exact, tiny loads: the voltage bound's delta is tiny, but the sampled surface
+# still carries the PD transient of the initial error (not proportional to delta).
+TINY_BOX = UncertaintySpec(
+    mass=0.0,
+    inertia=0.0,
+    torque_constant=0.0,
+    armature_resistance=0.0,
+    wheel_radius=0.0,
+    force=0.01,
+    torque=0.001,
+)
+
+
+def test_the_voltage_bound_does_not_certify_the_sampled_transient() -> None:
+    """Its Phi (2e-5 m/s) was exceeded 40-fold on the nominal plant: it must not certify."""
+    spec = PoleSpec(omega_n=5.0, zeta=1.0)
+    with pytest.raises(SpecError, match=r"voltage bound not certified.*sampled transient"):
+        tune(uncertainty=TINY_BOX, spec=spec, bound="voltage")
+    design = tune(uncertainty=TINY_BOX, spec=spec, bound="voltage", allow_saturation=True)
+    assert not design.certified and design.certificate.refused
+
+
+def test_auto_on_a_tiny_box_certifies_only_what_holds() -> None:
+    """auto falls to the layer bound, and the simulator confirms |s| <= Phi there."""
+    spec = PoleSpec(omega_n=5.0, zeta=1.0)
+    design = tune(uncertainty=TINY_BOX, spec=spec)
+    assert design.bound_method == "layer"
+    assert "voltage bound not used" in design.bound_reason
+    _confirm(RobotParams.default(), TINY_BOX, spec=spec)
+
+
+def test_the_need_is_checked_against_the_voltage_delta_covers() -> None:
+    """delta sized for |u| <= 0.5 V: the need must be checked against 0.5 V, not 24 V."""
+    design = tune(voltage=0.5, bound="voltage", allow_saturation=True)
+    assert design.certificate.voltage_limit == 0.5
+    assert not design.certified
+    assert max(design.certificate.voltage_needed) > 0.5

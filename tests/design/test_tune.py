@@ -75,9 +75,17 @@ def test_reference_envelope_is_the_paper_circle() -> None:
 
 
 def test_no_uncertainty_gives_zero_switching() -> None:
-    design = tune(uncertainty=EXACT)
+    # delta over the voltage range is 0 for an exact model, but that bound ignores the
+    # sampled transient of the initial error, so it does not certify the paper scenarios.
+    design = tune(uncertainty=EXACT, bound="voltage", allow_saturation=True)
     assert design.gains.column("rho") == (0.0, 0.0, 0.0)
     assert design.gains.column("phi") == (0.0, 0.0, 0.0)
+    assert not design.certified
+    # What auto certifies covers that transient: |s| <= 0 would be false. (At omega_n = 10
+    # the layer bound's rho for it makes the drives saturate, hence the slower spec.)
+    certified = tune(uncertainty=EXACT, spec=PoleSpec(omega_n=4.0, zeta=1.0))
+    assert certified.certified and certified.bound_method == "layer"
+    assert all(rho > 0.0 for rho in certified.gains.column("rho"))
 
 
 @pytest.mark.parametrize(
