@@ -74,6 +74,9 @@ class Design:
         Names of the design scenarios (reference and initial pose) everything is for.
     initial_error : tuple of 3 float
         Largest ``|e(0)|`` over the design scenarios, m, m, rad.
+    steady_residual : tuple of 3 float
+        Largest ``|e_0|`` of the PD transient from the initial error left in the last
+        second of a design scenario (:func:`design.transient.steady_residual`), m, m, rad.
     """
 
     gains: Gains
@@ -87,6 +90,14 @@ class Design:
     rejected: tuple[tuple[str, str], ...] = ()
     scenarios: tuple[str, ...] = ()
     initial_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    steady_residual: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def steady_error_bound(self) -> tuple[float, float, float]:
+        """Bound of the steady error (last second): ``||h||_1 Phi`` plus the residual, m, rad."""
+        pairs = zip(self.axes, self.steady_residual, strict=True)
+        bound = [axis.bounds.error_bound + residual for axis, residual in pairs]
+        return (bound[0], bound[1], bound[2])
 
     @property
     def certified(self) -> bool:

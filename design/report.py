@@ -61,12 +61,17 @@ are ``[re, im]`` pairs; infinite margins are ``null``):
 ``voltage_limit``              the drives' limit, V (a number)
 ``scenarios``                  the design scenarios (reference and initial pose), names
 ``initial_error``              largest ``|e(0)|`` over them, m, m, rad
+``steady_residual``            what the PD transient from the initial error still leaves in the
+                               last second of a design scenario, m, m, rad (bound over it)
+``steady_error_bound``         ``error_bound + steady_residual``: the steady error's bound, m, rad
 ``layer_transient``            largest ``|s|`` the initial errors excite in the layer loop (m/s,
                                rad/s); ``null`` unless ``bound_method`` is ``"layer"``
 =============================  ==================================================================
 
-``error_bound`` is the printed bound: with ``certified`` true, the error on each
-design scenario ends within it for every plant of the box (:mod:`design.tune`).
+``error_bound`` is ``||h||_1 Phi``, what ``|s| <= Phi`` leaves once the initial error's
+transient has died out; ``steady_error_bound`` adds what that transient still leaves in
+the last second: with ``certified`` true, the steady error of each design scenario is
+within it for every plant of the box (:mod:`design.tune`).
 """
 
 from __future__ import annotations
@@ -177,6 +182,8 @@ def _certificate(design: Design) -> dict[str, Any]:
         "voltage_limit": None if certificate is None else certificate.voltage_limit,
         "scenarios": list(design.scenarios),
         "initial_error": list(design.initial_error),
+        "steady_residual": list(design.steady_residual),
+        "steady_error_bound": list(design.steady_error_bound),
         "layer_transient": None if layer is None else list(layer.transient),
     }
 
@@ -218,6 +225,8 @@ _ROWS = (
     ("kappa x max gain ratio", "kappa_effective"),
     ("error bound ||h||_1 Phi [m, rad]", "error_bound"),
     ("Phi / kd [m, rad]", "error_bound_peak"),
+    ("PD transient left, last 1 s [m, rad]", "steady_residual"),
+    ("steady error bound (sum) [m, rad]", "steady_error_bound"),
     ("initial error |e(0)| [m, rad]", "initial_error"),
     ("Authority (at rest, full voltage)", None),
     ("drives give [m/s^2, rad/s^2]", "authority"),

@@ -47,9 +47,13 @@ __all__ = [
     "initial_error",
     "orbit",
     "sample_scenario",
+    "steady_residual",
 ]
 
 Array = npt.NDArray[np.float64]
+
+STEADY_WINDOW = 1.0
+"""The final window the steady error is measured over, s (``omni_toolbox.metrics``' default)."""
 
 REFERENCE_SAMPLES = 4001
 """Samples of each design scenario's reference over its duration (1 ms for the paper's 4 s)."""
@@ -165,3 +169,22 @@ def error_envelope(
     e0, de0 = samples.free(kp, kd)
     to_error, to_rate = gains
     return np.abs(e0) + to_error * phi, np.abs(de0) + to_rate * phi
+
+
+def steady_residual(
+    samples: ScenarioSamples, kp: Array, kd: Array, window: float = STEADY_WINDOW
+) -> Array:
+    """Bound of ``|e_0(t)|`` over the last ``window`` s of the scenario, per axis, ``(3,)``.
+
+    ``e_0`` is the free response of ``e'' + K_d e' + K_p e = 0`` (eq. (47)) from the
+    scenario's initial error (:func:`free_response`, exact at the grid points). The
+    steady error ``|e| <= |e_0| + ||h||_1 Phi`` (module docstring) holds the printed
+    ``||h||_1 Phi`` only once ``e_0`` has died out; this is what is left of it. Between
+    grid points ``|e_0|`` moves by at most one grid step times ``max |e_0'|``, which is
+    added, so the value bounds every time of the window, not only the samples.
+    """
+    e0, de0 = samples.free(kp, kd)
+    inside = samples.times >= samples.times[-1] - window
+    step = float(samples.times[1] - samples.times[0]) if len(samples.times) > 1 else 0.0
+    peak = np.max(np.abs(e0[inside]), axis=0, initial=0.0)
+    return peak + step * np.max(np.abs(de0[inside]), axis=0, initial=0.0)

@@ -79,7 +79,7 @@ from design.loop_checks import (
 )
 from design.record import AxisDesign, BoundMethod, Design, spec_record
 from design.specs import PDSpec, PoleSpec, pd_gains
-from design.transient import sample_scenario
+from design.transient import sample_scenario, steady_residual
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import DEFAULT_KAPPA, Gains
@@ -237,6 +237,9 @@ def tune(
         certificate=certificate.reason,
     )
     initial = [max(abs(float(c.error[i])) for c in setting.cases) for i in range(3)]
+    kp_axes = np.array([a.gains.kp for a in chosen.axes])
+    kd_axes = np.array([a.gains.kd for a in chosen.axes])
+    residual = np.max([steady_residual(case, kp_axes, kd_axes) for case in setting.cases], axis=0)
     return Design(
         gains=gains,
         axes=chosen.axes,
@@ -249,6 +252,7 @@ def tune(
         rejected=tuple(rejected),
         scenarios=setting.names,
         initial_error=(initial[0], initial[1], initial[2]),
+        steady_residual=(float(residual[0]), float(residual[1]), float(residual[2])),
     )
 
 

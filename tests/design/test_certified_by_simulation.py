@@ -131,3 +131,30 @@ def test_the_need_is_checked_against_the_voltage_delta_covers() -> None:
     assert design.certificate.voltage_limit == 0.5
     assert not design.certified
     assert max(design.certificate.voltage_needed) > 0.5
+
+
+def test_the_steady_bound_carries_what_the_pd_transient_leaves() -> None:
+    """omega_n = 2: the initial error has not died out in the last second of the line."""
+    box = dataclasses.replace(TINY_BOX, force=2.0, torque=0.2)
+    robot = RobotParams.default()
+    design = tune(robot, uncertainty=box, spec=PoleSpec(omega_n=2.0, zeta=1.0))
+    assert design.certified
+    printed = np.array(design.steady_error_bound)
+    phi_only = np.array([axis.bounds.error_bound for axis in design.axes])
+    for name in ("line", "circle"):
+        case = SCENARIOS[name]
+        runs = simulate_batch(
+            "ismc",
+            case.trajectory,
+            case.initial_pose,
+            robot=robot,
+            plant_robot=stack_params([robot]),
+            gains=design.gains,
+            disturbances=[[]],
+            duration=case.duration,
+        )
+        steady = runs.t >= case.duration - 1.0
+        error = np.max(np.abs(runs.error[:, steady]), axis=(0, 1))
+        assert np.all(error <= printed), name
+        # Not vacuous: ||h||_1 Phi alone does not hold here (4.0 mm against 1.5 mm on y).
+        assert np.any(error > phi_only), name

@@ -58,7 +58,9 @@ poles are [re, im] pairs; infinite margins are null. Keys:
   gain_margin_discrete, gain_margin_lower_discrete,
   phase_margin_discrete_deg, crossover_discrete   the same, sampled + delay
   bandwidth               -3 dB bandwidth of the PD closed loop, rad/s
-  error_bound             ||h||_1 Phi: the printed bound the error ends within
+  error_bound             ||h||_1 Phi: what |s| <= Phi leaves after the transient
+  steady_residual         the PD transient from e(0) left in the last second
+  steady_error_bound      error_bound + steady_residual: the steady error's bound
   error_bound_peak        Phi / K_d (sinusoidal peak gain)
   kappa, kappa_effective  T_s rho / Phi, and times the largest gain ratio
   velocity_envelope       bound of |P_w'| used for delta; voltage: V covered
