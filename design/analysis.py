@@ -124,17 +124,48 @@ def _margins(loop: Any) -> tuple[float, float, float, float]:
 
 
 def _bandwidth(closed: Any) -> float:
-    """``control.bandwidth``, checked: ``|T(j w_b)|`` is 3 dB below ``|T(0)|``."""
-    import control
+    """The lowest ``w > 0`` where ``|T(j w)|`` is 3 dB below ``|T(0)|``, rad/s; inf if none.
 
-    with warnings.catch_warnings():
-        # Its root finder may step through a NaN on the way for lightly damped loops.
-        warnings.filterwarnings("ignore", category=RuntimeWarning)
-        bandwidth = float(control.bandwidth(closed))
-    level = abs(complex(np.ravel(closed(1j * bandwidth))[0])) / abs(closed.dcgain())
-    if not math.isclose(level, 10.0 ** (-3.0 / 20.0), rel_tol=1e-6):
-        raise DesignError(f"control.bandwidth returned {bandwidth:g} rad/s, not a -3 dB point")
+    In closed form, not by ``control.bandwidth``: its search returned ``inf`` for PD loops
+    whose magnitude first rises above ``|T(0)|`` (zeta = 1 near omega_n = 3). With
+    ``T = N/D``, ``|T(j w)|^2 = 10^(-3/10) |T(0)|^2`` is the polynomial ``|N(j w)|^2 =
+    10^(-3/10) |T(0)|^2 |D(j w)|^2`` in ``w^2``; its smallest positive real root is the point. A
+    response that never falls 3 dB (no such root) has no finite bandwidth: inf, which
+    :mod:`design.loop_checks` rejects as too fast for the sample rate.
+    """
+    numerator = np.atleast_1d(np.squeeze(closed.num[0][0])).astype(float)
+    denominator = np.atleast_1d(np.squeeze(closed.den[0][0])).astype(float)
+    # -3 dB exactly (10^(-3/20)), as control.bandwidth defines it, not 1/sqrt(2).
+    level = abs(float(numerator[-1]) / float(denominator[-1])) ** 2 * 10.0 ** (-0.3)
+    equation = np.polysub(_magnitude_squared(numerator), level * _magnitude_squared(denominator))
+    roots = np.roots(np.trim_zeros(equation, "f")) if np.any(equation) else np.array([])
+    real = roots.real[
+        (np.abs(roots.imag) <= 1e-9 * np.maximum(1.0, np.abs(roots))) & (roots.real > 0.0)
+    ]
+    if real.size == 0:
+        return math.inf
+    bandwidth = float(np.sqrt(np.min(real)))
+    gain = abs(complex(np.ravel(closed(1j * bandwidth))[0])) / abs(closed.dcgain())
+    if not math.isclose(gain, 10.0 ** (-3.0 / 20.0), rel_tol=1e-6):
+        raise DesignError(f"bandwidth {bandwidth:g} rad/s is not a -3 dB point (gain {gain:g})")
     return bandwidth
+
+
+def _magnitude_squared(coefficients: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """``|P(j w)|^2`` of the real polynomial ``P`` (highest power first), in powers of ``w^2``.
+
+    ``P(j w) = E(w^2) + j w O(w^2)`` from its even and odd parts, so
+    ``|P(j w)|^2 = E^2 + w^2 O^2``, with the signs of ``j^k`` folded into ``E`` and ``O``.
+    """
+    powers = coefficients[::-1]  # lowest power first
+    even = np.array([powers[k] * (-1.0) ** (k // 2) for k in range(0, len(powers), 2)])
+    odd = np.array([powers[k] * (-1.0) ** (k // 2) for k in range(1, len(powers), 2)])
+    result = np.polynomial.polynomial.polymul(even, even)
+    if odd.size:
+        result = np.polynomial.polynomial.polyadd(
+            result, np.concatenate([[0.0], np.polynomial.polynomial.polymul(odd, odd)])
+        )
+    return np.asarray(result[::-1], dtype=float)  # highest power first
 
 
 @functools.lru_cache(maxsize=64)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -43,3 +45,24 @@ def test_sampled_margins_match_a_frequency_sweep(kp: float, kd: float, ki: float
 
 def test_l1_norm_of_a_first_order_lag_is_its_dc_gain() -> None:
     assert l1_norm((2.0,), (1.0, 4.0)) == pytest.approx(0.5, rel=1e-3)
+
+
+@pytest.mark.parametrize("omega_n", [2.6, 2.8, 3.0, 3.1])
+def test_bandwidth_where_control_bandwidth_gave_inf(omega_n: float) -> None:
+    """zeta = 1 near omega_n = 3: the -3 dB point of (K_d s + K_p)/(s + omega_n)^2."""
+    import control
+
+    from design.specs import PoleSpec
+    from design.tune import tune
+
+    design = tune(spec=PoleSpec(omega_n=omega_n, zeta=1.0), allow_saturation=True)
+    kp, kd = omega_n**2, 2.0 * omega_n
+    closed = control.tf([kd, kp], [1.0, kd, kp])
+    for axis in design.axes:
+        bandwidth = axis.pd.bandwidth
+        assert math.isfinite(bandwidth)
+        gain = abs(complex(np.ravel(closed(1j * bandwidth))[0]))
+        assert gain == pytest.approx(10.0 ** (-3.0 / 20.0), rel=1e-9)
+        # The lowest such point: |T| stays above it below (it peaks above 1 first).
+        below = np.abs(np.ravel(closed(1j * np.linspace(1e-3, bandwidth * 0.999, 400))))
+        assert np.all(below > 10.0 ** (-3.0 / 20.0))
