@@ -140,9 +140,27 @@ def _check_delta(axis_name: str, axis: AxisGains, spec: Mapping[str, Any]) -> No
             )
 
 
+_ACTS_ON = {
+    "mass": ("x", "y"),
+    "inertia": ("theta",),
+    "torque_constant": ("x", "y", "theta"),
+    "armature_resistance": ("x", "y", "theta"),
+    "wheel_radius": ("x", "y", "theta"),
+}
+"""The axes whose ``alpha``, ``beta`` or ``h`` (eq. (9)) each relative error changes.
+
+Eq. (9): the mass scales ``H``, ``A_w`` and ``B_w`` of x and y only, the inertia those
+of theta only; the motor constants and the wheel radius scale every axis. The design's
+``delta`` is zero on an axis exactly when none of its errors or loads is nonzero
+(``tests/design`` checks this map against the box corners of the design).
+"""
+
+
 def _uncertain(box: UncertaintySpec, axis_name: str) -> bool:
-    """Whether the box perturbs ``axis_name``: any model error, or a load on that axis."""
-    model_error = any(getattr(box, name) > 0.0 for name in RELATIVE_PARAMETERS)
+    """Whether the box perturbs ``axis_name``: a model error acting on it, or its load."""
+    model_error = any(
+        getattr(box, name) > 0.0 for name in RELATIVE_PARAMETERS if axis_name in _ACTS_ON[name]
+    )
     load = box.torque if axis_name == "theta" else box.force
     return model_error or load > 0.0
 

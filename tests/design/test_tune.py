@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,7 @@ from design.specs import LoopSpec, PoleSpec
 from design.tune import reference_velocity_envelope
 from design.tune import tune as design_tune
 from design.uncertainty import UncertaintySpec
+from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
@@ -219,3 +221,20 @@ def test_extreme_specs_are_one_line_spec_errors_without_warnings(spec: object) -
             tune(spec=spec)
     assert "\n" not in str(info.value)
     assert "axis x" in str(info.value) or "--" in str(info.value)
+
+
+def test_a_mass_only_box_leaves_theta_unperturbed() -> None:
+    """Mass acts on x and y only (eq. (9)): rho_theta = 0 is then consistent, not an error."""
+    from design.perturbation import _corner_scalars
+    from omni_toolbox.gains import _ACTS_ON
+
+    robot = RobotParams.default()
+    for name, axes in _ACTS_ON.items():
+        box = dataclasses.replace(EXACT, **{name: 0.2})
+        spread = np.ptp(_corner_scalars(robot, box), axis=0)  # (alpha, beta, h) x axes
+        moved = tuple(AXES[i] for i in range(3) if np.any(spread[:, i] > 0.0))
+        assert moved == axes, name
+    box = dataclasses.replace(EXACT, mass=0.2)
+    for bound in ("voltage", "layer"):
+        design = tune(uncertainty=box, bound=bound)
+        assert design.gains.column("rho")[0] > 0.0
