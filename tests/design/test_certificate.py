@@ -206,3 +206,20 @@ def test_the_readme_robot_says_which_bound_and_keeps_other_envelopes_apart() -> 
     apart = lines.index("Voltage-range analysis on the reference envelope (not used)")
     assert all("over the voltage range" not in line for line in lines[:apart])
     assert any("over the voltage range" in line for line in lines[apart:])
+
+
+def test_auto_reports_why_each_bound_failed() -> None:
+    """Both bounds fail outright (an error bound no Phi meets): the line names both."""
+    with pytest.raises(SpecError) as info:
+        tune(error_bound=(1e-9, 1e-9, 1e-9))
+    message = str(info.value)
+    assert "\n" not in message
+    assert message.startswith("voltage bound: ") and "; layer bound: " in message
+
+
+def test_the_refusal_says_the_need_is_a_worst_case() -> None:
+    with pytest.raises(SpecError) as info:
+        tune(uncertainty=UncertaintySpec(force=100.0))
+    message = str(info.value)
+    assert "may need up to " in message and "V (worst case over the box) of 24 V" in message
+    assert "voltage bound not certified" in message and "layer bound not certified" in message
