@@ -79,7 +79,7 @@ from design.loop_checks import (
 )
 from design.record import AxisDesign, BoundMethod, Design, spec_record
 from design.specs import PDSpec, PoleSpec, pd_gains
-from design.transient import sample_scenario
+from design.transient import sample_scenario, steady_residual
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import DEFAULT_KAPPA, Gains
@@ -237,6 +237,9 @@ def tune(
         certificate=certificate.reason,
     )
     initial = [max(abs(float(c.error[i])) for c in setting.cases) for i in range(3)]
+    kp_axes = np.array([a.gains.kp for a in chosen.axes])
+    kd_axes = np.array([a.gains.kd for a in chosen.axes])
+    residual = np.max([steady_residual(case, kp_axes, kd_axes) for case in setting.cases], axis=0)
     return Design(
         gains=gains,
         axes=chosen.axes,
@@ -249,6 +252,7 @@ def tune(
         rejected=tuple(rejected),
         scenarios=setting.names,
         initial_error=(initial[0], initial[1], initial[2]),
+        steady_residual=(float(residual[0]), float(residual[1]), float(residual[2])),
     )
 
 
@@ -301,11 +305,12 @@ def _choose(
         tried.append(candidate)
         rejected.append((name, candidate.certificate.reason))
     if not tried:
-        # auto and every bound failed outright: the first failure is the likelier fault.
-        raise SpecError(rejected[0][1])
-    best = min(tried, key=lambda c: max(c.need.voltage_needed))
+        # auto and every bound failed outright: say why for each.
+        raise SpecError(_reasons(rejected))
+    # A bound whose own assumptions fail is no design at all: prefer those that only saturate.
+    best = min(tried, key=lambda c: (c.certificate.refused, max(c.need.voltage_needed)))
     if not allow_saturation:
-        raise SpecError(f"{best.bound} bound {best.certificate.reason}; {REMEDY}")
+        raise SpecError(f"{_reasons(rejected)}; {REMEDY}")
     rejected = [(name, why) for name, why in rejected if name != best.bound]
     why = (
         "given (--bound), not certified"
@@ -313,3 +318,11 @@ def _choose(
         else "auto: no bound certifies; the one with the smaller voltage need"
     )
     return best, why, rejected
+
+
+def _reasons(rejected: list[tuple[str, str]]) -> str:
+    """Every rejected bound with its reason, on one line (``auto`` reports all it tried)."""
+    return "; ".join(
+        f"{name} bound {why}" if why.startswith("not certified") else f"{name} bound: {why}"
+        for name, why in rejected
+    )
