@@ -87,7 +87,6 @@ def test_out_writes_a_gains_file_and_the_table_is_readable(tmp_path: Path) -> No
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--omega-n", "5"], "--omega-n needs --zeta"),
         (["--overshoot", "5"], "--overshoot needs --settling-time"),
         (["--omega-n", "5", "--zeta", "1", "--lqr-r", "1"], "give one spec form"),
         (["--omega-n", "abc", "--zeta", "1"], "'--omega-n': 'abc' is not a valid float"),
@@ -190,3 +189,13 @@ def test_help_says_what_is_certified() -> None:
     help_text = _run("--help").output
     assert "--allow-saturation" in help_text
     assert "certified" in help_text and "voltage_limit" in help_text
+
+
+def test_omega_n_alone_means_critical_damping() -> None:
+    from omni_toolbox.app.cli.options import SPEC_FORMS, parse_spec
+
+    names = [name for _, pair in SPEC_FORMS for name in pair]
+    alone = parse_spec(dict.fromkeys(names) | {"omega_n": 4.0}, command="tune")
+    assert (alone.omega_n, alone.zeta) == (4.0, 1.0)
+    zeta_only = parse_spec(dict.fromkeys(names) | {"zeta": 0.7}, command="tune")
+    assert (zeta_only.omega_n, zeta_only.zeta) == (10.0, 0.7)

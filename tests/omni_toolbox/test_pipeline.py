@@ -146,9 +146,9 @@ def test_cli_rejects_mixed_specs_and_a_file_as_out(tmp_path: Path) -> None:
     mixed = runner.invoke(cli, ["design", "--omega-n", "10", "--zeta", "1", "--crossover", "5"])
     assert mixed.exit_code == 2
     assert "give one spec form" in mixed.output
-    partial = runner.invoke(cli, ["design", "--omega-n", "10"])
+    partial = runner.invoke(cli, ["design", "--settling-time", "1"])
     assert partial.exit_code == 2
-    assert "--omega-n needs --zeta" in partial.output
+    assert "--settling-time needs --overshoot" in partial.output
     blocker = tmp_path / "file"
     blocker.write_text("")
     result = runner.invoke(cli, ["design", "--out", str(blocker)])

@@ -95,9 +95,14 @@ def spec_options(function: F) -> F:
     --crossover/--phase-margin``; the command receives them as keyword arguments."""
     decorators = [
         click.option(
-            "--omega-n", type=float, default=None, help="Natural frequency, rad/s (with --zeta)."
+            "--omega-n",
+            type=float,
+            default=None,
+            help="Natural frequency, rad/s (default 10; --zeta defaults to 1 with it).",
         ),
-        click.option("--zeta", type=float, default=None, help="Damping ratio (with --omega-n)."),
+        click.option(
+            "--zeta", type=float, default=None, help="Damping ratio (default 1; with --omega-n)."
+        ),
         click.option(
             "--settling-time",
             type=float,
@@ -163,6 +168,10 @@ def parse_spec(values: dict[str, Any], *, command: str) -> Any:
     if not given:
         return PoleSpec(omega_n=10.0, zeta=1.0)
     form, names = given[0]
+    if form == "poles":
+        # Critical damping is the documented default: --omega-n alone means zeta = 1.
+        values = {**values, "omega_n": values["omega_n"] if values["omega_n"] is not None else 10.0}
+        values["zeta"] = values["zeta"] if values["zeta"] is not None else 1.0
     missing = [n for n in names if values[n] is None]
     if missing:
         present = next(n for n in names if values[n] is not None)

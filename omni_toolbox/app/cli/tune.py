@@ -9,7 +9,8 @@ Usage::
         [--bound auto|voltage|layer] [--allow-saturation]
         [--out gains.toml] [--json]
 
-One spec form, given whole, for every axis; none means ``--omega-n 10 --zeta 1``.
+One spec form for every axis; none means ``--omega-n 10 --zeta 1``, and ``--omega-n`` alone
+means ``--zeta 1``.
 A partial or mixed spec, a bad file or a spec the sample rate cannot honour
 is one line ``error: ...`` on stderr and exit status 2.
 
@@ -142,7 +143,8 @@ def command(
     """Tune PD/PID gains and switching bounds with python-control.
 
     One spec form for every axis: --omega-n/--zeta, --settling-time/--overshoot,
-    --lqr-q/--lqr-r or --crossover/--phase-margin (default --omega-n 10 --zeta 1).
+    --lqr-q/--lqr-r or --crossover/--phase-margin (default --omega-n 10 --zeta 1;
+    --omega-n alone means --zeta 1).
 
     Certified: when no wheel needs more than voltage_limit on the paper's line and
     circle from their initial poses, for every plant of the uncertainty box and every
