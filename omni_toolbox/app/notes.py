@@ -29,6 +29,6 @@ def certificate_note(gains: Gains) -> str | None:
     if gains.certified is not False:
         return None
     return (
-        f"note: these gains are NOT CERTIFIED ({certificate_reason(gains)}): "
-        "|s| <= Phi and the error bound are not guaranteed"
+        "note: these gains are NOT CERTIFIED, so |s| <= Phi and the error bound are not "
+        f"guaranteed, because {certificate_reason(gains)}"
     )

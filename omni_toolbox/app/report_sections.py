@@ -214,9 +214,18 @@ def certificate_lines(result: PipelineResult, *, where: Where) -> list[str]:
             return []
         certificate = result.design.certificate
         reason = "" if certificate is None else f" {_because(certificate.reason)}."
+        ideal = [case.s_over_phi for case in result.cases if case.sensing == "ideal"]
+        measured = (
+            f" (the ideal-sensing runs of section 3 stay at max |s|/Phi <= "
+            f"{max(max(r) for r in ideal):.2g}, but that is measured, not proven)"
+            if ideal
+            else ""
+        )
         lines = [
-            f"**Not certified.**{reason} The guarantee (|s| <= Phi, hence the error bound of "
-            "section 2) does not hold on these axes:",
+            f"**Not certified.**{reason} The voltage each wheel needs is a worst case over "
+            "every plant of the uncertainty box, every load within its bounds and the whole "
+            "error envelope, so the drives may saturate; then the guarantee (|s| <= Phi, hence "
+            f"the error bound of section 2) is not guaranteed on these axes{measured}:",
             "",
         ]
         lines += [f"- {axis}: {why}" for axis, why in missing]

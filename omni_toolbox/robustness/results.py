@@ -170,8 +170,8 @@ def summary_table(result: CampaignResult, *, gains: Gains | None = None) -> str:
     if gains is not None and gains.certified is False:
         reason = gains.certificate.removeprefix("not certified: ") or "no reason recorded"
         lines.append(
-            f"NOT CERTIFIED ({reason}): the fractions below measure the design, "
-            "they do not confirm a guarantee"
+            "NOT CERTIFIED: the fractions below measure the design, they do not confirm a "
+            f"guarantee, because {reason}"
         )
     lines += [
         f"{result.controller.upper()}: {result.samples.size} samples",

@@ -27,7 +27,8 @@ def test_the_note_names_the_reason_and_only_for_uncertified_gains() -> None:
     gains = dataclasses.replace(Gains.default(), certified=False, certificate=REASON)
     assert certificate_reason(gains) == REASON.removeprefix("not certified: ")
     note = certificate_note(gains)
-    assert note is not None and "NOT CERTIFIED (the drives saturate (wheel 2 needs 31 V" in note
+    assert note is not None and "NOT CERTIFIED, so |s| <= Phi" in note
+    assert note.endswith(", because " + REASON.removeprefix("not certified: "))
     assert certificate_note(Gains.default()) is None  # unknown: nothing was claimed
     certified = dataclasses.replace(Gains.default(), certified=True, certificate="certified")
     assert certificate_note(certified) is None
@@ -39,7 +40,7 @@ def test_simulate_says_so(uncertified: Path) -> None:
     args = ["simulate", "--scenario", "line", "--controller", "ismc", "--gains", str(uncertified)]
     result = CliRunner().invoke(cli, args)
     assert result.exit_code == 0, result.output
-    assert "NOT CERTIFIED (the drives saturate" in result.stderr
+    assert "because the drives saturate" in result.stderr
     assert "NOT CERTIFIED" not in result.stdout  # the table stays clean
 
 
@@ -48,7 +49,8 @@ def test_robustness_says_so_in_the_table_and_the_json(uncertified: Path, tmp_pat
     args += ["--gains", str(uncertified)]
     table = CliRunner().invoke(cli, args)
     assert table.exit_code == 0, table.output
-    assert table.stdout.startswith("NOT CERTIFIED (the drives saturate")
+    assert table.stdout.startswith("NOT CERTIFIED: the fractions")
+    assert "because the drives saturate" in table.stdout.splitlines()[0]
     assert "NOT CERTIFIED" in table.stderr
     out = tmp_path / "campaign"
     as_json = CliRunner().invoke(cli, [*args, "--json", "--out", str(out)])
@@ -62,4 +64,4 @@ def test_export_says_so(uncertified: Path, tmp_path: Path) -> None:
     args = ["export", "--gains", str(uncertified), "--out", str(tmp_path / "c")]
     result = CliRunner().invoke(cli, args)
     assert result.exit_code == 0, result.output
-    assert "NOT CERTIFIED (the drives saturate" in result.stderr
+    assert "because the drives saturate" in result.stderr

@@ -162,13 +162,20 @@ def _certified_result(certified: bool):  # type: ignore[no-untyped-def]
         rejected=(("voltage", "not certified: the drives saturate (...)"),),
         initial_error=(0.1681, 0.1455, 0.1617),
     )
-    return SimpleNamespace(design=design)
+    cases = [
+        SimpleNamespace(sensing="ideal", s_over_phi=(0.42, 0.3, 0.1)),
+        SimpleNamespace(sensing="encoder", s_over_phi=(3.0, 3.0, 3.0)),  # not covered
+    ]
+    return SimpleNamespace(design=design, cases=cases)
 
 
 def test_an_uncertified_report_opens_with_the_axes_and_why() -> None:
     result = _certified_result(False)
     opening = "\n".join(certificate_lines(result, where="opening"))  # type: ignore[arg-type]
     assert opening.startswith("**Not certified.** The drives saturate (wheel 2 needs 163.1 V")
+    assert "does not hold" not in opening and "is not guaranteed on these axes" in opening
+    assert "worst case over every plant of the uncertainty box" in opening
+    assert "error envelope" in opening and "max |s|/Phi <= 0.42, but that is measured" in opening
     assert "- x: beyond the drives: the law may ask 63.36 m/s^2, the drives give 10.25" in opening
     assert "- y: beyond the drives: the law may ask 58.01 m/s^2" in opening
     assert "- theta: within its authority" in opening and "wheel(s) 1, 2, 3 saturate" in opening
