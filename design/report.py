@@ -189,11 +189,23 @@ def _fmt(value: Any) -> str:
     return f"{value:.5g}"
 
 
+_POLE_NOISE = 1e-4
+"""Relative size of an imaginary part printed as zero: a root of multiplicity m moves
+by about eps^(1/m) of its size when computed (a triple root: 6e-6), far below this."""
+
+
 def _fmt_pole(value: Any) -> str:
     if isinstance(value, list):
         re, im = value
-        return f"{re:.4g}" if im == 0.0 else f"{re:.4g}{im:+.4g}j"
+        if abs(im) <= _POLE_NOISE * abs(complex(re, im)):
+            return f"{re:.4g}"
+        return f"{re:.4g}{im:+.4g}j"
     return f"{value:.4g}"
+
+
+def _fmt_once(values: list[float]) -> str:
+    """Each value once, in order: a pole pair or a repeated root shares one damping ratio."""
+    return " ".join(dict.fromkeys(f"{v:.4g}" for v in values))
 
 
 _ROWS = (
@@ -246,7 +258,8 @@ def _rows(data: dict[str, Any]) -> list[tuple[str, list[str] | None]]:
     for label, key in _ROWS:
         if key is not None and data[key] is None:
             continue
-        rows.append((label, None if key is None else [_fmt(v) for v in data[key]]))
+        fmt = _fmt_once if key == "damping_continuous" else _fmt
+        rows.append((label, None if key is None else [fmt(v) for v in data[key]]))
         if key == "delta" and data["bound_used"] == "voltage":
             rows.extend((lab, [_fmt(v) for v in data[k]]) for lab, k in _VOLTAGE_ROWS)
         if key == "delta" and data["bound_used"] == "layer":
