@@ -10,6 +10,11 @@ Per axis (order ``conventions.AXES``; m, m, rad):
   ``tolerance`` for good, s (``inf`` if the last sample is outside);
 * ``steady_state_error``: ``max |e|`` over the last ``steady_window`` s (default 1 s).
 
+``max_error`` includes the initial offset (the paper's scenarios start off the
+path), so it is often just ``|e(0)|``; :func:`peak_after` gives the peak once
+the transient is over, from the PD design's 2 % settling time
+(:func:`pd_settling_time`), the window the report uses.
+
 For the voltages ``U_C``:
 
 * ``effort``: integral of ``sum_i u_i^2``, V^2 s;
@@ -38,6 +43,8 @@ __all__ = [
     "batch_metrics",
     "compute_metrics",
     "metrics_table",
+    "pd_settling_time",
+    "peak_after",
     "peak_voltage",
     "tracking_errors",
 ]
@@ -276,8 +283,75 @@ def compute_metrics(
     ).run(0)
 
 
-def metrics_table(named: Sequence[tuple[str, Metrics]]) -> str:
-    """A plain-text table: one row per metric (and axis), one column per named run."""
+_LABELS = {
+    "iae": "integral of |e|",
+    "rms": "rms e",
+    "max_error": "max |e| (incl. initial offset)",
+    "settling_time": "settling time",
+    "steady_state_error": "steady |e| (last 1 s)",
+    "effort": "effort, integral of sum u^2",
+    "chattering": "chattering, total variation of u",
+    "peak_voltage": "peak |u|",
+    "saturation_time": "time at the voltage limit",
+}
+"""Readable names of the :class:`Metrics` fields for :func:`metrics_table`."""
+
+
+def pd_settling_time(kp: float, kd: float, *, band: float = 0.02) -> float:
+    """2 % settling time of the nominal PD error, eq. (47), from ``e(0) = 1`` at rest, s.
+
+    ``e'' + K_d e' + K_p e = 0`` in closed form (distinct real, double or
+    complex roots); the last time ``|e| > band`` on a grid of 20,001 points
+    over ``20 / min |Re lambda|``. ``kp`` in 1/s^2, ``kd`` in 1/s, both > 0.
+    """
+    if not (kp > 0 and kd > 0 and math.isfinite(kp) and math.isfinite(kd)):
+        raise ParameterError(f"kp and kd must be finite and > 0, got {kp!r}, {kd!r}")
+    disc = kd * kd - 4.0 * kp
+    sigma = -kd / 2.0
+    slowest = -sigma if disc <= 0 else (kd - math.sqrt(disc)) / 2.0
+    t = np.linspace(0.0, 20.0 / slowest, 20_001)
+    if abs(disc) <= 1e-9 * kd * kd:
+        e = (1.0 - sigma * t) * np.exp(sigma * t)
+    elif disc > 0:
+        l1, l2 = sigma + math.sqrt(disc) / 2.0, sigma - math.sqrt(disc) / 2.0
+        e = (l2 * np.exp(l1 * t) - l1 * np.exp(l2 * t)) / (l2 - l1)
+    else:
+        w = math.sqrt(-disc) / 2.0
+        e = np.exp(sigma * t) * (np.cos(w * t) - sigma / w * np.sin(w * t))
+    outside = np.nonzero(np.abs(e) > band)[0]
+    return float(t[min(outside[-1] + 1, t.size - 1)]) if outside.size else 0.0
+
+
+def peak_after(t: npt.ArrayLike, error: npt.ArrayLike, start: Sequence[float]) -> Array:
+    """``max |e|`` per axis over the samples with ``t >= start[axis]``, m, m, rad.
+
+    ``error`` has shape ``(N, 3)`` (one run: result ``(3,)``) or ``(B, N, 3)``
+    (result ``(B, 3)``); NaN for an axis whose window holds no sample.
+    """
+    t = np.asarray(t, dtype=float)
+    error = np.asarray(error, dtype=float)
+    batch = error if error.ndim == 3 else error[None]
+    peaks = np.full((batch.shape[0], 3), np.nan)
+    for axis in range(3):
+        window = t >= start[axis]
+        if np.any(window):
+            peaks[:, axis] = np.max(np.abs(batch[:, window, axis]), axis=1)
+    return peaks if error.ndim == 3 else peaks[0]
+
+
+def metrics_table(
+    named: Sequence[tuple[str, Metrics]],
+    *,
+    peaks: Sequence[Sequence[float] | Array] | None = None,
+    transient_end: Sequence[float] | None = None,
+    tolerance: Sequence[float] = DEFAULT_TOLERANCE,
+) -> str:
+    """A plain-text table: one row per metric (and axis), one column per named run.
+
+    With ``peaks`` (per run, :func:`peak_after`) and ``transient_end`` (s, per
+    axis), a row of the peak error after the transient; the last line states
+    the settling band ``tolerance`` (m, m, rad).
+    """
     names = [name for name, _ in named]
     rows: list[tuple[str, list[str]]] = []
     units = {
@@ -294,13 +368,18 @@ def metrics_table(named: Sequence[tuple[str, Metrics]]) -> str:
         "saturation_time": "s",
     }
     for item in fields(Metrics):
+        name = _LABELS[item.name]
         if item.name in units:
             for i, axis in enumerate(AXES):
-                label = f"{item.name} {axis} [{units[item.name][i]}]"
+                label = f"{name} {axis} [{units[item.name][i]}]"
                 rows.append((label, [f"{getattr(m, item.name)[i]:.4g}" for _, m in named]))
         else:
-            label = f"{item.name} [{scalar_units[item.name]}]"
+            label = f"{name} [{scalar_units[item.name]}]"
             rows.append((label, [f"{getattr(m, item.name):.4g}" for _, m in named]))
+        if item.name == "max_error" and peaks is not None and transient_end is not None:
+            for i, axis in enumerate(AXES):
+                label = f"peak |e| after t >= {transient_end[i]:.3g} s {axis} [{units['rms'][i]}]"
+                rows.append((label, [f"{p[i]:.4g}" for p in peaks]))
     width = max(len(label) for label, _ in rows)
     widths = [max(len(name), *(len(v[i]) for _, v in rows)) for i, name in enumerate(names)]
     lines = [
@@ -309,4 +388,9 @@ def metrics_table(named: Sequence[tuple[str, Metrics]]) -> str:
     for label, values in rows:
         cells = [v.rjust(w) for v, w in zip(values, widths, strict=True)]
         lines.append(" ".join([label.ljust(width), *cells]))
+    band = f"{1e3 * tolerance[0]:g} mm (x), {1e3 * tolerance[1]:g} mm (y), "
+    band += f"{math.degrees(tolerance[2]):g} deg (theta)"
+    lines.append(f"settling time: |e| stays within {band} from then on")
+    if peaks is not None and transient_end is not None:
+        lines.append("peak |e| after the transient: from the PD design's 2 % settling time")
     return "\n".join(lines)

@@ -63,6 +63,7 @@ class _Task:
 @dataclass(frozen=True)
 class _Outcome:
     max_error: Array
+    peak_error: Array
     rms_error: Array
     s_ratio: Array
     steady_error: Array
@@ -73,7 +74,7 @@ class _Outcome:
 def _run_task(task: _Task) -> _Outcome:
     """Simulate one chunk; a module-level function, so a process pool can pickle it."""
     from omni_toolbox.disturbances import ConstantLoad
-    from omni_toolbox.metrics import peak_voltage, tracking_errors
+    from omni_toolbox.metrics import peak_after, peak_voltage, tracking_errors
     from omni_toolbox.simulate import simulate_batch
 
     loads = [[ConstantLoad(fx=f[0], fy=f[1], m=f[2])] for f in task.loads]
@@ -98,12 +99,22 @@ def _run_task(task: _Task) -> _Outcome:
             s_ratio = np.max(np.abs(batch.s), axis=1) / phi
     return _Outcome(
         max_error=figures.max_error,
+        peak_error=peak_after(batch.t, batch.error, transient_end(task.gains)),
         rms_error=figures.rms,
         s_ratio=s_ratio,
         steady_error=figures.steady_state_error,
         peak_voltage=peak_voltage(batch.voltage),
         steps=batch.steps * count,
     )
+
+
+def transient_end(gains: Gains) -> tuple[float, float, float]:
+    """Per axis, s: the PD design's 2 % settling time, where "after the transient" starts."""
+    from omni_toolbox.metrics import pd_settling_time
+
+    kp, kd = gains.column("kp"), gains.column("kd")
+    ends = [pd_settling_time(p, d) for p, d in zip(kp, kd, strict=True)]
+    return ends[0], ends[1], ends[2]
 
 
 def _chunks(size: int, chunk: int) -> Iterator[slice]:
@@ -299,6 +310,8 @@ def run_campaign(
         samples=samples,
         controller=controller,
         max_error=stack("max_error"),
+        peak_error=stack("peak_error"),
+        transient_end=transient_end(gains),
         rms_error=stack("rms_error"),
         s_ratio=stack("s_ratio"),
         steady_error=stack("steady_error"),

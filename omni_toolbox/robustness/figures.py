@@ -17,7 +17,10 @@ __all__ = ["plot_histograms"]
 
 
 def plot_histograms(result: CampaignResult, path: str | os.PathLike[str] | None = None) -> Figure:
-    """Histograms of max |e|, steady |e| and max |s|/Phi per axis; saved to ``path`` if given.
+    """Histograms of the peak |e| after the transient, steady |e| and max |s|/Phi per axis.
+
+    Saved to ``path`` if given. Errors spanning more than a decade, the
+    error bound's marker included, get log bins on a log axis.
 
     The figure is a plain :class:`matplotlib.figure.Figure`: no backend is
     selected and pyplot's list of open figures is left alone, so a notebook
@@ -25,7 +28,13 @@ def plot_histograms(result: CampaignResult, path: str | os.PathLike[str] | None 
     """
     from matplotlib.figure import Figure
 
-    quantities = [("max |e|", result.max_error), ("steady |e| (last 1 s)", result.steady_error)]
+    # max |e| is the initial offset in most runs; the peak after the transient says more.
+    first = (
+        ("max |e| (incl. initial offset)", result.max_error)
+        if result.peak_error is None
+        else ("peak |e| after the transient", result.peak_error)
+    )
+    quantities = [first, ("steady |e| (last 1 s)", result.steady_error)]
     if result.controller != "pid":
         quantities.append(("max |s| / Phi", result.s_ratio))
     figure = Figure(figsize=(11, 2.8 * len(quantities)), layout="constrained")
@@ -35,7 +44,21 @@ def plot_histograms(result: CampaignResult, path: str | os.PathLike[str] | None 
         for col, axis in enumerate(AXES):
             ax = grid[row, col]
             finite = values[:, col][np.isfinite(values[:, col])]
-            ax.hist(finite, bins=30, color="tab:blue", alpha=0.8)
+            positive = finite[finite > 0]
+            bound = (
+                result.error_bound[col]
+                if "steady" in label and result.error_bound is not None
+                else 0.0
+            )
+            spread = max(positive.max(), bound) / positive.min() if positive.size else 1.0
+            if "Phi" not in label and spread > 10:
+                # Errors spread over decades (steady errors ~1e-12 m beside a bound of
+                # 5 cm): log bins on a log axis keep the data visible next to the bound.
+                bins = np.geomspace(positive.min(), positive.max(), 31)
+                ax.hist(positive, bins=bins, color="tab:blue", alpha=0.8)
+                ax.set_xscale("log")
+            else:
+                ax.hist(finite, bins=30, color="tab:blue", alpha=0.8)
             unit = "" if "Phi" in label else f" [{units[col]}]"
             ax.set_xlabel(f"{label}, {axis}{unit}")
             if "Phi" in label:

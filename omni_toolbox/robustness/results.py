@@ -47,6 +47,12 @@ class CampaignResult:
     """The design's ultimate bound ``||h||_1 Phi`` per axis, m, m, rad; None if not given."""
     controller_steps: int
     """Controller steps simulated in all."""
+    peak_error: Array | None = None
+    """``max |e|`` per axis after the transient, shape (B, 3), m, m, rad: from the PD
+    design's 2 % settling time (``metrics.pd_settling_time``), as in the report;
+    ``max_error`` includes the initial offset. None if not computed."""
+    transient_end: tuple[float, float, float] | None = None
+    """Where :attr:`peak_error`'s window starts per axis, s."""
 
     @property
     def certified(self) -> bool:
@@ -140,6 +146,10 @@ def summary(result: CampaignResult, *, gains: Gains | None = None) -> dict[str, 
         "controller": result.controller,
         "samples": result.samples.size,
         "max_error": spread(result.max_error),
+        "peak_error_after_transient": (
+            None if result.peak_error is None else spread(result.peak_error)
+        ),
+        "transient_end": None if result.transient_end is None else list(result.transient_end),
         "rms_error": spread(result.rms_error),
         "s_over_phi": spread(result.s_ratio) if result.controller != "pid" else None,
         "steady_error": spread(result.steady_error),
@@ -175,10 +185,12 @@ def summary_table(result: CampaignResult, *, gains: Gains | None = None) -> str:
         )
     lines += [
         f"{result.controller.upper()}: {result.samples.size} samples",
-        f"{'quantity':<28} {'axis':<6} {'median':>11} {'p95':>11} {'max':>11}",
+        f"{'quantity':<32} {'axis':<6} {'median':>11} {'p95':>11} {'max':>11}",
     ]
-    rows = [
-        ("max |e|", "max_error"),
+    rows = [("max |e| (incl. initial)", "max_error")]
+    if info["peak_error_after_transient"] is not None:
+        rows.append(("peak |e| after transient", "peak_error_after_transient"))
+    rows += [
         ("rms e", "rms_error"),
         ("steady |e| (last 1 s)", "steady_error"),
     ]
@@ -190,9 +202,12 @@ def summary_table(result: CampaignResult, *, gains: Gains | None = None) -> str:
         for i, axis in enumerate(AXES):
             unit = "" if key == "s_over_phi" else f" [{units[i]}]"
             lines.append(
-                f"{label + unit:<28} {axis:<6} {_cell(table['median'][i])} "
+                f"{label + unit:<32} {axis:<6} {_cell(table['median'][i])} "
                 f"{_cell(table['p95'][i])} {_cell(table['max'][i])}"
             )
+    if result.transient_end is not None:
+        ends = ", ".join(f"{v:.3g}" for v in result.transient_end)
+        lines.append(f"transient: until the PD design's 2 % settling time (x, y, theta): {ends} s")
     if result.error_bound is not None:
         bound = ", ".join(f"{b:.3g}" for b in result.error_bound)
         lines.append(f"designed error bound ||h||_1 Phi (x, y, theta): {bound}")

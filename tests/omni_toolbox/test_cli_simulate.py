@@ -25,7 +25,8 @@ def test_default_compares_pid_and_ismc_and_writes_csv_and_plot(tmp_path) -> None
     assert result.exit_code == 0, result.output
     header = result.output.splitlines()[1].split()
     assert header == ["pid", "ismc"]
-    assert "steady_state_error x [m]" in result.output
+    assert "steady |e| (last 1 s) x [m]" in result.output
+    assert "peak |e| after t >= 0.583 s x [m]" in result.output
     with out_csv.open() as stream:
         rows = list(csv.reader(stream))
     assert rows[0][:14] == [

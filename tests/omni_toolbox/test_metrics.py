@@ -62,7 +62,8 @@ def test_table_and_errors() -> None:
     m = compute_metrics(T, _exponential(), np.zeros((len(T), 3)), 24.0)
     table = metrics_table([("pid", m), ("ismc", m)])
     assert table.splitlines()[0].split() == ["pid", "ismc"]
-    assert "iae theta [rad s]" in table
+    assert "integral of |e| theta [rad s]" in table
+    assert "within 1 mm (x), 1 mm (y), 0.1 deg (theta)" in table
     with pytest.raises(ParameterError, match="error must have shape"):
         compute_metrics(T, np.zeros((3, 3)), np.zeros((len(T), 3)), 24.0)
     with pytest.raises(ParameterError, match="t must be at least 2 increasing times"):
@@ -118,3 +119,34 @@ def test_batch_metrics_spot_checks_on_random_runs() -> None:
         assert batch.run(i).settling_time[0] == T[last + 1]
         assert batch.run(i).chattering == pytest.approx(np.abs(np.diff(voltage[i], axis=0)).sum())
         assert batch.run(i).max_error[2] == np.abs(error[i, :, 2]).max()
+
+
+@pytest.mark.parametrize(("omega_n", "zeta"), [(10.0, 1.0), (4.0, 0.7), (6.0, 1.5)])
+def test_pd_settling_time_matches_the_design(omega_n: float, zeta: float) -> None:
+    from design.specs import PoleSpec
+    from design.tune import tune
+    from omni_toolbox.metrics import pd_settling_time
+
+    design = tune(spec=PoleSpec(omega_n=omega_n, zeta=zeta), allow_saturation=True)
+    expected = design.axes[0].transient.settling_time
+    got = pd_settling_time(omega_n**2, 2 * zeta * omega_n)
+    assert got == pytest.approx(expected, rel=2e-3)
+
+
+def test_pd_settling_time_closed_form_and_peak_after() -> None:
+    import math
+
+    from omni_toolbox.metrics import pd_settling_time, peak_after
+
+    # Critical damping, omega 10: (1 + 10 t) exp(-10 t) = 0.02 at t = 0.58339 s.
+    assert pd_settling_time(100.0, 20.0) == pytest.approx(0.58339, abs=1e-3)
+    with pytest.raises(ParameterError, match="kp and kd"):
+        pd_settling_time(0.0, 1.0)
+    t = np.linspace(0.0, 2.0, 201)
+    error = np.stack([np.exp(-t), 0.5 * np.exp(-t), np.where(t > 1.5, 0.3, 0.0)], axis=1)
+    peaks = peak_after(t, error, (1.0, 0.5, 3.0))
+    assert peaks[0] == pytest.approx(math.exp(-1.0))
+    assert peaks[1] == pytest.approx(0.5 * math.exp(-0.5))
+    assert math.isnan(peaks[2])  # no sample after t = 3 s
+    both = peak_after(t, np.stack([error, 2 * error]), (1.0, 0.5, 1.6))
+    assert both.shape == (2, 3) and both[1, 2] == pytest.approx(0.6)

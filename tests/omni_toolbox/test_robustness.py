@@ -110,6 +110,12 @@ def test_campaign_matches_single_runs(gains) -> None:  # type: ignore[no-untyped
         np.testing.assert_allclose(result.rms_error[k], figures.rms, rtol=1e-9)
         np.testing.assert_allclose(result.steady_error[k], figures.steady_state_error, rtol=1e-9)
         assert result.peak_voltage[k] == pytest.approx(figures.peak_voltage, rel=1e-9)
+        # After the transient: the PD design's 2 % settling time, e.g. 0.5834 s at omega 10.
+        assert result.transient_end is not None and result.peak_error is not None
+        for axis in range(3):
+            window = single.t >= result.transient_end[axis]
+            peak = np.max(np.abs(single.error[window, axis]))
+            assert result.peak_error[k, axis] == pytest.approx(peak, rel=1e-9)
         phi = np.asarray(gains.column("phi"))
         np.testing.assert_allclose(
             result.s_ratio[k], np.max(np.abs(single.s), axis=0) / phi, rtol=1e-9, atol=1e-15

@@ -136,3 +136,26 @@ def test_a_saturated_design_stays_in_the_layer_and_still_misses_the_bound() -> N
     assert np.max(np.abs(single.s) / np.asarray(gains.column("phi"))) < 1.0
     assert steady.steady_state_error[1] > bound[1]
     np.testing.assert_allclose(result.steady_error[0], steady.steady_state_error, rtol=1e-9)
+
+
+def test_peak_after_transient_is_reported_and_steady_errors_get_a_log_axis() -> None:
+    from omni_toolbox.robustness import plot_histograms
+
+    tiny = np.full((4, 3), 1e-12) * np.arange(1, 5)[:, None]
+    base = _result(np.full((4, 3), 0.5), tiny)
+    result = dataclasses.replace(
+        base, peak_error=np.full((4, 3), 0.01), transient_end=(0.58, 0.58, 0.58)
+    )
+    info = summary(result)
+    assert info["peak_error_after_transient"]["median"] == pytest.approx([0.01] * 3)
+    assert info["transient_end"] == [0.58, 0.58, 0.58]
+    table = summary_table(result)
+    assert "peak |e| after transient [m]" in table and "2 % settling time" in table
+    assert summary(base)["peak_error_after_transient"] is None
+    figure = plot_histograms(result)
+    axes = figure.axes
+    assert "peak |e| after the transient" in axes[0].get_xlabel()
+    steady = axes[3]
+    assert steady.get_xscale() == "log"  # 1e-12 m beside a bound of centimetres
+    low, high = steady.get_xlim()
+    assert low < 2e-12 and high >= BOUND[0]

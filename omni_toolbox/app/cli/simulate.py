@@ -126,7 +126,7 @@ def command(
     from omni_toolbox import scenarios
     from omni_toolbox.disturbances import parse_disturbance
     from omni_toolbox.gains import Gains
-    from omni_toolbox.metrics import compute_metrics, metrics_table
+    from omni_toolbox.metrics import compute_metrics, metrics_table, pd_settling_time, peak_after
     from omni_toolbox.sensing import EncoderSensing, IdealSensing
     from omni_toolbox.simulate import boundary_layer_ratio, simulate, write_csv
 
@@ -212,7 +212,13 @@ def command(
         for run in runs
     ]
     click.echo(f"scenario {scenario}, {sensing} sensing, T_s = {sample_time:g} s")
-    click.echo(metrics_table(table))
+    # The transient ends, as in the report, at the PD design's 2 % settling time.
+    ends = [
+        pd_settling_time(kp, kd)
+        for kp, kd in zip(gains.column("kp"), gains.column("kd"), strict=True)
+    ]
+    peaks = [peak_after(run.t, run.error, ends) for run in runs]
+    click.echo(metrics_table(table, peaks=peaks, transient_end=ends))
     if csv_path is not None:
         atomic_write(csv_path, lambda path: write_csv(runs, path), option="--csv")
         click.echo(f"wrote {csv_path}")
