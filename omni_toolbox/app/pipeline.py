@@ -215,7 +215,17 @@ def _simulate_stage(
                     f"{stem}_signals.png": functools.partial(
                         _plot_signals, ordered, title=title, phi=phi
                     ),
-                    f"{stem}.csv": functools.partial(_csv, [runs["pid"], runs["ismc"]]),
+                    f"{stem}.csv": functools.partial(
+                        _csv,
+                        [
+                            runs["pid"],
+                            runs["ismc"],
+                            # A PID too, so the CSV names it apart from the tuned one.
+                            dataclasses.replace(
+                                runs["pid_equivalent"], controller="pid_equivalent"
+                            ),
+                        ],
+                    ),
                 }
             )
             figure, signals = folder.target(f"{stem}.png"), folder.target(f"{stem}_signals.png")

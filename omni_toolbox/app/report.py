@@ -57,6 +57,44 @@ def _pairs(mapping: dict[str, Any]) -> str:
     return ", ".join(f"{key} = {fmt(value)}" for key, value in mapping.items())
 
 
+_SPEC_NAMES = {
+    "method": ("spec form", ""),
+    "omega_n": ("natural frequency omega_n", "rad/s"),
+    "zeta": ("damping ratio zeta", ""),
+    "settling_time": ("2 % settling time", "s"),
+    "overshoot": ("overshoot", "%"),
+    "q_e": ("LQR weight on e", ""),
+    "q_de": ("LQR weight on e'", ""),
+    "r": ("LQR weight on U", ""),
+    "crossover": ("gain crossover", "rad/s"),
+    "phase_margin": ("phase margin", "deg"),
+    "sample_time": ("sample time T_s", "s"),
+    "alpha": ("PID integral pole / omega_n (alpha)", ""),
+    "kappa": ("layer ratio kappa = T_s rho / Phi", ""),
+    "margin": ("rho margin over delta (rho = (1 + margin) delta + eta)", ""),
+    "eta": ("reaching term eta", "m/s^2, rad/s^2"),
+    "bound": ("bound", ""),
+    "delta": ("delta", "m/s^2, m/s^2, rad/s^2"),
+    "velocity_envelope": ("velocity envelope", "m/s, m/s, rad/s"),
+    "voltage": ("voltage range covered", "V"),
+    "scenarios": ("design scenarios", ""),
+}
+"""Readable names and units of the spec record's keys (``design.report.design_json``)."""
+
+
+def _spec_text(spec: dict[str, Any]) -> str:
+    """The spec record in words: ``natural frequency omega_n = 10 rad/s, ...``."""
+    parts = []
+    for key, value in spec.items():
+        name, unit = _SPEC_NAMES.get(key, (key, ""))
+        if isinstance(value, list | tuple):
+            text = ", ".join(v if isinstance(v, str) else fmt(v) for v in value)
+        else:
+            text = value if isinstance(value, str) else fmt(value)
+        parts.append(f"{name} = {text}" + (f" {unit}" if unit else ""))
+    return "; ".join(parts)
+
+
 _ROBOT_UNITS = {
     "mass": "kg",
     "inertia": "kg m^2",
@@ -99,12 +137,16 @@ _GAIN_ROWS: tuple[tuple[str, str, tuple[str, str, str]], ...] = (
     ("Phi (eq. (52))", "phi", _units("m/s", "rad/s")),
     ("T_s rho / Phi", "kappa", _units("")),
     ("error bound ||h||_1 Phi", "error_bound", _units("m", "rad")),
-    ("Phi / K_d (sinusoidal s only)", "error_bound_peak", _units("m", "rad")),
+    (
+        "peak |e| if s were a sinusoid of amplitude Phi (Phi / K_d)",
+        "error_bound_peak",
+        _units("m", "rad"),
+    ),
     ("PID K_p (eq. (36))", "kp_pid", _units("1/s^2")),
     ("PID K_i (eq. (36))", "ki_pid", _units("1/s^3")),
     ("PID K_d (eq. (36))", "kd_pid", _units("1/s")),
     ("PD poles, continuous", "poles_continuous", _units("rad/s")),
-    ("PD poles, sampled (z)", "poles_discrete", _units("")),
+    ("PD poles, sampled with one sample of delay (z)", "poles_discrete", _units("")),
     ("damping, continuous", "damping_continuous", _units("")),
     ("settling time 2 %", "settling_time", _units("s")),
     ("overshoot", "overshoot_percent", _units("%")),
@@ -150,7 +192,7 @@ def _design_section(result: PipelineResult) -> list[str]:
     return [
         "## 2. Gains (python-control)",
         "",
-        f"Sample time T_s = {data['sample_time']:g} s; spec: {_pairs(data['spec'])}; "
+        f"Sample time T_s = {data['sample_time']:g} s; spec: {_spec_text(data['spec'])}; "
         f"uncertainty box (relative errors; force in N, torque in N m): "
         f"{_pairs(data['uncertainty'])}.",
         f"delta by the {data['bound_method']} bound (`design.tune`, `--bound`; why: the "
@@ -285,7 +327,9 @@ def _simulation_section(result: PipelineResult) -> list[str]:
         "PID (dashed), the ISMC (solid) and a PID with the ISMC's equivalent gains "
         "(dotted, section 4). The first figure of each case is in the layout of the paper's "
         "Figs. 4-7; the second shows the wheel voltages of each run and the ISMC's s / Phi "
-        "per axis (the certificate is |s| <= Phi, the dashed lines at +-1).",
+        "per axis, as log |s| / Phi (the certificate is |s| <= Phi: below the dashed line "
+        "at 1). Each CSV holds all three runs; its `controller` column is `pid`, `ismc` "
+        "and `pid_equivalent` (the PID with the ISMC's equivalent gains).",
         "",
         *_plant_lines(result),
         f"The initial error is the scenario's initial pose against the reference, the same for "

@@ -101,3 +101,26 @@ def test_usage_errors_are_one_line() -> None:
         "error: Invalid value for '--theta': 'abc' is not a valid float. "
         "(see 'omni-toolbox robot --help')"
     ]
+
+
+def test_help_texts_say_what_each_option_does() -> None:
+    def helptext(*command: str) -> str:
+        result = CliRunner().invoke(cli, [*command, "--help"], terminal_width=200)
+        assert result.exit_code == 0, result.output
+        return " ".join(result.output.split())
+
+    for folder_command in ("design", "export", "robustness"):
+        assert "Replace files in the output folder" in helptext(folder_command)
+    for file_command in ("tune", "simulate", "derive"):
+        assert "Replace an existing output file" in helptext(file_command)
+    export = helptext("export")
+    assert "--out DIRECTORY" in export and "at most 32 characters" in export
+    robustness = helptext("robustness")
+    assert "The paper's trajectory every sample tracks" in robustness
+    assert "pid: the tuned PID" in robustness
+    design = helptext("design")
+    assert "--omega-n 10 --zeta 1" in design and "Exit 0 when every check passed, 1 when" in design
+    assert "--zeta defaults to 1 with it" in helptext("tune")
+    envelope = "solved with Phi as a fixed point; the layer bound uses the reference speed alone"
+    for command in ("tune", "design"):
+        assert envelope in helptext(command)

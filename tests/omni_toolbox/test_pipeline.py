@@ -52,6 +52,9 @@ def test_files_written(outcome) -> None:  # type: ignore[no-untyped-def]
             assert (out / f"{scenario}_{stem}_signals.png").stat().st_size > 20_000
             header = (out / f"{scenario}_{stem}.csv").read_text().splitlines()[0]
             assert header.startswith("controller,t,x,y,theta,x_des")
+            rows = (out / f"{scenario}_{stem}.csv").read_text().splitlines()[1:]
+            labels = {row.split(",", 1)[0] for row in rows}
+            assert labels == {"pid", "ismc", "pid_equivalent"}
     for kind in ("ismc", "pid"):
         for name in (
             f"omni_{kind}.h",
@@ -78,6 +81,12 @@ def test_report_tells_the_story(outcome) -> None:  # type: ignore[no-untyped-def
     for image in re.findall(r"!\[[^]]*\]\(([^)]+)\)", text):
         assert (result.out_dir / image).is_file()
     assert "In plain words:" in text
+    spec = next(line for line in text.splitlines() if "; spec: " in line)
+    assert "natural frequency omega_n = 10 rad/s" in spec and "sample time T_s = 0.001 s" in spec
+    assert "alpha = " not in spec and "kappa = 0.1" not in spec.replace("T_s rho / Phi", "")
+    assert "layer ratio kappa = T_s rho / Phi = 0.1" in spec
+    assert "with one sample of delay" in text and "sinusoidal s only" not in text
+    assert "dashed lines at +-1" not in text and "`pid_equivalent`" in text
     assert text.count("=> PASSED") == 4  # ISMC and PID, double and float
 
 

@@ -54,7 +54,7 @@ from omni_toolbox.app.outputs import check_paths_distinct
     show_default=True,
     help="Output directory (created if missing; see the README on what it replaces).",
 )
-@force_option
+@force_option(writes="folder")
 def command(
     robot: Path | None,
     uncertainty: Path | None,
@@ -65,7 +65,13 @@ def command(
     force: bool,
     **spec_values: Any,
 ) -> None:
-    """Run the whole pipeline: derive, tune, simulate, export, report."""
+    """Run the whole pipeline: derive, tune, simulate, export, report.
+
+    Spec default: --omega-n 10 --zeta 1 (--omega-n alone means --zeta 1).
+    Uncertified axes (the drives would saturate) do not stop it: the report
+    opens by naming them. Exit 0 when every check passed, 1 when a derivation
+    or C-verification check failed (the report says which), 2 on bad input.
+    """
     from omni_toolbox.app.notes import certificate_note
     from omni_toolbox.app.pipeline import STAGES, run_pipeline
 

@@ -47,11 +47,19 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
 @click.option(
     "--out",
     type=click.Path(path_type=Path),
+    metavar="DIRECTORY",
     default=Path("export"),
     show_default=True,
     help="Export directory (created if missing).",
 )
-@click.option("--prefix", default="omni", show_default=True, help="Stem of the C names.")
+@click.option(
+    "--prefix",
+    default="omni",
+    show_default=True,
+    help="Stem of the C names (omni_ismc_step, ...): a C identifier of at most 32 "
+    "characters, a letter, then letters, digits or single '_' (not at the end), not a C "
+    "keyword, not starting with 'casadi'.",
+)
 @click.option(
     "--real",
     type=click.Choice(["double", "float", "fixed"]),
@@ -85,7 +93,7 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     " under qemu-system-arm against the host build (repeatable).",
 )
 @click.option("--json", "as_json", is_flag=True, help="Print the --pil results as JSON.")
-@force_option
+@force_option(writes="folder")
 def command(
     robot: Path | None,
     gains_path: Path | None,

@@ -43,14 +43,28 @@ def gains_option(help_text: str) -> Callable[[F], F]:
     )
 
 
-def force_option(function: F) -> F:
-    """A ``--force`` flag: replace existing files the command did not write (``app.outputs``)."""
-    return click.option(
-        "--force",
-        is_flag=True,
-        help="Replace existing files that omni-toolbox did not write there, or that were "
-        "changed since (never an input of the command).",
-    )(function)
+def force_option(function: F | None = None, *, writes: str = "file") -> Any:
+    """A ``--force`` flag: replace existing files the command did not write (``app.outputs``).
+
+    ``writes`` is ``"file"`` (the command writes named files) or ``"folder"``
+    (it writes into an output folder, keeping a manifest); the help says which.
+    Use as ``@force_option`` or ``@force_option(writes="folder")``.
+    """
+    if writes == "folder":
+        text = (
+            "Replace files in the output folder that omni-toolbox did not write there "
+            "(not in its manifest), or that were changed since (never an input of the command)."
+        )
+    else:
+        text = (
+            "Replace an existing output file that omni-toolbox did not write, or that was "
+            "changed since (never an input of the command)."
+        )
+
+    def decorate(target: F) -> F:
+        return click.option("--force", is_flag=True, help=text)(target)
+
+    return decorate if function is None else decorate(function)
 
 
 def load_gains(path: Path, robot: RobotParams) -> Any:
@@ -257,14 +271,21 @@ def bound_option(function: F) -> F:
     )(function)
 
 
+VELOCITY_ENVELOPE_DEFAULT_HELP = (
+    "Bound of |P_w'| that delta covers, X,Y,THETA in m/s, m/s, rad/s. Default, voltage "
+    "bound: per axis the largest |P_des' - e_0'| over the design scenarios (the reference "
+    "speed with the initial error's transient) plus the error velocity |s| <= Phi permits, "
+    "solved with Phi as a fixed point; the layer bound uses the reference speed alone."
+)
+"""The one description of the default envelope (``design.envelope``), for every command."""
+
+
 def velocity_envelope_option(function: F) -> F:
     """A ``--velocity-envelope X,Y,THETA`` option: the bound of ``|P_w'|`` that ``delta`` covers."""
     return click.option(
         "--velocity-envelope",
         default=None,
-        help="Bound of |P_w'| that delta covers, X,Y,THETA in m/s, m/s, rad/s; default: the "
-        "paper scenarios' reference speed with the initial transient plus the error velocity "
-        "Phi allows.",
+        help=VELOCITY_ENVELOPE_DEFAULT_HELP,
     )(function)
 
 

@@ -68,7 +68,11 @@ OUTPUT_NAMES = ("robustness.png", "robustness.json")
 @gains_option("Gains TOML from 'omni-toolbox tune'; default: tune for the uncertainty spec.")
 @robot_option()
 @click.option(
-    "--scenario", type=click.Choice(["line", "circle"]), default="line", show_default=True
+    "--scenario",
+    type=click.Choice(["line", "circle"]),
+    default="line",
+    show_default=True,
+    help="The paper's trajectory every sample tracks, from its initial pose (Section VI).",
 )
 @click.option(
     "--duration",
@@ -77,7 +81,12 @@ OUTPUT_NAMES = ("robustness.png", "robustness.json")
     help=f"s, in (1, {MAX_DURATION:g}]; default the scenario's (4 s).",
 )
 @click.option(
-    "--controller", type=click.Choice(["ismc", "pid", "smc"]), default="ismc", show_default=True
+    "--controller",
+    type=click.Choice(["ismc", "pid", "smc"]),
+    default="ismc",
+    show_default=True,
+    help="ismc: the paper's integral sliding mode (judged against the designed bound); "
+    "pid: the tuned PID, eq. (36); smc: classical sliding mode with a reaching phase.",
 )
 @click.option(
     "--workers",
@@ -103,7 +112,7 @@ OUTPUT_NAMES = ("robustness.png", "robustness.json")
     default=None,
     help="Write robustness.png (histograms) and robustness.json here.",
 )
-@force_option
+@force_option(writes="folder")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
 def command(
     samples: int,
