@@ -83,9 +83,11 @@ _SPEC_NAMES = {
 
 
 def _spec_text(spec: dict[str, Any]) -> str:
-    """The spec record in words: ``natural frequency omega_n = 10 rad/s, ...``."""
+    """The spec record in words: ``natural frequency omega_n = 10 rad/s; ...`` (no T_s)."""
     parts = []
     for key, value in spec.items():
+        if key == "sample_time":
+            continue  # stated just before the spec
         name, unit = _SPEC_NAMES.get(key, (key, ""))
         if isinstance(value, list | tuple):
             text = ", ".join(v if isinstance(v, str) else fmt(v) for v in value)

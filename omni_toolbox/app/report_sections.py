@@ -224,8 +224,8 @@ def certificate_lines(result: PipelineResult, *, where: Where) -> list[str]:
         lines = [
             f"**Not certified.**{reason} The voltage each wheel needs is a worst case over "
             "every plant of the uncertainty box, every load within its bounds and the whole "
-            "error envelope, so the drives may saturate; then the guarantee (|s| <= Phi, hence "
-            f"the error bound of section 2) is not guaranteed on these axes{measured}:",
+            "error envelope, so the drives may saturate; then |s| <= Phi, hence the error bound "
+            f"of section 2, is not guaranteed on these axes{measured}:",
             "",
         ]
         lines += [f"- {axis}: {why}" for axis, why in missing]

@@ -27,6 +27,7 @@ def plot_histograms(result: CampaignResult, path: str | os.PathLike[str] | None 
     shows it inline and a script's own figures are untouched.
     """
     from matplotlib.figure import Figure
+    from matplotlib.ticker import NullFormatter
 
     # max |e| is the initial offset in most runs; the peak after the transient says more.
     first = (
@@ -57,6 +58,7 @@ def plot_histograms(result: CampaignResult, path: str | os.PathLike[str] | None 
                 bins = np.geomspace(positive.min(), positive.max(), 31)
                 ax.hist(positive, bins=bins, color="tab:blue", alpha=0.8)
                 ax.set_xscale("log")
+                ax.xaxis.set_minor_formatter(NullFormatter())  # labels of 2x, 3x... overlap
             else:
                 ax.hist(finite, bins=30, color="tab:blue", alpha=0.8)
             unit = "" if "Phi" in label else f" [{units[col]}]"

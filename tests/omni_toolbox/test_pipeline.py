@@ -82,7 +82,7 @@ def test_report_tells_the_story(outcome) -> None:  # type: ignore[no-untyped-def
         assert (result.out_dir / image).is_file()
     assert "In plain words:" in text
     spec = next(line for line in text.splitlines() if "; spec: " in line)
-    assert "natural frequency omega_n = 10 rad/s" in spec and "sample time T_s = 0.001 s" in spec
+    assert "natural frequency omega_n = 10 rad/s" in spec and spec.count("T_s = 0.001 s") == 1
     assert "alpha = " not in spec and "kappa = 0.1" not in spec.replace("T_s rho / Phi", "")
     assert "layer ratio kappa = T_s rho / Phi = 0.1" in spec
     assert "with one sample of delay" in text and "sinusoidal s only" not in text

@@ -173,7 +173,10 @@ def test_an_uncertified_report_opens_with_the_axes_and_why() -> None:
     result = _certified_result(False)
     opening = "\n".join(certificate_lines(result, where="opening"))  # type: ignore[arg-type]
     assert opening.startswith("**Not certified.** The drives saturate (wheel 2 needs 163.1 V")
-    assert "does not hold" not in opening and "is not guaranteed on these axes" in opening
+    assert (
+        "does not hold" not in opening
+        and "hence the error bound of section 2, is not guaranteed on these axes" in opening
+    )
     assert "worst case over every plant of the uncertainty box" in opening
     assert "error envelope" in opening and "max |s|/Phi <= 0.42, but that is measured" in opening
     assert "- x: beyond the drives: the law may ask 63.36 m/s^2, the drives give 10.25" in opening
