@@ -237,7 +237,7 @@ CASES: list[Case] = [
     Case("derive-markdown-dev-full", ("derive", "--markdown", "/dev/full"), "--markdown"),
     Case("derive-latex-no-folder", ("derive", "--latex", "nodir/x.tex"), "--latex"),
     # -- tune --------------------------------------------------------------------------------
-    Case("tune-partial-spec", ("tune", "--omega-n", "10"), "--zeta"),
+    Case("tune-partial-spec", ("tune", "--settling-time", "1"), "--overshoot"),
     Case(
         "tune-mixed-spec",
         ("tune", "--omega-n", "10", "--zeta", "1", "--crossover", "5"),
@@ -491,7 +491,7 @@ CASES: list[Case] = [
         "d/c/ismc/omni_ismc.c",
         {"d/c/ismc/omni_ismc.c": "/* hand-edited */\n"},
     ),
-    Case("design-partial-spec", ("design", "--omega-n", "10"), "--zeta"),
+    Case("design-partial-spec", ("design", "--crossover", "5"), "--phase-margin"),
     Case("design-rate-zero", ("design", "--sample-rate", "0"), "--sample-rate"),
     Case("design-robot-missing", ("design", "--robot", "missing.toml"), "missing.toml"),
     Case(
