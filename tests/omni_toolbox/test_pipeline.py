@@ -52,6 +52,9 @@ def test_files_written(outcome) -> None:  # type: ignore[no-untyped-def]
             assert (out / f"{scenario}_{stem}_signals.png").stat().st_size > 20_000
             header = (out / f"{scenario}_{stem}.csv").read_text().splitlines()[0]
             assert header.startswith("controller,t,x,y,theta,x_des")
+            rows = (out / f"{scenario}_{stem}.csv").read_text().splitlines()[1:]
+            labels = {row.split(",", 1)[0] for row in rows}
+            assert labels == {"pid", "ismc", "pid_equivalent"}
     for kind in ("ismc", "pid"):
         for name in (
             f"omni_{kind}.h",
@@ -78,6 +81,12 @@ def test_report_tells_the_story(outcome) -> None:  # type: ignore[no-untyped-def
     for image in re.findall(r"!\[[^]]*\]\(([^)]+)\)", text):
         assert (result.out_dir / image).is_file()
     assert "In plain words:" in text
+    spec = next(line for line in text.splitlines() if "; spec: " in line)
+    assert "natural frequency omega_n = 10 rad/s" in spec and spec.count("T_s = 0.001 s") == 1
+    assert "alpha = " not in spec and "kappa = 0.1" not in spec.replace("T_s rho / Phi", "")
+    assert "layer ratio kappa = T_s rho / Phi = 0.1" in spec
+    assert "with one sample of delay" in text and "sinusoidal s only" not in text
+    assert "dashed lines at +-1" not in text and "`pid_equivalent`" in text
     assert text.count("=> PASSED") == 4  # ISMC and PID, double and float
 
 
@@ -146,9 +155,9 @@ def test_cli_rejects_mixed_specs_and_a_file_as_out(tmp_path: Path) -> None:
     mixed = runner.invoke(cli, ["design", "--omega-n", "10", "--zeta", "1", "--crossover", "5"])
     assert mixed.exit_code == 2
     assert "give one spec form" in mixed.output
-    partial = runner.invoke(cli, ["design", "--omega-n", "10"])
+    partial = runner.invoke(cli, ["design", "--settling-time", "1"])
     assert partial.exit_code == 2
-    assert "--omega-n needs --zeta" in partial.output
+    assert "--settling-time needs --overshoot" in partial.output
     blocker = tmp_path / "file"
     blocker.write_text("")
     result = runner.invoke(cli, ["design", "--out", str(blocker)])
