@@ -46,6 +46,7 @@ __all__ = [
     "free_response",
     "initial_error",
     "orbit",
+    "residual_over_box",
     "sample_scenario",
     "steady_residual",
 ]
@@ -188,3 +189,34 @@ def steady_residual(
     step = float(samples.times[1] - samples.times[0]) if len(samples.times) > 1 else 0.0
     peak = np.max(np.abs(e0[inside]), axis=0, initial=0.0)
     return peak + step * np.max(np.abs(de0[inside]), axis=0, initial=0.0)
+
+
+def residual_over_box(
+    kp: Array,
+    kd: Array,
+    error: Array,
+    rate: Array,
+    duration: float,
+    *,
+    window: float = STEADY_WINDOW,
+    samples: int = REFERENCE_SAMPLES,
+) -> Array:
+    """Bound of ``|e_0(t)|`` over the last ``window`` s for a box of initial errors, ``(3,)``.
+
+    Like :func:`steady_residual`, for every start with ``|e(0)| <= error`` and
+    ``|e'(0)| <= rate`` per axis (m or rad, m/s or rad/s) instead of one scenario's:
+    ``e_0`` is linear in the start, ``e_0(t) = a(t) e(0) + b(t) e'(0)``, so
+    ``|e_0(t)| <= |a(t)| error + |b(t)| rate``. A campaign whose initial poses are
+    spread around a scenario's is judged with it (eq. (47)'s free response).
+    """
+    times = np.linspace(0.0, float(duration), samples)
+    ones, zeros = np.ones(3), np.zeros(3)
+    a, da = free_response(kp, kd, ones, zeros, times)
+    b, db = free_response(kp, kd, zeros, ones, times)
+    error, rate = np.abs(np.asarray(error, dtype=float)), np.abs(np.asarray(rate, dtype=float))
+    e0 = np.abs(a) * error + np.abs(b) * rate
+    de0 = np.abs(da) * error + np.abs(db) * rate
+    inside = times >= times[-1] - window
+    step = float(times[1] - times[0]) if samples > 1 else 0.0
+    peak = np.max(e0[inside], axis=0, initial=0.0)
+    return peak + step * np.max(de0[inside], axis=0, initial=0.0)

@@ -26,6 +26,7 @@ import math
 import sys
 from concurrent.futures import Executor
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
@@ -44,6 +45,9 @@ from omni_toolbox.app.notes import certificate_note
 from omni_toolbox.app.outputs import check_paths_distinct, to_json
 from omni_toolbox.exceptions import InputFileError, ParameterError
 from omni_toolbox.gains import Gains
+
+if TYPE_CHECKING:
+    from omni_toolbox.scenarios import Scenario
 
 __all__ = ["MAX_DURATION", "MAX_SAMPLES", "MAX_WORKERS", "command", "designed_error_bound"]
 
@@ -182,7 +186,7 @@ def command(
                 gains=gains,
                 controller=controller,
                 duration=duration,
-                error_bound=designed_error_bound(gains),
+                error_bound=designed_error_bound(gains, case, duration=duration),
                 workers=workers,
                 executor=executor,
                 progress=bar.update,
@@ -200,12 +204,36 @@ def command(
     click.echo(to_json(info) if as_json else summary_table(result, gains=gains))
 
 
-def designed_error_bound(gains: Gains) -> tuple[float, float, float]:
-    """The design's ultimate bound ``||h||_1 Phi`` per axis (m, m, rad), ``design.bounds``."""
-    from design.bounds import error_gains
+def designed_error_bound(
+    gains: Gains,
+    scenario: Scenario | None = None,
+    *,
+    duration: float | None = None,
+    pose_spread: tuple[float, float, float] | None = None,
+) -> tuple[float, float, float]:
+    """The steady error the design allows per axis (m, m, rad).
 
-    bound = [error_gains(axis.kp, axis.kd)[0] * axis.phi for axis in gains.axes]
-    return bound[0], bound[1], bound[2]
+    ``||h||_1 Phi`` (``design.bounds``), plus, given the campaign's ``scenario``,
+    what the PD transient from the campaign's initial errors (the scenario's,
+    offset by up to ``pose_spread``, default the campaign's
+    ``robustness.sampling.DEFAULT_POSE_SPREAD``) leaves in the last second of ``duration``
+    (``design.transient.residual_over_box``): a slow design has not settled by then.
+    """
+    import numpy as np
+
+    from design.bounds import error_gains
+    from design.transient import initial_error, residual_over_box
+    from omni_toolbox.robustness.sampling import DEFAULT_POSE_SPREAD
+
+    bound = np.array([error_gains(axis.kp, axis.kd)[0] * axis.phi for axis in gains.axes])
+    if scenario is not None:
+        error, rate = initial_error(scenario)
+        kp = np.array([axis.kp for axis in gains.axes])
+        kd = np.array([axis.kd for axis in gains.axes])
+        span = scenario.duration if duration is None else duration
+        spread = np.asarray(DEFAULT_POSE_SPREAD if pose_spread is None else pose_spread)
+        bound = bound + residual_over_box(kp, kd, np.abs(error) + spread, rate, span)
+    return float(bound[0]), float(bound[1]), float(bound[2])
 
 
 def _dask_executor(address: str) -> Executor:
