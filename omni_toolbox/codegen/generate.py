@@ -38,6 +38,10 @@ for reasons CasADi's options do not cover:
 * the wrapper always passes every input and output, so CasADi's null-pointer
   tests ``arg[i] ? arg[i][j] : 0`` and ``if (res[i]!=0)`` in the law and reset
   bodies are dropped (about 5 % of the step's time);
+* each body takes one pointer per input and output instead of CasADi's
+  ``arg``/``res`` arrays and unused ``iw``/``w``/``mem``
+  (:func:`~omni_toolbox.codegen.postprocess.direct_pointers`): the step passes
+  its own pointers instead of filling two arrays on every call;
 * ``ceil`` (of the heading wrap) becomes a file-local helper without a library
   call (:func:`~omni_toolbox.codegen.postprocess.fast_ceil`);
 * CasADi's ``casadi_fmin``/``casadi_fmax`` call the C99 ``fmin``/``fmax``,
@@ -277,6 +281,10 @@ def casadi_source(functions: LawFunctions, *, api: str, real: Real) -> Generated
     )
     source = postprocess.drop_null_checks(postprocess.ternary_min_max(dump))
     source, symbols = postprocess.function_bodies(postprocess.static_helpers(source))
+    source = postprocess.direct_pointers(
+        source,
+        {symbols[f.name()]: (f.name_in(), f.name_out()) for f in functions.functions},
+    )
     source = postprocess.fast_ceil(postprocess.void_unused_parameters(source), real)
     if real == "float":
         source = postprocess.single_precision(source)

@@ -15,6 +15,7 @@ from omni_toolbox.codegen.spec import (
     provenance,
     real_literal,
 )
+from omni_toolbox.codegen.trig import FAST_RANGE
 from omni_toolbox.conventions import AXES, POSE, VELOCITY, wheel_names
 from omni_toolbox.signals import REFERENCE_LAYOUT
 
@@ -101,9 +102,13 @@ def _rules(spec: ApiSpec) -> list[str]:
     lines = [
         "Heading: the heading error e_theta = theta_des - theta enters the law wrapped to",
         "(-pi, pi] (omni_toolbox.conventions.wrap_angle, as in the Python controllers and",
-        "the simulator), so theta and theta_des may each be wrapped or not (any finite",
-        "value, rad): theta = pi - 0.01 with theta_des = -pi + 0.01 is an error of",
-        "+0.02 rad, not 0.02 - 2 pi. cos(theta) and sin(theta) share one argument reduction.",
+        "the simulator), so theta and theta_des may each be wrapped or not:",
+        "theta = pi - 0.01 with theta_des = -pi + 0.01 is an error of +0.02 rad, not",
+        "0.02 - 2 pi. Valid headings: |theta| <= "
+        + f"{FAST_RANGE[spec.real]:g} rad and |theta_des| <= {FAST_RANGE[spec.real]:g} rad",
+        "(the range of the one shared cos/sin argument reduction); a theta_des within pi",
+        "of a valid theta is accepted as well (its error is exact). Outside, reset and",
+        f"step return {m}_ERR_INPUT like a non-finite input (0 V, state unchanged).",
         "",
         "Status: every function returns 0 (" + m + "_OK) or one of the nonzero codes below.",
         f"On {m}_ERR_INPUT or {m}_ERR_NUMERIC the step writes 0 V to every wheel",

@@ -8,10 +8,12 @@ computes except :func:`single_precision` (the arithmetic type) and
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 
 from omni_toolbox.exceptions import GeneratedCodeError
 
 __all__ = [
+    "direct_pointers",
     "drop_null_checks",
     "fast_ceil",
     "float_literal",
@@ -152,6 +154,48 @@ def fast_ceil(source: str, real: str) -> str:
 def drop_null_checks(source: str) -> str:
     """CasADi's ``arg[i] ? arg[i][j] : 0`` and ``if (res[i]!=0)``: the wrapper passes all."""
     return _NULL_RES.sub("", _NULL_ARG.sub(r"arg[\1][\2]", source))
+
+
+_CASADI_SIGNATURE = (
+    "(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {"
+)
+
+
+def direct_pointers(source: str, signatures: dict[str, tuple[Sequence[str], Sequence[str]]]) -> str:
+    """CasADi's ``f(arg, res, iw, w, mem)`` bodies given one pointer per input and output.
+
+    ``signatures`` maps a static symbol (``casadi_f0``) to its input and output
+    names; ``arg[i][j]`` becomes ``in_<name>[j]`` and ``res[i][j]`` ``out_<name>[j]``,
+    and the function returns ``void``. A caller then passes its own pointers
+    instead of filling ``arg``/``res`` arrays on every call. Run before
+    :func:`void_unused_parameters` (inputs a body does not read get their casts).
+
+    Raises
+    ------
+    GeneratedCodeError
+        If a body is not CasADi's signature, uses the work arrays ``iw``/``w`` or
+        ``mem``, or indexes ``arg``/``res`` in another way.
+    """
+    for symbol, (inputs, outputs) in signatures.items():
+        head = f"static int {symbol}{_CASADI_SIGNATURE}"
+        start = source.find(head)
+        if start < 0:
+            raise GeneratedCodeError(f"{symbol}: not CasADi's (arg, res, iw, w, mem) signature")
+        end = source.index("\n}\n", start) + 3
+        body = source[start + len(head) : end]
+        if re.search(r"\b(iw|w|mem)\b", body):
+            raise GeneratedCodeError(f"{symbol}: uses CasADi's work arrays; pass arg/res")
+        for array, prefix, names in (("arg", "in", inputs), ("res", "out", outputs)):
+            for i, name in enumerate(names):
+                body = body.replace(f"{array}[{i}][", f"{prefix}_{name}[")
+        if re.search(r"\b(arg|res)\b", body):
+            raise GeneratedCodeError(f"{symbol}: uses arg/res other than arg[i][j], res[i][j]")
+        body = re.sub(r"\n  return 0;\n}\n$", "\n}\n", body)
+        parameters = [f"const casadi_real *in_{name}" for name in inputs]
+        parameters += [f"casadi_real *out_{name}" for name in outputs]
+        signature = f"static void {symbol}(" + ", ".join(parameters) + ") {"
+        source = source[:start] + signature + body + source[end:]
+    return source
 
 
 def single_precision(source: str) -> str:

@@ -30,7 +30,8 @@ STATUS_CODES: Final = {
     "OK": (0, "success"),
     "ERR_INPUT": (
         1,
-        "an input is NaN or +-Inf: every voltage (and s) is set to 0, the state is unchanged",
+        "an input is NaN or +-Inf, or a heading is out of range: voltages (and s) 0, state"
+        " unchanged",
     ),
     "ERR_NUMERIC": (
         2,

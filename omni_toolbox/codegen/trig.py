@@ -12,8 +12,8 @@ over ``|theta| <= pi`` and up to the fast range
 (``tests/omni_toolbox/test_codegen_trig.py``): at most 1.2e-16 in double and
 8.4e-8 in float (glibc's ``cosf``/``sinf``: 6.7e-8), absolute. For
 ``|theta|`` beyond :data:`FAST_RANGE` (where the reduction constants lose
-accuracy) the helper calls the C library's ``sin``/``cos`` instead, so any
-finite heading is handled.
+accuracy) the helper returns 0: the C API documents that range as the valid
+headings and rejects others (``ERR_INPUT``), so the step never calls the C library.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from omni_toolbox.codegen.generate import Real
 __all__ = ["FAST_RANGE", "sincos_text"]
 
 FAST_RANGE: Final = {"double": 1048576.0, "float": 8192.0}
-"""``|theta|`` (rad) up to which the one-reduction path is used (2^20 and 2^13)."""
+"""Largest ``|theta|`` (rad) the helper reduces (2^20 and 2^13): the C API's valid headings."""
 
 # Cephes sin.c (double): sin(y) = y + y z P(z), cos(y) = 1 - z/2 + z^2 Q(z), z = y^2.
 _DOUBLE = {
@@ -69,34 +69,26 @@ def _horner(coefficients: Sequence[str], variable: str, suffix: str) -> str:
 
 
 def sincos_text(api: str, real: Real) -> str:
-    """A ``static`` C function ``<api>_sincos(theta, trig)``: ``trig = [cos, sin]`` of ``theta``.
+    """A ``static`` C function ``int <api>_sincos(theta, trig)``: ``trig = [cos, sin]``.
 
-    A non-finite ``theta`` gives NaN (without calling the C library, which would set
-    ``errno``); the step rejects it.
+    It returns 1, or 0 without writing ``trig`` when ``|theta|`` exceeds
+    :data:`FAST_RANGE` or ``theta`` is not finite (the step rejects such a heading),
+    so it never calls the C library.
     """
     table, f, r = (_FLOAT, "f", "float") if real == "float" else (_DOUBLE, "", "double")
     limit = repr(FAST_RANGE[real]) + f
     sin_poly = _horner(table["sin"], "z", f)
     cos_poly = _horner(table["cos"], "z", f)
     p1, p2, p3 = (c + f for c in table["pio2"])
-    library = ("sinf", "cosf") if real == "float" else ("sin", "cos")
     fabs = "fabsf" if real == "float" else "fabs"
     magic = ("12582912.0f", "23") if real == "float" else ("6755399441055744.0", "52")
     offset = int(FAST_RANGE[real])  # above |theta| 2/pi in the fast range
     return f"""/* [cos(theta), sin(theta)] with one argument reduction (Cephes polynomials, see
-   omni_toolbox.codegen.trig); |theta| > {FAST_RANGE[real]:g} rad falls back to the C library. */
-static void {api}_sincos({r} theta, {r} trig[2]) {{
+   omni_toolbox.codegen.trig); returns 0, trig unset, if |theta| > {FAST_RANGE[real]:g} or NaN. */
+static int {api}_sincos({r} theta, {r} trig[2]) {{
   {r} k, y, z, sin_y, cos_y;
   long quadrant;
-  if (!({fabs}(theta) <= {limit})) {{
-    if (theta - theta <= 0) {{  /* finite: a large heading, left to the C library */
-      trig[0] = {library[1]}(theta);
-      trig[1] = {library[0]}(theta);
-    }} else {{  /* NaN or +-Inf, which the caller rejects: NaN, without a call that sets errno */
-      trig[0] = trig[1] = theta - theta;
-    }}
-    return;
-  }}
+  if (!({fabs}(theta) <= {limit})) return 0;
   /* theta = k pi/2 + y with k the nearest integer to theta 2/pi, |y| <= pi/4 (+ rounding). */
 #if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD == 0
   /* Adding and removing 1.5 2^{magic[1]} rounds to an integer (IEEE round to nearest). */
@@ -118,5 +110,6 @@ static void {api}_sincos({r} theta, {r} trig[2]) {{
     case 2: trig[0] = -cos_y; trig[1] = -sin_y; break;
     default: trig[0] = sin_y; trig[1] = -cos_y; break;
   }}
+  return 1;
 }}
 """

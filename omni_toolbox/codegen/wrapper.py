@@ -18,6 +18,7 @@ overflowed; only then are the values tested one by one, which decides between
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from omni_toolbox.codegen.spec import (
     PARAMETER_LOWER_BOUNDS,
@@ -26,8 +27,11 @@ from omni_toolbox.codegen.spec import (
     provenance,
     real_literal,
 )
-from omni_toolbox.codegen.trig import sincos_text
+from omni_toolbox.codegen.trig import FAST_RANGE, sincos_text
 from omni_toolbox.signals import REFERENCE_LAYOUT
+
+if TYPE_CHECKING:
+    import casadi
 
 __all__ = ["source_text"]
 
@@ -54,15 +58,6 @@ def _zero_outputs(spec: ApiSpec, indent: str) -> str:
     )
 
 
-def _work_arrays(spec: ApiSpec) -> str:
-    m = spec.macro
-    return (
-        f"  const casadi_real *arg[{m}_SZ_ARG] = {{ 0 }};\n"
-        f"  casadi_real *res[{m}_SZ_RES] = {{ 0 }};\n"
-        f"  casadi_int iw[{m}_SZ_IW];\n  casadi_real w[{m}_SZ_W];\n"
-    )
-
-
 def _setter(spec: ApiSpec) -> str:
     """``<api>_derive`` (static: check p, compute q) and ``<api>_set_parameters``."""
     api, r, m = spec.api, spec.real, spec.macro
@@ -75,16 +70,14 @@ static const unsigned char {m}_ZERO_ALLOWED[{m}_N_PARAMETERS] = {{ {zero_ok} }};
 
 /* Check p and compute q = setup(p), the reciprocals the step multiplies by. */
 static int {api}_derive(const {r} p[{m}_N_PARAMETERS], {r} q[{m}_N_DERIVED]) {{
-{_work_arrays(spec)}  int i;
+  int i;
   for (i = 0; i < {m}_N_PARAMETERS; ++i) {{
     /* NaN fails every comparison; +-Inf fails the first. */
     if (!(p[i] <= {maximum} && (p[i] > 0 || ({m}_ZERO_ALLOWED[i] && p[i] >= 0)))) {{
       return {spec.status("ERR_PARAMETER")};
     }}
   }}
-  arg[0] = p;
-  res[0] = q;
-  (void) {spec.code.symbol("setup")}(arg, res, iw, w, 0);
+  {spec.code.symbol("setup")}(p, q);
   return {api}_finite(q, {m}_N_DERIVED) ? {spec.status("OK")} : {spec.status("ERR_PARAMETER")};
 }}
 
@@ -109,7 +102,6 @@ def _reset(spec: ApiSpec) -> str:
         derive = (
             f"  status = {api}_derive(st->p, q);\n"
             f"  if (status != {spec.status('OK')}) return status;\n"
-            "  arg[3] = st->p;\n"
         )
         store_q = f"  for (i = 0; i < {m}_N_DERIVED; ++i) st->q[i] = q[i];\n"
         declarations = (
@@ -118,14 +110,13 @@ def _reset(spec: ApiSpec) -> str:
     return (
         f"int {api}_reset({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         f"    const {r} ref[9]) {{\n"
-        + _work_arrays(spec)
         + declarations
         + f"  if (!{api}_finite(pose, 3) || !{api}_finite(velocity, 3) ||\n"
-        + f"      !{api}_finite(ref, 9)) {{\n"
+        + f"      !{api}_finite(ref, 9) ||\n"
+        + f"      !{api}_heading_valid(ref[{REFERENCE_LAYOUT.index('theta_des')}], pose[2])) {{\n"
         + f"    return {spec.status('ERR_INPUT')};\n  }}\n"
         + derive
-        + "  arg[0] = pose;\n  arg[1] = velocity;\n  arg[2] = ref;\n  res[0] = x0;\n"
-        + f"  (void) {spec.code.symbol('init')}(arg, res, iw, w, 0);\n"
+        + f"  {spec.code.symbol('init')}({_arguments(spec.code.init)}, x0);\n"
         + f"  if (!{api}_finite(x0, {m}_N_STATE)) return {spec.status('ERR_NUMERIC')};\n"
         + f"  for (i = 0; i < {m}_N_STATE; ++i) st->x[i] = x0[i];\n"
         + store_q
@@ -134,15 +125,23 @@ def _reset(spec: ApiSpec) -> str:
 
 
 def _classify(spec: ApiSpec) -> str:
-    """``<api>_classify``: the step's slow path, when the one sum is not finite."""
-    api, r, m = spec.api, spec.real, spec.macro
+    """``<api>_classify``: the step's slow path, when the one sum is not finite.
+
+    The elements of ``x_next`` the step stores come by value: with no address
+    taken, the compiler keeps the law's next state in registers instead of
+    writing it to the stack on every step.
+    """
+    api, r = spec.api, spec.real
+    updates = spec.code.state_updates
+    values = "".join(f", {r} x_next_{k}" for k in updates)
+    tests = "".join(f"!(x_next_{k} - x_next_{k} <= 0) || " for k in updates)
     return f"""/* What made the step's sum non-finite: an input, a result, or neither (overflow). */
 static int {api}_classify(const {r} pose[3], const {r} velocity[3], const {r} ref[9],
-    const {r} x_next[{m}_N_STATE], const {r} s[3]) {{
+    const {r} s[3]{values}) {{
   if (!{api}_finite(pose, 3) || !{api}_finite(velocity, 3) || !{api}_finite(ref, 9)) {{
     return {spec.status("ERR_INPUT")};
   }}
-  if (!{api}_finite(x_next, {m}_N_STATE) || !{api}_finite(s, 3)) {{
+  if ({tests}!{api}_finite(s, 3)) {{
     return {spec.status("ERR_NUMERIC")};
   }}
   return {spec.status("OK")};
@@ -161,34 +160,63 @@ _LAW_ARGUMENTS = {
     "heading": "&heading",
     "trig": "trig",
 }
-"""What the step passes for each input of the law, by the law's input names."""
+"""What the step and the reset pass for each input of the law or the reset, by name."""
+
+
+def _arguments(function: casadi.Function) -> str:
+    """The C arguments for ``function``'s inputs, in its order (:data:`_LAW_ARGUMENTS`)."""
+    return ", ".join(_LAW_ARGUMENTS[name] for name in function.name_in())
 
 
 def _heading_helper(spec: ApiSpec) -> str:
-    """``<api>_heading_error``: the law's wrapped heading error, with a fast path."""
-    if spec.code.functions.wrap is None:
-        return ""
+    """``<api>_heading_valid`` (the reset's range test) and ``<api>_heading_error``.
+
+    The valid headings: ``|theta| <= R`` (:data:`.trig.FAST_RANGE`, the step's
+    ``sincos`` tests it) and ``|theta_des| <= R``, the latter tested only where
+    the error needs the wrap: a ``theta_des`` within pi of a valid ``theta`` gives
+    an exact error and is accepted (one comparison fewer per step).
+    """
     api, r = spec.api, spec.real
     pi = real_literal(math.pi, r)
-    fabs = "fabsf" if r == "float" else "fabs"
-    return f"""/* e_theta = theta_des - theta wrapped to (-pi, pi] (conventions.wrap_angle): an
-   error strictly inside, which the wrap returns unchanged (-0 as +0), costs one
-   comparison; any other (+-pi included) goes through the wrap's CasADi code. */
-static {r} {api}_heading_error({r} theta_des, {r} theta) {{
-  const casadi_real *arg[{spec.macro}_SZ_ARG] = {{ 0 }};
-  casadi_real *res[{spec.macro}_SZ_RES] = {{ 0 }};
-  casadi_int iw[{spec.macro}_SZ_IW];
-  casadi_real w[{spec.macro}_SZ_W];
-  {r} e = theta_des - theta;
-  if ({fabs}(e) < {pi}) return e + 0;
-  arg[0] = &theta_des;
-  arg[1] = &theta;
-  res[0] = &e;
-  (void) {spec.code.symbol("wrap")}(arg, res, iw, w, 0);
-  return e;
+    fabs, limit = _fabs(spec), _limit(spec)
+    valid = f"""/* 1 for the valid headings of the header: |theta| <= R, and |theta_des| <= R or
+   |theta_des - theta| < pi (R = {FAST_RANGE[spec.real]:g} rad, the cos/sin reduction's range). */
+static int {api}_heading_valid({r} theta_des, {r} theta) {{
+  return {fabs}(theta) <= {limit} &&
+      ({fabs}(theta_des - theta) < {pi} || {fabs}(theta_des) <= {limit});
 }}
 
 """
+    if spec.code.functions.wrap is None:
+        return valid
+    return (
+        valid
+        + f"""/* *e = theta_des - theta wrapped to (-pi, pi] (conventions.wrap_angle): an
+   error strictly inside, which the wrap returns unchanged (-0 as +0), costs one
+   comparison; any other (+-pi included) goes through the wrap's CasADi code, after
+   the range test of theta_des (0 returned, *e unset, if |theta_des| > R or NaN). */
+static int {api}_heading_error({r} theta_des, {r} theta, {r} *e) {{
+  *e = theta_des - theta;
+  if ({fabs}(*e) < {pi}) {{
+    *e += 0;
+    return 1;
+  }}
+  if (!({fabs}(theta_des) <= {limit})) return 0;
+  {spec.code.symbol("wrap")}(&theta_des, &theta, e);
+  return 1;
+}}
+
+"""
+    )
+
+
+def _fabs(spec: ApiSpec) -> str:
+    return "fabsf" if spec.real == "float" else "fabs"
+
+
+def _limit(spec: ApiSpec) -> str:
+    """The largest valid ``|theta|``, ``|theta_des|`` (:data:`.trig.FAST_RANGE`), in C."""
+    return real_literal(FAST_RANGE[spec.real], spec.real)
 
 
 def _step(spec: ApiSpec) -> str:
@@ -197,24 +225,25 @@ def _step(spec: ApiSpec) -> str:
     heading = ""
     if "heading" in law.name_in():
         theta_des = REFERENCE_LAYOUT.index("theta_des")
-        heading = f"  {r} heading = {api}_heading_error(ref[{theta_des}], pose[2]);\n"
-    arguments = "".join(
-        f"  arg[{i}] = {_LAW_ARGUMENTS[name]};\n" for i, name in enumerate(law.name_in())
-    )
+        heading = f" ||\n      !{api}_heading_error(ref[{theta_des}], pose[2], &heading)"
+    arguments = _arguments(law)
+    range_test = f" || !{api}_heading_valid(ref[{REFERENCE_LAYOUT.index('theta_des')}], pose[2])"
+    updated = "".join(f", x_next[{k}]" for k in spec.code.state_updates)
     return (
         f"int {api}_step({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         f"    const {r} ref[9], {r} voltage[{m}_N_WHEELS], {r} s[3]) {{\n"
-        + _work_arrays(spec)
         + f"  {r} trig[2], x_next[{m}_N_STATE] = {{ 0 }}, sum = 0;\n"
-        + heading
-        + f"  {api}_sincos(pose[2], trig);\n"
-        + arguments
-        + "  res[0] = voltage;\n  res[1] = s;\n  res[2] = x_next;\n  res[3] = &sum;\n"
-        + f"  (void) {spec.code.symbol('law')}(arg, res, iw, w, 0);\n"
+        + f"  {r} heading;\n" * bool(heading)
+        + "  /* A heading outside the valid range (NaN included) is an input error. */\n"
+        + f"  if (!{api}_sincos(pose[2], trig){heading or range_test}) {{\n"
+        + "    int i;\n"
+        + _zero_outputs(spec, "    ")
+        + f"    return {spec.status('ERR_INPUT')};\n  }}\n"
+        + f"  {spec.code.symbol('law')}({arguments}, voltage, s, x_next, &sum);\n"
         + "  /* sum: of the inputs, the next state and s (the voltages are clipped to finite\n"
         + "     limits), as the law computes them. */\n"
         + f"  if (!{api}_finite(&sum, 1)) {{\n"
-        + f"    int status = {api}_classify(pose, velocity, ref, x_next, s);\n"
+        + f"    int status = {api}_classify(pose, velocity, ref, s{updated});\n"
         + f"    if (status != {spec.status('OK')}) {{\n"
         + "      int i;\n"
         + _zero_outputs(spec, "      ")
@@ -226,8 +255,7 @@ def _step(spec: ApiSpec) -> str:
 
 def source_text(spec: ApiSpec) -> str:
     """``<api>.c``: CasADi's generated code and the stateful wrapper around it."""
-    code, api, r, m = spec.code, spec.api, spec.real, spec.macro
-    sz_arg, sz_res, sz_iw, sz_w = code.work
+    code, api, r = spec.code, spec.api, spec.real
     names = ", ".join(f"{name} ({symbol})" for name, symbol in code.symbols.items())
     lines = [
         *provenance(spec, f"{api}.c"),
@@ -237,7 +265,8 @@ def source_text(spec: ApiSpec) -> str:
         "bodies and post-processed by omni_toolbox.codegen.postprocess (unused-parameter",
         "casts, fmin/fmax as comparisons"
         + (", single-precision literals and math calls)." if r == "float" else ")."),
-        "Work array sizes are those CasADi's *_work functions reported at generation time.",
+        "Each function takes one pointer per input and output (CasADi's arg/res arrays",
+        "and unused work arrays removed by postprocess.direct_pointers).",
         "Every function but the API declared in the header has internal linkage.",
     ]
     return (
@@ -248,8 +277,6 @@ def source_text(spec: ApiSpec) -> str:
         + f"/* ---- begin CasADi {spec.casadi_version} generated code ---- */\n"
         + code.source
         + "/* ---- end CasADi generated code ---- */\n\n"
-        + f"#define {m}_SZ_ARG {max(sz_arg, 1)}\n#define {m}_SZ_RES {max(sz_res, 1)}\n"
-        + f"#define {m}_SZ_IW {max(sz_iw, 1)}\n#define {m}_SZ_W {max(sz_w, 1)}\n\n"
         + sincos_text(api, r)
         + "\n"
         + _heading_helper(spec)

@@ -86,8 +86,8 @@ def test_the_fail_safe_checks_can_fail(tmp_path: Path) -> None:
     result = _export(tmp_path, "ismc", "double", False)
     text = result.source.read_text()
     broken = text.replace(
-        "    return OMNI_ISMC_ERR_INPUT;\n  }\n  if (!omni_ismc_finite(x_next",
-        "    return OMNI_ISMC_OK;\n  }\n  if (!omni_ismc_finite(x_next",
+        "    return OMNI_ISMC_ERR_INPUT;\n  }\n  if (!(x_next_0",
+        "    return OMNI_ISMC_OK;\n  }\n  if (!(x_next_0",
     )
     assert broken != text
     result.source.write_text(broken)
@@ -357,3 +357,40 @@ def test_heading_wrap_in_c_as_in_the_laws(kind: str, real: str, tmp_path: Path) 
     controller.reset(pose_c, velocity_c, ref_c)
     out = controller.step(0.0, pose_c, velocity_c, ref_c[:, 0:3], ref_c[:, 3:6], ref_c[:, 6:9])
     np.testing.assert_allclose(voltage, out.voltage, atol=tolerance * 24)
+
+
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+@pytest.mark.parametrize("real", ["double", "float"])
+def test_a_heading_beyond_the_valid_range_is_an_input_error(
+    kind: str, real: str, tmp_path: Path
+) -> None:
+    """|theta| or |theta_des| beyond the header's range (FAST_RANGE, 8192 rad in float):
+    ERR_INPUT, 0 V, state kept, from step and reset; at the range itself: OK, finite."""
+    from omni_toolbox.codegen.trig import FAST_RANGE
+
+    compiled = compile_controller(_export(tmp_path, kind, real, False), tmp_path / "build")
+    limit = FAST_RANGE[real]
+    dtype = compiled.dtype
+    above = float(np.nextafter(dtype(limit), dtype(np.inf)))
+    cases = [(1e9, 0.0), (0.0, 1e9), (1e30, -1e30), (above, 0.0), (0.0, -above)]
+    n = len(cases)
+    _, pose, velocity, ref = random_inputs(n, 6, seed=5)
+    states = compiled.states(n)
+    assert np.all(compiled.api_reset(states, pose, velocity, ref) == CODE["OK"])
+    compiled.api_step_status(states, pose, velocity, ref)
+    before = compiled.state_x(states, n)
+    bad_pose, bad_ref = pose.copy(), ref.copy()
+    bad_pose[:, 2] = [theta for theta, _ in cases]
+    bad_ref[:, 2] = [theta_des for _, theta_des in cases]
+    voltage, s, status = compiled.api_step_status(states, bad_pose, velocity, bad_ref)
+    assert np.all(status == CODE["ERR_INPUT"])
+    assert np.all(voltage == 0.0) and np.all(s == 0.0)
+    np.testing.assert_array_equal(compiled.state_x(states, n), before)
+    assert np.all(compiled.api_reset(states, bad_pose, velocity, bad_ref) == CODE["ERR_INPUT"])
+    np.testing.assert_array_equal(compiled.state_x(states, n), before)
+    edge_pose, edge_ref = pose.copy(), ref.copy()
+    edge_pose[:, 2], edge_ref[:, 2] = limit, -limit
+    assert np.all(compiled.api_reset(states, edge_pose, velocity, edge_ref) == CODE["OK"])
+    voltage, s, status = compiled.api_step_status(states, edge_pose, velocity, edge_ref)
+    assert np.all(status == CODE["OK"])
+    assert np.all(np.isfinite(compiled.state_x(states, n))) and np.all(np.abs(voltage) <= 24.0)

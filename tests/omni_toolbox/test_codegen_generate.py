@@ -211,10 +211,7 @@ def test_ceil_becomes_a_helper_equal_to_c99_ceil(real: str, dtype: type, tmp_pat
     driver.write_text(
         f"#include <math.h>\n#define casadi_real {real}\n#define casadi_int int\n{code.source}\n"
         f"void run(long n, const {real} *x, {real} *y) {{\n  long i;\n"
-        f"  for (i = 0; i < n; ++i) {{\n    const {real} *arg[1];\n    {real} *res[1];\n"
-        f"    arg[0] = x + i;\n    res[0] = y + i;\n"
-        f"    (void) {code.symbols['c']}(arg, res, 0, 0, 0);\n"
-        "  }\n}\n"
+        f"  for (i = 0; i < n; ++i) {code.symbols['c']}(x + i, y + i);\n}}\n"
     )
     library = compile_shared([driver], tmp_path / "libceil.so")
     rng = np.random.default_rng(0)
@@ -225,3 +222,13 @@ def test_ceil_becomes_a_helper_equal_to_c99_ceil(real: str, dtype: type, tmp_pat
     pointer = ctypes.POINTER(ctypes.c_float if dtype == np.float32 else ctypes.c_double)
     library.run(ctypes.c_long(len(x)), x.ctypes.data_as(pointer), y.ctypes.data_as(pointer))
     np.testing.assert_array_equal(y, np.ceil(x))  # NaN compares equal to NaN here
+
+
+def test_law_bodies_take_one_pointer_per_input_and_output() -> None:
+    functions = export_functions("ismc", ROBOT, GAINS, api="omni_ismc", parametric=False)
+    code = casadi_source(functions, api="omni_ismc", real="float")
+    law = functions.law
+    parameters = [f"const casadi_real *in_{n}" for n in law.name_in()]
+    parameters += [f"casadi_real *out_{n}" for n in law.name_out()]
+    assert f"static void {code.symbol('law')}({', '.join(parameters)}) {{" in code.source
+    assert re.search(r"\b(arg|res|iw|mem)\b", code.source) is None

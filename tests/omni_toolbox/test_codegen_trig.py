@@ -16,9 +16,9 @@ _DRIVER = """
 #include <float.h>
 #include <math.h>
 {helper}
-void run(long n, const {real} *theta, {real} *out) {{
+void run(long n, const {real} *theta, {real} *out, int *ok) {{
   long i;
-  for (i = 0; i < n; ++i) t_sincos(theta[i], out + 2 * i);
+  for (i = 0; i < n; ++i) ok[i] = t_sincos(theta[i], out + 2 * i);
 }}
 """
 
@@ -29,14 +29,21 @@ def _library(real: str, tmp_path: Path) -> ctypes.CDLL:
     return compile_shared([source], tmp_path / f"libtrig_{real}.so")
 
 
-def _evaluate(library: ctypes.CDLL, theta: np.ndarray, dtype: type) -> np.ndarray:
+def _evaluate(
+    library: ctypes.CDLL, theta: np.ndarray, dtype: type
+) -> tuple[np.ndarray, np.ndarray]:
+    """``[cos, sin]`` per angle (NaN where not written) and the helper's return values."""
     theta = np.ascontiguousarray(theta, dtype=dtype)
-    out = np.empty((len(theta), 2), dtype=dtype)
+    out = np.full((len(theta), 2), np.nan, dtype=dtype)
+    ok = np.zeros(len(theta), dtype=np.intc)
     pointer = ctypes.POINTER(ctypes.c_float if dtype == np.float32 else ctypes.c_double)
     library.run(
-        ctypes.c_long(len(theta)), theta.ctypes.data_as(pointer), out.ctypes.data_as(pointer)
+        ctypes.c_long(len(theta)),
+        theta.ctypes.data_as(pointer),
+        out.ctypes.data_as(pointer),
+        ok.ctypes.data_as(ctypes.POINTER(ctypes.c_int)),
     )
-    return out.astype(float)
+    return out.astype(float), ok
 
 
 @pytest.mark.parametrize(
@@ -53,10 +60,11 @@ def test_cos_and_sin_match_numpy_over_the_fast_range(
             rng.uniform(-math.pi, math.pi, 100_000),
             rng.uniform(-limit, limit, 100_000),
             np.arange(-8, 9) * math.pi / 4,  # quadrant boundaries
-            [0.0, -0.0, limit, -limit, 2.0 * limit, -3e5, 1e30],  # the last three: C library
+            [0.0, -0.0, limit, -limit],
         ]
     ).astype(dtype)
-    got = _evaluate(library, theta, dtype)
+    got, ok = _evaluate(library, theta, dtype)
+    assert np.all(ok == 1)
     exact = theta.astype(float)
     # Absolute error; the reference is the exact value of the rounded angle.
     assert np.max(np.abs(got[:, 0] - np.cos(exact))) <= tolerance
@@ -64,7 +72,13 @@ def test_cos_and_sin_match_numpy_over_the_fast_range(
 
 
 @pytest.mark.parametrize(("real", "dtype"), [("double", np.float64), ("float", np.float32)])
-def test_non_finite_angles_give_nan(real: str, dtype: type, tmp_path: Path) -> None:
+def test_angles_beyond_the_range_or_non_finite_are_refused(
+    real: str, dtype: type, tmp_path: Path
+) -> None:
     library = _library(real, tmp_path)
-    got = _evaluate(library, np.array([np.nan, np.inf, -np.inf]), dtype)
-    assert np.all(np.isnan(got))
+    limit = FAST_RANGE[real]
+    above = float(np.nextafter(dtype(limit), dtype(np.inf)))
+    theta = np.array([above, -above, 2.0 * limit, -1e30, np.nan, np.inf, -np.inf])
+    got, ok = _evaluate(library, theta, dtype)
+    assert np.all(ok == 0)
+    assert np.all(np.isnan(got))  # trig not written
