@@ -9,7 +9,9 @@
 * **Huge finite inputs** (velocities and references near the largest finite
   value of the type): whatever the status, the state stored stays finite.
 * **Parameters** (run-time parameter exports): every element of ``p`` set in
-  turn to NaN, Inf, a negative value and (where it must be positive) 0 must
+  turn to NaN and +-Inf, and each one the law reads to a negative value, the
+  smallest normal value (its reciprocal overflows) and (where it must be
+  positive) 0; ``T_s`` outside its range; ``T_s rho / Phi = 1``: each must
   return ``ERR_PARAMETER`` from ``<api>_set_parameters`` and leave the state
   unchanged; the design vector must be accepted.
 """
@@ -23,7 +25,13 @@ from omni_toolbox import laws
 from omni_toolbox.codegen.backtoback import random_inputs
 from omni_toolbox.codegen.checks import Check
 from omni_toolbox.codegen.harness import CompiledController
-from omni_toolbox.codegen.spec import PARAMETER_LOWER_BOUNDS, STATUS_CODES
+from omni_toolbox.codegen.spec import (
+    PARAMETER_LOWER_BOUNDS,
+    SAMPLE_TIME_RANGE,
+    STATUS_CODES,
+    UNUSED_PARAMETERS,
+)
+from omni_toolbox.conventions import AXES
 from omni_toolbox.signals import CONTROLLER_INPUT_LAYOUT, REFERENCE_LAYOUT
 
 __all__ = ["BAD_VALUES", "fail_safe"]
@@ -128,14 +136,28 @@ def _parameter_checks(compiled: CompiledController) -> list[Check]:
     spec = compiled.result.spec
     code = {name: value for name, (value, _) in STATUS_CODES.items()}
     design = laws.law_parameters(spec.robot, spec.gains)
+    names = list(laws.LAW_PARAMETERS)
+    unused = UNUSED_PARAMETERS[spec.kind]
     vectors = []
-    for i, name in enumerate(laws.LAW_PARAMETERS):
-        bad = [np.nan, np.inf, -np.inf, -1.0] + (
-            [0.0] if PARAMETER_LOWER_BOUNDS[name] == "> 0" else []
-        )
+    for i, name in enumerate(names):
+        bad = [np.nan, np.inf, -np.inf]
+        if name not in unused:
+            bad += [-1.0] + ([0.0] if PARAMETER_LOWER_BOUNDS[name] == "> 0" else [])
+            bad += [float(np.finfo(compiled.dtype).tiny)]  # its reciprocal overflows
         for value in bad:
             p = design.copy()
             p[i] = value
+            vectors.append(p)
+    # Out of the documented ranges: T_s, and T_s rho / Phi >= 1 (ISMC).
+    ts = names.index("sample_time")
+    for value in (SAMPLE_TIME_RANGE[0] / 2, SAMPLE_TIME_RANGE[1] * 2, 1.0):
+        p = design.copy()
+        p[ts] = value
+        vectors.append(p)
+    if spec.kind == "ismc":
+        for axis in AXES:
+            p = design.copy()
+            p[names.index(f"phi_{axis}")] = p[ts] * p[names.index(f"rho_{axis}")]
             vectors.append(p)
     n = len(vectors)
     states = compiled.states(n)

@@ -9,7 +9,10 @@ import numpy as np
 from omni_toolbox import laws
 from omni_toolbox.codegen.spec import (
     PARAMETER_LOWER_BOUNDS,
+    PARAMETER_UNITS,
+    SAMPLE_TIME_RANGE,
     STATUS_CODES,
+    UNUSED_PARAMETERS,
     ApiSpec,
     comment_block,
     provenance,
@@ -81,6 +84,7 @@ def _numbers(spec: ApiSpec) -> list[str]:
 def _parameter_lines(spec: ApiSpec) -> list[str]:
     if not spec.parametric:
         return []
+    limits = "FLT" if spec.real == "float" else "DBL"
     return [
         "",
         f"st->p[{len(laws.LAW_PARAMETERS)}] holds gains and nominal model in this order",
@@ -90,8 +94,28 @@ def _parameter_lines(spec: ApiSpec) -> list[str]:
         "check p and precompute in st->q what the step would otherwise divide by.",
         "With run-time parameters T_s is p[sample_time] (design value",
         f"{spec.macro}_SAMPLE_TIME).",
+        "Ranges: every element finite; each one this law reads 0 where shown (>= 0) or",
+        f"between sqrt({limits}_MIN) and sqrt({limits}_MAX) (so that what the step",
+        "computes from them neither overflows nor underflows); "
+        f"{SAMPLE_TIME_RANGE[0]:g} s <= T_s <= {SAMPLE_TIME_RANGE[1]:g} s;",
         *(
-            f"  p[{i:2d}] {name:<14} {PARAMETER_LOWER_BOUNDS[name]}"
+            [
+                "rho = 0 turns the switching term off; Phi = 0 is the sgn of eq. (50) (no",
+                "boundary layer); Phi > 0 needs T_s rho / Phi < 1, the boundary layer's",
+                "stability rule with one sample of delay (omni_toolbox.gains.DEFAULT_KAPPA).",
+            ]
+            if spec.kind == "ismc"
+            else []
+        ),
+        "Elements marked 'unused' keep the vector layout; this law ignores them (any",
+        "finite value).",
+        *(
+            f"  p[{i:2d}] {name:<14} "
+            + (
+                f"unused ({PARAMETER_UNITS[name]})"
+                if name in UNUSED_PARAMETERS[spec.kind]
+                else f"{PARAMETER_LOWER_BOUNDS[name]:<5} {PARAMETER_UNITS[name]}"
+            )
             for i, name in enumerate(laws.LAW_PARAMETERS)
         ),
     ]

@@ -17,9 +17,13 @@ from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
 __all__ = [
+    "BOUNDARY_LAYER_LIMIT",
     "LAW_TITLE",
     "PARAMETER_LOWER_BOUNDS",
+    "PARAMETER_UNITS",
+    "SAMPLE_TIME_RANGE",
     "STATUS_CODES",
+    "UNUSED_PARAMETERS",
     "ApiSpec",
     "comment_block",
     "provenance",
@@ -54,6 +58,40 @@ The ranges of :class:`~omni_toolbox.gains.AxisGains` and
 :class:`~omni_toolbox.params.RobotParams`: ``rho``, ``Phi`` (0 is the ``sgn``
 of eq. (50)) and the damping gain may be 0, everything else must be positive.
 """
+
+UNUSED_PARAMETERS: Final = {
+    "ismc": frozenset(f"{g}_{a}" for g in ("kp_pid", "ki_pid", "kd_pid", "lambda") for a in AXES),
+    "pid": frozenset(f"{g}_{a}" for g in ("kp", "kd", "rho", "phi", "lambda") for a in AXES),
+}
+"""Elements of ``p`` a law does not read: they keep the documented vector layout, and
+the setter only requires them finite."""
+
+PARAMETER_UNITS: Final = {
+    **{f"kp_{a}": "1/s^2" for a in AXES},
+    **{f"kd_{a}": "1/s" for a in AXES},
+    **{f"rho_{a}": "m/s^2" if a != "theta" else "rad/s^2" for a in AXES},
+    **{f"phi_{a}": "m/s" if a != "theta" else "rad/s" for a in AXES},
+    **{f"kp_pid_{a}": "1/s^2" for a in AXES},
+    **{f"ki_pid_{a}": "1/s^3" for a in AXES},
+    **{f"kd_pid_{a}": "1/s" for a in AXES},
+    **{f"lambda_{a}": "1/s" for a in AXES},
+    "mass": "kg",
+    "inertia": "kg m^2",
+    "body_radius": "m",
+    "force_gain": "N/V",
+    "damping_gain": "N s/m",
+    "voltage_limit": "V",
+    "sample_time": "s",
+}
+"""SI unit of each element of ``p``, as the header lists them."""
+
+SAMPLE_TIME_RANGE: Final = (1e-6, 0.1)
+"""``T_s`` (s) the setter accepts: 1 us to 100 ms, the digital-control range the law's
+discrete integral and boundary-layer rule are meant for."""
+
+BOUNDARY_LAYER_LIMIT: Final = 1.0
+"""``T_s rho / Phi`` must be below this for ``Phi > 0``: the stability rule of the
+boundary layer with one sample of delay (:data:`omni_toolbox.gains.DEFAULT_KAPPA`)."""
 
 LAW_TITLE = {
     "ismc": "integral sliding mode control, eqs. (35), (47)-(52)",

@@ -20,14 +20,19 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
+from omni_toolbox import laws
 from omni_toolbox.codegen.spec import (
+    BOUNDARY_LAYER_LIMIT,
     PARAMETER_LOWER_BOUNDS,
+    SAMPLE_TIME_RANGE,
+    UNUSED_PARAMETERS,
     ApiSpec,
     comment_block,
     provenance,
     real_literal,
 )
 from omni_toolbox.codegen.trig import FAST_RANGE, sincos_text
+from omni_toolbox.conventions import AXES
 from omni_toolbox.signals import REFERENCE_LAYOUT
 
 if TYPE_CHECKING:
@@ -59,26 +64,64 @@ def _zero_outputs(spec: ApiSpec, indent: str) -> str:
 
 
 def _setter(spec: ApiSpec) -> str:
-    """``<api>_derive`` (static: check p, compute q) and ``<api>_set_parameters``."""
-    api, r, m = spec.api, spec.real, spec.macro
-    zero_ok = ", ".join(
-        "1" if PARAMETER_LOWER_BOUNDS[n] == ">= 0" else "0" for n in PARAMETER_LOWER_BOUNDS
-    )
-    maximum = "FLT_MAX" if r == "float" else "DBL_MAX"
-    return f"""/* 1 where p[i] may be 0 (rho, Phi, damping gain), 0 where it must be > 0. */
-static const unsigned char {m}_ZERO_ALLOWED[{m}_N_PARAMETERS] = {{ {zero_ok} }};
+    """``<api>_derive`` (static: check p, compute q) and ``<api>_set_parameters``.
 
-/* Check p and compute q = setup(p), the reciprocals the step multiplies by. */
+    ``p[i]`` must be finite; where the law reads it, also 0 (rho, Phi, damping
+    gain) or within ``[sqrt(REAL_MIN), sqrt(REAL_MAX)]`` (a product of two such
+    numbers neither overflows nor underflows to 0), and every derived ``q``
+    finite. ``T_s`` within :data:`SAMPLE_TIME_RANGE`; with ``Phi > 0``,
+    ``T_s rho < Phi`` (:data:`BOUNDARY_LAYER_LIMIT`).
+    """
+    api, r, m = spec.api, spec.real, spec.macro
+    names = laws.LAW_PARAMETERS
+    unused = UNUSED_PARAMETERS[spec.kind]
+    kinds = ", ".join(
+        "2" if n in unused else "1" if PARAMETER_LOWER_BOUNDS[n] == ">= 0" else "0" for n in names
+    )
+    big = real_literal(
+        math.sqrt(3.4028234663852886e38 if r == "float" else 1.7976931348623157e308), r
+    )
+    small = real_literal(
+        math.sqrt(1.1754943508222875e-38 if r == "float" else 2.2250738585072014e-308), r
+    )
+    fabs = _fabs(spec)
+    ts = names.index("sample_time")
+    low, high = (real_literal(v, r) for v in SAMPLE_TIME_RANGE)
+    layer = ""
+    if spec.kind == "ismc":
+        for a in AXES:
+            rho, phi = names.index(f"rho_{a}"), names.index(f"phi_{a}")
+            layer += (
+                f"  if (p[{phi}] > 0 && !(p[{ts}] * p[{rho}] < "
+                f"{real_literal(BOUNDARY_LAYER_LIMIT, r)} * p[{phi}])) {{\n"
+                f"    return {spec.status('ERR_PARAMETER')};\n  }}\n"
+            )
+    return f"""/* 0: must be > 0, 1: may be 0 (rho, Phi, damping gain), 2: unused by this law. */
+static const unsigned char {m}_PARAMETER_KIND[{m}_N_PARAMETERS] = {{ {kinds} }};
+
+/* 1 if v is 0 or sqrt(REAL_MIN) <= |v| <= sqrt(REAL_MAX). */
+static int {api}_moderate({r} v) {{
+  return v == 0 || ({fabs}(v) >= {small} && {fabs}(v) <= {big});
+}}
+
+/* Check p (the header's ranges), compute q = setup(p), what the step multiplies by,
+   and check that q is finite. */
 static int {api}_derive(const {r} p[{m}_N_PARAMETERS], {r} q[{m}_N_DERIVED]) {{
   int i;
   for (i = 0; i < {m}_N_PARAMETERS; ++i) {{
-    /* NaN fails every comparison; +-Inf fails the first. */
-    if (!(p[i] <= {maximum} && (p[i] > 0 || ({m}_ZERO_ALLOWED[i] && p[i] >= 0)))) {{
+    /* NaN fails every comparison; +-Inf fails v - v <= 0. */
+    if (!(p[i] - p[i] <= 0)) return {spec.status("ERR_PARAMETER")};
+    if ({m}_PARAMETER_KIND[i] == 2) continue;
+    if (!(p[i] >= 0 && {api}_moderate(p[i]) && (p[i] > 0 || {m}_PARAMETER_KIND[i] == 1))) {{
       return {spec.status("ERR_PARAMETER")};
     }}
   }}
-  {spec.code.symbol("setup")}(p, q);
-  return {api}_finite(q, {m}_N_DERIVED) ? {spec.status("OK")} : {spec.status("ERR_PARAMETER")};
+  if (!(p[{ts}] >= {low} && p[{ts}] <= {high})) return {spec.status("ERR_PARAMETER")};
+{layer}  {spec.code.symbol("setup")}(p, q);
+  for (i = 0; i < {m}_N_DERIVED; ++i) {{
+    if (!(q[i] - q[i] <= 0)) return {spec.status("ERR_PARAMETER")};
+  }}
+  return {spec.status("OK")};
 }}
 
 int {api}_set_parameters({api}_state *st, const {r} p[{m}_N_PARAMETERS]) {{

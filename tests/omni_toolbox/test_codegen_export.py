@@ -108,7 +108,8 @@ def test_parametric_header_carries_the_design_parameters(tmp_path: Path) -> None
     block = header[header.index("#define OMNI_ISMC_DEFAULT_PARAMETERS") :].split("}")[0]
     values = [float(v) for v in re.findall(r"[-+]?\d[\d.e+-]*", block.split("{")[1])]
     assert values == pytest.approx(list(laws.law_parameters(ROBOT, GAINS)), rel=1e-15)
-    assert re.search(r"p\[23\] lambda_theta +> 0", header)
+    assert re.search(r"p\[23\] lambda_theta +unused \(1/s\)", header)  # SMC's, not the ISMC's
+    assert re.search(r"p\[24\] mass +> 0 +kg", header)
     assert re.search(r"p\[11\] phi_theta +>= 0", header)
     code = " ".join(_code(header).split())
     assert (

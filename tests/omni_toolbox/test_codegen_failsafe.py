@@ -20,7 +20,12 @@ from omni_toolbox.codegen.backtoback import random_inputs
 from omni_toolbox.codegen.build import STRICT_FLAGS
 from omni_toolbox.codegen.failsafe import fail_safe
 from omni_toolbox.codegen.harness import compile_controller
-from omni_toolbox.codegen.spec import PARAMETER_LOWER_BOUNDS, STATUS_CODES
+from omni_toolbox.codegen.spec import (
+    PARAMETER_LOWER_BOUNDS,
+    SAMPLE_TIME_RANGE,
+    STATUS_CODES,
+    UNUSED_PARAMETERS,
+)
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -182,19 +187,26 @@ int main(void) {{
 """
 
 
-def _accepted_vectors(rng: np.random.Generator, n: int) -> np.ndarray:
+def _accepted_vectors(rng: np.random.Generator, n: int, kind: str) -> np.ndarray:
     """Parameter vectors the setter must accept: every value in range, zeros where allowed,
-    some values tiny or huge."""
+    the unused elements 0 or negative, all used values scaled by up to 1e3 either way."""
+    names = list(laws.LAW_PARAMETERS)
     design = laws.law_parameters(ROBOT, GAINS)
     vectors = design * np.exp(rng.uniform(-3, 3, (n, len(design))))
-    for i, name in enumerate(laws.LAW_PARAMETERS):
+    vectors[1] = design * 1e-3
+    vectors[2] = design * 1e3
+    for i, name in enumerate(names):
         if PARAMETER_LOWER_BOUNDS[name] == ">= 0":
             vectors[rng.random(n) < 0.3, i] = 0.0
+        if name in UNUSED_PARAMETERS[kind]:
+            vectors[:, i] = rng.choice([0.0, -5.0, 1e3], n)
     vectors[0] = design
-    vectors[1] = np.where(
-        np.array([b == ">= 0" for b in PARAMETER_LOWER_BOUNDS.values()]), 0, 1e-30
-    )
-    vectors[2] = 1e30
+    ts = names.index("sample_time")
+    vectors[:, ts] = np.clip(vectors[:, ts], *SAMPLE_TIME_RANGE)
+    for axis in ("x", "y", "theta"):
+        rho, phi = names.index(f"rho_{axis}"), names.index(f"phi_{axis}")
+        layer = 2 * vectors[:, ts] * vectors[:, rho]  # T_s rho / Phi <= 1/2
+        vectors[:, phi] = np.where(vectors[:, phi] > 0, np.maximum(vectors[:, phi], layer), 0)
     return vectors
 
 
@@ -207,7 +219,7 @@ def test_undefined_behaviour_sanitizer_is_clean_for_every_accepted_parameter_vec
 ) -> None:
     result = _export(tmp_path, kind, real, True)
     rng = np.random.default_rng(1)
-    vectors = _accepted_vectors(rng, 60)
+    vectors = _accepted_vectors(rng, 60, kind)
     _, pose, velocity, ref = random_inputs(20, laws.state_size(kind), seed=8)  # type: ignore[arg-type]
     inputs = np.concatenate([pose, velocity, ref], axis=1)
 
@@ -394,3 +406,37 @@ def test_a_heading_beyond_the_valid_range_is_an_input_error(
     voltage, s, status = compiled.api_step_status(states, edge_pose, velocity, edge_ref)
     assert np.all(status == CODE["OK"])
     assert np.all(np.isfinite(compiled.state_x(states, n))) and np.all(np.abs(voltage) <= 24.0)
+
+
+def test_set_parameters_refuses_what_the_design_rules_forbid(tmp_path: Path) -> None:
+    """Float ISMC: T_s rho / Phi >= 1, T_s = 1 s and mass = 1e-38 (1/M overflows) refused;
+    Phi = 0 with rho > 0 (sgn) and unused PID/SMC gains at 0 or < 0 accepted."""
+    compiled = compile_controller(_export(tmp_path, "ismc", "float", True), tmp_path / "build")
+    names = list(laws.LAW_PARAMETERS)
+    design = laws.law_parameters(ROBOT, GAINS)
+
+    def with_(**values: float) -> np.ndarray:
+        p = design.copy()
+        for name, value in values.items():
+            p[names.index(name)] = value
+        return p
+
+    refused = [
+        with_(phi_x=1e-6, rho_x=66.0),  # T_s rho / Phi = 6.6e4
+        with_(phi_y=design[names.index("sample_time")] * design[names.index("rho_y")]),  # = 1
+        with_(sample_time=1.0),
+        with_(mass=1e-38),
+    ]
+    accepted = [
+        with_(phi_x=0.0, rho_x=2.0),
+        with_(**{n: 0.0 for n in UNUSED_PARAMETERS["ismc"]}),
+        with_(**{n: -3.0 for n in UNUSED_PARAMETERS["ismc"]}),
+    ]
+    status = compiled.set_parameters(compiled.states(len(refused)), np.array(refused))
+    assert np.all(status == CODE["ERR_PARAMETER"])
+    states = compiled.states(len(accepted))
+    status = compiled.set_parameters(states, np.array(accepted))
+    assert np.all(status == CODE["OK"])
+    _, pose, velocity, ref = random_inputs(len(accepted), 6, seed=3)
+    assert np.all(compiled.api_reset(states, pose, velocity, ref) == CODE["OK"])
+    assert np.all(compiled.api_step_status(states, pose, velocity, ref)[2] == CODE["OK"])
