@@ -163,8 +163,12 @@ _RESET_EFFECT = {
 
 
 def _status_macros(spec: ApiSpec) -> str:
-    lines = ["/* Status codes: every function returns one of these. */"]
+    returned = "OK, ERR_INPUT, ERR_NUMERIC" + (", ERR_PARAMETER" if spec.parametric else "")
+    lines = [f"/* Status codes: every function returns one of {returned}. */"]
     for name, (value, meaning) in STATUS_CODES.items():
+        if name == "ERR_PARAMETER" and not spec.parametric:
+            # Defined so that code written for both variants compiles; never returned here.
+            meaning = "not returned by this export (its parameters are fixed at generation)"
         lines.append(f"#define {spec.status(name)} {value}  /* {meaning} */")
     return "\n".join(lines) + "\n\n"
 
@@ -209,7 +213,9 @@ def _prototypes(spec: ApiSpec) -> str:
         + f"int {api}_reset({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         + f"    const {r} ref[9]);\n\n"
         + "/* One sample: eq. (35) with the law above and the voltage limit; returns the\n"
-        + "   voltages and s at this sample, then advances the integral by T_s. */\n"
+        + "   voltages and s at this sample, then advances the integral by T_s. Before any\n"
+        + f"   reset, a state from {m}_STATE_INIT steps from x = 0, which is not the\n"
+        + f"   reset's state: call {api}_reset first for {_RESET_EFFECT[spec.kind]}. */\n"
         + f"int {api}_step({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         + f"    const {r} ref[9], {r} voltage[{m}_N_WHEELS], {r} s[3]);\n\n"
     )

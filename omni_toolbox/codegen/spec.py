@@ -43,7 +43,7 @@ STATUS_CODES: Final = {
     ),
     "ERR_PARAMETER": (
         3,
-        "a parameter is non-finite or out of range (set_parameters, reset): state unchanged",
+        "set_parameters, reset: a parameter is non-finite or out of range, state unchanged",
     ),
 }
 """``<MACRO>_<name>`` status macros of the C API: name -> (value, meaning)."""

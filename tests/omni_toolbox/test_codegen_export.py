@@ -176,3 +176,11 @@ def test_header_says_when_the_gains_are_not_certified(tmp_path: Path) -> None:
     assert (
         "NOT CERTIFIED" not in next(p for p in certified.files if p.name.endswith(".h")).read_text()
     )
+
+
+def test_baked_header_lists_only_the_status_codes_it_returns(ismc: Path) -> None:
+    header = (ismc / "omni_ismc.h").read_text()
+    assert "every function returns one of OK, ERR_INPUT, ERR_NUMERIC. */" in header
+    assert "#define OMNI_ISMC_ERR_PARAMETER 3  /* not returned by this export" in header
+    assert "(set_parameters, reset)" not in header and "set_parameters" not in header
+    assert "Before any\n   reset, a state from OMNI_ISMC_STATE_INIT steps from x = 0" in header
