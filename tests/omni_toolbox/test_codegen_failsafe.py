@@ -329,6 +329,13 @@ def test_make_lib_cross_compiles_for_cortex_m(real: str, tmp_path: Path) -> None
     ).stdout
     names = {line.split()[-1] for line in symbols.splitlines() if " T " in line}
     assert names == {"omni_ismc_reset", "omni_ismc_step", "omni_ismc_set_parameters"}
+    # A plain host make afterwards rebuilds the object for the host compiler.
+    host = subprocess.run(["make", "-s"], cwd=result.directory, capture_output=True, text=True)
+    assert host.returncode == 0, host.stderr
+    example = subprocess.run(
+        [str(result.directory / "example" / "example")], capture_output=True, text=True
+    )
+    assert example.returncode == 0 and "ok" in example.stdout
 
 
 def test_cmake_does_not_force_werror_on_consumers(tmp_path: Path) -> None:
