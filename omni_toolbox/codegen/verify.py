@@ -24,8 +24,10 @@
 
 from __future__ import annotations
 
+import math
 import re
 import shutil
+import subprocess
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -38,6 +40,7 @@ from omni_toolbox.codegen.export import ExportResult
 from omni_toolbox.codegen.failsafe import fail_safe
 from omni_toolbox.codegen.harness import CompiledController, compile_controller
 from omni_toolbox.codegen.sil import software_in_the_loop
+from omni_toolbox.exceptions import CompileError
 
 __all__ = [
     "B2B_LIMITS",
@@ -57,16 +60,35 @@ _FINAL_ERROR = re.compile(rf"^{FINAL_ERROR_KEY}=(\S+)", re.MULTILINE)
 # -- build files -----------------------------------------------------------------------------------
 
 
+def _make_check(result: ExportResult, copy: Path) -> Check:
+    """``make check`` in ``copy``, a copy of the export's own files (``result.files``).
+
+    A failing build or example is a failed check, named with the example's own
+    final-error line (or the build's last line when the example did not run).
+    """
+    if shutil.which("make") is None:
+        raise CompileError("make check: 'make' was not found on PATH")
+    for path in result.files:
+        target = copy / path.relative_to(result.directory)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(path, target)
+    run = subprocess.run(["make", "-s", "check"], cwd=copy, capture_output=True, text=True)
+    match = _FINAL_ERROR.search(run.stdout)
+    final = float(match.group(1)) if match else float("nan")
+    name = "make check: example final position error"
+    if run.returncode != 0:
+        lines = [line for line in (run.stdout + run.stderr).splitlines() if line.strip()]
+        verdict = next((line for line in lines if "final position error" in line), None)
+        detail = verdict or (lines[-1] if lines else "no output")
+        name += f" (make check failed, exit {run.returncode}: {detail.strip()})"
+        final = final if math.isfinite(final) and final > 1e-3 else math.inf
+    return Check(name, final, 1e-3, "m")
+
+
 def _build_checks(result: ExportResult, scratch: Path, *, make: bool, cmake: bool) -> list[Check]:
     checks = []
     if make:
-        copy = scratch / "make"
-        shutil.copytree(result.directory, copy, dirs_exist_ok=True)
-        run_tool(["make", "-s", "clean"], cwd=copy, what="make clean")
-        output = run_tool(["make", "-s", "check"], cwd=copy, what="make check")
-        match = _FINAL_ERROR.search(output)
-        final = float(match.group(1)) if match else float("nan")
-        checks.append(Check("make check: example final position error", final, 1e-3, "m"))
+        checks.append(_make_check(result, scratch / "make"))
     if cmake:
         build = scratch / "cmake-build"
         run_tool(["cmake", "-S", str(result.directory), "-B", str(build)], what="cmake configure")

@@ -121,6 +121,23 @@ def test_a_wrong_constant_fails_the_verification(tmp_path: Path) -> None:
     assert "FAIL" in report.format() and "FAILED" in report.format()
 
 
+def test_a_failing_make_check_is_a_failed_check_with_the_example_verdict(tmp_path: Path) -> None:
+    """The example's 1 mm threshold made 0: make check exits 1, verify records a failed
+    check naming the example's final line; a stray file in the folder is not copied."""
+    from omni_toolbox.codegen.verify import _make_check
+
+    result = export_controller(ROBOT, GAINS, tmp_path / "export")
+    main = result.directory / "example" / "main.c"
+    main.write_text(main.read_text().replace("error < 1e-3", "error < 0.0"))
+    (result.directory / "stray.c").write_text("this is not C\n")
+    check = _make_check(result, tmp_path / "copy")
+    assert not check.passed
+    assert "make check failed, exit" in check.name
+    assert "final position error" in check.name and "TOO LARGE" in check.name
+    assert check.value == float("inf")  # within 1 mm, but make check failed
+    assert not (tmp_path / "copy" / "stray.c").exists()
+
+
 def test_make_builds_library_and_example(ismc_double: CompiledController, tmp_path: Path) -> None:
     shutil.copytree(ismc_double.result.directory, tmp_path, dirs_exist_ok=True)
     subprocess.run(["make", "-s"], cwd=tmp_path, check=True, capture_output=True)
