@@ -46,6 +46,8 @@ class VerificationReport:
     real: str
     directory: Path
     checks: tuple[Check, ...]
+    scratch: bool = False
+    """``directory`` was a temporary export, removed after the checks: not printed."""
 
     @property
     def passed(self) -> bool:
@@ -58,6 +60,7 @@ class VerificationReport:
 
     def format(self) -> str:
         """A short human-readable report."""
-        head = f"verification of {self.api} ({self.real}) in {self.directory}:"
+        where = "a scratch export with the same inputs" if self.scratch else self.directory
+        head = f"verification of {self.api} ({self.real}) in {where}:"
         tail = "PASSED" if self.passed else "FAILED"
         return "\n".join([head, *(c.line() for c in self.checks), f"  => {tail}"])

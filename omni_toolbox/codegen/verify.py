@@ -24,6 +24,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import shutil
@@ -186,5 +187,6 @@ def verify_precisions(
                 robot_source=spec.robot_source,
                 gains_source=spec.gains_source,
             )
-            reports.append(verify_export(twin, **options))  # type: ignore[arg-type]
+            report = verify_export(twin, **options)  # type: ignore[arg-type]
+            reports.append(dataclasses.replace(report, scratch=True))
     return reports

@@ -219,3 +219,13 @@ def test_sgn_law_compiles_and_matches_back_to_back(real: str, tmp_path: Path) ->
     # On the reference, s = 0 and sgn(0) = 0: no switching voltage, and never NaN.
     assert np.all(np.isfinite(voltage)) and np.all(s == 0)
     np.testing.assert_allclose(voltage, 0.0, atol=1e-6)
+
+
+def test_the_other_precision_is_reported_without_its_removed_directory(tmp_path: Path) -> None:
+    from omni_toolbox.codegen import verify_precisions
+
+    result = export_controller(ROBOT, GAINS, tmp_path / "export")
+    own, other = verify_precisions(result, samples=200, scenarios=(), make=False)
+    assert str(result.directory) in own.format()
+    assert "a scratch export with the same inputs" in other.format()
+    assert str(other.directory) not in other.format() and not other.directory.exists()
