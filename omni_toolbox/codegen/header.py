@@ -9,12 +9,16 @@ import numpy as np
 from omni_toolbox import laws
 from omni_toolbox.codegen.spec import (
     PARAMETER_LOWER_BOUNDS,
+    PARAMETER_UNITS,
+    SAMPLE_TIME_RANGE,
     STATUS_CODES,
+    UNUSED_PARAMETERS,
     ApiSpec,
     comment_block,
     provenance,
     real_literal,
 )
+from omni_toolbox.codegen.trig import FAST_RANGE
 from omni_toolbox.conventions import AXES, POSE, VELOCITY, wheel_names
 from omni_toolbox.signals import REFERENCE_LAYOUT
 
@@ -80,6 +84,7 @@ def _numbers(spec: ApiSpec) -> list[str]:
 def _parameter_lines(spec: ApiSpec) -> list[str]:
     if not spec.parametric:
         return []
+    limits = "FLT" if spec.real == "float" else "DBL"
     return [
         "",
         f"st->p[{len(laws.LAW_PARAMETERS)}] holds gains and nominal model in this order",
@@ -89,8 +94,28 @@ def _parameter_lines(spec: ApiSpec) -> list[str]:
         "check p and precompute in st->q what the step would otherwise divide by.",
         "With run-time parameters T_s is p[sample_time] (design value",
         f"{spec.macro}_SAMPLE_TIME).",
+        "Ranges: every element finite; each one this law reads 0 where shown (>= 0) or",
+        f"between sqrt({limits}_MIN) and sqrt({limits}_MAX) (so that what the step",
+        "computes from them neither overflows nor underflows); "
+        f"{SAMPLE_TIME_RANGE[0]:g} s <= T_s <= {SAMPLE_TIME_RANGE[1]:g} s;",
         *(
-            f"  p[{i:2d}] {name:<14} {PARAMETER_LOWER_BOUNDS[name]}"
+            [
+                "rho = 0 turns the switching term off; Phi = 0 is the sgn of eq. (50) (no",
+                "boundary layer); Phi > 0 needs T_s rho / Phi < 1, the boundary layer's",
+                "stability rule with one sample of delay (omni_toolbox.gains.DEFAULT_KAPPA).",
+            ]
+            if spec.kind == "ismc"
+            else []
+        ),
+        "Elements marked 'unused' keep the vector layout; this law ignores them (any",
+        "finite value).",
+        *(
+            f"  p[{i:2d}] {name:<14} "
+            + (
+                f"unused ({PARAMETER_UNITS[name]})"
+                if name in UNUSED_PARAMETERS[spec.kind]
+                else f"{PARAMETER_LOWER_BOUNDS[name]:<5} {PARAMETER_UNITS[name]}"
+            )
             for i, name in enumerate(laws.LAW_PARAMETERS)
         ),
     ]
@@ -101,9 +126,13 @@ def _rules(spec: ApiSpec) -> list[str]:
     lines = [
         "Heading: the heading error e_theta = theta_des - theta enters the law wrapped to",
         "(-pi, pi] (omni_toolbox.conventions.wrap_angle, as in the Python controllers and",
-        "the simulator), so theta and theta_des may each be wrapped or not (any finite",
-        "value, rad): theta = pi - 0.01 with theta_des = -pi + 0.01 is an error of",
-        "+0.02 rad, not 0.02 - 2 pi. cos(theta) and sin(theta) share one argument reduction.",
+        "the simulator), so theta and theta_des may each be wrapped or not:",
+        "theta = pi - 0.01 with theta_des = -pi + 0.01 is an error of +0.02 rad, not",
+        "0.02 - 2 pi. Valid headings: |theta| <= "
+        + f"{FAST_RANGE[spec.real]:g} rad and |theta_des| <= {FAST_RANGE[spec.real]:g} rad",
+        "(the range of the one shared cos/sin argument reduction); a theta_des within pi",
+        "of a valid theta is accepted as well (its error is exact). Outside, reset and",
+        f"step return {m}_ERR_INPUT like a non-finite input (0 V, state unchanged).",
         "",
         "Status: every function returns 0 (" + m + "_OK) or one of the nonzero codes below.",
         f"On {m}_ERR_INPUT or {m}_ERR_NUMERIC the step writes 0 V to every wheel",
@@ -134,8 +163,12 @@ _RESET_EFFECT = {
 
 
 def _status_macros(spec: ApiSpec) -> str:
-    lines = ["/* Status codes: every function returns one of these. */"]
+    returned = "OK, ERR_INPUT, ERR_NUMERIC" + (", ERR_PARAMETER" if spec.parametric else "")
+    lines = [f"/* Status codes: every function returns one of {returned}. */"]
     for name, (value, meaning) in STATUS_CODES.items():
+        if name == "ERR_PARAMETER" and not spec.parametric:
+            # Defined so that code written for both variants compiles; never returned here.
+            meaning = "not returned by this export (its parameters are fixed at generation)"
         lines.append(f"#define {spec.status(name)} {value}  /* {meaning} */")
     return "\n".join(lines) + "\n\n"
 
@@ -180,7 +213,9 @@ def _prototypes(spec: ApiSpec) -> str:
         + f"int {api}_reset({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         + f"    const {r} ref[9]);\n\n"
         + "/* One sample: eq. (35) with the law above and the voltage limit; returns the\n"
-        + "   voltages and s at this sample, then advances the integral by T_s. */\n"
+        + "   voltages and s at this sample, then advances the integral by T_s. Before any\n"
+        + f"   reset, a state from {m}_STATE_INIT steps from x = 0, which is not the\n"
+        + f"   reset's state: call {api}_reset first for {_RESET_EFFECT[spec.kind]}. */\n"
         + f"int {api}_step({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         + f"    const {r} ref[9], {r} voltage[{m}_N_WHEELS], {r} s[3]);\n\n"
     )
