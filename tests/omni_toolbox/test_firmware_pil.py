@@ -123,7 +123,8 @@ def test_m4f_float_pil_passes_with_the_figures(
     assert row.max_voltage_difference <= PIL_LIMITS["float"]["voltage"]
     assert 150 < row.instructions_per_step < 1_000
     assert 0 < row.stack_bytes <= row.stack_bytes_measured < 1_024
-    assert 500 < row.text_bytes < 8_192 and row.libm_bytes > 1_000
+    # The export's own cos/sin reduction serves every heading it accepts: no libm trig.
+    assert 500 < row.text_bytes < 8_192 and row.libm_bytes == 0
     # The image keeps the step, the reset and the law of the object, not CasADi's extras.
     assert 0 < row.linked_bytes <= row.text_bytes + row.data_bytes
     assert list(scratch.iterdir()) == []  # build directories and traces removed
