@@ -65,7 +65,11 @@ def test_an_ill_conditioned_but_valid_layout_is_not_a_failed_derivation(degrees:
     from derivation.checks import MATRIX_TOLERANCE
     from derivation.model import angles_from_degrees
 
-    report = run_checks(wheel_angles=angles_from_degrees(degrees), samples=4)
+    from omni_toolbox.exceptions import LayoutWarning
+
+    # Valid but ill-conditioned: the robots of the numeric checks draw the warning.
+    with pytest.warns(LayoutWarning, match="ill-conditioned B_k"):
+        report = run_checks(wheel_angles=angles_from_degrees(degrees), samples=4)
     assert report.passed, [r.detail for r in report if not r.passed]
     (kinematics,) = [r for r in report if r.kind == "numeric" and r.name.startswith("T ")]
     assert "scaled by cond(B_k B_k^T)" in kinematics.detail
