@@ -62,15 +62,30 @@ class _UserError(click.ClickException):
 
 
 class _Interrupted(click.ClickException):
-    """Ctrl-C or SIGTERM: one line on stderr, status 128 + the signal number."""
+    """Ctrl-C or SIGTERM: one line on stderr, status 128 + the signal number.
 
-    def __init__(self, signal_number: int) -> None:
-        name = signal.Signals(signal_number).name
+    ``exit_code`` is a class variable of click's exceptions, so each signal has its
+    own subclass (:data:`_INTERRUPTED`) rather than an instance attribute.
+    """
+
+    signal_number = signal.SIGINT
+
+    def __init__(self) -> None:
+        name = signal.Signals(self.signal_number).name
         super().__init__(f"interrupted by {name}; nothing more was written")
-        self.exit_code = 128 + signal_number
 
     def show(self, file: Any = None) -> None:
         click.echo(f"error: {self.format_message()}", err=True)
+
+
+class _InterruptedBySigint(_Interrupted):
+    signal_number = signal.SIGINT
+    exit_code = 128 + signal.SIGINT
+
+
+class _InterruptedBySigterm(_Interrupted):
+    signal_number = signal.SIGTERM
+    exit_code = 128 + signal.SIGTERM
 
 
 class Terminated(KeyboardInterrupt):
@@ -133,8 +148,9 @@ class _LazyGroup(click.Group):
             try:
                 result = super().invoke(ctx)
             except KeyboardInterrupt as interrupt:
-                number = signal.SIGTERM if isinstance(interrupt, Terminated) else signal.SIGINT
-                raise _Interrupted(number) from None
+                if isinstance(interrupt, Terminated):
+                    raise _InterruptedBySigterm() from None
+                raise _InterruptedBySigint() from None
             except BrokenPipeError:
                 _quiet_stdout()
                 raise click.exceptions.Exit(0) from None
