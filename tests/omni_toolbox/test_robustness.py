@@ -164,13 +164,14 @@ def test_process_pool_agrees(gains) -> None:  # type: ignore[no-untyped-def]
 @pytest.mark.slow
 def test_dask_local_cluster(gains, tmp_path) -> None:  # type: ignore[no-untyped-def]
     distributed = pytest.importorskip("distributed")
+    import dask
+
     drawn = sample_campaign(SPEC, LINE, samples=4, seed=2)
     local = run_campaign(drawn, LINE, robot=ROBOT, gains=gains, duration=SHORT, workers=1)
     with (
         # Dask's scratch space in the test's folder, not a dask-scratch-space left in /tmp.
-        distributed.LocalCluster(
-            n_workers=1, threads_per_worker=1, processes=False, local_directory=str(tmp_path)
-        ) as cluster,
+        dask.config.set({"temporary-directory": str(tmp_path)}),
+        distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False) as cluster,
         distributed.Client(cluster) as client,
     ):
         executor = client.get_executor()
