@@ -64,7 +64,6 @@ def test_numeric_mismatch_names_the_equation(monkeypatch: pytest.MonkeyPatch) ->
 def test_an_ill_conditioned_but_valid_layout_is_not_a_failed_derivation(degrees: str) -> None:
     from derivation.checks import MATRIX_TOLERANCE
     from derivation.model import angles_from_degrees
-
     from omni_toolbox.exceptions import LayoutWarning
 
     # Valid but ill-conditioned: the robots of the numeric checks draw the warning.
