@@ -1,0 +1,204 @@
+"""Fixed-point export over a sweep of robots: a one-line refusal, or C = model within bounds.
+
+The cases (:data:`benchmarks.bench_fixed_sweep.CASES`): the default robot and its TOML file,
+light, heavy, large-body, small-wheel, direct-drive, weak-motor, 4- and 5-wheel robots,
+sample times of 5 ms and 0.5 ms, gains from ``design.tune.tune`` (one with a recorded
+velocity envelope and error bound that widen the operating range) and a 1 mm pose range,
+each with the ISMC and the PID. For each, :func:`export_fixed` (baked parameters) either
+refuses with a :class:`FixedPointError` or :class:`ParameterError` of one line naming what
+failed, or writes C that equals the bit-accurate model bit for bit (step and reset, on
+50,000 random inputs of the operating range and 2,000 of normal tracking) and is within
+5 mV of the double law (and ``s`` within 1e-4 ``Phi``) on the operating-range inputs.
+
+Cases where the export writes code outside the bounds without refusing are marked
+``xfail(strict=True)`` with the figure measured: they are defects of the export, kept
+here so that a fix shows up as an XPASS.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from benchmarks.bench_fixed_sweep import CASES, KINDS, formats_summary
+from omni_toolbox import laws
+from omni_toolbox.codegen.fixed.export import export_fixed
+from omni_toolbox.codegen.fixed.harness import compile_fixed
+from omni_toolbox.codegen.fixed.law import FixedLaw
+from omni_toolbox.codegen.fixed.model import Events
+from omni_toolbox.codegen.fixed.verify import layer_inputs, operating_inputs
+from omni_toolbox.exceptions import FixedPointError, ParameterError
+from omni_toolbox.laws import LawKind
+
+pytestmark = pytest.mark.slow
+
+SAMPLES = 50_000
+TRACKING = 2000
+SEED = 0
+VOLTAGE = 5e-3
+S_OVER_PHI = 1e-4
+
+_BY_KEY = {case.key: case for case in CASES}
+
+# The export writes these without refusing, and the voltages are off by more than 5 mV.
+# Figures: max |dV| here (50,000 inputs, seed 0) and over 400,000 inputs (seeds 100-103).
+_UNBOUNDED = "the export checks that every node fits, not the error that reaches the voltages"
+_VOLTAGE_DEFECTS = {
+    ("large-body", "pid"): "6.47 mV (6.93 mV over 400k)",
+    ("large-body-tuned", "pid"): "6.47 mV (6.93 mV over 400k)",
+    ("small-wheel", "ismc"): "5.40 mV (5.38 mV over 400k), 5.18 mV on tracking inputs: the"
+    " damping feed-forward constant rounded to 15 bits ('costs < 1 mV' for the default robot)",
+    ("small-wheel", "pid"): "6.25 mV (6.51 mV over 400k), 5.18 mV on tracking inputs",
+    ("weak-motor", "ismc"): "35.4 mV (41.0 mV over 400k)",
+    ("weak-motor", "pid"): "132.8 mV (165.6 mV over 400k)",
+    ("heavy-100kg-12v", "ismc"): "12.0 mV (13.1 mV over 400k)",
+    ("heavy-100kg-12v", "pid"): "52.8 mV (65.7 mV over 400k)",
+    ("tuned-wide", "ismc"): "5.84 mV (6.92 mV over 400k)",
+    ("tuned-wide", "pid"): "5.37 mV (5.29 mV over 400k)",
+}
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """What one export did: its refusal, or the comparisons."""
+
+    refusal: str | None
+    formats: str = ""
+    differ: int = 0
+    rejected: int = 0
+    unintended: int = 0
+    dv: float = float("nan")
+    ds: float = float("nan")
+
+
+def _si(law: FixedLaw, ints: tuple[np.ndarray, ...]) -> list[np.ndarray]:
+    """The SI values the integer inputs encode; the heading reference as pose + wrapped error."""
+    out = []
+    for array, values in zip(("x", "pose", "velocity", "ref"), ints, strict=True):
+        fracs = law.state_fracs if array == "x" else law.input_fracs[array]
+        real = np.empty(values.shape)
+        for j, frac in enumerate(fracs):
+            real[:, j] = (
+                values[:, j] * (2 * np.pi / 2**32) if frac is None else values[:, j] / 2**frac
+            )
+        out.append(real)
+    out[3][:, 2] = out[1][:, 2] + np.angle(np.exp(1j * (out[3][:, 2] - out[1][:, 2])))
+    return out
+
+
+def _sweep(key: str, kind: LawKind, scratch: Path) -> Outcome:
+    case = _BY_KEY[key]
+    robot = case.robot
+    gains = case.gains(robot)
+    try:
+        result = export_fixed(
+            robot, gains, scratch / "export", kind=kind, pose_range=case.pose_range
+        )
+    except (FixedPointError, ParameterError) as error:
+        return Outcome(refusal=str(error))
+    law = result.law
+    compiled = compile_fixed(
+        result.directory, result.api, n_state=law.n_state, n_wheels=robot.n_wheels, build=scratch
+    )
+    box, _ = operating_inputs(law, gains.column("kd"), SAMPLES, SEED)
+    tracking = layer_inputs(law, gains.column("kd"), TRACKING, SEED + 1)
+    events = Events()
+    differ = rejected = 0
+    steps = []
+    for inputs, counted in ((box, events), (tracking, None)):
+        model = law.evaluate_step(*inputs, events=counted)
+        steps.append(model)
+        for a, b in zip(model, compiled.step(*inputs), strict=True):
+            differ += int(np.count_nonzero(a != b))
+        reset = law.evaluate_reset(*inputs[1:], inputs[0])
+        for a, b in zip(reset, compiled.reset(*inputs), strict=True):
+            differ += int(np.count_nonzero(a != b))
+        rejected += int(np.sum(model[0]))
+    _, voltage, s, _ = steps[0]
+    double = laws.law_function(kind, robot, gains)(*(a.T for a in _si(law, box)))
+    dv = float(np.max(np.abs(voltage / 2.0**law.voltage_frac - np.asarray(double[0]).T)))
+    fixed_s = s / 2.0 ** np.asarray(law.s_fracs)
+    phi = np.asarray(gains.column("phi"))
+    ds = float(np.max(np.abs(fixed_s - np.asarray(double[1]).T) / phi))
+    return Outcome(
+        refusal=None,
+        formats=formats_summary(law),
+        differ=differ,
+        rejected=rejected,
+        unintended=int(events.unintended),
+        dv=dv,
+        ds=ds,
+    )
+
+
+@pytest.fixture(scope="module")
+def outcome(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str, LawKind], Outcome]:
+    """``outcome(key, kind)``: one export, compile and comparison per case, shared by the tests."""
+    done: dict[tuple[str, LawKind], Outcome] = {}
+
+    def get(key: str, kind: LawKind) -> Outcome:
+        if (key, kind) not in done:
+            done[key, kind] = _sweep(key, kind, tmp_path_factory.mktemp(f"sweep-{key}-{kind}"))
+        return done[key, kind]
+
+    return get
+
+
+def _params(kinds: tuple[LawKind, ...], defects: dict[tuple[str, str], str]) -> list:
+    params = []
+    for case in CASES:
+        for kind in kinds:
+            marks = []
+            if (case.key, kind) in defects:
+                reason = f"export not refused, max |dV| {defects[case.key, kind]}: {_UNBOUNDED}"
+                marks.append(pytest.mark.xfail(strict=True, reason=reason))
+            params.append(pytest.param(case.key, kind, marks=marks, id=f"{case.key}-{kind}"))
+    return params
+
+
+_ONE_LINE = re.compile(r"^(fixed-point export: |[a-z_ ]+ must )\S[^\n]{5,200}$")
+
+
+@pytest.mark.parametrize(("key", "kind"), _params(KINDS, {}))
+def test_refused_in_one_line_or_c_equals_model(outcome, key: str, kind: LawKind) -> None:
+    result = outcome(key, kind)
+    if result.refusal is not None:
+        assert _ONE_LINE.match(result.refusal), result.refusal
+        return
+    assert result.differ == 0, f"C != model in {result.differ} values ({result.formats})"
+    assert result.rejected == 0, f"{result.rejected} inputs of the box rejected"
+    assert result.unintended == 0, f"{result.unintended} values outside their range or int32"
+
+
+@pytest.mark.parametrize(("key", "kind"), _params(KINDS, _VOLTAGE_DEFECTS))
+def test_voltage_within_5_mV_of_double(outcome, key: str, kind: LawKind) -> None:
+    result = outcome(key, kind)
+    if result.refusal is not None:
+        pytest.skip(f"refused: {result.refusal}")
+    assert result.dv <= VOLTAGE, f"max |dV| {result.dv * 1e3:.3f} mV ({result.formats})"
+
+
+@pytest.mark.parametrize(("key", "kind"), _params(("ismc",), {}))
+def test_s_within_1e_4_phi_of_double(outcome, key: str, kind: LawKind) -> None:
+    result = outcome(key, kind)
+    if result.refusal is not None:
+        pytest.skip(f"refused: {result.refusal}")
+    assert result.ds <= S_OVER_PHI, f"max |ds|/Phi {result.ds:.3g} ({result.formats})"
+
+
+def test_the_sweep_spans_the_parameter_space() -> None:
+    robots = [case.robot for case in CASES]
+    masses = [r.mass for r in robots]
+    assert min(masses) <= 2.0 and max(masses) >= 30.0
+    assert {r.n_wheels for r in robots} >= {3, 4, 5}
+    assert max(r.body_radius for r in robots) >= 0.4
+    assert min(r.wheel_radius for r in robots) <= 0.015
+    assert {r.voltage_limit for r in robots} >= {12.0, 24.0, 48.0}
+    # A tuned design that widens the operating range is part of the sweep.
+    wide = _BY_KEY["tuned-wide"]
+    assert wide.gains(wide.robot).spec["velocity_envelope"] == [3.0, 3.0, 10.0]
