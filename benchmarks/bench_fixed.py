@@ -1,11 +1,13 @@
 """The fixed-point export: instructions per step, flash, and error against double.
 
 ``python -m benchmarks fixed``. The ISMC and PID exports of the default robot and
-gains with ``--real fixed`` (:mod:`omni_toolbox.codegen.fixed`):
+gains with ``--real fixed`` (:mod:`omni_toolbox.codegen.fixed`), with baked and with
+run-time (``vector``) parameters:
 
-* **max |dV|**: the bit-accurate model (equal to the C bit for bit, checked here on
-  the same inputs through the compiled C) against the double law over 10,000 random
-  inputs of the operating range; and ``max |ds| / Phi`` for the ISMC;
+* **max |dV|**: what the export measured (:mod:`omni_toolbox.codegen.fixed.accuracy`):
+  the bit-accurate model against the double law over 50,000 random inputs of the
+  operating range (and of the parameter box); the state's error as a voltage; and
+  ``max |ds| / Phi`` for the ISMC; the model equals the compiled C on 10,000 of them;
 * **instructions per step** on the emulated Cortex-M0 (``microbit``) and Cortex-M4F
   (``mps2-an386``), exact (QEMU trace, two builds differenced over 20 inputs): on
   inputs of normal tracking (``s`` inside the boundary layer, no clamp: the costlier
@@ -28,10 +30,10 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.harness import Row
-from omni_toolbox import laws
+from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.export import export_fixed
 from omni_toolbox.codegen.fixed.harness import compile_fixed
-from omni_toolbox.codegen.fixed.verify import layer_inputs, operating_inputs
+from omni_toolbox.codegen.fixed.inputs import layer_inputs, operating_inputs, parameter_rows
 from omni_toolbox.exceptions import ToolchainError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
@@ -41,45 +43,63 @@ FLASH_BYTES = 4096
 VOLTAGE = 5e-3
 
 
-def _kind(kind: str, scratch: Path) -> list[Row]:
+def _kind(kind: str, scratch: Path, parameters: str = "baked") -> list[Row]:
     robot = RobotParams.default()
     gains = Gains.default(robot=robot)
-    result = export_fixed(robot, gains, scratch / kind, kind=kind)
-    law = result.law
-    ints, real = operating_inputs(law, gains.column("kd"), 10_000, 0)
-    model = law.evaluate_step(*ints)
-    compiled = compile_fixed(
-        result.directory, result.api, n_state=law.n_state, n_wheels=3, build=scratch
+    result = export_fixed(
+        robot,
+        gains,
+        scratch / f"{kind}-{parameters}",
+        kind=kind,
+        parameters=parameters,  # type: ignore[arg-type]
     )
-    same = all(np.array_equal(a, b) for a, b in zip(model, compiled.step(*ints), strict=True))
-    out = laws.law_function(kind, robot, gains)(*(a.T for a in real))
-    dv = float(np.max(np.abs(model[1] / 2.0**law.voltage_frac - np.asarray(out[0]).T)))
+    law, accuracy = result.law, result.accuracy
+    label = f"{kind} fixed" + (" vector" if parameters == "vector" else "")
+    ints, _ = operating_inputs(law, gains.column("kd"), 10_000, 0)
+    build = scratch / f"build-{kind}-{parameters}"  # one per export: ctypes caches by path
+    build.mkdir()
+    p = None if law.parameters is None else parameter_rows(law, 10_000, 0)[0]
+    compiled = compile_fixed(
+        result.directory,
+        result.api,
+        n_state=law.n_state,
+        n_wheels=3,
+        build=build,
+        n_derived=law.n_derived,
+    )
+    model, c = law.evaluate_step(*ints, p), compiled.step(*ints, p)
+    same = all(np.array_equal(a, b) for a, b in zip(model, c, strict=True))
+    lowering = "precise" if law.precise else "fast"
     rows = [
         Row(
-            f"{kind} fixed max |dV| vs double",
-            dv * 1e3,
+            f"{label} max |dV| vs double",
+            accuracy.voltage * 1e3,
             "mV",
-            f"target <= {VOLTAGE * 1e3:g}: {'met' if dv <= VOLTAGE else 'NOT met'};"
-            f" C = model: {'yes' if same else 'NO'}",
-        )
+            f"target <= {VOLTAGE * 1e3:g}: {'met' if accuracy.voltage <= VOLTAGE else 'NOT met'};"
+            f" {accuracy.samples:,} inputs; C = model: {'yes' if same else 'NO'}; {lowering}",
+        ),
+        Row(
+            f"{label} state error as voltage",
+            accuracy.state_voltage * 1e3,
+            "mV",
+            "max |dV/dx (x_next - x_next_double)|, first order",
+        ),
     ]
-    if kind == "ismc":
-        phi = np.asarray(gains.column("phi"))
-        ds = np.abs(model[2] / 2.0 ** np.asarray(law.s_fracs) - np.asarray(out[1]).T) / phi
-        rows.append(Row("ismc fixed max |ds|/Phi", float(ds.max()), "", "target <= 1e-4"))
+    if accuracy.s_over_phi is not None:
+        rows.append(Row(f"{label} max |ds|/Phi", accuracy.s_over_phi, "", "target <= 1e-4"))
     try:
         from omni_toolbox.codegen.fixed.pil import run_fixed_pil
         from omni_toolbox.firmware import require_tools
 
         require_tools()
     except ToolchainError as error:
-        return [*rows, Row(f"{kind} fixed on target", float("nan"), "", f"skipped: {error}")]
+        return [*rows, Row(f"{label} on target", float("nan"), "", f"skipped: {error}")]
     from omni_toolbox.codegen.fixed.pil_loop import closed_loop_pil
 
     loop = closed_loop_pil(law, result.directory, result.api, robot, gains, scenario="circle")
     rows.append(
         Row(
-            f"{kind} fixed cortex-m0 closed loop (circle)",
+            f"{label} cortex-m0 closed loop (circle)",
             loop,
             "m",
             "max |P_target - P_host|, plant on the target; target <= 1e-5",
@@ -98,7 +118,7 @@ def _kind(kind: str, scratch: Path) -> list[Row]:
                 note = f"target <= {M0_INSTRUCTIONS}: {'met' if met else 'NOT met'}; {note}"
             rows.append(
                 Row(
-                    f"{kind} fixed {target} step ({case.split()[0]})",
+                    f"{label} {target} step ({case.split()[0]})",
                     counted.instructions_per_step,
                     "instr",
                     note,
@@ -106,10 +126,10 @@ def _kind(kind: str, scratch: Path) -> list[Row]:
             )
         rows.append(
             Row(
-                f"{kind} fixed {target} flash",
+                f"{label} {target} flash",
                 run.flash_bytes,
                 "B",
-                "text + data with the 520 B table"
+                f"text + data with the {trig.table_bytes()} B table"
                 + (f"; + {run.helper_bytes} B libgcc 64-bit multiply" if run.helper_bytes else "")
                 + (f"; target <= {FLASH_BYTES}" if target == "cortex-m0" else ""),
             )
@@ -119,4 +139,9 @@ def _kind(kind: str, scratch: Path) -> list[Row]:
 
 def run() -> list[Row]:
     with tempfile.TemporaryDirectory(prefix="omni-bench-fixed-") as scratch:
-        return [*_kind("ismc", Path(scratch)), *_kind("pid", Path(scratch))]
+        return [
+            *_kind("ismc", Path(scratch)),
+            *_kind("pid", Path(scratch)),
+            *_kind("ismc", Path(scratch), "vector"),
+            *_kind("pid", Path(scratch), "vector"),
+        ]

@@ -212,13 +212,22 @@ def test_no_integral_increment_is_lost() -> None:
 
 def test_sin_cos_table_error_is_stated_and_near_its_bound() -> None:
     h = math.pi / 2 / 2**trig.SEGMENT_BITS
-    # h^2/8 of the interpolation plus the 15-bit cut of its two factors (< 2^-15 h)
-    assert 0.9 * h**2 / 8 <= trig.max_error() <= h**2 / 8 + 2.0**-15 * h
+    # Quadratic: max |u (u-1) (u-2)| / 6 h^3 = 0.0642 h^3, plus the cut of u and rounding.
+    quadratic = 2.0 / (9.0 * math.sqrt(3.0)) * h**3 / 2.0
+    cut = 2.0**-trig.U_BITS * h
+    assert 0.5 * quadratic <= trig.max_error() <= quadratic + cut + 4 * 2.0**-30
+    # Cubic: h^4 / 24 of the interpolation; the 19-bit cut of u dominates.
+    assert 0.25 * cut <= trig.max_error(cubic=True) <= h**4 / 24 + cut + 4 * 2.0**-30
+    # Both far below the linear interpolation's h^2 / 8 on the same table.
+    assert trig.max_error() < h**2 / 8 / 100
+    assert trig.max_error(cubic=True) < h**2 / 8 / 1000
     counts = np.array([0, 2**30, -(2**31), -(2**30), 123456789])
-    cos, sin = trig.sincos(counts)
     theta = counts * 2 * math.pi / 2**32
-    np.testing.assert_allclose(cos / 2**30, np.cos(theta), atol=trig.max_error())
-    np.testing.assert_allclose(sin / 2**30, np.sin(theta), atol=trig.max_error())
+    for cubic in (False, True):
+        cos, sin = trig.sincos(counts, cubic=cubic)
+        bound = trig.max_error(cubic=cubic)
+        np.testing.assert_allclose(cos / 2**30, np.cos(theta), atol=bound)
+        np.testing.assert_allclose(sin / 2**30, np.sin(theta), atol=bound)
 
 
 def test_saturation_compares_s_with_phi_before_scaling() -> None:
@@ -283,3 +292,27 @@ def test_four_wheel_robots_verify(tmp_path: Path, angles: tuple[float, ...]) -> 
     # values 40+ octaves apart must not overflow their int64 alignment.
     report = verify_fixed(export_fixed(robot, gains, tmp_path, kind="ismc"), samples=2000)
     assert report.passed, report.format()
+
+
+def test_precise_lowering_where_the_fast_one_misses_half_the_target(tmp_path: Path) -> None:
+    import dataclasses
+
+    # A 12 mm wheel at 60:1: the damping feed-forward cut to 15 bits alone costs ~3 mV.
+    robot = dataclasses.replace(ROBOT, wheel_radius=0.012, gear_ratio=60.0)
+    gains = Gains.default(robot=robot)
+    fast = fixed_law("ismc", robot, gains, DEFAULT_RANGE)
+    result = export_fixed(robot, gains, tmp_path / "export", kind="ismc")
+    law = result.law
+    assert not fast.precise and law.precise and law.trig_cubic
+    assert fast.step.count("mulks") > law.step.count("mulks")  # no 15-bit constant products
+    compiled = compile_fixed(
+        result.directory, result.api, n_state=law.n_state, n_wheels=3, build=tmp_path
+    )
+    ints, real = operating_inputs(law, gains.column("kd"), 5000, 4)
+    for a, b in zip(law.evaluate_step(*ints), compiled.step(*ints), strict=True):
+        np.testing.assert_array_equal(a, b)
+    double = np.asarray(laws.law_function("ismc", robot, gains)(*(a.T for a in real))[0]).T
+    dv = np.abs(law.evaluate_step(*ints)[1] / 2.0**law.voltage_frac - double).max()
+    fast_dv = np.abs(fast.evaluate_step(*ints)[1] / 2.0**fast.voltage_frac - double).max()
+    assert dv <= result.accuracy.voltage + 1e-12 and result.accuracy.voltage <= 2.5e-3
+    assert fast_dv > 2.5e-3 > 10 * dv

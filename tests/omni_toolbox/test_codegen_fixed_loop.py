@@ -75,14 +75,45 @@ def test_cli_export_fixed_verify(tmp_path: Path) -> None:
         cli, ["export", "--real", "fixed", "--out", str(tmp_path), "--pose-range", "5", "--verify"]
     )
     assert result.exit_code == 0, result.output
-    assert "wrote omni_ismc (fixed)" in result.output and "PASSED" in result.output
+    assert "wrote omni_ismc (fixed, baked parameters)" in result.output
+    assert "PASSED" in result.output
+    assert "fixed point: max |dV| " in result.output and "50,000 random inputs" in result.output
     assert "|x|, |y| of pose and ref  <= 5 m" in (tmp_path / "omni_ismc.h").read_text()
+
+
+def test_cli_export_fixed_vector(tmp_path: Path) -> None:
+    result = CliRunner().invoke(
+        cli,
+        [
+            *("export", "--real", "fixed", "--parameters", "vector", "--parameter-range", "1.5"),
+            *("--controller", "pid", "--out", str(tmp_path)),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert "wrote omni_pid (fixed, vector parameters)" in result.output
+    header = (tmp_path / "omni_pid.h").read_text()
+    assert "p[24] mass           in [4, 9]" in header  # 6 kg / 1.5 and * 1.5
+    assert "int omni_pid_set_parameters(" in header
+
+
+def test_cli_warns_when_the_measured_error_is_above_target(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from omni_toolbox.codegen.fixed import accuracy
+
+    monkeypatch.setattr(accuracy, "VOLTAGE_TARGET", 1e-9)
+    result = CliRunner().invoke(cli, ["export", "--real", "fixed", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert "warning: fixed point: max |dV|" in result.output
+    assert "ABOVE" in (tmp_path / "omni_ismc.h").read_text()
 
 
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--real", "fixed", "--parameters", "vector"], "supports --parameters baked only"),
+        (["--real", "fixed", "--parameter-range", "2"], "applies to --parameters vector only"),
+        (["--parameter-range", "2"], "--parameter-range applies to --real fixed only"),
+        (["--real", "fixed", "--parameters", "vector", "--parameter-range", "20"], "1.0<=x<=16.0"),
         (["--pose-range", "5"], "--pose-range applies to --real fixed only"),
         (["--real", "fixed", "--pose-range", "0"], "--pose-range"),
     ],

@@ -9,10 +9,10 @@ refuses with a :class:`FixedPointError` or :class:`ParameterError` of one line n
 failed, or writes C that equals the bit-accurate model bit for bit (step and reset, on
 50,000 random inputs of the operating range and 2,000 of normal tracking) and is within
 5 mV of the double law (and ``s`` within 1e-4 ``Phi``) on the operating-range inputs.
-
-Cases where the export writes code outside the bounds without refusing are marked
-``xfail(strict=True)`` with the figure measured: they are defects of the export, kept
-here so that a fix shows up as an XPASS.
+The export measures its own accuracy (:mod:`omni_toolbox.codegen.fixed.accuracy`) and
+takes the precise lowering where the fast one misses half the target: before it did, ten
+of these cases were 5.3 to 133 mV off (linear sin/cos interpolation, 15-bit constants).
+The error the next state causes to the voltages (first order) is within 5 mV too.
 """
 
 from __future__ import annotations
@@ -45,23 +45,6 @@ S_OVER_PHI = 1e-4
 
 _BY_KEY = {case.key: case for case in CASES}
 
-# The export writes these without refusing, and the voltages are off by more than 5 mV.
-# Figures: max |dV| here (50,000 inputs, seed 0) and over 400,000 inputs (seeds 100-103).
-_UNBOUNDED = "the export checks that every node fits, not the error that reaches the voltages"
-_VOLTAGE_DEFECTS = {
-    ("large-body", "pid"): "6.47 mV (6.93 mV over 400k)",
-    ("large-body-tuned", "pid"): "6.47 mV (6.93 mV over 400k)",
-    ("small-wheel", "ismc"): "5.40 mV (5.38 mV over 400k), 5.18 mV on tracking inputs: the"
-    " damping feed-forward constant rounded to 15 bits ('costs < 1 mV' for the default robot)",
-    ("small-wheel", "pid"): "6.25 mV (6.51 mV over 400k), 5.18 mV on tracking inputs",
-    ("weak-motor", "ismc"): "35.4 mV (41.0 mV over 400k)",
-    ("weak-motor", "pid"): "132.8 mV (165.6 mV over 400k)",
-    ("heavy-100kg-12v", "ismc"): "12.0 mV (13.1 mV over 400k)",
-    ("heavy-100kg-12v", "pid"): "52.8 mV (65.7 mV over 400k)",
-    ("tuned-wide", "ismc"): "5.84 mV (6.92 mV over 400k)",
-    ("tuned-wide", "pid"): "5.37 mV (5.29 mV over 400k)",
-}
-
 
 @dataclass(frozen=True)
 class Outcome:
@@ -74,6 +57,7 @@ class Outcome:
     unintended: int = 0
     dv: float = float("nan")
     ds: float = float("nan")
+    state: float = float("nan")
 
 
 def _si(law: FixedLaw, ints: tuple[np.ndarray, ...]) -> list[np.ndarray]:
@@ -133,6 +117,7 @@ def _sweep(key: str, kind: LawKind, scratch: Path) -> Outcome:
         unintended=int(events.unintended),
         dv=dv,
         ds=ds,
+        state=result.accuracy.state_voltage,
     )
 
 
@@ -149,22 +134,16 @@ def outcome(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str, LawKind]
     return get
 
 
-def _params(kinds: tuple[LawKind, ...], defects: dict[tuple[str, str], str]) -> list:
-    params = []
-    for case in CASES:
-        for kind in kinds:
-            marks = []
-            if (case.key, kind) in defects:
-                reason = f"export not refused, max |dV| {defects[case.key, kind]}: {_UNBOUNDED}"
-                marks.append(pytest.mark.xfail(strict=True, reason=reason))
-            params.append(pytest.param(case.key, kind, marks=marks, id=f"{case.key}-{kind}"))
-    return params
+def _params(kinds: tuple[LawKind, ...]) -> list:
+    return [
+        pytest.param(case.key, kind, id=f"{case.key}-{kind}") for case in CASES for kind in kinds
+    ]
 
 
 _ONE_LINE = re.compile(r"^(fixed-point export: |[a-z_ ]+ must )\S[^\n]{5,200}$")
 
 
-@pytest.mark.parametrize(("key", "kind"), _params(KINDS, {}))
+@pytest.mark.parametrize(("key", "kind"), _params(KINDS))
 def test_refused_in_one_line_or_c_equals_model(outcome, key: str, kind: LawKind) -> None:
     result = outcome(key, kind)
     if result.refusal is not None:
@@ -175,7 +154,7 @@ def test_refused_in_one_line_or_c_equals_model(outcome, key: str, kind: LawKind)
     assert result.unintended == 0, f"{result.unintended} values outside their range or int32"
 
 
-@pytest.mark.parametrize(("key", "kind"), _params(KINDS, _VOLTAGE_DEFECTS))
+@pytest.mark.parametrize(("key", "kind"), _params(KINDS))
 def test_voltage_within_5_mV_of_double(outcome, key: str, kind: LawKind) -> None:
     result = outcome(key, kind)
     if result.refusal is not None:
@@ -183,7 +162,15 @@ def test_voltage_within_5_mV_of_double(outcome, key: str, kind: LawKind) -> None
     assert result.dv <= VOLTAGE, f"max |dV| {result.dv * 1e3:.3f} mV ({result.formats})"
 
 
-@pytest.mark.parametrize(("key", "kind"), _params(("ismc",), {}))
+@pytest.mark.parametrize(("key", "kind"), _params(KINDS))
+def test_state_error_within_5_mV_of_double(outcome, key: str, kind: LawKind) -> None:
+    result = outcome(key, kind)
+    if result.refusal is not None:
+        pytest.skip(f"refused: {result.refusal}")
+    assert result.state <= VOLTAGE, f"state error {result.state * 1e3:.3f} mV ({result.formats})"
+
+
+@pytest.mark.parametrize(("key", "kind"), _params(("ismc",)))
 def test_s_within_1e_4_phi_of_double(outcome, key: str, kind: LawKind) -> None:
     result = outcome(key, kind)
     if result.refusal is not None:

@@ -84,6 +84,14 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     help="--real fixed: largest |x|, |y| of pose and reference, m (default 10).",
 )
 @click.option(
+    "--parameter-range",
+    type=click.FloatRange(min=1.0, max=16.0),
+    default=None,
+    metavar="F",
+    help="--real fixed --parameters vector: each run-time parameter may take values in"
+    " [v/F, v*F] around its design value v (default 1.25; wider costs precision).",
+)
+@click.option(
     "--pil",
     "pil_targets",
     multiple=True,
@@ -104,6 +112,7 @@ def command(
     parameters: str,
     verify: bool,
     pose_range: float | None,
+    parameter_range: float | None,
     pil_targets: tuple[str, ...],
     as_json: bool,
     force: bool,
@@ -127,7 +136,7 @@ def command(
     note = certificate_note(gains)
     if note is not None:
         click.echo(note, err=True)
-    if real == "fixed" or pose_range is not None:
+    if real == "fixed" or pose_range is not None or parameter_range is not None:
         _export_fixed(
             params,
             gains,
@@ -138,6 +147,7 @@ def command(
             parameters,
             verify,
             pose_range,
+            parameter_range=parameter_range,
             force=force,
             pil_targets=pil_targets,
             robot_source=f"file {robot}" if robot else "built-in default (RobotParams.default())",
@@ -213,19 +223,23 @@ def _export_fixed(
     verify: bool,
     pose_range: float | None,
     *,
+    parameter_range: float | None = None,
     force: bool,
     pil_targets: tuple[str, ...] = (),
     robot_source: str,
     gains_source: str,
 ) -> None:
     """``--real fixed``: the integer-only export (:mod:`omni_toolbox.codegen.fixed`)."""
+    from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET
     from omni_toolbox.codegen.fixed.export import export_fixed, fixed_file_names
+    from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR
     from omni_toolbox.codegen.fixed.verify import verify_fixed
 
     if real != "fixed":
-        raise click.UsageError(f"--pose-range applies to --real fixed only, got --real {real}")
-    if parameters != "baked":
-        raise click.UsageError("--real fixed supports --parameters baked only, got vector")
+        option = "--pose-range" if pose_range is not None else "--parameter-range"
+        raise click.UsageError(f"{option} applies to --real fixed only, got --real {real}")
+    if parameter_range is not None and parameters != "vector":
+        raise click.UsageError("--parameter-range applies to --parameters vector only")
     names = fixed_file_names(prefix, controller)
     with OutputFolder.prepare("--out", out, names, force=force) as folder:
         result = export_fixed(
@@ -235,14 +249,25 @@ def _export_fixed(
             kind=controller,
             prefix=prefix,
             pose_range=pose_range,
+            parameters=parameters,  # type: ignore[arg-type]
+            parameter_range=DEFAULT_FACTOR if parameter_range is None else parameter_range,
             robot_source=robot_source,
             gains_source=gains_source,
         )
         folder.record(names)
         folder.commit()
-    click.echo(f"wrote {result.api} (fixed) to {result.directory}:")
+    click.echo(f"wrote {result.api} (fixed, {parameters} parameters) to {result.directory}:")
     for path in result.files:
         click.echo(f"  {path.relative_to(result.directory)}")
+    accuracy = result.accuracy
+    click.echo(f"fixed point: {accuracy.line()}")
+    if not accuracy.meets_target:
+        click.echo(
+            f"warning: fixed point: max |dV| {accuracy.voltage * 1e3:.2f} mV is above the"
+            f" {VOLTAGE_TARGET * 1e3:g} mV target: the declared range is too wide for int32"
+            " formats at this accuracy for this robot; use --real float or narrow the range",
+            err=True,
+        )
     failed = False
     if verify:
         report = verify_fixed(result)

@@ -14,7 +14,7 @@ from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.codegen.fixed.nodes import Node, Program, sum_plan
 
-__all__ = ["live_nodes", "program_body", "table_text"]
+__all__ = ["RUNTIME_HELPERS", "live_nodes", "program_body", "table_text"]
 
 _ONE_Q30 = 1 << 30
 
@@ -134,9 +134,70 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
     if op == "wmulc":
         scale, shift = node.value
         return _round_shift(f"{a[0]} * {_literal(scale, True)}", shift, True)
+    if op in ("div", "sqrt", "vmin", "vmax", "satmul"):
+        return _runtime_expression(node, a, f)
     if op == "accadd":
         return f"{a[0]} + {a[1]}"
     raise ValueError(f"unknown fixed-point operation {op!r}")
+
+
+def _widened(name: str, k: int) -> str:
+    """C of ``name * 2^k`` in int64 (``k >= 0``)."""
+    return f"(int64_t) {name}" if k == 0 else f"((int64_t) {name} * {_literal(1 << k, True)})"
+
+
+def _runtime_expression(node: Node, a: list[str], f: list[int]) -> str:
+    """C of the operations of run-time parameters (:mod:`.runtime_ops`)."""
+    op, (k,) = node.op, node.value
+    if op == "div":
+        num, den = (
+            (_widened(a[0], k), f"(int64_t) {a[1]}")
+            if k >= 0
+            else (
+                f"(int64_t) {a[0]}",
+                _widened(a[1], -k),
+            )
+        )
+        return f"fx_div({num}, {den})"
+    if op == "sqrt":
+        return f"fx_isqrt((uint64_t) ({a[0]} > 0 ? {a[0]} : 0) * UINT64_C({1 << k}))"
+    if op in ("vmin", "vmax"):
+        x, y = _widened(a[0], k - f[0]), _widened(a[1], k - f[1])
+        compare = "<" if op == "vmin" else ">"
+        return f"(int32_t) {_round_shift(f'({x} {compare} {y} ? {x} : {y})', k - node.frac, True)}"
+    product = f"((int64_t) {a[0]} * {a[1]})"
+    one = _literal(1 << (k + 30), True)
+    inside = f"(int32_t) {_round_shift(product, k, True)}"
+    return f"{product} >= {one} ? {_ONE_Q30} : ({product} <= -{one} ? -{_ONE_Q30} : {inside})"
+
+
+RUNTIME_HELPERS = {
+    "div": """
+/* round(num / den) for den > 0, halves away from zero (C99 division truncates). */
+static int32_t fx_div(int64_t num, int64_t den) {
+  const int64_t half = den / 2;
+  return (int32_t) (num >= 0 ? (num + half) / den : -((-num + half) / den));
+}
+""",
+    "sqrt": """
+/* floor(sqrt(m)), bit by bit. */
+static int32_t fx_isqrt(uint64_t m) {
+  uint64_t root = 0, bit = UINT64_C(1) << 62;
+  while (bit > m) bit >>= 2;
+  while (bit != 0) {
+    if (m >= root + bit) {
+      m -= root + bit;
+      root = (root >> 1) + bit;
+    } else {
+      root >>= 1;
+    }
+    bit >>= 2;
+  }
+  return (int32_t) root;
+}
+""",
+}
+"""C helpers of the setup of run-time parameters, per operation (``div``, ``sqrt``)."""
 
 
 def _format(node: Node) -> str:
@@ -239,28 +300,48 @@ def program_body(
     return body
 
 
-def table_text() -> str:
-    """The sine table as a C array definition."""
+def table_text(bits: int = trig.SEGMENT_BITS) -> str:
+    """The sine table of ``2^bits`` segments as a C array definition."""
     rows = []
-    values = list(trig.TABLE)
+    values = list(trig.table(bits))
     for start in range(0, len(values), 6):
         rows.append("  " + ", ".join(str(v) for v in values[start : start + 6]))
     return f"static const int32_t fx_sin_table[{len(values)}] = {{\n" + ",\n".join(rows) + "\n};\n"
 
 
-def sincos_text() -> str:
+def sincos_text(table_bits: int = trig.SEGMENT_BITS, cubic: bool = False) -> str:
     """``fx_sincos``: the C of :func:`omni_toolbox.codegen.fixed.trig.sincos`."""
-    bits = 30 - trig.SEGMENT_BITS
+    shifts = trig.interpolation(table_bits)
+    bits = shifts.fraction_bits
+    order = "cubic" if cubic else "quadratic"
+    cubic_term = " + u (u-1) (u-2)/6 d3" if cubic else ""
     return (
-        table_text()
-        + "\n/* sin(r pi/2 / 2^30) in Q30, 0 <= r <= 2^30: table and linear interpolation. */\n"
+        table_text(table_bits)
+        + f"\n/* sin(r pi/2 / 2^30) in Q30, 0 <= r <= 2^30: table and {order} (Newton forward)\n"
+        + f"   interpolation f0 + u d1 + u (u-1)/2 d2{cubic_term}, every product\n"
+        + "   within 32 bits (d1 split in two). */\n"
         + "static int32_t fx_quarter(uint32_t r) {\n"
         + f"  const uint32_t i = r >> {bits};\n"
-        + f"  const int32_t t = (int32_t) (r & {(1 << bits) - 1}u);\n"
-        + "  const int32_t a = fx_sin_table[i];\n"
-        + "  const int32_t b = fx_sin_table[i + 1u];\n"
-        + f"  return a + ((((b - a) >> {trig._D_SHIFT}) * (t >> {trig._T_SHIFT})"
-        + f" + {1 << (trig._P_SHIFT - 1)}) >> {trig._P_SHIFT});\n"
+        + f"  const uint32_t t = r & {(1 << bits) - 1}u;\n"
+        + f"  const int32_t ul = (int32_t) (t >> {bits - trig.U_BITS});\n"
+        + f"  const int32_t u = (int32_t) (t >> {shifts.u_shift});\n"
+        + "  const int32_t f0 = fx_sin_table[i];\n"
+        + "  const int32_t f1 = fx_sin_table[i + 1u];\n"
+        + "  const int32_t f2 = fx_sin_table[i + 2u];\n"
+        + "  const int32_t d1 = f1 - f0;\n"
+        + "  const int32_t d2 = f2 - 2 * f1 + f0;\n"
+        + ("  const int32_t d3 = fx_sin_table[i + 3u] - 3 * f2 + 3 * f1 - f0;\n" if cubic else "")
+        + f"  const int32_t high = (d1 >> {trig.SPLIT}) * ul;\n"
+        + f"  const int32_t low = (d1 & {(1 << trig.SPLIT) - 1}) * ul;\n"
+        + f"  const int32_t linear = (high + ((low + {1 << (trig.SPLIT - 1)}) >> {trig.SPLIT})"
+        + f" + {1 << (trig.U_BITS - trig.SPLIT - 1)}) >> {trig.U_BITS - trig.SPLIT};\n"
+        + "  const int32_t w = (int32_t) (((uint32_t) u * (65536u - (uint32_t) u)) >> 18);\n"
+        + (
+            f"  const int32_t c = (((w * (131072 - u)) >> 16) * {trig.THIRD}) >> 16;\n"
+            "  return f0 + linear - ((w * d2 + 16384) >> 15) + ((c * d3 + 16384) >> 15);\n"
+            if cubic
+            else "  return f0 + linear - ((w * d2 + 16384) >> 15);\n"
+        )
         + "}\n\n"
         + "/* cos and sin (Q30) of a binary angle, by quadrant symmetry. */\n"
         + "static void fx_sincos(int32_t angle, int32_t *c, int32_t *s) {\n"

@@ -8,12 +8,16 @@ Layout (``api = <prefix>_<kind>``): ``<api>.h`` (the API, formats, ranges, macro
 from __future__ import annotations
 
 import importlib.metadata
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
+from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET, Accuracy, measure
 from omni_toolbox.codegen.fixed.files import fixed_header_text, fixed_source_text
 from omni_toolbox.codegen.fixed.law import FixedLaw, fixed_law
-from omni_toolbox.codegen.fixed.ranges import operating_range
+from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR, ParameterBox, parameter_box
+from omni_toolbox.codegen.fixed.ranges import OperatingRange, operating_range
 from omni_toolbox.exceptions import FixedPointError, InputFileError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
@@ -60,6 +64,8 @@ class FixedExportResult:
         The lowered law (formats, ranges; the model runs it).
     robot, gains :
         What was baked in.
+    accuracy : Accuracy
+        Its error against the double law, measured on random inputs of the range.
     files : tuple of Path
         Every file written, header first.
     """
@@ -69,6 +75,7 @@ class FixedExportResult:
     law: FixedLaw
     robot: RobotParams
     gains: Gains
+    accuracy: Accuracy
     files: tuple[Path, ...] = field(default=())
 
     @property
@@ -82,7 +89,9 @@ class FixedExportResult:
         return self.directory / f"{self.api}.c"
 
 
-def _provenance(filename: str, kind: str, robot_source: str, gains_source: str) -> list[str]:
+def _provenance(
+    filename: str, kind: str, robot_source: str, gains_source: str, parametric: bool
+) -> list[str]:
     version = importlib.metadata.version("omni-toolbox")
     return [
         f"{filename}: GENERATED FILE, do not edit. Regenerate with"
@@ -93,7 +102,8 @@ def _provenance(filename: str, kind: str, robot_source: str, gains_source: str) 
         f"  controller : {kind} (Kao, Chiou and Ho, ASCC 2011)",
         f"  gains      : {gains_source}",
         f"  robot      : {robot_source}",
-        "  arithmetic : fixed point (integers only); parameters baked in as constants",
+        "  arithmetic : fixed point (integers only); parameters "
+        + ("passed at run time in st->p" if parametric else "baked in as constants"),
     ]
 
 
@@ -105,17 +115,37 @@ def export_fixed(
     kind: str = "ismc",
     prefix: str = "omni",
     pose_range: float | None = None,
+    parameters: Literal["baked", "vector"] = "baked",
+    parameter_range: float = DEFAULT_FACTOR,
+    parameter_ranges: Mapping[str, tuple[float, float]] | None = None,
     robot_source: str = "given RobotParams",
     gains_source: str = "given Gains",
 ) -> FixedExportResult:
     """Generate the fixed-point C of law ``kind`` into ``out_dir`` (module docstring).
 
     ``pose_range`` (m) replaces the default pose range of
-    :func:`~.ranges.operating_range`. Raises :class:`FixedPointError` for a law the
-    lowering does not support, :class:`InputFileError` for a bad ``out_dir``.
+    :func:`~.ranges.operating_range`. ``parameters="vector"`` reads gains and nominal
+    model at run time from ``st->p``, declared in ``[v / parameter_range, v
+    parameter_range]`` or ``parameter_ranges[name]`` (:func:`~.parameters.parameter_box`).
+    Raises :class:`FixedPointError` for a law the lowering does not support,
+    :class:`~omni_toolbox.exceptions.ParameterError` for bad ranges and
+    :class:`InputFileError` for a bad ``out_dir``.
     """
     if kind not in ("ismc", "pid"):
         raise FixedPointError(f"controller must be ismc or pid, got {kind!r}")
+    if parameters not in ("baked", "vector"):
+        raise FixedPointError(f"parameters must be baked or vector, got {parameters!r}")
+    box = operating_range(gains, pose=pose_range)
+    ranges = None
+    if parameters == "vector":
+        ranges = parameter_box(
+            kind,  # type: ignore[arg-type]
+            robot,
+            gains,
+            factor=parameter_range,
+            ranges=parameter_ranges,
+        )
+    law, accuracy = _lowered(kind, robot, gains, box, ranges)
     directory = Path(out_dir)
     if directory.exists() and not directory.is_dir():
         raise InputFileError(f"out directory {str(directory)!r} is a file; expected a directory")
@@ -126,17 +156,19 @@ def export_fixed(
             f"out directory {str(directory)!r} cannot be created ({error.strerror})"
         ) from None
     api = f"{prefix}_{kind}"
-    box = operating_range(gains, pose=pose_range)
-    law = fixed_law(kind, robot, gains, box)  # type: ignore[arg-type]
+    parametric = ranges is not None
     texts = {
         f"{api}.h": fixed_header_text(
             law,
             api=api,
-            provenance=_provenance(f"{api}.h", kind, robot_source, gains_source),
+            provenance=_provenance(f"{api}.h", kind, robot_source, gains_source, parametric),
             sample_time=gains.sample_time,
+            accuracy=accuracy,
         ),
         f"{api}.c": fixed_source_text(
-            law, api=api, provenance=_provenance(f"{api}.c", kind, robot_source, gains_source)
+            law,
+            api=api,
+            provenance=_provenance(f"{api}.c", kind, robot_source, gains_source, parametric),
         ),
         "Makefile": _MAKEFILE.format(api=api),
     }
@@ -146,5 +178,44 @@ def export_fixed(
         path.write_text(text)
         files.append(path)
     return FixedExportResult(
-        directory=directory, api=api, law=law, robot=robot, gains=gains, files=tuple(files)
+        directory=directory,
+        api=api,
+        law=law,
+        robot=robot,
+        gains=gains,
+        accuracy=accuracy,
+        files=tuple(files),
     )
+
+
+FAST_BUDGET = VOLTAGE_TARGET / 2
+"""The fast lowering (15-bit constants where they save multiplies) is kept while its
+measured error (:attr:`~.accuracy.Accuracy.worst`) is at most this: half the target, a
+margin for what the random inputs miss."""
+
+
+def _lowered(
+    kind: str,
+    robot: RobotParams,
+    gains: Gains,
+    box: OperatingRange,
+    parameters: ParameterBox | None,
+) -> tuple[FixedLaw, Accuracy]:
+    """The fast lowering if it is accurate enough, else the more accurate of it and the
+    precise one (:func:`~.law.fixed_law`), with its measured accuracy."""
+    fast = fixed_law(kind, robot, gains, box, parameters=parameters)  # type: ignore[arg-type]
+    measured = measure(fast, robot, gains)
+    if measured.worst <= FAST_BUDGET:
+        return fast, measured
+    precise = fixed_law(
+        kind,  # type: ignore[arg-type]
+        robot,
+        gains,
+        box,
+        parameters=parameters,
+        precise=True,
+    )
+    measured_precise = measure(precise, robot, gains)
+    if measured_precise.worst < measured.worst:
+        return precise, measured_precise
+    return fast, measured

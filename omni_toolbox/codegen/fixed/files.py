@@ -9,8 +9,14 @@ are ``int32_t`` in the formats the header lists, with conversion macros.
 from __future__ import annotations
 
 from omni_toolbox.codegen.fixed import trig
+from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET, Accuracy
 from omni_toolbox.codegen.fixed.emit import node_table, program_body, sincos_text
 from omni_toolbox.codegen.fixed.law import FixedLaw
+from omni_toolbox.codegen.fixed.parameter_text import (
+    derive_text,
+    parameter_comment,
+    parameter_macros,
+)
 from omni_toolbox.conventions import AXES, POSE, REFERENCE, VELOCITY, wheel_names
 
 __all__ = ["STATUS", "fixed_header_text", "fixed_source_text"]
@@ -27,6 +33,18 @@ STATUS = {
 }
 """Status macros ``<MACRO>_<name>``: the values and names of the floating-point export."""
 
+_PARAMETER_STATUS = (
+    3,
+    "set_parameters, reset: an element of p outside its declared range, or T_s rho >= Phi:"
+    " state unchanged",
+)
+
+
+def _status(law: FixedLaw) -> dict[str, tuple[int, str]]:
+    if law.parameters is None:
+        return STATUS
+    return {**STATUS, "ERR_PARAMETER": _PARAMETER_STATUS}
+
 
 def _q(frac: int | None) -> str:
     return "binary angle" if frac is None else f"Q{frac}"
@@ -38,6 +56,8 @@ def _formats(law: FixedLaw, macro: str) -> tuple[list[str], str]:
     macros = []
     names = {"pose": POSE, "velocity": VELOCITY, "ref": REFERENCE}
     for array, fracs in law.input_fracs.items():
+        if array not in names:
+            continue  # p and q: parameter_text
         items = ", ".join(f"{n} {_q(f)}" for n, f in zip(names[array], fracs, strict=True))
         lines.append(f"  {array:<9}: {items}")
         for j, frac in enumerate(fracs):
@@ -63,7 +83,32 @@ def _formats(law: FixedLaw, macro: str) -> tuple[list[str], str]:
     return lines, "\n".join(macros) + "\n"
 
 
-def fixed_header_text(law: FixedLaw, *, api: str, provenance: list[str], sample_time: float) -> str:
+def _saturation_line(law: FixedLaw) -> str:
+    if law.parameters is None:
+        return "sat(s/Phi) compares s with +-Phi in s's own format before any scaling."
+    return "sat(s/Phi): s (1/Phi) formed exactly in int64, compared with +-1 before any shift."
+
+
+def _accuracy_lines(law: FixedLaw, accuracy: Accuracy) -> list[str]:
+    products = (
+        "exact products (the 15-bit constants of the fast lowering cost too much here)"
+        if law.precise
+        else "fast products (some constants cut to 15 bits where the error allows)"
+    )
+    verdict = (
+        "below"
+        if accuracy.meets_target
+        else "ABOVE (the declared range is too wide for int32 formats at this accuracy)"
+    )
+    return [
+        f"Accuracy (measured on random inputs, not proven): {accuracy.line()};",
+        f"{verdict} the {VOLTAGE_TARGET * 1e3:g} mV target on these inputs; {products}.",
+    ]
+
+
+def fixed_header_text(
+    law: FixedLaw, *, api: str, provenance: list[str], sample_time: float, accuracy: Accuracy
+) -> str:
     """``<api>.h`` of the fixed-point export."""
     m = api.upper()
     kind = law.kind
@@ -80,13 +125,17 @@ def fixed_header_text(law: FixedLaw, *, api: str, provenance: list[str], sample_
         "whose |e| (after the wrap), velocity, reference velocity or acceleration is outside",
         f"it returns {m}_ERR_INPUT with 0 V and s = 0 and leaves the state unchanged. The",
         "integral accumulators saturate at +-" + integral + " (m s, m s, rad s);",
-        "sat(s/Phi) compares s with +-Phi in s's own format before any scaling.",
+        _saturation_line(law),
         "",
+        *_accuracy_lines(law, accuracy),
+        "",
+        *([*parameter_comment(law, api), ""] if law.parameters is not None else []),
         "Heading: a binary angle (int32, 2^32 counts = 2 pi, any number of turns wraps",
         "by itself). The heading error theta_des - theta is the wrapped difference, in",
         "[-pi, pi): (pi - 0.01, -pi + 0.01) acts exactly like (pi - 0.01, pi + 0.01).",
-        f"sin/cos: a {len(trig.TABLE)}-entry quarter-wave table (Q30) with linear interpolation;",
-        f"largest error {trig.max_error():.2e}.",
+        f"sin/cos: a {len(trig.table(law.trig_bits))}-entry quarter-wave table (Q30) with"
+        f" {'cubic' if law.trig_cubic else 'quadratic'} interpolation;",
+        f"largest error {trig.max_error(law.trig_bits, law.trig_cubic):.2e}.",
         "",
         *format_lines,
         "Arrays: pose[3] = [x, y, theta], velocity[3], ref[9] = [P_des, P_des', P_des''],",
@@ -101,12 +150,18 @@ def fixed_header_text(law: FixedLaw, *, api: str, provenance: list[str], sample_
         "",
         "Status: every function returns 0 (" + m + "_OK) or a nonzero code below.",
     ]
-    status = "\n".join(f"#define {m}_{k} {v}  /* {text} */" for k, (v, text) in STATUS.items())
+    status = "\n".join(
+        f"#define {m}_{k} {v}  /* {text} */" for k, (v, text) in _status(law).items()
+    )
     fields = ["    int64_t acc[3];  /* int e per axis, formats above */"]
     init = "{ { 0, 0, 0 }"
     if kind == "ismc":
         fields.append("    int32_t s0[3];   /* s0 of eq. (22) per axis */")
         init += ", { 0, 0, 0 }"
+    if law.parameters is not None:
+        fields.append(f"    int32_t p[{m}_N_PARAMETERS];  /* gains and nominal model, above */")
+        fields.append(f"    int32_t q[{m}_N_DERIVED];  /* derived from p by set_parameters */")
+        init += f", {m}_DEFAULT_PARAMETERS, {m}_DEFAULT_DERIVED"
     init += " }"
     from omni_toolbox.codegen.spec import comment_block
 
@@ -121,9 +176,13 @@ def fixed_header_text(law: FixedLaw, *, api: str, provenance: list[str], sample_
         + f"#define {m}_N_STATE {law.n_state}\n"
         + f"#define {m}_SAMPLE_TIME_US {t_us}\n"
         + format_macros
-        + "\n/* Conversions: a real value (of the caller's type) to an integer of Q frac, and\n"
-        + "   back; a heading in turns (rad / (2 pi)) to a binary angle. */\n"
-        + f"#define {m}_TO_FIXED(value, frac) ((int32_t) ((value) * (INT64_C(1) << (frac))))\n"
+        + (parameter_macros(law, m) if law.parameters is not None else "")
+        + "\n/* Conversions: a real value (of the caller's type) to the integer of Q frac nearest\n"
+        + "   to it (halves away from zero), and back; a heading in turns (rad / (2 pi)) to a\n"
+        + "   binary angle. */\n"
+        + f"#define {m}_TO_FIXED(value, frac) \\\n"
+        + "    ((int32_t) ((((int64_t) ((value) * (INT64_C(1) << ((frac) + 1)))) \\\n"
+        + "    + ((value) < 0 ? -1 : 1)) / 2))\n"
         + f"#define {m}_FROM_FIXED(type, integer, frac) \\\n"
         + "    ((type) (integer) / (type) (INT64_C(1) << (frac)))\n"
         + f"#define {m}_TO_ANGLE(turns) \\\n"
@@ -143,6 +202,13 @@ def fixed_header_text(law: FixedLaw, *, api: str, provenance: list[str], sample_
         + "/* One sample: the voltages and s at this sample, then the integral advances. */\n"
         + f"int {api}_step({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"
         + f"    const int32_t ref[9], int32_t voltage[{m}_N_WHEELS], int32_t s[3]);\n\n"
+        + (
+            "/* Check p (ranges above) and store it with q; ERR_PARAMETER leaves st unchanged.\n"
+            "   p may point to st->p. */\n"
+            f"int {api}_set_parameters({api}_state *st, const int32_t p[{m}_N_PARAMETERS]);\n\n"
+            if law.parameters is not None
+            else ""
+        )
         + "#ifdef __cplusplus\n}\n#endif\n\n"
         + f"#endif /* {m}_H */\n"
     )
@@ -170,6 +236,8 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         "pose": "pose[{}]",
         "velocity": "velocity[{}]",
         "ref": "ref[{}]",
+        "p": "st->p[{}]",
+        "q": "st->q[{}]",
     }
     if law.kind == "ismc":
         step_source["x"] = "st->acc[{}]"
@@ -194,6 +262,13 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         step = step.replace(f"st->acc[{j}]", f"st->s0[{j - 3}]")
     reset_store = [f"  st->acc[{j}] = 0;" for j in range(3)]
     reset_store += [f"  st->s0[{j - 3}] = {{x0{j}}};" for j in range(3, n_state)]
+    derive = ""
+    if law.parameters is not None:
+        reset_store += [f"  for (i = 0; i < {m}_N_DERIVED; ++i) st->q[i] = q[i];"]
+        derive = (
+            f"  int32_t q[{m}_N_DERIVED];\n  int i;\n"
+            f"  if ({api}_derive(st->p, q) != {m}_OK) return {m}_ERR_PARAMETER;\n"
+        )
     reset = program_body(
         law.reset,
         outputs=("x0",),
@@ -205,11 +280,13 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
     return (
         comment_block(lines)
         + f'#include "{api}.h"\n\n'
-        + sincos_text()
+        + sincos_text(law.trig_bits, law.trig_cubic)
         + "\n"
+        + (derive_text(law, api) + "\n" if law.parameters is not None else "")
         + f"int {api}_reset({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"
         + "    const int32_t ref[9]) {\n"
         + "  (void) pose; (void) velocity; (void) ref;\n"
+        + derive
         + reset
         + f"  return {m}_OK;\n}}\n\n"
         + f"int {api}_step({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"

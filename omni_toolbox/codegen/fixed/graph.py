@@ -2,7 +2,8 @@
 
 :func:`read_graph` turns ``casadi.Function.instruction_*`` into one :class:`Raw`
 node per value (SSA); :func:`fold_divisions` makes divisions by constants
-products; :func:`fold_heading_wrap` drops the laws' heading wrap (binary angles
+products; :func:`bake_inputs` makes run-time inputs of fixed value constants;
+:func:`fold_heading_wrap` drops the laws' heading wrap (binary angles
 wrap by themselves); :func:`fuse_saturations` makes ``sat(s/Phi)`` one node;
 :func:`accumulator_terms` finds the integral updates.
 """
@@ -24,6 +25,7 @@ if TYPE_CHECKING:
 __all__ = [
     "Raw",
     "accumulator_terms",
+    "bake_inputs",
     "fold_divisions",
     "fold_heading_wrap",
     "fuse_saturations",
@@ -70,13 +72,20 @@ def read_graph(function: casadi.Function, arrays: tuple[str, ...]) -> tuple[list
     return raw, outputs
 
 
+def bake_inputs(raw: list[Raw], constants: dict[tuple[str, int], float]) -> None:
+    """Input elements ``(array, element)`` in ``constants`` become those constants."""
+    for index, item in enumerate(raw):
+        if item.op == "input" and item.where in constants:
+            raw[index] = Raw("const", (), const=constants[item.where])
+
+
 def fold_divisions(raw: list[Raw]) -> list[Raw]:
-    """Divisions by constants become products by reciprocals; constant-only nodes fold."""
+    """Divisions by constants become products by reciprocals (others stay divisions)."""
     for node in raw:
         if node.op == "div":
             a, b = node.args
             if raw[b].const is None:
-                raise FixedPointError("fixed-point export: division by a run-time value")
+                continue  # by a run-time value: only the setup of run-time parameters does
             # One operand and a constant factor: the reciprocal becomes its own node later.
             node.op, node.args, node.const = "mul", (a,), 1.0 / float(raw[b].const)  # type: ignore[arg-type]
     return raw
@@ -134,7 +143,11 @@ def share_constant_products(raw: list[Raw]) -> None:
 
 
 def fuse_saturations(raw: list[Raw], uses: dict[int, int]) -> None:
-    """``fmin(fmax(s * (1/Phi), -1), 1)`` -> one ``satdiv`` node (eq. (52))."""
+    """``fmin(fmax(s * (1/Phi), -1), 1)`` -> one node (eq. (52)).
+
+    ``satdiv`` with a constant ``Phi``; ``satmul`` (of ``s`` and ``q_j``) where
+    ``1/Phi`` is an element of the run-time ``q``.
+    """
     consumer: dict[int, int] = {}
     for index, item in enumerate(raw):
         for a in item.args:
@@ -143,11 +156,16 @@ def fuse_saturations(raw: list[Raw], uses: dict[int, int]) -> None:
         if item.op != "mul" or uses.get(index, 0) != 1:
             continue
         constants = [a for a in item.args if raw[a].const is not None]
+        inverse = -1
         if len(item.args) == 1 and item.const is not None:
             factor, signal = float(item.const), item.args[0]
         elif len(constants) == 1:
             factor = float(raw[constants[0]].const)  # type: ignore[arg-type]
             signal = next(a for a in item.args if a not in constants)
+        elif len(item.args) == 2 and any(_is_input(raw, a, "q") for a in item.args):
+            # With run-time parameters 1/Phi is an element of q (set_parameters).
+            inverse = next(a for a in item.args if _is_input(raw, a, "q"))
+            factor, signal = math.nan, next(a for a in item.args if a != inverse)
         else:
             continue
         upper = consumer.get(index)
@@ -160,10 +178,16 @@ def fuse_saturations(raw: list[Raw], uses: dict[int, int]) -> None:
         high = [raw[a].const for a in raw[top].args if a != upper]
         if low != [-1.0] or high != [1.0]:
             continue
-        phi = 1.0 / factor
-        raw[top] = Raw("satdiv", (signal,), const=phi)
+        if math.isnan(factor):
+            raw[top] = Raw("satmul", (signal, inverse))
+        else:
+            raw[top] = Raw("satdiv", (signal,), const=1.0 / factor)
         raw[upper] = Raw("dead", ())
         raw[index] = Raw("dead", ())
+
+
+def _is_input(raw: list[Raw], index: int, array: str) -> bool:
+    return raw[index].op == "input" and (raw[index].where or ("",))[0] == array
 
 
 _EVALUATE: dict[str, Callable[..., Any]] = {

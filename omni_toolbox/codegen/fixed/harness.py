@@ -36,26 +36,50 @@ static void save(const {api}_state *st, int64_t *x) {{
 {save_s0}
 }}
 
+/* p: one parameter row per call (run-time parameters), or 0. */
 void {api}_test_step(long n, const int64_t *x, const int32_t *pose, const int32_t *vel,
-    const int32_t *ref, int32_t *status, int32_t *voltage, int32_t *s, int64_t *x_next) {{
+    const int32_t *ref, const int32_t *p, int32_t *status, int32_t *voltage, int32_t *s,
+    int64_t *x_next) {{
   long i;
   for (i = 0; i < n; ++i) {{
     {api}_state st = {macro}_STATE_INIT;
     load(&st, x + {macro}_N_STATE * i);
-    status[i] = {api}_step(&st, pose + 3 * i, vel + 3 * i, ref + 9 * i,
-        voltage + {macro}_N_WHEELS * i, s + 3 * i);
+    status[i] = {set_p}
+    if (status[i] == {macro}_OK) {{
+      status[i] = {api}_step(&st, pose + 3 * i, vel + 3 * i, ref + 9 * i,
+          voltage + {macro}_N_WHEELS * i, s + 3 * i);
+    }}
     save(&st, x_next + {macro}_N_STATE * i);
   }}
 }}
 
 void {api}_test_reset(long n, const int64_t *x, const int32_t *pose, const int32_t *vel,
-    const int32_t *ref, int32_t *status, int64_t *x0) {{
+    const int32_t *ref, const int32_t *p, int32_t *status, int64_t *x0) {{
   long i;
   for (i = 0; i < n; ++i) {{
     {api}_state st = {macro}_STATE_INIT;
     load(&st, x + {macro}_N_STATE * i);
-    status[i] = {api}_reset(&st, pose + 3 * i, vel + 3 * i, ref + 9 * i);
+    status[i] = {set_p}
+    if (status[i] == {macro}_OK) {{
+      status[i] = {api}_reset(&st, pose + 3 * i, vel + 3 * i, ref + 9 * i);
+    }}
     save(&st, x0 + {macro}_N_STATE * i);
+  }}
+}}
+{setup}"""
+
+_SET_P = "p != 0 ? {api}_set_parameters(&st, p + {macro}_N_PARAMETERS * i) : {macro}_OK;"
+_NO_P = "{macro}_OK; (void) p;"
+_SETUP = """
+void {api}_test_setup(long n, const int32_t *p, int32_t *status, int32_t *q) {{
+  long i;
+  int j;
+  for (i = 0; i < n; ++i) {{
+    {api}_state st = {macro}_STATE_INIT;
+    status[i] = {api}_set_parameters(&st, p + {macro}_N_PARAMETERS * i);
+    for (j = 0; j < {macro}_N_DERIVED; ++j) {{
+      q[{macro}_N_DERIVED * i + j] = status[i] == {macro}_OK ? st.q[j] : 0;
+    }}
   }}
 }}
 """
@@ -73,12 +97,38 @@ class CompiledFixed:
     api: str
     n_state: int
     n_wheels: int
+    n_derived: int = 0
+
+    def _parameters(self, p: IntArray | None, n: int) -> np.ndarray | None:
+        if p is None:
+            return None
+        rows = np.atleast_2d(np.asarray(p, dtype=np.int32))
+        return np.ascontiguousarray(np.broadcast_to(rows, (n, rows.shape[1])))
+
+    def setup(self, p: IntArray) -> tuple[IntArray, IntArray]:
+        """``set_parameters`` on fresh states: ``(status, q)``."""
+        rows = np.ascontiguousarray(np.atleast_2d(p), dtype=np.int32)
+        status = np.zeros(len(rows), dtype=np.int32)
+        q = np.zeros((len(rows), self.n_derived), dtype=np.int32)
+        getattr(self.library, f"{self.api}_test_setup")(
+            ctypes.c_long(len(rows)), _pointer(rows), _pointer(status), _pointer(q)
+        )
+        return status.astype(np.int64), q.astype(np.int64)
 
     def step(
-        self, x: IntArray, pose: IntArray, velocity: IntArray, ref: IntArray
+        self,
+        x: IntArray,
+        pose: IntArray,
+        velocity: IntArray,
+        ref: IntArray,
+        p: IntArray | None = None,
     ) -> tuple[IntArray, IntArray, IntArray, IntArray]:
-        """Independent steps: ``(status, voltage, s, x_next)`` as int64 arrays."""
+        """Independent steps: ``(status, voltage, s, x_next)`` as int64 arrays.
+
+        With run-time parameters each call first sets ``p`` (one row, or one per input).
+        """
         n = len(pose)
+        rows = self._parameters(p, n)
         x64 = np.ascontiguousarray(x, dtype=np.int64)
         args = [np.ascontiguousarray(a, dtype=np.int32) for a in (pose, velocity, ref)]
         status = np.zeros(n, dtype=np.int32)
@@ -89,6 +139,7 @@ class CompiledFixed:
             ctypes.c_long(n),
             _pointer(x64),
             *(_pointer(a) for a in args),
+            _null_or(rows),
             _pointer(status),
             _pointer(voltage),
             _pointer(s),
@@ -97,10 +148,16 @@ class CompiledFixed:
         return (status.astype(np.int64), voltage.astype(np.int64), s.astype(np.int64), x_next)
 
     def reset(
-        self, x: IntArray, pose: IntArray, velocity: IntArray, ref: IntArray
+        self,
+        x: IntArray,
+        pose: IntArray,
+        velocity: IntArray,
+        ref: IntArray,
+        p: IntArray | None = None,
     ) -> tuple[IntArray, IntArray]:
         """Independent resets from states ``x``: ``(status, x0)``."""
         n = len(pose)
+        rows = self._parameters(p, n)
         x64 = np.ascontiguousarray(x, dtype=np.int64)
         args = [np.ascontiguousarray(a, dtype=np.int32) for a in (pose, velocity, ref)]
         status = np.zeros(n, dtype=np.int32)
@@ -109,23 +166,50 @@ class CompiledFixed:
             ctypes.c_long(n),
             _pointer(x64),
             *(_pointer(a) for a in args),
+            _null_or(rows),
             _pointer(status),
             _pointer(x0),
         )
         return status.astype(np.int64), x0
 
 
+def _null_or(array: np.ndarray | None) -> ctypes.c_void_p:
+    return ctypes.c_void_p(None) if array is None else _pointer(array)
+
+
 def compile_fixed(
-    directory: Path, api: str, *, n_state: int, n_wheels: int, build: Path
+    directory: Path,
+    api: str,
+    *,
+    n_state: int,
+    n_wheels: int,
+    build: Path,
+    n_derived: int = 0,
 ) -> CompiledFixed:
-    """Compile ``directory/<api>.c`` with :data:`HARNESS` into ``build``."""
+    """Compile ``directory/<api>.c`` with :data:`HARNESS` into ``build``.
+
+    ``n_derived`` > 0: an export with run-time parameters (``q`` of that size).
+    """
     load = "\n".join(f"  st->s0[{j - 3}] = (int32_t) x[{j}];" for j in range(3, n_state))
     save = "\n".join(f"  x[{j}] = st->s0[{j - 3}];" for j in range(3, n_state))
     harness = build / f"{api}_fixed_harness.c"
-    harness.write_text(HARNESS.format(api=api, macro=api.upper(), load_s0=load, save_s0=save))
+    macro = api.upper()
+    parametric = n_derived > 0
+    harness.write_text(
+        HARNESS.format(
+            api=api,
+            macro=macro,
+            load_s0=load,
+            save_s0=save,
+            set_p=(_SET_P if parametric else _NO_P).format(api=api, macro=macro),
+            setup=_SETUP.format(api=api, macro=macro) if parametric else "",
+        )
+    )
     library = compile_shared(
         [Path(directory) / f"{api}.c", harness],
         build / f"lib{api}_fixed.so",
         include=[Path(directory)],
     )
-    return CompiledFixed(library=library, api=api, n_state=n_state, n_wheels=n_wheels)
+    return CompiledFixed(
+        library=library, api=api, n_state=n_state, n_wheels=n_wheels, n_derived=n_derived
+    )

@@ -11,24 +11,41 @@ K_p') / K_i'`` per axis, with ``(K_p', K_d', K_i') = (K_d, 1, K_p)`` for the ISM
 size of ``s0``) and the PID gains of eq. (36) for the PID. Inside the operating
 range of the nominal loop the integral stays far below it (the sliding variable
 ``s`` is held inside ``Phi``).
+
+Run-time parameters (``parameters`` a :class:`~.parameters.ParameterBox`): the law is
+the parametric one, split into ``setup(p) -> q`` and a step that reads ``p`` and ``q``
+(:func:`~.parameters.parametric_functions`); the setup is lowered over the parameter
+box, the reset and the step over the operating range and the box; ``I`` takes the
+gains at the ends of their ranges that make it largest.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox import laws
+from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.model import Events, run
 from omni_toolbox.codegen.fixed.nodes import Program, frac_for
+from omni_toolbox.codegen.fixed.parameters import (
+    ParameterBox,
+    check_parameters,
+    parametric_functions,
+)
 from omni_toolbox.codegen.fixed.program import fixed_program
 from omni_toolbox.codegen.fixed.ranges import OperatingRange
+from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import FixedPointError
 from omni_toolbox.gains import Gains
 from omni_toolbox.laws import LawKind
 from omni_toolbox.params import RobotParams
+
+if TYPE_CHECKING:
+    import casadi
 
 __all__ = ["FixedLaw", "fixed_law", "integral_bounds"]
 
@@ -38,12 +55,23 @@ Array = npt.NDArray[np.float64]
 _N_INTEGRALS = 3
 
 
-def integral_bounds(kind: str, gains: Gains, box: OperatingRange) -> tuple[float, ...]:
+def integral_bounds(
+    kind: str, gains: Gains, box: OperatingRange, parameters: ParameterBox | None = None
+) -> tuple[float, ...]:
     """The saturation bound ``I`` of each integral accumulator (module docstring)."""
     bounds = []
     for axis, (e, v) in enumerate(zip(box.error, box.velocity, strict=True)):
         g = gains.axes[axis]
-        kp, kd, ki = (g.kd, 1.0, g.kp) if kind == "ismc" else (g.kp_pid, g.kd_pid, g.ki_pid)
+
+        def gain(name: str, end: int, axis: int = axis, g: object = g) -> float:
+            if parameters is None:
+                return float(getattr(g, name))
+            return parameters.range_of(f"{name}_{AXES[axis]}")[end]
+
+        if kind == "ismc":
+            kp, kd, ki = gain("kd", 1), 1.0, gain("kp", 0)
+        else:
+            kp, kd, ki = gain("kp_pid", 1), gain("kd_pid", 1), gain("ki_pid", 0)
         bounds.append(2.0 * (2.0 * v * kd + e * kp) / ki)
     return tuple(bounds)
 
@@ -66,6 +94,14 @@ class FixedLaw:
         Saturation bound of each accumulator, m s or rad s.
     voltage_frac : int
         Fraction bits of the output voltages.
+    voltage_limit : float
+        The largest voltage limit, V.
+    setup : Program or None
+        ``q = setup(p)`` with run-time parameters, else None.
+    parameters : ParameterBox or None
+        The declared ranges of ``p`` with run-time parameters, else None.
+    precise : bool
+        Lowered without 15-bit constants (:func:`~.program.fixed_program`).
     """
 
     kind: LawKind
@@ -77,11 +113,26 @@ class FixedLaw:
     integral_bounds: tuple[float, ...]
     voltage_frac: int
     voltage_limit: float
+    setup: Program | None = None
+    parameters: ParameterBox | None = None
+    precise: bool = False
 
     @property
     def s_fracs(self) -> tuple[int, ...]:
         """Fraction bits of the ``s`` output per axis."""
         return tuple(frac for _, frac in self.step.outputs["s"])
+
+    @property
+    def trig_bits(self) -> int:
+        """``2^trig_bits`` segments of the sin/cos table (:mod:`.trig`)."""
+        return next(
+            (n.value[0] for n in self.step.nodes if n.op in ("cos", "sin")), trig.SEGMENT_BITS
+        )
+
+    @property
+    def trig_cubic(self) -> bool:
+        """Whether sin/cos interpolate with the cubic term (the precise lowering)."""
+        return any(n.value[1] for n in self.step.nodes if n.op in ("cos", "sin"))
 
     @property
     def n_state(self) -> int:
@@ -95,6 +146,8 @@ class FixedLaw:
         values = np.atleast_2d(np.asarray(values, dtype=np.float64))
         if array == "x":
             fracs: tuple[int | None, ...] = self.state_fracs
+        elif array == "p" and self.parameters is not None:
+            return self.parameters.to_int(values)
         else:
             fracs = self.input_fracs[array]
         out = np.empty(values.shape, dtype=np.int64)
@@ -116,83 +169,215 @@ class FixedLaw:
         fracs = np.array(self.output_fracs(program, name), dtype=np.float64)
         return np.asarray(values, dtype=np.float64) / 2.0**fracs
 
+    @property
+    def n_derived(self) -> int:
+        """Size of ``q`` (0 without run-time parameters)."""
+        return 0 if self.setup is None else len(self.setup.outputs["q"])
+
+    def evaluate_setup(self, p: IntArray) -> tuple[IntArray, IntArray]:
+        """The bit-accurate ``set_parameters``: ``(status, q)``, status 0 or 3.
+
+        ``q`` is 0 where the parameters are refused.
+        """
+        if self.setup is None or self.parameters is None:
+            raise FixedPointError("this fixed-point law has no run-time parameters")
+        p = np.atleast_2d(np.asarray(p, dtype=np.int64))
+        accepted = check_parameters(self.kind, self.parameters, p)
+        _, out = run(self.setup, {"p": p})
+        return np.where(accepted, 0, 3), np.where(accepted[:, None], out["q"], 0)
+
+    def _with_parameters(
+        self, data: dict[str, IntArray], p: IntArray | None
+    ) -> tuple[dict[str, IntArray], IntArray]:
+        """``data`` with ``p`` and ``q`` added, and the setup's status (0 without ``p``).
+
+        ``p`` None: the design values, those of ``<API>_STATE_INIT``.
+        """
+        n = len(data["pose"])
+        if self.setup is None or self.parameters is None:
+            return data, np.zeros(n, dtype=np.int64)
+        if p is None:
+            p = self.parameters.to_int(np.asarray(self.parameters.values))
+        rows = np.atleast_2d(np.asarray(p, dtype=np.int64))
+        p = np.broadcast_to(rows, (n, rows.shape[1]))
+        status, q = self.evaluate_setup(p)
+        return {**data, "p": p, "q": q}, status
+
     def evaluate_step(
         self,
         x: IntArray,
         pose: IntArray,
         velocity: IntArray,
         ref: IntArray,
+        p: IntArray | None = None,
         *,
         events: Events | None = None,
     ) -> tuple[IntArray, IntArray, IntArray, IntArray]:
         """The bit-accurate step on integer arrays: ``(status, voltage, s, x_next)``.
 
-        ``status`` is 0 or 1 (an input outside the box: zero outputs, ``x`` unchanged).
+        ``status`` is 0, 1 (an input outside the box: zero outputs, ``x`` unchanged) or,
+        with run-time parameters ``p`` (one row, or one per input; None: the design values),
+        3 where ``set_parameters`` refuses them (zero outputs, ``x`` unchanged).
         """
-        data = {"x": x, "pose": pose, "velocity": velocity, "ref": ref}
+        data, p_status = self._with_parameters(
+            {"x": x, "pose": pose, "velocity": velocity, "ref": ref}, p
+        )
         valid, out = run(self.step, data, events=events)
+        valid &= p_status == 0
         x_next = np.where(valid[:, None], out["x_next"], x)
-        status = np.where(valid, 0, 1)
-        return status, out["voltage"], out["s"], x_next
+        status = np.where(p_status != 0, p_status, np.where(valid, 0, 1))
+        zero = ~valid[:, None]
+        return status, np.where(zero, 0, out["voltage"]), np.where(zero, 0, out["s"]), x_next
 
     def evaluate_reset(
-        self, pose: IntArray, velocity: IntArray, ref: IntArray, x: IntArray
+        self,
+        pose: IntArray,
+        velocity: IntArray,
+        ref: IntArray,
+        x: IntArray,
+        p: IntArray | None = None,
     ) -> tuple[IntArray, IntArray]:
-        """The bit-accurate reset: ``(status, x0)`` (``x`` kept where status is 1)."""
-        valid, out = run(self.reset, {"pose": pose, "velocity": velocity, "ref": ref})
-        return np.where(valid, 0, 1), np.where(valid[:, None], out["x0"], x)
+        """The bit-accurate reset: ``(status, x0)`` (``x`` kept where status is not 0)."""
+        data, p_status = self._with_parameters({"pose": pose, "velocity": velocity, "ref": ref}, p)
+        valid, out = run(self.reset, data)
+        valid &= p_status == 0
+        status = np.where(p_status != 0, p_status, np.where(valid, 0, 1))
+        return status, np.where(valid[:, None], out["x0"], x)
 
 
-def _input_fracs(box: OperatingRange) -> dict[str, tuple[int | None, ...]]:
+def _input_fracs(
+    box: OperatingRange, parameters: ParameterBox | None, q_fracs: tuple[int, ...]
+) -> dict[str, tuple[int | None, ...]]:
     pose = frac_for(box.pose)
     velocity = tuple(frac_for(v) for v in box.velocity)
     acceleration = tuple(frac_for(a) for a in box.acceleration)
-    return {
+    fracs: dict[str, tuple[int | None, ...]] = {
         "pose": (pose, pose, None),
         "velocity": velocity,
         "ref": (pose, pose, None, *velocity, *acceleration),
     }
+    if parameters is not None:
+        fracs["p"] = parameters.fracs
+        fracs["q"] = q_fracs
+    return fracs
 
 
-def fixed_law(kind: LawKind, robot: RobotParams, gains: Gains, box: OperatingRange) -> FixedLaw:
-    """Lower law ``kind`` (baked ``robot`` and ``gains``) over ``box`` (module docstring).
+@dataclass(frozen=True)
+class _Sources:
+    """What one law is lowered from: the CasADi functions, their inputs and ranges."""
+
+    law: casadi.Function
+    init: casadi.Function
+    setup: casadi.Function | None
+    ranges: dict[str, dict[int, tuple[float, float]]]
+    constants: dict[tuple[str, int], float]
+
+
+def _sources(
+    kind: LawKind, robot: RobotParams, gains: Gains, parameters: ParameterBox | None
+) -> _Sources:
+    if parameters is None:
+        law = laws.law_function(kind, robot, gains, name=f"{kind}_law")
+        init = laws.initial_state_function(kind, robot, gains)
+        return _Sources(law=law, init=init, setup=None, ranges={}, constants={})
+    functions = parametric_functions(kind, robot.wheel_angles)
+    constants = {("p", i): v for i, v in parameters.baked.items()}
+    return _Sources(
+        law=functions.law,
+        init=functions.init,
+        setup=functions.setup,
+        ranges={"p": parameters.runtime},
+        constants=constants,
+    )
+
+
+def _lower_setup(sources: _Sources, box: OperatingRange, t_s: float) -> Program | None:
+    """``q = setup(p)`` over the parameter box, each ``q`` written in its range's format;
+    the step then reads the run-time ones and bakes in the constant ones."""
+    if sources.setup is None:
+        return None
+    setup = fixed_program(
+        sources.setup,
+        box=box,
+        arrays=("p",),
+        state_ranges={},
+        accumulators={},
+        sample_time=t_s,
+        ranges=sources.ranges,
+        constants=sources.constants,
+    )
+    q = []
+    for j, (index, _) in enumerate(setup.outputs["q"]):
+        node = setup.node(index)
+        frac = frac_for(node.magnitude)
+        q.append((index, frac))
+        if node.lo == node.hi:
+            sources.constants[("q", j)] = node.lo
+        else:
+            sources.ranges.setdefault("q", {})[j] = (node.lo, node.hi)
+    return Program(name=setup.name, nodes=setup.nodes, outputs={"q": tuple(q)})
+
+
+def fixed_law(
+    kind: LawKind,
+    robot: RobotParams,
+    gains: Gains,
+    box: OperatingRange,
+    *,
+    parameters: ParameterBox | None = None,
+    precise: bool = False,
+) -> FixedLaw:
+    """Lower law ``kind`` over ``box`` (module docstring).
+
+    Baked ``robot`` and ``gains`` without ``parameters``; with them, the parametric law
+    over the parameter box (``robot`` gives the wheel layout, ``gains`` ``T_s``).
+    ``precise``: no product by a constant cut to 15 bits (slower on a Cortex-M0).
 
     Raises
     ------
     FixedPointError
-        The law contains an operation the lowering does not support.
+        The law contains an operation or a range the lowering does not support.
     """
     if kind not in ("ismc", "pid"):
         raise FixedPointError(f"fixed-point export: controller must be ismc or pid, got {kind!r}")
-    law = laws.law_function(kind, robot, gains, name=f"{kind}_law")
-    init = laws.initial_state_function(kind, robot, gains)
     t_s = gains.sample_time
+    sources = _sources(kind, robot, gains, parameters)
+    setup = _lower_setup(sources, box, t_s)
+    p_arrays: tuple[str, ...] = () if parameters is None else ("p",)
     reset = fixed_program(
-        init,
+        sources.init,
         box=box,
-        arrays=("pose", "velocity", "ref"),
+        arrays=("pose", "velocity", "ref", *p_arrays),
         state_ranges={},
         accumulators={},
         sample_time=t_s,
+        ranges=sources.ranges,
+        constants=sources.constants,
     )
-    bounds = integral_bounds(kind, gains, box)
+    bounds = integral_bounds(kind, gains, box, parameters)
     x0 = reset.outputs["x0"]
     stored = {}
     for element in range(_N_INTEGRALS, len(x0)):
         node = reset.node(x0[element][0])
         stored[element] = (node.lo, node.hi, node.frac)
     accumulators = dict(enumerate(bounds))
+    step_arrays = ("x", "pose", "velocity", "ref", *p_arrays, *(("q",) if p_arrays else ()))
+    trig_bits = trig.SEGMENT_BITS
 
     def lower(acc_fracs: tuple[int, ...], *, check: bool = True) -> Program:
         ranges = {i: (-bounds[i], bounds[i], acc_fracs[i]) for i in range(_N_INTEGRALS)}
         return fixed_program(
-            law,
+            sources.law,
             box=box,
-            arrays=("x", "pose", "velocity", "ref"),
+            arrays=step_arrays,
             state_ranges={**ranges, **stored},
             accumulators=accumulators,
             sample_time=t_s,
             check=check,
+            ranges=sources.ranges,
+            constants=sources.constants,
+            trig_bits=trig_bits,
+            precise=precise,
         )
 
     # The accumulator format follows from its increment: lower once to learn it.
@@ -202,8 +387,8 @@ def fixed_law(kind: LawKind, robot: RobotParams, gains: Gains, box: OperatingRan
         for index, _ in first.outputs["x_next"][:_N_INTEGRALS]
     )
     step = lower(acc_fracs)
-    # The voltages leave in the format of the voltage limit.
-    limit = robot.voltage_limit
+    # The voltages leave in the format of the (largest) voltage limit.
+    limit = robot.voltage_limit if parameters is None else parameters.range_of("voltage_limit")[1]
     voltage_frac = frac_for(limit)
     outputs = dict(step.outputs)
     outputs["voltage"] = tuple((node, voltage_frac) for node, _ in outputs["voltage"])
@@ -213,14 +398,18 @@ def fixed_law(kind: LawKind, robot: RobotParams, gains: Gains, box: OperatingRan
     )
     reset = Program(name=reset.name, nodes=reset.nodes, outputs={**reset.outputs, "x0": x0_out})
     state_fracs = (*acc_fracs, *(stored[i][2] for i in sorted(stored)))
+    q_fracs = () if setup is None else tuple(frac for _, frac in setup.outputs["q"])
     return FixedLaw(
         kind=kind,
         step=step,
         reset=reset,
         box=box,
-        input_fracs=_input_fracs(box),
+        input_fracs=_input_fracs(box, parameters, q_fracs),
         state_fracs=state_fracs,
         integral_bounds=bounds,
         voltage_frac=voltage_frac,
         voltage_limit=limit,
+        setup=setup,
+        parameters=parameters,
+        precise=precise,
     )

@@ -11,6 +11,7 @@ clamp, the accumulator bound) and input rejections.
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -138,12 +139,38 @@ def _evaluate(node: Node, v: list[IntArray], nodes: tuple[Node, ...], inputs, ev
     if op == "wmulc":
         scale, shift = node.value
         return rshift(args[0] * scale, shift)
+    if op in ("div", "sqrt", "vmin", "vmax", "satmul"):
+        return _runtime(node, args, fr, events)
     if op == "accadd":
         limit = node.value[0]
         total = args[0] + args[1]
         events.intended["integral bound"] += int(np.count_nonzero(np.abs(total) > limit))
         return np.clip(total, -limit, limit)
     raise ValueError(f"unknown fixed-point operation {op!r}")
+
+
+def _runtime(node: Node, args: list[IntArray], fr: list[int], events: Events) -> IntArray:
+    """The operations of run-time parameters (:mod:`.runtime_ops`), as the C does them."""
+    op, (k,) = node.op, node.value
+    if op == "div":
+        num, den = args
+        num, den = (num * (1 << k), den) if k >= 0 else (num, den * (1 << -k))
+        half = den >> 1  # den > 0: C's den / 2
+        return np.where(num >= 0, (num + half) // den, -((-num + half) // den))
+    if op == "sqrt":
+        radicand = np.maximum(args[0], 0) * (1 << k)
+        return np.array([math.isqrt(int(v)) for v in radicand], dtype=np.int64)
+    if op in ("vmin", "vmax"):
+        a, b = args[0] * (1 << (k - fr[0])), args[1] * (1 << (k - fr[1]))
+        active = a > b if op == "vmin" else a < b
+        events.intended[f"clamp {op}"] += int(np.count_nonzero(active))
+        return rshift(np.minimum(a, b) if op == "vmin" else np.maximum(a, b), k - node.frac)
+    product = args[0] * args[1]  # satmul: two int32, exact in int64
+    one = 1 << (k + 30)
+    events.intended["sat(s/Phi)"] += int(np.count_nonzero(np.abs(product) >= one))
+    return np.where(
+        product >= one, 1 << 30, np.where(product <= -one, -(1 << 30), rshift(product, k))
+    )
 
 
 def _record(node: Node, value: IntArray, events: Events, valid: npt.NDArray[np.bool_]) -> None:
@@ -188,7 +215,8 @@ def run(
     sc = None
     if angles:
         array, element = program.nodes[angles[0].args[0]].where  # type: ignore[misc]
-        sc = trig.sincos(data[array][:, element])
+        bits, cubic = angles[0].value
+        sc = trig.sincos(data[array][:, element], bits, bool(cubic))
     for phase in _PHASES:
         for node in program.nodes:
             if _phase(node) != phase:

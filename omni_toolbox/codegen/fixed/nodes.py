@@ -48,7 +48,9 @@ class Node:
     difference, checked against ``limit``), ``cos``/``sin``, ``mul``, ``add``,
     ``sub``, ``neg``, ``twice``, ``fmin``/``fmax`` (with a constant), ``satdiv``
     (``sat(s/Phi)`` in Q30), ``wadd``/``wsub`` (exact int64 sums), ``wmulc``
-    (int64 times a constant), ``accadd`` (saturated accumulator update).
+    (int64 times a constant), ``accadd`` (saturated accumulator update); with run-time
+    parameters (:mod:`.runtime_ops`) ``div``, ``sqrt``, ``vmin``/``vmax`` (of two
+    run-time values) and ``satmul`` (``sat(s q)`` with ``q = 1/Phi`` a run-time value).
     ``value`` holds the node's integer parameters (a constant, a limit).
     """
 
@@ -115,12 +117,15 @@ def short_constant(value: float, *, max_bits: int = 12) -> tuple[int, int] | Non
     return numerator, j
 
 
+_CLAMPS = ("fmin", "fmax", "vmin", "vmax")
+
+
 def is_clamp_of(nodes: list[Node], clamped: int, original: int) -> bool:
     """``clamped`` is ``original`` through fmin/fmax only (their difference is the residual)."""
     node = nodes[clamped]
-    if node.op not in ("fmin", "fmax"):
+    if node.op not in _CLAMPS:
         return False
-    while node.op in ("fmin", "fmax"):
+    while node.op in _CLAMPS:
         if node.args[0] == original:
             return True
         node = nodes[node.args[0]]

@@ -28,6 +28,7 @@ Its instruction list (``casadi.Function.instruction_id`` / ``_input`` / ``_outpu
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -35,6 +36,7 @@ from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.graph import (
     Raw,
     accumulator_terms,
+    bake_inputs,
     fold_divisions,
     fold_heading_wrap,
     fuse_saturations,
@@ -54,6 +56,7 @@ from omni_toolbox.codegen.fixed.nodes import (
     sum_plan,
 )
 from omni_toolbox.codegen.fixed.ranges import OperatingRange
+from omni_toolbox.codegen.fixed.runtime_ops import RUNTIME_OPS, RuntimeOps
 from omni_toolbox.exceptions import FixedPointError
 
 if TYPE_CHECKING:
@@ -73,7 +76,7 @@ def _check_sum(nodes: list[Node], frac: int) -> None:
 
 
 @dataclass
-class _Builder:
+class _Builder(RuntimeOps):
     """Intervals, formats and lowering of one function (module docstring)."""
 
     box: OperatingRange
@@ -81,12 +84,15 @@ class _Builder:
     accumulators: dict[int, float]
     sample_time: float
     name: str
+    ranges: Mapping[str, Mapping[int, tuple[float, float]]]
     raw: list[Raw] = field(default_factory=list)
     nodes: list[Node] = field(default_factory=list)
     mapping: dict[int, int] = field(default_factory=dict)
     uses: dict[int, int] = field(default_factory=dict)
     strict: bool = True
+    precise: bool = False
     residual: set[int] = field(default_factory=set)
+    trig_bits: int = trig.SEGMENT_BITS
 
     # -- helpers ---------------------------------------------------------------------------
 
@@ -95,7 +101,10 @@ class _Builder:
         if not node.wide and node.op not in ("angle",):
             bound = node.magnitude * 2.0**node.frac
             if bound >= INT32_MAX:
-                raise FixedPointError(f"fixed-point export: node {node.op} does not fit int32")
+                raise FixedPointError(
+                    f"fixed-point export: a {node.op} node of range [{node.lo:.4g}, {node.hi:.4g}]"
+                    f" does not fit int32 in Q{node.frac}"
+                )
         self.nodes.append(node)
         return node.id
 
@@ -107,6 +116,9 @@ class _Builder:
 
     def input_range(self, array: str, element: int) -> tuple[float, float, int] | None:
         box = self.box
+        if array in self.ranges:
+            low, high = self.ranges[array][element]
+            return (low, high, frac_for(max(abs(low), abs(high))))
         if array == "pose" or (array == "ref" and element < 3):
             if element == 2:
                 return None
@@ -167,12 +179,25 @@ class _Builder:
         if op in ("sin", "cos"):
             if nodes[0].op != "angle" or nodes[0].where != ("pose", 2):
                 raise FixedPointError(f"fixed-point export: {op} of a value other than theta")
-            return self.add(op=op, args=(operands[0],), frac=trig.FRAC, lo=-1.0, hi=1.0)
+            return self.add(
+                op=op,
+                args=(operands[0],),
+                frac=trig.FRAC,
+                lo=-1.0,
+                hi=1.0,
+                value=(self.trig_bits, int(self.precise)),
+            )
         if op == "sub" and nodes[0].op == "angle" and nodes[1].op == "angle":
             return self.heading_error(operands)
         if op == "sub" and self.is_error(nodes):
             axis = nodes[0].where[1] % 3  # type: ignore[index]
             bound = self.box.error[axis]
+            if bound > self.box.pose:
+                raise FixedPointError(
+                    f"fixed-point export: the pose range {self.box.pose:g} m is below the"
+                    f" error range {bound:g} m it must hold; expected a pose range of at least"
+                    f" {bound:g} m"
+                )
             return self.add(
                 op="err",
                 args=tuple(operands),
@@ -230,6 +255,8 @@ class _Builder:
         )
 
     def arithmetic(self, op: str, operands: list[int], nodes: list[Node], item: Raw) -> int:
+        if op in RUNTIME_OPS:
+            return self.runtime(op, operands, nodes)
         if op in ("fmin", "fmax"):
             return self.clamp(op, operands, nodes)
         if op == "satdiv":
@@ -280,7 +307,7 @@ class _Builder:
                 )
                 if index is not None:
                     return index
-        if narrow:
+        if narrow and not self.precise:
             for a, c in ((0, 1), (1, 0)):
                 if nodes[c].op == "const" and nodes[c].lo != 0.0:
                     index = self.rounded_constant_product(
@@ -318,7 +345,11 @@ class _Builder:
         self, operand: int, node: Node, value: float, frac: int, lo: float, hi: float
     ) -> int | None:
         """``node * value`` with ``value`` rounded to at most 15 bits, exact otherwise (split
-        product in 32 bits): relative error 2^-15 of the product itself, not of its range."""
+        product in 32 bits): relative error 2^-15 of the product itself, not of its range.
+
+        None (the exact product instead) in a precise lowering."""
+        if self.precise:
+            return None
         top = node.magnitude * 2.0**node.frac + 2.0
         for width in range(15, 9, -1):
             exponent = width - 1 - math.floor(math.log2(abs(value)))
@@ -351,8 +382,10 @@ class _Builder:
     def clamp(self, op: str, operands: list[int], nodes: list[Node]) -> int:
         x, c = (0, 1) if nodes[1].op == "const" else (1, 0)
         if nodes[c].op != "const":
-            raise FixedPointError(f"fixed-point export: {op} of two run-time values")
+            return self.runtime_clamp(op, operands, nodes)
         value = nodes[c].lo
+        if (op == "fmax" and nodes[x].lo >= value) or (op == "fmin" and nodes[x].hi <= value):
+            return operands[x]  # never active over the range (max(Phi, DBL_MIN) of the setup)
         lo, hi = interval(op, [nodes[x], nodes[c]])
         return self.add(
             op=op,
@@ -367,6 +400,8 @@ class _Builder:
         phi = float(item.const)  # type: ignore[arg-type]
         s = nodes[0]
         limit = max(1, round(phi * 2.0**s.frac))
+        if self.precise:
+            return self.exact_saturation(operands, s, phi, limit)
         # Inside the layer |s| < Phi: s (1/Phi) in 32 bits, 1/Phi rounded to 15 bits.
         exponent = 14 - math.floor(math.log2(1.0 / phi))
         k = round(2.0**exponent / phi)
@@ -381,6 +416,10 @@ class _Builder:
                 hi=1.0,
                 value=(limit, k, shift, 0),
             )
+        return self.exact_saturation(operands, s, phi, limit)
+
+    def exact_saturation(self, operands: list[int], s: Node, phi: float, limit: int) -> int:
+        """``sat(s/Phi)`` inside the layer as ``s`` times ``1/Phi`` (31 bits) in int64."""
         inverse = self.constant(1.0 / phi)
         c = self.nodes[inverse]
         return self.add(
@@ -446,6 +485,10 @@ def fixed_program(
     accumulators: dict[int, float],
     sample_time: float,
     check: bool = True,
+    ranges: Mapping[str, Mapping[int, tuple[float, float]]] | None = None,
+    constants: Mapping[tuple[str, int], float] | None = None,
+    trig_bits: int = trig.SEGMENT_BITS,
+    precise: bool = False,
 ) -> Program:
     """Lower ``function`` (a baked law or reset) to a fixed-point :class:`Program`.
 
@@ -466,8 +509,19 @@ def fixed_program(
     check : bool
         False: accept accumulator formats that differ from their increments' (a first
         pass that only learns those formats).
+    ranges : mapping, optional
+        ``array -> element -> (lo, hi)`` of further inputs (the run-time ``p`` and ``q``).
+    constants : mapping, optional
+        ``(array, element) -> value``: inputs read as these constants (a baked ``T_s``).
+    trig_bits : int
+        ``sin``/``cos`` from a table of ``2^trig_bits`` segments (:mod:`.trig`).
+    precise : bool
+        No product cut to 15 or 16 bits (the damping feed-forward, ``1/Phi`` inside the
+        layer, the anti-windup residual): exact 32-bit or int64 products instead, slower
+        on a Cortex-M0.
     """
     raw, outputs = read_graph(function, arrays)
+    bake_inputs(raw, dict(constants or {}))
     raw = fold_divisions(raw)
     fold_heading_wrap(raw, outputs, box.error[2])
     share_constant_products(raw)
@@ -477,8 +531,12 @@ def fixed_program(
             uses[a] = uses.get(a, 0) + 1
     fuse_saturations(raw, uses)
     terms = accumulator_terms(raw, outputs, set(accumulators)) if "x" in arrays else set()
-    builder = _Builder(box, state_ranges, accumulators, sample_time, function.name(), raw)
+    builder = _Builder(
+        box, state_ranges, accumulators, sample_time, function.name(), dict(ranges or {}), raw
+    )
     builder.strict = check
+    builder.precise = precise
+    builder.trig_bits = trig.interpolation(trig_bits).bits
     for index, item in enumerate(raw):
         if item.op == "dead":
             continue

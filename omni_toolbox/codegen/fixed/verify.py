@@ -12,6 +12,12 @@
    paper's scenarios, against the compiled double simulator (the ideal PD
    response for the ISMC): position error within 2e-4 m.
 5. **No unintended events**: the model's counts of values outside their range.
+
+With run-time parameters (``--parameters vector``) every input row has its own
+parameter vector, drawn from the declared box (:func:`parameter_rows`); the double
+law is the parametric one with those values; ``set_parameters`` must equal the model
+(statuses and ``q``) and refuse every row pushed just outside one bound; the loop runs
+on the design values.
 """
 
 from __future__ import annotations
@@ -24,12 +30,17 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox import laws
 from omni_toolbox.codegen.checks import Check, VerificationReport
+from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET, measure
 from omni_toolbox.codegen.fixed.export import FixedExportResult
 from omni_toolbox.codegen.fixed.harness import CompiledFixed, compile_fixed
+from omni_toolbox.codegen.fixed.inputs import (
+    layer_inputs,
+    operating_inputs,
+    outside_rows,
+    parameter_rows,
+)
 from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.codegen.fixed.model import Events
 
 __all__ = [
     "FIXED_LIMITS",
@@ -37,13 +48,15 @@ __all__ = [
     "FLOAT_WORD",
     "layer_inputs",
     "operating_inputs",
+    "outside_rows",
+    "parameter_rows",
     "verify_fixed",
 ]
 
 Array = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
-FIXED_LIMITS = {"voltage": 5e-3, "s_over_phi": 1e-4, "sil": 2e-4}
+FIXED_LIMITS = {"voltage": VOLTAGE_TARGET, "s_over_phi": 1e-4, "sil": 2e-4}
 """Limits: ``max |dV|`` (V), ``max |ds|/Phi``, SIL position difference (m)."""
 FLOAT_WORD = re.compile(r"\b(float|double|long double|_Complex)\b")
 """Floating types in C text."""
@@ -52,71 +65,6 @@ FLOAT_SYMBOL = re.compile(
     r"|\b(sin|cos|sqrt|fabs|floor)f?\b"
 )
 """Soft-float helpers and libm calls in ``nm`` output."""
-
-
-def operating_inputs(
-    law: FixedLaw, gains_kd: tuple[float, ...], n: int, seed: int
-) -> tuple[tuple[IntArray, IntArray, IntArray, IntArray], tuple[Array, Array, Array, Array]]:
-    """``n`` random inputs strictly inside the box: integers and the SI values they encode.
-
-    The SI heading reference is the pose heading plus the wrapped error, so the
-    double law (which does not wrap) sees the same error.
-    """
-    box = law.box
-    rng = np.random.default_rng(seed)
-
-    def u(bound: object, shape: tuple[int, ...]) -> Array:
-        return rng.uniform(-1.0, 1.0, shape) * np.asarray(bound) * 0.999
-
-    pose = np.column_stack([u(box.pose, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
-    error = u(box.error, (n, 3))
-    ref = np.column_stack([pose + error, u(box.velocity, (n, 3)), u(box.acceleration, (n, 3))])
-    velocity = u(box.velocity, (n, 3))
-    x = np.zeros((n, law.n_state))
-    x[:, :3] = u(law.integral_bounds, (n, 3))
-    if law.n_state > 3:
-        x[:, 3:] = np.asarray(gains_kd) * u(box.error, (n, 3)) + u(
-            2.0 * np.asarray(box.velocity), (n, 3)
-        )
-    ints = (
-        law.to_int("x", x),
-        law.to_int("pose", pose),
-        law.to_int("velocity", velocity),
-        law.to_int("ref", ref),
-    )
-    real = []
-    for array, values in zip(("x", "pose", "velocity", "ref"), ints, strict=True):
-        fracs = law.state_fracs if array == "x" else law.input_fracs[array]
-        out = np.empty(values.shape)
-        for j, frac in enumerate(fracs):
-            out[:, j] = (
-                values[:, j] * (2.0 * np.pi / 2**32) if frac is None else values[:, j] / 2.0**frac
-            )
-        real.append(out)
-    wrapped = np.angle(np.exp(1j * (real[3][:, 2] - real[1][:, 2])))
-    real[3][:, 2] = real[1][:, 2] + wrapped
-    return ints, (real[0], real[1], real[2], real[3])
-
-
-def layer_inputs(
-    law: FixedLaw, gains_kd: tuple[float, ...], n: int, seed: int
-) -> tuple[IntArray, IntArray, IntArray, IntArray]:
-    """``n`` integer inputs of normal operation: small errors, the state of a reset there.
-
-    Position errors of 0.1 % and velocity errors of 1 % of the box, so ``s`` is inside the
-    boundary layer and (almost) no wheel clamps: the path a tracking step takes.
-    """
-    _, (_, pose, velocity, ref) = operating_inputs(law, gains_kd, n, seed)
-    ref = np.column_stack(
-        [
-            pose + 1e-3 * (ref[:, :3] - pose),
-            velocity + 1e-2 * (ref[:, 3:6] - velocity),
-            1e-2 * ref[:, 6:],
-        ]
-    )
-    p, v, r = law.to_int("pose", pose), law.to_int("velocity", velocity), law.to_int("ref", ref)
-    _, x = law.evaluate_reset(p, v, r, np.zeros((n, law.n_state), dtype=np.int64))
-    return x, p, v, r
 
 
 def _no_float_checks(result: FixedExportResult, compiled_object: Path) -> list[Check]:
@@ -129,6 +77,23 @@ def _no_float_checks(result: FixedExportResult, compiled_object: Path) -> list[C
     return [
         Check("floating types in the C (count)", float(words), 0.0),
         Check("float helpers or libm in the object (nm, count)", float(helpers), 0.0),
+    ]
+
+
+def _parameter_checks(law: FixedLaw, compiled: CompiledFixed, p: IntArray) -> list[Check]:
+    """set_parameters: C = model on the rows ``p`` and on rows just outside the box."""
+    outside = outside_rows(law)
+    rows = np.concatenate([p, outside])
+    model, c = law.evaluate_setup(rows), compiled.setup(rows)
+    differ = sum(int(np.count_nonzero(a != b)) for a, b in zip(model, c, strict=True))
+    accepted = int(np.count_nonzero(c[0][len(p) :] == 0))
+    return [
+        Check("C != model: set_parameters (statuses and q)", float(differ), 0.0),
+        Check(
+            f"parameters one LSB outside their range accepted (of {len(outside)})",
+            float(accepted),
+            0.0,
+        ),
     ]
 
 
@@ -181,6 +146,7 @@ def verify_fixed(
             n_state=law.n_state,
             n_wheels=len(law.step.outputs["voltage"]),
             build=build,
+            n_derived=law.n_derived,
         )
         subprocess.run(
             ["cc", "-std=c99", "-O2", "-c", str(result.source), "-o", str(build / "c.o")],
@@ -189,38 +155,45 @@ def verify_fixed(
         )
         checks = [Check("cc -std=c99 -Wall -Wextra -Werror -pedantic -O2 (0 = ok)", 0.0, 0.0)]
         checks += _no_float_checks(result, build / "c.o")
-        ints, real = operating_inputs(law, result.gains.column("kd"), samples, seed)
+        accuracy = measure(law, result.robot, result.gains, samples=samples, seed=seed)
+        ints, _ = operating_inputs(law, result.gains.column("kd"), samples, seed)
         x, pose, velocity, ref = ints
-        events = Events()
-        model = law.evaluate_step(x, pose, velocity, ref, events=events)
-        c = compiled.step(x, pose, velocity, ref)
+        p_int = None if law.parameters is None else parameter_rows(law, samples, seed)[0]
+        c = compiled.step(x, pose, velocity, ref, p_int)
         differ = sum(
             int(np.count_nonzero(np.any(np.atleast_2d((a != b).T).T, axis=-1)))
-            for a, b in zip(model, c, strict=True)
+            for a, b in zip(accuracy.model, c, strict=True)
         )
-        reset_model = law.evaluate_reset(pose, velocity, ref, x)
-        reset_c = compiled.reset(x, pose, velocity, ref)
+        reset_model = law.evaluate_reset(pose, velocity, ref, x, p_int)
+        reset_c = compiled.reset(x, pose, velocity, ref, p_int)
         differ += sum(
             int(np.count_nonzero(a != b)) for a, b in zip(reset_model, reset_c, strict=True)
         )
         checks.append(Check("C != bit-accurate model (values, step and reset)", float(differ), 0.0))
-        status = model[0]
+        if p_int is not None:
+            checks += _parameter_checks(law, compiled, p_int)
+        status = accuracy.model[0]
         checks.append(
             Check("inputs rejected as outside the range (count)", float(np.sum(status)), 0.0)
         )
         checks.append(
-            Check("model: values outside their range or int32", float(events.unintended), 0.0)
+            Check(
+                "model: values outside their range or int32",
+                float(accuracy.events.unintended),
+                0.0,
+            )
         )
-        function = laws.law_function(law.kind, result.robot, result.gains)
-        out = function(real[0].T, real[1].T, real[2].T, real[3].T)
-        voltage = np.asarray(out[0]).T
-        dv = float(np.max(np.abs(model[1] / 2.0**law.voltage_frac - voltage)))
-        checks.append(Check("max |V_fixed - V_double|", dv, FIXED_LIMITS["voltage"], "V"))
-        if law.kind == "ismc":
-            s = np.asarray(out[1]).T
-            phi = np.asarray(result.gains.column("phi"))
-            ds = float(np.max(np.abs(model[2] / 2.0 ** np.asarray(law.s_fracs) - s) / phi))
-            checks.append(Check("max |s_fixed - s_double| / Phi", ds, FIXED_LIMITS["s_over_phi"]))
+        checks.append(
+            Check("max |V_fixed - V_double|", accuracy.voltage, FIXED_LIMITS["voltage"], "V")
+        )
+        if accuracy.s_over_phi is not None:
+            checks.append(
+                Check(
+                    "max |s_fixed - s_double| / Phi",
+                    accuracy.s_over_phi,
+                    FIXED_LIMITS["s_over_phi"],
+                )
+            )
         for name in scenarios:
             difference = _loop(compiled, law, result, name)
             checks.append(

@@ -1,0 +1,221 @@
+"""Fixed-point export with run-time parameters (``--parameters vector``).
+
+Oracles: the parametric double law of :mod:`omni_toolbox.laws` with each row's parameters,
+the declared box (design values times ``[1/F, F]``), the rule ``T_s rho < Phi``, and the
+C compiled from the header's own conversion macro.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from omni_toolbox import laws
+from omni_toolbox.codegen.fixed.export import export_fixed
+from omni_toolbox.codegen.fixed.harness import compile_fixed
+from omni_toolbox.codegen.fixed.inputs import operating_inputs, outside_rows, parameter_rows
+from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR, parameter_box
+from omni_toolbox.codegen.fixed.verify import FLOAT_WORD
+from omni_toolbox.conventions import AXES
+from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.gains import Gains
+from omni_toolbox.params import RobotParams
+
+ROBOT = RobotParams.default()
+GAINS = Gains.default(robot=ROBOT)
+NAMES = laws.LAW_PARAMETERS
+
+
+@pytest.fixture(scope="module", params=["ismc", "pid"])
+def exported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
+    directory = tmp_path_factory.mktemp(f"fixed-vector-{request.param}")
+    result = export_fixed(
+        ROBOT, GAINS, directory / "export", kind=request.param, parameters="vector"
+    )
+    law = result.law
+    compiled = compile_fixed(
+        result.directory,
+        result.api,
+        n_state=law.n_state,
+        n_wheels=3,
+        build=directory,
+        n_derived=law.n_derived,
+    )
+    return result, compiled
+
+
+def test_default_box_is_the_design_values_times_the_factor() -> None:
+    box = parameter_box("ismc", ROBOT, GAINS)
+    values = laws.law_parameters(ROBOT, GAINS)
+    for i, name in enumerate(NAMES):
+        bounds = box.ranges[i]
+        if name.startswith(("kp_pid", "ki_pid", "kd_pid", "lambda")):
+            assert bounds is None, name  # the ISMC does not read them
+        elif name == "sample_time":
+            assert bounds == (values[i], values[i])  # baked in
+        else:
+            assert bounds == pytest.approx((values[i] / DEFAULT_FACTOR, values[i] * DEFAULT_FACTOR))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"factor": 0.5}, "factor F in [1, 16], got 0.5"),
+        ({"ranges": {"mass_kg": (1.0, 2.0)}}, "unknown parameter 'mass_kg'"),
+        ({"ranges": {"sample_time": (1e-4, 1e-2)}}, "sample_time is baked in"),
+        ({"ranges": {"kp_pid_x": (1.0, 2.0)}}, "kp_pid_x is not read by the ismc law"),
+        ({"ranges": {"mass": (7.0, 9.0)}}, "parameter range of mass must be finite with 0 <= lo"),
+    ],
+)
+def test_bad_parameter_ranges_are_one_line_errors(kwargs: dict, message: str) -> None:
+    with pytest.raises(ParameterError, match=re.escape(message)) as error:
+        parameter_box("ismc", ROBOT, GAINS, **kwargs)
+    assert "\n" not in str(error.value)
+
+
+def test_no_floating_type_in_the_c(exported) -> None:
+    result, _ = exported
+    for path in (result.header, result.source):
+        text = re.sub(r"/\*.*?\*/", "", path.read_text(), flags=re.S)
+        assert not FLOAT_WORD.search(text), path
+        assert not re.search(r"\d\.\d|\d[eE][-+]?\d", text), path
+
+
+def test_c_equals_the_model_with_each_rows_parameters(exported) -> None:
+    result, compiled = exported
+    law = result.law
+    ints, _ = operating_inputs(law, GAINS.column("kd"), 3000, 5)
+    p, _ = parameter_rows(law, 3000, 5)
+    # Half the rows with one element pushed outside its range: refused by both.
+    bad = np.resize(outside_rows(law), (1500, p.shape[1]))
+    p = np.concatenate([p[:1500], bad])
+    model, c = law.evaluate_step(*ints, p), compiled.step(*ints, p)
+    for a, b in zip(model, c, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.all(model[0][:1500] == 0) and np.all(model[0][1500:] == 3)
+    reset_model = law.evaluate_reset(*ints[1:], ints[0], p)
+    for a, b in zip(reset_model, compiled.reset(*ints, p), strict=True):
+        np.testing.assert_array_equal(a, b)
+    for a, b in zip(law.evaluate_setup(p), compiled.setup(p), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_error_against_the_parametric_double_law(exported) -> None:
+    result, _ = exported
+    law = result.law
+    ints, real = operating_inputs(law, GAINS.column("kd"), 10_000, 2)
+    p, p_si = parameter_rows(law, 10_000, 2)
+    status, voltage, s, _ = law.evaluate_step(*ints, p)
+    assert np.all(status == 0)
+    out = laws.parametric_law_function(law.kind, ROBOT.wheel_angles)(*(a.T for a in real), p_si.T)
+    dv = np.abs(voltage / 2.0**law.voltage_frac - np.asarray(out[0]).T)
+    assert dv.max() <= 5e-3
+    if law.kind == "ismc":
+        phi = p_si[:, [NAMES.index(f"phi_{a}") for a in AXES]]
+        ds = np.abs(s / 2.0 ** np.asarray(law.s_fracs) - np.asarray(out[1]).T) / phi
+        assert ds.max() <= 1e-4
+    # The parameters did vary over their box.
+    mass = p_si[:, NAMES.index("mass")]
+    assert mass.min() < ROBOT.mass / 1.2 and mass.max() > ROBOT.mass * 1.2
+
+
+def test_state_init_holds_the_design_values(exported) -> None:
+    result, compiled = exported
+    law = result.law
+    design = law.parameters.to_int(np.asarray(law.parameters.values))  # type: ignore[union-attr]
+    ints, _ = operating_inputs(law, GAINS.column("kd"), 500, 3)
+    # STATE_INIT (no set_parameters call) steps exactly as after set_parameters(design).
+    for a, b in zip(compiled.step(*ints), compiled.step(*ints, design), strict=True):
+        np.testing.assert_array_equal(a, b)
+    header = result.header.read_text()
+    block = re.search(r"DEFAULT_PARAMETERS \{ \\\n(.*?)\}", header, flags=re.S)
+    assert block is not None
+    listed = [int(v) for v in re.findall(r"-?\d+", block.group(1))]
+    assert listed == design[0].tolist()
+
+
+_MACRO_PROGRAM = r"""
+#include <stdio.h>
+#include "{api}.h"
+
+static int set(double scale) {{
+  {api}_state st = {m}_STATE_INIT;
+  const double v[{m}_N_PARAMETERS] = {{ {values} }};
+  int32_t p[{m}_N_PARAMETERS];
+  p[0] = 0;
+{assign}
+  p[{m}_P_MASS] = {m}_TO_FIXED(v[{m}_P_MASS] * scale, {m}_P_MASS_FRAC);
+  return {api}_set_parameters(&st, p);
+}}
+
+int main(void) {{
+  printf("%d %d %d\n", set(1.0), set(1.2), set(1.3));
+  return 0;
+}}
+"""
+
+
+def test_parameters_converted_with_the_header_macro_are_accepted(exported, tmp_path) -> None:
+    result, _ = exported
+    api, m = result.api, result.api.upper()
+    values = ", ".join(repr(float(v)) for v in laws.law_parameters(ROBOT, GAINS))
+    assign = "\n".join(
+        f"  p[{i}] = {m}_TO_FIXED(v[{i}], {m}_P_{name.upper()}_FRAC);"
+        for i, name in enumerate(NAMES)
+    )
+    main = tmp_path / "main.c"
+    main.write_text(_MACRO_PROGRAM.format(api=api, m=m, values=values, assign=assign))
+    exe = tmp_path / "main"
+    subprocess.run(
+        [
+            "cc",
+            "-std=c99",
+            "-O2",
+            "-I",
+            str(result.directory),
+            str(main),
+            str(result.source),
+            "-o",
+            str(exe),
+        ],
+        check=True,
+    )
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
+    # Design values (T_s exactly) and a mass 20 % up are inside; 30 % up is outside 1.25.
+    assert out == ["0", "0", "3"]
+
+
+def test_the_boundary_layer_rule_is_checked(tmp_path: Path) -> None:
+    result = export_fixed(
+        ROBOT,
+        GAINS,
+        tmp_path / "export",
+        kind="ismc",
+        parameters="vector",
+        parameter_ranges={"rho_x": (0.5, 40.0)},
+    )
+    law = result.law
+    box = law.parameters
+    assert box is not None
+    phi, t_s = GAINS.axes[0].phi, GAINS.sample_time
+    values = np.tile(np.asarray(box.values), (4, 1))
+    # T_s rho / Phi = 0.5, 0.999, 1.001, 1.5: the last two break the rule.
+    values[:, NAMES.index("rho_x")] = np.array([0.5, 0.999, 1.001, 1.5]) * phi / t_s
+    status, _ = law.evaluate_setup(box.to_int(values))
+    assert status.tolist() == [0, 0, 3, 3]
+
+
+def test_header_documents_every_parameter(exported) -> None:
+    result, _ = exported
+    header = result.header.read_text()
+    m = result.api.upper()
+    for i, name in enumerate(NAMES):
+        assert f"#define {m}_P_{name.upper()} {i}\n" in header
+        assert f"p[{i:2d}] {name}" in header
+    assert f"int {result.api}_set_parameters({result.api}_state *st" in header
+    assert "= 0.001 exactly (baked in)" in header
+    assert "Accuracy (measured on random inputs, not proven)" in header
