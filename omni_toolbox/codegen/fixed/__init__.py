@@ -1,15 +1,22 @@
 """Fixed-point C of the control laws for processors without an FPU.
 
-The baked law of :mod:`omni_toolbox.laws` is lowered from its CasADi instruction
-list to integer-only C99 (``int32`` values, ``int64`` products):
+The law of :mod:`omni_toolbox.laws` (baked, or with run-time parameters) is lowered from
+its CasADi instruction list to integer-only C99 (``int32`` values, ``int64`` products):
 
 * :mod:`.ranges`: the declared operating range (:class:`OperatingRange`);
+* :mod:`.parameters`: run-time parameters, their declared box and the law's split into
+  ``setup(p) -> q`` and the step;
 * :mod:`.graph`: the CasADi instruction list as a graph, and its rewrites;
 * :mod:`.nodes`, :mod:`.program`: interval analysis, a Q format per value, lowering;
-* :mod:`.trig`: sin/cos of a binary angle (table + interpolation, stated error);
-* :mod:`.law`: the step and reset of one law (:func:`fixed_law`);
+  :mod:`.products` (products by constants, the Cortex-M0 economies) and :mod:`.runtime_ops`
+  (divisions and roots of the setup, clamps of two run-time values);
+* :mod:`.trig`: sin/cos of a binary angle (table + quadratic or cubic interpolation);
+* :mod:`.law`, :mod:`.lowered`: the lowering of one law (:func:`fixed_law`) and what it
+  makes, :class:`FixedLaw` (step, reset and setup, their formats and evaluation);
 * :mod:`.model`: the bit-accurate NumPy model, with overflow and saturation counts;
-* :mod:`.emit`, :mod:`.files`: the C text; :mod:`.harness`: the C driven by ctypes;
+* :mod:`.inputs`, :mod:`.accuracy`: random inputs of the ranges; the error against double;
+* :mod:`.emit`, :mod:`.files`, :mod:`.parameter_text`: the C text; :mod:`.harness`: the C
+  driven by ctypes;
 * :mod:`.export`: writes an export; :mod:`.verify`: its verification;
 * :mod:`.montecarlo`: the model on campaign plants; :mod:`.pil`, :mod:`.pil_loop`: on
   emulated Cortex-M (back to back and instructions; closed loop with the plant on target).

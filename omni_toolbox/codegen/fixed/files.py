@@ -225,7 +225,8 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         "",
         "Integer-only C99 lowered from the CasADi instruction list by",
         "omni_toolbox.codegen.fixed (interval analysis, a Q format per value). Relies on",
-        "arithmetic >> of negative values and modulo conversion to int32_t (GCC, Clang).",
+        "arithmetic >> of negative values and modulo conversion to int32_t (GCC, Clang),",
+        "both implementation-defined in C99: the two typedefs below fail to compile without.",
         "",
         "Formats of the step's values (value = n / 2^Q, range from the analysis):",
         *node_table(law),
@@ -280,6 +281,11 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
     return (
         comment_block(lines)
         + f'#include "{api}.h"\n\n'
+        + "/* A negative array size (a compile error) unless >> of a negative value is an\n"
+        + "   arithmetic shift and uint32_t -> int32_t converts modulo 2^32. */\n"
+        + f"typedef char {api}_arithmetic_shift[(-8 >> 1) == -4 ? 1 : -1];\n"
+        + f"typedef char {api}_modulo_conversion"
+        + "[(int32_t) UINT32_C(0xFFFFFFFF) == -1 ? 1 : -1];\n\n"
         + sincos_text(law.trig_bits, law.trig_cubic)
         + "\n"
         + (derive_text(law, api) + "\n" if law.parameters is not None else "")

@@ -48,13 +48,12 @@ from omni_toolbox.codegen.fixed.nodes import (
     INT32_MAX,
     Node,
     Program,
-    bits,
     frac_for,
     interval,
     is_clamp_of,
-    short_constant,
     sum_plan,
 )
+from omni_toolbox.codegen.fixed.products import ConstantProducts
 from omni_toolbox.codegen.fixed.ranges import OperatingRange
 from omni_toolbox.codegen.fixed.runtime_ops import RUNTIME_OPS, RuntimeOps
 from omni_toolbox.exceptions import FixedPointError
@@ -76,7 +75,7 @@ def _check_sum(nodes: list[Node], frac: int) -> None:
 
 
 @dataclass
-class _Builder(RuntimeOps):
+class _Builder(ConstantProducts, RuntimeOps):
     """Intervals, formats and lowering of one function (module docstring)."""
 
     box: OperatingRange
@@ -291,94 +290,6 @@ class _Builder(RuntimeOps):
             self.residual.add(index)
         return index
 
-    def product(
-        self, operands: list[int], nodes: list[Node], lo: float, hi: float, *, narrow: bool
-    ) -> int:
-        """A product: 16 x 16 bits on the clamp residual (zero unless a wheel is clamped,
-        the anti-windup term), one 32-bit multiply by a short exact constant, else int64."""
-        frac = frac_for(max(abs(lo), abs(hi)))
-        # The damping feed-forward (a measured velocity times a constant, eq. (35)) is
-        # small against the voltages: its constant rounded to 15 bits costs < 1 mV.
-        for a, c in ((0, 1), (1, 0)):
-            velocity = nodes[a].op == "input" and (nodes[a].where or ("",))[0] == "velocity"
-            if velocity and nodes[c].op == "const" and short_constant(nodes[c].lo) is None:
-                index = self.rounded_constant_product(
-                    operands[a], nodes[a], nodes[c].lo, frac, lo, hi
-                )
-                if index is not None:
-                    return index
-        if narrow and not self.precise:
-            for a, c in ((0, 1), (1, 0)):
-                if nodes[c].op == "const" and nodes[c].lo != 0.0:
-                    index = self.rounded_constant_product(
-                        operands[a], nodes[a], nodes[c].lo, frac, lo, hi
-                    )
-                    if index is not None:
-                        return index
-            ra, rb = (max(0, bits(n) - 15) for n in nodes)
-            shift = nodes[0].frac - ra + nodes[1].frac - rb - frac
-            return self.add(
-                op="mul16", args=tuple(operands), frac=frac, lo=lo, hi=hi, value=(ra, rb, shift)
-            )
-        for a, c in ((0, 1), (1, 0)):
-            if nodes[c].op != "const":
-                continue
-            short = short_constant(nodes[c].lo)
-            if short is None:
-                continue
-            k, j = short
-            shift = nodes[a].frac - j - frac
-            top = nodes[a].magnitude * 2.0 ** nodes[a].frac + 2.0
-            if top * abs(k) < 2**30:
-                return self.add(
-                    op="mulk", args=(operands[a],), frac=frac, lo=lo, hi=hi, value=(k, 0, shift)
-                )
-            split = min(shift, 16)
-            if 1 <= shift <= 31 and 0 < k < 2**15 and (top / 2**split + 1) * abs(k) < 2**30:
-                # Exact in 32 bits: a = ah 2^split + al, a k = (ah k) 2^split + al k.
-                return self.add(
-                    op="mulks", args=(operands[a],), frac=frac, lo=lo, hi=hi, value=(k, shift, 1)
-                )
-        return self.add(op="mul", args=tuple(operands), frac=frac, lo=lo, hi=hi)
-
-    def rounded_constant_product(
-        self, operand: int, node: Node, value: float, frac: int, lo: float, hi: float
-    ) -> int | None:
-        """``node * value`` with ``value`` rounded to at most 15 bits, exact otherwise (split
-        product in 32 bits): relative error 2^-15 of the product itself, not of its range.
-
-        None (the exact product instead) in a precise lowering."""
-        if self.precise:
-            return None
-        top = node.magnitude * 2.0**node.frac + 2.0
-        for width in range(15, 9, -1):
-            exponent = width - 1 - math.floor(math.log2(abs(value)))
-            k = round(abs(value) * 2.0**exponent)
-            shift = node.frac + exponent - frac
-            split = min(shift, 16)
-            if 1 <= shift <= 31 and 0 < k < 2**15 and (top / 2**split + 1) * k < 2**30:
-                sign = 1 if value > 0 else -1
-                return self.add(
-                    op="mulks", args=(operand,), frac=frac, lo=lo, hi=hi, value=(k, shift, sign)
-                )
-        return None
-
-    def scale(self, operands: list[int], nodes: list[Node], factor: float) -> int:
-        """``x * (+-2^k)``: the same integer (negated) in a format ``k`` bits coarser."""
-        k = round(math.log2(abs(factor)))
-        lo, hi = sorted((nodes[0].lo * factor, nodes[0].hi * factor))
-        index = self.add(
-            op="scale",
-            args=(operands[0],),
-            frac=nodes[0].frac - k,
-            lo=lo,
-            hi=hi,
-            value=(1 if factor > 0 else -1,),
-        )
-        if operands[0] in self.residual:
-            self.residual.add(index)
-        return index
-
     def clamp(self, op: str, operands: list[int], nodes: list[Node]) -> int:
         x, c = (0, 1) if nodes[1].op == "const" else (1, 0)
         if nodes[c].op != "const":
@@ -394,41 +305,6 @@ class _Builder(RuntimeOps):
             lo=lo,
             hi=hi,
             value=(round(value * 2.0 ** nodes[x].frac),),
-        )
-
-    def saturation(self, operands: list[int], nodes: list[Node], item: Raw) -> int:
-        phi = float(item.const)  # type: ignore[arg-type]
-        s = nodes[0]
-        limit = max(1, round(phi * 2.0**s.frac))
-        if self.precise:
-            return self.exact_saturation(operands, s, phi, limit)
-        # Inside the layer |s| < Phi: s (1/Phi) in 32 bits, 1/Phi rounded to 15 bits.
-        exponent = 14 - math.floor(math.log2(1.0 / phi))
-        k = round(2.0**exponent / phi)
-        shift = s.frac + exponent - 30
-        split = min(shift, 16)
-        if 1 <= shift <= 31 and 0 < k < 2**15 and (limit / 2**split + 1) * k < 2**30:
-            return self.add(
-                op="satdiv",
-                args=(operands[0],),
-                frac=30,
-                lo=-1.0,
-                hi=1.0,
-                value=(limit, k, shift, 0),
-            )
-        return self.exact_saturation(operands, s, phi, limit)
-
-    def exact_saturation(self, operands: list[int], s: Node, phi: float, limit: int) -> int:
-        """``sat(s/Phi)`` inside the layer as ``s`` times ``1/Phi`` (31 bits) in int64."""
-        inverse = self.constant(1.0 / phi)
-        c = self.nodes[inverse]
-        return self.add(
-            op="satdiv",
-            args=(operands[0], inverse),
-            frac=30,
-            lo=-1.0,
-            hi=1.0,
-            value=(limit, s.frac + c.frac - 30),
         )
 
     def increment(self, operands: list[int], nodes: list[Node]) -> int:
