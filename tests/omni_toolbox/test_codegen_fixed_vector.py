@@ -219,3 +219,34 @@ def test_header_documents_every_parameter(exported) -> None:
     assert f"int {result.api}_set_parameters({result.api}_state *st" in header
     assert "= 0.001 exactly (baked in)" in header
     assert "Accuracy (measured on random inputs, not proven)" in header
+
+
+_SWEPT = ("heavy-48v", "small-wheel", "four-wheel-irregular", "heavy-100kg-12v", "tuned-wide")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("key", _SWEPT)
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+def test_vector_export_over_the_sweep(tmp_path: Path, key: str, kind: str) -> None:
+    from benchmarks.bench_fixed_sweep import CASES
+
+    case = next(c for c in CASES if c.key == key)
+    gains = case.gains(case.robot)
+    result = export_fixed(case.robot, gains, tmp_path / "export", kind=kind, parameters="vector")
+    law = result.law
+    assert result.accuracy.meets_target, result.accuracy.line()
+    compiled = compile_fixed(
+        result.directory,
+        result.api,
+        n_state=law.n_state,
+        n_wheels=case.robot.n_wheels,
+        build=tmp_path,
+        n_derived=law.n_derived,
+    )
+    ints, real = operating_inputs(law, gains.column("kd"), 2000, 9)
+    p, p_si = parameter_rows(law, 2000, 9)
+    model = law.evaluate_step(*ints, p)
+    for a, b in zip(model, compiled.step(*ints, p), strict=True):
+        np.testing.assert_array_equal(a, b)
+    out = laws.parametric_law_function(kind, case.robot.wheel_angles)(*(a.T for a in real), p_si.T)
+    assert np.abs(model[1] / 2.0**law.voltage_frac - np.asarray(out[0]).T).max() <= 5e-3
