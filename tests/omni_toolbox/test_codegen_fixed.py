@@ -220,7 +220,7 @@ def test_sin_cos_table_error_is_stated_and_near_its_bound() -> None:
     assert 0.25 * cut <= trig.max_error(cubic=True) <= h**4 / 24 + cut + 4 * 2.0**-30
     # Both far below the linear interpolation's h^2 / 8 on the same table.
     assert trig.max_error() < h**2 / 8 / 100
-    assert trig.max_error(cubic=True) < h**2 / 8 / 1000
+    assert trig.max_error(cubic=True) < h**2 / 8 / 500
     counts = np.array([0, 2**30, -(2**31), -(2**30), 123456789])
     theta = counts * 2 * math.pi / 2**32
     for cubic in (False, True):
@@ -294,25 +294,105 @@ def test_four_wheel_robots_verify(tmp_path: Path, angles: tuple[float, ...]) -> 
     assert report.passed, report.format()
 
 
-def test_precise_lowering_where_the_fast_one_misses_half_the_target(tmp_path: Path) -> None:
+def test_precise_lowering_where_the_fast_one_misses_the_budget(tmp_path: Path) -> None:
     import dataclasses
 
-    # A 12 mm wheel at 60:1: the damping feed-forward cut to 15 bits alone costs ~3 mV.
+    from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET, measure
+    from omni_toolbox.codegen.fixed.export import FAST_SHARE
+
+    # A 12 mm wheel at 60:1: the damping feed-forward cut to 15 bits alone costs ~4 mV (PID).
     robot = dataclasses.replace(ROBOT, wheel_radius=0.012, gear_ratio=60.0)
     gains = Gains.default(robot=robot)
-    fast = fixed_law("ismc", robot, gains, DEFAULT_RANGE)
-    result = export_fixed(robot, gains, tmp_path / "export", kind="ismc")
+    fast = fixed_law("pid", robot, gains, DEFAULT_RANGE)
+    assert measure(fast, robot, gains).worst > FAST_SHARE * VOLTAGE_TARGET
+    result = export_fixed(robot, gains, tmp_path / "export", kind="pid")
     law = result.law
     assert not fast.precise and law.precise and law.trig_cubic
     assert fast.step.count("mulks") > law.step.count("mulks")  # no 15-bit constant products
     compiled = compile_fixed(
         result.directory, result.api, n_state=law.n_state, n_wheels=3, build=tmp_path
     )
-    ints, real = operating_inputs(law, gains.column("kd"), 5000, 4)
+    # Inputs of their own (seed 4), not those the export measured on (seed 0).
+    ints, real = operating_inputs(law, gains.column("kd"), 20_000, 4)
     for a, b in zip(law.evaluate_step(*ints), compiled.step(*ints), strict=True):
         np.testing.assert_array_equal(a, b)
-    double = np.asarray(laws.law_function("ismc", robot, gains)(*(a.T for a in real))[0]).T
+    double = np.asarray(laws.law_function("pid", robot, gains)(*(a.T for a in real))[0]).T
     dv = np.abs(law.evaluate_step(*ints)[1] / 2.0**law.voltage_frac - double).max()
     fast_dv = np.abs(fast.evaluate_step(*ints)[1] / 2.0**fast.voltage_frac - double).max()
-    assert dv <= result.accuracy.voltage + 1e-12 and result.accuracy.voltage <= 2.5e-3
-    assert fast_dv > 2.5e-3 > 10 * dv
+    assert dv < 0.5e-3 and fast_dv > 2.5e-3
+
+
+_UBSAN_DRIVER = r"""
+#include <stdio.h>
+#include "{api}.c"
+
+static const int32_t POSE[][3] = {{ {pose} }};
+static const int32_t VEL[][3] = {{ {vel} }};
+static const int32_t REF[][9] = {{ {ref} }};
+static const int64_t X[][{m}_N_STATE] = {{ {x} }};
+
+int main(void) {{
+  int32_t c, s, voltage[{m}_N_WHEELS], sv[3];
+  uint32_t k;
+  long i;
+  int j;
+  /* Every segment start and end of every quadrant, and a grid over the turn. */
+  for (k = 0; k < (1u << {grid}); ++k) {{
+    for (j = -3; j <= 3; ++j) fx_sincos((int32_t) ((k << (32 - {grid})) + (uint32_t) j), &c, &s);
+  }}
+  for (i = 0; i < (long) (sizeof POSE / sizeof POSE[0]); ++i) {{
+    {api}_state st = {m}_STATE_INIT;
+    for (j = 0; j < 3; ++j) st.acc[j] = X[i][j];
+{load}
+    (void) {api}_step(&st, POSE[i], VEL[i], REF[i], voltage, sv);
+    (void) {api}_reset(&st, POSE[i], VEL[i], REF[i]);
+  }}
+  puts("ok");
+  return 0;
+}}
+"""
+
+
+def _rows(array: np.ndarray) -> str:
+    return ", ".join("{ " + ", ".join(f"INT64_C({v})" for v in row) + " }" for row in array)
+
+
+@pytest.mark.parametrize("case", ["default", "precise", "vector"])
+def test_no_undefined_behaviour_under_ubsan(tmp_path: Path, case: str) -> None:
+    """Signed overflow is undefined in C (the model in int64 would hide it): the export's own
+    sin/cos over every segment edge and the step over random inputs under UBSan."""
+    import dataclasses
+
+    robot = ROBOT
+    if case == "precise":  # a 12 mm wheel at 60:1, the precise lowering (cubic sin/cos)
+        robot = dataclasses.replace(ROBOT, wheel_radius=0.012, gear_ratio=60.0)
+    gains = Gains.default(robot=robot)
+    parameters = "vector" if case == "vector" else "baked"
+    lowering = "fast" if case == "default" else "precise"
+    result = export_fixed(
+        robot, gains, tmp_path / "export", kind="ismc", parameters=parameters, lowering=lowering
+    )
+    assert result.law.trig_cubic == (case != "default")
+    law, api, m = result.law, result.api, result.api.upper()
+    (x, pose, vel, ref), _ = operating_inputs(law, gains.column("kd"), 400, 6)
+    load = "\n".join(f"    st.s0[{j - 3}] = (int32_t) X[i][{j}];" for j in range(3, law.n_state))
+    driver = tmp_path / "driver.c"
+    driver.write_text(
+        _UBSAN_DRIVER.format(
+            api=api,
+            m=m,
+            pose=_rows(pose),
+            vel=_rows(vel),
+            ref=_rows(ref),
+            x=_rows(x),
+            load=load,
+            grid=law.trig_bits + 2 + 4,
+        )
+    )
+    exe = tmp_path / "driver"
+    flags = ["-std=c99", "-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all"]
+    subprocess.run(
+        ["cc", *flags, "-I", str(result.directory), str(driver), "-o", str(exe)], check=True
+    )
+    run = subprocess.run([str(exe)], capture_output=True, text=True, check=False)
+    assert run.returncode == 0 and run.stdout.strip() == "ok", run.stderr

@@ -75,7 +75,7 @@ def test_cli_export_fixed_verify(tmp_path: Path) -> None:
         cli, ["export", "--real", "fixed", "--out", str(tmp_path), "--pose-range", "5", "--verify"]
     )
     assert result.exit_code == 0, result.output
-    assert "wrote omni_ismc (fixed, baked parameters)" in result.output
+    assert "wrote omni_ismc (fixed, baked parameters, fast lowering)" in result.output
     assert "PASSED" in result.output
     assert "fixed point: max |dV| " in result.output and "50,000 random inputs" in result.output
     assert "|x|, |y| of pose and ref  <= 5 m" in (tmp_path / "omni_ismc.h").read_text()
@@ -90,7 +90,7 @@ def test_cli_export_fixed_vector(tmp_path: Path) -> None:
         ],
     )
     assert result.exit_code == 0, result.output
-    assert "wrote omni_pid (fixed, vector parameters)" in result.output
+    assert "wrote omni_pid (fixed, vector parameters, precise lowering)" in result.output
     header = (tmp_path / "omni_pid.h").read_text()
     assert "p[24] mass           in [4, 9]" in header  # 6 kg / 1.5 and * 1.5
     assert "int omni_pid_set_parameters(" in header
@@ -113,6 +113,7 @@ def test_cli_warns_when_the_measured_error_is_above_target(
     [
         (["--real", "fixed", "--parameter-range", "2"], "applies to --parameters vector only"),
         (["--parameter-range", "2"], "--parameter-range applies to --real fixed only"),
+        (["--lowering", "precise"], "--lowering applies to --real fixed only"),
         (["--real", "fixed", "--parameters", "vector", "--parameter-range", "20"], "1.0<=x<=16.0"),
         (["--pose-range", "5"], "--pose-range applies to --real fixed only"),
         (["--real", "fixed", "--pose-range", "0"], "--pose-range"),

@@ -10,7 +10,7 @@ failed, or writes C that equals the bit-accurate model bit for bit (step and res
 50,000 random inputs of the operating range and 2,000 of normal tracking) and is within
 5 mV of the double law (and ``s`` within 1e-4 ``Phi``) on the operating-range inputs.
 The export measures its own accuracy (:mod:`omni_toolbox.codegen.fixed.accuracy`) and
-takes the precise lowering where the fast one misses half the target: before it did, ten
+takes the precise lowering where the fast one misses 60 % of the target: before it did, ten
 of these cases were 5.3 to 133 mV off (linear sin/cos interpolation, 15-bit constants).
 The error the next state causes to the voltages (first order) is within 5 mV too.
 """

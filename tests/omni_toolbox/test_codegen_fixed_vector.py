@@ -153,7 +153,7 @@ static int set(double scale) {{
 }}
 
 int main(void) {{
-  printf("%d %d %d\n", set(1.0), set(1.2), set(1.3));
+  printf("%d %d %d %d %d\n", set(1.0), set(1.2), set(1.25), set(1.0 / 1.25), set(1.3));
   return 0;
 }}
 """
@@ -185,8 +185,9 @@ def test_parameters_converted_with_the_header_macro_are_accepted(exported, tmp_p
         check=True,
     )
     out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
-    # Design values (T_s exactly) and a mass 20 % up are inside; 30 % up is outside 1.25.
-    assert out == ["0", "0", "3"]
+    # Design values (T_s exactly), a mass 20 % up and both ends of its range (design value
+    # times 1.25 and divided by it) are accepted; 30 % up is outside.
+    assert out == ["0", "0", "0", "0", "3"]
 
 
 def test_the_boundary_layer_rule_is_checked(tmp_path: Path) -> None:
@@ -250,3 +251,58 @@ def test_vector_export_over_the_sweep(tmp_path: Path, key: str, kind: str) -> No
         np.testing.assert_array_equal(a, b)
     out = laws.parametric_law_function(kind, case.robot.wheel_angles)(*(a.T for a in real), p_si.T)
     assert np.abs(model[1] / 2.0**law.voltage_frac - np.asarray(out[0]).T).max() <= 5e-3
+
+
+_WRITTEN_P = r"""
+#include <stdio.h>
+#include <stdint.h>
+#include "{api}.h"
+
+int main(void) {{
+  const int32_t pose[3] = {{ 0, 0, 0 }}, velocity[3] = {{ 0, 0, 0 }};
+  const int32_t fast[3] = {{ INT32_MAX, 0, 0 }};  /* a velocity outside the box */
+  const int32_t ref[9] = {{ {ref} }};
+  int32_t v1[{m}_N_WHEELS], v2[{m}_N_WHEELS], s[3];
+  {api}_state a = {m}_STATE_INIT, b = {m}_STATE_INIT;
+  int r1, r2, r3, r4, r5, j, zero = 1, same = 1;
+  /* Written out of range: reset refuses, and so does every step until a good reset. */
+  a.p[{m}_P_VOLTAGE_LIMIT] = INT32_MAX;
+  r1 = {api}_reset(&a, pose, velocity, ref);
+  v1[0] = 1;
+  r2 = {api}_step(&a, pose, velocity, ref, v1, s);
+  for (j = 0; j < {m}_N_WHEELS; ++j) zero = zero && v1[j] == 0;
+  a.p[{m}_P_VOLTAGE_LIMIT] = b.p[{m}_P_VOLTAGE_LIMIT];
+  r3 = {api}_reset(&a, pose, velocity, ref);
+  /* A good p written, then a reset refused for its input: q follows p all the same. */
+  a.p[{m}_P_MASS] = {m}_TO_FIXED(7.0, {m}_P_MASS_FRAC);
+  r4 = {api}_reset(&a, pose, fast, ref);
+  b.p[{m}_P_MASS] = a.p[{m}_P_MASS];
+  r5 = {api}_set_parameters(&b, b.p);
+  (void) {api}_reset(&b, pose, velocity, ref);
+  for (j = 0; j < 3; ++j) {{ a.acc[j] = b.acc[j]; }}
+  (void) {api}_step(&a, pose, velocity, ref, v1, s);
+  (void) {api}_step(&b, pose, velocity, ref, v2, s);
+  for (j = 0; j < {m}_N_WHEELS; ++j) same = same && v1[j] == v2[j];
+  printf("%d %d %d %d %d %d %d\n", r1, r2, zero, r3, r4, r5, same);
+  return 0;
+}}
+"""
+
+
+def test_a_written_p_is_checked_by_reset(exported, tmp_path: Path) -> None:
+    result, _ = exported
+    law = result.law
+    api, m = result.api, result.api.upper()
+    ref = law.to_int("ref", np.array([[0.1, -0.05, 0.2, 0, 0, 0, 0, 0, 0]]))[0]
+    main = tmp_path / "main.c"
+    main.write_text(_WRITTEN_P.format(api=api, m=m, ref=", ".join(str(v) for v in ref)))
+    exe = tmp_path / "main"
+    sources = [str(main), str(result.source)]
+    subprocess.run(
+        ["cc", "-std=c99", "-I", str(result.directory), *sources, "-o", str(exe)], check=True
+    )
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
+    # reset refused, step refused with 0 V; good reset; reset refused for its input (the
+    # PID's reads none) with q following p: the step then equals one after set_parameters.
+    input_status = "1" if law.kind == "ismc" else "0"
+    assert out == ["3", "3", "1", "0", input_status, "0", "1"]

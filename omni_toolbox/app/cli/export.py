@@ -92,6 +92,15 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     " [v/F, v*F] around its design value v (default 1.25; wider costs precision).",
 )
 @click.option(
+    "--lowering",
+    type=click.Choice(["auto", "fast", "precise"]),
+    default="auto",
+    show_default=True,
+    help="--real fixed: fast (15-bit products where the measured error allows; fewer"
+    " Cortex-M0 instructions), precise (exact products, cubic sin/cos; no integral drift"
+    " under long saturation) or auto (fast unless its error is above 60 %% of 5 mV).",
+)
+@click.option(
     "--pil",
     "pil_targets",
     multiple=True,
@@ -113,6 +122,7 @@ def command(
     verify: bool,
     pose_range: float | None,
     parameter_range: float | None,
+    lowering: str,
     pil_targets: tuple[str, ...],
     as_json: bool,
     force: bool,
@@ -136,6 +146,8 @@ def command(
     note = certificate_note(gains)
     if note is not None:
         click.echo(note, err=True)
+    if lowering != "auto" and real != "fixed":
+        raise click.UsageError(f"--lowering applies to --real fixed only, got --real {real}")
     if real == "fixed" or pose_range is not None or parameter_range is not None:
         _export_fixed(
             params,
@@ -148,6 +160,7 @@ def command(
             verify,
             pose_range,
             parameter_range=parameter_range,
+            lowering=lowering,
             force=force,
             pil_targets=pil_targets,
             robot_source=f"file {robot}" if robot else "built-in default (RobotParams.default())",
@@ -224,6 +237,7 @@ def _export_fixed(
     pose_range: float | None,
     *,
     parameter_range: float | None = None,
+    lowering: str = "auto",
     force: bool,
     pil_targets: tuple[str, ...] = (),
     robot_source: str,
@@ -251,21 +265,32 @@ def _export_fixed(
             pose_range=pose_range,
             parameters=parameters,  # type: ignore[arg-type]
             parameter_range=DEFAULT_FACTOR if parameter_range is None else parameter_range,
+            lowering=lowering,  # type: ignore[arg-type]
             robot_source=robot_source,
             gains_source=gains_source,
         )
         folder.record(names)
         folder.commit()
-    click.echo(f"wrote {result.api} (fixed, {parameters} parameters) to {result.directory}:")
+    kind = "precise" if result.law.precise else "fast"
+    click.echo(
+        f"wrote {result.api} (fixed, {parameters} parameters, {kind} lowering)"
+        f" to {result.directory}:"
+    )
     for path in result.files:
         click.echo(f"  {path.relative_to(result.directory)}")
     accuracy = result.accuracy
     click.echo(f"fixed point: {accuracy.line()}")
     if not accuracy.meets_target:
+        figure = "max |dV|" if accuracy.voltage >= accuracy.state_voltage else "the state error"
+        remedy = (
+            "even with the precise lowering; narrow the declared ranges (--pose-range,"
+            " --parameter-range, the design's envelope) or use --real float"
+            if result.law.precise
+            else "with the fast lowering; try --lowering precise"
+        )
         click.echo(
-            f"warning: fixed point: max |dV| {accuracy.voltage * 1e3:.2f} mV is above the"
-            f" {VOLTAGE_TARGET * 1e3:g} mV target: the declared range is too wide for int32"
-            " formats at this accuracy for this robot; use --real float or narrow the range",
+            f"warning: fixed point: {figure} {accuracy.worst * 1e3:.2f} mV is above the"
+            f" {VOLTAGE_TARGET * 1e3:g} mV target {remedy}",
             err=True,
         )
     failed = False

@@ -1,21 +1,24 @@
 """The error of a fixed-point law against the double law on random inputs of its range.
 
 :func:`measure` runs the bit-accurate model (:mod:`.model`, equal to the C bit for bit)
-and the double CasADi law of :mod:`omni_toolbox.laws` (the baked one, or the
-parametric one with each row's parameters) on the same random inputs
-(:mod:`.inputs`) and returns the largest voltage and ``s`` differences, and the largest
-change of the voltages that the error of the next state causes to first order,
+and the double CasADi law of :mod:`omni_toolbox.laws` (the baked one, or the parametric
+one with each row's parameters) on the same random inputs (:mod:`.inputs`) and returns
+the largest voltage and ``s`` differences, and the largest change of the voltages
+(before the clamp) that the error of the next state causes to first order,
 ``|dV/dx (x_next_fixed - x_next_double)|`` (the integral and anti-windup arithmetic,
-which the voltages of the same sample do not show). The export
-measures every law it writes (:func:`~.export.export_fixed`): the figure is measured,
-not proven (the largest errors sit in thin corners of the box, so more inputs can find
-a larger one), and is stated as such in the header.
+which the voltages of the same sample do not show), after one sample and after
+:data:`HELD_STEPS` samples of held inputs. The export measures every law it writes
+(:func:`~.export.export_fixed`): the figures are measured, not proven (the largest
+errors sit in thin corners of the box, so more inputs can find a larger one), and are
+stated as such in the header.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -27,9 +30,6 @@ from omni_toolbox.codegen.fixed.model import Events
 from omni_toolbox.conventions import AXES
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
-
-if TYPE_CHECKING:
-    import casadi
 
 __all__ = ["SAMPLES", "VOLTAGE_TARGET", "Accuracy", "measure"]
 
@@ -52,8 +52,13 @@ class Accuracy:
     voltage : float
         ``max |V_fixed - V_double|``, V.
     state_voltage : float
-        ``max |dV/dx (x_next_fixed - x_next_double)|``, V: what the state's error does to
-        the voltages (first order, at the same inputs).
+        ``max |dV/dx (x_next_fixed - x_next_double)|``, V, with ``V`` the voltages before
+        the clamp: what the state's error does to them once a wheel leaves the clamp
+        (first order, at the same inputs).
+    held_voltage : float
+        The same after :data:`HELD_STEPS` samples of held inputs (most of them clamp a
+        wheel): how the integral drifts under a long saturation. Not part of
+        :attr:`worst`: it grows with the time held.
     s_over_phi : float or None
         ``max |s_fixed - s_double| / Phi`` (ISMC), else None.
     samples, seed : int
@@ -66,6 +71,7 @@ class Accuracy:
 
     voltage: float
     state_voltage: float
+    held_voltage: float
     s_over_phi: float | None
     samples: int
     seed: int
@@ -87,28 +93,80 @@ class Accuracy:
         s = "" if self.s_over_phi is None else f", max |ds|/Phi {self.s_over_phi:.1e}"
         return (
             f"max |dV| {self.voltage * 1e3:.2f} mV (state error: {self.state_voltage * 1e3:.2f}"
-            f" mV){s} against the double law over {self.samples:,} random inputs of the"
-            f" range (seed {self.seed})"
+            f" mV; after {HELD_STEPS} held samples: {self.held_voltage * 1e3:.2f} mV){s}"
+            f" against the double law over {self.samples:,} random inputs of the range"
+            f" (seed {self.seed})"
         )
 
 
-def _p(p_si: npt.NDArray[np.float64] | None) -> tuple[npt.NDArray[np.float64], ...]:
-    return () if p_si is None else (p_si.T,)
+_UNCLAMPED = 1.0e6
+"""A voltage limit no voltage reaches: the double law then gives the voltages before the
+clamp, whose derivative says what a state error does once a wheel leaves the clamp."""
+
+HELD_ROWS, HELD_STEPS = 200, 100
+"""The held-input measurement: rows of the range, each held for this many samples."""
+
+Double = Callable[..., Any]
 
 
-def _state_effect(law: FixedLaw, robot: RobotParams, gains: Gains) -> casadi.Function:
-    """``(x, pose, velocity, ref[, p], dx) -> dV/dx dx`` of the double law."""
-    import casadi as ca
-
+def _double(law: FixedLaw, robot: RobotParams, gains: Gains) -> Double:
+    """``(x, pose, velocity, ref, p_si) -> outputs`` of the double law (row inputs)."""
     if law.parameters is None:
         function = laws.law_function(law.kind, robot, gains)
-    else:
-        function = laws.parametric_law_function(law.kind, robot.wheel_angles)
-    n_in = 4 if law.parameters is None else 5
-    symbols = [ca.SX.sym(f"in{i}", function.size1_in(i)) for i in range(n_in)]
-    dx = ca.SX.sym("dx", function.size1_in(0))
-    voltage = function.call(symbols)[0]
-    return ca.Function("state_effect", [*symbols, dx], [ca.jtimes(voltage, symbols[0], dx)])
+        return lambda x, pose, velocity, ref, p_si: function(x.T, pose.T, velocity.T, ref.T)
+    parametric = laws.parametric_law_function(law.kind, robot.wheel_angles)
+    return lambda x, pose, velocity, ref, p_si: parametric(x.T, pose.T, velocity.T, ref.T, p_si.T)
+
+
+def _state_effect(law: FixedLaw, robot: RobotParams, gains: Gains) -> Double:
+    """``(x, pose, velocity, ref, p_si, dx) -> |dV/dx dx|`` rows, ``V`` before the clamp."""
+    import casadi as ca
+
+    x, dx = ca.SX.sym("x", law.n_state), ca.SX.sym("dx", law.n_state)
+    rest = [ca.SX.sym(name, size) for name, size in (("pose", 3), ("velocity", 3), ("ref", 9))]
+    if law.parameters is None:
+        unclamped = dataclasses.replace(robot, voltage_limit=_UNCLAMPED)
+        voltage = laws.law_function(law.kind, unclamped, gains)(x, *rest)[0]
+        jvp = ca.Function("state_effect", [x, *rest, dx], [ca.jtimes(voltage, x, dx)])
+        return lambda xs, pose, velocity, ref, p_si, d: np.abs(
+            np.asarray(jvp(xs.T, pose.T, velocity.T, ref.T, d.T)).T
+        )
+    p = ca.SX.sym("p", len(laws.LAW_PARAMETERS))
+    voltage = laws.parametric_law_function(law.kind, robot.wheel_angles)(x, *rest, p)[0]
+    jvp = ca.Function("state_effect", [x, *rest, p, dx], [ca.jtimes(voltage, x, dx)])
+    column = laws.LAW_PARAMETERS.index("voltage_limit")
+
+    def call(xs, pose, velocity, ref, p_si, d):
+        q = np.array(p_si, dtype=np.float64)
+        q[:, column] = _UNCLAMPED
+        return np.abs(np.asarray(jvp(xs.T, pose.T, velocity.T, ref.T, q.T, d.T)).T)
+
+    return call
+
+
+def _clipped_state(law: FixedLaw, x_next: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """The double law's next state with the accumulators saturated at their bound, as the
+    fixed-point law does by design (:mod:`omni_toolbox.codegen.fixed.law`)."""
+    out = np.array(x_next, dtype=np.float64)
+    bounds = np.asarray(law.integral_bounds)
+    out[:, : len(bounds)] = np.clip(out[:, : len(bounds)], -bounds, bounds)
+    return out
+
+
+def _held(law: FixedLaw, robot: RobotParams, gains: Gains, seed: int) -> float:
+    """``max |dV/dx (x_fixed - x_double)|`` after :data:`HELD_STEPS` samples of held inputs."""
+    ints, real = operating_inputs(law, gains.column("kd"), HELD_ROWS, seed + 1)
+    p_int, p_si = (None, None)
+    if law.parameters is not None:
+        p_int, p_si = parameter_rows(law, HELD_ROWS, seed + 2)
+    double = _double(law, robot, gains)
+    x_fixed, x_double = ints[0], real[0]
+    for _ in range(HELD_STEPS):
+        x_fixed = law.evaluate_step(x_fixed, *ints[1:], p_int)[3]
+        x_double = _clipped_state(law, np.asarray(double(x_double, *real[1:], p_si)[2]).T)
+    dx = x_fixed / 2.0 ** np.asarray(law.state_fracs) - x_double
+    effect = _state_effect(law, robot, gains)(x_double, *real[1:], p_si, dx)
+    return float(np.max(effect, initial=0.0))
 
 
 def measure(
@@ -117,33 +175,30 @@ def measure(
     """The accuracy of ``law`` (module docstring); ``robot`` and ``gains`` are the baked ones
     (with run-time parameters, the wheel layout and the design values)."""
     ints, real = operating_inputs(law, gains.column("kd"), samples, seed)
-    p_int, p_si = (None, None) if law.parameters is None else parameter_rows(law, samples, seed)
+    p_int, p_si = (None, None)
+    if law.parameters is not None:
+        # Their own stream: the same seed would reuse the inputs' random numbers.
+        p_int, p_si = parameter_rows(law, samples, seed + 3)
     events = Events()
     model = law.evaluate_step(*ints, p_int, events=events)
-    if p_si is None:
-        out = laws.law_function(law.kind, robot, gains)(*(a.T for a in real))
-        phi = np.asarray(gains.column("phi"))
-    else:
-        function = laws.parametric_law_function(law.kind, robot.wheel_angles)
-        out = function(*(a.T for a in real), p_si.T)
-        phi = p_si[:, [laws.LAW_PARAMETERS.index(f"phi_{a}") for a in AXES]]
+    out = _double(law, robot, gains)(*real, p_si)
     valid = model[0] == 0
     dv = np.abs(model[1] / 2.0**law.voltage_frac - np.asarray(out[0]).T)[valid]
-    # The accumulators saturate at their bound by design (omni_toolbox.codegen.fixed.law).
-    x_next = np.asarray(out[2]).T.copy()
-    bounds = np.asarray(law.integral_bounds)
-    x_next[:, : len(bounds)] = np.clip(x_next[:, : len(bounds)], -bounds, bounds)
-    dx = model[3] / 2.0 ** np.asarray(law.state_fracs) - x_next
-    effect = _state_effect(law, robot, gains)(*(a.T for a in real), *_p(p_si), dx.T)
-    state = np.abs(np.asarray(effect).T)[valid]
+    dx = model[3] / 2.0 ** np.asarray(law.state_fracs) - _clipped_state(law, np.asarray(out[2]).T)
+    state = _state_effect(law, robot, gains)(*real, p_si, dx)[valid]
     s_over_phi = None
     if law.kind == "ismc":
-        s = np.asarray(out[1]).T
-        ds = np.abs(model[2] / 2.0 ** np.asarray(law.s_fracs) - s) / phi
+        phi = (
+            np.asarray(gains.column("phi"))
+            if p_si is None
+            else p_si[:, [laws.LAW_PARAMETERS.index(f"phi_{a}") for a in AXES]]
+        )
+        ds = np.abs(model[2] / 2.0 ** np.asarray(law.s_fracs) - np.asarray(out[1]).T) / phi
         s_over_phi = float(np.max(ds[valid], initial=0.0))
     return Accuracy(
         voltage=float(np.max(dv, initial=0.0)),
         state_voltage=float(np.max(state, initial=0.0)),
+        held_voltage=_held(law, robot, gains, seed),
         s_over_phi=s_over_phi,
         samples=samples,
         seed=seed,

@@ -329,8 +329,9 @@ def sincos_text(table_bits: int = trig.SEGMENT_BITS, cubic: bool = False) -> str
         + "  const int32_t f1 = fx_sin_table[i + 1u];\n"
         + "  const int32_t f2 = fx_sin_table[i + 2u];\n"
         + "  const int32_t d1 = f1 - f0;\n"
-        + "  const int32_t d2 = f2 - 2 * f1 + f0;\n"
-        + ("  const int32_t d3 = fx_sin_table[i + 3u] - 3 * f2 + 3 * f1 - f0;\n" if cubic else "")
+        + "  const int32_t e1 = f2 - f1;\n"
+        + "  const int32_t d2 = e1 - d1;  /* differences of differences: no term near 2^31 */\n"
+        + ("  const int32_t d3 = (fx_sin_table[i + 3u] - f2 - e1) - d2;\n" if cubic else "")
         + f"  const int32_t high = (d1 >> {trig.SPLIT}) * ul;\n"
         + f"  const int32_t low = (d1 & {(1 << trig.SPLIT) - 1}) * ul;\n"
         + f"  const int32_t linear = (high + ((low + {1 << (trig.SPLIT - 1)}) >> {trig.SPLIT})"

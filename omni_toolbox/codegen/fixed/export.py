@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET, Accuracy, measure
+from omni_toolbox.codegen.fixed import accuracy as accuracy_module
+from omni_toolbox.codegen.fixed.accuracy import Accuracy, measure
 from omni_toolbox.codegen.fixed.files import fixed_header_text, fixed_source_text
 from omni_toolbox.codegen.fixed.law import FixedLaw, fixed_law
 from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR, ParameterBox, parameter_box
@@ -118,6 +119,7 @@ def export_fixed(
     parameters: Literal["baked", "vector"] = "baked",
     parameter_range: float = DEFAULT_FACTOR,
     parameter_ranges: Mapping[str, tuple[float, float]] | None = None,
+    lowering: Literal["auto", "fast", "precise"] = "auto",
     robot_source: str = "given RobotParams",
     gains_source: str = "given Gains",
 ) -> FixedExportResult:
@@ -127,6 +129,8 @@ def export_fixed(
     :func:`~.ranges.operating_range`. ``parameters="vector"`` reads gains and nominal
     model at run time from ``st->p``, declared in ``[v / parameter_range, v
     parameter_range]`` or ``parameter_ranges[name]`` (:func:`~.parameters.parameter_box`).
+    ``lowering``: ``"auto"`` the fast lowering where its measured error allows, else the
+    precise one (:func:`_lowered`); or either one.
     Raises :class:`FixedPointError` for a law the lowering does not support,
     :class:`~omni_toolbox.exceptions.ParameterError` for bad ranges and
     :class:`InputFileError` for a bad ``out_dir``.
@@ -135,6 +139,8 @@ def export_fixed(
         raise FixedPointError(f"controller must be ismc or pid, got {kind!r}")
     if parameters not in ("baked", "vector"):
         raise FixedPointError(f"parameters must be baked or vector, got {parameters!r}")
+    if lowering not in ("auto", "fast", "precise"):
+        raise FixedPointError(f"lowering must be auto, fast or precise, got {lowering!r}")
     box = operating_range(gains, pose=pose_range)
     ranges = None
     if parameters == "vector":
@@ -145,7 +151,7 @@ def export_fixed(
             factor=parameter_range,
             ranges=parameter_ranges,
         )
-    law, accuracy = _lowered(kind, robot, gains, box, ranges)
+    law, accuracy = _lowered(kind, robot, gains, box, ranges, lowering)
     directory = Path(out_dir)
     if directory.exists() and not directory.is_dir():
         raise InputFileError(f"out directory {str(directory)!r} is a file; expected a directory")
@@ -188,10 +194,11 @@ def export_fixed(
     )
 
 
-FAST_BUDGET = VOLTAGE_TARGET / 2
+FAST_SHARE = 0.6
 """The fast lowering (15-bit constants where they save multiplies) is kept while its
-measured error (:attr:`~.accuracy.Accuracy.worst`) is at most this: half the target, a
-margin for what the random inputs miss."""
+measured per-sample error (:attr:`~.accuracy.Accuracy.worst`) is at most this share of
+the target: over the sweep of robots, 400,000 inputs found at most 1.18 times the
+maximum of 50,000."""
 
 
 def _lowered(
@@ -200,12 +207,16 @@ def _lowered(
     gains: Gains,
     box: OperatingRange,
     parameters: ParameterBox | None,
+    lowering: str = "auto",
 ) -> tuple[FixedLaw, Accuracy]:
     """The fast lowering if it is accurate enough, else the more accurate of it and the
-    precise one (:func:`~.law.fixed_law`), with its measured accuracy."""
+    precise one (:func:`~.law.fixed_law`), with its measured accuracy; or the one asked."""
+    if lowering == "precise":
+        law = fixed_law(kind, robot, gains, box, parameters=parameters, precise=True)  # type: ignore[arg-type]
+        return law, measure(law, robot, gains)
     fast = fixed_law(kind, robot, gains, box, parameters=parameters)  # type: ignore[arg-type]
     measured = measure(fast, robot, gains)
-    if measured.worst <= FAST_BUDGET:
+    if lowering == "fast" or measured.worst <= FAST_SHARE * accuracy_module.VOLTAGE_TARGET:
         return fast, measured
     precise = fixed_law(
         kind,  # type: ignore[arg-type]

@@ -95,11 +95,7 @@ def _accuracy_lines(law: FixedLaw, accuracy: Accuracy) -> list[str]:
         if law.precise
         else "fast products (some constants cut to 15 bits where the error allows)"
     )
-    verdict = (
-        "below"
-        if accuracy.meets_target
-        else "ABOVE (the declared range is too wide for int32 formats at this accuracy)"
-    )
+    verdict = "below" if accuracy.meets_target else "ABOVE (narrow the declared ranges)"
     return [
         f"Accuracy (measured on random inputs, not proven): {accuracy.line()};",
         f"{verdict} the {VOLTAGE_TARGET * 1e3:g} mV target on these inputs; {products}.",
@@ -135,7 +131,8 @@ def fixed_header_text(
         "[-pi, pi): (pi - 0.01, -pi + 0.01) acts exactly like (pi - 0.01, pi + 0.01).",
         f"sin/cos: a {len(trig.table(law.trig_bits))}-entry quarter-wave table (Q30) with"
         f" {'cubic' if law.trig_cubic else 'quadratic'} interpolation;",
-        f"largest error {trig.max_error(law.trig_bits, law.trig_cubic):.2e}.",
+        f"largest error {trig.max_error(law.trig_bits, law.trig_cubic):.2e} (sampled at segment"
+        " edges and on grids; about 1 % below an exhaustive search).",
         "",
         *format_lines,
         "Arrays: pose[3] = [x, y, theta], velocity[3], ref[9] = [P_des, P_des', P_des''],",
@@ -161,7 +158,10 @@ def fixed_header_text(
     if law.parameters is not None:
         fields.append(f"    int32_t p[{m}_N_PARAMETERS];  /* gains and nominal model, above */")
         fields.append(f"    int32_t q[{m}_N_DERIVED];  /* derived from p by set_parameters */")
-        init += f", {m}_DEFAULT_PARAMETERS, {m}_DEFAULT_DERIVED"
+        fields.append(
+            "    int32_t ready;  /* 1: p passed and q follows it; 0: a reset refused p */"
+        )
+        init += f", {m}_DEFAULT_PARAMETERS, {m}_DEFAULT_DERIVED, 1"
     init += " }"
     from omni_toolbox.codegen.spec import comment_block
 
@@ -263,12 +263,21 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         step = step.replace(f"st->acc[{j}]", f"st->s0[{j - 3}]")
     reset_store = [f"  st->acc[{j}] = 0;" for j in range(3)]
     reset_store += [f"  st->s0[{j - 3}] = {{x0{j}}};" for j in range(3, n_state)]
-    derive = ""
+    derive = "  (void) pose; (void) velocity; (void) ref;\n" if law.kind == "pid" else ""
     if law.parameters is not None:
-        reset_store += [f"  for (i = 0; i < {m}_N_DERIVED; ++i) st->q[i] = q[i];"]
-        derive = (
+        # q follows st->p as soon as st->p passes, so that p and q always agree; a refused
+        # st->p stops the step until set_parameters or reset succeeds.
+        derive += (
             f"  int32_t q[{m}_N_DERIVED];\n  int i;\n"
-            f"  if ({api}_derive(st->p, q) != {m}_OK) return {m}_ERR_PARAMETER;\n"
+            f"  if ({api}_derive(st->p, q) != {m}_OK) {{\n"
+            f"    st->ready = 0;\n    return {m}_ERR_PARAMETER;\n  }}\n"
+            f"  for (i = 0; i < {m}_N_DERIVED; ++i) st->q[i] = q[i];\n"
+            "  st->ready = 1;\n"
+        )
+        zero_outputs = "\n".join(f"    {z}" for z in zero)
+        step = (
+            f"  if (st->ready == 0) {{\n{zero_outputs}\n    return {m}_ERR_PARAMETER;\n  }}\n"
+            + step
         )
     reset = program_body(
         law.reset,
@@ -291,7 +300,6 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         + (derive_text(law, api) + "\n" if law.parameters is not None else "")
         + f"int {api}_reset({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"
         + "    const int32_t ref[9]) {\n"
-        + "  (void) pose; (void) velocity; (void) ref;\n"
         + derive
         + reset
         + f"  return {m}_OK;\n}}\n\n"

@@ -116,7 +116,7 @@ def _sources(
         law=functions.law,
         init=functions.init,
         setup=functions.setup,
-        ranges={"p": parameters.runtime},
+        ranges={"p": parameters.analysed},
         constants=constants,
     )
 

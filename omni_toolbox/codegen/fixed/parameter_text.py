@@ -54,8 +54,10 @@ def parameter_comment(law: FixedLaw, api: str) -> list[str]:
         f"{api}_set_parameters (or write st->p, then call {api}_reset): both",
         "check every element the law reads against the range it was analysed for and",
         "T_s rho < Phi (the boundary layer's rule with one sample of delay), and compute",
-        "st->q, what the step would otherwise divide by. Outside: ERR_PARAMETER, state",
-        "unchanged. Ranges (SI) and formats:",
+        "st->q, what the step would otherwise divide by. set_parameters refuses a p",
+        "outside with ERR_PARAMETER and leaves the state unchanged; reset refuses a written",
+        "st->p with ERR_PARAMETER and marks the state, so that every step then returns",
+        "ERR_PARAMETER (0 V) until set_parameters or reset succeeds. Ranges (SI), formats:",
     ]
     for line, frac, name in zip(box.lines(), box.fracs, laws.LAW_PARAMETERS, strict=True):
         unit = PARAMETER_UNITS.get(name, "")
@@ -63,6 +65,13 @@ def parameter_comment(law: FixedLaw, api: str) -> list[str]:
         lines.append(f"{line}{fmt} {unit}".rstrip())
     if layer_rules(law.kind, box):
         lines.append("and per axis T_s rho < Phi.")
+    sample_time = laws.LAW_PARAMETERS.index("sample_time")
+    value = box.limits()[sample_time][0]
+    lines += [
+        f"p[sample_time] must be {macro}_P_SAMPLE_TIME_VALUE ({value}): {macro}_TO_FIXED of the",
+        "double constant gives it, of a float not (24 bits are too few for its format).",
+        f"The ends of each range above convert with {macro}_TO_FIXED to accepted integers.",
+    ]
     return lines
 
 
@@ -73,11 +82,14 @@ def parameter_macros(law: FixedLaw, macro: str) -> str:
     lines = [
         f"#define {macro}_N_PARAMETERS {len(laws.LAW_PARAMETERS)}",
         f"#define {macro}_N_DERIVED {law.n_derived}",
-        "/* p[index] and its format: p[M_P_MASS] = M_TO_FIXED(6.0, M_P_MASS_FRAC). */",
+        f"/* p[index] and its format: p[{macro}_P_MASS] = {macro}_TO_FIXED(6.0,"
+        f" {macro}_P_MASS_FRAC). */",
     ]
     for i, (name, frac) in enumerate(zip(laws.LAW_PARAMETERS, box.fracs, strict=True)):
         lines.append(f"#define {macro}_P_{name.upper()} {i}")
         lines.append(f"#define {macro}_P_{name.upper()}_FRAC {frac}")
+    sample_time = laws.LAW_PARAMETERS.index("sample_time")
+    lines.append(f"#define {macro}_P_SAMPLE_TIME_VALUE {int(p[sample_time])}")
     body = ", \\\n    ".join(str(int(v)) for v in p)
     derived = ", \\\n    ".join(str(int(v)) for v in q)
     lines += [
@@ -138,5 +150,6 @@ def derive_text(law: FixedLaw, api: str) -> str:
         + f"  if (status != {m}_OK) return status;\n"
         + f"  for (i = 0; i < {m}_N_PARAMETERS; ++i) st->p[i] = p[i];\n"
         + f"  for (i = 0; i < {m}_N_DERIVED; ++i) st->q[i] = q[i];\n"
+        + "  st->ready = 1;\n"
         + f"  return {m}_OK;\n}}\n"
     )

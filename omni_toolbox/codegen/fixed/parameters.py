@@ -55,6 +55,7 @@ DEFAULT_FACTOR = 1.25
 IntArray = npt.NDArray[np.int64]
 
 _MAX_FACTOR = 16.0
+_MARGIN = 2.0**-20
 _SAMPLE_TIME = laws.LAW_PARAMETERS.index("sample_time")
 
 
@@ -152,6 +153,16 @@ class ParameterBox:
         """Elements read at run time: index -> ``(lo, hi)``."""
         return {i: r for i, r in enumerate(self.ranges) if r is not None and r[0] < r[1]}
 
+    @property
+    def analysed(self) -> dict[int, tuple[float, float]]:
+        """:attr:`runtime` widened by a relative ``2^-20`` at both ends: the box the
+        formats are proven for. It holds the integers nearest to the declared ends
+        (:meth:`limits`), which ``TO_FIXED`` of those ends gives."""
+        return {
+            i: (lo - abs(lo) * _MARGIN, hi + abs(hi) * _MARGIN)
+            for i, (lo, hi) in self.runtime.items()
+        }
+
     def range_of(self, name: str) -> tuple[float, float]:
         """``(lo, hi)`` of element ``name`` (its value twice where it is unused)."""
         index = laws.LAW_PARAMETERS.index(name)
@@ -166,18 +177,16 @@ class ParameterBox:
     def limits(self) -> dict[int, tuple[int, int]]:
         """The integers ``set_parameters`` accepts per element read: ``(lo, hi)``.
 
-        A run-time element must encode a value inside its range; a baked one must be
-        the integer of its value.
+        The integers nearest to the ends of each range (halves away from zero, as the
+        header's ``TO_FIXED``): inside :attr:`analysed`. A baked element must be the
+        integer of its value.
         """
         out = {}
         for i, (bounds, frac) in enumerate(zip(self.ranges, self.fracs, strict=True)):
             if bounds is None:
                 continue
-            if bounds[0] == bounds[1]:
-                value = int(round_half_away(np.asarray(bounds[0] * 2.0**frac)))
-                out[i] = (value, value)
-            else:
-                out[i] = (math.ceil(bounds[0] * 2.0**frac), math.floor(bounds[1] * 2.0**frac))
+            lo, hi = (int(round_half_away(np.asarray(b * 2.0**frac))) for b in bounds)
+            out[i] = (lo, hi)
         return out
 
     def to_int(self, values: npt.ArrayLike) -> IntArray:

@@ -9,9 +9,9 @@ for ``i = 0 .. 2^bits + 3`` (three entries past ``pi/2``; :data:`TABLE` the defa
 :data:`SEGMENT_BITS`). Inside segment ``i`` at ``u in [0, 1)`` the value is Newton's
 forward interpolation, ``f0 + u D1 + u (u - 1) / 2 D2`` (quadratic, three entries) and
 optionally ``+ u (u - 1) (u - 2) / 6 D3`` (cubic, four), with the forward differences
-``D1, D2, D3``. Quadratic: error about ``0.064 h^3`` (1.05e-7 measured at 128
+``D1, D2, D3``. Quadratic: error about ``0.064 h^3`` (1.2e-7 at 128
 segments); cubic: its own error is below ``h^4 / 24`` (1e-9), what is left is the
-position's cut to 19 bits in the linear term, ``2^-19 D1``, and rounding (1.5e-8
+position's cut to 19 bits in the linear term, ``2^-19 D1``, and rounding (2.4e-8
 measured), for about 50 more Cortex-M0 instructions per step. Linear interpolation on
 the same table would be ``h^2 / 8`` = 1.9e-5. Every product fits 32 bits (``D1`` is
 split in two), so a Cortex-M0 needs no 64-bit helper for it. :func:`sincos` is the
@@ -102,7 +102,10 @@ def _quarter(r: IntArray, bits: int, cubic: bool) -> IntArray:
     t = r & ((1 << shifts.fraction_bits) - 1)
     u19, u16 = t >> (shifts.fraction_bits - U_BITS), t >> shifts.u_shift
     f0, f1, f2, f3 = values[i], values[i + 1], values[i + 2], values[i + 3]
-    d1, d2, d3 = f1 - f0, f2 - 2 * f1 + f0, f3 - 3 * f2 + 3 * f1 - f0
+    # As the C forms them, from neighbouring differences (2 f1 alone can exceed int32).
+    d1, e1 = f1 - f0, f2 - f1
+    d2 = e1 - d1
+    d3 = (f3 - f2 - e1) - d2
     # u D1 = (D1 u19) / 2^19 with D1 = dh 2^SPLIT + dl: two products below 2^31.
     high, low = (d1 >> SPLIT) * u19, (d1 & ((1 << SPLIT) - 1)) * u19
     half = 1 << (U_BITS - SPLIT - 1)
@@ -135,17 +138,28 @@ def sincos(
 
 @functools.cache
 def max_error(bits: int = SEGMENT_BITS, cubic: bool = False) -> float:
-    """Largest ``|table - exact|`` of sin and cos over a dense grid of every segment.
+    """Largest ``|table - exact|`` of the quarter wave, sampled where it peaks.
 
-    Quadratic: about ``0.064 h^3`` with ``h = pi/2 / 2^bits``; cubic: the cut of ``u``
-    to 19 bits (``2^-19 D1``); measured once per process and size (about a second).
+    The sine of ``r`` on ``[0, 2^30]`` (the quarter every value of sin and cos comes from
+    by symmetry) on grids of stride 2^10 and at every count of the first and last 2^10
+    of each segment (an exhaustive search over all 2^30 finds 1.196e-7 and 2.42e-8 at
+    128 segments, 1 % more). Quadratic: about ``0.064 h^3`` with ``h = pi/2 / 2^bits``;
+    cubic: the cut of ``u`` to 19 bits (``2^-19 D1``). Measured once per process and
+    size (about a second).
     """
-    counts = np.arange(0, 2**32, 2**32 // 2**22, dtype=np.int64) + 12345
-    cos, sin = sincos(counts, bits, cubic)
-    theta = counts * (2.0 * math.pi / 2**32)
-    return float(
-        max(
-            np.max(np.abs(sin / 2.0**FRAC - np.sin(theta))),
-            np.max(np.abs(cos / 2.0**FRAC - np.cos(theta))),
-        )
+    fraction = interpolation(bits).fraction_bits
+    edge = np.arange(1 << 10, dtype=np.int64)
+    starts = np.arange(1 << bits, dtype=np.int64) << fraction
+    ends = starts + (1 << fraction) - 1
+    # The cuts of u drop the low 4 (linear term) and 7 (the others) bits of the position:
+    # the grid at those offsets too, where the cuts are largest.
+    grid = np.arange(0, 1 << 30, 1 << 10, dtype=np.int64)
+    r = np.concatenate(
+        [
+            *(grid + offset for offset in (0, 15, 127, 1023)),
+            (starts[:, None] + edge).ravel(),
+            (ends[:, None] - edge).ravel(),
+        ]
     )
+    exact = np.sin(r * (math.pi / 2 / 2**30))
+    return float(np.max(np.abs(_quarter(r, bits, cubic) / 2.0**FRAC - exact)))
