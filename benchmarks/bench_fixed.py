@@ -31,6 +31,7 @@ import numpy as np
 
 from benchmarks.harness import Row
 from omni_toolbox.codegen.fixed import trig
+from omni_toolbox.codegen.fixed.accuracy import HELD_STEPS
 from omni_toolbox.codegen.fixed.export import export_fixed
 from omni_toolbox.codegen.fixed.harness import compile_fixed
 from omni_toolbox.codegen.fixed.inputs import layer_inputs, operating_inputs, parameter_rows
@@ -82,7 +83,13 @@ def _kind(kind: str, scratch: Path, parameters: str = "baked") -> list[Row]:
             f"{label} state error as voltage",
             accuracy.state_voltage * 1e3,
             "mV",
-            "max |dV/dx (x_next - x_next_double)|, first order",
+            "max |dV/dx (x_next - x_next_double)|, first order, V before the clamp",
+        ),
+        Row(
+            f"{label} state error, {HELD_STEPS} held samples",
+            accuracy.held_voltage * 1e3,
+            "mV",
+            "the same after the inputs are held (the integral under a long saturation)",
         ),
     ]
     if accuracy.s_over_phi is not None:

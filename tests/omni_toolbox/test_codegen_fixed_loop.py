@@ -23,9 +23,13 @@ TOOLS = all(shutil.which(t) for t in ("arm-none-eabi-gcc", "qemu-system-arm"))
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("parameters", ["baked", "vector"])
 @pytest.mark.parametrize("scenario", ["line", "circle"])
-def test_campaign_has_no_unintended_event(scenario: str) -> None:
-    law = fixed_law("ismc", ROBOT, GAINS, operating_range(GAINS))
+def test_campaign_has_no_unintended_event(scenario: str, parameters: str) -> None:
+    from omni_toolbox.codegen.fixed.parameters import parameter_box
+
+    box = parameter_box("ismc", ROBOT, GAINS) if parameters == "vector" else None
+    law = fixed_law("ismc", ROBOT, GAINS, operating_range(GAINS), parameters=box)
     run = campaign_events(law, ROBOT, GAINS, scenario=scenario, samples=1000, duration=1.0)
     assert run.plants == 1000 and run.steps == 1000
     assert run.events.unintended == 0, run.events.range

@@ -96,6 +96,14 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
         return _round_shift(f"({_round_shift(a[0], ra)} * {_literal(k)})", shift)
     if op == "mulks":
         return _split_product(a[0], *node.value)
+    if op == "mulsr":
+        (shift,) = node.value
+        trig = f"(({a[0]} + 16384) >> 15)"
+        high = f"({a[1]} >> 16) * {trig}"
+        low = f"(int32_t) ((uint32_t) {a[1]} & 0xFFFFu) * {trig}"
+        if shift >= 16:
+            return _round_shift(f"({high} + (({low} + 32768) >> 16))", shift - 16)
+        return f"{high} * {1 << (16 - shift)} + (({low} + {1 << (shift - 1)}) >> {shift})"
     if op == "mul16":
         ra, rb, shift = node.value
         return _round_shift(f"({_round_shift(a[0], ra)} * {_round_shift(a[1], rb)})", shift)

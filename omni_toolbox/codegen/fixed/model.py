@@ -105,6 +105,13 @@ def _evaluate(node: Node, v: list[IntArray], nodes: tuple[Node, ...], inputs, ev
         return rshift(rshift(args[0], ra) * k, shift)
     if op == "mulks":
         return split_product(args[0], *node.value)
+    if op == "mulsr":
+        (shift,) = node.value
+        trig = rshift(args[0], 15)  # cos/sin, Q30 -> Q15
+        high, low = (args[1] >> 16) * trig, (args[1] & 0xFFFF) * trig
+        if shift >= 16:
+            return rshift(high + ((low + (1 << 15)) >> 16), shift - 16)
+        return high * (1 << (16 - shift)) + ((low + (1 << (shift - 1))) >> shift)
     if op == "mul16":
         ra, rb, shift = node.value
         return rshift(rshift(args[0], ra) * rshift(args[1], rb), shift)

@@ -48,7 +48,8 @@ class Node:
     difference, checked against ``limit``), ``cos``/``sin``, ``mul``, ``add``,
     ``sub``, ``neg``, ``twice``, ``fmin``/``fmax`` (with a constant), ``satdiv``
     (``sat(s/Phi)`` in Q30), ``wadd``/``wsub`` (exact int64 sums), ``wmulc``
-    (int64 times a constant), ``accadd`` (saturated accumulator update); with run-time
+    (int64 times a constant), ``accadd`` (saturated accumulator update), ``mulsr``
+    (cos/sin in Q15 times a value split in 16-bit halves); with run-time
     parameters (:mod:`.runtime_ops`) ``div``, ``sqrt``, ``vmin``/``vmax`` (of two
     run-time values) and ``satmul`` (``sat(s q)`` with ``q = 1/Phi`` a run-time value).
     ``value`` holds the node's integer parameters (a constant, a limit).

@@ -36,8 +36,9 @@ class ConstantProducts:
     def product(
         self, operands: list[int], nodes: list[Node], lo: float, hi: float, *, narrow: bool
     ) -> int:
-        """A product: 16 x 16 bits on the clamp residual (zero unless a wheel is clamped,
-        the anti-windup term), one 32-bit multiply by a short exact constant, else int64."""
+        """A product: on the clamp residual (zero unless a wheel is clamped, the anti-windup
+        term) a 15-bit constant, cos/sin in Q15 times the residual split in halves, or 16 x 16
+        bits; one 32-bit multiply by a short exact constant; else int64."""
         frac = frac_for(max(abs(lo), abs(hi)))
         # The damping feed-forward (a measured velocity times a constant, eq. (35)) is
         # small against the voltages: its constant rounded to 15 bits costs < 1 mV.
@@ -57,6 +58,21 @@ class ConstantProducts:
                     )
                     if index is not None:
                         return index
+            for t, v in ((0, 1), (1, 0)):
+                # cos/sin times the residual: the residual whole (split in 16-bit halves),
+                # the trig value cut to Q15 (a 15-bit cut of the residual's range would
+                # drift the integral under a long saturation).
+                shift = nodes[v].frac + 15 - frac
+                trig = nodes[t].op in ("cos", "sin") and nodes[v].op not in ("cos", "sin")
+                if trig and 8 <= shift <= 46:  # the high part times 2^(16 - shift) fits
+                    return self.add(
+                        op="mulsr",
+                        args=(operands[t], operands[v]),
+                        frac=frac,
+                        lo=lo,
+                        hi=hi,
+                        value=(shift,),
+                    )
             ra, rb = (max(0, bits(n) - 15) for n in nodes)
             shift = nodes[0].frac - ra + nodes[1].frac - rb - frac
             return self.add(
