@@ -62,15 +62,7 @@ class Outcome:
 
 def _si(law: FixedLaw, ints: tuple[np.ndarray, ...]) -> list[np.ndarray]:
     """The SI values the integer inputs encode; the heading reference as pose + wrapped error."""
-    out = []
-    for array, values in zip(("x", "pose", "velocity", "ref"), ints, strict=True):
-        fracs = law.state_fracs if array == "x" else law.input_fracs[array]
-        real = np.empty(values.shape)
-        for j, frac in enumerate(fracs):
-            real[:, j] = (
-                values[:, j] * (2 * np.pi / 2**32) if frac is None else values[:, j] / 2**frac
-            )
-        out.append(real)
+    out = [law.from_int(a, v) for a, v in zip(("x", "pose", "velocity", "ref"), ints, strict=True)]
     out[3][:, 2] = out[1][:, 2] + np.angle(np.exp(1j * (out[3][:, 2] - out[1][:, 2])))
     return out
 

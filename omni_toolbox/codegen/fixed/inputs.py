@@ -49,15 +49,7 @@ def operating_inputs(
         law.to_int("velocity", velocity),
         law.to_int("ref", ref),
     )
-    real = []
-    for array, values in zip(("x", "pose", "velocity", "ref"), ints, strict=True):
-        fracs = law.state_fracs if array == "x" else law.input_fracs[array]
-        out = np.empty(values.shape)
-        for j, frac in enumerate(fracs):
-            out[:, j] = (
-                values[:, j] * (2.0 * np.pi / 2**32) if frac is None else values[:, j] / 2.0**frac
-            )
-        real.append(out)
+    real = [law.from_int(a, v) for a, v in zip(("x", "pose", "velocity", "ref"), ints, strict=True)]
     wrapped = np.angle(np.exp(1j * (real[3][:, 2] - real[1][:, 2])))
     real[3][:, 2] = real[1][:, 2] + wrapped
     return ints, (real[0], real[1], real[2], real[3])

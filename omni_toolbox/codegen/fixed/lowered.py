@@ -109,6 +109,16 @@ class FixedLaw:
                 out[:, j] = np.round(values[:, j] * 2.0**frac).astype(np.int64)
         return out
 
+    def from_int(self, array: str, values: IntArray) -> Array:
+        """The SI values of integer input ``array`` (``x`` the state); binary angles in rad."""
+        fracs = self.state_fracs if array == "x" else self.input_fracs[array]
+        values = np.atleast_2d(np.asarray(values, dtype=np.int64))
+        out = np.empty(values.shape)
+        for j, frac in enumerate(fracs):
+            scale = 2.0 * np.pi / 2**32 if frac is None else 2.0**-frac
+            out[:, j] = values[:, j] * scale
+        return out
+
     def output_fracs(self, program: Program, name: str) -> tuple[int, ...]:
         """Fraction bits of the elements of output ``name`` of ``program``."""
         return tuple(frac for _, frac in program.outputs[name])
