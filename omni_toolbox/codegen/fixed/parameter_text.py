@@ -5,7 +5,9 @@ each an ``int32`` in its own Q format; ``st->q`` what the step would divide by.
 ``<api>_set_parameters`` (and ``<api>_reset``, from ``st->p``) checks every element the law
 reads against its declared range (:class:`~.parameters.ParameterBox`) and ``T_s rho < Phi``
 (:func:`~.parameters.layer_rules`), then computes ``q`` with the lowered setup in integers
-(divisions and square roots there only); ``<MACRO>_ERR_PARAMETER`` leaves the state unchanged.
+(divisions and square roots there only). ``set_parameters`` refusing ``p`` leaves the state
+unchanged; ``reset`` refusing a written ``st->p`` marks the state (``st->ready = 0``), and the
+step returns ``<MACRO>_ERR_PARAMETER`` until one of them succeeds.
 """
 
 from __future__ import annotations
