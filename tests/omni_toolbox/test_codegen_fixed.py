@@ -357,7 +357,9 @@ def _rows(array: np.ndarray) -> str:
     return ", ".join("{ " + ", ".join(f"INT64_C({v})" for v in row) + " }" for row in array)
 
 
-@pytest.mark.parametrize("case", ["default", "precise", "vector"])
+@pytest.mark.parametrize(
+    "case", ["default", pytest.param("precise", marks=pytest.mark.slow), "vector"]
+)
 def test_no_undefined_behaviour_under_ubsan(tmp_path: Path, case: str) -> None:
     """Signed overflow is undefined in C (the model in int64 would hide it): the export's own
     sin/cos over every segment edge and the step over random inputs under UBSan."""

@@ -306,3 +306,13 @@ def test_a_written_p_is_checked_by_reset(exported, tmp_path: Path) -> None:
     # PID's reads none) with q following p: the step then equals one after set_parameters.
     input_status = "1" if law.kind == "ismc" else "0"
     assert out == ["3", "3", "1", "0", input_status, "0", "1"]
+
+
+def test_verify_passes(exported) -> None:
+    from omni_toolbox.codegen.fixed.verify import verify_fixed
+
+    result, _ = exported
+    report = verify_fixed(result, samples=2000)
+    assert report.passed, report.format()
+    names = [check.name for check in report.checks]
+    assert "C != model: set_parameters (statuses and q)" in names

@@ -63,6 +63,10 @@ class Accuracy:
         ``max |s_fixed - s_double| / Phi`` (ISMC), else None.
     samples, seed : int
         The inputs it was measured on.
+    inputs : tuple of int arrays
+        The integer inputs ``(x, pose, velocity, ref)`` it was measured on.
+    parameters : int array or None
+        Their parameter rows (run-time parameters), else None.
     model : tuple of int arrays
         The model's ``(status, voltage, s, x_next)`` on those inputs.
     events : Events
@@ -75,6 +79,8 @@ class Accuracy:
     s_over_phi: float | None
     samples: int
     seed: int
+    inputs: tuple[IntArray, IntArray, IntArray, IntArray]
+    parameters: IntArray | None
     model: tuple[IntArray, IntArray, IntArray, IntArray]
     events: Events
 
@@ -202,6 +208,8 @@ def measure(
         s_over_phi=s_over_phi,
         samples=samples,
         seed=seed,
+        inputs=ints,
+        parameters=p_int,
         model=model,
         events=events,
     )

@@ -35,8 +35,8 @@ STATUS = {
 
 _PARAMETER_STATUS = (
     3,
-    "set_parameters, reset: an element of p outside its declared range, or T_s rho >= Phi:"
-    " state unchanged",
+    "an element of p outside its declared range, or T_s rho >= Phi: set_parameters leaves"
+    " the state unchanged; reset marks it, and step returns this (0 V) until either succeeds",
 )
 
 

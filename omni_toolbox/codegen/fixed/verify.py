@@ -156,9 +156,9 @@ def verify_fixed(
         checks = [Check("cc -std=c99 -Wall -Wextra -Werror -pedantic -O2 (0 = ok)", 0.0, 0.0)]
         checks += _no_float_checks(result, build / "c.o")
         accuracy = measure(law, result.robot, result.gains, samples=samples, seed=seed)
-        ints, _ = operating_inputs(law, result.gains.column("kd"), samples, seed)
-        x, pose, velocity, ref = ints
-        p_int = None if law.parameters is None else parameter_rows(law, samples, seed)[0]
+        # The C on the very inputs (and parameter rows) the model was measured on.
+        x, pose, velocity, ref = accuracy.inputs
+        p_int = accuracy.parameters
         c = compiled.step(x, pose, velocity, ref, p_int)
         differ = sum(
             int(np.count_nonzero(np.any(np.atleast_2d((a != b).T).T, axis=-1)))
