@@ -280,6 +280,7 @@ def test_pose_range_sets_the_pose_format(tmp_path: Path) -> None:
     assert narrow.input_fracs["pose"][0] == 28 and wide.input_fracs["pose"][0] == 23
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "angles", [(0.0, math.pi / 2, math.pi, 3 * math.pi / 2), (0.1, 1.7, 3.3, 4.9)]
 )
@@ -294,6 +295,7 @@ def test_four_wheel_robots_verify(tmp_path: Path, angles: tuple[float, ...]) -> 
     assert report.passed, report.format()
 
 
+@pytest.mark.slow
 def test_precise_lowering_where_the_fast_one_misses_the_budget(tmp_path: Path) -> None:
     import dataclasses
 
