@@ -8,6 +8,7 @@ its CasADi instruction list to integer-only C99 (``int32`` values, ``int64`` pro
   ``setup(p) -> q`` and the step;
 * :mod:`.graph`: the CasADi instruction list as a graph, and its rewrites;
 * :mod:`.nodes`, :mod:`.program`: interval analysis, a Q format per value, lowering;
+  :mod:`.accumulators` (the integral updates in int64),
   :mod:`.products` (products by constants, the Cortex-M0 economies) and :mod:`.runtime_ops`
   (divisions and roots of the setup, clamps of two run-time values);
 * :mod:`.trig`: sin/cos of a binary angle (table + quadratic or cubic interpolation);

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from omni_toolbox.codegen.fixed import trig
+from omni_toolbox.codegen.fixed.accumulators import Accumulators
 from omni_toolbox.codegen.fixed.graph import (
     Raw,
     accumulator_terms,
@@ -75,7 +76,7 @@ def _check_sum(nodes: list[Node], frac: int) -> None:
 
 
 @dataclass
-class _Builder(ConstantProducts, RuntimeOps):
+class _Builder(ConstantProducts, RuntimeOps, Accumulators):
     """Intervals, formats and lowering of one function (module docstring)."""
 
     box: OperatingRange
@@ -245,14 +246,6 @@ class _Builder(ConstantProducts, RuntimeOps):
             limit=limit,
         )
 
-    def wide_sum(self, op: str, operands: list[int], nodes: list[Node]) -> int:
-        cap = min(n.frac for n in nodes) + 30
-        _, _, frac = sum_plan(cap, nodes[0].frac, nodes[1].frac)
-        lo, hi = interval(op, nodes)
-        return self.add(
-            op="w" + op, args=tuple(operands), frac=frac, lo=lo, hi=hi, wide=True, value=(cap,)
-        )
-
     def arithmetic(self, op: str, operands: list[int], nodes: list[Node], item: Raw) -> int:
         if op in RUNTIME_OPS:
             return self.runtime(op, operands, nodes)
@@ -305,50 +298,6 @@ class _Builder(ConstantProducts, RuntimeOps):
             lo=lo,
             hi=hi,
             value=(round(value * 2.0 ** nodes[x].frac),),
-        )
-
-    def increment(self, operands: list[int], nodes: list[Node]) -> int:
-        """``T_s * integrand`` into the accumulator format (int64 times a constant)."""
-        w, c = (0, 1) if nodes[1].op == "const" else (1, 0)
-        if nodes[c].op != "const":
-            raise FixedPointError("fixed-point export: integral increment not T_s * integrand")
-        integrand, factor = nodes[w], nodes[c].lo
-        target = self.accumulator_frac(integrand.frac, factor)
-        headroom = 62 - math.ceil(math.log2(integrand.magnitude * 2.0**integrand.frac + 1.0))
-        bits = max(8, min(30, headroom))
-        gain = factor * 2.0 ** (target - integrand.frac)
-        shift = bits - 1 - math.floor(math.log2(abs(gain)))
-        scale = round(gain * 2.0**shift)
-        lo, hi = sorted((integrand.lo * factor, integrand.hi * factor))
-        return self.add(
-            op="wmulc",
-            args=(operands[w],),
-            frac=target,
-            lo=lo,
-            hi=hi,
-            wide=True,
-            value=(scale, shift),
-        )
-
-    def accumulator_frac(self, integrand_frac: int, factor: float) -> int:
-        # One LSB of the integrand times T_s must be >= 2 LSB of the accumulator.
-        return integrand_frac + math.ceil(math.log2(1.0 / abs(factor))) + 1
-
-    def accumulate(self, op: str, operands: list[int], nodes: list[Node]) -> int:
-        acc, inc = (0, 1) if nodes[0].op == "acc" else (1, 0)
-        if op == "acc_sub" or nodes[acc].op != "acc" or nodes[inc].op != "wmulc":
-            raise FixedPointError("fixed-point export: integral update not x + T_s * integrand")
-        if self.strict and nodes[acc].frac != nodes[inc].frac:
-            raise FixedPointError("fixed-point export: accumulator formats disagree")
-        limit = round(nodes[acc].hi * 2.0 ** nodes[acc].frac)
-        return self.add(
-            op="accadd",
-            args=(operands[acc], operands[inc]),
-            frac=nodes[acc].frac,
-            lo=nodes[acc].lo,
-            hi=nodes[acc].hi,
-            wide=True,
-            value=(limit,),
         )
 
 
