@@ -21,8 +21,8 @@ from omni_toolbox.app.comparison import (
     advantage_from_gains,
 )
 from omni_toolbox.app.markdown import fmt, table
+from omni_toolbox.app.report_advantage import advantage_section
 from omni_toolbox.app.report_sections import (
-    advantage_section,
     certificate_lines,
     certificate_table,
     derivation_section,
