@@ -91,7 +91,9 @@ def _parameter_lines(spec: ApiSpec) -> list[str]:
         "(omni_toolbox.laws.LAW_PARAMETERS), each finite and in the range shown;",
         f"{spec.macro}_STATE_INIT holds the design values above. Change p only through",
         f"{spec.api}_set_parameters (or write st->p, then call {spec.api}_reset): both",
-        "check p and precompute in st->q what the step would otherwise divide by.",
+        "check p and precompute in st->q what the step would otherwise divide by. A reset",
+        "that refuses a written st->p marks the state: every step then returns",
+        f"{spec.macro}_ERR_PARAMETER with 0 V until set_parameters or reset succeeds.",
         "With run-time parameters T_s is p[sample_time] (design value",
         f"{spec.macro}_SAMPLE_TIME).",
         "Ranges: every element finite; each one this law reads 0 where shown (>= 0) or",
@@ -181,6 +183,7 @@ def _state_struct(spec: ApiSpec) -> str:
     if spec.parametric:
         fields.append(f"    {r} p[{m}_N_PARAMETERS];  /* gains and nominal model, order above */")
         fields.append(f"    {r} q[{m}_N_DERIVED];  /* derived from p by set_parameters/reset */")
+        fields.append("    int ready;  /* 1: p passed and q follows it; 0: a reset refused p */")
         values = laws.law_parameters(spec.robot, spec.gains)
         derived = np.asarray(spec.code.functions.setup(values)).ravel()  # type: ignore[misc]
         body = ", \\\n    ".join(real_literal(v, r) for v in values)
@@ -190,7 +193,7 @@ def _state_struct(spec: ApiSpec) -> str:
             f"#define {m}_DEFAULT_PARAMETERS {{ \\\n    {body} }}\n"
             f"#define {m}_DEFAULT_DERIVED {{ \\\n    {derived_body} }}\n"
         )
-        init = f"{{ {{ 0 }}, {m}_DEFAULT_PARAMETERS, {m}_DEFAULT_DERIVED }}"
+        init = f"{{ {{ 0 }}, {m}_DEFAULT_PARAMETERS, {m}_DEFAULT_DERIVED, 1 }}"
     return (
         "/* Plain data, no pointers: copy it, keep it in static or stack memory. */\n"
         + "typedef struct {\n"
@@ -207,9 +210,15 @@ def _prototypes(spec: ApiSpec) -> str:
     text = (
         f"/* Start (or restart) the controller at this instant: afterwards "
         f"{_RESET_EFFECT[spec.kind]}.\n"
-        f"   {m}_ERR_INPUT/{m}_ERR_NUMERIC"
-        + (f"/{m}_ERR_PARAMETER (st->p)" if spec.parametric else "")
-        + ": st is unchanged. */\n"
+        f"   {m}_ERR_INPUT/{m}_ERR_NUMERIC: st is unchanged"
+        + (
+            f" (but q follows a written st->p that passes).\n   {m}_ERR_PARAMETER: st->p"
+            f" fails its ranges; st is marked, and {api}_step returns\n"
+            f"   {m}_ERR_PARAMETER with 0 V until {api}_set_parameters or {api}_reset succeeds."
+            if spec.parametric
+            else "."
+        )
+        + " */\n"
         + f"int {api}_reset({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         + f"    const {r} ref[9]);\n\n"
         + "/* One sample: eq. (35) with the law above and the voltage limit; returns the\n"

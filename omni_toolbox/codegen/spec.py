@@ -43,7 +43,8 @@ STATUS_CODES: Final = {
     ),
     "ERR_PARAMETER": (
         3,
-        "set_parameters, reset: a parameter is non-finite or out of range, state unchanged",
+        "a parameter is non-finite or out of range: set_parameters leaves the state unchanged;"
+        " reset marks it, and step then writes 0 V until set_parameters or reset succeeds",
     ),
 }
 """``<MACRO>_<name>`` status macros of the C API: name -> (value, meaning)."""

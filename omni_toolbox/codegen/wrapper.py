@@ -130,6 +130,7 @@ int {api}_set_parameters({api}_state *st, const {r} p[{m}_N_PARAMETERS]) {{
   if (status != {spec.status("OK")}) return status;
   for (i = 0; i < {m}_N_PARAMETERS; ++i) st->p[i] = p[i];
   for (i = 0; i < {m}_N_DERIVED; ++i) st->q[i] = q[i];
+  st->ready = 1;
   return {spec.status("OK")};
 }}
 
@@ -139,14 +140,17 @@ int {api}_set_parameters({api}_state *st, const {r} p[{m}_N_PARAMETERS]) {{
 def _reset(spec: ApiSpec) -> str:
     api, r, m = spec.api, spec.real, spec.macro
     derive = ""
-    store_q = ""
     declarations = f"  {r} x0[{m}_N_STATE] = {{ 0 }};\n  int i;\n"
     if spec.parametric:
+        # A written st->p is judged first, whatever the inputs: q follows it as soon as it
+        # passes (p and q always agree), and a refused one stops the step (st->ready).
         derive = (
             f"  status = {api}_derive(st->p, q);\n"
-            f"  if (status != {spec.status('OK')}) return status;\n"
+            f"  if (status != {spec.status('OK')}) {{\n"
+            "    st->ready = 0;\n    return status;\n  }\n"
+            f"  for (i = 0; i < {m}_N_DERIVED; ++i) st->q[i] = q[i];\n"
+            "  st->ready = 1;\n"
         )
-        store_q = f"  for (i = 0; i < {m}_N_DERIVED; ++i) st->q[i] = q[i];\n"
         declarations = (
             f"  {r} x0[{m}_N_STATE] = {{ 0 }}, q[{m}_N_DERIVED] = {{ 0 }};\n  int i, status;\n"
         )
@@ -154,15 +158,14 @@ def _reset(spec: ApiSpec) -> str:
         f"int {api}_reset({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         f"    const {r} ref[9]) {{\n"
         + declarations
+        + derive
         + f"  if (!{api}_finite(pose, 3) || !{api}_finite(velocity, 3) ||\n"
         + f"      !{api}_finite(ref, 9) ||\n"
         + f"      !{api}_heading_valid(ref[{REFERENCE_LAYOUT.index('theta_des')}], pose[2])) {{\n"
         + f"    return {spec.status('ERR_INPUT')};\n  }}\n"
-        + derive
         + f"  {spec.code.symbol('init')}({_arguments(spec.code.init)}, x0);\n"
         + f"  if (!{api}_finite(x0, {m}_N_STATE)) return {spec.status('ERR_NUMERIC')};\n"
         + f"  for (i = 0; i < {m}_N_STATE; ++i) st->x[i] = x0[i];\n"
-        + store_q
         + f"  return {spec.status('OK')};\n}}\n\n"
     )
 
@@ -262,6 +265,18 @@ def _limit(spec: ApiSpec) -> str:
     return real_literal(FAST_RANGE[spec.real], spec.real)
 
 
+def _refused_parameters(spec: ApiSpec) -> str:
+    """The step's first test with run-time parameters: a reset refused ``st->p``."""
+    if not spec.parametric:
+        return ""
+    return (
+        "  if (st->ready == 0) {  /* a reset refused st->p: nothing runs on it */\n"
+        "    int i;\n"
+        + _zero_outputs(spec, "    ")
+        + f"    return {spec.status('ERR_PARAMETER')};\n  }}\n"
+    )
+
+
 def _step(spec: ApiSpec) -> str:
     api, r, m = spec.api, spec.real, spec.macro
     law = spec.code.functions.law
@@ -277,6 +292,7 @@ def _step(spec: ApiSpec) -> str:
         f"    const {r} ref[9], {r} voltage[{m}_N_WHEELS], {r} s[3]) {{\n"
         + f"  {r} trig[2], x_next[{m}_N_STATE] = {{ 0 }}, sum = 0;\n"
         + f"  {r} heading;\n" * bool(heading)
+        + _refused_parameters(spec)
         + "  /* A heading outside the valid range (NaN included) is an input error. */\n"
         + f"  if (!{api}_sincos(pose[2], trig){heading or range_test}) {{\n"
         + "    int i;\n"

@@ -447,3 +447,77 @@ def test_set_parameters_refuses_what_the_design_rules_forbid(tmp_path: Path) -> 
     _, pose, velocity, ref = random_inputs(len(accepted), 6, seed=3)
     assert np.all(compiled.api_reset(states, pose, velocity, ref) == CODE["OK"])
     assert np.all(compiled.api_step_status(states, pose, velocity, ref)[2] == CODE["OK"])
+
+
+_WRITTEN_P = r"""
+#include <stdio.h>
+#include "{api}.h"
+
+int main(void) {{
+  const {r} pose[3] = {{ 0, 0, 0 }}, velocity[3] = {{ 0, 0, 0 }}, bad[3] = {{ 0, 0, 1e9 }};
+  const {r} ref[9] = {{ 0.1, -0.05, 0.2, 0, 0, 0, 0, 0, 0 }};
+  {r} v1[{m}_N_WHEELS], v2[{m}_N_WHEELS], s[3];
+  {api}_state a = {m}_STATE_INIT, b = {m}_STATE_INIT;
+  int r1, r2, r3, r4, r5, j, zero = 1, same = 1;
+  /* Written out of range (a negative voltage limit): reset refuses, so does every step. */
+  a.p[{limit}] = -1;
+  r1 = {api}_reset(&a, pose, velocity, ref);
+  v1[0] = 1;
+  r2 = {api}_step(&a, pose, velocity, ref, v1, s);
+  for (j = 0; j < {m}_N_WHEELS; ++j) zero = zero && v1[j] == 0;
+  a.p[{limit}] = b.p[{limit}];
+  r3 = {api}_reset(&a, pose, velocity, ref);
+  /* A good p written, then a reset refused for its input: q follows p all the same. */
+  a.p[{mass}] = 7;
+  r4 = {api}_reset(&a, bad, velocity, ref);
+  b.p[{mass}] = 7;
+  r5 = {api}_set_parameters(&b, b.p);
+  (void) {api}_reset(&b, pose, velocity, ref);
+  for (j = 0; j < {m}_N_STATE; ++j) a.x[j] = b.x[j];
+  (void) {api}_step(&a, pose, velocity, ref, v1, s);
+  (void) {api}_step(&b, pose, velocity, ref, v2, s);
+  for (j = 0; j < {m}_N_WHEELS; ++j) same = same && v1[j] == v2[j];
+  printf("%d %d %d %d %d %d %d\n", r1, r2, zero, r3, r4, r5, same);
+  return 0;
+}}
+"""
+
+
+@pytest.mark.parametrize(("kind", "real"), [("ismc", "double"), ("pid", "float")])
+def test_a_written_p_that_reset_refuses_stops_the_step(
+    kind: str, real: str, tmp_path: Path
+) -> None:
+    """A reset that refuses a written ``st->p`` marks the state: the step then writes 0 V
+    and returns ERR_PARAMETER instead of running on it; a good written ``p`` is what ``q``
+    follows even when the reset refuses its input (the step then equals one after
+    set_parameters)."""
+    result = _export(tmp_path, kind, real, True)
+    api, m = result.spec.api, result.spec.macro
+    names = laws.LAW_PARAMETERS
+    main = tmp_path / "main.c"
+    main.write_text(
+        _WRITTEN_P.format(
+            api=api,
+            m=m,
+            r=real,
+            limit=names.index("voltage_limit"),
+            mass=names.index("mass"),
+        )
+    )
+    exe = tmp_path / "main"
+    subprocess.run(
+        [
+            "cc",
+            *STRICT_FLAGS,
+            f"-I{result.directory}",
+            str(main),
+            str(result.source),
+            "-o",
+            str(exe),
+            "-lm",
+        ],
+        check=True,
+    )
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
+    refused, ok, error = (str(CODE[n]) for n in ("ERR_PARAMETER", "OK", "ERR_INPUT"))
+    assert out == [refused, refused, "1", ok, error, ok, "1"]

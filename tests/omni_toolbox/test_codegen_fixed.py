@@ -41,6 +41,22 @@ def exported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFa
     return result, compiled
 
 
+@pytest.fixture(scope="module")
+def halves(exported, tmp_path_factory: pytest.TempPathFactory):
+    """The same C built with the products of a Cortex-M0 (``fx_mul`` from 16-bit halves)."""
+    result, _ = exported
+    law = result.law
+    build = tmp_path_factory.mktemp("fixed-halves")
+    return compile_fixed(
+        result.directory,
+        result.api,
+        n_state=law.n_state,
+        n_wheels=3,
+        build=build,
+        flags=("-DFX_MUL_HALVES",),
+    )
+
+
 def test_no_floating_type_in_the_c(exported) -> None:
     result, _ = exported
     for path in (result.header, result.source):
@@ -81,8 +97,12 @@ def test_float_symbol_pattern_catches_soft_float() -> None:
     assert not FLOAT_SYMBOL.search("         U __aeabi_lmul\n         U __muldi3\n")
 
 
-def test_c_equals_the_model_bit_for_bit(exported) -> None:
+@pytest.mark.parametrize("products", ["int64", "halves"])
+def test_c_equals_the_model_bit_for_bit(exported, halves, products: str) -> None:
     result, compiled = exported
+    if products == "halves":  # the Cortex-M0's fx_mul, on the host
+        compiled = halves
+        assert result.law.step.count("mul") > 0 and "fx_mul(" in result.source.read_text()
     law = result.law
     (x, pose, velocity, ref), _ = operating_inputs(law, GAINS.column("kd"), 10_000, 3)
     # Also inputs outside the box: the rejection must agree too.
@@ -96,6 +116,54 @@ def test_c_equals_the_model_bit_for_bit(exported) -> None:
     np.testing.assert_array_equal(
         law.evaluate_reset(pose, velocity, ref, x)[1], compiled.reset(x, pose, velocity, ref)[1]
     )
+
+
+_MUL_DRIVER = r"""
+#include <stdint.h>
+#include <stdio.h>
+{helper}
+int main(void) {{
+  long a, b;
+  int s;
+  while (scanf("%ld %ld %d", &a, &b, &s) == 3) printf("%d\n", fx_mul((int32_t) a, (int32_t) b, s));
+  return 0;
+}}
+"""
+
+
+def test_fx_mul_from_halves_is_the_rounded_product(tmp_path: Path) -> None:
+    """``fx_mul`` of a Cortex-M0 against Python's exact integers, under UBSan, at every
+    shift it is used for and at the ends of the largest operand ranges proven for it."""
+    from omni_toolbox.codegen.fixed.emit import MUL_HELPER
+    from omni_toolbox.codegen.fixed.products import HALVES_SHIFTS, halves_fit
+
+    source = tmp_path / "mul.c"
+    source.write_text(_MUL_DRIVER.format(helper=MUL_HELPER))
+    exe = tmp_path / "mul"
+    flags = ["-std=c99", "-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all"]
+    subprocess.run(["cc", *flags, "-DFX_MUL_HALVES", str(source), "-o", str(exe)], check=True)
+    rng = np.random.default_rng(7)
+    rows = []
+    for s in range(HALVES_SHIFTS[0], HALVES_SHIFTS[1] + 1):
+        for a_max in (2**15, 2**24, 2**30, 2**31 - 1):
+            # The largest b the proof admits with this a (bisection on the bound).
+            lo, hi = 0, 2**31 - 1
+            while lo < hi:
+                mid = (lo + hi + 1) // 2
+                lo, hi = (mid, hi) if halves_fit(a_max, mid, s) else (lo, mid - 1)
+            if lo == 0:
+                continue
+            ends = [(sa * a_max, sb * lo) for sa in (-1, 1) for sb in (-1, 1)]
+            a = rng.integers(-a_max, a_max + 1, 200)
+            draws = zip(a, rng.integers(-lo, lo + 1, 200), strict=True)
+            rows += [(int(u), int(v), s) for u, v in [*ends, *draws]]
+    assert len(rows) > 2000
+    text = "".join(f"{a} {b} {s}\n" for a, b, s in rows)
+    run = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=False)
+    assert run.returncode == 0, run.stderr
+    got = [int(v) for v in run.stdout.split()]
+    assert got == [(a * b + (1 << (s - 1))) >> s for a, b, s in rows]
+    assert not halves_fit(2**31 - 1, 2**31 - 1, 30) and not halves_fit(2**20, 2**20, 16)
 
 
 def test_error_against_the_double_law(exported) -> None:
@@ -274,6 +342,25 @@ def test_bad_input_is_one_error() -> None:
         fixed_law("smc", ROBOT, GAINS, DEFAULT_RANGE)
 
 
+def test_a_declared_error_range_is_what_the_step_accepts(tmp_path: Path) -> None:
+    """A heading error of 0.8 rad: refused (ERR_INPUT) by the default box (0.5 rad),
+    accepted by a box declared with 1 rad, and within the voltage target there."""
+    wide = export_fixed(ROBOT, GAINS, tmp_path / "wide", error_range=(0.5, 0.5, 1.0)).law
+    narrow = export_fixed(ROBOT, GAINS, tmp_path / "narrow").law
+    assert wide.box.error == (0.5, 0.5, 1.0) and narrow.box.error == (0.5, 0.5, 0.5)
+    _, (_, pose, velocity, ref) = operating_inputs(wide, GAINS.column("kd"), 2000, 8)
+    ref = ref.copy()
+    ref[:, 2] = pose[:, 2] + 0.8  # the heading error, rad
+    for law, expected in ((narrow, 1), (wide, 0)):
+        x = np.zeros((len(pose), law.n_state), dtype=np.int64)  # the step checks e, not x
+        ints = (
+            law.to_int(name, a)
+            for name, a in zip(("pose", "velocity", "ref"), (pose, velocity, ref), strict=True)
+        )
+        status = law.evaluate_step(x, *ints)[0]
+        assert np.all(status == expected)
+
+
 def test_pose_range_sets_the_pose_format(tmp_path: Path) -> None:
     narrow = export_fixed(ROBOT, GAINS, tmp_path / "a", pose_range=2.0).law
     wide = export_fixed(ROBOT, GAINS, tmp_path / "b", pose_range=100.0).law
@@ -395,8 +482,10 @@ def test_no_undefined_behaviour_under_ubsan(tmp_path: Path, case: str) -> None:
     )
     exe = tmp_path / "driver"
     flags = ["-std=c99", "-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all"]
-    subprocess.run(
-        ["cc", *flags, "-I", str(result.directory), str(driver), "-o", str(exe)], check=True
-    )
-    run = subprocess.run([str(exe)], capture_output=True, text=True, check=False)
-    assert run.returncode == 0 and run.stdout.strip() == "ok", run.stderr
+    for products in ((), ("-DFX_MUL_HALVES",)):  # int64 products, and a Cortex-M0's
+        subprocess.run(
+            ["cc", *flags, *products, "-I", str(result.directory), str(driver), "-o", str(exe)],
+            check=True,
+        )
+        run = subprocess.run([str(exe)], capture_output=True, text=True, check=False)
+        assert run.returncode == 0 and run.stdout.strip() == "ok", run.stderr

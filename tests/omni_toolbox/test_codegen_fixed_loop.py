@@ -121,12 +121,28 @@ def test_cli_warns_when_the_measured_error_is_above_target(
         (["--real", "fixed", "--parameters", "vector", "--parameter-range", "20"], "1.0<=x<=16.0"),
         (["--pose-range", "5"], "--pose-range applies to --real fixed only"),
         (["--real", "fixed", "--pose-range", "0"], "--pose-range"),
+        (["--error-range", "1,1,1"], "--error-range applies to --real fixed only"),
+        (["--real", "fixed", "--error-range", "0.5,0.5"], "3 comma-separated numbers"),
+        (["--real", "fixed", "--velocity-range", "2,2,-1"], "--velocity-range must be 3 finite"),
+        (["--real", "fixed", "--acceleration-range", "2,2,inf"], "--acceleration-range must"),
+        (["--real", "fixed", "--error-range", "1,1,4"], "heading error range must be < pi"),
     ],
 )
 def test_cli_bad_fixed_options_exit_2(tmp_path: Path, args: list[str], message: str) -> None:
     result = CliRunner().invoke(cli, ["export", "--out", str(tmp_path / "x"), *args])
     assert result.exit_code == 2 and message in result.output
     assert "Traceback" not in result.output
+
+
+def test_cli_declared_ranges_reach_the_header(tmp_path: Path) -> None:
+    ranges = ["--error-range", "0.5,0.5,1", "--velocity-range", "2,2,8"]
+    args = ["export", "--real", "fixed", "--out", str(tmp_path), *ranges]
+    result = CliRunner().invoke(cli, [*args, "--acceleration-range", "3,3,30"])
+    assert result.exit_code == 0, result.output
+    header = (tmp_path / "omni_ismc.h").read_text()
+    assert "|e| (x, y, theta)         <= 0.5, 0.5, 1 m, m, rad" in header
+    assert "|P_w'|, |P_des'|          <= 2, 2, 8 m/s" in header
+    assert "|P_des''|                 <= 3, 3, 30 m/s^2" in header
 
 
 def test_make_lib_builds_a_static_library(tmp_path: Path) -> None:

@@ -85,9 +85,22 @@ def test_no_floating_type_in_the_c(exported) -> None:
         assert not re.search(r"\d\.\d|\d[eE][-+]?\d", text), path
 
 
-def test_c_equals_the_model_with_each_rows_parameters(exported) -> None:
+@pytest.mark.parametrize("products", ["int64", "halves"])
+def test_c_equals_the_model_with_each_rows_parameters(
+    exported, tmp_path: Path, products: str
+) -> None:
     result, compiled = exported
     law = result.law
+    if products == "halves":  # the Cortex-M0's fx_mul, on the host
+        compiled = compile_fixed(
+            result.directory,
+            result.api,
+            n_state=law.n_state,
+            n_wheels=3,
+            build=tmp_path,
+            n_derived=law.n_derived,
+            flags=("-DFX_MUL_HALVES",),
+        )
     ints, _ = operating_inputs(law, GAINS.column("kd"), 3000, 5)
     p, _ = parameter_rows(law, 3000, 5)
     # Half the rows with one element pushed outside its range: refused by both.

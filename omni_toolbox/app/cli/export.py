@@ -84,6 +84,26 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     help="--real fixed: largest |x|, |y| of pose and reference, m (default 10).",
 )
 @click.option(
+    "--error-range",
+    default=None,
+    metavar="X,Y,THETA",
+    help="--real fixed: largest |e| per axis, m, m, rad (default 0.5,0.5,0.5, or the"
+    " design's error bound where larger); a larger error is refused with ERR_INPUT.",
+)
+@click.option(
+    "--velocity-range",
+    default=None,
+    metavar="X,Y,THETA",
+    help="--real fixed: largest |P_w'| and |P_des'| per axis, m/s, m/s, rad/s (default"
+    " 1.5,1.5,6, or the design's velocity envelope where larger).",
+)
+@click.option(
+    "--acceleration-range",
+    default=None,
+    metavar="X,Y,THETA",
+    help="--real fixed: largest |P_des''| per axis, m/s^2, m/s^2, rad/s^2 (default 2,2,20).",
+)
+@click.option(
     "--parameter-range",
     type=click.FloatRange(min=1.0, max=16.0),
     default=None,
@@ -121,6 +141,9 @@ def command(
     parameters: str,
     verify: bool,
     pose_range: float | None,
+    error_range: str | None,
+    velocity_range: str | None,
+    acceleration_range: str | None,
     parameter_range: float | None,
     lowering: str,
     pil_targets: tuple[str, ...],
@@ -148,17 +171,26 @@ def command(
         click.echo(note, err=True)
     if lowering != "auto" and real != "fixed":
         raise click.UsageError(f"--lowering applies to --real fixed only, got --real {real}")
-    if real == "fixed" or pose_range is not None or parameter_range is not None:
+    box = {
+        "--pose-range": pose_range,
+        "--error-range": error_range,
+        "--velocity-range": velocity_range,
+        "--acceleration-range": acceleration_range,
+        "--parameter-range": parameter_range,
+    }
+    given = [option for option, value in box.items() if value is not None]
+    if given and real != "fixed":
+        raise click.UsageError(f"{given[0]} applies to --real fixed only, got --real {real}")
+    if real == "fixed":
         _export_fixed(
             params,
             gains,
             out,
             prefix,
-            real,
             controller,
             parameters,
             verify,
-            pose_range,
+            ranges=_operating_ranges(pose_range, error_range, velocity_range, acceleration_range),
             parameter_range=parameter_range,
             lowering=lowering,
             force=force,
@@ -225,17 +257,40 @@ def _checked_prefix(prefix: str, check: Callable[[object], str]) -> str:
         return check(prefix)
 
 
+def _operating_ranges(
+    pose: float | None, error: str | None, velocity: str | None, acceleration: str | None
+) -> dict[str, object]:
+    """The declared ranges given, as keyword arguments of ``export_fixed``."""
+    from omni_toolbox.app.cli.options import float_list, option_name
+
+    ranges: dict[str, object] = {}
+    if pose is not None:
+        ranges["pose_range"] = pose
+    for name, text in (
+        ("error_range", error),
+        ("velocity_range", velocity),
+        ("acceleration_range", acceleration),
+    ):
+        if text is not None:
+            values = float_list(name, text, 3)
+            if not all(0.0 < v < float("inf") for v in values):
+                raise ParameterError(
+                    f"{option_name(name)} must be 3 finite numbers > 0, got {text!r}"
+                )
+            ranges[name] = values
+    return ranges
+
+
 def _export_fixed(
     params: object,
     gains: Gains,
     out: Path,
     prefix: str,
-    real: str,
     controller: str,
     parameters: str,
     verify: bool,
-    pose_range: float | None,
     *,
+    ranges: dict[str, object],
     parameter_range: float | None = None,
     lowering: str = "auto",
     force: bool,
@@ -249,9 +304,6 @@ def _export_fixed(
     from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR
     from omni_toolbox.codegen.fixed.verify import verify_fixed
 
-    if real != "fixed":
-        option = "--pose-range" if pose_range is not None else "--parameter-range"
-        raise click.UsageError(f"{option} applies to --real fixed only, got --real {real}")
     if parameter_range is not None and parameters != "vector":
         raise click.UsageError("--parameter-range applies to --parameters vector only")
     names = fixed_file_names(prefix, controller)
@@ -262,12 +314,12 @@ def _export_fixed(
             out,
             kind=controller,
             prefix=prefix,
-            pose_range=pose_range,
             parameters=parameters,  # type: ignore[arg-type]
             parameter_range=DEFAULT_FACTOR if parameter_range is None else parameter_range,
             lowering=lowering,  # type: ignore[arg-type]
             robot_source=robot_source,
             gains_source=gains_source,
+            **ranges,  # type: ignore[arg-type]
         )
         folder.record(names)
         folder.commit()
@@ -284,7 +336,8 @@ def _export_fixed(
         figure = "max |dV|" if accuracy.voltage >= accuracy.state_voltage else "the state error"
         remedy = (
             "even with the precise lowering; narrow the declared ranges (--pose-range,"
-            " --parameter-range, the design's envelope) or use --real float"
+            " --error-range, --velocity-range, --acceleration-range, --parameter-range)"
+            " or use --real float"
             if result.law.precise
             else "with the fast lowering; try --lowering precise"
         )

@@ -1,7 +1,9 @@
 """C99 text of a :class:`~.law.FixedLaw`: integer-only ``<api>.h`` and ``<api>.c``.
 
-Every value is an ``int32_t`` in its Q format (:mod:`.program`), every product an
-``int64_t`` followed by a rounding shift, the integral accumulators ``int64_t``.
+Every value is an ``int32_t`` in its Q format (:mod:`.program`), every product of two
+32-bit values rounded exactly (``int64_t`` then a rounding shift; ``fx_mul`` forms the same
+integer from 16-bit halves on a Cortex-M0, whose 64-bit multiply is a library call), the
+integral accumulators ``int64_t``.
 No floating type or literal appears in either file. The C relies on what every
 C99 compiler for the targets does (and GCC documents): ``>>`` of a negative value
 is an arithmetic shift, and converting a ``uint32_t`` above ``INT32_MAX`` to
@@ -14,7 +16,7 @@ from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.codegen.fixed.nodes import Node, Program, sum_plan
 
-__all__ = ["RUNTIME_HELPERS", "live_nodes", "program_body", "table_text"]
+__all__ = ["MUL_HELPER", "RUNTIME_HELPERS", "live_nodes", "program_body", "table_text"]
 
 _ONE_Q30 = 1 << 30
 
@@ -87,6 +89,8 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
         return f"(int32_t) {_round_shift(product, shift, True)}"
     if op in ("cos", "sin"):
         return f"fx_{op}"
+    if op == "mul" and node.value:
+        return f"fx_mul({a[0]}, {a[1]}, {node.value[0]})"
     if op == "mul":
         return (
             f"(int32_t) {_round_shift(f'(int64_t) {a[0]} * {a[1]}', f[0] + f[1] - node.frac, True)}"
@@ -178,6 +182,32 @@ def _runtime_expression(node: Node, a: list[str], f: list[int]) -> str:
     inside = f"(int32_t) {_round_shift(product, k, True)}"
     return f"{product} >= {one} ? {_ONE_Q30} : ({product} <= -{one} ? -{_ONE_Q30} : {inside})"
 
+
+MUL_HELPER = """
+/* round(a b / 2^s), exactly (ties up): int64, or, where the 64-bit multiply is a library
+   call (ARMv6-M, ARMv8-M Baseline; FX_MUL_HALVES forces it), from four 16 x 16-bit products
+   in 32 bits, for 17 <= s <= 32 (the export proves every term of each call within int32):
+   a b + 2^(s-1) = ah bh 2^32 + y 2^16 + (al bl mod 2^16), y = ah bl + al bh
+   + (al bl >> 16) + 2^(s-17) in 33 bits (two words), and the result is
+   ah bh 2^(32-s) + (y >> (s-16)). Both give the same integer. */
+#if defined(FX_MUL_HALVES) || defined(__ARM_ARCH_6M__) || defined(__ARM_ARCH_8M_BASE__)
+static inline int32_t fx_mul(int32_t a, int32_t b, int s) {
+  const int32_t ah = a >> 16, bh = b >> 16;
+  const uint32_t al = (uint32_t) a & 0xFFFFu, bl = (uint32_t) b & 0xFFFFu;
+  const int32_t c1 = ah * (int32_t) bl;
+  const int32_t c2 = (int32_t) al * bh + (int32_t) ((al * bl) >> 16) + (1 << (s - 17));
+  const uint32_t low = (uint32_t) c1 + (uint32_t) c2;
+  const int32_t high = (int32_t) (low < (uint32_t) c1) - (c1 < 0) - (c2 < 0);
+  return ah * bh * (1 << (32 - s))
+      + (int32_t) ((low >> (s - 16)) | ((uint32_t) high << (48 - s)));
+}
+#else
+static inline int32_t fx_mul(int32_t a, int32_t b, int s) {
+  return (int32_t) (((int64_t) a * b + (INT64_C(1) << (s - 1))) >> s);
+}
+#endif
+"""
+"""``fx_mul``, written into a ``.c`` whose programs have a proven halves product."""
 
 RUNTIME_HELPERS = {
     "div": """

@@ -8,7 +8,7 @@ Layout (``api = <prefix>_<kind>``): ``<api>.h`` (the API, formats, ranges, macro
 from __future__ import annotations
 
 import importlib.metadata
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -116,6 +116,9 @@ def export_fixed(
     kind: str = "ismc",
     prefix: str = "omni",
     pose_range: float | None = None,
+    error_range: Sequence[float] | None = None,
+    velocity_range: Sequence[float] | None = None,
+    acceleration_range: Sequence[float] | None = None,
     parameters: Literal["baked", "vector"] = "baked",
     parameter_range: float = DEFAULT_FACTOR,
     parameter_ranges: Mapping[str, tuple[float, float]] | None = None,
@@ -125,7 +128,8 @@ def export_fixed(
 ) -> FixedExportResult:
     """Generate the fixed-point C of law ``kind`` into ``out_dir`` (module docstring).
 
-    ``pose_range`` (m) replaces the default pose range of
+    ``pose_range`` (m), ``error_range`` (m, m, rad), ``velocity_range`` (m/s, m/s, rad/s)
+    and ``acceleration_range`` (m/s^2, m/s^2, rad/s^2) replace those of
     :func:`~.ranges.operating_range`. ``parameters="vector"`` reads gains and nominal
     model at run time from ``st->p``, declared in ``[v / parameter_range, v
     parameter_range]`` or ``parameter_ranges[name]`` (:func:`~.parameters.parameter_box`).
@@ -141,7 +145,13 @@ def export_fixed(
         raise FixedPointError(f"parameters must be baked or vector, got {parameters!r}")
     if lowering not in ("auto", "fast", "precise"):
         raise FixedPointError(f"lowering must be auto, fast or precise, got {lowering!r}")
-    box = operating_range(gains, pose=pose_range)
+    box = operating_range(
+        gains,
+        pose=pose_range,
+        error=error_range,
+        velocity=velocity_range,
+        acceleration=acceleration_range,
+    )
     ranges = None
     if parameters == "vector":
         ranges = parameter_box(

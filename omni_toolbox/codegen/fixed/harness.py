@@ -9,6 +9,7 @@ flags of :mod:`omni_toolbox.codegen.build` into a shared library;
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -185,10 +186,12 @@ def compile_fixed(
     n_wheels: int,
     build: Path,
     n_derived: int = 0,
+    flags: Sequence[str] = (),
 ) -> CompiledFixed:
     """Compile ``directory/<api>.c`` with :data:`HARNESS` into ``build``.
 
     ``n_derived`` > 0: an export with run-time parameters (``q`` of that size).
+    ``flags``: further compiler flags (``-DFX_MUL_HALVES``: the products of a Cortex-M0).
     """
     load = "\n".join(f"  st->s0[{j - 3}] = (int32_t) x[{j}];" for j in range(3, n_state))
     save = "\n".join(f"  x[{j}] = st->s0[{j - 3}];" for j in range(3, n_state))
@@ -209,6 +212,7 @@ def compile_fixed(
         [Path(directory) / f"{api}.c", harness],
         build / f"lib{api}_fixed.so",
         include=[Path(directory)],
+        flags=flags,
     )
     return CompiledFixed(
         library=library, api=api, n_state=n_state, n_wheels=n_wheels, n_derived=n_derived

@@ -45,7 +45,8 @@ class Node:
     ``op`` is one of: ``input`` (``where = (array, element)``), ``angle`` (a binary
     angle input), ``acc`` (an int64 accumulator of the state), ``view`` (an
     accumulator narrowed to int32), ``const``, ``err``/``angerr`` (a wrapped
-    difference, checked against ``limit``), ``cos``/``sin``, ``mul``, ``add``,
+    difference, checked against ``limit``), ``cos``/``sin``, ``mul`` (the exact rounded
+    product; ``value = (s,)`` where ``fx_mul`` may form it from 16-bit halves), ``add``,
     ``sub``, ``neg``, ``twice``, ``fmin``/``fmax`` (with a constant), ``satdiv``
     (``sat(s/Phi)`` in Q30), ``wadd``/``wsub`` (exact int64 sums), ``wmulc``
     (int64 times a constant), ``accadd`` (saturated accumulator update), ``mulsr``

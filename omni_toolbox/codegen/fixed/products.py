@@ -3,8 +3,9 @@
 :class:`ConstantProducts` is a part of the builder of :mod:`.program`. A product is one
 32-bit multiply where that is exact (a short constant such as ``K_p``; a value split into
 16-bit halves), a 15-bit factor where the error budget allows (the damping feed-forward, the
-anti-windup residual, ``1/Phi`` inside the layer), else an int64 product. The precise
-lowering (``precise``) keeps only the exact ones.
+anti-windup residual, ``1/Phi`` inside the layer), else the exact rounded product of two
+32-bit values (``fx_mul``: in int64, or from 16-bit halves on a Cortex-M0 where they are
+proven to fit). The precise lowering (``precise``) keeps no 15-bit factor.
 """
 
 from __future__ import annotations
@@ -12,12 +13,28 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from omni_toolbox.codegen.fixed.nodes import Node, bits, frac_for, short_constant
+from omni_toolbox.codegen.fixed.nodes import INT32_MAX, Node, bits, frac_for, short_constant
 
 if TYPE_CHECKING:
     from omni_toolbox.codegen.fixed.graph import Raw
 
-__all__ = ["ConstantProducts"]
+__all__ = ["HALVES_SHIFTS", "ConstantProducts", "halves_fit"]
+
+HALVES_SHIFTS = (17, 32)
+"""The shifts ``s`` that ``fx_mul`` forms from 16-bit halves (:meth:`halves_product`)."""
+
+
+def halves_fit(a: int, b: int, shift: int) -> bool:
+    """Whether ``fx_mul(a, b, shift)`` from 16-bit halves stays within int32 for all
+    ``|a| <= a``, ``|b| <= b`` (integers): ``shift`` in :data:`HALVES_SHIFTS`, and its
+    high term ``ah bh 2^(32 - s)`` plus ``y >> (s - 16)`` bounded below ``2^31 - 1``, where
+    ``|ah| <= a / 2^16 + 1`` and ``|y|`` is at most the two cross products, the carry of
+    the low product and the rounding."""
+    if not HALVES_SHIFTS[0] <= shift <= HALVES_SHIFTS[1] or max(a, b) > INT32_MAX:
+        return False
+    ah, bh = a // 2**16 + 1, b // 2**16 + 1
+    y = (ah + bh) * 0xFFFF + 2**16 + 2 ** (shift - 17)
+    return ah * bh * 2 ** (32 - shift) + y // 2 ** (shift - 16) + 2 < INT32_MAX
 
 
 class ConstantProducts:
@@ -96,6 +113,22 @@ class ConstantProducts:
                 # Exact in 32 bits: a = ah 2^split + al, a k = (ah k) 2^split + al k.
                 return self.add(
                     op="mulks", args=(operands[a],), frac=frac, lo=lo, hi=hi, value=(k, shift, 1)
+                )
+        return self.halves_product(operands, nodes, frac, lo, hi)
+
+    def halves_product(
+        self, operands: list[int], nodes: list[Node], frac: int, lo: float, hi: float
+    ) -> int:
+        """``round(a b / 2^s)`` exactly: ``fx_mul`` (16-bit halves on a Cortex-M0, whose
+        64-bit multiply is a library call) where every term and partial sum of the halves
+        is proven to fit int32 (``value = (s,)``); else the int64 expression (``value = ()``).
+        """
+        shift = nodes[0].frac + nodes[1].frac - frac
+        if not any(n.wide for n in nodes):
+            a, b = (math.ceil(n.magnitude * 2.0**n.frac) + 1 for n in nodes)
+            if halves_fit(a, b, shift):
+                return self.add(
+                    op="mul", args=tuple(operands), frac=frac, lo=lo, hi=hi, value=(shift,)
                 )
         return self.add(op="mul", args=tuple(operands), frac=frac, lo=lo, hi=hi)
 

@@ -7,7 +7,9 @@ heading errors +-0.5 m / 0.5 rad, velocities +-1.5 m/s, +-6 rad/s, reference
 accelerations +-2 m/s^2, +-20 rad/s^2. A design's own velocity envelope and
 error bound (recorded in ``gains.spec`` by ``omni-toolbox tune``) widen the box
 where they are larger; they never shrink it below the defaults, because the
-paper's scenarios start 0.17 m off the path.
+paper's scenarios start 0.17 m off the path. Each range can also be declared
+(:func:`operating_range`; the ``--pose-range``, ``--error-range``, ``--velocity-range``
+and ``--acceleration-range`` options of ``omni-toolbox export --real fixed``).
 """
 
 from __future__ import annotations
@@ -95,16 +97,41 @@ def _widened(default: tuple[float, float, float], recorded: object) -> tuple[flo
     )
 
 
-def operating_range(gains: Gains, *, pose: float | None = None) -> OperatingRange:
-    """The box of an export of ``gains``: the defaults widened by the design's record.
+Triple = tuple[float, float, float]
+
+
+def operating_range(
+    gains: Gains,
+    *,
+    pose: float | None = None,
+    error: Sequence[float] | None = None,
+    velocity: Sequence[float] | None = None,
+    acceleration: Sequence[float] | None = None,
+) -> OperatingRange:
+    """The box of an export of ``gains``: the defaults widened by the design's record,
+    or the ranges given.
 
     ``gains.spec["velocity_envelope"]`` and ``gains.spec["error_bound"]`` (written by
-    ``omni-toolbox tune``) widen the velocity and error ranges; ``pose`` (m, the
-    ``--pose-range`` option) replaces the pose range.
+    ``omni-toolbox tune``) widen the velocity and error ranges. A range given here
+    replaces its default and the record: ``pose`` (m, ``--pose-range``), ``error``
+    (m, m, rad, ``--error-range``), ``velocity`` (m/s, m/s, rad/s, ``--velocity-range``)
+    and ``acceleration`` (m/s^2, m/s^2, rad/s^2, ``--acceleration-range``). Outside the
+    box the program returns ``ERR_INPUT`` (errors and rates are checked at run time).
+
+    Raises
+    ------
+    ParameterError
+        A range that is not 3 finite numbers > 0, or a heading error range of pi or more.
     """
+
+    def chosen(given: Sequence[float] | None, default: Triple) -> Triple:
+        return default if given is None else tuple(given)  # type: ignore[return-value]
+
     return OperatingRange(
         pose=DEFAULT_RANGE.pose if pose is None else pose,
-        error=_widened(DEFAULT_RANGE.error, gains.spec.get("error_bound")),
-        velocity=_widened(DEFAULT_RANGE.velocity, gains.spec.get("velocity_envelope")),
-        acceleration=DEFAULT_RANGE.acceleration,
+        error=chosen(error, _widened(DEFAULT_RANGE.error, gains.spec.get("error_bound"))),
+        velocity=chosen(
+            velocity, _widened(DEFAULT_RANGE.velocity, gains.spec.get("velocity_envelope"))
+        ),
+        acceleration=chosen(acceleration, DEFAULT_RANGE.acceleration),
     )
