@@ -93,7 +93,8 @@ def _parameter_lines(spec: ApiSpec) -> list[str]:
         f"{spec.api}_set_parameters (or write st->p, then call {spec.api}_reset): both",
         "check p and precompute in st->q what the step would otherwise divide by. A reset",
         "that refuses a written st->p marks the state: every step then returns",
-        f"{spec.macro}_ERR_PARAMETER with 0 V until set_parameters or reset succeeds.",
+        f"{spec.macro}_ERR_PARAMETER with 0 V until set_parameters succeeds or a reset",
+        "accepts p. A p written without either is not checked at all.",
         "With run-time parameters T_s is p[sample_time] (design value",
         f"{spec.macro}_SAMPLE_TIME).",
         "Ranges: every element finite; each one this law reads 0 where shown (>= 0) or",
@@ -214,7 +215,8 @@ def _prototypes(spec: ApiSpec) -> str:
         + (
             f" (but q follows a written st->p that passes).\n   {m}_ERR_PARAMETER: st->p"
             f" fails its ranges; st is marked, and {api}_step returns\n"
-            f"   {m}_ERR_PARAMETER with 0 V until {api}_set_parameters or {api}_reset succeeds."
+            f"   {m}_ERR_PARAMETER with 0 V until {api}_set_parameters succeeds or a\n"
+            "   reset accepts p."
             if spec.parametric
             else "."
         )

@@ -44,7 +44,8 @@ STATUS_CODES: Final = {
     "ERR_PARAMETER": (
         3,
         "a parameter is non-finite or out of range: set_parameters leaves the state unchanged;"
-        " reset marks it, and step then writes 0 V until set_parameters or reset succeeds",
+        " reset marks it, and step then writes 0 V until set_parameters succeeds or a reset"
+        " accepts p",
     ),
 }
 """``<MACRO>_<name>`` status macros of the C API: name -> (value, meaning)."""

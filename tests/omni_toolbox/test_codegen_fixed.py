@@ -489,3 +489,15 @@ def test_no_undefined_behaviour_under_ubsan(tmp_path: Path, case: str) -> None:
         )
         run = subprocess.run([str(exe)], capture_output=True, text=True, check=False)
         assert run.returncode == 0 and run.stdout.strip() == "ok", run.stderr
+
+
+def test_a_declared_range_below_the_designs_record_warns() -> None:
+    import dataclasses
+
+    from omni_toolbox.codegen.fixed import operating_range
+
+    gains = dataclasses.replace(GAINS, spec={**GAINS.spec, "error_bound": [0.8, 0.8, 0.9]})
+    assert operating_range(gains).error == (0.8, 0.8, 0.9)  # the record widens the default
+    with pytest.warns(UserWarning, match="declared error range 0.3, 0.3, 0.3 is below the"):
+        box = operating_range(gains, error=(0.3, 0.3, 0.3))
+    assert box.error == (0.3, 0.3, 0.3)  # declared: it replaces the record, with a warning

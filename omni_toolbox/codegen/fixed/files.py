@@ -36,7 +36,8 @@ STATUS = {
 _PARAMETER_STATUS = (
     3,
     "an element of p outside its declared range, or T_s rho >= Phi: set_parameters leaves"
-    " the state unchanged; reset marks it, and step returns this (0 V) until either succeeds",
+    " the state unchanged; reset marks it, and step returns this (0 V) until set_parameters"
+    " succeeds or a reset accepts p",
 )
 
 

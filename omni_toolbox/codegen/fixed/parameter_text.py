@@ -59,7 +59,8 @@ def parameter_comment(law: FixedLaw, api: str) -> list[str]:
         "st->q, what the step would otherwise divide by. set_parameters refuses a p",
         "outside with ERR_PARAMETER and leaves the state unchanged; reset refuses a written",
         "st->p with ERR_PARAMETER and marks the state, so that every step then returns",
-        "ERR_PARAMETER (0 V) until set_parameters or reset succeeds. Ranges (SI), formats:",
+        "ERR_PARAMETER (0 V) until set_parameters succeeds or a reset accepts p. A p",
+        "written without either is not checked. Ranges (SI), formats:",
     ]
     for line, frac, name in zip(box.lines(), box.fracs, laws.LAW_PARAMETERS, strict=True):
         unit = PARAMETER_UNITS.get(name, "")

@@ -125,7 +125,9 @@ class ConstantProducts:
         """
         shift = nodes[0].frac + nodes[1].frac - frac
         if not any(n.wide for n in nodes):
-            a, b = (math.ceil(n.magnitude * 2.0**n.frac) + 1 for n in nodes)
+            # The integers a node takes: its range in its format, plus a slack far above the
+            # few LSB by which rounding may carry a value past the analysed range.
+            a, b = (math.ceil(n.magnitude * 2.0**n.frac) + 2**16 for n in nodes)
             if halves_fit(a, b, shift):
                 return self.add(
                     op="mul", args=tuple(operands), frac=frac, lo=lo, hi=hi, value=(shift,)

@@ -15,6 +15,7 @@ and ``--acceleration-range`` options of ``omni-toolbox export --real fixed``).
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -124,14 +125,28 @@ def operating_range(
         A range that is not 3 finite numbers > 0, or a heading error range of pi or more.
     """
 
-    def chosen(given: Sequence[float] | None, default: Triple) -> Triple:
-        return default if given is None else tuple(given)  # type: ignore[return-value]
-
-    return OperatingRange(
+    box = OperatingRange(
         pose=DEFAULT_RANGE.pose if pose is None else pose,
-        error=chosen(error, _widened(DEFAULT_RANGE.error, gains.spec.get("error_bound"))),
-        velocity=chosen(
+        error=_chosen(error, _widened(DEFAULT_RANGE.error, gains.spec.get("error_bound"))),
+        velocity=_chosen(
             velocity, _widened(DEFAULT_RANGE.velocity, gains.spec.get("velocity_envelope"))
         ),
-        acceleration=chosen(acceleration, DEFAULT_RANGE.acceleration),
+        acceleration=_chosen(acceleration, DEFAULT_RANGE.acceleration),
     )
+    for name, declared, key in (
+        ("error", box.error, "error_bound"),
+        ("velocity", box.velocity, "velocity_envelope"),
+    ):
+        recorded = _widened((0.0, 0.0, 0.0), gains.spec.get(key))
+        if any(d < r for d, r in zip(declared, recorded, strict=True)):
+            warnings.warn(
+                f"the declared {name} range {', '.join(f'{v:g}' for v in declared)} is below"
+                f" the design's recorded {key} {', '.join(f'{v:g}' for v in recorded)}:"
+                " where the design expects to operate the program returns ERR_INPUT (0 V)",
+                stacklevel=2,
+            )
+    return box
+
+
+def _chosen(given: Sequence[float] | None, default: Triple) -> Triple:
+    return default if given is None else tuple(given)  # type: ignore[return-value]

@@ -5,12 +5,14 @@
 1. **No floating point**: no ``float``/``double`` in the C files, no float helper
    (``__aeabi_f*``, ``__aeabi_d*``, ``__addsf3``, ``__muldf3``, ...) in the object.
 2. **Bit for bit**: step and reset of the C against :mod:`.model` on ``samples``
-   random inputs of the operating range (statuses, voltages, ``s``, states).
+   random inputs of the operating range (statuses, voltages, ``s``, states); the step
+   also built with the products of a Cortex-M0 (``-DFX_MUL_HALVES``).
 3. **Against double**: the same inputs through the double CasADi law: ``max |dV|``
    at most 5 mV, ``max |ds| / Phi`` at most 1e-4 (ISMC).
 4. **Software in the loop**: the compiled step on the plant of eq. (9) over the
    paper's scenarios, against the compiled double simulator (the ideal PD
-   response for the ISMC): position error within 2e-4 m.
+   response for the ISMC): position error within 2e-4 m, and no step refused as
+   outside the declared range (which would be the cause of a larger error).
 5. **No unintended events**: the model's counts of values outside their range.
 
 With run-time parameters (``--parameters vector``) every input row has its own
@@ -97,7 +99,11 @@ def _parameter_checks(law: FixedLaw, compiled: CompiledFixed, p: IntArray) -> li
     ]
 
 
-def _loop(compiled: CompiledFixed, law: FixedLaw, result: FixedExportResult, name: str) -> float:
+def _loop(
+    compiled: CompiledFixed, law: FixedLaw, result: FixedExportResult, name: str
+) -> tuple[float, int]:
+    """Scenario ``name`` with the C in the loop: the largest position difference from the
+    simulator's, and the number of steps the C refused (outside the declared range)."""
     from omni_toolbox.disturbances import disturbance_parameters
     from omni_toolbox.plant import plant_parameters, step_function
     from omni_toolbox.scenarios import SCENARIOS
@@ -113,6 +119,7 @@ def _loop(compiled: CompiledFixed, law: FixedLaw, result: FixedExportResult, nam
     state[:3] = run.pose[0]
     x = np.zeros((1, law.n_state), dtype=np.int64)
     errors = np.empty((len(run.t), 2))
+    refused = 0
     for k, ref in enumerate(run.reference):
         pose, velocity = state[None, :3], state[None, 3:6]
         errors[k] = ref[:2] - pose[0, :2]
@@ -123,10 +130,11 @@ def _loop(compiled: CompiledFixed, law: FixedLaw, result: FixedExportResult, nam
         )
         if k == 0:
             _, x = compiled.reset(x, p, v, r)
-        _, voltage, _, x = compiled.step(x, p, v, r)
+        status, voltage, _, x = compiled.step(x, p, v, r)
+        refused += int(np.count_nonzero(status))
         volts = voltage[0] / 2.0**law.voltage_frac
         state = np.asarray(plant(state, volts, run.t[k], t_s, p_plant, p_dist)).ravel()
-    return float(np.max(np.abs(errors - run.error[:, :2])))
+    return float(np.max(np.abs(errors - run.error[:, :2]))), refused
 
 
 def verify_fixed(
@@ -170,6 +178,25 @@ def verify_fixed(
             int(np.count_nonzero(a != b)) for a, b in zip(reset_model, reset_c, strict=True)
         )
         checks.append(Check("C != bit-accurate model (values, step and reset)", float(differ), 0.0))
+        # The products a Cortex-M0 runs (fx_mul from 16-bit halves), compiled on the host.
+        halves = build / "halves"
+        halves.mkdir()
+        m0 = compile_fixed(
+            result.directory,
+            result.api,
+            n_state=law.n_state,
+            n_wheels=len(law.step.outputs["voltage"]),
+            build=halves,
+            n_derived=law.n_derived,
+            flags=("-DFX_MUL_HALVES",),
+        )
+        differ_m0 = sum(
+            int(np.count_nonzero(np.any(np.atleast_2d((a != b).T).T, axis=-1)))
+            for a, b in zip(accuracy.model, m0.step(x, pose, velocity, ref, p_int), strict=True)
+        )
+        checks.append(
+            Check("C with the M0 products (-DFX_MUL_HALVES) != model", float(differ_m0), 0.0)
+        )
         if p_int is not None:
             checks += _parameter_checks(law, compiled, p_int)
         status = accuracy.model[0]
@@ -195,7 +222,12 @@ def verify_fixed(
                 )
             )
         for name in scenarios:
-            difference = _loop(compiled, law, result, name)
+            difference, refused = _loop(compiled, law, result, name)
+            checks.append(
+                Check(
+                    f"SIL {name}: steps refused as outside the range (count)", float(refused), 0.0
+                )
+            )
             checks.append(
                 Check(
                     f"SIL {name}: |e_C - e_simulator| (position)",
