@@ -137,6 +137,14 @@ def _loop(
     return float(np.max(np.abs(errors - run.error[:, :2]))), refused
 
 
+def _rows_differing(model: tuple[IntArray, ...], c: tuple[IntArray, ...]) -> int:
+    """Rows where any output of the step differs between the model and the C, per output."""
+    return sum(
+        int(np.count_nonzero(np.any(np.atleast_2d((a != b).T).T, axis=-1)))
+        for a, b in zip(model, c, strict=True)
+    )
+
+
 def verify_fixed(
     result: FixedExportResult,
     *,
@@ -148,14 +156,20 @@ def verify_fixed(
     law = result.law
     with tempfile.TemporaryDirectory(prefix="omni-verify-fixed-") as scratch:
         build = Path(scratch)
-        compiled = compile_fixed(
-            result.directory,
-            result.api,
-            n_state=law.n_state,
-            n_wheels=len(law.step.outputs["voltage"]),
-            build=build,
-            n_derived=law.n_derived,
-        )
+
+        def built(directory: Path, flags: tuple[str, ...] = ()) -> CompiledFixed:
+            directory.mkdir(exist_ok=True)
+            return compile_fixed(
+                result.directory,
+                result.api,
+                n_state=law.n_state,
+                n_wheels=len(law.step.outputs["voltage"]),
+                build=directory,
+                n_derived=law.n_derived,
+                flags=flags,
+            )
+
+        compiled = built(build)
         subprocess.run(
             ["cc", "-std=c99", "-O2", "-c", str(result.source), "-o", str(build / "c.o")],
             check=True,
@@ -167,11 +181,7 @@ def verify_fixed(
         # The C on the very inputs (and parameter rows) the model was measured on.
         x, pose, velocity, ref = accuracy.inputs
         p_int = accuracy.parameters
-        c = compiled.step(x, pose, velocity, ref, p_int)
-        differ = sum(
-            int(np.count_nonzero(np.any(np.atleast_2d((a != b).T).T, axis=-1)))
-            for a, b in zip(accuracy.model, c, strict=True)
-        )
+        differ = _rows_differing(accuracy.model, compiled.step(x, pose, velocity, ref, p_int))
         reset_model = law.evaluate_reset(pose, velocity, ref, x, p_int)
         reset_c = compiled.reset(x, pose, velocity, ref, p_int)
         differ += sum(
@@ -179,21 +189,8 @@ def verify_fixed(
         )
         checks.append(Check("C != bit-accurate model (values, step and reset)", float(differ), 0.0))
         # The products a Cortex-M0 runs (fx_mul from 16-bit halves), compiled on the host.
-        halves = build / "halves"
-        halves.mkdir()
-        m0 = compile_fixed(
-            result.directory,
-            result.api,
-            n_state=law.n_state,
-            n_wheels=len(law.step.outputs["voltage"]),
-            build=halves,
-            n_derived=law.n_derived,
-            flags=("-DFX_MUL_HALVES",),
-        )
-        differ_m0 = sum(
-            int(np.count_nonzero(np.any(np.atleast_2d((a != b).T).T, axis=-1)))
-            for a, b in zip(accuracy.model, m0.step(x, pose, velocity, ref, p_int), strict=True)
-        )
+        m0 = built(build / "halves", ("-DFX_MUL_HALVES",))
+        differ_m0 = _rows_differing(accuracy.model, m0.step(x, pose, velocity, ref, p_int))
         checks.append(
             Check("C with the M0 products (-DFX_MUL_HALVES) != model", float(differ_m0), 0.0)
         )
