@@ -102,7 +102,7 @@ def test_c_equals_the_model_bit_for_bit(exported, halves, products: str) -> None
     result, compiled = exported
     if products == "halves":  # the Cortex-M0's fx_mul, on the host
         compiled = halves
-        assert result.law.step.count("mul") > 0 and "fx_mul(" in result.source.read_text()
+        assert result.law.step.count("mul") > 0 and "fx_mul_30(" in result.source.read_text()
     law = result.law
     (x, pose, velocity, ref), _ = operating_inputs(law, GAINS.column("kd"), 10_000, 3)
     # Also inputs outside the box: the rejection must agree too.
@@ -125,7 +125,12 @@ _MUL_DRIVER = r"""
 int main(void) {{
   long a, b;
   int s;
-  while (scanf("%ld %ld %d", &a, &b, &s) == 3) printf("%d\n", fx_mul((int32_t) a, (int32_t) b, s));
+  while (scanf("%ld %ld %d", &a, &b, &s) == 3) {{
+    switch (s) {{
+{cases}
+      default: return 1;
+    }}
+  }}
   return 0;
 }}
 """
@@ -134,17 +139,22 @@ int main(void) {{
 def test_fx_mul_from_halves_is_the_rounded_product(tmp_path: Path) -> None:
     """``fx_mul`` of a Cortex-M0 against Python's exact integers, under UBSan, at every
     shift it is used for and at the ends of the largest operand ranges proven for it."""
-    from omni_toolbox.codegen.fixed.emit import MUL_HELPER
+    from omni_toolbox.codegen.fixed.emit import mul_helpers
     from omni_toolbox.codegen.fixed.products import HALVES_SHIFTS, halves_fit
 
+    shifts = range(HALVES_SHIFTS[0], HALVES_SHIFTS[1] + 1)
+    cases = "\n".join(
+        f'      case {k}: printf("%d\\n", fx_mul_{k}((int32_t) a, (int32_t) b)); break;'
+        for k in shifts
+    )
     source = tmp_path / "mul.c"
-    source.write_text(_MUL_DRIVER.format(helper=MUL_HELPER))
+    source.write_text(_MUL_DRIVER.format(helper=mul_helpers(shifts), cases=cases))
     exe = tmp_path / "mul"
     flags = ["-std=c99", "-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all"]
     subprocess.run(["cc", *flags, "-DFX_MUL_HALVES", str(source), "-o", str(exe)], check=True)
     rng = np.random.default_rng(7)
     rows = []
-    for s in range(HALVES_SHIFTS[0], HALVES_SHIFTS[1] + 1):
+    for s in shifts:
         for a_max in (2**15, 2**24, 2**30, 2**31 - 1):
             # The largest b the proof admits with this a (bisection on the bound).
             lo, hi = 0, 2**31 - 1

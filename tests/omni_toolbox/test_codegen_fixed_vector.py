@@ -77,6 +77,72 @@ def test_bad_parameter_ranges_are_one_line_errors(kwargs: dict, message: str) ->
     assert "\n" not in str(error.value)
 
 
+_THIRD = 2.0 * np.pi / 3.0
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.3])
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+def test_the_coefficient_form_is_the_parametric_law(kind: str, offset: float) -> None:
+    import dataclasses
+
+    from omni_toolbox.codegen.fixed.coefficients import coefficient_functions
+    from omni_toolbox.codegen.fixed.parameters import hoisted_functions
+
+    angles = (offset, offset + _THIRD, offset + 2 * _THIRD)
+    robot = dataclasses.replace(ROBOT, wheel_angles=angles)
+    law, setup, _ = coefficient_functions(kind, angles)  # type: ignore[misc]
+    general = laws.parametric_law_function(kind, angles)
+    rng = np.random.default_rng(5)
+    n = 400
+    p = np.asarray(laws.law_parameters(robot, GAINS)) * rng.uniform(0.8, 1.25, (n, len(NAMES)))
+    size = laws.state_size(kind)  # type: ignore[arg-type]
+    # Errors, velocities and accelerations large enough that wheels clamp (anti-windup).
+    x, pose = rng.uniform(-0.002, 0.002, (n, size)), rng.uniform(-4.0, 4.0, (n, 3))
+    velocity = rng.uniform(-0.5, 0.5, (n, 3))
+    ref = np.hstack([pose + rng.uniform(-0.05, 0.05, (n, 3)), rng.uniform(-0.5, 0.5, (n, 6))])
+    q = np.asarray(setup(p.T))
+    got = law(x.T, pose.T, velocity.T, ref.T, p.T, q)
+    want = general(x.T, pose.T, velocity.T, ref.T, p.T)[:3]
+    clamped = np.abs(np.asarray(want[0])) >= p[:, NAMES.index("voltage_limit")] - 1e-9
+    assert 0.1 < clamped.mean() < 0.9  # both branches of the clamp are exercised
+    for a, b in zip(got, want, strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-11, atol=1e-11)
+    # Each product of parameters alone is one coefficient. Per axis: K_d e, K_p int e and
+    # s/Phi (ISMC); delta v, K_p e, K_d e', rho sat or K_i int e, sigma (...), beta (...),
+    # T_s (...); then two rotations of 4. The general law hoisted has 14 more.
+    hoisted = hoisted_functions(kind, angles).law  # type: ignore[arg-type]
+    products = [_products(f) for f in (law, hoisted)]
+    assert products == ([38, 52] if kind == "ismc" else [29, 43])
+
+
+def _products(function) -> int:
+    """Products of two run-time values (not by a constant) in an SX function."""
+    import casadi as ca
+
+    constant: set[int] = set()
+    count = 0
+    for k in range(function.n_instructions()):
+        op, args = function.instruction_id(k), function.instruction_input(k)
+        out = function.instruction_output(k)[0] if op != ca.OP_OUTPUT else None
+        if op == ca.OP_MUL and not any(a in constant for a in args):
+            count += 1
+        if out is not None:
+            constant.discard(out)
+            if op == ca.OP_CONST:
+                constant.add(out)
+    return count
+
+
+def test_an_asymmetric_layout_keeps_the_general_form() -> None:
+    from omni_toolbox.codegen.fixed.coefficients import coefficient_functions
+    from omni_toolbox.codegen.fixed.parameters import parametric_functions
+
+    angles = (0.0, 2.0, 4.0)
+    assert coefficient_functions("ismc", angles) is None
+    functions = parametric_functions("ismc", angles)
+    assert functions.law.name_in() == ["x", "pose", "velocity", "ref", "p", "q"]
+
+
 def test_no_floating_type_in_the_c(exported) -> None:
     result, _ = exported
     for path in (result.header, result.source):

@@ -5,7 +5,8 @@ its CasADi instruction list to integer-only C99 (``int32`` values, ``int64`` pro
 
 * :mod:`.ranges`: the declared operating range (:class:`OperatingRange`);
 * :mod:`.parameters`: run-time parameters, their declared box and the law's split into
-  ``setup(p) -> q`` and the step;
+  ``setup(p) -> q`` and the step; :mod:`.coefficients`: that split in coefficient form
+  (each product of parameters alone one element of ``q``);
 * :mod:`.graph`: the CasADi instruction list as a graph, and its rewrites;
 * :mod:`.nodes`, :mod:`.program`: interval analysis, a Q format per value, lowering;
   :mod:`.accumulators` (the integral updates in int64),

@@ -1,7 +1,7 @@
 """C99 text of a :class:`~.law.FixedLaw`: integer-only ``<api>.h`` and ``<api>.c``.
 
 Every value is an ``int32_t`` in its Q format (:mod:`.program`), every product of two
-32-bit values rounded exactly (``int64_t`` then a rounding shift; ``fx_mul`` forms the same
+32-bit values rounded exactly (``int64_t`` then a rounding shift; ``fx_mul_S`` forms the same
 integer from 16-bit halves on a Cortex-M0, whose 64-bit multiply is a library call), the
 integral accumulators ``int64_t``.
 No floating type or literal appears in either file. The C relies on what every
@@ -12,11 +12,13 @@ is an arithmetic shift, and converting a ``uint32_t`` above ``INT32_MAX`` to
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.codegen.fixed.nodes import Node, Program, sum_plan
 
-__all__ = ["MUL_HELPER", "RUNTIME_HELPERS", "live_nodes", "program_body", "table_text"]
+__all__ = ["RUNTIME_HELPERS", "live_nodes", "mul_helpers", "program_body", "table_text"]
 
 _ONE_Q30 = 1 << 30
 
@@ -84,13 +86,15 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
     if op == "err":
         return f"(int32_t) ((uint32_t) {a[0]} - (uint32_t) {a[1]})"
     if op == "angerr":
-        scale, shift = node.value
+        scale, shift, halves = node.value
+        if halves:
+            return f"fx_mul_{shift}(d{node.id}, {_literal(scale)})"
         product = f"(int64_t) d{node.id} * {_literal(scale)}"
         return f"(int32_t) {_round_shift(product, shift, True)}"
     if op in ("cos", "sin"):
         return f"fx_{op}"
     if op == "mul" and node.value:
-        return f"fx_mul({a[0]}, {a[1]}, {node.value[0]})"
+        return f"fx_mul_{node.value[0]}({a[0]}, {a[1]})"
     if op == "mul":
         return (
             f"(int32_t) {_round_shift(f'(int64_t) {a[0]} * {a[1]}', f[0] + f[1] - node.frac, True)}"
@@ -101,8 +105,8 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
     if op == "mulks":
         return _split_product(a[0], *node.value)
     if op == "mulsr":
-        (shift,) = node.value
-        trig = f"(({a[0]} + 16384) >> 15)"
+        shift, cut = (*node.value, 15)[:2]
+        trig = _round_shift(a[0], cut)
         high = f"({a[1]} >> 16) * {trig}"
         low = f"(int32_t) ((uint32_t) {a[1]} & 0xFFFFu) * {trig}"
         if shift >= 16:
@@ -153,6 +157,26 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
     raise ValueError(f"unknown fixed-point operation {op!r}")
 
 
+def _picks_first(op: str, a: list[str], f: list[int]) -> str:
+    """C of ``x 2^-fx < y 2^-fy`` (vmin) or ``>`` (vmax) in int32, exactly.
+
+    With ``d = |fx - fy|``: the coarser operand is compared with the finer one floored to
+    its format (``x 2^d > y`` iff ``x > y >> d``; ``x 2^d < y`` iff ``x <= (y - 1) >> d``),
+    as the model's int64 alignment compares them (no 64-bit compare on a Cortex-M0)."""
+    (x, y), (fx, fy) = a, f
+    d = abs(fx - fy)
+    if d == 0:
+        return f"{x} {'<' if op == 'vmin' else '>'} {y}"
+    if fx < fy:  # x coarser
+        return f"{x} > ({y} >> {d})" if op == "vmax" else f"{x} <= (({y} - 1) >> {d})"
+    return f"(({x} - 1) >> {d}) >= {y}" if op == "vmax" else f"({x} >> {d}) < {y}"
+
+
+def _converted(name: str, frac: int, to: int) -> str:
+    """C of ``name`` (Q ``frac``) in Q ``to`` rounded as :func:`.model.rshift` (int32)."""
+    return _round_shift(name, frac - to)
+
+
 def _widened(name: str, k: int) -> str:
     """C of ``name * 2^k`` in int64 (``k >= 0``)."""
     return f"(int64_t) {name}" if k == 0 else f"((int64_t) {name} * {_literal(1 << k, True)})"
@@ -174,51 +198,70 @@ def _runtime_expression(node: Node, a: list[str], f: list[int]) -> str:
     if op == "sqrt":
         return f"fx_isqrt((uint64_t) ({a[0]} > 0 ? {a[0]} : 0) * UINT64_C({1 << k}))"
     if op in ("vmin", "vmax"):
-        x, y = _widened(a[0], k - f[0]), _widened(a[1], k - f[1])
-        compare = "<" if op == "vmin" else ">"
-        return f"(int32_t) {_round_shift(f'({x} {compare} {y} ? {x} : {y})', k - node.frac, True)}"
+        x, y = (_converted(a[i], f[i], node.frac) for i in (0, 1))
+        return f"({_picks_first(op, a, f)} ? {x} : {y})"
     product = f"((int64_t) {a[0]} * {a[1]})"
     one = _literal(1 << (k + 30), True)
     inside = f"(int32_t) {_round_shift(product, k, True)}"
     return f"{product} >= {one} ? {_ONE_Q30} : ({product} <= -{one} ? -{_ONE_Q30} : {inside})"
 
 
-MUL_HELPER = """
-/* round(a b / 2^s), exactly (ties up): int64, or, where the 64-bit multiply is a library
-   call (ARMv6-M, ARMv8-M Baseline; FX_MUL_HALVES forces it), from four 16 x 16-bit products
-   in 32 bits, for 17 <= s <= 32 (the export proves every term of each call within int32):
-   a b + 2^(s-1) = ah bh 2^32 + y 2^16 + (al bl mod 2^16), y = ah bl + al bh
-   + (al bl >> 16) + 2^(s-17) in 33 bits (two words), and the result is
-   ah bh 2^(32-s) + (y >> (s-16)). Both give the same integer. */
+_MUL_COMMENT = """
+/* fx_mul_S(a, b) = round(a b / 2^S), exactly (ties up), one function per shift S (a constant
+   shift costs no instructions): int64, or, where the 64-bit multiply is a library call
+   (ARMv6-M, ARMv8-M Baseline; FX_MUL_HALVES forces it), from four 16 x 16-bit products in
+   32 bits, for 17 <= S <= 32 (the export proves every term of each call within int32):
+   a b + 2^(S-1) = ah bh 2^32 + y 2^16 + (al bl mod 2^16), y = ah bl + al bh
+   + (al bl >> 16) + 2^(S-17) in 33 bits (two words), and the result is
+   ah bh 2^(32-S) + (y >> (S-16)). Both give the same integer. */
 #if defined(FX_MUL_HALVES) || defined(__ARM_ARCH_6M__) || defined(__ARM_ARCH_8M_BASE__)
-static inline int32_t fx_mul(int32_t a, int32_t b, int s) {
+"""
+
+_MUL_HALVES = """static int32_t fx_mul_{s}(int32_t a, int32_t b) {{
   const int32_t ah = a >> 16, bh = b >> 16;
   const uint32_t al = (uint32_t) a & 0xFFFFu, bl = (uint32_t) b & 0xFFFFu;
   const int32_t c1 = ah * (int32_t) bl;
-  const int32_t c2 = (int32_t) al * bh + (int32_t) ((al * bl) >> 16) + (1 << (s - 17));
+  const int32_t c2 = (int32_t) al * bh + (int32_t) ((al * bl) >> 16) + {carry};
   const uint32_t low = (uint32_t) c1 + (uint32_t) c2;
   const int32_t high = (int32_t) (low < (uint32_t) c1) - (c1 < 0) - (c2 < 0);
-  return ah * bh * (1 << (32 - s))
-      + (int32_t) ((low >> (s - 16)) | ((uint32_t) high << (48 - s)));
-}
-#else
-static inline int32_t fx_mul(int32_t a, int32_t b, int s) {
-  return (int32_t) (((int64_t) a * b + (INT64_C(1) << (s - 1))) >> s);
-}
-#endif
+  return ah * bh * {top} + (int32_t) ((low >> {low}) | ((uint32_t) high << {high}));
+}}
 """
-"""``fx_mul``, written into a ``.c`` whose programs have a proven halves product."""
+
+_MUL_INT64 = """static inline int32_t fx_mul_{s}(int32_t a, int32_t b) {{
+  return (int32_t) (((int64_t) a * b + INT64_C({half})) >> {s});
+}}
+"""
+
+
+def mul_helpers(shifts: Iterable[int]) -> str:
+    """``fx_mul_S`` for each shift ``S`` (in :data:`~.products.HALVES_SHIFTS`): the C text."""
+    chosen = sorted(set(shifts))
+    halves = "".join(
+        _MUL_HALVES.format(s=k, carry=1 << (k - 17), top=1 << (32 - k), low=k - 16, high=48 - k)
+        for k in chosen
+    )
+    wide = "".join(_MUL_INT64.format(s=k, half=1 << (k - 1)) for k in chosen)
+    return _MUL_COMMENT + halves + "#else\n" + wide + "#endif\n"
+
 
 RUNTIME_HELPERS = {
     "div": """
-/* round(num / den) for den > 0, halves away from zero (C99 division truncates). */
+/* round(num / den) for den > 0, halves away from zero (C99 division truncates).
+   One copy, not one per call: each inlined 64-bit division costs about 60 bytes. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
 static int32_t fx_div(int64_t num, int64_t den) {
   const int64_t half = den / 2;
   return (int32_t) (num >= 0 ? (num + half) / den : -((-num + half) / den));
 }
 """,
     "sqrt": """
-/* floor(sqrt(m)), bit by bit. */
+/* floor(sqrt(m)), bit by bit (one copy, as fx_div). */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
 static int32_t fx_isqrt(uint64_t m) {
   uint64_t root = 0, bit = UINT64_C(1) << 62;
   while (bit > m) bit >>= 2;

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET, Accuracy
-from omni_toolbox.codegen.fixed.emit import MUL_HELPER, node_table, program_body, sincos_text
+from omni_toolbox.codegen.fixed.emit import mul_helpers, node_table, program_body, sincos_text
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.codegen.fixed.parameter_text import (
     derive_text,
@@ -215,10 +215,13 @@ def fixed_header_text(
     )
 
 
-def _uses_halves(law: FixedLaw) -> bool:
-    """Whether a program of ``law`` (step, reset, setup) calls ``fx_mul``."""
+def _halves_shifts(law: FixedLaw) -> set[int]:
+    """The shifts ``S`` of the ``fx_mul_S`` that the programs of ``law`` call."""
     programs = (law.step, law.reset, *(() if law.setup is None else (law.setup,)))
-    return any(n.op == "mul" and n.value for program in programs for n in program.nodes)
+    nodes = [n for program in programs for n in program.nodes]
+    return {n.value[0] for n in nodes if n.op == "mul" and n.value} | {
+        n.value[1] for n in nodes if n.op == "angerr" and n.value[2]
+    }
 
 
 def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
@@ -302,7 +305,7 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         + f"typedef char {api}_arithmetic_shift[(-8 >> 1) == -4 ? 1 : -1];\n"
         + f"typedef char {api}_modulo_conversion"
         + "[(int32_t) UINT32_C(0xFFFFFFFF) == -1 ? 1 : -1];\n\n"
-        + (MUL_HELPER + "\n" if _uses_halves(law) else "")
+        + (mul_helpers(shifts) + "\n" if (shifts := _halves_shifts(law)) else "")
         + sincos_text(law.trig_bits, law.trig_cubic)
         + "\n"
         + (derive_text(law, api) + "\n" if law.parameters is not None else "")

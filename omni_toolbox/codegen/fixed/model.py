@@ -94,7 +94,7 @@ def _evaluate(node: Node, v: list[IntArray], nodes: tuple[Node, ...], inputs, ev
     if op == "err":
         return wrap32(args[0] - args[1])
     if op == "angerr":
-        scale, shift = node.value
+        scale, shift = node.value[:2]  # the same integer from int64 or fx_mul_30
         return rshift(wrap32(args[0] - args[1]) * scale, shift)
     if op in ("cos", "sin"):
         return sc[0] if op == "cos" else sc[1]
@@ -106,8 +106,8 @@ def _evaluate(node: Node, v: list[IntArray], nodes: tuple[Node, ...], inputs, ev
     if op == "mulks":
         return split_product(args[0], *node.value)
     if op == "mulsr":
-        (shift,) = node.value
-        trig = rshift(args[0], 15)  # cos/sin, Q30 -> Q15
+        shift, cut = (*node.value, 15)[:2]
+        trig = rshift(args[0], cut)  # cos/sin Q30 -> Q15, or a coefficient cut to 15 bits
         high, low = (args[1] >> 16) * trig, (args[1] & 0xFFFF) * trig
         if shift >= 16:
             return rshift(high + ((low + (1 << 15)) >> 16), shift - 16)

@@ -2,11 +2,13 @@
 
 With ``--parameters vector`` the gains and the nominal model are read at run time
 from ``st->p`` (order :data:`omni_toolbox.laws.LAW_PARAMETERS`), each an ``int32``
-in its own Q format, and what the law would divide by is computed once into
-``st->q`` by ``<api>_set_parameters``/``<api>_reset`` (:func:`parametric_functions`,
-the same split as the floating-point export's). Interval analysis needs a range for
-each element the law reads: :class:`ParameterBox`, by default each design value times
-``[1/F, F]`` (``--parameter-range F``, default 1.25), or ranges given per name.
+in its own Q format, and what the law would divide by, and with three wheels 120 deg
+apart every product of parameters alone (:mod:`.coefficients`), is computed once into
+``st->q`` by ``<api>_set_parameters``/``<api>_reset`` (:func:`parametric_functions`;
+:func:`hoisted_functions` is the floating-point export's split, for other layouts).
+Interval analysis needs a range for each element the law reads: :class:`ParameterBox`,
+by default each design value times ``[1/F, F]`` (``--parameter-range F``, default 1.25),
+or ranges given per name.
 
 The sample time is structural: the format of each integral accumulator is chosen so
 that no increment ``T_s e`` is lost, so ``T_s`` is baked in as a constant and
@@ -25,6 +27,7 @@ import numpy.typing as npt
 
 from omni_toolbox import laws
 from omni_toolbox.codegen import rewrite
+from omni_toolbox.codegen.fixed.coefficients import coefficient_functions
 from omni_toolbox.codegen.fixed.graph import read_graph
 from omni_toolbox.codegen.fixed.nodes import frac_for
 from omni_toolbox.codegen.spec import BOUNDARY_LAYER_LIMIT
@@ -43,6 +46,7 @@ __all__ = [
     "ParameterBox",
     "ParametricFunctions",
     "check_parameters",
+    "hoisted_functions",
     "layer_rules",
     "parameter_box",
     "parametric_functions",
@@ -94,7 +98,16 @@ class ParametricFunctions:
 
 
 def parametric_functions(kind: LawKind, wheel_angles: tuple[float, ...]) -> ParametricFunctions:
-    """Law ``kind`` with run-time ``p``, its divisions by ``p`` hoisted into ``setup``."""
+    """Law ``kind`` with run-time ``p``: in coefficient form (:mod:`.coefficients`) for a
+    symmetric layout, else :func:`hoisted_functions`."""
+    combined = coefficient_functions(kind, wheel_angles)
+    if combined is not None:
+        return ParametricFunctions(*combined)
+    return hoisted_functions(kind, wheel_angles)
+
+
+def hoisted_functions(kind: LawKind, wheel_angles: tuple[float, ...]) -> ParametricFunctions:
+    """The general law with run-time ``p``, its divisions by ``p`` hoisted into ``setup``."""
     import casadi as ca
 
     full = laws.parametric_law_function(kind, wheel_angles)

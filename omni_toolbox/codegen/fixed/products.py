@@ -25,7 +25,7 @@ HALVES_SHIFTS = (17, 32)
 
 
 def halves_fit(a: int, b: int, shift: int) -> bool:
-    """Whether ``fx_mul(a, b, shift)`` from 16-bit halves stays within int32 for all
+    """Whether ``fx_mul_<shift>(a, b)`` from 16-bit halves stays within int32 for all
     ``|a| <= a``, ``|b| <= b`` (integers): ``shift`` in :data:`HALVES_SHIFTS`, and its
     high term ``ah bh 2^(32 - s)`` plus ``y >> (s - 16)`` bounded below ``2^31 - 1``, where
     ``|ah| <= a / 2^16 + 1`` and ``|y|`` is at most the two cross products, the carry of
@@ -76,20 +76,26 @@ class ConstantProducts:
                     if index is not None:
                         return index
             for t, v in ((0, 1), (1, 0)):
-                # cos/sin times the residual: the residual whole (split in 16-bit halves),
-                # the trig value cut to Q15 (a 15-bit cut of the residual's range would
-                # drift the integral under a long saturation).
-                shift = nodes[v].frac + 15 - frac
+                # cos/sin, or a run-time coefficient (beta of the anti-windup), times the
+                # residual: the residual whole (split in 16-bit halves), the factor cut to
+                # 15 bits (a 15-bit cut of the residual's range would drift the integral
+                # under a long saturation).
+                residual = operands[v] in self.residual and operands[t] not in self.residual
                 trig = nodes[t].op in ("cos", "sin") and nodes[v].op not in ("cos", "sin")
-                if trig and 8 <= shift <= 46:  # the high part times 2^(16 - shift) fits
-                    return self.add(
-                        op="mulsr",
-                        args=(operands[t], operands[v]),
-                        frac=frac,
-                        lo=lo,
-                        hi=hi,
-                        value=(shift,),
-                    )
+                cut = 15 if trig else max(0, bits(nodes[t]) - 15)
+                shift = nodes[v].frac + nodes[t].frac - cut - frac
+                coefficient = residual and nodes[t].op == "input" and nodes[t].lo >= 0
+                if not (trig or coefficient) or not 8 <= shift <= 46:
+                    continue  # within: the high part times 2^(16 - shift) is the result's size
+                value = (shift,) if trig else (shift, cut)
+                return self.add(
+                    op="mulsr",
+                    args=(operands[t], operands[v]),
+                    frac=frac,
+                    lo=lo,
+                    hi=hi,
+                    value=value,
+                )
             ra, rb = (max(0, bits(n) - 15) for n in nodes)
             shift = nodes[0].frac - ra + nodes[1].frac - rb - frac
             return self.add(
@@ -98,7 +104,9 @@ class ConstantProducts:
         for a, c in ((0, 1), (1, 0)):
             if nodes[c].op != "const":
                 continue
-            short = short_constant(nodes[c].lo)
+            # The constant as its integer: -0.4999999999999998 (cos 2 pi/3) is -2^-1 there,
+            # and the product by it the same integer as a shift.
+            short = short_constant(nodes[c].value[0] * 2.0 ** -nodes[c].frac)
             if short is None:
                 continue
             k, j = short
