@@ -102,7 +102,7 @@ def test_c_equals_the_model_bit_for_bit(exported, halves, products: str) -> None
     result, compiled = exported
     if products == "halves":  # the Cortex-M0's fx_mul, on the host
         compiled = halves
-        assert result.law.step.count("mul") > 0 and "fx_mul_30(" in result.source.read_text()
+        assert result.law.step.count("mul") > 0 and "fx_mul31_30(" in result.source.read_text()
     law = result.law
     (x, pose, velocity, ref), _ = operating_inputs(law, GAINS.column("kd"), 10_000, 3)
     # Also inputs outside the box: the rejection must agree too.
@@ -137,43 +137,48 @@ int main(void) {{
 
 
 def test_fx_mul_from_halves_is_the_rounded_product(tmp_path: Path) -> None:
-    """``fx_mul`` of a Cortex-M0 against Python's exact integers, under UBSan, at every
-    shift it is used for and at the ends of the largest operand ranges proven for it."""
-    from omni_toolbox.codegen.fixed.emit import mul_helpers
-    from omni_toolbox.codegen.fixed.products import HALVES_SHIFTS, halves_fit
+    """Both ``fx_mul`` of a Cortex-M0 (the middle term in two words, and ``fx_mul31`` in
+    one) against Python's exact integers, under UBSan, at every shift they are used for and
+    at the ends of the largest operand ranges proven for each."""
+    from omni_toolbox.codegen.fixed.emit import mul_call, mul_helpers
+    from omni_toolbox.codegen.fixed.products import HALVES_SHIFTS, halves_fit, halves_variant
 
     shifts = range(HALVES_SHIFTS[0], HALVES_SHIFTS[1] + 1)
+    variants = [(k, variant) for k in shifts for variant in (1, 2)]
+    call = {(k, v): mul_call(k, v, "(int32_t) a", "(int32_t) b") for k, v in variants}
     cases = "\n".join(
-        f'      case {k}: printf("%d\\n", fx_mul_{k}((int32_t) a, (int32_t) b)); break;'
-        for k in shifts
+        f'      case {100 * v + k}: printf("%d\\n", {call[k, v]}); break;' for k, v in variants
     )
     source = tmp_path / "mul.c"
-    source.write_text(_MUL_DRIVER.format(helper=mul_helpers(shifts), cases=cases))
+    source.write_text(_MUL_DRIVER.format(helper=mul_helpers(variants), cases=cases))
     exe = tmp_path / "mul"
     flags = ["-std=c99", "-O1", "-fsanitize=undefined", "-fno-sanitize-recover=all"]
     subprocess.run(["cc", *flags, "-DFX_MUL_HALVES", str(source), "-o", str(exe)], check=True)
     rng = np.random.default_rng(7)
     rows = []
-    for s in shifts:
-        for a_max in (2**15, 2**24, 2**30, 2**31 - 1):
+    for s, variant in variants:
+        for a_max in (2**15, 2**24, 2**29, 2**30, 2**31 - 1):
             # The largest b the proof admits with this a (bisection on the bound).
             lo, hi = 0, 2**31 - 1
             while lo < hi:
                 mid = (lo + hi + 1) // 2
-                lo, hi = (mid, hi) if halves_fit(a_max, mid, s) else (lo, mid - 1)
+                fits = halves_variant(a_max, mid, s) >= variant
+                lo, hi = (mid, hi) if fits else (lo, mid - 1)
             if lo == 0:
                 continue
             ends = [(sa * a_max, sb * lo) for sa in (-1, 1) for sb in (-1, 1)]
             a = rng.integers(-a_max, a_max + 1, 200)
             draws = zip(a, rng.integers(-lo, lo + 1, 200), strict=True)
-            rows += [(int(u), int(v), s) for u, v in [*ends, *draws]]
-    assert len(rows) > 2000
-    text = "".join(f"{a} {b} {s}\n" for a, b, s in rows)
+            rows += [(int(u), int(v), s, variant) for u, v in [*ends, *draws]]
+    assert len(rows) > 4000
+    assert len({(s, v) for _, _, s, v in rows}) == len(variants)  # every helper is driven
+    text = "".join(f"{a} {b} {100 * v + s}\n" for a, b, s, v in rows)
     run = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=False)
     assert run.returncode == 0, run.stderr
     got = [int(v) for v in run.stdout.split()]
-    assert got == [(a * b + (1 << (s - 1))) >> s for a, b, s in rows]
+    assert got == [(a * b + (1 << (s - 1))) >> s for a, b, s, _ in rows]
     assert not halves_fit(2**31 - 1, 2**31 - 1, 30) and not halves_fit(2**20, 2**20, 16)
+    assert halves_variant(2**30, 2**30, 30) == 1 and halves_variant(2**29, 2**29, 30) == 2
 
 
 def test_error_against_the_double_law(exported) -> None:

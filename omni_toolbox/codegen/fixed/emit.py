@@ -18,7 +18,7 @@ from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.codegen.fixed.nodes import Node, Program, sum_plan
 
-__all__ = ["RUNTIME_HELPERS", "live_nodes", "mul_helpers", "program_body", "table_text"]
+__all__ = ["RUNTIME_HELPERS", "live_nodes", "mul_call", "mul_helpers", "program_body", "table_text"]
 
 _ONE_Q30 = 1 << 30
 
@@ -88,13 +88,13 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
     if op == "angerr":
         scale, shift, halves = node.value
         if halves:
-            return f"fx_mul_{shift}(d{node.id}, {_literal(scale)})"
+            return mul_call(shift, halves, f"d{node.id}", _literal(scale))
         product = f"(int64_t) d{node.id} * {_literal(scale)}"
         return f"(int32_t) {_round_shift(product, shift, True)}"
     if op in ("cos", "sin"):
         return f"fx_{op}"
     if op == "mul" and node.value:
-        return f"fx_mul_{node.value[0]}({a[0]}, {a[1]})"
+        return mul_call(node.value[0], node.value[1], a[0], a[1])
     if op == "mul":
         return (
             f"(int32_t) {_round_shift(f'(int64_t) {a[0]} * {a[1]}', f[0] + f[1] - node.frac, True)}"
@@ -184,7 +184,7 @@ def _widened(name: str, k: int) -> str:
 
 def _runtime_expression(node: Node, a: list[str], f: list[int]) -> str:
     """C of the operations of run-time parameters (:mod:`.runtime_ops`)."""
-    op, (k,) = node.op, node.value
+    op, k = node.op, node.value[0]
     if op == "div":
         num, den = (
             (_widened(a[0], k), f"(int64_t) {a[1]}")
@@ -213,11 +213,25 @@ _MUL_COMMENT = """
    32 bits, for 17 <= S <= 32 (the export proves every term of each call within int32):
    a b + 2^(S-1) = ah bh 2^32 + y 2^16 + (al bl mod 2^16), y = ah bl + al bh
    + (al bl >> 16) + 2^(S-17) in 33 bits (two words), and the result is
-   ah bh 2^(32-S) + (y >> (S-16)). Both give the same integer. */
+   ah bh 2^(32-S) + (y >> (S-16)). fx_mul31_S is the same where the export proves y itself
+   within int32 (one word). All give the same integer. */
 #if defined(FX_MUL_HALVES) || defined(__ARM_ARCH_6M__) || defined(__ARM_ARCH_8M_BASE__)
+#if defined(__GNUC__)
+#define FX_MUL_CALLED __attribute__((noinline))  /* one copy each: inlined, it costs flash */
+#else
+#define FX_MUL_CALLED
+#endif
 """
 
-_MUL_HALVES = """static int32_t fx_mul_{s}(int32_t a, int32_t b) {{
+_MUL31_HALVES = """FX_MUL_CALLED static int32_t fx_mul31_{s}(int32_t a, int32_t b) {{
+  const int32_t ah = a >> 16, bh = b >> 16;
+  const uint32_t al = (uint32_t) a & 0xFFFFu, bl = (uint32_t) b & 0xFFFFu;
+  const int32_t y = ah * (int32_t) bl + (int32_t) al * bh + (int32_t) ((al * bl) >> 16) + {carry};
+  return ah * bh * {top} + (y >> {low});
+}}
+"""
+
+_MUL_HALVES = """FX_MUL_CALLED static int32_t fx_mul_{s}(int32_t a, int32_t b) {{
   const int32_t ah = a >> 16, bh = b >> 16;
   const uint32_t al = (uint32_t) a & 0xFFFFu, bl = (uint32_t) b & 0xFFFFu;
   const int32_t c1 = ah * (int32_t) bl;
@@ -234,14 +248,24 @@ _MUL_INT64 = """static inline int32_t fx_mul_{s}(int32_t a, int32_t b) {{
 """
 
 
-def mul_helpers(shifts: Iterable[int]) -> str:
-    """``fx_mul_S`` for each shift ``S`` (in :data:`~.products.HALVES_SHIFTS`): the C text."""
-    chosen = sorted(set(shifts))
-    halves = "".join(
-        _MUL_HALVES.format(s=k, carry=1 << (k - 17), top=1 << (32 - k), low=k - 16, high=48 - k)
-        for k in chosen
-    )
-    wide = "".join(_MUL_INT64.format(s=k, half=1 << (k - 1)) for k in chosen)
+def mul_call(shift: int, variant: int, a: str, b: str) -> str:
+    """C of the call of the ``fx_mul`` of ``variant`` (:func:`~.products.halves_variant`)."""
+    return f"fx_mul{'31' if variant == 2 else ''}_{shift}({a}, {b})"
+
+
+def mul_helpers(variants: Iterable[tuple[int, int]]) -> str:
+    """The ``fx_mul`` of each ``(shift, variant)`` (shifts in
+    :data:`~.products.HALVES_SHIFTS`, variants 1 and 2 of :func:`~.products.halves_variant`):
+    the C text, from halves on ARMv6-M and in int64 elsewhere."""
+    chosen = sorted(set(variants))
+    halves, wide = "", ""
+    for k, variant in chosen:
+        template = _MUL31_HALVES if variant == 2 else _MUL_HALVES
+        halves += template.format(
+            s=k, carry=1 << (k - 17), top=1 << (32 - k), low=k - 16, high=48 - k
+        )
+        name = mul_call(k, variant, "a", "b").split("(")[0]
+        wide += _MUL_INT64.format(s=k, half=1 << (k - 1)).replace(f"fx_mul_{k}(", f"{name}(")
     return _MUL_COMMENT + halves + "#else\n" + wide + "#endif\n"
 
 
@@ -357,6 +381,20 @@ def program_body(
             name[node.id] = name[node.args[0]]
             continue
         expression = _expression(node, nodes, name)
+        if node.op == "satmul" and len(node.value) == 4:
+            # |s| >= S0: outside the layer for every q; inside, s q in 32 bits (runtime_ops).
+            k, outside, m, variant = node.value
+            s, q = (name[i] for i in node.args)
+            product = mul_call(k + m, variant, _round_shift(s, -m), q)
+            lines.append(
+                f"  int32_t n{node.id} = {s} >= {outside} ? {_ONE_Q30} : ({s} <= -{outside}"
+                f" ? -{_ONE_Q30} : {product});  /* {_format(node)} */"
+            )
+            lines.append(
+                f"  if (n{node.id} > {_ONE_Q30}) n{node.id} = {_ONE_Q30};"
+                f" else if (n{node.id} < -{_ONE_Q30}) n{node.id} = -{_ONE_Q30};"
+            )
+            continue
         if node.op == "accadd":
             limit = _literal(node.value[0], True)
             lines.append(f"  int64_t n{node.id} = {expression};  /* {_format(node)} */")

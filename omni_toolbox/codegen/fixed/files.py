@@ -151,19 +151,30 @@ def fixed_header_text(
     status = "\n".join(
         f"#define {m}_{k} {v}  /* {text} */" for k, (v, text) in _status(law).items()
     )
-    fields = ["    int64_t acc[3];  /* int e per axis, formats above */"]
-    init = "{ { 0, 0, 0 }"
-    if kind == "ismc":
-        fields.append("    int32_t s0[3];   /* s0 of eq. (22) per axis */")
-        init += ", { 0, 0, 0 }"
-    if law.parameters is not None:
-        fields.append(f"    int32_t p[{m}_N_PARAMETERS];  /* gains and nominal model, above */")
-        fields.append(f"    int32_t q[{m}_N_DERIVED];  /* derived from p by set_parameters */")
-        fields.append(
-            "    int32_t ready;  /* 1: p passed and q follows it; 0: a reset refused p */"
+    # What the step reads most comes first: a Cortex-M0 load reaches 124 bytes past the
+    # state's address in one instruction (q, s0 and acc, then the gains at the start of p).
+    members: list[tuple[str, str]] = []
+    vector = law.parameters is not None
+    if vector:
+        members.append(
+            (
+                f"    int32_t q[{m}_N_DERIVED];  /* derived from p by set_parameters */",
+                f"{m}_DEFAULT_DERIVED",
+            )
         )
-        init += f", {m}_DEFAULT_PARAMETERS, {m}_DEFAULT_DERIVED, 1"
-    init += " }"
+    if kind == "ismc":
+        members.append(("    int32_t s0[3];   /* s0 of eq. (22) per axis */", "{ 0, 0, 0 }"))
+    members.append(("    int64_t acc[3];  /* int e per axis, formats above */", "{ 0, 0, 0 }"))
+    if vector:
+        members += [
+            (
+                f"    int32_t p[{m}_N_PARAMETERS];  /* gains and nominal model, above */",
+                f"{m}_DEFAULT_PARAMETERS",
+            ),
+            ("    int32_t ready;  /* 1: p passed and q follows it; 0: a reset refused p */", "1"),
+        ]
+    fields = [field for field, _ in members]
+    init = "{ " + ", ".join(value for _, value in members) + " }"
     from omni_toolbox.codegen.spec import comment_block
 
     t_us = round(sample_time * 1e6)
@@ -215,13 +226,19 @@ def fixed_header_text(
     )
 
 
-def _halves_shifts(law: FixedLaw) -> set[int]:
-    """The shifts ``S`` of the ``fx_mul_S`` that the programs of ``law`` call."""
+def _halves_variants(law: FixedLaw) -> set[tuple[int, int]]:
+    """``(shift, variant)`` of each ``fx_mul`` that the programs of ``law`` call."""
     programs = (law.step, law.reset, *(() if law.setup is None else (law.setup,)))
     nodes = [n for program in programs for n in program.nodes]
-    return {n.value[0] for n in nodes if n.op == "mul" and n.value} | {
-        n.value[1] for n in nodes if n.op == "angerr" and n.value[2]
-    }
+    return (
+        {(n.value[0], n.value[1]) for n in nodes if n.op == "mul" and n.value}
+        | {(n.value[1], n.value[2]) for n in nodes if n.op == "angerr" and n.value[2]}
+        | {
+            (n.value[0] + n.value[2], n.value[3])
+            for n in nodes
+            if n.op == "satmul" and len(n.value) == 4
+        }
+    )
 
 
 def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
@@ -305,7 +322,7 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         + f"typedef char {api}_arithmetic_shift[(-8 >> 1) == -4 ? 1 : -1];\n"
         + f"typedef char {api}_modulo_conversion"
         + "[(int32_t) UINT32_C(0xFFFFFFFF) == -1 ? 1 : -1];\n\n"
-        + (mul_helpers(shifts) + "\n" if (shifts := _halves_shifts(law)) else "")
+        + (mul_helpers(variants) + "\n" if (variants := _halves_variants(law)) else "")
         + sincos_text(law.trig_bits, law.trig_cubic)
         + "\n"
         + (derive_text(law, api) + "\n" if law.parameters is not None else "")

@@ -158,7 +158,7 @@ def _evaluate(node: Node, v: list[IntArray], nodes: tuple[Node, ...], inputs, ev
 
 def _runtime(node: Node, args: list[IntArray], fr: list[int], events: Events) -> IntArray:
     """The operations of run-time parameters (:mod:`.runtime_ops`), as the C does them."""
-    op, (k,) = node.op, node.value
+    op, k = node.op, node.value[0]  # satmul: the same integer in either C form
     if op == "div":
         num, den = args
         num, den = (num * (1 << k), den) if k >= 0 else (num, den * (1 << -k))

@@ -18,10 +18,22 @@ from omni_toolbox.codegen.fixed.nodes import INT32_MAX, Node, bits, frac_for, sh
 if TYPE_CHECKING:
     from omni_toolbox.codegen.fixed.graph import Raw
 
-__all__ = ["HALVES_SHIFTS", "ConstantProducts", "halves_fit"]
+__all__ = ["HALVES_SHIFTS", "ConstantProducts", "halves_fit", "halves_variant"]
 
 HALVES_SHIFTS = (17, 32)
 """The shifts ``s`` that ``fx_mul`` forms from 16-bit halves (:meth:`halves_product`)."""
+
+
+def halves_variant(a: int, b: int, shift: int) -> int:
+    """Which ``fx_mul`` from 16-bit halves is proven for ``|a| <= a``, ``|b| <= b``: 0 none
+    (int64), 1 ``fx_mul_<shift>`` (the middle term in two words), 2 ``fx_mul31_<shift>``
+    (the middle term ``y`` itself within int32, bounded as in :func:`halves_fit`: fewer
+    instructions)."""
+    if not halves_fit(a, b, shift):
+        return 0
+    ah, bh = a // 2**16 + 1, b // 2**16 + 1
+    y = (ah + bh) * 0xFFFF + 2**16 + 2 ** (shift - 17)
+    return 2 if y < INT32_MAX else 1
 
 
 def halves_fit(a: int, b: int, shift: int) -> bool:
@@ -129,16 +141,23 @@ class ConstantProducts:
     ) -> int:
         """``round(a b / 2^s)`` exactly: ``fx_mul`` (16-bit halves on a Cortex-M0, whose
         64-bit multiply is a library call) where every term and partial sum of the halves
-        is proven to fit int32 (``value = (s,)``); else the int64 expression (``value = ()``).
+        is proven to fit int32 (``value = (s, variant)``, :func:`halves_variant`); else the
+        int64 expression (``value = ()``).
         """
         shift = nodes[0].frac + nodes[1].frac - frac
         if not any(n.wide for n in nodes):
             # The integers a node takes: its range in its format, plus a slack far above the
             # few LSB by which rounding may carry a value past the analysed range.
             a, b = (math.ceil(n.magnitude * 2.0**n.frac) + 2**16 for n in nodes)
-            if halves_fit(a, b, shift):
+            variant = halves_variant(a, b, shift)
+            if variant:
                 return self.add(
-                    op="mul", args=tuple(operands), frac=frac, lo=lo, hi=hi, value=(shift,)
+                    op="mul",
+                    args=tuple(operands),
+                    frac=frac,
+                    lo=lo,
+                    hi=hi,
+                    value=(shift, variant),
                 )
         return self.add(op="mul", args=tuple(operands), frac=frac, lo=lo, hi=hi)
 

@@ -54,7 +54,7 @@ from omni_toolbox.codegen.fixed.nodes import (
     is_clamp_of,
     sum_plan,
 )
-from omni_toolbox.codegen.fixed.products import ConstantProducts, halves_fit
+from omni_toolbox.codegen.fixed.products import ConstantProducts, halves_variant
 from omni_toolbox.codegen.fixed.ranges import OperatingRange
 from omni_toolbox.codegen.fixed.runtime_ops import RUNTIME_OPS, RuntimeOps
 from omni_toolbox.exceptions import FixedPointError
@@ -237,7 +237,7 @@ class _Builder(ConstantProducts, RuntimeOps, Accumulators):
         scale = round(2.0 * math.pi * 2.0 ** (frac + shift - 32))
         limit = math.floor(bound / (2.0 * math.pi) * 2.0**32)
         # The step refuses |d| > limit before this product: fx_mul_30 where it fits.
-        halves = int(halves_fit(limit, scale, shift))
+        halves = halves_variant(limit, scale, shift)
         return self.add(
             op="angerr",
             args=tuple(operands),

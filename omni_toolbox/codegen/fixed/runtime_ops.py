@@ -13,7 +13,13 @@
   compared, and the result rounded to its own format.
 * ``satmul``: ``sat(s q)`` of eq. (52) with ``q = 1/Phi`` from ``st->q``: the product of
   the two int32 is exact in int64 (it cannot overflow) and is compared with ``+-1`` in
-  its own format before the shift to Q30.
+  its own format before the shift to Q30. Where it fits (``value = (k, S0, m, variant)``), the C
+  compares ``s`` itself first: ``|s| >= S0 = ceil(2^(k+30) / q_min)`` is outside the
+  layer for every ``q`` of the box, and inside it the product is ``fx_mul_T(s 2^m, q)``
+  (``T = k + m``, :func:`_layer_test`) clamped to ``+-1``: the same integer (rounding is
+  monotone), with no 64-bit multiply on a Cortex-M0.
+* ``vmin``/``vmax`` in the C compare the coarser operand with the finer one floored to
+  its format, in int32: the same choice as the int64 alignment (``.emit``).
 
 Divisions and roots only occur in the setup, which ``set_parameters`` runs once; the
 step divides by nothing.
@@ -23,7 +29,8 @@ from __future__ import annotations
 
 import math
 
-from omni_toolbox.codegen.fixed.nodes import Node, bits, frac_for, interval
+from omni_toolbox.codegen.fixed.nodes import INT32_MAX, Node, bits, frac_for, interval
+from omni_toolbox.codegen.fixed.products import halves_variant
 from omni_toolbox.exceptions import FixedPointError
 
 __all__ = ["RUNTIME_OPS", "RuntimeOps"]
@@ -107,4 +114,39 @@ class RuntimeOps:
                 f"fixed-point export: sat(s/Phi) with 1/Phi in [{q.lo:g}, {q.hi:g}]; expected a"
                 " positive range of Phi"
             )
-        return self.add(op="satmul", args=tuple(operands), frac=30, lo=-1.0, hi=1.0, value=(shift,))
+        return self.add(
+            op="satmul",
+            args=tuple(operands),
+            frac=30,
+            lo=-1.0,
+            hi=1.0,
+            value=(shift, *_layer_test(s, q, shift)),
+        )
+
+
+# A slack (LSB) on the integers q takes: its range is that of the exact setup, and the
+# setup's roundings may carry it a few LSB past the ends.
+_Q_SLACK = 16
+
+
+def _layer_test(s: Node, q: Node, shift: int) -> tuple[int, ...]:
+    """``(S0, m, variant)`` of the pre-compared form of ``satmul`` (module docstring), or ``()``.
+
+    The product inside the layer is ``fx_mul_T(s 2^m, q)`` with ``T = shift + m`` one of
+    30, 29 (the shifts most products of a step use: no other helper) and ``shift`` itself
+    where ``|s| 2^m`` and the halves fit; the first with the one-word middle term
+    (:func:`~.products.halves_variant`), else the first that fits."""
+    q_min = math.floor(q.lo * 2.0**q.frac) - _Q_SLACK
+    q_max = math.ceil(q.hi * 2.0**q.frac) + _Q_SLACK
+    if q_min < 1:
+        return ()
+    s0 = -(-(1 << (shift + 30)) // q_min)
+    found = []
+    for target in (30, 29, shift):
+        m = target - shift
+        top = (s0 - 1) * (1 << max(m, 0))
+        variant = halves_variant(top, q_max, target) if m >= 0 and top < INT32_MAX else 0
+        if variant:
+            found.append((s0, m, variant))
+    # The one-word middle term where any target has it (fewer instructions), else the first.
+    return max(found, key=lambda option: option[2], default=())
