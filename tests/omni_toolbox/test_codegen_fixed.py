@@ -293,24 +293,42 @@ def test_no_integral_increment_is_lost() -> None:
     assert x_next[0, 0] == round(GAINS.sample_time * 2.0 ** (law.state_fracs[0] - e_frac))
 
 
-def test_sin_cos_table_error_is_stated_and_near_its_bound() -> None:
-    h = math.pi / 2 / 2**trig.SEGMENT_BITS
-    # Quadratic: max |u (u-1) (u-2)| / 6 h^3 = 0.0642 h^3, plus the cut of u and rounding.
-    quadratic = 2.0 / (9.0 * math.sqrt(3.0)) * h**3 / 2.0
-    cut = 2.0**-trig.U_BITS * h
-    assert 0.5 * quadratic <= trig.max_error() <= quadratic + cut + 4 * 2.0**-30
-    # Cubic: h^4 / 24 of the interpolation; the 19-bit cut of u dominates.
-    assert 0.25 * cut <= trig.max_error(cubic=True) <= h**4 / 24 + cut + 4 * 2.0**-30
-    # Both far below the linear interpolation's h^2 / 8 on the same table.
-    assert trig.max_error() < h**2 / 8 / 100
-    assert trig.max_error(cubic=True) < h**2 / 8 / 500
+@pytest.mark.parametrize("bits", [trig.SEGMENT_BITS, trig.SEGMENT_BITS - 1])
+def test_sin_cos_table_error_is_stated_and_near_its_bound(bits: int) -> None:
+    """Both tables (128 segments, precise; 64, fast) against the error of cubic
+    interpolation, ``h^4 / 24``, plus the cut of ``u`` in the linear term, which dominates,
+    and of the weight ``w`` of the quadratic term (times ``D2 ~ h^2``)."""
+    h = math.pi / 2 / 2**bits
+    shifts = trig.interpolation(bits)
+    cut = 2.0**-shifts.u_bits * h
+    error = trig.max_error(bits)
+    assert 0.25 * cut <= error <= h**4 / 24 + cut + 2.0**-shifts.w_frac * h**2 + 8 * 2.0**-30
+    # Far below the quadratic term's own error, 0.0642 h^3, and linear interpolation's h^2/8.
+    assert error < 2.0 / (9.0 * math.sqrt(3.0)) * h**3 / 2.0 * (1.0 if bits < 7 else 0.25)
+    assert error < h**2 / 8 / 100
     counts = np.array([0, 2**30, -(2**31), -(2**30), 123456789])
     theta = counts * 2 * math.pi / 2**32
-    for cubic in (False, True):
-        cos, sin = trig.sincos(counts, cubic=cubic)
-        bound = trig.max_error(cubic=cubic)
-        np.testing.assert_allclose(cos / 2**30, np.cos(theta), atol=bound)
-        np.testing.assert_allclose(sin / 2**30, np.sin(theta), atol=bound)
+    cos, sin = trig.sincos(counts, bits)
+    np.testing.assert_allclose(cos / 2**30, np.cos(theta), atol=error)
+    np.testing.assert_allclose(sin / 2**30, np.sin(theta), atol=error)
+
+
+def test_half_table_keeps_every_product_within_32_bits() -> None:
+    """The 64-segment table has twice the differences: the position and the weight lose
+    bits so that no product of fx_quarter reaches 2^31 (computed on the table itself)."""
+    for bits in (trig.SEGMENT_BITS - 1, trig.SEGMENT_BITS):
+        shifts = trig.interpolation(bits)
+        values = np.asarray(trig.table(bits), dtype=np.int64)
+        d1, d2, d3 = (np.abs(np.diff(values, k)).max() for k in (1, 2, 3))
+        u = np.arange(1 << 16, dtype=np.int64)
+        w = (u * ((1 << 16) - u)) >> (33 - shifts.w_frac)
+        c = (((w * ((2 << 16) - u)) >> 16) * trig.THIRD) >> 16
+        ul = (1 << shifts.u_bits) - 1
+        products = [(d1 >> trig.SPLIT) * ul, ((1 << trig.SPLIT) - 1) * ul, w.max() * d2]
+        products += [c.max() * d3, w.max() * (2 << 16)]
+        assert max(products) < 2**31, (bits, products)
+    with pytest.raises(ValueError, match="segment bits"):
+        trig.interpolation(5)
 
 
 def test_saturation_compares_s_with_phi_before_scaling() -> None:
@@ -333,7 +351,7 @@ def test_header_lists_formats_ranges_and_status(exported) -> None:
         f"{m}_VOLTAGE_FRAC",
         "|e| (x, y, theta)         <= 0.5, 0.5, 0.5",
         "binary angle",
-        f"largest error {trig.max_error():.2e}",
+        f"largest error {trig.max_error(result.law.trig_bits):.2e}",
         f"{m}_TO_FIXED",
         f"{m}_TO_ANGLE",
     ):
@@ -411,7 +429,7 @@ def test_precise_lowering_where_the_fast_one_misses_the_budget(tmp_path: Path) -
     assert measure(fast, robot, gains).worst > FAST_SHARE * VOLTAGE_TARGET
     result = export_fixed(robot, gains, tmp_path / "export", kind="pid")
     law = result.law
-    assert not fast.precise and law.precise and law.trig_cubic
+    assert not fast.precise and law.precise and law.trig_bits == fast.trig_bits + 1
     assert fast.step.count("mulks") > law.step.count("mulks")  # no 15-bit constant products
     compiled = compile_fixed(
         result.directory, result.api, n_state=law.n_state, n_wheels=3, build=tmp_path
@@ -470,7 +488,7 @@ def test_no_undefined_behaviour_under_ubsan(tmp_path: Path, case: str) -> None:
     import dataclasses
 
     robot = ROBOT
-    if case == "precise":  # a 12 mm wheel at 60:1, the precise lowering (cubic sin/cos)
+    if case == "precise":  # a 12 mm wheel at 60:1, the precise lowering (128-segment sin/cos)
         robot = dataclasses.replace(ROBOT, wheel_radius=0.012, gear_ratio=60.0)
     gains = Gains.default(robot=robot)
     parameters = "vector" if case == "vector" else "baked"
@@ -478,7 +496,7 @@ def test_no_undefined_behaviour_under_ubsan(tmp_path: Path, case: str) -> None:
     result = export_fixed(
         robot, gains, tmp_path / "export", kind="ismc", parameters=parameters, lowering=lowering
     )
-    assert result.law.trig_cubic == (case != "default")
+    assert result.law.trig_bits == trig.SEGMENT_BITS - (case == "default")
     law, api, m = result.law, result.api, result.api.upper()
     (x, pose, vel, ref), _ = operating_inputs(law, gains.column("kd"), 400, 6)
     load = "\n".join(f"    st.s0[{j - 3}] = (int32_t) X[i][{j}];" for j in range(3, law.n_state))

@@ -12,7 +12,7 @@ its CasADi instruction list to integer-only C99 (``int32`` values, ``int64`` pro
   :mod:`.accumulators` (the integral updates in int64),
   :mod:`.products` (products by constants, the Cortex-M0 economies) and :mod:`.runtime_ops`
   (divisions and roots of the setup, clamps of two run-time values);
-* :mod:`.trig`: sin/cos of a binary angle (table + quadratic or cubic interpolation);
+* :mod:`.trig`: sin/cos of a binary angle (table + cubic interpolation);
 * :mod:`.law`, :mod:`.lowered`: the lowering of one law (:func:`fixed_law`) and what it
   makes, :class:`FixedLaw` (step, reset and setup, their formats and evaluation);
 * :mod:`.model`: the bit-accurate NumPy model, with overflow and saturation counts;

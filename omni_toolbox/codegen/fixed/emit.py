@@ -428,21 +428,20 @@ def table_text(bits: int = trig.SEGMENT_BITS) -> str:
     return f"static const int32_t fx_sin_table[{len(values)}] = {{\n" + ",\n".join(rows) + "\n};\n"
 
 
-def sincos_text(table_bits: int = trig.SEGMENT_BITS, cubic: bool = False) -> str:
+def sincos_text(table_bits: int = trig.SEGMENT_BITS) -> str:
     """``fx_sincos``: the C of :func:`omni_toolbox.codegen.fixed.trig.sincos`."""
     shifts = trig.interpolation(table_bits)
-    bits = shifts.fraction_bits
-    order = "cubic" if cubic else "quadratic"
-    cubic_term = " + u (u-1) (u-2)/6 d3" if cubic else ""
+    bits, wf = shifts.fraction_bits, shifts.w_frac
+    half = 1 << (wf - 1)
     return (
         table_text(table_bits)
-        + f"\n/* sin(r pi/2 / 2^30) in Q30, 0 <= r <= 2^30: table and {order} (Newton forward)\n"
-        + f"   interpolation f0 + u d1 + u (u-1)/2 d2{cubic_term}, every product\n"
+        + "\n/* sin(r pi/2 / 2^30) in Q30, 0 <= r <= 2^30: table and cubic (Newton forward)\n"
+        + "   interpolation f0 + u d1 + u (u-1)/2 d2 + u (u-1) (u-2)/6 d3, every product\n"
         + "   within 32 bits (d1 split in two). */\n"
         + "static int32_t fx_quarter(uint32_t r) {\n"
         + f"  const uint32_t i = r >> {bits};\n"
         + f"  const uint32_t t = r & {(1 << bits) - 1}u;\n"
-        + f"  const int32_t ul = (int32_t) (t >> {bits - trig.U_BITS});\n"
+        + f"  const int32_t ul = (int32_t) (t >> {bits - shifts.u_bits});\n"
         + f"  const int32_t u = (int32_t) (t >> {shifts.u_shift});\n"
         + "  const int32_t f0 = fx_sin_table[i];\n"
         + "  const int32_t f1 = fx_sin_table[i + 1u];\n"
@@ -450,18 +449,15 @@ def sincos_text(table_bits: int = trig.SEGMENT_BITS, cubic: bool = False) -> str
         + "  const int32_t d1 = f1 - f0;\n"
         + "  const int32_t e1 = f2 - f1;\n"
         + "  const int32_t d2 = e1 - d1;  /* differences of differences: no term near 2^31 */\n"
-        + ("  const int32_t d3 = (fx_sin_table[i + 3u] - f2 - e1) - d2;\n" if cubic else "")
+        + "  const int32_t d3 = (fx_sin_table[i + 3u] - f2 - e1) - d2;\n"
         + f"  const int32_t high = (d1 >> {trig.SPLIT}) * ul;\n"
         + f"  const int32_t low = (d1 & {(1 << trig.SPLIT) - 1}) * ul;\n"
         + f"  const int32_t linear = (high + ((low + {1 << (trig.SPLIT - 1)}) >> {trig.SPLIT})"
-        + f" + {1 << (trig.U_BITS - trig.SPLIT - 1)}) >> {trig.U_BITS - trig.SPLIT};\n"
-        + "  const int32_t w = (int32_t) (((uint32_t) u * (65536u - (uint32_t) u)) >> 18);\n"
-        + (
-            f"  const int32_t c = (((w * (131072 - u)) >> 16) * {trig.THIRD}) >> 16;\n"
-            "  return f0 + linear - ((w * d2 + 16384) >> 15) + ((c * d3 + 16384) >> 15);\n"
-            if cubic
-            else "  return f0 + linear - ((w * d2 + 16384) >> 15);\n"
-        )
+        + f" + {1 << (shifts.u_bits - trig.SPLIT - 1)}) >> {shifts.u_bits - trig.SPLIT};\n"
+        + "  const int32_t w = (int32_t) (((uint32_t) u * (65536u - (uint32_t) u))"
+        + f" >> {33 - wf});\n"
+        + f"  const int32_t c = (((w * (131072 - u)) >> 16) * {trig.THIRD}) >> 16;\n"
+        + f"  return f0 + linear - ((w * d2 + {half}) >> {wf}) + ((c * d3 + {half}) >> {wf});\n"
         + "}\n\n"
         + "/* cos and sin (Q30) of a binary angle, by quadrant symmetry. */\n"
         + "static void fx_sincos(int32_t angle, int32_t *c, int32_t *s) {\n"

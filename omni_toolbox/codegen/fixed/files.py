@@ -131,8 +131,8 @@ def fixed_header_text(
         "by itself). The heading error theta_des - theta is the wrapped difference, in",
         "[-pi, pi): (pi - 0.01, -pi + 0.01) acts exactly like (pi - 0.01, pi + 0.01).",
         f"sin/cos: a {len(trig.table(law.trig_bits))}-entry quarter-wave table (Q30) with"
-        f" {'cubic' if law.trig_cubic else 'quadratic'} interpolation;",
-        f"largest error {trig.max_error(law.trig_bits, law.trig_cubic):.2e} (sampled at segment"
+        " cubic interpolation;",
+        f"largest error {trig.max_error(law.trig_bits):.2e} (sampled at segment"
         " edges and on grids; about 1 % below an exhaustive search).",
         "",
         *format_lines,
@@ -323,7 +323,7 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         + f"typedef char {api}_modulo_conversion"
         + "[(int32_t) UINT32_C(0xFFFFFFFF) == -1 ? 1 : -1];\n\n"
         + (mul_helpers(variants) + "\n" if (variants := _halves_variants(law)) else "")
-        + sincos_text(law.trig_bits, law.trig_cubic)
+        + sincos_text(law.trig_bits)
         + "\n"
         + (derive_text(law, api) + "\n" if law.parameters is not None else "")
         + f"int {api}_reset({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"

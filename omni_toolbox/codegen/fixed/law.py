@@ -161,7 +161,8 @@ def fixed_law(
 
     Baked ``robot`` and ``gains`` without ``parameters``; with them, the parametric law
     over the parameter box (``robot`` gives the wheel layout, ``gains`` ``T_s``).
-    ``precise``: no product by a constant cut to 15 bits (slower on a Cortex-M0).
+    ``precise``: no product by a constant cut to 15 bits (slower on a Cortex-M0), and the
+    sin/cos table of 128 segments (64 in the fast lowering).
 
     Raises
     ------
@@ -192,7 +193,8 @@ def fixed_law(
         stored[element] = (node.lo, node.hi, node.frac)
     accumulators = dict(enumerate(bounds))
     step_arrays = ("x", "pose", "velocity", "ref", *p_arrays, *(("q",) if p_arrays else ()))
-    trig_bits = trig.SEGMENT_BITS
+    # The fast lowering's table is half as long: 1.2e-7 instead of 2.4e-8, in 272 B.
+    trig_bits = trig.SEGMENT_BITS if precise else trig.SEGMENT_BITS - 1
 
     def lower(acc_fracs: tuple[int, ...], *, check: bool = True) -> Program:
         ranges = {i: (-bounds[i], bounds[i], acc_fracs[i]) for i in range(_N_INTEGRALS)}

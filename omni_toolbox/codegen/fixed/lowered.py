@@ -79,11 +79,6 @@ class FixedLaw:
         )
 
     @property
-    def trig_cubic(self) -> bool:
-        """Whether sin/cos interpolate with the cubic term (the precise lowering)."""
-        return any(n.value[1] for n in self.step.nodes if n.op in ("cos", "sin"))
-
-    @property
     def n_state(self) -> int:
         """Controller state size."""
         return len(self.state_fracs)

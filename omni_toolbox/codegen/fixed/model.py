@@ -222,8 +222,7 @@ def run(
     sc = None
     if angles:
         array, element = program.nodes[angles[0].args[0]].where  # type: ignore[misc]
-        bits, cubic = angles[0].value
-        sc = trig.sincos(data[array][:, element], bits, bool(cubic))
+        sc = trig.sincos(data[array][:, element], angles[0].value[0])
     for phase in _PHASES:
         for node in program.nodes:
             if _phase(node) != phase:

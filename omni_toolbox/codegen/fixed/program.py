@@ -185,7 +185,7 @@ class _Builder(ConstantProducts, RuntimeOps, Accumulators):
                 frac=trig.FRAC,
                 lo=-1.0,
                 hi=1.0,
-                value=(self.trig_bits, int(self.precise)),
+                value=(self.trig_bits,),
             )
         if op == "sub" and nodes[0].op == "angle" and nodes[1].op == "angle":
             return self.heading_error(operands)
