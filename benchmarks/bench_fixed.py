@@ -136,7 +136,7 @@ def _kind(kind: str, scratch: Path, parameters: str = "baked") -> list[Row]:
                 f"{label} {target} flash",
                 run.flash_bytes,
                 "B",
-                f"text + data with the {trig.table_bytes()} B table"
+                f"text + data with the {trig.table_bytes(law.trig_bits)} B table"
                 + (f"; + {run.helper_bytes} B libgcc 64-bit multiply" if run.helper_bytes else "")
                 + (f"; target <= {FLASH_BYTES}" if target == "cortex-m0" else ""),
             )

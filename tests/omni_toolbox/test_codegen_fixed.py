@@ -181,6 +181,53 @@ def test_fx_mul_from_halves_is_the_rounded_product(tmp_path: Path) -> None:
     assert halves_variant(2**30, 2**30, 30) == 1 and halves_variant(2**29, 2**29, 30) == 2
 
 
+_CLAMP_DRIVER = r"""
+#include <stdint.h>
+#include <stdio.h>
+int main(void) {{
+  long x, y;
+  while (scanf("%ld %ld", &x, &y) == 2) {{
+    const int32_t a = (int32_t) x, b = (int32_t) y;
+    printf("%d %d\n", ({vmin}) ? 1 : 0, ({vmax}) ? 1 : 0);
+  }}
+  return 0;
+}}
+"""
+
+
+@pytest.mark.parametrize("fracs", [(19, 25), (25, 19), (22, 22)])
+def test_run_time_clamps_compare_in_32_bits_as_the_model_aligns(
+    tmp_path: Path, fracs: tuple[int, int]
+) -> None:
+    """vmin/vmax of two run-time values: the C compares in int32 (the coarser operand with
+    the finer floored); the model aligns both exactly in int64. Same choice, either order,
+    at and around every tie."""
+    from omni_toolbox.codegen.fixed.emit import _picks_first
+
+    fa, fb = fracs
+    vmin, vmax = (_picks_first(op, ["a", "b"], [fa, fb]) for op in ("vmin", "vmax"))
+    source = tmp_path / "clamp.c"
+    source.write_text(_CLAMP_DRIVER.format(vmin=vmin, vmax=vmax))
+    exe = tmp_path / "clamp"
+    subprocess.run(
+        ["cc", "-std=c99", "-O1", "-fsanitize=undefined", str(source), "-o", str(exe)], check=True
+    )
+    rng = np.random.default_rng(3)
+    d = abs(fa - fb)
+    a = rng.integers(-(2**29), 2**29, 3000)
+    # Ties and their neighbours: b = a 2^d + {-1, 0, 1} (a coarser) or a = b 2^d + ...
+    b = rng.integers(-(2**29), 2**29, 3000)
+    near = a[:1000] * 2**d if fa < fb else a[:1000] // 2**d
+    b[:1000] = np.clip(near + rng.integers(-1, 2, 1000), -(2**30), 2**30)
+    text = "".join(f"{u} {v}\n" for u, v in zip(a, b, strict=True))
+    run = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
+    got = np.array(run.stdout.split(), dtype=np.int64).reshape(-1, 2)
+    top = max(fa, fb)
+    wa, wb = a * 2 ** (top - fa), b * 2 ** (top - fb)  # the model's exact alignment
+    np.testing.assert_array_equal(got[:, 0], (wa < wb).astype(np.int64))
+    np.testing.assert_array_equal(got[:, 1], (wa > wb).astype(np.int64))
+
+
 def test_error_against_the_double_law(exported) -> None:
     result, _ = exported
     law = result.law

@@ -17,7 +17,12 @@ import pytest
 from omni_toolbox import laws
 from omni_toolbox.codegen.fixed.export import export_fixed
 from omni_toolbox.codegen.fixed.harness import compile_fixed
-from omni_toolbox.codegen.fixed.inputs import operating_inputs, outside_rows, parameter_rows
+from omni_toolbox.codegen.fixed.inputs import (
+    layer_inputs,
+    operating_inputs,
+    outside_rows,
+    parameter_rows,
+)
 from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR, parameter_box
 from omni_toolbox.codegen.fixed.verify import FLOAT_WORD
 from omni_toolbox.conventions import AXES
@@ -181,6 +186,58 @@ def test_c_equals_the_model_with_each_rows_parameters(
         np.testing.assert_array_equal(a, b)
     for a, b in zip(law.evaluate_setup(p), compiled.setup(p), strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("products", ["int64", "halves"])
+def test_a_wide_box_keeps_sat_in_int64_and_c_equals_the_model(
+    tmp_path: Path, products: str
+) -> None:
+    """With F = 1.5, 1/Phi spans more than a factor 2: s q inside the layer would not fit 32
+    bits, so sat(s q) keeps its int64 form (the default box's pre-compared form is the
+    ``exported`` case)."""
+    result = export_fixed(
+        ROBOT, GAINS, tmp_path / "export", kind="ismc", parameters="vector", parameter_range=1.5
+    )
+    law = result.law
+    forms = [len(n.value) for n in law.step.nodes if n.op == "satmul"]
+    assert forms == [1, 1, 1]
+    compiled = compile_fixed(
+        result.directory,
+        result.api,
+        n_state=law.n_state,
+        n_wheels=3,
+        build=tmp_path,
+        n_derived=law.n_derived,
+        flags=("-DFX_MUL_HALVES",) if products == "halves" else (),
+    )
+    box = law.parameters
+    assert box is not None
+    # Random rows of the box and rows inside the boundary layer (design parameters).
+    wide, _ = operating_inputs(law, GAINS.column("kd"), 1000, 8)
+    layer = layer_inputs(law, GAINS.column("kd"), 1000, 8)
+    ints = tuple(np.concatenate(pair) for pair in zip(wide, layer, strict=True))
+    p = np.concatenate(
+        [parameter_rows(law, 1000, 8)[0], np.tile(box.to_int(box.values), (1000, 1))]
+    )
+    model, c = law.evaluate_step(*ints, p), compiled.step(*ints, p)
+    for a, b in zip(model, c, strict=True):
+        np.testing.assert_array_equal(a, b)
+    s_over_phi = model[2] / 2.0 ** np.asarray(law.s_fracs) / np.asarray(GAINS.column("phi"))
+    assert np.any(np.abs(s_over_phi) > 1.0) and np.any(np.abs(s_over_phi) < 0.9)
+
+
+def test_the_default_box_compares_s_before_the_product(exported) -> None:
+    result, _ = exported
+    law = result.law
+    if law.kind != "ismc":
+        pytest.skip("the PID has no sat(s/Phi)")
+    for node in (n for n in law.step.nodes if n.op == "satmul"):
+        shift, outside, m, variant = node.value
+        q = law.step.node(node.args[1])
+        # Outside: every q of the box saturates s q; inside, s 2^m still fits 32 bits.
+        q_min = q.lo * 2.0**q.frac
+        assert outside * q_min >= 2.0 ** (shift + 30) * (1 - 1e-6)
+        assert (outside - 1) * 2**m < 2**31 and variant in (1, 2)
 
 
 def test_error_against_the_parametric_double_law(exported) -> None:

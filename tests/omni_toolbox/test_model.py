@@ -132,8 +132,9 @@ def test_wheel_speeds_of_pure_translation_along_wheel_one() -> None:
 
 @given(robots(wheels=3), angles_rad)
 def test_paper_closed_forms(robot: RobotParams, theta: float) -> None:
-    if not np.allclose(robot.wheel_angles, (0.0, 2 * math.pi / 3, 4 * math.pi / 3)):
-        robot = dataclasses.replace(robot, wheel_angles=(0.0, 2 * math.pi / 3, 4 * math.pi / 3))
+    # The closed forms are for this layout exactly: a drawn one 1e-10 rad off (allclose would
+    # keep it) differs from them by 1e-10, above the 1e-12 the comparison asks.
+    robot = dataclasses.replace(robot, wheel_angles=(0.0, 2 * math.pi / 3, 4 * math.pi / 3))
     damping, input_matrix = model.dynamics_matrices(robot, theta)
     expected_damping, expected_input = paper_closed_form(robot, theta)
     assert_rel(damping, expected_damping)

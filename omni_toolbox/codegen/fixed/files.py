@@ -292,14 +292,12 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
     reset_store += [f"  st->s0[{j - 3}] = {{x0{j}}};" for j in range(3, n_state)]
     derive = "  (void) pose; (void) velocity; (void) ref;\n" if law.kind == "pid" else ""
     if law.parameters is not None:
-        # q follows st->p as soon as st->p passes, so that p and q always agree; a refused
-        # st->p stops the step until set_parameters or reset succeeds.
+        # q follows st->p as soon as st->p passes (set_parameters of st->p itself), so that
+        # p and q always agree; a refused st->p stops the step until set_parameters or a
+        # reset accepts p.
         derive += (
-            f"  int32_t q[{m}_N_DERIVED];\n  int i;\n"
-            f"  if ({api}_derive(st->p, q) != {m}_OK) {{\n"
+            f"  if ({api}_set_parameters(st, st->p) != {m}_OK) {{\n"
             f"    st->ready = 0;\n    return {m}_ERR_PARAMETER;\n  }}\n"
-            f"  for (i = 0; i < {m}_N_DERIVED; ++i) st->q[i] = q[i];\n"
-            "  st->ready = 1;\n"
         )
         zero_outputs = "\n".join(f"    {z}" for z in zero)
         step = (

@@ -11,7 +11,7 @@ forward interpolation ``f0 + u D1 + u (u - 1) / 2 D2 + u (u - 1) (u - 2) / 6 D3`
 entries), with the forward differences ``D1, D2, D3``. Its own error is below
 ``h^4 / 24``; what is left is the position's cut in the linear term (``2^-19 D1`` at 128
 segments, ``2^-18 D1`` at 64) and rounding: 2.4e-8 measured at 128 segments (528 B),
-1.2e-7 at 64 (272 B), the error of the quadratic term alone on 128. Linear
+1.2e-7 at 64 (272 B), as much as quadratic interpolation on 128. Linear
 interpolation on 128 segments would be ``h^2 / 8`` = 1.9e-5. Every product fits 32 bits
 (``D1`` is split in two), so a Cortex-M0 needs no 64-bit helper for it. :func:`sincos`
 is the bit-exact model of the C function ``fx_sincos`` the emitter writes.
