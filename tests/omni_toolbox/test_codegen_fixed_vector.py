@@ -7,6 +7,7 @@ C compiled from the header's own conversion macro.
 
 from __future__ import annotations
 
+import math
 import re
 import subprocess
 from pathlib import Path
@@ -231,12 +232,17 @@ def test_the_default_box_compares_s_before_the_product(exported) -> None:
     law = result.law
     if law.kind != "ismc":
         pytest.skip("the PID has no sat(s/Phi)")
-    for node in (n for n in law.step.nodes if n.op == "satmul"):
+    from omni_toolbox.codegen.fixed.runtime_ops import _Q_SLACK
+
+    saturations = [n for n in law.step.nodes if n.op == "satmul"]
+    assert len(saturations) == 3
+    for node in saturations:
         shift, outside, m, variant = node.value
         q = law.step.node(node.args[1])
-        # Outside: every q of the box saturates s q; inside, s 2^m still fits 32 bits.
-        q_min = q.lo * 2.0**q.frac
-        assert outside * q_min >= 2.0 ** (shift + 30) * (1 - 1e-6)
+        # Outside: every integer q can take (its range less the slack) saturates s q;
+        # inside, s 2^m still fits 32 bits.
+        q_min = math.floor(q.lo * 2.0**q.frac) - _Q_SLACK
+        assert outside * q_min >= 2 ** (shift + 30) > (outside - 1) * q_min
         assert (outside - 1) * 2**m < 2**31 and variant in (1, 2)
 
 

@@ -129,8 +129,9 @@ def coefficient_functions(
 ) -> tuple[casadi.Function, casadi.Function, casadi.Function] | None:
     """``(law, setup, init)`` of law ``kind`` in coefficient form (module docstring).
 
-    ``law(x, pose, velocity, ref, p, q) -> (voltage, s, x_next)`` reads from ``p`` only
-    the gains of ``s``, ``Phi``'s reciprocal aside, the voltage limit and ``T_s``;
+    ``law(x, pose, velocity, ref, p, q) -> (voltage, s, x_next)`` reads from ``p`` the
+    gains inside the bracket (``K_p``, ``K_d`` and ``rho``, or ``K_i``; those of ``s``),
+    the voltage limit and ``T_s``, and the rest from ``q``;
     ``setup(p) -> q``; ``init`` is :func:`~omni_toolbox.laws.parametric_initial_state_function`.
     None for an asymmetric layout or a law other than ISMC and PID.
     """

@@ -162,9 +162,10 @@ def _picks_first(op: str, a: list[str], f: list[int]) -> str:
 
     With ``d = |fx - fy|``: the coarser operand is compared with the finer one floored to
     its format (``x 2^d > y`` iff ``x > y >> d``; ``x 2^d < y`` iff ``x <= (y - 1) >> d``),
-    as the model's int64 alignment compares them (no 64-bit compare on a Cortex-M0)."""
+    as the model's int64 alignment compares them (no 64-bit compare on a Cortex-M0). A
+    shift of 31 floors every int32 as any longer one would (and longer ones are undefined)."""
     (x, y), (fx, fy) = a, f
-    d = abs(fx - fy)
+    d = min(abs(fx - fy), 31)
     if d == 0:
         return f"{x} {'<' if op == 'vmin' else '>'} {y}"
     if fx < fy:  # x coarser

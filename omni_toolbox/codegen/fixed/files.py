@@ -133,7 +133,7 @@ def fixed_header_text(
         f"sin/cos: a {len(trig.table(law.trig_bits))}-entry quarter-wave table (Q30) with"
         " cubic interpolation;",
         f"largest error {trig.max_error(law.trig_bits):.2e} (sampled at segment"
-        " edges and on grids; about 1 % below an exhaustive search).",
+        " edges and on grids; at most 1 % below an exhaustive search).",
         "",
         *format_lines,
         "Arrays: pose[3] = [x, y, theta], velocity[3], ref[9] = [P_des, P_des', P_des''],",
@@ -152,7 +152,8 @@ def fixed_header_text(
         f"#define {m}_{k} {v}  /* {text} */" for k, (v, text) in _status(law).items()
     )
     # What the step reads most comes first: a Cortex-M0 load reaches 124 bytes past the
-    # state's address in one instruction (q, s0 and acc, then the gains at the start of p).
+    # state's address in one instruction (q, s0 and acc, then the start of p: the ISMC's
+    # gains; the PID's and the voltage limit lie beyond, one more instruction each).
     members: list[tuple[str, str]] = []
     vector = law.parameters is not None
     if vector:

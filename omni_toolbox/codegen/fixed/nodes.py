@@ -46,11 +46,13 @@ class Node:
     angle input), ``acc`` (an int64 accumulator of the state), ``view`` (an
     accumulator narrowed to int32), ``const``, ``err``/``angerr`` (a wrapped
     difference, checked against ``limit``), ``cos``/``sin``, ``mul`` (the exact rounded
-    product; ``value = (s,)`` where ``fx_mul`` may form it from 16-bit halves), ``add``,
+    product; ``value = (s, variant)`` where ``fx_mul`` may form it from 16-bit halves,
+    :func:`~.products.halves_variant`), ``add``,
     ``sub``, ``neg``, ``twice``, ``fmin``/``fmax`` (with a constant), ``satdiv``
     (``sat(s/Phi)`` in Q30), ``wadd``/``wsub`` (exact int64 sums), ``wmulc``
     (int64 times a constant), ``accadd`` (saturated accumulator update), ``mulsr``
-    (cos/sin in Q15 times a value split in 16-bit halves); with run-time
+    (cos/sin in Q15, or a run-time coefficient cut to 15 bits, ``value = (shift, cut)``,
+    times a value split in 16-bit halves); with run-time
     parameters (:mod:`.runtime_ops`) ``div``, ``sqrt``, ``vmin``/``vmax`` (of two
     run-time values) and ``satmul`` (``sat(s q)`` with ``q = 1/Phi`` a run-time value).
     ``value`` holds the node's integer parameters (a constant, a limit).

@@ -79,7 +79,8 @@ class ParametricFunctions:
         ``(x, pose, velocity, ref, p, q) -> (voltage, s, x_next)``; divides by nothing
         that depends on ``p``.
     setup : casadi.Function
-        ``(p) -> q``, the reciprocals the law multiplies by.
+        ``(p) -> q``: the reciprocals the law multiplies by and, in coefficient form
+        (:mod:`.coefficients`), every product of parameters alone.
     init : casadi.Function
         ``(pose, velocity, ref, p) -> x0`` (eq. (22) for the ISMC).
     """
