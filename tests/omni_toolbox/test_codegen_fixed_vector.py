@@ -140,13 +140,25 @@ def _products(function) -> int:
 
 
 def test_an_asymmetric_layout_keeps_the_general_form() -> None:
+    import dataclasses
+
     from omni_toolbox.codegen.fixed.coefficients import coefficient_functions
-    from omni_toolbox.codegen.fixed.parameters import parametric_functions
+    from omni_toolbox.codegen.fixed.parameters import hoisted_functions, parametric_functions
 
     angles = (0.0, 2.0, 4.0)
     assert coefficient_functions("ismc", angles) is None
     functions = parametric_functions("ismc", angles)
-    assert functions.law.name_in() == ["x", "pose", "velocity", "ref", "p", "q"]
+    # The hoisted general law: only reciprocals in q, and the law itself.
+    assert functions.setup.size1_out(0) == hoisted_functions("ismc", angles).setup.size1_out(0)
+    robot = dataclasses.replace(ROBOT, wheel_angles=angles)
+    p = np.asarray(laws.law_parameters(robot, GAINS))
+    rng = np.random.default_rng(2)
+    x, pose, velocity = rng.normal(0, 0.01, 6), rng.normal(0, 1, 3), rng.normal(0, 0.5, 3)
+    ref = np.concatenate([pose + rng.normal(0, 0.05, 3), rng.normal(0, 0.5, 6)])
+    got = functions.law(x, pose, velocity, ref, p, functions.setup(p))
+    want = laws.parametric_law_function("ismc", angles)(x, pose, velocity, ref, p)[:3]
+    for a, b in zip(got, want, strict=True):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-11, atol=1e-11)
 
 
 def test_no_floating_type_in_the_c(exported) -> None:

@@ -47,7 +47,7 @@ from omni_toolbox.laws import LawKind
 from omni_toolbox.laws.expressions import heading_error
 from omni_toolbox.laws.functions import parametric_initial_state_function
 from omni_toolbox.laws.parameters import state_size
-from omni_toolbox.plant import geometry
+from omni_toolbox.plant import Geometry, geometry
 from omni_toolbox.signals import LAW_PARAMETER_LAYOUT, REFERENCE_LAYOUT, controller_state_layout
 
 if TYPE_CHECKING:
@@ -118,6 +118,25 @@ def _signed_sum(terms: Sequence[tuple[float, casadi.SX]]) -> casadi.SX:
     return total
 
 
+def _wheel_commands(geo: Geometry, body: tuple[casadi.SX, ...]) -> casadi.SX:
+    """``U_C = B_c^T body``: wheel ``i`` gets ``cos d_i b_x + sin d_i b_y + b_theta``."""
+    import casadi as ca
+
+    rows = zip(geo.cosines, geo.sines, strict=True)
+    return ca.vertcat(
+        *(_combination([(cd, body[0]), (sd, body[1]), (1.0, body[2])]) for cd, sd in rows)
+    )
+
+
+def _wheel_forces(geo: Geometry, residual: list[casadi.SX]) -> tuple[casadi.SX, ...]:
+    """``F = B_c r``: the body force and moment (over ``g_f``, ``L``) of wheel values ``r``."""
+    return (
+        _combination(list(zip(geo.cosines, residual, strict=True))),
+        _combination(list(zip(geo.sines, residual, strict=True))),
+        _combination([(1.0, r_j) for r_j in residual]),
+    )
+
+
 def _sat(value: casadi.SX) -> casadi.SX:
     import casadi as ca
 
@@ -150,8 +169,8 @@ def coefficient_functions(
     mass, inertia, arm = g["mass"], g["inertia"], g["body_radius"]
     force, damping = g["force_gain"], g["damping_gain"]
     gram_xx, gram_zz = float(geo.gram[0, 0]), float(geo.gram[2, 2])
-    # sigma of the module docstring times G^-1 = diag(1/G_xx, 1/G_xx, 1/G_zz), so that the
-    # allocation C = B_c^T G^-1 is the wheel matrix B_c^T itself (cos d_i, sin d_i, 1).
+    # sigma holds G^-1 = diag(1/G_xx, 1/G_xx, 1/G_zz): the allocation C = B_c^T G^-1 is
+    # then the wheel matrix B_c^T itself (module docstring).
     sigma = (
         mass / (force * gram_xx),
         mass / (force * gram_xx),
@@ -178,17 +197,11 @@ def coefficient_functions(
         minus_u = k_p[i] * e[i] + k_d[i] * e_dot[i] + last
         w.append(q(sigma[i]) * (r["acceleration"][i] + q(delta[i]) * velocity[i] + minus_u))
     c, sn = ca.cos(pose[2]), ca.sin(pose[2])
-    body = (c * w[0] + sn * w[1], -sn * w[0] + c * w[1], w[2])
-    wheels = zip(geo.cosines, geo.sines, strict=True)
-    command = ca.vertcat(
-        *(_combination([(cd, body[0]), (sd, body[1]), (1.0, body[2])]) for cd, sd in wheels)
-    )
+    command = _wheel_commands(geo, (c * w[0] + sn * w[1], -sn * w[0] + c * w[1], w[2]))
     limit = g["voltage_limit"]
     voltage = ca.fmin(ca.fmax(command, -limit), limit)
-    residual = [voltage[j] - command[j] for j in range(geo.n_wheels)]
-    f_x = _combination(list(zip(geo.cosines, residual, strict=True)))
-    f_y = _combination(list(zip(geo.sines, residual, strict=True)))
-    f_t = _combination([(1.0, r_j) for r_j in residual])
+    # B_w (U_C,sat - U_C) / K_aw per axis: beta times the residual's world force.
+    f_x, f_y, f_t = _wheel_forces(geo, [voltage[j] - command[j] for j in range(geo.n_wheels)])
     world = (c * f_x - sn * f_y, sn * f_x + c * f_y, f_t)
     beta = (force / (mass * k_aw[0]), force / (mass * k_aw[1]), force * arm / (inertia * k_aw[2]))
     integrand = [e[i] + q(beta[i]) * world[i] for i in range(3)]

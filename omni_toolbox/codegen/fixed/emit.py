@@ -243,7 +243,7 @@ _MUL_HALVES = """FX_MUL_CALLED static int32_t fx_mul_{s}(int32_t a, int32_t b) {
 }}
 """
 
-_MUL_INT64 = """static inline int32_t fx_mul_{s}(int32_t a, int32_t b) {{
+_MUL_INT64 = """static inline int32_t {name}(int32_t a, int32_t b) {{
   return (int32_t) (((int64_t) a * b + INT64_C({half})) >> {s});
 }}
 """
@@ -266,7 +266,7 @@ def mul_helpers(variants: Iterable[tuple[int, int]]) -> str:
             s=k, carry=1 << (k - 17), top=1 << (32 - k), low=k - 16, high=48 - k
         )
         name = mul_call(k, variant, "a", "b").split("(")[0]
-        wide += _MUL_INT64.format(s=k, half=1 << (k - 1)).replace(f"fx_mul_{k}(", f"{name}(")
+        wide += _MUL_INT64.format(name=name, s=k, half=1 << (k - 1))
     return _MUL_COMMENT + halves + "#else\n" + wide + "#endif\n"
 
 
@@ -381,7 +381,6 @@ def program_body(
         if node.op == "twice":
             name[node.id] = name[node.args[0]]
             continue
-        expression = _expression(node, nodes, name)
         if node.op == "satmul" and len(node.value) == 4:
             # |s| >= S0: outside the layer for every q; inside, s q in 32 bits (runtime_ops).
             k, outside, m, variant = node.value
@@ -396,6 +395,7 @@ def program_body(
                 f" else if (n{node.id} < -{_ONE_Q30}) n{node.id} = -{_ONE_Q30};"
             )
             continue
+        expression = _expression(node, nodes, name)
         if node.op == "accadd":
             limit = _literal(node.value[0], True)
             lines.append(f"  int64_t n{node.id} = {expression};  /* {_format(node)} */")

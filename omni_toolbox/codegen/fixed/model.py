@@ -94,7 +94,7 @@ def _evaluate(node: Node, v: list[IntArray], nodes: tuple[Node, ...], inputs, ev
     if op == "err":
         return wrap32(args[0] - args[1])
     if op == "angerr":
-        scale, shift = node.value[:2]  # the same integer from int64 or fx_mul_30
+        scale, shift = node.value[:2]  # the same integer from int64 or an fx_mul
         return rshift(wrap32(args[0] - args[1]) * scale, shift)
     if op in ("cos", "sin"):
         return sc[0] if op == "cos" else sc[1]

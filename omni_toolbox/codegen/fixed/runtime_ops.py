@@ -120,7 +120,7 @@ class RuntimeOps:
             frac=30,
             lo=-1.0,
             hi=1.0,
-            value=(shift, *_layer_test(s, q, shift)),
+            value=(shift, *_layer_test(q, shift)),
         )
 
 
@@ -129,7 +129,7 @@ class RuntimeOps:
 _Q_SLACK = 16
 
 
-def _layer_test(s: Node, q: Node, shift: int) -> tuple[int, ...]:
+def _layer_test(q: Node, shift: int) -> tuple[int, ...]:
     """``(S0, m, variant)`` of the pre-compared form of ``satmul`` (module docstring), or ``()``.
 
     The product inside the layer is ``fx_mul_T(s 2^m, q)`` with ``T = shift + m`` one of
