@@ -60,14 +60,7 @@ def _kind(kind: str, scratch: Path, parameters: str = "baked") -> list[Row]:
     build = scratch / f"build-{kind}-{parameters}"  # one per export: ctypes caches by path
     build.mkdir()
     p = None if law.parameters is None else parameter_rows(law, 10_000, 0)[0]
-    compiled = compile_fixed(
-        result.directory,
-        result.api,
-        n_state=law.n_state,
-        n_wheels=3,
-        build=build,
-        n_derived=law.n_derived,
-    )
+    compiled = compile_fixed(law, result.directory, result.api, build=build)
     model, c = law.evaluate_step(*ints, p), compiled.step(*ints, p)
     same = all(np.array_equal(a, b) for a, b in zip(model, c, strict=True))
     lowering = "precise" if law.precise else "fast"

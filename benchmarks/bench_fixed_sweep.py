@@ -242,9 +242,7 @@ def _row(case: SweepCase, kind: LawKind, scratch: Path) -> Row:
     except (FixedPointError, ParameterError) as error:
         return Row(label, float("nan"), "mV", f"refused: {error}")
     law = result.law
-    compiled = compile_fixed(
-        result.directory, result.api, n_state=law.n_state, n_wheels=robot.n_wheels, build=scratch
-    )
+    compiled = compile_fixed(law, result.directory, result.api, build=scratch)
     ints, _ = operating_inputs(law, gains.column("kd"), SAMPLES, SEED)
     tracking = layer_inputs(law, gains.column("kd"), TRACKING_SAMPLES, SEED + 1)
     function = laws.law_function(kind, robot, gains)

@@ -35,9 +35,7 @@ def exported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFa
     directory = tmp_path_factory.mktemp(f"fixed-{request.param}")
     result = export_fixed(ROBOT, GAINS, directory / "export", kind=request.param)
     law = result.law
-    compiled = compile_fixed(
-        result.directory, result.api, n_state=law.n_state, n_wheels=3, build=directory
-    )
+    compiled = compile_fixed(law, result.directory, result.api, build=directory)
     return result, compiled
 
 
@@ -47,14 +45,7 @@ def halves(exported, tmp_path_factory: pytest.TempPathFactory):
     result, _ = exported
     law = result.law
     build = tmp_path_factory.mktemp("fixed-halves")
-    return compile_fixed(
-        result.directory,
-        result.api,
-        n_state=law.n_state,
-        n_wheels=3,
-        build=build,
-        flags=("-DFX_MUL_HALVES",),
-    )
+    return compile_fixed(law, result.directory, result.api, build=build, flags=("-DFX_MUL_HALVES",))
 
 
 def test_no_floating_type_in_the_c(exported) -> None:
@@ -140,7 +131,7 @@ def test_fx_mul_from_halves_is_the_rounded_product(tmp_path: Path) -> None:
     """Both ``fx_mul`` of a Cortex-M0 (the middle term in two words, and ``fx_mul31`` in
     one) against Python's exact integers, under UBSan, at every shift they are used for and
     at the ends of the largest operand ranges proven for each."""
-    from omni_toolbox.codegen.fixed.emit import mul_call, mul_helpers
+    from omni_toolbox.codegen.fixed.helpers import mul_call, mul_helpers
     from omni_toolbox.codegen.fixed.products import HALVES_SHIFTS, halves_fit, halves_variant
 
     shifts = range(HALVES_SHIFTS[0], HALVES_SHIFTS[1] + 1)
@@ -478,9 +469,7 @@ def test_precise_lowering_where_the_fast_one_misses_the_budget(tmp_path: Path) -
     law = result.law
     assert not fast.precise and law.precise and law.trig_bits == fast.trig_bits + 1
     assert fast.step.count("mulks") > law.step.count("mulks")  # no 15-bit constant products
-    compiled = compile_fixed(
-        result.directory, result.api, n_state=law.n_state, n_wheels=3, build=tmp_path
-    )
+    compiled = compile_fixed(law, result.directory, result.api, build=tmp_path)
     # Inputs of their own (seed 4), not those the export measured on (seed 0).
     ints, real = operating_inputs(law, gains.column("kd"), 20_000, 4)
     for a, b in zip(law.evaluate_step(*ints), compiled.step(*ints), strict=True):

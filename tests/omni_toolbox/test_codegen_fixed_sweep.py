@@ -78,9 +78,7 @@ def _sweep(key: str, kind: LawKind, scratch: Path) -> Outcome:
     except (FixedPointError, ParameterError) as error:
         return Outcome(refusal=str(error))
     law = result.law
-    compiled = compile_fixed(
-        result.directory, result.api, n_state=law.n_state, n_wheels=robot.n_wheels, build=scratch
-    )
+    compiled = compile_fixed(law, result.directory, result.api, build=scratch)
     box, _ = operating_inputs(law, gains.column("kd"), SAMPLES, SEED)
     tracking = layer_inputs(law, gains.column("kd"), TRACKING, SEED + 1)
     events = Events()

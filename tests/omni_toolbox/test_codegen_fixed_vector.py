@@ -43,14 +43,7 @@ def exported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFa
         ROBOT, GAINS, directory / "export", kind=request.param, parameters="vector"
     )
     law = result.law
-    compiled = compile_fixed(
-        result.directory,
-        result.api,
-        n_state=law.n_state,
-        n_wheels=3,
-        build=directory,
-        n_derived=law.n_derived,
-    )
+    compiled = compile_fixed(law, result.directory, result.api, build=directory)
     return result, compiled
 
 
@@ -177,13 +170,7 @@ def test_c_equals_the_model_with_each_rows_parameters(
     law = result.law
     if products == "halves":  # the Cortex-M0's fx_mul, on the host
         compiled = compile_fixed(
-            result.directory,
-            result.api,
-            n_state=law.n_state,
-            n_wheels=3,
-            build=tmp_path,
-            n_derived=law.n_derived,
-            flags=("-DFX_MUL_HALVES",),
+            law, result.directory, result.api, build=tmp_path, flags=("-DFX_MUL_HALVES",)
         )
     ints, _ = operating_inputs(law, GAINS.column("kd"), 3000, 5)
     p, _ = parameter_rows(law, 3000, 5)
@@ -215,12 +202,10 @@ def test_a_wide_box_keeps_sat_in_int64_and_c_equals_the_model(
     forms = [len(n.value) for n in law.step.nodes if n.op == "satmul"]
     assert forms == [1, 1, 1]
     compiled = compile_fixed(
+        law,
         result.directory,
         result.api,
-        n_state=law.n_state,
-        n_wheels=3,
         build=tmp_path,
-        n_derived=law.n_derived,
         flags=("-DFX_MUL_HALVES",) if products == "halves" else (),
     )
     box = law.parameters
@@ -390,14 +375,7 @@ def test_vector_export_over_the_sweep(tmp_path: Path, key: str, kind: str) -> No
     result = export_fixed(case.robot, gains, tmp_path / "export", kind=kind, parameters="vector")
     law = result.law
     assert result.accuracy.meets_target, result.accuracy.line()
-    compiled = compile_fixed(
-        result.directory,
-        result.api,
-        n_state=law.n_state,
-        n_wheels=case.robot.n_wheels,
-        build=tmp_path,
-        n_derived=law.n_derived,
-    )
+    compiled = compile_fixed(law, result.directory, result.api, build=tmp_path)
     ints, real = operating_inputs(law, gains.column("kd"), 2000, 9)
     p, p_si = parameter_rows(law, 2000, 9)
     model = law.evaluate_step(*ints, p)

@@ -17,8 +17,8 @@ its CasADi instruction list to integer-only C99 (``int32`` values, ``int64`` pro
   makes, :class:`FixedLaw` (step, reset and setup, their formats and evaluation);
 * :mod:`.model`: the bit-accurate NumPy model, with overflow and saturation counts;
 * :mod:`.inputs`, :mod:`.accuracy`: random inputs of the ranges; the error against double;
-* :mod:`.emit`, :mod:`.files`, :mod:`.parameter_text`: the C text; :mod:`.harness`: the C
-  driven by ctypes;
+* :mod:`.emit`, :mod:`.helpers`, :mod:`.files`, :mod:`.parameter_text`: the C text;
+  :mod:`.harness`: the C driven by ctypes;
 * :mod:`.export`: writes an export; :mod:`.verify`: its verification;
 * :mod:`.montecarlo`: the model on campaign plants; :mod:`.pil`, :mod:`.pil_loop`: on
   emulated Cortex-M (back to back and instructions; closed loop with the plant on target).

@@ -12,13 +12,11 @@ is an arithmetic shift, and converting a ``uint32_t`` above ``INT32_MAX`` to
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-
-from omni_toolbox.codegen.fixed import trig
+from omni_toolbox.codegen.fixed.helpers import mul_call
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.codegen.fixed.nodes import Node, Program, sum_plan
 
-__all__ = ["RUNTIME_HELPERS", "live_nodes", "mul_call", "mul_helpers", "program_body", "table_text"]
+__all__ = ["live_nodes", "node_table", "program_body"]
 
 _ONE_Q30 = 1 << 30
 
@@ -207,105 +205,6 @@ def _runtime_expression(node: Node, a: list[str], f: list[int]) -> str:
     return f"{product} >= {one} ? {_ONE_Q30} : ({product} <= -{one} ? -{_ONE_Q30} : {inside})"
 
 
-_MUL_COMMENT = """
-/* fx_mul_S(a, b) = round(a b / 2^S), exactly (ties up), one function per shift S (a constant
-   shift costs no instructions): int64, or, where the 64-bit multiply is a library call
-   (ARMv6-M, ARMv8-M Baseline; FX_MUL_HALVES forces it), from four 16 x 16-bit products in
-   32 bits, for 17 <= S <= 32 (the export proves every term of each call within int32):
-   a b + 2^(S-1) = ah bh 2^32 + y 2^16 + (al bl mod 2^16), y = ah bl + al bh
-   + (al bl >> 16) + 2^(S-17) in 33 bits (two words), and the result is
-   ah bh 2^(32-S) + (y >> (S-16)). fx_mul31_S is the same where the export proves y itself
-   within int32 (one word). All give the same integer. */
-#if defined(FX_MUL_HALVES) || defined(__ARM_ARCH_6M__) || defined(__ARM_ARCH_8M_BASE__)
-#if defined(__GNUC__)
-#define FX_MUL_CALLED __attribute__((noinline))  /* one copy each: inlined, it costs flash */
-#else
-#define FX_MUL_CALLED
-#endif
-"""
-
-_MUL31_HALVES = """FX_MUL_CALLED static int32_t fx_mul31_{s}(int32_t a, int32_t b) {{
-  const int32_t ah = a >> 16, bh = b >> 16;
-  const uint32_t al = (uint32_t) a & 0xFFFFu, bl = (uint32_t) b & 0xFFFFu;
-  const int32_t y = ah * (int32_t) bl + (int32_t) al * bh + (int32_t) ((al * bl) >> 16) + {carry};
-  return ah * bh * {top} + (y >> {low});
-}}
-"""
-
-_MUL_HALVES = """FX_MUL_CALLED static int32_t fx_mul_{s}(int32_t a, int32_t b) {{
-  const int32_t ah = a >> 16, bh = b >> 16;
-  const uint32_t al = (uint32_t) a & 0xFFFFu, bl = (uint32_t) b & 0xFFFFu;
-  const int32_t c1 = ah * (int32_t) bl;
-  const int32_t c2 = (int32_t) al * bh + (int32_t) ((al * bl) >> 16) + {carry};
-  const uint32_t low = (uint32_t) c1 + (uint32_t) c2;
-  const int32_t high = (int32_t) (low < (uint32_t) c1) - (c1 < 0) - (c2 < 0);
-  return ah * bh * {top} + (int32_t) ((low >> {low}) | ((uint32_t) high << {high}));
-}}
-"""
-
-_MUL_INT64 = """static inline int32_t {name}(int32_t a, int32_t b) {{
-  return (int32_t) (((int64_t) a * b + INT64_C({half})) >> {s});
-}}
-"""
-
-
-def mul_call(shift: int, variant: int, a: str, b: str) -> str:
-    """C of the call of the ``fx_mul`` of ``variant`` (:func:`~.products.halves_variant`)."""
-    return f"fx_mul{'31' if variant == 2 else ''}_{shift}({a}, {b})"
-
-
-def mul_helpers(variants: Iterable[tuple[int, int]]) -> str:
-    """The ``fx_mul`` of each ``(shift, variant)`` (shifts in
-    :data:`~.products.HALVES_SHIFTS`, variants 1 and 2 of :func:`~.products.halves_variant`):
-    the C text, from halves on ARMv6-M and in int64 elsewhere."""
-    chosen = sorted(set(variants))
-    halves, wide = "", ""
-    for k, variant in chosen:
-        template = _MUL31_HALVES if variant == 2 else _MUL_HALVES
-        halves += template.format(
-            s=k, carry=1 << (k - 17), top=1 << (32 - k), low=k - 16, high=48 - k
-        )
-        name = mul_call(k, variant, "a", "b").split("(")[0]
-        wide += _MUL_INT64.format(name=name, s=k, half=1 << (k - 1))
-    return _MUL_COMMENT + halves + "#else\n" + wide + "#endif\n"
-
-
-RUNTIME_HELPERS = {
-    "div": """
-/* round(num / den) for den > 0, halves away from zero (C99 division truncates).
-   One copy, not one per call: each inlined 64-bit division costs about 60 bytes. */
-#if defined(__GNUC__)
-__attribute__((noinline))
-#endif
-static int32_t fx_div(int64_t num, int64_t den) {
-  const int64_t half = den / 2;
-  return (int32_t) (num >= 0 ? (num + half) / den : -((-num + half) / den));
-}
-""",
-    "sqrt": """
-/* floor(sqrt(m)), bit by bit (one copy, as fx_div). */
-#if defined(__GNUC__)
-__attribute__((noinline))
-#endif
-static int32_t fx_isqrt(uint64_t m) {
-  uint64_t root = 0, bit = UINT64_C(1) << 62;
-  while (bit > m) bit >>= 2;
-  while (bit != 0) {
-    if (m >= root + bit) {
-      m -= root + bit;
-      root = (root >> 1) + bit;
-    } else {
-      root >>= 1;
-    }
-    bit >>= 2;
-  }
-  return (int32_t) root;
-}
-""",
-}
-"""C helpers of the setup of run-time parameters, per operation (``div``, ``sqrt``)."""
-
-
 def _format(node: Node) -> str:
     kind = "int64" if node.wide else "int32"
     if node.op == "angle":
@@ -418,62 +317,6 @@ def program_body(
                 value = _round_shift(name[index], node.frac - frac)
             body = body.replace(f"{{{output}{j}}}", value)
     return body
-
-
-def table_text(bits: int = trig.SEGMENT_BITS) -> str:
-    """The sine table of ``2^bits`` segments as a C array definition."""
-    rows = []
-    values = list(trig.table(bits))
-    for start in range(0, len(values), 6):
-        rows.append("  " + ", ".join(str(v) for v in values[start : start + 6]))
-    return f"static const int32_t fx_sin_table[{len(values)}] = {{\n" + ",\n".join(rows) + "\n};\n"
-
-
-def sincos_text(table_bits: int = trig.SEGMENT_BITS) -> str:
-    """``fx_sincos``: the C of :func:`omni_toolbox.codegen.fixed.trig.sincos`."""
-    shifts = trig.interpolation(table_bits)
-    bits, wf = shifts.fraction_bits, shifts.w_frac
-    half = 1 << (wf - 1)
-    return (
-        table_text(table_bits)
-        + "\n/* sin(r pi/2 / 2^30) in Q30, 0 <= r <= 2^30: table and cubic (Newton forward)\n"
-        + "   interpolation f0 + u d1 + u (u-1)/2 d2 + u (u-1) (u-2)/6 d3, every product\n"
-        + "   within 32 bits (d1 split in two). */\n"
-        + "static int32_t fx_quarter(uint32_t r) {\n"
-        + f"  const uint32_t i = r >> {bits};\n"
-        + f"  const uint32_t t = r & {(1 << bits) - 1}u;\n"
-        + f"  const int32_t ul = (int32_t) (t >> {bits - shifts.u_bits});\n"
-        + f"  const int32_t u = (int32_t) (t >> {shifts.u_shift});\n"
-        + "  const int32_t f0 = fx_sin_table[i];\n"
-        + "  const int32_t f1 = fx_sin_table[i + 1u];\n"
-        + "  const int32_t f2 = fx_sin_table[i + 2u];\n"
-        + "  const int32_t d1 = f1 - f0;\n"
-        + "  const int32_t e1 = f2 - f1;\n"
-        + "  const int32_t d2 = e1 - d1;  /* differences of differences: no term near 2^31 */\n"
-        + "  const int32_t d3 = (fx_sin_table[i + 3u] - f2 - e1) - d2;\n"
-        + f"  const int32_t high = (d1 >> {trig.SPLIT}) * ul;\n"
-        + f"  const int32_t low = (d1 & {(1 << trig.SPLIT) - 1}) * ul;\n"
-        + f"  const int32_t linear = (high + ((low + {1 << (trig.SPLIT - 1)}) >> {trig.SPLIT})"
-        + f" + {1 << (shifts.u_bits - trig.SPLIT - 1)}) >> {shifts.u_bits - trig.SPLIT};\n"
-        + "  const int32_t w = (int32_t) (((uint32_t) u * (65536u - (uint32_t) u))"
-        + f" >> {33 - wf});\n"
-        + f"  const int32_t c = (((w * (131072 - u)) >> 16) * {trig.THIRD}) >> 16;\n"
-        + f"  return f0 + linear - ((w * d2 + {half}) >> {wf}) + ((c * d3 + {half}) >> {wf});\n"
-        + "}\n\n"
-        + "/* cos and sin (Q30) of a binary angle, by quadrant symmetry. */\n"
-        + "static void fx_sincos(int32_t angle, int32_t *c, int32_t *s) {\n"
-        + "  const uint32_t u = (uint32_t) angle;\n"
-        + "  const uint32_t r = u & 0x3FFFFFFFu;\n"
-        + "  const int32_t sr = fx_quarter(r);\n"
-        + "  const int32_t cr = fx_quarter(0x40000000u - r);\n"
-        + "  switch (u >> 30) {\n"
-        + "  case 0u: *c = cr; *s = sr; break;\n"
-        + "  case 1u: *c = -sr; *s = cr; break;\n"
-        + "  case 2u: *c = -cr; *s = -sr; break;\n"
-        + "  default: *c = sr; *s = -cr; break;\n"
-        + "  }\n"
-        + "}\n"
-    )
 
 
 def node_table(law: FixedLaw) -> list[str]:

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET, Accuracy
-from omni_toolbox.codegen.fixed.emit import mul_helpers, node_table, program_body, sincos_text
+from omni_toolbox.codegen.fixed.emit import node_table, program_body
+from omni_toolbox.codegen.fixed.helpers import mul_helpers, sincos_text
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.codegen.fixed.parameter_text import (
     derive_text,

@@ -12,11 +12,15 @@ import ctypes
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.codegen.build import compile_shared
+
+if TYPE_CHECKING:
+    from omni_toolbox.codegen.fixed.lowered import FixedLaw
 
 __all__ = ["HARNESS", "CompiledFixed", "compile_fixed"]
 
@@ -179,20 +183,20 @@ def _null_or(array: np.ndarray | None) -> ctypes.c_void_p:
 
 
 def compile_fixed(
+    law: FixedLaw,
     directory: Path,
     api: str,
     *,
-    n_state: int,
-    n_wheels: int,
     build: Path,
-    n_derived: int = 0,
     flags: Sequence[str] = (),
 ) -> CompiledFixed:
-    """Compile ``directory/<api>.c`` with :data:`HARNESS` into ``build``.
+    """Compile ``directory/<api>.c``, the export of ``law``, with :data:`HARNESS` into
+    ``build`` (the state, wheel and ``q`` sizes are the law's).
 
-    ``n_derived`` > 0: an export with run-time parameters (``q`` of that size).
     ``flags``: further compiler flags (``-DFX_MUL_HALVES``: the products of a Cortex-M0).
     """
+    n_state, n_derived = law.n_state, law.n_derived
+    n_wheels = len(law.step.outputs["voltage"])
     load = "\n".join(f"  st->s0[{j - 3}] = (int32_t) x[{j}];" for j in range(3, n_state))
     save = "\n".join(f"  x[{j}] = st->s0[{j - 3}];" for j in range(3, n_state))
     harness = build / f"{api}_fixed_harness.c"

@@ -159,15 +159,7 @@ def verify_fixed(
 
         def built(directory: Path, flags: tuple[str, ...] = ()) -> CompiledFixed:
             directory.mkdir(exist_ok=True)
-            return compile_fixed(
-                result.directory,
-                result.api,
-                n_state=law.n_state,
-                n_wheels=len(law.step.outputs["voltage"]),
-                build=directory,
-                n_derived=law.n_derived,
-                flags=flags,
-            )
+            return compile_fixed(law, result.directory, result.api, build=directory, flags=flags)
 
         compiled = built(build)
         subprocess.run(
