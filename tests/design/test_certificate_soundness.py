@@ -1,0 +1,427 @@
+"""The certificate checked against the simulator: an oracle written on the public API only.
+
+:func:`violations` tunes with :func:`design.tune.tune` and, when the design is
+certified, runs the project's own simulator (:func:`omni_toolbox.simulate.simulate_batch`,
+ideal sensing, no voltage saturation) on every corner of the uncertainty box
+(``UncertaintySpec.corners``; the nominal robot alone for an exact box), with
+every worst-sign constant load within the box's load bounds, on each design
+scenario from its initial pose. It returns, per axis, ``max |s| / Phi`` over all
+samples (``s`` as the controller computes it, ``BatchResults.s``) and the largest
+tracking error of the last second over ``Design.steady_error_bound``, and the
+largest wheel voltage against the certificate's need. A sound certificate keeps
+both ratios at most 1 and the voltage within the need.
+
+The rows of issue 21 (certificates the simulator broke) and a seeded table of
+randomised robots, boxes, sample rates and loads are the cases. The simulator is
+independent of the design code; nothing here reads ``design`` internals.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+
+from design.specs import PoleSpec
+from design.tune import DEFAULT_SCENARIOS, tune
+from omni_toolbox.disturbances import ConstantLoad
+from omni_toolbox.exceptions import SpecError
+from omni_toolbox.params import RobotParams, stack_params
+from omni_toolbox.scenarios import SCENARIOS, Scenario
+from omni_toolbox.simulate import simulate_batch
+from omni_toolbox.uncertainty import UncertaintySpec
+
+__all__ = [
+    "LIFTED_VOLTAGE",
+    "Violations",
+    "corner_plants",
+    "simulate_design",
+    "violations",
+    "worst_sign_loads",
+]
+
+Array = npt.NDArray[np.float64]
+
+LIFTED_VOLTAGE = 1e6
+"""V: the drives' limit in the simulations, so that no wheel is clipped (saturation is
+checked against the certificate's need instead)."""
+
+STEADY_WINDOW = 1.0
+"""s: the steady error is the largest ``|e|`` over the last second of each scenario."""
+
+_LOG_VALUES = 3e7
+"""Largest ``runs x samples`` simulated in one batch (the log of a batch stays ~100 MB)."""
+
+_SLACK = 1e-9
+"""Relative tolerance of the comparisons (rounding of the compiled loop)."""
+
+EXACT = UncertaintySpec(
+    mass=0.0,
+    inertia=0.0,
+    torque_constant=0.0,
+    armature_resistance=0.0,
+    wheel_radius=0.0,
+    force=0.0,
+    torque=0.0,
+)
+"""Every parameter exact, no load."""
+
+
+def _tiny(relative: float, force: float = 0.0, torque: float = 0.0) -> UncertaintySpec:
+    """Every relative parameter within ``+-relative``, loads within ``force``, ``torque``."""
+    return UncertaintySpec(
+        mass=relative,
+        inertia=relative,
+        torque_constant=relative,
+        armature_resistance=relative,
+        wheel_radius=relative,
+        force=force,
+        torque=torque,
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class Violations:
+    """How far the simulator goes beyond what a design's certificate claims.
+
+    Attributes
+    ----------
+    certified : bool
+        Whether :func:`design.tune.tune` certified the design (else nothing was simulated).
+    reason : str
+        The certificate's one line, or the refusal.
+    s_ratio : tuple of 3 float
+        Per axis, ``max |s| / Phi`` over every sample, plant, load and scenario (NaN on an
+        axis with ``Phi = 0``).
+    error_ratio : tuple of 3 float
+        Per axis, the largest ``|e|`` of the last second over ``steady_error_bound``
+        (NaN where the bound is 0).
+    max_voltage : float
+        The largest ``|u_k|`` of any wheel, V (drives not clipped).
+    voltage_need : float
+        The certificate's largest per-wheel need, V.
+    runs : int
+        Closed loops simulated.
+    """
+
+    certified: bool
+    reason: str
+    s_ratio: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    error_ratio: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    max_voltage: float = math.nan
+    voltage_need: float = math.nan
+    runs: int = 0
+
+    @property
+    def worst(self) -> float:
+        """The largest of the ratios (``|s| / Phi`` and steady error / bound); 0 if none."""
+        values = [v for v in (*self.s_ratio, *self.error_ratio) if not math.isnan(v)]
+        return max(values, default=0.0)
+
+    @property
+    def voltage_ratio(self) -> float:
+        """Largest simulated wheel voltage over the certificate's need."""
+        return self.max_voltage / self.voltage_need
+
+    def summary(self) -> str:
+        """One line with every figure (for assertion messages and the report)."""
+        if not self.certified:
+            return f"not certified: {self.reason}"
+        s = ", ".join(f"{v:.3g}" for v in self.s_ratio)
+        e = ", ".join(f"{v:.3g}" for v in self.error_ratio)
+        return (
+            f"max|s|/Phi (x, y, theta) = {s}; steady error / bound = {e}; "
+            f"max wheel {self.max_voltage:.3g} V of the claimed {self.voltage_need:.3g} V "
+            f"({self.runs} runs)"
+        )
+
+
+def corner_plants(robot: RobotParams, box: UncertaintySpec) -> list[RobotParams]:
+    """Every corner of ``box`` around ``robot`` (the nominal robot alone for an exact box)."""
+    return box.corners(robot)
+
+
+def worst_sign_loads(box: UncertaintySpec) -> list[ConstantLoad]:
+    """Constant world-frame loads at the box's bounds, every sign (16, or fewer if one is 0).
+
+    The planar bound is on the length ``|[F_x, F_y]| <= force``: the force points along
+    +-x, +-y and the four diagonals (length ``force``), each with the moment ``+-torque``.
+    """
+    force, torque = box.force, box.torque
+    diagonal = force / math.sqrt(2.0)
+    planar = [(force, 0.0), (-force, 0.0), (0.0, force), (0.0, -force)]
+    planar += [(sx * diagonal, sy * diagonal) for sx, sy in itertools.product((1, -1), repeat=2)]
+    loads: dict[tuple[float, float, float], ConstantLoad] = {}
+    for (fx, fy), sign in itertools.product(planar, (1.0, -1.0)):
+        key = (fx + 0.0, fy + 0.0, sign * torque + 0.0)
+        loads.setdefault(key, ConstantLoad(fx=key[0], fy=key[1], m=key[2]))
+    return list(loads.values())
+
+
+def _scenario(case: str | Scenario) -> Scenario:
+    return SCENARIOS[case] if isinstance(case, str) else case
+
+
+def simulate_design(
+    design: Any,
+    robot: RobotParams,
+    box: UncertaintySpec,
+    loads: Sequence[ConstantLoad] | None = None,
+    scenarios: Sequence[str | Scenario] = DEFAULT_SCENARIOS,
+    *,
+    lift_voltage: bool = True,
+) -> tuple[Array, Array, Array, int]:
+    """Peaks of a design in the simulator, certified or not (module docstring).
+
+    Parameters
+    ----------
+    design : Design
+        What :func:`design.tune.tune` returned.
+    robot : RobotParams
+        The nominal robot (the controller's).
+    box : UncertaintySpec
+        Its corners are the plants; its load bounds give the loads when ``loads`` is None.
+    loads : sequence of ConstantLoad, optional
+        Default :func:`worst_sign_loads` of ``box``.
+    scenarios : sequence of str or Scenario
+        Each from its initial pose, for its duration.
+    lift_voltage : bool
+        Simulate controller and plants with a limit of :data:`LIFTED_VOLTAGE` (no clipping).
+
+    Returns
+    -------
+    s_peak : ndarray, shape (3,)
+        Largest ``|s|`` per axis.
+    steady_peak : ndarray, shape (3,)
+        Largest ``|e|`` per axis over the last :data:`STEADY_WINDOW` of each scenario.
+    voltage_peak : ndarray, shape (n,)
+        Largest ``|u_k|`` per wheel, V.
+    runs : int
+        Closed loops simulated.
+    """
+    loads = worst_sign_loads(box) if loads is None else list(loads)
+    if lift_voltage:
+        nominal = dataclasses.replace(robot, voltage_limit=LIFTED_VOLTAGE)
+        plants = [
+            dataclasses.replace(p, voltage_limit=LIFTED_VOLTAGE) for p in corner_plants(robot, box)
+        ]
+    else:
+        nominal, plants = robot, corner_plants(robot, box)
+    pairs = list(itertools.product(plants, loads))
+    s_peak = np.zeros(3)
+    steady_peak = np.zeros(3)
+    voltage_peak = np.zeros(len(robot.wheel_angles))
+    sample_time = design.gains.sample_time
+    for case in map(_scenario, scenarios):
+        samples = round(case.duration / sample_time) + 1
+        chunk = max(1, int(_LOG_VALUES // samples))
+        for start in range(0, len(pairs), chunk):
+            part = pairs[start : start + chunk]
+            runs = simulate_batch(
+                "ismc",
+                case.trajectory,
+                case.initial_pose,
+                robot=nominal,
+                plant_robot=stack_params([p for p, _ in part]),
+                gains=design.gains,
+                disturbances=[[load] for _, load in part],
+                duration=case.duration,
+            )
+            s_peak = np.maximum(s_peak, np.max(np.abs(runs.s), axis=(0, 1)))
+            steady = runs.t >= runs.t[-1] - STEADY_WINDOW - 1e-9 * sample_time
+            steady_error = np.max(np.abs(runs.error[:, steady]), axis=(0, 1))
+            steady_peak = np.maximum(steady_peak, steady_error)
+            voltage_peak = np.maximum(voltage_peak, np.max(np.abs(runs.voltage), axis=(0, 1)))
+    return s_peak, steady_peak, voltage_peak, len(pairs) * len(scenarios)
+
+
+def _ratio(value: Array, bound: Array) -> tuple[float, float, float]:
+    out = [float(v / b) if b > 0.0 else math.nan for v, b in zip(value, bound, strict=True)]
+    return (out[0], out[1], out[2])
+
+
+def violations(
+    robot: RobotParams,
+    box: UncertaintySpec,
+    loads: Sequence[ConstantLoad] | None,
+    tune_kwargs: Mapping[str, Any],
+    scenarios: Sequence[str | Scenario] = DEFAULT_SCENARIOS,
+) -> Violations:
+    """Tune ``robot`` for ``box`` on ``scenarios`` and measure what the simulator does.
+
+    Parameters
+    ----------
+    robot : RobotParams
+        The nominal robot.
+    box : UncertaintySpec
+        The uncertainty box given to ``tune`` and whose corners are simulated.
+    loads : sequence of ConstantLoad or None
+        The constant loads simulated; None: :func:`worst_sign_loads` of ``box``.
+    tune_kwargs : mapping
+        Further keyword arguments of :func:`design.tune.tune` (``spec``,
+        ``sample_time``, ...).
+    scenarios : sequence of str or Scenario
+        The design scenarios, given to ``tune`` and simulated.
+
+    Returns
+    -------
+    Violations
+        ``certified=False`` (nothing simulated) when ``tune`` refuses or does not certify.
+    """
+    try:
+        design = tune(robot, uncertainty=box, scenarios=list(scenarios), **tune_kwargs)
+    except SpecError as error:
+        return Violations(False, str(error))
+    certificate = design.certificate
+    assert certificate is not None  # tune always attaches one
+    if not certificate.certified:
+        return Violations(False, certificate.reason)
+    s_peak, steady_peak, voltage_peak, runs = simulate_design(design, robot, box, loads, scenarios)
+    phi = np.array(design.gains.column("phi"), dtype=float)
+    steady_bound = np.array(design.steady_error_bound, dtype=float)
+    return Violations(
+        True,
+        certificate.reason,
+        s_ratio=_ratio(s_peak, phi),
+        error_ratio=_ratio(steady_peak, steady_bound),
+        max_voltage=float(np.max(voltage_peak)),
+        voltage_need=float(max(certificate.voltage_needed)),
+        runs=runs,
+    )
+
+
+def assert_sound(result: Violations) -> None:
+    """Not certified, or certified and every claim the simulator can check holds."""
+    if not result.certified:
+        return
+    assert result.worst <= 1.0 + _SLACK, result.summary()
+    assert result.max_voltage <= result.voltage_need * (1.0 + _SLACK), result.summary()
+
+
+# ---------------------------------------------------------------------------------------
+# The oracle itself.
+
+
+def test_the_loads_are_at_the_bounds_with_every_sign() -> None:
+    box = _tiny(0.0, force=2.0, torque=0.2)
+    loads = worst_sign_loads(box)
+    assert len(loads) == 16
+    forces = np.array([[load.fx, load.fy, load.m] for load in loads])
+    np.testing.assert_allclose(np.hypot(forces[:, 0], forces[:, 1]), 2.0)
+    np.testing.assert_allclose(np.abs(forces[:, 2]), 0.2)
+    assert len({tuple(row) for row in forces.round(12)}) == 16
+    assert [(load.fx, load.fy, load.m) for load in worst_sign_loads(EXACT)] == [(0.0, 0.0, 0.0)]
+    assert len(worst_sign_loads(_tiny(0.0, torque=0.1))) == 2
+
+
+def test_an_exact_box_has_the_nominal_robot_as_its_only_corner() -> None:
+    robot = RobotParams.default()
+    assert corner_plants(robot, EXACT) == [robot]
+    assert len(corner_plants(robot, _tiny(0.01))) == 32
+
+
+def test_the_oracle_sees_a_certificate_that_is_too_small() -> None:
+    """Phi and rho shrunk 1000-fold on a default design: the ratio must exceed 1."""
+    robot = RobotParams.default()
+    box = _tiny(0.05, force=1.0, torque=0.1)
+    design = tune(robot, PoleSpec(omega_n=4.0, zeta=1.0), uncertainty=box, allow_saturation=True)
+    x, y, theta = (
+        dataclasses.replace(a, rho=a.rho * 1e-3, phi=a.phi * 1e-3) for a in design.gains.axes
+    )
+    weak_axes = (x, y, theta)
+    weak = dataclasses.replace(
+        design, gains=dataclasses.replace(design.gains, axes=weak_axes, spec={})
+    )
+    s_peak, _, _, runs = simulate_design(weak, robot, box, scenarios=["circle"])
+    assert runs == 32 * 16
+    assert np.any(s_peak > np.array(weak.gains.column("phi")))
+
+
+# ---------------------------------------------------------------------------------------
+# Issue 21: the six certificates the simulator broke.
+
+_GEAR_50: dict[str, Any] = {"gear_ratio": 50.0, "voltage_limit": 48.0}
+
+ISSUE_ROWS: dict[str, tuple[dict[str, Any], UncertaintySpec, dict[str, Any]]] = {
+    "default exact omega_n 1": ({}, EXACT, {"spec": PoleSpec(omega_n=1.0, zeta=1.0)}),
+    "default exact omega_n 1 200 Hz": (
+        {},
+        EXACT,
+        {"spec": PoleSpec(omega_n=1.0, zeta=1.0), "sample_time": 1 / 200},
+    ),
+    "default 0.02 % omega_n 1 200 Hz": (
+        {},
+        _tiny(2e-4),
+        {"spec": PoleSpec(omega_n=1.0, zeta=1.0), "sample_time": 1 / 200},
+    ),
+    "R_a 2 ohm 0.02 % omega_n 4": (
+        {"armature_resistance": 2.0},
+        _tiny(2e-4),
+        {"spec": PoleSpec(omega_n=4.0, zeta=1.0)},
+    ),
+    "gear 50 48 V exact omega_n 2": (_GEAR_50, EXACT, {"spec": PoleSpec(omega_n=2.0, zeta=1.0)}),
+    "gear 50 48 V loads 2 N 0.2 N m omega_n 2 200 Hz": (
+        _GEAR_50,
+        _tiny(0.0, force=2.0, torque=0.2),
+        {"spec": PoleSpec(omega_n=2.0, zeta=1.0), "sample_time": 1 / 200},
+    ),
+}
+"""Issue 21's table: robot changes from the default, box, tune options."""
+
+
+@pytest.mark.parametrize("row", list(ISSUE_ROWS))
+def test_issue_21_rows_are_sound(row: str) -> None:
+    changes, box, options = ISSUE_ROWS[row]
+    robot = dataclasses.replace(RobotParams.default(), **changes)
+    assert_sound(violations(robot, box, None, options))
+
+
+# ---------------------------------------------------------------------------------------
+# A seeded table of random robots, boxes, sample rates and loads.
+
+
+_RANDOM_BOXES = (0.0, 1e-4, 0.1, 2e-4, 1e-3, 0.0, 0.01, 0.03)
+"""The relative spread of the box of case ``seed`` (exact to 10 %, tiny ones included)."""
+
+
+def _random_case(seed: int) -> tuple[RobotParams, UncertaintySpec, dict[str, Any]]:
+    """A robot within +-30 % of the default, a box from exact to 10 %, 200 Hz-5 kHz, loads.
+
+    Mass, inertia, wheel radius, torque constant, resistance and gear ratio each within
+    +-30 % of the default robot's, the voltage limit 24-48 V; the box's relative spread is
+    ``_RANDOM_BOXES[seed % 8]``, its loads 0 (three cases in ten) or up to 2 N and 0.2 N m;
+    the sample rate log-uniform in 200 Hz-5 kHz; ``omega_n`` in 1-5 rad/s, ``zeta = 1``.
+    """
+    rng = np.random.default_rng(seed)
+    base = RobotParams.default()
+    names = ("mass", "inertia", "wheel_radius", "torque_constant", "armature_resistance")
+    changes: dict[str, Any] = {
+        n: float(getattr(base, n) * rng.uniform(0.7, 1.3)) for n in (*names, "gear_ratio")
+    }
+    changes["voltage_limit"] = float(rng.uniform(24.0, 48.0))
+    robot = dataclasses.replace(base, **changes, back_emf_constant=None)
+    relative = _RANDOM_BOXES[seed % len(_RANDOM_BOXES)]
+    loaded = rng.uniform() >= 0.3
+    force = float(rng.uniform(0.0, 2.0)) if loaded else 0.0
+    torque = float(rng.uniform(0.0, 0.2)) if loaded else 0.0
+    box = _tiny(relative, force=force, torque=torque)
+    rate = float(np.exp(rng.uniform(math.log(200.0), math.log(5000.0))))
+    omega_n = float(rng.uniform(1.0, 5.0))
+    return robot, box, {"spec": PoleSpec(omega_n=omega_n, zeta=1.0), "sample_time": 1 / rate}
+
+
+RANDOM_SEEDS = range(8)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", RANDOM_SEEDS)
+def test_random_designs_are_sound(seed: int) -> None:
+    robot, box, options = _random_case(seed)
+    assert_sound(violations(robot, box, None, options))
