@@ -23,9 +23,19 @@ certificate holds (``|s| <= Phi`` and the error bound for every plant of the
 uncertainty box and every load within its bounds, on the design scenarios from
 their initial poses, because no wheel needs more than the voltage limit),
 False when ``tune`` was told to write gains whose certificate does not hold
-(``--allow-saturation``), and None when unknown (the defaults, or a file written
-before the field existed). ``certificate`` is the one-line statement or reason,
-e.g. ``"not certified: the drives saturate (wheel 2 needs 31 V of 24 V ...)"``.
+(``--allow-saturation``), and None when nothing is claimed (the defaults, and a
+file of them the tool wrote and sealed). ``certificate`` is the one-line statement
+or reason, e.g. ``"not certified: the drives saturate (wheel 2 needs 31 V of 24 V ...)"``.
+
+Every file :meth:`Gains.to_toml` writes also carries a ``seal`` beside them: the
+digest of the gains, robot, uncertainty box and loads, scenarios, sample time,
+the claim itself and the tool's version (:mod:`omni_toolbox.certificate_seal`).
+:meth:`Gains.from_dict` reads a file whose seal is missing or does not match as
+``certified = False`` with the reason
+``"the certificate does not match the gains/robot it was issued for (...)"``
+(or, for a file with neither seal nor claim, ``"the file carries no sealed
+certificate ..."``): an edited claim (``certified = true`` over other gains),
+edited gains or deleted certificate lines claim nothing the tool did not compute.
 
 Sanity, on construction: every gain finite and positive (``rho``, ``Phi`` may
 be 0); ``rho >= delta`` where the ``[spec]`` table records the
@@ -42,12 +52,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from omni_toolbox.certificate_seal import SEAL_KEY, check_seal, seal
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import InputFileError, ParameterError, ParameterTypeError
 from omni_toolbox.params import RobotParams
@@ -314,7 +325,21 @@ class Gains:
     # -- TOML ----------------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, Any]:
-        """A TOML-ready mapping: ``sample_time``, one table per axis, and provenance tables."""
+        """A TOML-ready mapping: ``sample_time``, the claim and its seal, axes, provenance.
+
+        The ``seal`` (:func:`omni_toolbox.certificate_seal.seal`) is the digest of
+        everything else in the mapping; :meth:`from_dict` checks it.
+        """
+        data = self._unsealed()
+        sealed = {"sample_time": data.pop("sample_time")}
+        for key in ("certified", "certificate"):
+            if key in data:
+                sealed[key] = data.pop(key)
+        sealed[SEAL_KEY] = seal({**sealed, **data})
+        return {**sealed, **data}
+
+    def _unsealed(self) -> dict[str, Any]:
+        """:meth:`to_dict` without the seal: what the seal is the digest of."""
         data: dict[str, Any] = {"sample_time": self.sample_time}
         if self.certified is not None:
             data["certified"] = self.certified
@@ -342,8 +367,13 @@ class Gains:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str = "gains") -> Gains:
-        """Inverse of :meth:`to_dict`; unknown or missing keys are errors naming the key."""
-        allowed = {"sample_time", "spec", "uncertainty", "robot", "certified", "certificate", *AXES}
+        """Inverse of :meth:`to_dict`; unknown or missing keys are errors naming the key.
+
+        A seal that is missing or does not match the rest of ``data`` makes the
+        gains not certified, with the reason (module docstring).
+        """
+        allowed = {"sample_time", "spec", "uncertainty", "robot", "certified", "certificate"}
+        allowed |= {SEAL_KEY, *AXES}
         unknown = sorted(set(data) - allowed)
         if unknown:
             raise InputFileError(
@@ -395,6 +425,10 @@ class Gains:
                 _check_rate(axis_name, axis, gains.sample_time)
         except (ParameterError, ParameterTypeError, InputFileError) as error:
             raise type(error)(f"{source}: {error}") from None
+        untied = check_seal(gains._unsealed(), data.get(SEAL_KEY))
+        if untied is not None:
+            # The claim is not the tool's for these contents: nothing is certified.
+            return replace(gains, certified=False, certificate=f"not certified: {untied}")
         return gains
 
     @classmethod
