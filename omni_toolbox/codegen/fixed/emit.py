@@ -82,7 +82,7 @@ def _expression(node: Node, nodes: tuple[Node, ...], name: dict[int, str]) -> st
     if op == "view":
         return f"(int32_t) {_round_shift(a[0], node.value[0], True)}"
     if op == "err":
-        return f"(int32_t) ((uint32_t) {a[0]} - (uint32_t) {a[1]})"
+        return f"{a[0]} - {a[1]}"  # after the check of both positions: exact in int32
     if op == "angerr":
         scale, shift, halves = node.value
         if halves:
@@ -243,13 +243,18 @@ def program_body(
                 f"  const {ctype} n{node.id} = {source[array].format(element)};"
                 f"  /* {array}[{element}]: {_format(node)} */"
             )
+    # Every input first, then the errors: ``||`` evaluates in order, so a position error
+    # is only formed (``ref - pose``, exact in int32) of two positions already accepted.
     checks: list[str] = []
+    derived: list[str] = []
+    errors: list[str] = []
     for node in program.checked():
         if node.id not in live and node.op == "input":
             continue
         value = f"n{node.id}"
         if node.op == "err":
-            lines.append(
+            value = f"({_expression(node, nodes, name)})"
+            errors.append(
                 f"  const int32_t n{node.id} = {_expression(node, nodes, name)};"
                 f"  /* error, {_format(node)} */"
             )
@@ -260,13 +265,15 @@ def program_body(
                 "  /* wrapped heading error, binary angle */"
             )
             value = f"d{node.id}"
-        checks.append(f"{value} > {node.limit} || {value} < -{node.limit}")
-    if checks:
-        condition = "\n      || ".join(checks)
+        test = f"{value} > {node.limit} || {value} < -{node.limit}"
+        (checks if node.op == "input" else derived).append(test)
+    if checks or derived:
+        condition = "\n      || ".join(checks + derived)
         lines.append(f"  if ({condition}) {{")
         lines += [f"    {z}" for z in zero]
         lines.append(f"    return {status_input};")
         lines.append("  }")
+    lines += errors
     if any(n.op in ("cos", "sin") and n.id in live for n in nodes):
         angle = next(n for n in nodes if n.op in ("cos", "sin"))
         lines.append("  int32_t fx_cos, fx_sin;")

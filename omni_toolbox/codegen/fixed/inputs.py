@@ -24,8 +24,10 @@ def operating_inputs(
 ) -> tuple[tuple[IntArray, IntArray, IntArray, IntArray], tuple[Array, Array, Array, Array]]:
     """``n`` random inputs strictly inside the box: integers and the SI values they encode.
 
-    The SI heading reference is the pose heading plus the wrapped error, so the
-    double law (which does not wrap) sees the same error.
+    The error is drawn first, then the position uniformly where both it and the
+    reference position ``pose + error`` are inside the pose range (the step refuses
+    either outside). The SI heading reference is the pose heading plus the wrapped
+    error, so the double law (which does not wrap) sees the same error.
     """
     box = law.box
     rng = np.random.default_rng(seed)
@@ -33,8 +35,12 @@ def operating_inputs(
     def u(bound: object, shape: tuple[int, ...]) -> Array:
         return rng.uniform(-1.0, 1.0, shape) * np.asarray(bound) * 0.999
 
-    pose = np.column_stack([u(box.pose, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
     error = u(box.error, (n, 3))
+    reach = 0.999 * box.pose
+    low = np.maximum(-reach, -reach - error[:, :2])
+    high = np.minimum(reach, reach - error[:, :2])
+    position = low + rng.uniform(0.0, 1.0, (n, 2)) * (high - low)
+    pose = np.column_stack([position, rng.uniform(-np.pi, np.pi, n)])
     ref = np.column_stack([pose + error, u(box.velocity, (n, 3)), u(box.acceleration, (n, 3))])
     velocity = u(box.velocity, (n, 3))
     x = np.zeros((n, law.n_state))

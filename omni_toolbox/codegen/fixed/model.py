@@ -92,7 +92,7 @@ def _evaluate(node: Node, v: list[IntArray], nodes: tuple[Node, ...], inputs, ev
     if op == "view":
         return rshift(args[0], node.value[0])
     if op == "err":
-        return wrap32(args[0] - args[1])
+        return args[0] - args[1]  # the C forms it of accepted positions only: no wrap
     if op == "angerr":
         scale, shift = node.value[:2]  # the same integer from int64 or an fx_mul
         return rshift(wrap32(args[0] - args[1]) * scale, shift)

@@ -131,6 +131,24 @@ class _Builder(ConstantProducts, RuntimeOps, Accumulators):
             return (-a, a, frac_for(a))
         return self.state_ranges[element]
 
+    def input_limit(self, array: str, element: int, high: float, bits: int) -> int | None:
+        """The largest ``|integer|`` the step accepts for an input, or None (unchecked).
+
+        Rates and positions (``pose`` and ``ref`` ``x, y``) are checked at their bound
+        rounded to the format (what ``TO_FIXED`` of the bound gives). A position's bound
+        is also capped at ``2^30 - 1`` (``frac_for`` leaves a bit of headroom, so the cap
+        moves it by at most one LSB): the error ``ref - pose`` of two accepted positions
+        is then at most ``2^31 - 2`` in magnitude, exact in ``int32``, and is checked
+        against the error range after them. The state's ``s0`` is unchecked (the step
+        writes it), as are ``p`` and ``q`` (``set_parameters`` checks them).
+        """
+        limit = round(high * 2.0**bits)
+        if array == "velocity" or (array == "ref" and element >= 3):
+            return limit
+        if array == "pose" or array == "ref":
+            return min(limit, 2**30 - 1)
+        return None
+
     # -- the graph --------------------------------------------------------------------------
 
     def node_of(self, raw_id: int) -> Node:
@@ -160,9 +178,7 @@ class _Builder(ConstantProducts, RuntimeOps, Accumulators):
                     op="angle", args=(), frac=32, lo=-math.pi, hi=math.pi, where=(array, element)
                 )
             low, high, bits = bounds
-            # Positions only need their format (the error is checked); rates are checked.
-            rate = array == "velocity" or (array == "ref" and element >= 3)
-            check = round(high * 2.0**bits) if rate else None
+            check = self.input_limit(array, element, high, bits)
             return self.add(
                 op="input",
                 args=(),

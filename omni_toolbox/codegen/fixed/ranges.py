@@ -117,7 +117,8 @@ def operating_range(
     replaces its default and the record: ``pose`` (m, ``--pose-range``), ``error``
     (m, m, rad, ``--error-range``), ``velocity`` (m/s, m/s, rad/s, ``--velocity-range``)
     and ``acceleration`` (m/s^2, m/s^2, rad/s^2, ``--acceleration-range``). Outside the
-    box the program returns ``ERR_INPUT`` (errors and rates are checked at run time).
+    box the program returns ``ERR_INPUT`` (positions, errors and rates are checked at run
+    time).
 
     Raises
     ------
