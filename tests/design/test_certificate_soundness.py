@@ -373,7 +373,12 @@ ISSUE_ROWS: dict[str, tuple[dict[str, Any], UncertaintySpec, dict[str, Any]]] = 
         {"spec": PoleSpec(omega_n=2.0, zeta=1.0), "sample_time": 1 / 200},
     ),
 }
-"""Issue 21's table: robot changes from the default, box, tune options."""
+"""Issue 21's table: robot changes from the default, box, tune options.
+
+At commit 97ffc54 (before the rewrite) all six certify and fail here: max |s| / Phi
+105, 27.8, 3.08, 2.04, 269 and 1.23; steady error / bound up to 1.00, 1.03, 0.99, 0.13,
+1.54 and 0.41.
+"""
 
 
 @pytest.mark.parametrize("row", list(ISSUE_ROWS))
@@ -417,7 +422,11 @@ def _random_case(seed: int) -> tuple[RobotParams, UncertaintySpec, dict[str, Any
     return robot, box, {"spec": PoleSpec(omega_n=omega_n, zeta=1.0), "sample_time": 1 / rate}
 
 
-RANDOM_SEEDS = range(8)
+RANDOM_SEEDS = (*range(8), 37, 43)
+"""Seeds 0-7, and 37 and 43: of 40 further seeds (8-47, 35 certified) the two whose
+certificates the simulator broke at commit 97ffc54, before the rewrite (max |s| / Phi
+23.4 on an exact box at omega_n 1.43 and 361 Hz; 1.92 on a 0.02 % box at omega_n 2.80
+and 775 Hz)."""
 
 
 @pytest.mark.slow
