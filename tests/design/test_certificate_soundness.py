@@ -388,6 +388,68 @@ def test_issue_21_rows_are_sound(row: str) -> None:
     assert_sound(violations(robot, box, None, options))
 
 
+README_BOX = UncertaintySpec(
+    mass=0.05,
+    inertia=0.05,
+    torque_constant=0.02,
+    armature_resistance=0.05,
+    wheel_radius=0.01,
+    force=1.0,
+    torque=0.1,
+)
+"""The README's certified recipe (Known limitations): with ``--omega-n 4`` it certifies."""
+
+_FOUR_WHEELS = {"wheel_angles": tuple(math.radians(a) for a in (45.0, 135.0, 225.0, 315.0))}
+_ROUNDED_LAYOUT = {"wheel_angles": (0.0, 2.0944, 4.1888)}  # the README tutorial's comment
+
+DESIGN_ROWS: dict[str, tuple[dict[str, Any], UncertaintySpec, dict[str, Any]]] = {
+    "README recipe omega_n 4": ({}, README_BOX, {"spec": PoleSpec(omega_n=4.0, zeta=1.0)}),
+    **{
+        f"documented box omega_n {w:g}": (
+            {},
+            UncertaintySpec.default(),
+            {"spec": PoleSpec(omega_n=w, zeta=1.0)},
+        )
+        for w in (2.0, 3.0, 4.0, 10.0)
+    },
+    "four wheels README box omega_n 3": (
+        _FOUR_WHEELS,
+        README_BOX,
+        {"spec": PoleSpec(omega_n=3.0, zeta=1.0)},
+    ),
+    "four wheels exact omega_n 2 200 Hz": (
+        _FOUR_WHEELS,
+        EXACT,
+        {"spec": PoleSpec(omega_n=2.0, zeta=1.0), "sample_time": 1 / 200},
+    ),
+    "rounded 120 deg layout README box omega_n 3": (
+        _ROUNDED_LAYOUT,
+        README_BOX,
+        {"spec": PoleSpec(omega_n=3.0, zeta=1.0)},
+    ),
+}
+"""Designs issue 21 wants certified (the README recipe, the documented box at omega_n
+2-4, four-wheel and nearly symmetric layouts), and the default ``omega_n = 10``."""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("row", list(DESIGN_ROWS))
+def test_designs_the_issue_wants_certified_are_sound(row: str) -> None:
+    changes, box, options = DESIGN_ROWS[row]
+    robot = dataclasses.replace(RobotParams.default(), **changes)
+    assert_sound(violations(robot, box, None, options))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("bound", ["voltage", "layer"])
+@pytest.mark.parametrize("row", list(ISSUE_ROWS))
+def test_issue_21_rows_are_sound_with_each_bound(row: str, bound: str) -> None:
+    """The bound ``auto`` did not pick is a certificate too when asked for by name."""
+    changes, box, options = ISSUE_ROWS[row]
+    robot = dataclasses.replace(RobotParams.default(), **changes)
+    assert_sound(violations(robot, box, None, {**options, "bound": bound}))
+
+
 # ---------------------------------------------------------------------------------------
 # A seeded table of random robots, boxes, sample rates and loads.
 
