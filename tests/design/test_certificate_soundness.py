@@ -9,7 +9,8 @@ scenario from its initial pose. It returns, per axis, ``max |s| / Phi`` over all
 samples (``s`` as the controller computes it, ``BatchResults.s``) and the largest
 tracking error of the last second over ``Design.steady_error_bound``, and the
 largest wheel voltage against the certificate's need. A sound certificate keeps
-both ratios at most 1 and the voltage within the need.
+both ratios at most 1 and the voltage within the need. The slow tables add four seeded
+plants from inside the box to the corners.
 
 The rows of issue 21 (certificates the simulator broke) and a seeded table of
 randomised robots, boxes, sample rates and loads are the cases. The simulator is
@@ -36,7 +37,7 @@ from omni_toolbox.exceptions import SpecError
 from omni_toolbox.params import RobotParams, stack_params
 from omni_toolbox.scenarios import SCENARIOS, Scenario
 from omni_toolbox.simulate import simulate_batch
-from omni_toolbox.uncertainty import UncertaintySpec
+from omni_toolbox.uncertainty import RELATIVE_PARAMETERS, UncertaintySpec
 
 __all__ = [
     "LIFTED_VOLTAGE",
@@ -143,9 +144,24 @@ class Violations:
         )
 
 
-def corner_plants(robot: RobotParams, box: UncertaintySpec) -> list[RobotParams]:
-    """Every corner of ``box`` around ``robot`` (the nominal robot alone for an exact box)."""
-    return box.corners(robot)
+def corner_plants(
+    robot: RobotParams, box: UncertaintySpec, interior: int = 0, seed: int = 0
+) -> list[RobotParams]:
+    """Every corner of ``box`` around ``robot`` (the nominal robot alone for an exact box).
+
+    ``interior`` > 0 adds that many plants drawn uniformly inside the box (seeded by
+    ``seed``; none for an exact box): the certificate claims every plant of the box,
+    and the corners need not be the worst.
+    """
+    plants = box.corners(robot)
+    active = [n for n in RELATIVE_PARAMETERS if getattr(box, n) > 0.0]
+    if interior > 0 and active:
+        rng = np.random.default_rng(seed)
+        plants += [
+            box.perturb(robot, {n: float(rng.uniform(-1.0, 1.0)) for n in active})
+            for _ in range(interior)
+        ]
+    return plants
 
 
 def worst_sign_loads(box: UncertaintySpec) -> list[ConstantLoad]:
@@ -177,6 +193,7 @@ def simulate_design(
     scenarios: Sequence[str | Scenario] = DEFAULT_SCENARIOS,
     *,
     lift_voltage: bool = True,
+    interior: int = 0,
 ) -> tuple[Array, Array, Array, int]:
     """Peaks of a design in the simulator, certified or not (module docstring).
 
@@ -194,6 +211,8 @@ def simulate_design(
         Each from its initial pose, for its duration.
     lift_voltage : bool
         Simulate controller and plants with a limit of :data:`LIFTED_VOLTAGE` (no clipping).
+    interior : int
+        Plants drawn inside the box besides its corners (:func:`corner_plants`).
 
     Returns
     -------
@@ -207,13 +226,10 @@ def simulate_design(
         Closed loops simulated.
     """
     loads = worst_sign_loads(box) if loads is None else list(loads)
+    nominal, plants = robot, corner_plants(robot, box, interior)
     if lift_voltage:
         nominal = dataclasses.replace(robot, voltage_limit=LIFTED_VOLTAGE)
-        plants = [
-            dataclasses.replace(p, voltage_limit=LIFTED_VOLTAGE) for p in corner_plants(robot, box)
-        ]
-    else:
-        nominal, plants = robot, corner_plants(robot, box)
+        plants = [dataclasses.replace(p, voltage_limit=LIFTED_VOLTAGE) for p in plants]
     pairs = list(itertools.product(plants, loads))
     s_peak = np.zeros(3)
     steady_peak = np.zeros(3)
@@ -253,6 +269,8 @@ def violations(
     loads: Sequence[ConstantLoad] | None,
     tune_kwargs: Mapping[str, Any],
     scenarios: Sequence[str | Scenario] = DEFAULT_SCENARIOS,
+    *,
+    interior: int = 0,
 ) -> Violations:
     """Tune ``robot`` for ``box`` on ``scenarios`` and measure what the simulator does.
 
@@ -269,6 +287,8 @@ def violations(
         ``sample_time``, ...).
     scenarios : sequence of str or Scenario
         The design scenarios, given to ``tune`` and simulated.
+    interior : int
+        Plants drawn inside the box besides its corners (:func:`corner_plants`).
 
     Returns
     -------
@@ -283,7 +303,9 @@ def violations(
     assert certificate is not None  # tune always attaches one
     if not certificate.certified:
         return Violations(False, certificate.reason)
-    s_peak, steady_peak, voltage_peak, runs = simulate_design(design, robot, box, loads, scenarios)
+    s_peak, steady_peak, voltage_peak, runs = simulate_design(
+        design, robot, box, loads, scenarios, interior=interior
+    )
     phi = np.array(design.gains.column("phi"), dtype=float)
     steady_bound = np.array(design.steady_error_bound, dtype=float)
     return Violations(
@@ -325,6 +347,14 @@ def test_an_exact_box_has_the_nominal_robot_as_its_only_corner() -> None:
     robot = RobotParams.default()
     assert corner_plants(robot, EXACT) == [robot]
     assert len(corner_plants(robot, _tiny(0.01))) == 32
+    assert corner_plants(robot, EXACT, interior=4) == [robot]
+    inside = corner_plants(robot, _tiny(0.01), interior=4)[32:]
+    assert len(inside) == 4
+    for plant in inside:
+        for name in RELATIVE_PARAMETERS:
+            ratio = getattr(plant, name) / getattr(robot, name)
+            assert 0.99 <= ratio <= 1.01
+        assert plant.back_emf_constant == pytest.approx(plant.torque_constant)
 
 
 def test_the_oracle_sees_a_certificate_that_is_too_small() -> None:
@@ -437,7 +467,7 @@ DESIGN_ROWS: dict[str, tuple[dict[str, Any], UncertaintySpec, dict[str, Any]]] =
 def test_designs_the_issue_wants_certified_are_sound(row: str) -> None:
     changes, box, options = DESIGN_ROWS[row]
     robot = dataclasses.replace(RobotParams.default(), **changes)
-    assert_sound(violations(robot, box, None, options))
+    assert_sound(violations(robot, box, None, options, interior=4))
 
 
 @pytest.mark.slow
@@ -495,4 +525,4 @@ and 775 Hz)."""
 @pytest.mark.parametrize("seed", RANDOM_SEEDS)
 def test_random_designs_are_sound(seed: int) -> None:
     robot, box, options = _random_case(seed)
-    assert_sound(violations(robot, box, None, options))
+    assert_sound(violations(robot, box, None, options, interior=4))
