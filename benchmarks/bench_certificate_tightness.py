@@ -17,6 +17,7 @@ interior plant or another load can ask more, so the ratio is an upper estimate.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -24,6 +25,7 @@ import numpy as np
 from benchmarks.harness import Row
 from design.specs import PoleSpec
 from design.tune import DEFAULT_SCENARIOS, tune
+from omni_toolbox.exceptions import SpecError
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import UncertaintySpec
 from tests.design.test_certificate_soundness import (
@@ -46,12 +48,17 @@ def run() -> list[Row]:
     corners = len(corner_plants(robot, box))
     rows = []
     for omega_n in OMEGAS:
-        design = tune(
-            robot,
-            PoleSpec(omega_n=omega_n, zeta=1.0),
-            uncertainty=box,
-            allow_saturation=True,
-        )
+        case = f"voltage need / simulated, omega_n {omega_n:g}"
+        try:
+            design = tune(
+                robot,
+                PoleSpec(omega_n=omega_n, zeta=1.0),
+                uncertainty=box,
+                allow_saturation=True,
+            )
+        except SpecError as error:
+            rows.append(Row(case, math.nan, "x", f"no design: {error}"))
+            continue
         certificate = design.certificate
         assert certificate is not None  # tune always attaches one
         claimed = float(max(certificate.voltage_needed))
@@ -64,7 +71,7 @@ def run() -> list[Row]:
         status = "certified" if certificate.certified else "not certified"
         rows.append(
             Row(
-                f"voltage need / simulated, omega_n {omega_n:g}",
+                case,
                 ratio,
                 "x",
                 f"claimed {claimed:.3g} V, simulated {simulated:.3g} V "
