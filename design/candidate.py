@@ -4,9 +4,12 @@
 robot, box, PD gains, the sampled design scenarios) and asks for a
 :class:`Candidate` per bound it tries: :func:`voltage_candidate`
 (:mod:`design.perturbation`, velocity envelope of :mod:`design.envelope`) or
-:func:`layer_candidate` (:mod:`design.layer`, with the initial errors of the
-design scenarios). Each candidate is designed on every axis
-(:func:`design.axes.design_axis`) and certified (:mod:`design.certificate`).
+:func:`layer_candidate` (:mod:`design.layer`). Each candidate is designed on every
+axis (:func:`design.axes.design_axis`) and certified (:mod:`design.certificate`) by
+the one proof both share, :mod:`design.sampled`: it bounds ``|s_k|``, the error and
+every wheel's voltage for every plant of the box, whatever ``Phi`` is, as long as the
+law stays linear; a candidate is certified when its ``Phi`` is at least that bound of
+``|s_k|`` on every axis and no wheel needs more than its limit.
 """
 
 from __future__ import annotations
@@ -22,7 +25,10 @@ from design.envelope import samples_peaks, transient_velocity_envelope, velocity
 from design.layer import LayerBound, layer_bound
 from design.perturbation import PerturbationBound, perturbation_bound
 from design.record import AxisDesign
+from design.sampled import SampledBound
 from design.transient import ScenarioSamples, error_envelope
+from omni_toolbox.conventions import AXES
+from omni_toolbox.exceptions import SpecError
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import UncertaintySpec
 
@@ -46,6 +52,8 @@ class Setting:
     velocity_envelope: tuple[float, float, float] | None
     acceleration_envelope: tuple[float, float, float] | None
     voltage: float | None
+    sampled: SampledBound | str = "not computed"
+    """The proof of :mod:`design.sampled`, or why it does not apply (one line)."""
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -94,51 +102,24 @@ def voltage_candidate(setting: Setting) -> Candidate:
             f"{'+'.join(setting.names)}: reference speed with the initial transient + error "
             "velocity allowed by Phi"
         )
-    return _finish(
-        setting, "voltage", bound.delta, bound, None, source, refusal=_sampled_transient(setting)
-    )
-
-
-def _sampled_transient(setting: Setting) -> str | None:
-    """Why the voltage bound cannot certify these design scenarios, or None.
-
-    The sampled surface picks up, besides the response to ``d``, a term of about
-    ``(T_s / 2) K_d U`` from the PD transient of the initial error (one sample of delay
-    and the hold), which is not proportional to ``delta``. The layer bound carries it
-    (``LayerBound.transient``); the voltage bound's ``delta`` does not, so measured
-    ``|s|`` exceeded ``Phi`` up to 40-fold on tiny boxes. Until that term is part of the
-    voltage bound, it certifies only scenarios that start without error.
-    """
-    started = [
-        case.scenario.name
-        for case in setting.cases
-        if np.any(case.error != 0.0) or np.any(case.rate != 0.0)
-    ]
-    if not started:
-        return None
-    return (
-        f"{', '.join(started)} start(s) with an error, and the voltage bound does not cover "
-        "the sampled transient it excites in s (|s| may exceed Phi); use the layer bound"
-    )
+    return _finish(setting, "voltage", bound.delta, bound, None, source)
 
 
 def layer_candidate(setting: Setting) -> Candidate:
     """``delta`` for the linear boundary layer, initial errors included (:mod:`design.layer`)."""
+    if isinstance(setting.sampled, str):
+        raise SpecError(f"bound 'layer': {setting.sampled}")
     velocity = setting.velocity_envelope or samples_peaks(setting.cases, "velocity")
-    acceleration = setting.acceleration_envelope or samples_peaks(setting.cases, "acceleration")
+    # The voltage-range figures over the reference envelope, for comparison only.
+    bound = perturbation_bound(
+        setting.robot, setting.uncertainty, velocity_envelope=velocity, voltage=setting.voltage
+    )
     layer = layer_bound(
-        setting.robot,
-        setting.uncertainty,
+        setting.sampled,
         setting.pd,
         sample_time=setting.sample_time,
         kappa=setting.kappa,
-        velocity_envelope=velocity,
-        acceleration_envelope=acceleration,
-        initial=[(case.error, case.rate) for case in setting.cases],
-    )
-    # The voltage-range figures over the same reference envelope, for comparison only.
-    bound = perturbation_bound(
-        setting.robot, setting.uncertainty, velocity_envelope=velocity, voltage=setting.voltage
+        input_gain_ratio=bound.input_gain_ratio,
     )
     source = "given" if setting.velocity_envelope else f"{'+'.join(setting.names)}: reference speed"
     return _finish(setting, "layer", layer.delta, bound, layer, source)
@@ -151,8 +132,6 @@ def _finish(
     bound: PerturbationBound,
     layer: LayerBound | None,
     source: str,
-    *,
-    refusal: str | None = None,
 ) -> Candidate:
     axes = tuple(
         design_axis(
@@ -169,17 +148,12 @@ def _finish(
         )
         for index in range(3)
     )
-    kp = np.array([a.gains.kp for a in axes])
-    kd = np.array([a.gains.kd for a in axes])
-    rho = np.array([a.gains.rho for a in axes])
     phi = np.array([a.gains.phi for a in axes])
-    gains = [error_gains(float(p), float(d)) for p, d in zip(kp, kd, strict=True)]
-    to_error = np.array([g[0] for g in gains])
-    to_rate = np.array([g[1] for g in gains])
-    cases = [
-        (case, *error_envelope(case, kp, kd, phi, (to_error, to_rate))) for case in setting.cases
-    ]
-    need = voltage_need(setting.robot, cases, kp=kp, kd=kd, rho=rho)
+    sampled = setting.sampled
+    if isinstance(sampled, str):
+        need, refusal = _envelope_need(setting, axes), sampled
+    else:
+        need, refusal = sampled.need, _layer_too_thin(phi, sampled)
     certificate = certify(
         setting.robot,
         need,
@@ -188,6 +162,7 @@ def _finish(
         # Only the voltage bound sizes delta for |u| <= V: the need must stay within it.
         voltage=setting.voltage if name == "voltage" else None,
         refusal=refusal,
+        sampled=None if isinstance(sampled, str) else sampled,
     )
     return Candidate(
         bound=name,
@@ -199,3 +174,30 @@ def _finish(
         need=need,
         certificate=certificate,
     )
+
+
+def _layer_too_thin(phi: np.ndarray, sampled: SampledBound) -> str | None:
+    """Why ``Phi`` does not hold the proven ``|s_k|`` (so the law may leave the layer), or None."""
+    thin = [i for i in range(3) if phi[i] < sampled.surface[i]]
+    if not thin:
+        return None
+    i = thin[0]
+    return (
+        f"Phi = {phi[i]:.4g} on axis {AXES[i]} is below the proven bound {sampled.surface[i]:.4g} "
+        "of |s_k| (the law may leave its boundary layer); use the layer bound"
+    )
+
+
+def _envelope_need(setting: Setting, axes: tuple[AxisDesign, ...]) -> VoltageNeed:
+    """The envelope estimate of the voltage need, shown when the sampled proof does not apply."""
+    kp = np.array([a.gains.kp for a in axes])
+    kd = np.array([a.gains.kd for a in axes])
+    rho = np.array([a.gains.rho for a in axes])
+    phi = np.array([a.gains.phi for a in axes])
+    gains = [error_gains(float(p), float(d)) for p, d in zip(kp, kd, strict=True)]
+    to_error = np.array([g[0] for g in gains])
+    to_rate = np.array([g[1] for g in gains])
+    cases = [
+        (case, *error_envelope(case, kp, kd, phi, (to_error, to_rate))) for case in setting.cases
+    ]
+    return voltage_need(setting.robot, cases, kp=kp, kd=kd, rho=rho)

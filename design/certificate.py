@@ -51,11 +51,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
-from design.transient import ScenarioSamples
+if TYPE_CHECKING:
+    from design.sampled import SampledBound
+
+from design.transient import STEADY_WINDOW, ScenarioSamples
 from omni_toolbox import model
 from omni_toolbox.conventions import AXES
 from omni_toolbox.params import RobotParams
@@ -249,6 +253,7 @@ def certify(
     bound: str,
     voltage: float | None = None,
     refusal: str | None = None,
+    sampled: SampledBound | None = None,
 ) -> Certificate:
     """The :class:`Certificate` of a design whose worst-case voltages are ``need``.
 
@@ -256,7 +261,8 @@ def certify(
     (the voltage bound): the need is checked against ``min(V, voltage_limit)``, since a
     wheel above ``V`` leaves the range ``delta`` covers. ``refusal``, when given, is why
     the bound's own assumptions fail on the design scenarios: the design is then not
-    certified whatever the voltages.
+    certified whatever the voltages. ``sampled`` is the proof of :mod:`design.sampled`
+    (None: no proof, so nothing is certified).
     """
     limit = float(robot.voltage_limit)
     if voltage is not None:
@@ -268,16 +274,20 @@ def certify(
         AXES[i] for i in range(3) if need.demand[i] > authority[i] and need.demand[i] > 0.0
     )
     where = ", ".join(scenarios)
+    if refusal is None and sampled is None:
+        refusal = "no sampled-data proof for this design"
     if refusal is not None:
         return Certificate(
             False, f"not certified: {refusal}", tuple(volts.tolist()), limit,
             authority, need.demand, saturating, limiting, tuple(scenarios), refused=True,
         )  # fmt: skip
-    if not saturating:
+    if not saturating and sampled is not None:
+        steady = ", ".join(f"{v:.3g}" for v in sampled.steady_error)
         reason = (
-            f"certified ({bound} bound): |s| <= Phi and |e| within the error bound for every "
-            f"plant of the box with loads within its bounds, on {where} from the initial pose; "
-            f"worst wheel {np.max(volts):.3g} V of {limit:g} V"
+            f"certified ({bound} bound, {sampled.timing}): for every plant of the box with "
+            f"loads within its bounds, on {where} from the initial pose over the scenario, "
+            f"|s_k| <= Phi at every sample and |e| <= {steady} (m, m, rad) in the last "
+            f"{STEADY_WINDOW:g} s; worst wheel {np.max(volts):.3g} V of {limit:g} V"
         )
         return Certificate(
             True, reason, tuple(volts.tolist()), limit, authority, need.demand, (), limiting,

@@ -15,6 +15,7 @@ from design.bounds import SwitchingBounds
 from design.certificate import Certificate
 from design.layer import LayerBound
 from design.perturbation import PerturbationBound
+from design.sampled import SampledBound
 from design.specs import PDSpec
 from omni_toolbox.conventions import AXES
 from omni_toolbox.gains import AxisGains, Gains
@@ -77,6 +78,10 @@ class Design:
     steady_residual : tuple of 3 float
         Largest ``|e_0|`` of the PD transient from the initial error left in the last
         second of a design scenario (:func:`design.transient.steady_residual`), m, m, rad.
+    sampled : SampledBound or None
+        The sampled-data proof (:mod:`design.sampled`): bounds of ``|s_k|``, ``|e|`` and the
+        voltages for every plant of the box; None where it does not apply (the reason is
+        in the certificate).
     """
 
     gains: Gains
@@ -91,13 +96,15 @@ class Design:
     scenarios: tuple[str, ...] = ()
     initial_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
     steady_residual: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    sampled: SampledBound | None = None
 
     @property
-    def steady_error_bound(self) -> tuple[float, float, float]:
-        """Bound of the steady error (last second): ``||h||_1 Phi`` plus the residual, m, rad."""
-        pairs = zip(self.axes, self.steady_residual, strict=True)
-        bound = [axis.bounds.error_bound + residual for axis, residual in pairs]
-        return (bound[0], bound[1], bound[2])
+    def steady_error_bound(self) -> tuple[float, float, float] | None:
+        """The proven bound of ``|e|`` over the last second (:mod:`design.sampled`), m, rad.
+
+        None when the sampled proof does not apply: then nothing bounds the error.
+        """
+        return None if self.sampled is None else self.sampled.steady_error
 
     @property
     def certified(self) -> bool:

@@ -15,9 +15,9 @@ are ``[re, im]`` pairs; infinite margins are ``null``):
 ``delta_corners``              largest ``|d|`` at the box corners (lower bound of the supremum)
 ``delta_damping``,             the parts of ``delta_voltage``: ``(A_hat - A) P'``,
 ``delta_input``, ``delta_load`` ``(B_hat - B) U_C``, ``H F``
-``delta_layer``,               the boundary-layer bound, ``max |w_0|`` and ``max ||T||_1`` (s);
-``layer_w0_bound``,            ``null`` unless ``bound_method`` is ``"layer"``
-``layer_gain``
+``delta_layer``                the boundary-layer bound ``kappa / T_s`` times ``surface_bound``
+                               (:mod:`design.layer`); ``null`` unless ``bound_method`` is
+                               ``"layer"``
 ``kp_pid``, ``ki_pid``,        the comparison PID of eq. (36), 1/s^2, 1/s^3, 1/s
 ``kd_pid``
 ``poles_continuous``,          closed-loop poles of the PD loop, continuous and sampled with the
@@ -37,7 +37,10 @@ are ``[re, im]`` pairs; infinite margins are ``null``):
 ``gain_margin_lower``,         gain-reduction margins (0: none; PD loops have none), continuous and
 ``gain_margin_lower_discrete`` sampled
 ``bandwidth``                  -3 dB bandwidth of the PD closed loop, rad/s
-``error_bound``                ``||h||_1 Phi``: bound of ``|e|`` from rest on the reference, m, rad
+``error_bound``                ``||h||_1 Phi``: what ``|s| <= Phi`` alone allows of ``|e|`` from
+                               rest on the reference, m, rad (a comparison figure: it counts an
+                               ``s`` that alternates sign at will, and no initial error; not
+                               what is certified, see ``steady_error_bound``)
 ``error_bound_peak``           ``Phi / K_d`` (sinusoidal peak gain), m or rad
 ``kappa``, ``kappa_effective`` ``T_s rho / Phi`` and that times the largest input-gain ratio
 ``velocity_envelope``          bound of ``|P_w'|`` used for ``delta``, m/s, rad/s
@@ -63,15 +66,23 @@ are ``[re, im]`` pairs; infinite margins are ``null``):
 ``initial_error``              largest ``|e(0)|`` over them, m, m, rad
 ``steady_residual``            what the PD transient from the initial error still leaves in the
                                last second of a design scenario, m, m, rad (bound over it)
-``steady_error_bound``         ``error_bound + steady_residual``: the steady error's bound, m, rad
-``layer_transient``            largest ``|s|`` the initial errors excite in the layer loop (m/s,
-                               rad/s); ``null`` unless ``bound_method`` is ``"layer"``
+``steady_error_bound``         the proven bound of ``|e|`` over the last second of the design
+                               scenarios, every plant of the box (:mod:`design.sampled`), m, rad;
+                               ``null`` where the sampled proof does not apply
+``error_peak_bound``           the proven bound of ``|e(t)|`` over the whole scenarios (the
+                               initial error included), m, rad; ``null`` likewise
+``surface_bound``              the proven bound of ``|s_k|`` (any ``Phi`` above it keeps the law
+                               linear), m/s, rad/s; ``null`` likewise
+``surface_known``              its part from the initial error and the held reference on the
+                               cells' centre plants, m/s, rad/s; ``null`` likewise
+``timing``                     the timing the proof covers (a string; ``null`` likewise)
+``plant_cells``                ``[xy, theta]``: cells of plants the proof covers the box with
 =============================  ==================================================================
 
-``error_bound`` is ``||h||_1 Phi``, what ``|s| <= Phi`` leaves once the initial error's
-transient has died out; ``steady_error_bound`` adds what that transient still leaves in
-the last second: with ``certified`` true, the steady error of each design scenario is
-within it for every plant of the box (:mod:`design.tune`).
+With ``certified`` true, for every plant of the box and every load within its bounds,
+on each design scenario from its initial pose: ``|s_k| <= Phi`` at every sample, the
+error within ``error_peak_bound`` and, in the last second, ``steady_error_bound``, and
+no wheel above ``voltage_needed`` (:mod:`design.sampled`, ``docs/certificate.md``).
 """
 
 from __future__ import annotations
@@ -129,8 +140,6 @@ def design_json(design: Design) -> dict[str, Any]:
     data["delta_voltage"] = list(bound.delta)
     layer = design.layer
     data["delta_layer"] = None if layer is None else list(layer.delta)
-    data["layer_w0_bound"] = None if layer is None else list(layer.w0_bound)
-    data["layer_gain"] = None if layer is None else list(layer.layer_gain)
     data["delta_corners"] = list(bound.delta_corners)
     data["delta_damping"] = list(bound.damping_part)
     data["delta_input"] = list(bound.input_part)
@@ -169,7 +178,7 @@ def design_json(design: Design) -> dict[str, Any]:
 
 def _certificate(design: Design) -> dict[str, Any]:
     certificate = design.certificate
-    layer = design.layer
+    proof = design.sampled
     return {
         "certified": design.certified,
         "certificate": "" if certificate is None else certificate.reason,
@@ -183,8 +192,12 @@ def _certificate(design: Design) -> dict[str, Any]:
         "scenarios": list(design.scenarios),
         "initial_error": list(design.initial_error),
         "steady_residual": list(design.steady_residual),
-        "steady_error_bound": list(design.steady_error_bound),
-        "layer_transient": None if layer is None else list(layer.transient),
+        "steady_error_bound": None if proof is None else list(proof.steady_error),
+        "error_peak_bound": None if proof is None else list(proof.error_peak),
+        "surface_bound": None if proof is None else list(proof.surface),
+        "surface_known": None if proof is None else list(proof.surface_known),
+        "timing": None if proof is None else proof.timing,
+        "plant_cells": None if proof is None else list(proof.cells),
     }
 
 
@@ -238,7 +251,9 @@ _ROWS = (
     ("error bound ||h||_1 Phi [m, rad]", "error_bound"),
     ("Phi / kd [m, rad]", "error_bound_peak"),
     ("PD transient left, last 1 s [m, rad]", "steady_residual"),
-    ("steady error bound (sum) [m, rad]", "steady_error_bound"),
+    ("proven |e|, last 1 s [m, rad]", "steady_error_bound"),
+    ("proven |e|, whole run [m, rad]", "error_peak_bound"),
+    ("proven |s_k| [m/s, rad/s]", "surface_bound"),
     ("initial error |e(0)| [m, rad]", "initial_error"),
     ("Authority (at rest, full voltage)", None),
     ("drives give [m/s^2, rad/s^2]", "authority"),
@@ -256,9 +271,7 @@ _VOLTAGE_ROWS = (
 
 _LAYER_ROWS = (
     ("delta, boundary layer", "delta_layer"),
-    ("  max |w_0|", "layer_w0_bound"),
-    ("  max ||T||_1 [s]", "layer_gain"),
-    ("  max |s| from e(0) [m/s, rad/s]", "layer_transient"),
+    ("  |s_k| from e(0), centre plants", "surface_known"),
 )
 
 
@@ -306,6 +319,8 @@ def design_table(design: Design) -> str:
         f"delta by the {data['bound_used']} bound ({data['bound_reason']}); "
         f"design scenarios {', '.join(data['scenarios'])}",
         f"voltage needed per wheel {volts} V of {data['voltage_limit']:g} V",
+        f"timing: {data['timing'] or 'no sampled-data proof'}; plant cells "
+        f"{'x'.join(str(c) for c in data['plant_cells'] or [])} (xy x theta)",
     ]
     lines.extend(f"not used: {name} bound: {why}" for name, why in data["rejected"])
     for label, cells in rows:

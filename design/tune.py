@@ -56,6 +56,7 @@ error's transient; :mod:`design.loop_checks` the acceptance checks.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Sequence
@@ -66,6 +67,7 @@ from design.axes import check_options, per_axis
 from design.candidate import Candidate, Setting, layer_candidate, voltage_candidate
 from design.envelope import (
     ScenarioLike,
+    samples_peaks,
     reference_acceleration_envelope,
     reference_velocity_envelope,
     resolve_scenarios,
@@ -78,6 +80,7 @@ from design.loop_checks import (
     check_pd_gains,
 )
 from design.record import AxisDesign, BoundMethod, Design, spec_record
+from design.sampled import SampledBound, sampled_bound
 from design.specs import PDSpec, PoleSpec, pd_gains
 from design.transient import sample_scenario, steady_residual
 from omni_toolbox.conventions import AXES
@@ -212,6 +215,8 @@ def tune(
         acceleration_envelope=acceleration_envelope,
         voltage=voltage,
     )
+    _check_envelopes(setting)
+    setting = dataclasses.replace(setting, sampled=_prove(setting))
     chosen, reason, rejected = _choose(setting, bound, allow_saturation)
     record = spec_record(
         specs,
@@ -253,7 +258,42 @@ def tune(
         scenarios=setting.names,
         initial_error=(initial[0], initial[1], initial[2]),
         steady_residual=(float(residual[0]), float(residual[1]), float(residual[2])),
+        sampled=None if isinstance(setting.sampled, str) else setting.sampled,
     )
+
+
+def _prove(setting: Setting) -> SampledBound | str:
+    """The sampled-data proof (:mod:`design.sampled`), or the one line why it does not apply."""
+    try:
+        return sampled_bound(
+            setting.robot,
+            setting.uncertainty,
+            setting.pd,
+            sample_time=setting.sample_time,
+            kappa=setting.kappa,
+            cases=setting.cases,
+        )
+    except SpecError as error:
+        return str(error)
+
+
+def _check_envelopes(setting: Setting) -> None:
+    """Refuse a given envelope below what the design scenarios' own reference reaches."""
+    for name, given in (
+        ("velocity", setting.velocity_envelope),
+        ("acceleration", setting.acceleration_envelope),
+    ):
+        if given is None:
+            continue
+        need = samples_peaks(setting.cases, name)
+        low = [i for i in range(3) if given[i] < need[i]]
+        if low:
+            i = low[0]
+            raise SpecError(
+                f"--{name}-envelope {','.join(f'{v:g}' for v in given)}: axis {AXES[i]} is "
+                f"{given[i]:g}, below the {need[i]:.4g} the design scenarios' reference reaches "
+                f"({'+'.join(setting.names)}); give at least that, or leave it out"
+            )
 
 
 def _pd_gains(spec: PDSpec) -> tuple[float, float]:

@@ -45,8 +45,7 @@ poles are [re, im] pairs; infinite margins are null. Keys:
   delta_voltage           bound over the voltage range; delta_damping,
                           delta_input, delta_load: its three parts;
                           delta_corners: largest |d| at the box corners
-  delta_layer, layer_w0_bound, layer_gain, layer_transient   boundary-layer
-                          bound, max |w_0|, max ||T||_1, max |s| from e(0)
+  delta_layer             boundary-layer bound: kappa / T_s times surface_bound
                           (null unless the layer bound is used)
   kp_pid, ki_pid, kd_pid  comparison PID, eq. (36)
   poles_continuous        PD closed-loop poles, s-plane
@@ -59,9 +58,13 @@ poles are [re, im] pairs; infinite margins are null. Keys:
   gain_margin_discrete, gain_margin_lower_discrete,
   phase_margin_discrete_deg, crossover_discrete   the same, sampled + delay
   bandwidth               -3 dB bandwidth of the PD closed loop, rad/s
-  error_bound             ||h||_1 Phi: what |s| <= Phi leaves after the transient
+  error_bound             ||h||_1 Phi: what |s| <= Phi alone allows from rest (a
+                          comparison figure, not what is certified)
   steady_residual         the PD transient from e(0) left in the last second
-  steady_error_bound      error_bound + steady_residual: the steady error's bound
+  steady_error_bound      proven |e| over the last second, every plant of the box
+  error_peak_bound        proven |e(t)| over the whole scenarios
+  surface_bound           proven |s_k|; surface_known: its centre-plant part
+  timing                  the timing the proof covers; plant_cells: [xy, theta]
   error_bound_peak        Phi / K_d (sinusoidal peak gain)
   kappa, kappa_effective  T_s rho / Phi, and times the largest gain ratio
   velocity_envelope       bound of |P_w'| used for delta; voltage: V covered

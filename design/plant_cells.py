@@ -1,0 +1,181 @@
+"""The plants of an uncertainty box as the boundary-layer loop sees them: cells of ``(r, a)``.
+
+For three wheels 120 deg apart (eq. (9)) each world axis ``i`` of a plant is
+``P_i'' = -a_i P_i' + (B_w U_C)_i + h_i F_i`` with ``a_i`` constant, and the
+nominal allocation of eq. (35) gives ``B_w(theta) B_w^+(theta_k) = diag(r) R(theta -
+theta_k)`` with ``r_i = beta_i / beta_hat_i`` (:func:`design.perturbation._scalars`).
+``x`` and ``y`` share ``(r, a)``; ``theta`` has its own.
+
+**Correlated ranges, exactly.** ``r_i`` and ``a_i`` are monomials in the
+uncertain parameters (mass, inertia, ``K_t`` with ``K_b``, ``R_a``, ``R_w``), so
+``(log r, log a)`` is affine in ``(log p_1, ..., log p_k)``: the image of the box
+is the **zonotope** ``Z = c + sum_j [lo_j, hi_j] g_j`` whose generators are the
+images of each parameter alone at its two ends. :func:`plant_cells` checks the
+affinity at every corner of the box (a model that is not monomial is refused),
+covers the bounding rectangle of ``Z`` with a grid of cells in ``(log r, log a)``
+and keeps the cells that meet ``Z`` (separating-axis test for convex polygons:
+the axes are the rectangle's two and the normals of the generators, exact).
+
+Each cell is a centre plant ``(r_0, a_0)`` and the largest deviations over the
+cell, ``delta_r = r_0 (e^{h_r} - 1)`` and ``delta_a = a_0 (e^{h_a} - 1)`` for
+half-widths ``h`` in log (``e^h - 1 >= 1 - e^{-h}``). Every plant of the box lies
+in some cell, and its ``|r - r_0| <= delta_r``, ``|a - a_0| <= delta_a`` there.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from design.perturbation import _scalars
+from omni_toolbox import model
+from omni_toolbox.exceptions import SpecError
+from omni_toolbox.params import RobotParams
+from omni_toolbox.uncertainty import RELATIVE_PARAMETERS, UncertaintySpec
+
+__all__ = ["CELL_LOG_WIDTH", "MAX_CELLS", "Cells", "plant_cells"]
+
+Array = npt.NDArray[np.float64]
+
+CELL_LOG_WIDTH = 0.02
+"""Target width of a cell in ``log r`` and ``log a`` (about 2 %): the deviations it leaves
+enter the certificate as disturbances, so narrower cells give tighter bounds."""
+
+MAX_CELLS = 8
+"""Most cells per side of the grid (the cost grows with their square)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Cells:
+    """Cells of one axis type (``"xy"`` or ``"theta"``): centres and deviations, each ``(C,)``."""
+
+    ratio: Array
+    """``r_0``: input-gain ratio of the cell's centre plant."""
+    damping: Array
+    """``a_0``: the centre plant's damping, 1/s."""
+    ratio_deviation: Array
+    """``delta_r``."""
+    damping_deviation: Array
+    """``delta_a``, 1/s."""
+    nominal_damping: float
+    """``a_hat``, the controller's damping of this axis, 1/s."""
+    inverse_mass: float
+    """Largest ``h`` over the box (1/kg or 1/(kg m^2)); corners are exact for a monomial."""
+    grid: tuple[int, int]
+    """Cells per side in ``log r`` and ``log a`` before the zonotope test."""
+
+    @property
+    def count(self) -> int:
+        """Number of cells kept."""
+        return int(self.ratio.size)
+
+
+def _axis_values(robot: RobotParams) -> Array:
+    """``[[log r, log a] for x, y, theta]`` of one robot against the nominal of ``robot``."""
+    alpha, beta, _ = _scalars(robot)
+    wheels = model.wheel_matrix(robot)
+    gram = np.diag(wheels @ wheels.T)
+    return np.stack([np.log(beta), np.log(alpha * gram)], axis=-1)  # (3, 2)
+
+
+def plant_cells(
+    robot: RobotParams, uncertainty: UncertaintySpec, *, cell_width: float = CELL_LOG_WIDTH
+) -> tuple[Cells, Cells]:
+    """The cells of the ``xy`` and ``theta`` axes (module docstring)."""
+    if not model.has_symmetric_layout(robot):
+        raise SpecError(
+            "the sampled certificate needs three wheels 120 deg apart (A_w diagonal and "
+            "constant, eq. (9)); other layouts are not certified yet"
+        )
+    nominal = _axis_values(robot)
+    active = [name for name in RELATIVE_PARAMETERS if getattr(uncertainty, name) > 0.0]
+    low = [_axis_values(uncertainty.perturb(robot, {name: -1.0})) - nominal for name in active]
+    high = [_axis_values(uncertainty.perturb(robot, {name: 1.0})) - nominal for name in active]
+    _check_monomial(robot, uncertainty, active, nominal, low, high)
+    _, beta_hat, _ = _scalars(robot)
+    log_ratio_hat = np.log(beta_hat)
+    inverse = np.max(
+        [_scalars(c)[2] for c in uncertainty.corners(robot)], axis=0
+    )  # h at the corners
+    alpha_hat, _, _ = _scalars(robot)
+    wheels = model.wheel_matrix(robot)
+    gram = np.diag(wheels @ wheels.T)
+    result = []
+    for axis in (0, 2):
+        centre = nominal[axis] + sum(
+            (0.5 * (lo[axis] + hi[axis]) for lo, hi in zip(low, high, strict=True)),
+            start=np.zeros(2),
+        )
+        centre = centre - np.array([log_ratio_hat[axis], 0.0])  # log r = log beta - log beta_hat
+        generators = np.array([0.5 * (hi[axis] - lo[axis]) for lo, hi in zip(low, high, strict=True)])
+        result.append(
+            _grid(centre, generators.reshape(-1, 2), cell_width, float(alpha_hat[axis] * gram[axis]),
+                  float(inverse[axis]))
+        )  # fmt: skip
+    return result[0], result[1]
+
+
+def _check_monomial(
+    robot: RobotParams,
+    uncertainty: UncertaintySpec,
+    active: list[str],
+    nominal: Array,
+    low: list[Array],
+    high: list[Array],
+) -> None:
+    """Refuse a model whose ``(log r, log a)`` is not affine in the log parameters."""
+    for signs in itertools.product((-1.0, 1.0), repeat=len(active)):
+        corner = _axis_values(uncertainty.perturb(robot, dict(zip(active, signs, strict=True))))
+        predicted = nominal + sum(
+            (hi if sign > 0 else lo for sign, lo, hi in zip(signs, low, high, strict=True)),
+            start=np.zeros_like(nominal),
+        )
+        if not np.allclose(corner, predicted, rtol=0.0, atol=1e-9):
+            raise SpecError(
+                "the plant's input gain and damping are not monomials in the uncertain "
+                "parameters: the sampled certificate cannot cover this box"
+            )
+
+
+def _grid(
+    centre: Array, generators: Array, width: float, nominal_damping: float, inverse: float
+) -> Cells:
+    """Cells of the bounding rectangle of the zonotope that meet it (module docstring)."""
+    half = np.sum(np.abs(generators), axis=0)  # (2,)
+    sides = [max(1, min(MAX_CELLS, math.ceil(2.0 * h / width))) for h in half]
+    edges = [np.linspace(-h, h, n + 1) for h, n in zip(half, sides, strict=True)]
+    mids = [0.5 * (e[1:] + e[:-1]) for e in edges]
+    cell_half = np.array([h / n for h, n in zip(half, sides, strict=True)])
+    offsets = np.array(list(itertools.product(mids[0], mids[1])))  # (C, 2), from the centre
+    keep = _meets_zonotope(offsets, cell_half, generators)
+    offsets = offsets[keep]
+    log_ratio = centre[0] + offsets[:, 0]
+    log_damping = centre[1] + offsets[:, 1]
+    ratio, damping = np.exp(log_ratio), np.exp(log_damping)
+    return Cells(
+        ratio=ratio,
+        damping=damping,
+        ratio_deviation=ratio * math.expm1(float(cell_half[0])),
+        damping_deviation=damping * math.expm1(float(cell_half[1])),
+        nominal_damping=nominal_damping,
+        inverse_mass=inverse,
+        grid=(sides[0], sides[1]),
+    )
+
+
+def _meets_zonotope(offsets: Array, cell_half: Array, generators: Array) -> Array:
+    """Which rectangles ``offset +- cell_half`` meet the zonotope ``sum [-1, 1] g_j`` at 0."""
+    normals = [np.array([1.0, 0.0]), np.array([0.0, 1.0])]
+    normals += [np.array([-g[1], g[0]]) for g in generators if np.hypot(*g) > 0.0]
+    keep = np.ones(len(offsets), dtype=bool)
+    for normal in normals:
+        reach = float(np.sum(np.abs(generators @ normal)))
+        centre = offsets @ normal
+        cell = float(np.sum(np.abs(cell_half * normal)))
+        # Slack of round-off: a rectangle that touches the zonotope is kept.
+        keep &= np.abs(centre) <= reach + cell + 1e-12
+    return keep

@@ -1,0 +1,442 @@
+"""The sampled-data certificate of the boundary layer: ``|s_k| <= Phi``, errors and volts, proven.
+
+This is the step that makes "certified" true (``docs/certificate.md`` walks through
+it). It bounds, for **every plant of the uncertainty box**, every load within its
+bounds, ideal sensing and the timing of :data:`TIMING`, on each design scenario
+from its initial pose over its duration:
+
+* ``|s_k|`` at every sample (so a ``Phi`` above it keeps the law linear),
+* ``|e(t)|`` at every time, and over the last second,
+* every wheel's ``|u_k|`` (so the drives do not saturate).
+
+The loop, exactly as the controller and the plant run it
+----------------------------------------------------------
+Inside the layer (``|s_k| <= Phi``) the law of eq. (52) is linear,
+``U_k = -K_p e_k - K_d e'_k - g s_k`` with ``g = rho / Phi = kappa / T_s``, which does
+not depend on ``Phi``. The surface is the controller's own, eq. (49) with the
+rectangle-rule integral ``z_{k+1} = z_k + T_s e_k``:
+``s_k = e'_k + K_d e_k + K_p z_k - s_0`` and ``s_0 = e'(0) + K_d e(0)``. Eq. (35) with
+the nominal model, held over the sample, and the plant of :mod:`design.plant_cells`
+give on each axis, for ``t`` in ``[t_k, t_k + T_s)``,
+
+.. math::
+
+    e'' = -a e'(t) + r (U_k + \\hat a e'_k) + w(t),\\qquad
+    w = P_{des}''(t) - r P_{des,k}'' + a P_{des}'(t) - r \\hat a P_{des,k}'
+        - h F - \\text{rotation}
+
+(the nominal back-EMF compensation ``hat a e'_k`` is held; the plant's damping acts all
+through the sample). For the centre ``(r_0, a_0)`` of a cell this is a linear system
+with the held input ``r_0 v_k + w_bar_k``, ``v_k = U_k + hat a e'_k`` and
+``w_bar_k = (1 - r_0) P''_{des,k} + (a_0 - r_0 hat a) P'_{des,k}``; its ZOH
+discretisation (Van Loan) closed with the law is ``x_{k+1} = F x_k + b u_k`` on
+``x = [z, e, e']``. Everything else is a disturbance ``d(t)`` with a proven bound
+``D_k`` per sample:
+
+* the load: ``h_max |F|``;
+* the reference within the sample (:mod:`design.intersample`):
+  ``|P''(t) - P''_k| + a_0 |P'(t) - P'_k|``;
+* the cell: ``delta_r |P''_k + hat a P'_k| + delta_a (|P'_k| + |P'(t) - P'_k|)`` and
+  ``delta_r |v_k| + delta_a sup|e'(t)|``;
+* the heading turning while the command is held (x, y only):
+  ``|(R(Delta theta) - I) q| <= |Delta theta| ||q_xy||``, ``Delta theta <= T_s
+  (|theta_des'| + sup|e_theta'|)``, with ``q = P''_k + hat a P'_k - v_k`` the command.
+
+Within a sample ``|e'(t)| <= |e'_k| + T_s (r_0 |v_k| + |w_bar_k| + D_k)`` (``a_0 >= 0``).
+
+Bounds, time-resolved
+---------------------
+The known part (initial error, held reference, centre plant) is simulated exactly
+at the samples. The disturbance adds at most ``sum_{j<k} |C F^{k-1-j}| b D_j`` to
+each output ``C x`` (``b >= 0`` elementwise for ``a_0 >= 0``; the triangle inequality
+over the sample's integral), by FFT convolution over the scenario. ``D_k`` depends
+on the bounds of the samples before ``k`` (strictly causal) and of sample ``k``'s own
+``theta`` axis (which has no rotation term): the bound is the fixed point of this
+map, found by iteration and then **verified**: ``D* = (1 + 10^-6) D`` must satisfy
+``map(D*) <= D*`` elementwise. Then, by induction over ``k``, the true disturbance
+never exceeds ``D*`` and every output stays within its bound, as long as the law is
+linear, which the bounds themselves show (``|s_k| <= Phi``, no wheel above its
+limit, ``|e_theta| < pi`` so the wrap of the heading error never acts). A map that
+does not settle (the cells' deviations are too large for the loop's gain) is a
+:class:`~omni_toolbox.exceptions.SpecError`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.fft import irfft, next_fast_len, rfft
+
+from design.certificate import VoltageNeed, _band_peak
+from design.intersample import intersample_bounds
+from design.plant_cells import Cells, plant_cells
+from design.transient import STEADY_WINDOW, ScenarioSamples, expm_small
+from omni_toolbox import model
+from omni_toolbox.exceptions import SpecError
+from omni_toolbox.params import RobotParams
+from omni_toolbox.uncertainty import UncertaintySpec
+
+__all__ = ["TIMING", "SampledBound", "sampled_bound"]
+
+Array = npt.NDArray[np.float64]
+
+TIMING = "no computation delay (each command acts from the sample it was computed at)"
+"""The timing the certificate covers: the simulator's (:mod:`omni_toolbox.simulate`)."""
+
+_INFLATE = 1e-6
+"""Relative inflation of the fixed point before it is verified."""
+_ROUNDOFF = 1e-9
+"""Relative slack on every FFT convolution (its round-off is ~1e-15 of the largest term)."""
+_ITERATIONS = 200
+_S, _E, _DE, _V = range(4)  # outputs of the loop: s, e, e', v
+
+
+@dataclass(frozen=True, slots=True)
+class SampledBound:
+    """What the sampled certificate proves (module docstring); per axis x, y, theta."""
+
+    surface: tuple[float, float, float]
+    """``max_k |s_k|``: any ``Phi`` at or above it keeps the law linear, m/s or rad/s."""
+    surface_known: tuple[float, float, float]
+    """Its centre-plant part (initial error, held reference), m/s or rad/s."""
+    error_peak: tuple[float, float, float]
+    """``max_t |e(t)|`` over the scenarios (the initial error included), m or rad."""
+    steady_error: tuple[float, float, float]
+    """``max |e(t)|`` over the last :data:`~design.transient.STEADY_WINDOW` s, m or rad."""
+    need: VoltageNeed
+    """Worst-case wheel voltages, in every sample (``s(0) = 0`` counts)."""
+    cells: tuple[int, int]
+    """Cells of the ``xy`` and ``theta`` plants (:mod:`design.plant_cells`)."""
+    timing: str = TIMING
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _Loop:
+    """The sampled closed loop of one axis for every cell (module docstring)."""
+
+    cells: Cells
+    gain: float
+    """``g = kappa / T_s``, 1/s."""
+    kd: float
+    rows: Array
+    """``C F^m`` for m = 0 .. N - 1, shape (C, N, 4, 3)."""
+    into: Array
+    """``b``, shape (C, 3)."""
+
+
+def _loop(cells: Cells, kp: float, kd: float, sample_time: float, kappa: float, count: int) -> _Loop:
+    """``F``, ``b`` and the output rows ``C F^m`` (module docstring)."""
+    g = kappa / sample_time
+    a_hat = cells.nominal_damping
+    size = cells.count
+    block = np.zeros((size, 3, 3))
+    block[:, 0, 1] = 1.0
+    block[:, 1, 1] = -cells.damping
+    block[:, 1, 2] = 1.0
+    phi = expm_small(block * sample_time)
+    a_d, b_d = phi[:, :2, :2], phi[:, :2, 2]
+    law = np.array([-g * kp, -kp - g * kd, -kd - g + a_hat])  # v = L x + g s_0
+    step = np.zeros((size, 3, 3))
+    step[:, 0, 0], step[:, 0, 1] = 1.0, sample_time
+    step[:, 1:, 1:] = a_d
+    step[:, 1:, :] += cells.ratio[:, None, None] * b_d[:, :, None] * law[None, None, :]
+    radius = np.max(np.abs(np.linalg.eigvals(step)), axis=-1)
+    if np.any(radius >= 1.0):
+        raise SpecError(
+            f"a plant of the uncertainty box makes the sampled boundary layer unstable "
+            f"(|z| = {np.max(radius):.4g}); use a smaller kappa, less uncertainty or a higher "
+            "sample rate"
+        )
+    outputs = np.array([[kp, kd, 1.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], law])
+    rows = np.broadcast_to(outputs, (size, 1, 4, 3)).copy()
+    power = step
+    while rows.shape[1] < count:
+        rows = np.concatenate([rows, rows @ power[:, None]], axis=1)
+        power = power @ power
+    into = np.zeros((size, 3))
+    into[:, 1:] = b_d
+    return _Loop(cells, g, kd, rows[:, :count], into)
+
+
+def _delayed(kernel: Array, signal: Array) -> Array:
+    """``y_k = sum_{j<k} kernel[k-1-j] signal_j`` along axis 1: kernel (C, N, m), signal (C, N)."""
+    return _Spectrum(kernel).delayed(signal)
+
+
+class _Spectrum:
+    """A kernel ``(C, N, m)`` with its FFT kept, for many :meth:`delayed` convolutions."""
+
+    def __init__(self, kernel: Array) -> None:
+        self.count = kernel.shape[1]
+        self.size = next_fast_len(2 * self.count)
+        self.spectrum = rfft(kernel, n=self.size, axis=1)
+        self.total = np.sum(np.abs(kernel), axis=1)  # (C, m)
+
+    def delayed(self, signal: Array, outputs: slice = slice(None)) -> Array:
+        """:func:`_delayed` of ``signal`` (C, N) for the kernel's ``outputs``."""
+        spectrum = rfft(signal, n=self.size, axis=1)[:, :, None] * self.spectrum[:, :, outputs]
+        full = irfft(spectrum, n=self.size, axis=1)[:, : self.count - 1]
+        out = np.zeros((signal.shape[0], self.count, full.shape[2]))
+        out[:, 1:] = full
+        return out
+
+    def deviation(self, bound: Array, outputs: slice = slice(None)) -> Array:
+        """:meth:`delayed` of a nonnegative bound, rounded up (module docstring)."""
+        raw = self.delayed(bound, outputs)
+        scale = self.total[:, outputs] * np.max(bound, axis=1)[:, None]
+        return np.maximum(raw, 0.0) + _ROUNDOFF * scale[:, None, :]
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _Axis:
+    """One axis of one scenario: the known response and what the disturbance bound needs."""
+
+    loop: _Loop
+    known: Array
+    """``[s, e, e', v]`` of the centre plants, (C, N, 4)."""
+    held: Array
+    """``|w_bar_k|``, (C, N)."""
+    base: Array
+    """The state-independent part of ``D_k``, (C, N)."""
+    command: Array
+    """``P''_k + hat a P'_k``, (N,)."""
+    magnitude: _Spectrum
+    """``|C F^m| b``, (C, N, 4)."""
+
+
+def _axis(
+    loop: _Loop,
+    acceleration: Array,
+    velocity: Array,
+    start: tuple[float, float],
+    load: float,
+    variation: tuple[Array, Array],
+    sample_time: float,
+) -> _Axis:
+    cells = loop.cells
+    a_hat = cells.nominal_damping
+    r0, a0 = cells.ratio[:, None], cells.damping[:, None]
+    error, rate = start
+    s0 = rate + loop.kd * error
+    held = (1.0 - r0) * acceleration + (a0 - r0 * a_hat) * velocity  # (C, N)
+    drive = r0 * loop.gain * s0 + held
+    count = acceleration.size
+    rows = loop.rows[:, :count]
+    signed = np.einsum("cnoi,ci->cno", rows, loop.into)
+    known = rows[..., 1] * error + rows[..., 2] * rate + _delayed(signed, drive)
+    known[..., _S] -= s0
+    known[..., _V] += loop.gain * s0
+    d_acc, d_vel = variation
+    command = acceleration + a_hat * velocity
+    base = (
+        cells.inverse_mass * load
+        + d_acc
+        + a0 * d_vel
+        + cells.ratio_deviation[:, None] * np.abs(command)
+        + cells.damping_deviation[:, None] * (np.abs(velocity) + d_vel)
+    )
+    magnitude = _Spectrum(np.einsum("cnoi,ci->cno", np.abs(rows), loop.into))
+    return _Axis(loop, known, np.abs(held), base, command, magnitude)
+
+
+def _update(
+    axes: Sequence[_Axis],
+    bounds: Sequence[Array],
+    yaw: Array,
+    sample_time: float,
+    *,
+    every_output: bool,
+) -> tuple[list[Array], list[Array]]:
+    """The map ``D -> map(D)`` of the module docstring, and the outputs' bounds under ``D``.
+
+    The map needs only the bounds of ``e'`` and ``v``; ``every_output`` adds ``s`` and ``e``.
+    """
+    which = slice(None) if every_output else slice(_DE, _V + 1)
+    outputs = []
+    for axis, bound in zip(axes, bounds, strict=True):
+        out = np.abs(axis.known)
+        out[..., which] += axis.magnitude.deviation(bound, which)
+        outputs.append(out)
+    new: list[Array] = [np.empty(0)] * 3
+    rate_sup: list[Array] = [np.empty(0)] * 3
+    for index in (2, 0, 1):  # theta first: its sample-k bound enters x and y
+        axis, out = axes[index], outputs[index]
+        cells = axis.loop.cells
+        r0, dr = cells.ratio[:, None], cells.ratio_deviation[:, None]
+        da = cells.damping_deviation[:, None]
+        volts, rate = out[..., _V], out[..., _DE]
+        state = dr * volts + da * (rate + sample_time * (r0 * volts + axis.held))
+        total = axis.base + state
+        if index < 2:
+            turn = sample_time * (yaw + np.max(rate_sup[2], axis=0))  # (N,)
+            planar = np.hypot(
+                np.abs(axes[0].command - axes[0].known[..., _V]) + outputs[0][..., _V],
+                np.abs(axes[1].command - axes[1].known[..., _V]) + outputs[1][..., _V],
+            )
+            total = total + (r0 + dr) * turn * planar
+        new[index] = total / (1.0 - da * sample_time)
+        rate_sup[index] = rate + sample_time * (r0 * volts + axis.held + new[index])
+    return new, outputs
+
+
+def _fixed_point(
+    axes: Sequence[_Axis], yaw: Array, sample_time: float
+) -> tuple[list[Array], list[Array]]:
+    """The verified fixed point ``D*`` and the outputs' bounds under it (module docstring)."""
+    bounds = [np.zeros_like(axis.base) for axis in axes]
+    for _ in range(_ITERATIONS):
+        new, _ = _update(axes, bounds, yaw, sample_time, every_output=False)
+        change = max(float(np.max(np.abs(n - b), initial=0.0)) for n, b in zip(new, bounds, strict=True))
+        size = max(float(np.max(n, initial=0.0)) for n in new)
+        bounds = new
+        if not math.isfinite(size) or size > 1e12:
+            break
+        if change <= 1e-10 * size:
+            inflated = [b * (1.0 + _INFLATE) + _INFLATE * 1e-12 for b in bounds]
+            check, outputs = _update(axes, inflated, yaw, sample_time, every_output=True)
+            if all(np.all(c <= i) for c, i in zip(check, inflated, strict=True)):
+                return inflated, outputs
+    raise SpecError(
+        "the certificate's bound of the plants' deviation from the cell centres does not "
+        "settle (the box is too wide for this loop gain); use less uncertainty, a smaller "
+        "kappa or a lower bandwidth"
+    )
+
+
+def sampled_bound(
+    robot: RobotParams,
+    uncertainty: UncertaintySpec,
+    pd: Sequence[tuple[float, float]],
+    *,
+    sample_time: float,
+    kappa: float,
+    cases: Sequence[ScenarioSamples],
+) -> SampledBound:
+    """The certificate's bounds for the design scenarios ``cases`` (module docstring)."""
+    xy, theta = plant_cells(robot, uncertainty)
+    counts = [int(math.floor(c.scenario.duration / sample_time + 1e-9)) + 1 for c in cases]
+    longest = max(counts)
+    loops = [
+        _loop(xy if i < 2 else theta, pd[i][0], pd[i][1], sample_time, kappa, longest)
+        for i in range(3)
+    ]
+    loads = (uncertainty.force, uncertainty.force, uncertainty.torque)
+    surface, known_peak = np.zeros(3), np.zeros(3)
+    peak, steady = np.zeros(3), np.zeros(3)
+    needs = []
+    for case, count in zip(cases, counts, strict=True):
+        times = np.arange(count) * sample_time
+        ref = case.scenario.trajectory.evaluate(times)
+        moves = intersample_bounds(case.scenario.trajectory, times, sample_time)
+        axes = [
+            _axis(
+                loops[i],
+                ref.acceleration[:, i],
+                ref.velocity[:, i],
+                (float(case.error[i]), float(case.rate[i])),
+                loads[i],
+                (moves.acceleration[:, i], moves.velocity[:, i]),
+                sample_time,
+            )
+            for i in range(3)
+        ]
+        bounds, outputs = _fixed_point(axes, moves.yaw_rate, sample_time)
+        for i in range(3):
+            out = outputs[i]
+            surface[i] = max(surface[i], float(np.max(out[..., _S])))
+            known_peak[i] = max(known_peak[i], float(np.max(np.abs(axes[i].known[..., _S]))))
+            r0 = axes[i].loop.cells.ratio[:, None]
+            rate_sup = out[..., _DE] + sample_time * (r0 * out[..., _V] + axes[i].held + bounds[i])
+            error = np.max(out[..., _E] + sample_time * rate_sup, axis=0)  # (N,), every t
+            peak[i] = max(peak[i], float(np.max(error)))
+            window = times >= times[-1] - STEADY_WINDOW
+            steady[i] = max(steady[i], float(np.max(error[window])))
+        if float(np.max(np.max(outputs[2][..., _E], axis=0))) >= math.pi:
+            raise SpecError(
+                f"{case.scenario.name}: the heading error may reach pi, where its wrap acts; "
+                "the certificate does not cover it"
+            )
+        needs.append(_voltage(robot, case.scenario.name, times, ref, axes, outputs))
+    return SampledBound(
+        surface=_triple(surface),
+        surface_known=_triple(known_peak),
+        error_peak=_triple(peak),
+        steady_error=_triple(steady),
+        need=_worst(needs),
+        cells=(xy.count, theta.count),
+    )
+
+
+def _voltage(
+    robot: RobotParams,
+    name: str,
+    times: Array,
+    ref: object,
+    axes: Sequence[_Axis],
+    outputs: Sequence[Array],
+) -> VoltageNeed:
+    """Worst-case ``|u|`` per wheel over the scenario (module docstring of design.certificate).
+
+    ``u = M R(theta_k)^T q_k`` with ``q`` the command of each axis. Per ``xy`` cell the
+    centre's ``q_x, q_y`` and their deviations; ``q_theta`` and the heading over the
+    interval the ``theta`` cells allow: ``|m . R^T q|`` is ``A cos + B sin + C`` in the
+    heading, largest on its band in closed form (:func:`design.certificate._band_peak`),
+    affine in ``C`` (extremes at the interval's ends).
+    """
+    allocation = model.input_allocation(robot, 0.0)  # (n, 3): M
+    q = [axis.command - axis.known[..., _V] for axis in axes]  # (C, N) centre commands
+    dev = [out[..., _V] - np.abs(axis.known[..., _V]) for axis, out in zip(axes, outputs, strict=True)]
+    q_theta_low = np.min(q[2] - dev[2], axis=0)
+    q_theta_high = np.max(q[2] + dev[2], axis=0)
+    heading_error_low = np.min(axes[2].known[..., _E] - (outputs[2][..., _E] - np.abs(axes[2].known[..., _E])), axis=0)
+    heading_error_high = np.max(axes[2].known[..., _E] + (outputs[2][..., _E] - np.abs(axes[2].known[..., _E])), axis=0)
+    heading = ref.pose[:, 2]  # type: ignore[attr-defined]
+    centre = heading - 0.5 * (heading_error_low + heading_error_high)
+    half = 0.5 * (heading_error_high - heading_error_low)
+    spread = np.hypot(dev[0], dev[1])  # (C, N)
+    volts = np.zeros((q[0].shape[0], q[0].shape[1], allocation.shape[0]))
+    for wheel, (mx, my, mt) in enumerate(allocation):
+        cos_part = mx * q[0] + my * q[1]
+        sin_part = mx * q[1] - my * q[0]
+        ends = [
+            _band_peak(cos_part, sin_part, mt * value, centre, half)
+            for value in (q_theta_low, q_theta_high)
+        ]
+        volts[..., wheel] = np.maximum(*ends) + math.hypot(mx, my) * spread
+    per_sample = np.max(volts, axis=0)  # (N, n)
+    feedforward_q = [axis.command for axis in axes]
+    ff = np.zeros(allocation.shape[0])
+    for wheel, (mx, my, mt) in enumerate(allocation):
+        c, s = np.cos(heading), np.sin(heading)
+        value = (mx * c - my * s) * feedforward_q[0] + (mx * s + my * c) * feedforward_q[1]
+        ff[wheel] = float(np.max(np.abs(value + mt * feedforward_q[2])))
+    demand = [float(np.max(np.abs(qq) + dd)) for qq, dd in zip(q, dev, strict=True)]
+    flat = int(np.argmax(np.max(per_sample, axis=1)))
+    return VoltageNeed(
+        voltage_needed=tuple(float(v) for v in np.max(per_sample, axis=0)),
+        feedforward=tuple(float(v) for v in ff),
+        demand=(demand[0], demand[1], demand[2]),
+        worst_scenario=name,
+        worst_time=float(times[flat]),
+    )
+
+
+def _worst(needs: Sequence[VoltageNeed]) -> VoltageNeed:
+    """The needs of several scenarios together: the largest of each figure."""
+    volts = np.max([n.voltage_needed for n in needs], axis=0)
+    worst = max(needs, key=lambda n: max(n.voltage_needed))
+    return VoltageNeed(
+        voltage_needed=tuple(float(v) for v in volts),
+        feedforward=tuple(float(v) for v in np.max([n.feedforward for n in needs], axis=0)),
+        demand=_triple(np.max([n.demand for n in needs], axis=0)),
+        worst_scenario=worst.worst_scenario,
+        worst_time=worst.worst_time,
+    )
+
+
+def _triple(values: Array) -> tuple[float, float, float]:
+    return (float(values[0]), float(values[1]), float(values[2]))
