@@ -57,8 +57,9 @@ checked against the certificate's need instead)."""
 STEADY_WINDOW = 1.0
 """s: the steady error is the largest ``|e|`` over the last second of each scenario."""
 
-_LOG_VALUES = 3e7
-"""Largest ``runs x samples`` simulated in one batch (the log of a batch stays ~100 MB)."""
+_LOG_SAMPLES = 1e6
+"""Largest ``runs x samples`` simulated in one batch: at 9 + n logged values per sample
+(pose, s, U and the n wheel voltages) the log of a batch stays near 100 MB."""
 
 _SLACK = 1e-9
 """Relative tolerance of the comparisons (rounding of the compiled loop)."""
@@ -237,7 +238,7 @@ def simulate_design(
     sample_time = design.gains.sample_time
     for case in map(_scenario, scenarios):
         samples = round(case.duration / sample_time) + 1
-        chunk = max(1, int(_LOG_VALUES // samples))
+        chunk = max(1, int(_LOG_SAMPLES // samples))
         for start in range(0, len(pairs), chunk):
             part = pairs[start : start + chunk]
             runs = simulate_batch(
