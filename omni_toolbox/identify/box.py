@@ -22,6 +22,14 @@ the load bounds ``force`` (N) and ``torque`` (N m).
 
 A relative error must stay below 1 for the box; a wider interval is capped at
 0.99 and says so in ``notes``.
+
+No box is made from a misfit (the residual diagnostics of
+:mod:`~omni_toolbox.identify.diagnostics` say ``"misfit"``): the intervals then
+describe the noise, not the model error, and measured cases (decimated logs, an
+input delay with viscous friction, unequal motors) miss the truth by 4 to 170
+of their standard deviations, so no inflation of them is a validated bound.
+:func:`uncertainty_box` raises :class:`~omni_toolbox.exceptions.LogError`
+naming the failed test, log, wheel and lag.
 """
 
 from __future__ import annotations
@@ -33,11 +41,13 @@ from typing import Any
 
 import numpy as np
 
+from omni_toolbox.exceptions import LogError
+from omni_toolbox.identify.diagnostics import describe
 from omni_toolbox.identify.identification import Identification
 from omni_toolbox.identify.physical import GROUPS
 from omni_toolbox.uncertainty import UncertaintySpec
 
-__all__ = ["uncertainty_box", "write_uncertainty"]
+__all__ = ["uncertainty_box", "uncertainty_text", "write_uncertainty"]
 
 _CAP = 0.99
 
@@ -49,7 +59,20 @@ def _relative(value: float, interval: tuple[float, float] | list[float] | None) 
 
 
 def uncertainty_box(result: Identification) -> tuple[dict[str, float], list[str]]:
-    """``(box, notes)``: the uncertainty mapping (module docstring) and any caps applied."""
+    """``(box, notes)``: the uncertainty mapping (module docstring) and any caps applied.
+
+    Raises
+    ------
+    LogError
+        If the residual diagnostics say ``"misfit"`` (module docstring).
+    """
+    if result.diagnostics.misfit:
+        first = describe(result.diagnostics.reasons[0])
+        raise LogError(
+            f"--uncertainty-out: no box written: the logs do not fit the model (misfit: "
+            f"{first}); its intervals would not contain the robot. Remove the cause "
+            "(delay, friction, decimation) or identify without --uncertainty-out"
+        )
     robot = result.robot
     intervals = result.ci95()
     box: dict[str, float] = {}
@@ -87,16 +110,22 @@ def uncertainty_box(result: Identification) -> tuple[dict[str, float], list[str]
     return box, notes
 
 
-def write_uncertainty(result: Identification, path: str | Path) -> list[str]:
-    """Write :func:`uncertainty_box` as flat TOML with a header comment; returns the notes."""
+def uncertainty_text(result: Identification, box: dict[str, float], notes: list[str]) -> str:
+    """The box as flat TOML with a header comment (the verdict, the notes)."""
     import tomli_w
 
-    box, notes = uncertainty_box(result)
     header = [
         "# Uncertainty box from omni-toolbox identify: relative errors cover the 95 % intervals,",
         "# force/torque bound the identified Coulomb friction as world loads.",
+        f"# residual diagnostics: {result.diagnostics.verdict}",
     ]
     header += [f"# note: {note}" for note in notes]
     body: dict[str, Any] = {name: float(value) for name, value in box.items()}
-    Path(path).write_text("\n".join(header) + "\n" + tomli_w.dumps(body))
+    return "\n".join(header) + "\n" + tomli_w.dumps(body)
+
+
+def write_uncertainty(result: Identification, path: str | Path) -> list[str]:
+    """Write :func:`uncertainty_box` as :func:`uncertainty_text`; returns the notes."""
+    box, notes = uncertainty_box(result)
+    Path(path).write_text(uncertainty_text(result, box, notes))
     return notes

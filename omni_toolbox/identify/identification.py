@@ -24,6 +24,7 @@ import numpy.typing as npt
 from omni_toolbox.exceptions import LogError, ParameterError
 from omni_toolbox.identify._plant import COULOMB_START, FRICTION_SPEED
 from omni_toolbox.identify.currents import current_group
+from omni_toolbox.identify.diagnostics import Diagnostics, diagnose
 from omni_toolbox.identify.equation_error import equation_error
 from omni_toolbox.identify.logs import Log
 from omni_toolbox.identify.output_error import Fit, fit_output_error, fit_percent
@@ -38,7 +39,13 @@ from omni_toolbox.identify.physical import (
 )
 from omni_toolbox.params import RobotParams
 
-__all__ = ["EXCITATION_THRESHOLD", "Identification", "check_excitation", "identify"]
+__all__ = [
+    "EXCITATION_THRESHOLD",
+    "Identification",
+    "check_distinct",
+    "check_excitation",
+    "identify",
+]
 
 Array = npt.NDArray[np.float64]
 
@@ -99,6 +106,7 @@ class Identification:
     validation: tuple[Fit, ...]
     fixed: dict[str, float]
     assumptions: tuple[str, ...]
+    diagnostics: Diagnostics = field(repr=False)
     logs: tuple[Log, ...] = field(repr=False)
     validation_logs: tuple[Log, ...] = field(repr=False)
 
@@ -162,7 +170,47 @@ class Identification:
             "remedy": self.remedy,
             "fixed": self.fixed,
             "assumptions": list(self.assumptions),
+            "diagnostics": self.diagnostics.to_json(),
+            "ci95_meaning": (
+                "95 % confidence intervals of the true values (the residual diagnostics "
+                "find the model consistent with the logs)"
+                if not self.diagnostics.misfit
+                else "the model's statistical 95 % intervals only, NOT 95 % intervals of the "
+                "true values: the residual diagnostics say misfit"
+            ),
         }
+
+
+def check_distinct(logs: Sequence[Log], validate: Sequence[Log]) -> None:
+    """Raise :class:`LogError` when two logs share a name or hold the same run.
+
+    A log given twice counts its samples twice (the intervals narrow by ``sqrt 2``
+    with no new information) and a held-out log equal to an estimation log
+    validates nothing; two logs with one name could not be told apart in the report.
+    """
+    seen: dict[str, str] = {}
+    every = [(log, "log") for log in logs] + [(log, "--validate log") for log in validate]
+    for index, (log, role) in enumerate(every):
+        if log.name in seen:
+            raise LogError(
+                f"{log.name}: two logs have this name ({seen[log.name]} and {role}); "
+                "give each log its own name"
+            )
+        seen[log.name] = role
+        for other, other_role in every[:index]:
+            if (
+                log.t.shape == other.t.shape
+                and np.array_equal(log.voltage, other.voltage)
+                and np.array_equal(log.wheel_angle, other.wheel_angle)  # type: ignore[arg-type]
+            ):
+                what = (
+                    "a held-out log must be another run"
+                    if "--validate" in role + other_role
+                    else "the same run twice would count its samples twice"
+                )
+                raise LogError(
+                    f"{log.name} ({role}): the same run as {other.name} ({other_role}); {what}"
+                )
 
 
 def _start(logs: Sequence[Log], robot: RobotParams, speed: float) -> tuple[Array, list[Array]]:
@@ -233,6 +281,7 @@ def identify(
         raise ParameterError(
             f"--friction-speed must be a finite number > 0 m/s, got {friction_speed!r}"
         )
+    check_distinct(logs, validate)
     check_excitation(logs, robot)
     n = robot.n_wheels
     currents = all(log.current is not None for log in logs)
@@ -292,13 +341,19 @@ def identify(
         for log, sim in zip(logs, fit.simulations, strict=True)
         if log.pose is not None
     }
+    entries: list[tuple[str, str, Array, Array]] = [
+        (log.name, "estimation", sim.phi + zero - _angles(log), log.voltage)
+        for log, sim, zero in zip(logs, fit.simulations, fit.zeros, strict=True)
+    ]
     held: list[Fit] = []
     validation = {}
     for log in validate:
         start = _start([log], robot, speed)[1]
         one = fit_output_error([log], robot, fit.beta, start, free=[False] * len(fit.beta))
         held.append(one)
-        validation[log.name] = fit_percent(log.wheel_angle, one.simulations[0].phi + one.zeros[0])  # type: ignore[arg-type]
+        simulated = one.simulations[0].phi + one.zeros[0]
+        validation[log.name] = fit_percent(log.wheel_angle, simulated)  # type: ignore[arg-type]
+        entries.append((log.name, "validation", simulated - _angles(log), log.voltage))
         if log.pose is not None:
             poses[log.name] = _pose_fit(log, one.simulations[0].pose)
     return Identification(
@@ -315,9 +370,16 @@ def identify(
         validation=tuple(held),
         fixed=fixed,
         assumptions=_assumptions(physical, fixed, currents, logs, robot, friction_speed, fit),
+        diagnostics=diagnose(entries, fits, validation),
         logs=tuple(logs),
         validation_logs=tuple(validate),
     )
+
+
+def _angles(log: Log) -> Array:
+    """The logged wheel angles (a log for identify always has them)."""
+    assert log.wheel_angle is not None
+    return log.wheel_angle
 
 
 def _has_friction(fit: Fit, n: int) -> bool:

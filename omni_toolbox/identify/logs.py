@@ -35,6 +35,7 @@ from omni_toolbox.exceptions import LogError
 
 __all__ = [
     "MIN_SAMPLES",
+    "SAMPLE_TIMES",
     "TIME_TOLERANCE",
     "Log",
     "read_log",
@@ -49,6 +50,10 @@ MIN_SAMPLES = 200
 
 TIME_TOLERANCE = 0.01
 """Largest relative deviation of a time step from the median step."""
+
+SAMPLE_TIMES = (1e-4, 5e-2)
+"""The sample times a log may have, s (10 kHz to 20 Hz): outside, the model's one RK4 step
+per sample is either needlessly fine or no longer the robot (and ``t`` is likely not in s)."""
 
 _INDEXED = re.compile(r"^(u|count|phi|i)_([0-9]+)$")
 _POSE = ("x", "y", "theta")
@@ -120,7 +125,7 @@ class Log:
 
 def _parse(path: Path) -> tuple[list[str], Array]:
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is fine
     except FileNotFoundError:
         raise LogError(f"{path}: log not found") from None
     except IsADirectoryError:
@@ -167,11 +172,18 @@ def _parse(path: Path) -> tuple[list[str], Array]:
 
 def _indexed(path: Path, header: list[str], prefix: str) -> list[int]:
     """Column positions of ``prefix_1..prefix_m``, checked to be numbered 1..m."""
-    found = {}
+    found: dict[int, int] = {}
     for position, name in enumerate(header):
         match = _INDEXED.match(name)
         if match and match.group(1) == prefix:
-            found[int(match.group(2))] = position
+            index = int(match.group(2))
+            if index in found or match.group(2).startswith("0"):
+                other = header[found[index]] if index in found else f"{prefix}_{index}"
+                raise LogError(
+                    f"{path}: column {name!r}: wheel {index} is {other!r}; number the "
+                    f"columns {prefix}_1..{prefix}_n without leading zeros, each once"
+                )
+            found[index] = position
     if not found:
         return []
     expected = list(range(1, len(found) + 1))
@@ -238,6 +250,15 @@ def _read(path: str | Path, *, n_wheels: int, profile: bool, counts_per_turn: in
         raise LogError(f"{path}: too short: {len(rows)} samples, need at least {need}")
     t = rows[:, header.index("t")]
     _check_time(path, t)
+    if not profile:
+        step = float(np.median(np.diff(t)))
+        low, high = SAMPLE_TIMES
+        if not low * (1 - TIME_TOLERANCE) <= step <= high * (1 + TIME_TOLERANCE):
+            raise LogError(
+                f"{path}: column 't': sample time {step:.6g} s, expected {low:g} to {high:g} s "
+                "(t in seconds; a log in ms or us must be converted, one sampled slower than "
+                "20 Hz cannot be fitted)"
+            )
     wheel_angle = None
     if counts:
         raw = rows[:, counts]

@@ -39,6 +39,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import least_squares
 
+from omni_toolbox.exceptions import LogError
 from omni_toolbox.identify._plant import COULOMB_START, N_INITIAL, sensitivity_stepper
 from omni_toolbox.identify.logs import Log
 from omni_toolbox.params import RobotParams
@@ -238,6 +239,14 @@ def fit_output_error(
         [np.asarray(beta, dtype=float)[mask]]
         + [np.concatenate([v, o]) for v, o in zip(initial_velocity, zeros0, strict=True)]
     )
+    unstable = LogError(
+        f"{', '.join(log.name for log in logs)}: the model does not stay finite over the "
+        f"logs (sample time {max(log.sample_time for log in logs):.3g} s against the "
+        "robot's fastest pole: one RK4 step per sample diverges); log faster or give a "
+        "--robot guess closer to the robot"
+    )
+    if not np.all(np.isfinite(evaluate(theta0)[0])):
+        raise unstable
     solution = least_squares(
         lambda th: evaluate(th)[0],
         theta0,
@@ -247,6 +256,8 @@ def fit_output_error(
         max_nfev=max_evaluations,
     )
     residual, jacobian, sims = evaluate(solution.x)
+    if not (np.all(np.isfinite(residual)) and np.all(np.isfinite(jacobian))):
+        raise unstable
     full, velocities, zeros = unpack(solution.x)
     # Covariance over every fitted parameter (the nuisance ones included), then beta's block.
     rows = [0]

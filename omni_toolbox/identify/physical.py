@@ -36,7 +36,7 @@ from scipy.linalg import null_space
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.params import RobotParams
 
-__all__ = ["FIXABLE", "GROUPS", "Physical", "solve_physical"]
+__all__ = ["FIXABLE", "FIX_RANGES", "GROUPS", "Physical", "solve_physical"]
 
 Array = npt.NDArray[np.float64]
 
@@ -48,6 +48,16 @@ FIXABLE: Final = (
     "armature_resistance",
 )
 """The physical parameters the fit determines, in this order (``--fix`` names)."""
+
+FIX_RANGES: Final = {
+    "mass": (1e-3, 1e4, "kg"),
+    "inertia": (1e-7, 1e4, "kg m^2"),
+    "torque_constant": (1e-5, 1e2, "N m/A"),
+    "back_emf_constant": (1e-5, 1e2, "V s/rad"),
+    "armature_resistance": (1e-4, 1e4, "ohm"),
+}
+"""What ``--fix`` accepts, SI: far wider than any wheeled robot, so a value outside is a typo
+or a unit slip (``mass=1e-300``), which would otherwise pass through the fit to nonsense."""
 
 GROUPS: Final = (
     ("force_gain_over_mass", "(m/s^2)/V", "g/M_t = K_t N/(R_a R_w M_t)"),
@@ -139,6 +149,11 @@ def check_fixes(fixes: Mapping[str, float]) -> dict[str, float]:
             or not (math.isfinite(value) and value > 0.0)
         ):
             raise ParameterError(f"--fix {name}={value!r}: expected a finite number > 0 (SI)")
+        low, high, unit = FIX_RANGES[name]
+        if not low <= value <= high:
+            raise ParameterError(
+                f"--fix {name}={value:g}: expected {low:g} to {high:g} {unit} (SI units)"
+            )
         checked[name] = float(value)
     return checked
 

@@ -16,7 +16,7 @@ from omni_toolbox.identify.physical import FIXABLE, GROUPS
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["plot_fit", "report_text"]
+__all__ = ["plot_fit", "report_text", "robot_text"]
 
 _UNITS = {
     "mass": "kg",
@@ -27,15 +27,63 @@ _UNITS = {
 }
 
 
+MISFIT_NOTE = (
+    "the intervals are the model's statistical intervals only: the residual diagnostics say "
+    "the robot is not the model (misfit), so they are NOT 95 % intervals of the true values"
+)
+"""What the text and ``--json`` (``ci95_meaning``) say of the intervals under a misfit."""
+
+
+def robot_text(result: Identification) -> str:
+    """The identified robot as TOML (:meth:`RobotParams.to_toml`'s keys), with the verdict
+    of the residual diagnostics in its header comment (comments are ignored on load)."""
+    import tomli_w
+
+    diagnostics = result.diagnostics
+    header = [
+        "# robot identified by omni-toolbox identify from "
+        + ", ".join(log.name for log in result.logs),
+        f"# residual diagnostics: {diagnostics.verdict}",
+    ]
+    if diagnostics.misfit:
+        header.append("# " + diagnostics.summary())
+        header.append(f"# {MISFIT_NOTE}")
+    return "\n".join(header) + "\n" + tomli_w.dumps(result.robot.to_dict())
+
+
+def _diagnostic_lines(result: Identification) -> list[str]:
+    diagnostics = result.diagnostics
+    lines = [f"residual diagnostics: {diagnostics.verdict.upper()}"]
+    if diagnostics.misfit:
+        from omni_toolbox.identify.diagnostics import describe
+
+        lines += [f"  - {describe(reason)}" for reason in diagnostics.reasons[:6]]
+        if len(diagnostics.reasons) > 6:
+            lines.append(f"  - and {len(diagnostics.reasons) - 6} more (--json lists them)")
+        lines.append(f"  {MISFIT_NOTE}; no uncertainty box is written")
+    else:
+        lines.append(f"  {diagnostics.summary()}")
+    for test in diagnostics.tests:
+        lines.append(
+            f"  {test.log} ({test.role}) wheel {test.wheel}: Ljung-Box p {test.ljung_box_p:.2g}, "
+            f"max |autocorrelation| {max(abs(test.autocorrelation)):.3f} (99 % band "
+            f"{test.band:.3f}), input-residual max z {max(test.cross_z):.2f} "
+            f"(p {min(test.cross_p):.2g})"
+        )
+    return lines
+
+
 def report_text(result: Identification) -> str:
-    """The human-readable summary: groups, parameters, friction, fit %, what is missing."""
+    """The human-readable summary: groups, parameters, friction, fit %, what is missing,
+    the residual diagnostics and their verdict."""
+    level = "model 95 %" if result.diagnostics.misfit else "95 %"
     lines = ["groups (identifiable from voltages and wheel motion):"]
     for name, unit, definition in GROUPS:
         entry = result.groups[name]
         low, high = entry["ci95"]
         state = "" if entry["estimated"] else "  (set by the fixed values)"
         lines.append(
-            f"  {name:<28} {entry['value']:<12.6g} 95 % [{low:.6g}, {high:.6g}] {unit}"
+            f"  {name:<28} {entry['value']:<12.6g} {level} [{low:.6g}, {high:.6g}] {unit}"
             f"  {definition}{state}"
         )
     lines.append("parameters:")
@@ -48,19 +96,21 @@ def report_text(result: Identification) -> str:
         elif interval is None:
             where = "NOT IDENTIFIABLE (value: the --robot guess, moved to fit the groups)"
         else:
-            where = f"95 % [{interval[0]:.6g}, {interval[1]:.6g}]"
+            where = f"{level} [{interval[0]:.6g}, {interval[1]:.6g}]"
         lines.append(f"  {name:<28} {value:<12.6g} {_UNITS[name]:<8} {where}")
     lines.append("Coulomb friction per wheel (at the rim):")
     for i, (volts, force) in enumerate(
         zip(result.coulomb_voltage, result.coulomb_force, strict=True)
     ):
-        text = f"  wheel {i + 1}: {volts[0]:.4g} V  95 % [{volts[1]:.4g}, {volts[2]:.4g}]"
+        text = f"  wheel {i + 1}: {volts[0]:.4g} V  {level} [{volts[1]:.4g}, {volts[2]:.4g}]"
         if force is not None:
-            text += f"  = {force[0]:.4g} N  95 % [{force[1]:.4g}, {force[2]:.4g}]"
+            text += f"  = {force[0]:.4g} N  {level} [{force[1]:.4g}, {force[2]:.4g}]"
         lines.append(text)
     if result.friction_speed is not None:
         value, low, high = result.friction_speed
-        lines.append(f"  its rim speed (tanh width): {value:.3g} m/s  95 % [{low:.3g}, {high:.3g}]")
+        lines.append(
+            f"  its rim speed (tanh width): {value:.3g} m/s  {level} [{low:.3g}, {high:.3g}]"
+        )
     for title, table in (
         ("fit % (wheel angles), estimation", result.fit_percent),
         ("fit % (wheel angles), validation", result.validation_fit_percent),
@@ -73,6 +123,7 @@ def report_text(result: Identification) -> str:
             f"not identifiable from these logs: {', '.join(result.not_identifiable)}; "
             f"to fix: {result.remedy}"
         )
+    lines += _diagnostic_lines(result)
     lines.append("assumptions:")
     lines += [f"  - {note}" for note in result.assumptions]
     return "\n".join(lines)

@@ -1,4 +1,10 @@
-"""Do the 95 % intervals of identify hold? 50 independent experiments against the truth."""
+"""Do the 95 % intervals of identify hold? 50 independent experiments against the truth.
+
+Exact structure (the logs are played on eq. (9) with 500-ppr encoders at a random
+phase and Coulomb friction): the intervals must cover the truth in 90-99 % of the
+experiments, and the residual diagnostics must not call the model a misfit
+(their family-wise false-misfit rate is ``ALPHA``: at most one of 50 is allowed).
+"""
 
 from __future__ import annotations
 
@@ -16,6 +22,8 @@ NAMES = ("inertia", "torque_constant", "back_emf_constant", "armature_resistance
 def test_intervals_cover_the_truth_in_50_experiments() -> None:
     """Each experiment: two new 20-s excitations, played with encoders and friction."""
     covered = dict.fromkeys(NAMES, 0)
+    z_scores: dict[str, list[float]] = {name: [] for name in NAMES}
+    misfits = []
     seeds = 50
     for seed in range(seeds):
         runs = []
@@ -26,11 +34,21 @@ def test_intervals_cover_the_truth_in_50_experiments() -> None:
                 disturbances=[WheelFriction(coulomb=COULOMB)], name=f"run{k}",
             )  # fmt: skip
             runs.append(log)
-        intervals = identify(runs, robot=GUESS, fix={"mass": TRUE.mass}).ci95()
+        result = identify(runs, robot=GUESS, fix={"mass": TRUE.mass})
+        intervals = result.ci95()
         for name in NAMES:
             low, high = intervals[name]  # type: ignore[misc]
-            covered[name] += low <= float(getattr(TRUE, name)) <= high
+            truth = float(getattr(TRUE, name))
+            covered[name] += low <= truth <= high
+            value = result.parameters()[name]
+            z_scores[name].append((value - truth) / ((high - low) / (2 * 1.959964)))
+        if result.diagnostics.misfit:
+            misfits.append((seed, result.diagnostics.summary()))
     rates = {name: count / seeds for name, count in covered.items()}
-    assert min(rates.values()) >= 0.85, rates
-    # Not wildly conservative either: intervals that always cover would be useless.
-    assert np.mean(list(rates.values())) <= 0.995, rates
+    pooled = float(np.mean(list(rates.values())))
+    spread = {name: float(np.std(z)) for name, z in z_scores.items()}
+    message = f"coverage {rates}, pooled {pooled:.3f}, z std {spread}, misfits {misfits}"
+    print(message)
+    assert 0.90 <= pooled <= 0.99, message
+    assert min(rates.values()) >= 0.84, message  # 42/50: p(X <= 41 | 0.95) = 0.2 %
+    assert len(misfits) <= 1, message  # ALPHA = 0.001 per experiment

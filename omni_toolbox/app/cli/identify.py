@@ -11,20 +11,29 @@ known values of mass, inertia, torque_constant, back_emf_constant or
 armature_resistance (SI). ``--json`` prints one JSON object with the keys
 parameters, ci95 (name: [low, high], null where not identifiable), groups,
 coulomb_friction, fit_percent (per log), pose_fit_percent, validation_fit_percent,
-not_identifiable, remedy, fixed and assumptions.
+not_identifiable, remedy, fixed, assumptions, diagnostics (the residual tests per log
+and wheel, their ``verdict`` and ``reasons``: :mod:`omni_toolbox.identify.diagnostics`)
+and ci95_meaning. With the verdict ``"misfit"`` the intervals are called the model's,
+not the truth's, the robot TOML says so in its header comment, and
+``--uncertainty-out`` is refused (exit 2, nothing written).
 """
 
 from __future__ import annotations
 
-import json
+import dataclasses
+import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
-from omni_toolbox.app.cli.options import load_robot, robot_option
-from omni_toolbox.exceptions import InputFileError, ParameterError
+from omni_toolbox.app.cli.options import force_option, load_robot, robot_option
+from omni_toolbox.exceptions import ParameterError
+
+if TYPE_CHECKING:
+    from omni_toolbox.identify import Log
 
 __all__ = ["command"]
 
@@ -51,16 +60,35 @@ def _parse_fix(tokens: Sequence[str]) -> dict[str, float]:
 _PLOT_SUFFIXES = (".png", ".pdf", ".svg")
 
 
-def _check_output(path: Path | None, what: str) -> None:
-    """Fail before fitting, not after: the directory must exist (and a plot's suffix be known)."""
-    if path is None:
-        return
-    if not path.parent.exists():
-        raise InputFileError(f"{path}: cannot write the {what}: directory {path.parent} not found")
-    if what == "plot" and path.suffix.lower() not in _PLOT_SUFFIXES:
-        raise InputFileError(
-            f"{path}: the plot must end in one of {', '.join(_PLOT_SUFFIXES)}, got {path.suffix!r}"
-        )
+def _unique_names(logs: Sequence[Log], paths: Sequence[Path]) -> list[Log]:
+    """Logs keyed by their file name, or by the path as typed where two names collide."""
+    counts: dict[str, int] = {}
+    for log in logs:
+        counts[log.name] = counts.get(log.name, 0) + 1
+    return [
+        log if counts[log.name] == 1 else dataclasses.replace(log, name=str(path))
+        for log, path in zip(logs, paths, strict=True)
+    ]
+
+
+def _check_files(
+    logs: Sequence[Path],
+    validation: Sequence[Path],
+    robot: Path | None,
+    outputs: dict[str, tuple[Path | None, tuple[str, ...], str]],
+    force: bool,
+) -> None:
+    """Before any work: no output is an input or another output, each is writable."""
+    from omni_toolbox.app.outputs import check_file_output, check_paths_distinct
+
+    targets = {option: path for option, (path, _, _) in outputs.items()}
+    check_paths_distinct({"--robot": robot}, targets)
+    for path in logs:
+        check_paths_distinct({"LOG": path}, targets)
+    for path in validation:
+        check_paths_distinct({"--validate": path}, targets)
+    for option, (target, suffixes, kind) in outputs.items():
+        check_file_output(option, target, suffixes=suffixes, kind=kind, force=force)
 
 
 @click.command("identify")
@@ -106,6 +134,7 @@ def _check_output(path: Path | None, what: str) -> None:
     help="Rim speed of the smooth Coulomb model -F tanh(v / speed), m/s, if known; "
     "default: estimated.",
 )
+@force_option
 @click.option("--json", "as_json", is_flag=True, help="One JSON object on stdout, nothing else.")
 def command(
     logs: Sequence[Path],
@@ -116,6 +145,7 @@ def command(
     uncertainty_out: Path | None,
     plot_path: Path | None,
     friction_speed: float | None,
+    force: bool,
     as_json: bool,
 ) -> None:
     """Identify the robot's parameters from logged voltages and encoder counts.
@@ -130,41 +160,76 @@ def command(
     --json keys: parameters, ci95 (name: [low, high], null where not
     identifiable), groups, coulomb_friction, friction_speed, fit_percent,
     pose_fit_percent, validation_fit_percent, not_identifiable, remedy, fixed,
-    assumptions.
+    assumptions, diagnostics, ci95_meaning.
+
+    \b
+    Residual diagnostics per log and wheel: Ljung-Box whiteness (25 lags) and
+    the input-residual cross-correlation against their 99 % bands; verdict
+    "consistent" or "misfit" (family-wise level 0.001). With "misfit" the
+    intervals are the model's only (not 95 % intervals of the true robot), the
+    --out TOML carries the verdict, and --uncertainty-out is refused.
     """
+    from omni_toolbox.app.outputs import atomic_write_many, to_json
     from omni_toolbox.identify import (
-        Log,
         identify,
         plot_fit,
         read_log,
         report_text,
-        write_uncertainty,
+        uncertainty_box,
+        uncertainty_text,
     )
+    from omni_toolbox.identify.report import robot_text
 
     guess = load_robot(robot)
     fixed = _parse_fix(fixes)
-    for path, what in ((out, "robot"), (uncertainty_out, "uncertainty"), (plot_path, "plot")):
-        _check_output(path, what)
+    outputs: dict[str, tuple[Path | None, tuple[str, ...], str]] = {
+        "--out": (out, (".toml",), "TOML file"),
+        "--uncertainty-out": (uncertainty_out, (".toml",), "TOML file"),
+        "--plot": (plot_path, _PLOT_SUFFIXES, "plot"),
+    }
+    _check_files(logs, validation, robot, outputs, force)
+    if plot_path is not None and plot_path.suffix.lower() not in _PLOT_SUFFIXES:
+        raise ParameterError(
+            f"--plot {plot_path}: the plot must end in one of {', '.join(_PLOT_SUFFIXES)}, "
+            f"got {plot_path.suffix!r}"
+        )
 
     def read(path: Path) -> Log:
         return read_log(path, n_wheels=guess.n_wheels, counts_per_turn=guess.counts_per_wheel_turn)
 
+    estimation = _unique_names([read(path) for path in logs], logs)
+    held = _unique_names([read(path) for path in validation], validation)
+    taken = {log.name for log in estimation}
+    held = [
+        dataclasses.replace(log, name=str(path)) if log.name in taken else log
+        for log, path in zip(held, validation, strict=True)
+    ]
     result = identify(
-        [read(path) for path in logs],
+        estimation,
         robot=guess,
         fix=fixed,
-        validate=[read(path) for path in validation],
+        validate=held,
         friction_speed=friction_speed,
     )
     notes: list[str] = []
-    if out is not None:
-        result.robot.to_toml(out)
+    texts: dict[Path, str] = {}
     if uncertainty_out is not None:
-        notes = write_uncertainty(result, uncertainty_out)
+        box, notes = uncertainty_box(result)  # refuses a misfit, before anything is written
+        texts[uncertainty_out] = uncertainty_text(result, box, notes)
+    if out is not None:
+        texts[out] = robot_text(result)
+    writers: dict[Path, Callable[[Path], object]] = {
+        path: functools.partial(Path.write_text, data=text) for path, text in texts.items()
+    }
     if plot_path is not None:
-        plot_fit(result, plot_path)
+        figure = plot_fit(result)
+        suffix = plot_path.suffix.lower().lstrip(".")
+        writers[plot_path] = functools.partial(figure.savefig, dpi=110, format=suffix)
+    if writers:
+        given = [option for option, (path, _, _) in outputs.items() if path is not None]
+        atomic_write_many(writers, option="/".join(given))
     if as_json:
-        click.echo(json.dumps(result.to_json(), indent=2))
+        click.echo(to_json(result.to_json(), indent=2))
         return
     click.echo(report_text(result))
     for note in notes:

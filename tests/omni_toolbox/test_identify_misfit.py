@@ -1,0 +1,243 @@
+"""identify when the robot is not its model: residual diagnostics, the verdict, what is written.
+
+Two oracles:
+
+* ``play`` (eq. (9) itself, compiled) with 500-ppr encoders at a random phase and
+  Coulomb friction: exact structure, where no misfit may be reported; its logs
+  decimated from 1 kHz to 200 Hz are the fast misfit case (the model then steps
+  a 5-ms ZOH the robot never saw);
+* :mod:`tests.omni_toolbox.identify_truth`, an independent NumPy simulator of a
+  robot that is not the model (inductance, input delay, viscous friction, unequal
+  motors, decimation), for the mismatch cases of issue 23 (slow: a Python RK4).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from omni_toolbox.cli import cli
+from omni_toolbox.disturbances import WheelFriction
+from omni_toolbox.identify import design_excitation, identify, play, uncertainty_box, write_log
+from omni_toolbox.identify.diagnostics import ALPHA, LAGS, diagnose
+from omni_toolbox.identify.logs import Log
+from omni_toolbox.params import RobotParams
+from omni_toolbox.uncertainty import UncertaintySpec
+from tests.omni_toolbox import identify_truth
+from tests.omni_toolbox.test_identify import COULOMB, GUESS, TRUE
+
+Z95 = 1.959963984540054
+
+
+def run(*args: str) -> Any:
+    return CliRunner().invoke(cli, list(args))
+
+
+@pytest.fixture(scope="module")
+def played(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Two 20-s runs at 1 kHz on the exact structure, and the same runs decimated to 200 Hz."""
+    root = tmp_path_factory.mktemp("misfit")
+    GUESS.to_toml(root / "guess.toml")
+    paths = {"root": root, "guess": root / "guess.toml"}
+    for name, seed in (("a", 11), ("b", 12)):
+        excitation = design_excitation(GUESS, duration=20, seed=seed)
+        log, counts = play(
+            excitation.t, excitation.voltage, robot=TRUE, sensing="encoder", seed=seed,
+            disturbances=[WheelFriction(coulomb=COULOMB)], name=name,
+        )  # fmt: skip
+        assert counts is not None
+        paths[name] = root / f"{name}.csv"
+        write_log(paths[name], log.t, log.voltage, counts=counts)
+        paths[f"{name}200"] = root / f"{name}200.csv"
+        write_log(paths[f"{name}200"], log.t[::5], log.voltage[::5], counts=counts[::5])
+    return paths
+
+
+def test_exact_structure_is_consistent(played: dict[str, Path]) -> None:
+    root = played["root"]
+    result = run(
+        "identify", str(played["a"]), str(played["b"]), "--robot", str(played["guess"]),
+        "--fix", f"mass={TRUE.mass}", "--json", "--out", str(root / "id.toml"),
+        "--uncertainty-out", str(root / "box.toml"),
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.output)
+    diagnostics = report["diagnostics"]
+    assert diagnostics["verdict"] == "consistent", diagnostics["reasons"]
+    assert diagnostics["reasons"] == []
+    assert "of the true values" in report["ci95_meaning"]
+    assert set(diagnostics["logs"]) == {"a.csv", "b.csv"}
+    for entry in diagnostics["logs"].values():
+        assert entry["role"] == "estimation" and entry["fit_percent"] > 99.0
+        assert len(entry["wheels"]) == 3
+        for wheel in entry["wheels"]:
+            assert len(wheel["autocorrelation"]) == LAGS
+            assert wheel["autocorrelation_band99"] == pytest.approx(2.5758 / math.sqrt(20000), 1e-4)
+            assert wheel["ljung_box"]["p_value"] >= diagnostics["per_test_threshold"]
+            # Quantisation noise only: the residual is a count's uniform error, q / sqrt 12.
+            quantum = 2 * math.pi / TRUE.counts_per_wheel_turn
+            assert wheel["rms_rad"] == pytest.approx(quantum / math.sqrt(12), rel=0.1)
+            assert len(wheel["cross_correlation"]) == 3
+    for name in ("inertia", "torque_constant", "armature_resistance"):  # one seed: |z| < 3.5
+        low, high = report["ci95"][name]
+        z = (report["parameters"][name] - float(getattr(TRUE, name))) / ((high - low) / (2 * Z95))
+        assert abs(z) < 3.5, (name, z)
+    text = (root / "id.toml").read_text()
+    assert "# residual diagnostics: consistent" in text
+    assert RobotParams.from_toml(root / "id.toml").inertia == pytest.approx(TRUE.inertia, 1e-3)
+    assert "# residual diagnostics: consistent" in (root / "box.toml").read_text()
+
+
+def test_decimated_logs_are_a_misfit(played: dict[str, Path]) -> None:
+    """200-Hz logs of a 1-kHz command: inertia many sigmas off, and the verdict says so."""
+    root = played["root"]
+    logs = [str(played["a200"]), str(played["b200"])]
+    common = ["--robot", str(played["guess"]), "--fix", f"mass={TRUE.mass}"]
+    result = run("identify", *logs, *common, "--json")
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.output)
+    diagnostics = report["diagnostics"]
+    assert diagnostics["verdict"] == "misfit"
+    assert "NOT 95 % intervals" in report["ci95_meaning"]
+    reasons = diagnostics["reasons"]
+    assert {reason["log"] for reason in reasons} == {"a200.csv", "b200.csv"}
+    whiteness = [reason for reason in reasons if reason["test"] == "whiteness"]
+    assert len(whiteness) == 6  # every wheel of both logs
+    for reason in whiteness:
+        assert reason["lag"] == 1 and reason["value"] > 0.5 > reason["band99"]
+        assert reason["p_value"] < diagnostics["per_test_threshold"]
+    # What the verdict warns of: the model's interval misses the truth by many sigmas.
+    low, high = report["ci95"]["inertia"]
+    z = (report["parameters"]["inertia"] - TRUE.inertia) / ((high - low) / (2 * Z95))
+    assert abs(z) > 10, z
+    # The text says it, and the intervals are labelled as the model's.
+    result = run("identify", *logs, *common, "--out", str(root / "mis.toml"))
+    assert result.exit_code == 0, result.output
+    assert "residual diagnostics: MISFIT" in result.output
+    assert "NOT 95 % intervals of the true values" in result.output
+    assert "model 95 % [" in result.output and "  95 % [" not in result.output
+    text = (root / "mis.toml").read_text()
+    assert "# residual diagnostics: misfit" in text and "a200.csv wheel" in text
+    RobotParams.from_toml(root / "mis.toml")  # the verdict is a comment: it still loads
+    # No box from a misfit, and nothing else written either.
+    result = run(
+        "identify", *logs, *common, "--out", str(root / "none.toml"),
+        "--uncertainty-out", str(root / "none_box.toml"),
+    )  # fmt: skip
+    assert result.exit_code == 2
+    assert result.output.count("\n") == 1 and "Traceback" not in result.output
+    assert result.output.startswith("error: --uncertainty-out: no box written")
+    assert "misfit" in result.output and "lag 1" in result.output
+    assert not (root / "none.toml").exists() and not (root / "none_box.toml").exists()
+
+
+def test_diagnostics_oracle_white_and_coloured() -> None:
+    """The tests themselves: white noise passes, an AR(1) residual and an input echo fail."""
+    rng = np.random.default_rng(5)
+    count = 5000
+    u = rng.standard_normal((count, 3)).cumsum(axis=0) * 0.01  # a coloured input
+    white = rng.standard_normal((count, 3))
+    consistent = diagnose([("w", "estimation", white, u)], {"w": 99.0}, {})
+    assert consistent.verdict == "consistent"
+    ar = np.zeros((count, 3))
+    for k in range(1, count):
+        ar[k] = 0.3 * ar[k - 1] + white[k]
+    coloured = diagnose([("ar", "estimation", ar, u)], {}, {})
+    assert coloured.verdict == "misfit"
+    first = coloured.reasons[0]
+    assert first["test"] == "whiteness" and first["lag"] == 1
+    assert first["value"] == pytest.approx(0.3, abs=0.05)
+    u_white = rng.standard_normal((count, 3))
+    echo = white.copy()
+    echo[3:, 1] += 0.2 * u_white[:-3, 2]  # wheel 2's residual echoes u_3, 3 samples late
+    found = diagnose([("echo", "validation", echo, u_white)], {}, {})
+    cross = [r for r in found.reasons if r["test"] == "input-residual"]
+    assert cross and cross[0]["wheel"] == 2 and cross[0]["input"] == "u_3"
+    assert cross[0]["lag"] == 3 and cross[0]["role"] == "validation"
+    assert found.threshold == pytest.approx(ALPHA / 12)
+
+
+# --- the independent simulator of a robot that is not the model (slow) ---------------------
+
+HIDDEN = identify_truth.Truth(
+    mass=TRUE.mass, inertia=TRUE.inertia, body_radius=TRUE.body_radius,
+    wheel_radius=TRUE.wheel_radius, torque_constant=TRUE.torque_constant,
+    back_emf_constant=TRUE.torque_constant, armature_resistance=TRUE.armature_resistance,
+    gear_ratio=TRUE.gear_ratio, voltage_limit=TRUE.voltage_limit,
+    counts_per_turn=TRUE.counts_per_wheel_turn, coulomb=COULOMB,
+)  # fmt: skip
+CASES: dict[str, tuple[identify_truth.Truth, int, int]] = {
+    # name: (the hidden robot, input delay in samples, decimation)
+    "exact": (HIDDEN, 0, 1),
+    "decimated 200 Hz": (HIDDEN, 0, 5),
+    "viscous + 1-sample delay": (identify_truth.Truth(**{**HIDDEN.__dict__, "viscous": 2.0}), 1, 1),
+    "inductance + delay + viscous + unequal motors": (
+        identify_truth.Truth(
+            **{
+                **HIDDEN.__dict__,
+                "inductance": 2e-3,
+                "viscous": 1.0,
+                "torque_scale": (1.0, 0.9, 1.1),
+            }
+        ),
+        2,
+        1,
+    ),
+}
+
+
+@pytest.fixture(scope="module")
+def hidden() -> dict[str, list[Log]]:
+    """Per case two 20-s runs of the hidden robot (one batched simulation of all of them)."""
+    commands = [design_excitation(GUESS, duration=20, seed=seed).voltage for seed in (21, 22)]
+    cases, keys = [], []
+    for name, (truth, delay, decimate) in CASES.items():
+        for index, voltage in enumerate(commands):
+            cases.append(identify_truth.Case(truth, voltage, delay, decimate, seed=30 + index))
+            keys.append((name, index))
+    runs = identify_truth.simulate_many(cases, 1e-3)
+    logs: dict[str, list[Log]] = {name: [] for name in CASES}
+    for (name, index), item in zip(keys, runs, strict=True):
+        logs[name].append(
+            Log(
+                name=f"run{index}",
+                t=item.t,
+                voltage=item.voltage,
+                wheel_angle=item.counts.astype(float) * (2 * math.pi / HIDDEN.counts_per_turn),
+                counts_per_turn=HIDDEN.counts_per_turn,
+            )
+        )
+    return logs
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", list(CASES))
+def test_hidden_robot_verdict(hidden: dict[str, list[Log]], case: str, tmp_path: Path) -> None:
+    """Exact: consistent and covering; every mismatch: misfit, and no box is written."""
+    result = identify(hidden[case], robot=GUESS, fix={"mass": TRUE.mass})
+    intervals = result.ci95()
+    z = {}
+    for name in ("inertia", "torque_constant", "armature_resistance"):
+        low, high = intervals[name]  # type: ignore[misc]
+        value = result.parameters()[name]
+        z[name] = (value - float(getattr(TRUE, name))) / ((high - low) / (2 * Z95))
+    print(case, result.diagnostics.verdict, {k: round(v, 1) for k, v in z.items()})
+    if case == "exact":
+        assert result.diagnostics.verdict == "consistent", result.diagnostics.summary()
+        assert max(abs(v) for v in z.values()) < 3.5, z
+        box, _ = uncertainty_box(result)
+        UncertaintySpec.from_mapping(box, source="box")
+        return
+    assert result.diagnostics.verdict == "misfit"
+    assert max(abs(v) for v in z.values()) > 4, z  # what the verdict is there to warn of
+    assert all(
+        reason["test"] in ("whiteness", "input-residual") for reason in result.diagnostics.reasons
+    )
+    with pytest.raises(ValueError, match="no box written: the logs do not fit the model"):
+        uncertainty_box(result)
