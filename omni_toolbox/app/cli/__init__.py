@@ -16,10 +16,23 @@ distinct one is a ``warning: ...`` line; after a failure the error says it all.
 A closed pipe on stdout (``omni-toolbox robot | head -2``) ends the command
 quietly with status 0. Ctrl-C and SIGTERM stop a command with one line and
 status 130 or 143; what it was writing is left as it was (``app.outputs``).
+
+How a signal stops a command (:func:`main`): the handler raises
+:class:`KeyboardInterrupt` (SIGINT) or :class:`Terminated` (SIGTERM) in the main
+thread, except while CasADi's bindings are running (a frame of the ``casadi``
+package on the stack). An exception raised there is cleared by its C++ code
+(the command ran on and said PASSED) or turned into a ``SystemError`` or
+``NotImplementedError`` (a traceback), so the signal is recorded and raised again
+every 20 ms until the bindings have returned. A command that is still running
+:data:`STOP_WITHIN` s after the first signal (a C++ computation that does not
+return, an exception swallowed by a library) prints the same one line and exits
+with the same status at once. Any exception that ends a command after a signal
+was received, and a command that returns after one, give the same line and status.
 """
 
 from __future__ import annotations
 
+import _thread
 import contextlib
 import importlib
 import importlib.util
@@ -28,13 +41,20 @@ import signal
 import sys
 import threading
 import warnings
+from types import FrameType
 from typing import Any
 
 import click
 
 from omni_toolbox.exceptions import OmniToolboxError
 
-__all__ = ["Terminated", "cli", "main", "one_line"]
+__all__ = ["STOP_WITHIN", "Terminated", "cli", "main", "one_line"]
+
+STOP_WITHIN = 1.5
+"""Seconds after the first SIGINT or SIGTERM within which a command has stopped (:func:`main`)."""
+
+_RETRY = 0.02
+"""Seconds between attempts to raise a signal received while CasADi's bindings ran."""
 
 # name -> (module under omni_toolbox.app.cli, one-line help). The order is the
 # pipeline's: parameters -> derivation -> design -> simulation -> C code.
@@ -75,7 +95,8 @@ class _Interrupted(click.ClickException):
         super().__init__(f"interrupted by {name}; nothing more was written")
 
     def show(self, file: Any = None) -> None:
-        click.echo(f"error: {self.format_message()}", err=True)
+        if _GATE.claim_message():  # not when the deadline already said it (_SignalGate)
+            click.echo(f"error: {self.format_message()}", err=True)
 
 
 class _InterruptedBySigint(_Interrupted):
@@ -90,6 +111,123 @@ class _InterruptedBySigterm(_Interrupted):
 
 class Terminated(KeyboardInterrupt):
     """Raised in the main thread on SIGTERM (:func:`main`), so work stops as on Ctrl-C."""
+
+
+_INTERRUPTED: dict[int, type[_Interrupted]] = {
+    signal.SIGINT: _InterruptedBySigint,
+    signal.SIGTERM: _InterruptedBySigterm,
+}
+
+
+def _in_bindings(frame: FrameType | None) -> bool:
+    """Whether ``frame`` or one of its callers is CasADi's Python code, or a finalizer.
+
+    An exception raised there may be cleared by C++ code or turned into another
+    (``SystemError``, ``NotImplementedError``); a finalizer (``__del__``) only
+    prints it. CasADi's package directory is looked up once it is imported.
+    """
+    casadi = sys.modules.get("casadi")
+    origin = getattr(casadi, "__file__", None)
+    root = os.path.dirname(origin) + os.sep if origin else None
+    while frame is not None:
+        code = frame.f_code
+        if code.co_name == "__del__" or (root is not None and code.co_filename.startswith(root)):
+            return True
+        frame = frame.f_back
+    return False
+
+
+class _SignalGate:
+    """The SIGINT and SIGTERM handler of a command run by :func:`main` (module docstring).
+
+    ``received`` is the first signal's number, or None. The first signal also
+    starts the deadline: a daemon thread that, :data:`STOP_WITHIN` s later, says
+    the one line (unless it was said) and ends the process with ``os._exit``.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._finished = threading.Event()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget any signal: a new command starts (:func:`main`)."""
+        self.received: int | None = None
+        self._raised = False
+        self._said = False
+        self._active = False
+        self._finished.clear()
+
+    def activate(self) -> None:
+        """Handle signals from now on (called with the handlers installed)."""
+        self.reset()
+        self._active = True
+
+    def deactivate(self, *, interrupted: bool) -> None:
+        """The command has ended; keep the deadline running through an interrupted exit."""
+        with self._lock:
+            self._active = False  # no retry after this (_retry holds the lock)
+        if not interrupted:
+            self._finished.set()
+
+    def interrupted(self) -> _Interrupted:
+        """The exception that ends a command after the first signal received."""
+        number = signal.SIGINT if self.received is None else self.received
+        return _INTERRUPTED.get(number, _InterruptedBySigint)()
+
+    def claim_message(self) -> bool:
+        """True once: whoever gets it prints the interruption's line."""
+        with self._lock:
+            said, self._said = self._said, True
+        return not said
+
+    def handle(self, number: int, frame: FrameType | None) -> None:
+        """The signal handler: record, then raise now or as soon as CasADi has returned."""
+        if self.received is None:
+            self.received = number
+            threading.Thread(
+                target=self._deadline, name="omni-toolbox-deadline", daemon=True
+            ).start()
+        if self._raised or not self._active:
+            return  # already stopping: let the clean-up run
+        if _in_bindings(frame):
+            retry = threading.Timer(_RETRY, self._retry)
+            retry.daemon = True
+            retry.start()
+            return
+        self._raised = True
+        raise Terminated() if self.received == signal.SIGTERM else KeyboardInterrupt()
+
+    def _retry(self) -> None:
+        with self._lock:
+            if self._active and not self._raised and self.received is not None:
+                _thread.interrupt_main(signal.Signals(self.received))
+
+    def _deadline(self) -> None:
+        if self._finished.wait(STOP_WITHIN) or self.received is None:
+            return
+        if self.claim_message():
+            message = self.interrupted().format_message()
+            with contextlib.suppress(OSError):
+                os.write(2, f"error: {message}\n".encode())
+        os._exit(128 + self.received)
+
+
+_GATE = _SignalGate()
+
+
+def _signalled(run: Any, ctx: click.Context) -> Any:
+    """``run(ctx)``; whatever ends it after a signal, or its return, is the interruption."""
+    try:
+        result = run(ctx)
+    except (Exception, KeyboardInterrupt, SystemExit):
+        if _GATE.received is not None:
+            raise _GATE.interrupted() from None
+        raise
+    if _GATE.received is not None:
+        # A library swallowed the interruption: what the command printed is not a whole run.
+        raise _GATE.interrupted()
+    return result
 
 
 def one_line(message: str) -> str:
@@ -146,7 +284,9 @@ class _LazyGroup(click.Group):
     def invoke(self, ctx: click.Context) -> Any:
         with warnings.catch_warnings(record=True) as caught:
             try:
-                result = super().invoke(ctx)
+                result = _signalled(super().invoke, ctx)
+            except _Interrupted:
+                raise
             except KeyboardInterrupt as interrupt:
                 if isinstance(interrupt, Terminated):
                     raise _InterruptedBySigterm() from None
@@ -191,23 +331,30 @@ def cli() -> None:
     """
 
 
-def _terminate(signal_number: int, frame: object) -> None:
-    raise Terminated()
-
-
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``omni-toolbox`` console script.
 
-    SIGTERM is turned into :class:`Terminated` in the main thread while the
-    command runs, so that a campaign stops its workers and writes nothing more,
-    as on Ctrl-C.
+    SIGINT and SIGTERM are handled by :class:`_SignalGate` while the command runs
+    (module docstring): :class:`KeyboardInterrupt` or :class:`Terminated` in the
+    main thread, so that a campaign stops its workers and writes nothing more,
+    raised outside CasADi's bindings, and exit 130 or 143 within :data:`STOP_WITHIN` s.
     """
-    previous = signal.getsignal(signal.SIGTERM)
+    numbers = (signal.SIGINT, signal.SIGTERM)
     in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = {number: signal.getsignal(number) for number in numbers}
     if in_main_thread:
-        signal.signal(signal.SIGTERM, _terminate)
+        _GATE.activate()
+        for number in numbers:
+            signal.signal(number, _GATE.handle)
     try:
         cli.main(args=argv, prog_name="omni-toolbox")
     finally:
         if in_main_thread:
-            signal.signal(signal.SIGTERM, previous)
+            interrupted = _GATE.received is not None
+            _GATE.deactivate(interrupted=interrupted)
+            for number, handler in previous.items():
+                # After an interruption the process is ending: the inactive gate stays, so a
+                # retry already tripped (or a second Ctrl-C) is not a KeyboardInterrupt at exit.
+                # A handler installed outside Python (None) cannot be put back either.
+                if handler is not None and not interrupted:
+                    signal.signal(number, handler)
