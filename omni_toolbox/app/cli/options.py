@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
+import stat
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
@@ -12,31 +14,72 @@ import click
 
 from omni_toolbox.params import RobotParams
 
-__all__ = ["force_option", "load_gains", "load_robot", "robot_option"]
+__all__ = ["InputFile", "force_option", "load_gains", "load_robot", "robot_option"]
 
 F = TypeVar("F", bound=Callable[..., Any])
+
+_KINDS = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISFIFO, "a FIFO, a named pipe"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+class InputFile(click.Path):
+    """A file the command reads, refused while the options are parsed unless it is regular.
+
+    A FIFO would block the command and ``/dev/zero`` would never end; a directory
+    or a device is no file of ``what`` either. The error names the option as
+    typed, the path and its kind, in one line (``error: Invalid value for
+    '--robot': /dev/zero: robot file is not a regular file (it is a character
+    device)``), before any work. A path that does not exist is left to
+    the reader, which says so with the file's role.
+
+    Parameters
+    ----------
+    what : str
+        The file's role, for the message: ``"robot file"``, ``"log"``.
+    """
+
+    def __init__(self, what: str) -> None:
+        super().__init__(path_type=Path)
+        self.what = what
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        path = super().convert(value, param, ctx)
+        try:
+            mode = os.stat(path).st_mode
+        except FileNotFoundError:
+            return path  # the reader says "not found", naming the file's role
+        except OSError as error:
+            message = f"{os.fsdecode(path)}: {self.what} cannot be read ({error.strerror})"
+            self.fail(message, param, ctx)
+        for test, kind in _KINDS:
+            if test(mode):
+                message = f"{os.fsdecode(path)}: {self.what} is not a regular file (it is {kind})"
+                self.fail(message, param, ctx)
+        return path
 
 
 def robot_option(name: str = "--robot", help_text: str | None = None) -> Callable[[F], F]:
     """A ``--robot FILE`` option (TOML, see ``examples/default_robot.toml``)."""
     return click.option(
         name,
-        type=click.Path(dir_okay=False, path_type=Path),
+        type=InputFile("robot file"),
+        metavar="FILE",
         default=None,
         help=help_text or "Robot parameters as TOML; default: the built-in default robot.",
     )
 
 
 def gains_option(help_text: str) -> Callable[[F], F]:
-    """A ``--gains FILE`` option (a gains TOML of ``omni-toolbox tune``), passed as ``gains_path``.
-
-    Directories are not refused here: :func:`omni_toolbox.tomlio.read_toml` says
-    what is wrong with any path, in the one-line form of every other file error.
-    """
+    """A ``--gains FILE`` option (a gains TOML of ``omni-toolbox tune``) as ``gains_path``."""
     return click.option(
         "--gains",
         "gains_path",
-        type=click.Path(path_type=Path),
+        type=InputFile("gains file"),
         metavar="FILE",
         default=None,
         help=help_text,
@@ -245,7 +288,8 @@ def uncertainty_option(function: F) -> F:
     """An ``--uncertainty FILE`` option (TOML, see ``examples/uncertainty.toml``)."""
     return click.option(
         "--uncertainty",
-        type=click.Path(dir_okay=False, path_type=Path),
+        type=InputFile("uncertainty file"),
+        metavar="FILE",
         default=None,
         help="Uncertainty box as TOML (examples/uncertainty.toml); default: the documented box.",
     )(function)
