@@ -21,15 +21,18 @@ Steps per axis (order ``conventions.AXES``):
    every wheel on the design scenarios (``scenarios``, the paper's line and
    circle from their initial poses by default), for every plant of the box and
    every load within its bounds, against ``voltage_limit``. Both bounds assume
-   the drives do not saturate; here that assumption is checked.
+   the drives do not saturate; here that assumption is checked, by the
+   sampled-data proof of :mod:`design.sampled`.
 
 What is certified, and when
 ---------------------------
-A design is certified when no wheel needs more than ``voltage_limit``: then,
-for every plant of the box, loads within its bounds and ideal sensing, on each
-design scenario from its initial pose, ``|s| <= Phi`` at every sample and the
-error stays within the envelope of :mod:`design.transient`, which ends within
-the printed ``error_bound = ||h||_1 Phi``. Otherwise :func:`tune` raises
+A design is certified when the sampled-data proof (:mod:`design.sampled`,
+``docs/certificate.md``) applies, its ``Phi`` holds the proven bound of
+``|s_k|`` and no wheel needs more than ``voltage_limit``: then, for every plant
+of the box, loads within its bounds, ideal sensing and no computation delay, on
+each design scenario from its initial pose over its duration, ``|s_k| <= Phi`` at
+every sample, ``|e|`` stays within ``Design.sampled.error_peak`` and, over the last
+second, ``Design.steady_error_bound``, and no wheel saturates. Otherwise :func:`tune` raises
 :class:`~omni_toolbox.exceptions.SpecError` with one line naming the wheel, the
 volts needed and available, the axis asking more than the drives give, and
 what would fix it, unless ``allow_saturation=True``: then it returns the
@@ -37,8 +40,12 @@ design marked ``certified=False`` with that reason (``Design.certificate``,
 ``Gains.certified``, ``Gains.certificate``).
 
 ``bound="auto"`` (the default) uses the first bound that certifies, the
-voltage bound and then (symmetric three-wheel robots) the layer bound; when
+layer bound (symmetric three-wheel robots) and then the voltage bound; when
 none does, the one with the smaller voltage need (with ``allow_saturation``).
+Both are certified by the same proof (:mod:`design.sampled`), which does not
+depend on ``Phi``: the layer bound takes the smallest ``Phi`` the proof allows,
+the voltage bound the ``Phi`` of its voltage-range ``delta``, certified only when
+that ``Phi`` is at least the proven bound of ``|s_k|``.
 ``Design.bound_reason`` and ``Design.rejected`` say what it tried and why.
 
 A spec the sample rate cannot honour raises
@@ -321,7 +328,7 @@ def _choose(
 ) -> tuple[Candidate, str, list[tuple[str, str]]]:
     """The candidate ``bound`` asks for (module docstring), why, and what was rejected."""
     symmetric = has_symmetric_layout(setting.robot)
-    names = ["voltage", "layer"] if bound == "auto" else [bound]
+    names = ["layer", "voltage"] if bound == "auto" else [bound]
     if bound == "auto" and not symmetric:
         names = ["voltage"]
     builders = {"voltage": voltage_candidate, "layer": layer_candidate}
@@ -339,7 +346,7 @@ def _choose(
             if bound != "auto":
                 return candidate, "given (--bound)", rejected
             why = "auto: the first bound that certifies" + (
-                f" (voltage bound not used: {rejected[0][1]})" if rejected else ""
+                f" ({rejected[0][0]} bound not used: {rejected[0][1]})" if rejected else ""
             )
             return candidate, why, rejected
         tried.append(candidate)

@@ -154,7 +154,7 @@ def test_a_certified_design_says_what_it_covers() -> None:
     design = tune(spec=PoleSpec(omega_n=4.0, zeta=1.0), uncertainty=SMALL)
     assert design.certified and design.gains.certified is True
     assert max(design.certificate.voltage_needed) <= 24.0
-    assert design.certificate.reason.startswith("certified (layer bound)")
+    assert design.certificate.reason.startswith("certified (layer bound, no computation delay")
     assert design.scenarios == ("line", "circle")
     assert design.gains.spec["scenarios"] == ["line", "circle"]
 
@@ -171,14 +171,16 @@ def test_an_axis_with_model_uncertainty_never_gets_rho_zero() -> None:
         torque=0,
     )  # fmt: skip
     nominal = tune(uncertainty=exact, bound="layer", scenarios=on_path, allow_saturation=True)
-    assert nominal.gains.column("rho")[2] == pytest.approx(0.0, abs=1e-9)
+    # Nothing moves theta on the exact plant, and rho stays above 0 there too: with
+    # rho = 0 the law would be the PD alone, not the one the proof covers.
+    assert nominal.layer is not None and nominal.layer.floored[2]
+    assert nominal.gains.column("rho")[2] > 0.0
 
 
 def test_auto_reports_what_it_tried() -> None:
     design = tune(spec=PoleSpec(omega_n=4.0, zeta=1.0), uncertainty=SMALL)
-    assert design.bound_used == "layer"
-    assert design.rejected and design.rejected[0][0] == "voltage"
-    assert design.bound_reason.startswith("auto: the first bound that certifies")
+    assert design.bound_used == "layer" and design.rejected == ()
+    assert design.bound_reason == "auto: the first bound that certifies"
     given = tune(spec=PoleSpec(omega_n=4.0, zeta=1.0), uncertainty=SMALL, bound="layer")
     assert given.bound_reason == "given (--bound)" and given.rejected == ()
 
@@ -214,7 +216,7 @@ def test_auto_reports_why_each_bound_failed() -> None:
         tune(error_bound=(1e-9, 1e-9, 1e-9))
     message = str(info.value)
     assert "\n" not in message
-    assert message.startswith("voltage bound: ") and "; layer bound: " in message
+    assert message.startswith("layer bound: ") and "; voltage bound: " in message
 
 
 def test_the_refusal_says_the_need_is_a_worst_case() -> None:

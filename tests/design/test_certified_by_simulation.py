@@ -3,7 +3,7 @@
 For a design ``tune`` certifies, on each paper scenario from its initial pose
 (at rest), with the box's loads applied at their bounds (both signs), at every
 corner of the box, with ideal sensing: ``|s| <= Phi`` at every sample, the
-steady error (last 0.5 s) within the printed ``||h||_1 Phi``, and no wheel
+steady error (last second) within the proven ``steady_error_bound``, and no wheel
 above the voltage the certificate says it needs (so none saturates).
 The simulator (``omni_toolbox.simulate``) is independent of the design code.
 """
@@ -50,7 +50,7 @@ def _confirm(robot: RobotParams, box: UncertaintySpec, **options: object) -> Non
     assert design.certified, design.certificate
     corners = box.corners(robot)
     phi = np.array(design.gains.column("phi"))
-    bound = np.array([axis.bounds.error_bound for axis in design.axes])
+    bound = np.array(design.steady_error_bound)
     need = np.array(design.certificate.voltage_needed)  # type: ignore[union-attr]
     loads = [
         ConstantLoad(fx=sign * box.force, fy=-sign * box.force / 2, m=sign * box.torque)
@@ -70,7 +70,7 @@ def _confirm(robot: RobotParams, box: UncertaintySpec, **options: object) -> Non
                 duration=case.duration,
             )
             assert np.all(np.max(np.abs(runs.s), axis=(0, 1)) <= phi), name
-            steady = runs.t >= case.duration - 0.5
+            steady = runs.t >= case.duration - 1.0
             assert np.all(np.max(np.abs(runs.error[:, steady]), axis=(0, 1)) <= bound), name
             assert np.all(np.max(np.abs(runs.voltage), axis=(0, 1)) <= need), name
             assert np.max(np.abs(runs.voltage)) < robot.voltage_limit
@@ -110,7 +110,7 @@ TINY_BOX = UncertaintySpec(
 def test_the_voltage_bound_does_not_certify_the_sampled_transient() -> None:
     """Its Phi (2e-5 m/s) was exceeded 40-fold on the nominal plant: it must not certify."""
     spec = PoleSpec(omega_n=5.0, zeta=1.0)
-    with pytest.raises(SpecError, match=r"voltage bound not certified.*sampled transient"):
+    with pytest.raises(SpecError, match=r"voltage bound not certified: Phi = .* below the proven"):
         tune(uncertainty=TINY_BOX, spec=spec, bound="voltage")
     design = tune(uncertainty=TINY_BOX, spec=spec, bound="voltage", allow_saturation=True)
     assert not design.certified and design.certificate.refused
@@ -121,7 +121,7 @@ def test_auto_on_a_tiny_box_certifies_only_what_holds() -> None:
     spec = PoleSpec(omega_n=5.0, zeta=1.0)
     design = tune(uncertainty=TINY_BOX, spec=spec)
     assert design.bound_method == "layer"
-    assert "voltage bound not used" in design.bound_reason
+    assert design.bound_reason == "auto: the first bound that certifies"
     _confirm(RobotParams.default(), TINY_BOX, spec=spec)
 
 

@@ -161,10 +161,10 @@ def test_one_spec_per_axis(tmp_path: Path) -> None:
 
 
 def test_a_given_velocity_envelope_is_used_as_given() -> None:
-    design = tune(velocity_envelope=(0.5, 0.5, 1.0))
+    design = tune(velocity_envelope=(0.5, 0.5, 1.0), bound="voltage")
     assert design.perturbation.velocity_envelope == (0.5, 0.5, 1.0)
     assert design.envelope_source == "given"
-    wider = tune(velocity_envelope=(1.0, 1.0, 2.0))
+    wider = tune(velocity_envelope=(1.0, 1.0, 2.0), bound="voltage")
     assert all(
         a.bounds.delta < b.bounds.delta for a, b in zip(design.axes, wider.axes, strict=True)
     )
