@@ -63,9 +63,10 @@ def run() -> list[Row]:
         assert certificate is not None  # tune always attaches one
         claimed = float(max(certificate.voltage_needed))
         start = time.perf_counter()
-        _, _, voltage, runs = simulate_design(design, robot, box, loads, DEFAULT_SCENARIOS)
+        peaks = simulate_design(design, robot, box, loads, DEFAULT_SCENARIOS)
         seconds = time.perf_counter() - start
-        simulated = float(np.max(voltage))
+        simulated = float(np.max(peaks.voltage))
+        runs = peaks.runs
         ratio = claimed / simulated
         verdict = "meets" if 1.0 <= ratio <= TARGET else ("UNSOUND" if ratio < 1.0 else "above")
         status = "certified" if certificate.certified else "not certified"

@@ -8,8 +8,10 @@ every worst-sign constant load within the box's load bounds, on each design
 scenario from its initial pose. It returns, per axis, ``max |s| / Phi`` over all
 samples (``s`` as the controller computes it, ``BatchResults.s``) and the largest
 tracking error of the last second over ``Design.steady_error_bound``, and the
-largest wheel voltage against the certificate's need. A sound certificate keeps
-both ratios at most 1 and the voltage within the need. The slow tables add four seeded
+largest voltage of each wheel over the certificate's need for it; where the design
+carries its sampled-data proof (``Design.sampled``), also ``max |s|`` over the proven
+bound of ``|s_k|`` (which ``Phi`` exceeds by the margin) and ``max |e|`` over the proven
+peak error. A sound certificate keeps every ratio at most 1. The slow tables add four seeded
 plants from inside the box to the corners.
 
 The rows of issue 21 (certificates the simulator broke) and a seeded table of
@@ -32,6 +34,7 @@ import pytest
 
 from design.specs import PoleSpec
 from design.tune import DEFAULT_SCENARIOS, tune
+from omni_toolbox import model
 from omni_toolbox.disturbances import ConstantLoad
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.params import RobotParams, stack_params
@@ -41,9 +44,11 @@ from omni_toolbox.uncertainty import RELATIVE_PARAMETERS, UncertaintySpec
 
 __all__ = [
     "LIFTED_VOLTAGE",
+    "Peaks",
     "Violations",
     "corner_plants",
     "simulate_design",
+    "substeps_for",
     "violations",
     "worst_sign_loads",
 ]
@@ -61,8 +66,23 @@ _LOG_SAMPLES = 1e6
 """Largest ``runs x samples`` simulated in one batch: at 9 + n logged values per sample
 (pose, s, U and the n wheel voltages) the log of a batch stays near 100 MB."""
 
-_SLACK = 1e-9
-"""Relative tolerance of the comparisons (rounding of the compiled loop)."""
+_STEP_RATE = 0.03
+"""Largest ``a h`` wanted of the simulator's RK4 steps: ``a`` the plant's fastest velocity
+pole (the largest eigenvalue of ``A_w``, eq. (9)), ``h = T_s / substeps``. The certificate
+proves bounds of the continuous plant under ZOH, and on an exact box some are attained
+(``max |s_theta|``, the voltage need), so the simulator must integrate that plant to well
+below :data:`_SLACK`. Measured on the exact-box rows, the RK4 excess over the attained
+bound goes as ``(a h)^4``: 2e-4 at ``a h = 0.22`` (gear 50 at 1 kHz), 1.2e-5 at 0.088
+(default robot at 200 Hz), 4e-8 at 0.022; at 0.03, about 1e-7."""
+
+_MAX_SUBSTEPS = 32
+"""The RK4 steps are unrolled in the compiled loop (32: 5 s to compile once); powers of
+two keep the compiled variants few. At 32, gear 50 at 200 Hz (``a T_s = 1.12``) runs at
+``a h = 0.035``."""
+
+_SLACK = 1e-6
+"""Relative tolerance of the comparisons: the RK4 error left at :data:`_STEP_RATE` and the
+rounding of the compiled loop, far below it (measured ~1e-9 on the exact-box rows)."""
 
 EXACT = UncertaintySpec(
     mass=0.0,
@@ -89,9 +109,32 @@ def _tiny(relative: float, force: float = 0.0, torque: float = 0.0) -> Uncertain
     )
 
 
+_NAN3 = (math.nan, math.nan, math.nan)
+
+
+@dataclass(frozen=True, slots=True)
+class Peaks:
+    """The largest values one design reaches in the simulator (:func:`simulate_design`)."""
+
+    s: Array
+    """Per axis, ``max |s_k|`` over every sample, plant, load and scenario."""
+    error: Array
+    """Per axis, ``max |e_k|`` over every sample (the initial error included)."""
+    steady_error: Array
+    """Per axis, ``max |e_k|`` over the last :data:`STEADY_WINDOW` of each scenario."""
+    voltage: Array
+    """Per wheel, ``max |u_k|``, V."""
+    runs: int
+    """Closed loops simulated."""
+
+
 @dataclass(frozen=True, slots=True)
 class Violations:
     """How far the simulator goes beyond what a design's certificate claims.
+
+    Every ratio is a simulated peak over the bound the design states for it, per axis
+    (NaN where that bound is 0 or the design does not state it); a sound certificate
+    keeps each at most 1.
 
     Attributes
     ----------
@@ -100,48 +143,63 @@ class Violations:
     reason : str
         The certificate's one line, or the refusal.
     s_ratio : tuple of 3 float
-        Per axis, ``max |s| / Phi`` over every sample, plant, load and scenario (NaN on an
-        axis with ``Phi = 0``).
+        ``max |s| / Phi`` over every sample, plant, load and scenario.
     error_ratio : tuple of 3 float
-        Per axis, the largest ``|e|`` of the last second over ``steady_error_bound``
-        (NaN where the bound is 0).
+        The largest ``|e|`` of the last second over ``Design.steady_error_bound``.
+    surface_ratio : tuple of 3 float
+        ``max |s|`` over the proven bound of ``|s_k|`` (``Design.sampled.surface``), when
+        the design carries that proof: ``Phi`` is that bound with a margin, and the margin
+        must not be what holds ``|s|``.
+    peak_error_ratio : tuple of 3 float
+        ``max |e|`` over the whole run over the proven ``Design.sampled.error_peak``.
     max_voltage : float
         The largest ``|u_k|`` of any wheel, V (drives not clipped).
     voltage_need : float
         The certificate's largest per-wheel need, V.
+    wheel_ratio : float
+        The largest, over the wheels, of the simulated ``max |u_k|`` over that wheel's need.
     runs : int
         Closed loops simulated.
     """
 
     certified: bool
     reason: str
-    s_ratio: tuple[float, float, float] = (math.nan, math.nan, math.nan)
-    error_ratio: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    s_ratio: tuple[float, float, float] = _NAN3
+    error_ratio: tuple[float, float, float] = _NAN3
+    surface_ratio: tuple[float, float, float] = _NAN3
+    peak_error_ratio: tuple[float, float, float] = _NAN3
     max_voltage: float = math.nan
     voltage_need: float = math.nan
+    wheel_ratio: float = math.nan
     runs: int = 0
 
     @property
     def worst(self) -> float:
-        """The largest of the ratios (``|s| / Phi`` and steady error / bound); 0 if none."""
-        values = [v for v in (*self.s_ratio, *self.error_ratio) if not math.isnan(v)]
-        return max(values, default=0.0)
-
-    @property
-    def voltage_ratio(self) -> float:
-        """Largest simulated wheel voltage over the certificate's need."""
-        return self.max_voltage / self.voltage_need
+        """The largest of the axis ratios and ``wheel_ratio``; 0 if none is known."""
+        every = (
+            *self.s_ratio,
+            *self.error_ratio,
+            *self.surface_ratio,
+            *self.peak_error_ratio,
+            self.wheel_ratio,
+        )
+        return max((v for v in every if not math.isnan(v)), default=0.0)
 
     def summary(self) -> str:
         """One line with every figure (for assertion messages and the report)."""
         if not self.certified:
             return f"not certified: {self.reason}"
-        s = ", ".join(f"{v:.3g}" for v in self.s_ratio)
-        e = ", ".join(f"{v:.3g}" for v in self.error_ratio)
+
+        def three(values: tuple[float, float, float]) -> str:
+            return ", ".join(f"{v:.4g}" for v in values)
+
         return (
-            f"max|s|/Phi (x, y, theta) = {s}; steady error / bound = {e}; "
-            f"max wheel {self.max_voltage:.3g} V of the claimed {self.voltage_need:.3g} V "
-            f"({self.runs} runs)"
+            f"max|s|/Phi (x, y, theta) = {three(self.s_ratio)}; steady error / bound = "
+            f"{three(self.error_ratio)}; max|s| / proven |s_k| bound = "
+            f"{three(self.surface_ratio)}; max|e| / proven peak = "
+            f"{three(self.peak_error_ratio)}; max wheel {self.max_voltage:.4g} V of the "
+            f"claimed {self.voltage_need:.4g} V (worst wheel at {self.wheel_ratio:.4g} of its "
+            f"need; {self.runs} runs)"
         )
 
 
@@ -182,6 +240,19 @@ def worst_sign_loads(box: UncertaintySpec) -> list[ConstantLoad]:
     return list(loads.values())
 
 
+def substeps_for(plants: Sequence[RobotParams], sample_time: float) -> int:
+    """RK4 steps per sample, a power of two, for ``a h <= _STEP_RATE`` on every plant.
+
+    At most :data:`_MAX_SUBSTEPS`. ``A_w = R A_b R^T`` (eq. (9)) has the eigenvalues of
+    ``A_b``, whatever the heading.
+    """
+    fastest = max(
+        float(np.max(np.abs(np.linalg.eigvals(model.dynamics_matrices(p, 0.0)[0])))) for p in plants
+    )
+    wanted = max(1, math.ceil(fastest * sample_time / _STEP_RATE))
+    return min(_MAX_SUBSTEPS, 1 << (wanted - 1).bit_length())
+
+
 def _scenario(case: str | Scenario) -> Scenario:
     return SCENARIOS[case] if isinstance(case, str) else case
 
@@ -195,7 +266,7 @@ def simulate_design(
     *,
     lift_voltage: bool = True,
     interior: int = 0,
-) -> tuple[Array, Array, Array, int]:
+) -> Peaks:
     """Peaks of a design in the simulator, certified or not (module docstring).
 
     Parameters
@@ -217,14 +288,9 @@ def simulate_design(
 
     Returns
     -------
-    s_peak : ndarray, shape (3,)
-        Largest ``|s|`` per axis.
-    steady_peak : ndarray, shape (3,)
-        Largest ``|e|`` per axis over the last :data:`STEADY_WINDOW` of each scenario.
-    voltage_peak : ndarray, shape (n,)
-        Largest ``|u_k|`` per wheel, V.
-    runs : int
-        Closed loops simulated.
+    Peaks
+        Largest ``|s|``, ``|e|`` (whole run and last :data:`STEADY_WINDOW`) per axis and
+        ``|u_k|`` per wheel.
     """
     loads = worst_sign_loads(box) if loads is None else list(loads)
     nominal, plants = robot, corner_plants(robot, box, interior)
@@ -233,9 +299,11 @@ def simulate_design(
         plants = [dataclasses.replace(p, voltage_limit=LIFTED_VOLTAGE) for p in plants]
     pairs = list(itertools.product(plants, loads))
     s_peak = np.zeros(3)
+    error_peak = np.zeros(3)
     steady_peak = np.zeros(3)
     voltage_peak = np.zeros(len(robot.wheel_angles))
     sample_time = design.gains.sample_time
+    substeps = substeps_for(plants, sample_time)
     for case in map(_scenario, scenarios):
         samples = round(case.duration / sample_time) + 1
         chunk = max(1, int(_LOG_SAMPLES // samples))
@@ -250,17 +318,23 @@ def simulate_design(
                 gains=design.gains,
                 disturbances=[[load] for _, load in part],
                 duration=case.duration,
+                substeps=substeps,
             )
             s_peak = np.maximum(s_peak, np.max(np.abs(runs.s), axis=(0, 1)))
+            error_peak = np.maximum(error_peak, np.max(np.abs(runs.error), axis=(0, 1)))
             steady = runs.t >= runs.t[-1] - STEADY_WINDOW - 1e-9 * sample_time
             steady_error = np.max(np.abs(runs.error[:, steady]), axis=(0, 1))
             steady_peak = np.maximum(steady_peak, steady_error)
             voltage_peak = np.maximum(voltage_peak, np.max(np.abs(runs.voltage), axis=(0, 1)))
-    return s_peak, steady_peak, voltage_peak, len(pairs) * len(scenarios)
+    return Peaks(s_peak, error_peak, steady_peak, voltage_peak, len(pairs) * len(scenarios))
 
 
-def _ratio(value: Array, bound: Array) -> tuple[float, float, float]:
-    out = [float(v / b) if b > 0.0 else math.nan for v, b in zip(value, bound, strict=True)]
+def _ratio(value: Array, bound: Any) -> tuple[float, float, float]:
+    """``value / bound`` per axis; NaN where the bound is 0 or not given (None)."""
+    if bound is None:
+        return _NAN3
+    limits = np.asarray(bound, dtype=float)
+    out = [float(v / b) if b > 0.0 else math.nan for v, b in zip(value, limits, strict=True)]
     return (out[0], out[1], out[2])
 
 
@@ -304,19 +378,21 @@ def violations(
     assert certificate is not None  # tune always attaches one
     if not certificate.certified:
         return Violations(False, certificate.reason)
-    s_peak, steady_peak, voltage_peak, runs = simulate_design(
-        design, robot, box, loads, scenarios, interior=interior
-    )
-    phi = np.array(design.gains.column("phi"), dtype=float)
-    steady_bound = np.array(design.steady_error_bound, dtype=float)
+    peaks = simulate_design(design, robot, box, loads, scenarios, interior=interior)
+    # The proof behind the certificate, where the design carries one (Design.sampled).
+    proof = getattr(design, "sampled", None)
+    need = np.asarray(certificate.voltage_needed, dtype=float)
     return Violations(
         True,
         certificate.reason,
-        s_ratio=_ratio(s_peak, phi),
-        error_ratio=_ratio(steady_peak, steady_bound),
-        max_voltage=float(np.max(voltage_peak)),
-        voltage_need=float(max(certificate.voltage_needed)),
-        runs=runs,
+        s_ratio=_ratio(peaks.s, design.gains.column("phi")),
+        error_ratio=_ratio(peaks.steady_error, design.steady_error_bound),
+        surface_ratio=_ratio(peaks.s, getattr(proof, "surface", None)),
+        peak_error_ratio=_ratio(peaks.error, getattr(proof, "error_peak", None)),
+        max_voltage=float(np.max(peaks.voltage)),
+        voltage_need=float(np.max(need)),
+        wheel_ratio=float(np.max(peaks.voltage / need)),
+        runs=peaks.runs,
     )
 
 
@@ -325,7 +401,6 @@ def assert_sound(result: Violations) -> None:
     if not result.certified:
         return
     assert result.worst <= 1.0 + _SLACK, result.summary()
-    assert result.max_voltage <= result.voltage_need * (1.0 + _SLACK), result.summary()
 
 
 # ---------------------------------------------------------------------------------------
@@ -358,10 +433,20 @@ def test_an_exact_box_has_the_nominal_robot_as_its_only_corner() -> None:
         assert plant.back_emf_constant == pytest.approx(plant.torque_constant)
 
 
+def test_the_plant_is_integrated_finely_enough() -> None:
+    """Fastest pole 17.5 1/s (default) and 223 1/s (gear 50): a h <= 0.03, up to 32 steps."""
+    default = RobotParams.default()
+    geared = dataclasses.replace(default, gear_ratio=50.0)
+    assert substeps_for([default], 1e-3) == 1
+    assert substeps_for([default], 1 / 200) == 4  # 0.0875 / 0.03 = 2.9
+    assert substeps_for([default, geared], 1e-3) == 8  # 0.223 / 0.03 = 7.4
+    assert substeps_for([geared], 1 / 200) == 32  # 1.12 / 0.03 = 37, capped
+
+
 def test_the_oracle_sees_a_certificate_that_is_too_small() -> None:
     """Phi and rho shrunk 1000-fold on a default design: the ratio must exceed 1."""
     robot = RobotParams.default()
-    box = _tiny(0.05, force=1.0, torque=0.1)
+    box = _tiny(0.0, force=1.0, torque=0.1)
     design = tune(robot, PoleSpec(omega_n=4.0, zeta=1.0), uncertainty=box, allow_saturation=True)
     x, y, theta = (
         dataclasses.replace(a, rho=a.rho * 1e-3, phi=a.phi * 1e-3) for a in design.gains.axes
@@ -370,9 +455,9 @@ def test_the_oracle_sees_a_certificate_that_is_too_small() -> None:
     weak = dataclasses.replace(
         design, gains=dataclasses.replace(design.gains, axes=weak_axes, spec={})
     )
-    s_peak, _, _, runs = simulate_design(weak, robot, box, scenarios=["circle"])
-    assert runs == 32 * 16
-    assert np.any(s_peak > np.array(weak.gains.column("phi")))
+    peaks = simulate_design(weak, robot, box, scenarios=["circle"])
+    assert peaks.runs == 16
+    assert np.any(peaks.s > np.array(weak.gains.column("phi")))
 
 
 # ---------------------------------------------------------------------------------------
