@@ -52,7 +52,7 @@ each output ``C x`` (``b >= 0`` elementwise for ``a_0 >= 0``; the triangle inequ
 over the sample's integral), by FFT convolution over the scenario. ``D_k`` depends
 on the bounds of the samples before ``k`` (strictly causal) and of sample ``k``'s own
 ``theta`` axis (which has no rotation term): the bound is the fixed point of this
-map, found by iteration and then **verified**: ``D* = (1 + 10^-6) D`` must satisfy
+map, found by iteration and then **verified**: ``D* = (1 + 10^-5) D`` must satisfy
 ``map(D*) <= D*`` elementwise. Then, by induction over ``k``, the true disturbance
 never exceeds ``D*`` and every output stays within its bound, as long as the law is
 linear, which the bounds themselves show (``|s_k| <= Phi``, no wheel above its
@@ -87,7 +87,7 @@ Array = npt.NDArray[np.float64]
 TIMING = "no computation delay (each command acts from the sample it was computed at)"
 """The timing the certificate covers: the simulator's (:mod:`omni_toolbox.simulate`)."""
 
-_INFLATE = 1e-6
+_INFLATE = 1e-5
 """Relative inflation of the fixed point before it is verified."""
 _ROUNDOFF = 1e-9
 """Relative slack on every FFT convolution (its round-off is ~1e-15 of the largest term)."""
@@ -295,7 +295,7 @@ def _fixed_point(
         bounds = new
         if not math.isfinite(size) or size > 1e12:
             break
-        if change <= 1e-10 * size:
+        if change <= 0.1 * _INFLATE * size:
             inflated = [b * (1.0 + _INFLATE) + _INFLATE * 1e-12 for b in bounds]
             check, outputs = _update(axes, inflated, yaw, sample_time, every_output=True)
             if all(np.all(c <= i) for c, i in zip(check, inflated, strict=True)):
