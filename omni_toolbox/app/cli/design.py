@@ -11,6 +11,11 @@ plant), exports and verifies the C, and writes ``DIR/report.md`` with the
 gains, margins, bounds, metrics and figures. Progress goes to stderr stage by
 stage. The exit status is 0 when every check passed, 1 when a derivation or
 C-verification check failed (the report says which), 2 on bad input.
+
+``--out`` is written as a whole (:class:`omni_toolbox.app.manifest.OutputFolder`):
+into a temporary folder, moved into place at the end, under a lock (a second
+``design`` into the same folder refuses); an interrupted run leaves the old
+output whole. The input files are never written or removed, ``--force`` or not.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ from omni_toolbox.app.cli.options import (
     uncertainty_option,
     velocity_envelope_option,
 )
+from omni_toolbox.app.manifest import OutputFolder
 from omni_toolbox.app.outputs import check_paths_distinct
 
 
@@ -73,11 +79,14 @@ def command(
     or C-verification check failed (the report says which), 2 on bad input.
     """
     from omni_toolbox.app.notes import certificate_note
-    from omni_toolbox.app.pipeline import STAGES, run_pipeline
+    from omni_toolbox.app.pipeline import STAGES, planned_outputs, run_pipeline
 
     spec = parse_spec(spec_values, command="design")
     check_sample_rate(sample_rate)
-    check_paths_distinct({"--robot": robot, "--uncertainty": uncertainty}, {"--out": out})
+    inputs = {"--robot": robot, "--uncertainty": uncertainty}
+    check_paths_distinct(inputs, {"--out": out})
+    # An input inside --out that the run would write: refused now, whatever --force.
+    OutputFolder.check("--out", out, planned_outputs(), force=force, inputs=inputs)
     params = load_robot(robot)
     box = load_uncertainty(uncertainty)
     start = time.perf_counter()

@@ -3,10 +3,13 @@
 Usage::
 
     omni-toolbox excite [--robot R] --duration S [--amplitude V] [--kind multisine|prbs]
-        [--max-travel M] [--seed N] [--sample-rate HZ] --out excite.csv
+        [--max-travel M] [--seed N] [--sample-rate HZ] --out excite.csv [--force]
 
 Writes CSV ``t,u_1,...,u_n`` at the sample rate and prints the amplitude, the
-frequency band and the travel predicted on the nominal robot.
+frequency band and the travel predicted on the nominal robot. ``--out`` is
+checked before the work by the rules of every command (``app.outputs``): not
+the robot file, not a link, a device or a folder, not a file of another kind
+without ``--force``; it is written to a temporary name and renamed into place.
 """
 
 from __future__ import annotations
@@ -15,7 +18,8 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.app.cli.options import check_sample_rate, load_robot, robot_option
+from omni_toolbox.app.cli.options import check_sample_rate, force_option, load_robot, robot_option
+from omni_toolbox.app.outputs import atomic_write, check_outputs
 
 __all__ = ["command"]
 
@@ -48,6 +52,7 @@ __all__ = ["command"]
     required=True,
     help="CSV to write (t,u_1,...,u_n).",
 )
+@force_option
 def command(
     robot: Path | None,
     duration: float,
@@ -57,10 +62,12 @@ def command(
     seed: int,
     sample_rate: float,
     out: Path,
+    force: bool,
 ) -> None:
     """Design a voltage profile that excites every body axis within a travel limit."""
     from omni_toolbox.identify import design_excitation, write_log
 
+    check_outputs({"--robot": robot}, {"--out": (out, (".csv",), "CSV file")}, force=force)
     nominal = load_robot(robot)
     excitation = design_excitation(
         nominal,
@@ -71,7 +78,9 @@ def command(
         sample_rate=check_sample_rate(sample_rate),
         seed=seed,
     )
-    write_log(out, excitation.t, excitation.voltage)
+    atomic_write(
+        out, lambda path: write_log(path, excitation.t, excitation.voltage), option="--out"
+    )
     low, high = excitation.band
     click.echo(
         f"{kind}: {len(excitation.t)} samples at {sample_rate:g} Hz, amplitude "

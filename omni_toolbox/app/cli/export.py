@@ -8,10 +8,16 @@ and exits with status 1 if any check fails. ``--pil TARGET`` (repeatable) builds
 export for that Cortex-M core and runs it under QEMU
 (:func:`omni_toolbox.firmware.run_pil`); ``--json`` prints those results as JSON
 (the other lines then go to stderr); exit status 1 if a target fails.
+
+``--out`` is written as a whole (:class:`omni_toolbox.app.manifest.OutputFolder`):
+into a temporary folder first, moved into place at the end, under a lock; what an
+earlier export wrote there and this one does not is removed, other files are
+kept, and the input files (``--robot``, ``--gains``) are never written or removed.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 
@@ -33,6 +39,11 @@ from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 
 __all__ = ["command"]
+
+
+def _under(out: Path, directory: Path, files: tuple[Path, ...]) -> dict[str, object]:
+    """The path fields of an export into ``directory``, moved under ``out``, for ``replace``."""
+    return {"directory": out, "files": tuple(out / path.relative_to(directory) for path in files)}
 
 
 def _load_gains(path: Path | None) -> tuple[Gains, str]:
@@ -162,7 +173,8 @@ def command(
         require_tools()  # before writing anything
 
     prefix = _checked_prefix(prefix, check_prefix)
-    check_paths_distinct({"--robot": robot, "--gains": gains_path}, {"--out": out})
+    inputs = {"--robot": robot, "--gains": gains_path}
+    check_paths_distinct(inputs, {"--out": out})
     params = load_robot(robot)
     gains, gains_source = _load_gains(gains_path)
     if gains_path is not None:
@@ -195,17 +207,20 @@ def command(
             parameter_range=parameter_range,
             lowering=lowering,
             force=force,
+            inputs=inputs,
             pil_targets=pil_targets,
             robot_source=f"file {robot}" if robot else "built-in default (RobotParams.default())",
             gains_source=gains_source,
         )
         return
     names = export_file_names(prefix, controller)
-    with OutputFolder.prepare("--out", out, names, force=force) as folder:
+    prepared = OutputFolder.prepare("--out", out, names, force=force, inputs=inputs, owner="export")
+    with prepared as folder:
+        staging = folder.path
         result = export_controller(
             params,
             gains,
-            out,
+            staging,
             kind=controller,  # type: ignore[arg-type]
             prefix=prefix,
             real=real,  # type: ignore[arg-type]
@@ -216,6 +231,7 @@ def command(
         written = {path.relative_to(result.directory).as_posix() for path in result.files}
         folder.record(sorted(written & set(names)))
         folder.commit()
+    result = dataclasses.replace(result, **_under(out, result.directory, result.files))  # type: ignore[arg-type]
     unplanned = sorted(written - set(names))
     if unplanned:
         # The export wrote a file the check above did not know of: say so, never silently.
@@ -295,6 +311,7 @@ def _export_fixed(
     parameter_range: float | None = None,
     lowering: str = "auto",
     force: bool,
+    inputs: dict[str, Path | None] | None = None,
     pil_targets: tuple[str, ...] = (),
     robot_source: str,
     gains_source: str,
@@ -308,11 +325,13 @@ def _export_fixed(
     if parameter_range is not None and parameters != "vector":
         raise click.UsageError("--parameter-range applies to --parameters vector only")
     names = fixed_file_names(prefix, controller)
-    with OutputFolder.prepare("--out", out, names, force=force) as folder:
+    prepared = OutputFolder.prepare("--out", out, names, force=force, inputs=inputs, owner="export")
+    with prepared as folder:
+        staging = folder.path
         result = export_fixed(
             params,  # type: ignore[arg-type]
             gains,
-            out,
+            staging,
             kind=controller,
             prefix=prefix,
             parameters=parameters,  # type: ignore[arg-type]
@@ -324,6 +343,7 @@ def _export_fixed(
         )
         folder.record(names)
         folder.commit()
+    result = dataclasses.replace(result, **_under(out, result.directory, result.files))  # type: ignore[arg-type]
     kind = "precise" if result.law.precise else "fast"
     click.echo(
         f"wrote {result.api} (fixed, {parameters} parameters, {kind} lowering)"

@@ -4,10 +4,14 @@ Usage::
 
     omni-toolbox play PROFILE.csv [--plant-robot TRUE.toml] [--sensing ideal|encoder]
         [--disturbance SPEC ...] [--seed N] [--with-pose] [--with-currents] --out log.csv
+        [--force]
 
 Writes the identification log format (README, "From logs to tune"):
 ``t, u_i`` and ``count_i`` (encoder sensing) or ``phi_i`` (ideal), then
-``x, y, theta`` and ``i_i`` when asked for.
+``x, y, theta`` and ``i_i`` when asked for. ``--out`` is checked before the
+work by the rules of every command (``app.outputs``): not the profile or the
+robot file, not a link, a device or a folder, not a file of another kind
+without ``--force``; it is written to a temporary name and renamed into place.
 """
 
 from __future__ import annotations
@@ -17,7 +21,8 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.app.cli.options import load_robot, robot_option
+from omni_toolbox.app.cli.options import force_option, load_robot, robot_option
+from omni_toolbox.app.outputs import atomic_write, check_outputs, check_regular_input
 
 __all__ = ["command"]
 
@@ -51,6 +56,7 @@ __all__ = ["command"]
 @click.option(
     "--out", type=click.Path(dir_okay=False, path_type=Path), required=True, help="Log CSV."
 )
+@force_option
 def command(
     profile: Path,
     plant_robot: Path | None,
@@ -60,11 +66,18 @@ def command(
     with_pose: bool,
     with_currents: bool,
     out: Path,
+    force: bool,
 ) -> None:
     """Play a voltage profile open loop on the simulated robot; write the log."""
     from omni_toolbox.disturbances import parse_disturbance
     from omni_toolbox.identify import play, read_profile, write_log
 
+    check_regular_input("PROFILE", profile)
+    check_outputs(
+        {"PROFILE": profile, "--plant-robot": plant_robot},
+        {"--out": (out, (".csv",), "CSV file")},
+        force=force,
+    )
     plant = load_robot(plant_robot)
     loads = [parse_disturbance(token) for token in disturbances]
     voltages = read_profile(profile, n_wheels=plant.n_wheels)
@@ -78,14 +91,18 @@ def command(
         with_pose=with_pose,
         with_currents=with_currents,
     )
-    write_log(
+    atomic_write(
         out,
-        log.t,
-        log.voltage,
-        counts=counts,
-        wheel_angle=log.wheel_angle if counts is None else None,
-        pose=log.pose,
-        current=log.current,
+        lambda path: write_log(
+            path,
+            log.t,
+            log.voltage,
+            counts=counts,
+            wheel_angle=log.wheel_angle if counts is None else None,
+            pose=log.pose,
+            current=log.current,
+        ),
+        option="--out",
     )
     click.echo(f"played {log.n_samples} samples ({log.t[-1] - log.t[0]:.3g} s), {sensing} sensing")
     click.echo(f"wrote {out}")

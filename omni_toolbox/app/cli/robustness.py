@@ -149,9 +149,8 @@ def command(
             f"--duration must be a number of seconds in (1, {MAX_DURATION:g}] (the last second "
             f"is the steady window), got {duration!r}"
         )
-    check_paths_distinct(
-        {"--robot": robot, "--uncertainty": uncertainty, "--gains": gains_path}, {"--out": out}
-    )
+    inputs = {"--robot": robot, "--uncertainty": uncertainty, "--gains": gains_path}
+    check_paths_distinct(inputs, {"--out": out})
     params = load_robot(robot)
     spec = load_uncertainty(uncertainty)
     gains = None if gains_path is None else load_gains(gains_path, params)
@@ -166,7 +165,13 @@ def command(
             f"({usable_cores()} usable cores, {plan.chunks} chunks of up to {plan.chunk} runs)",
             err=True,
         )
-    folder = None if out is None else OutputFolder.prepare("--out", out, OUTPUT_NAMES, force=force)
+    folder = (
+        None
+        if out is None
+        else OutputFolder.prepare(
+            "--out", out, OUTPUT_NAMES, force=force, inputs=inputs, owner="robustness"
+        )
+    )
     with folder if folder is not None else contextlib.nullcontext():
         executor = _dask_executor(scheduler) if scheduler else None
         if gains is None:
