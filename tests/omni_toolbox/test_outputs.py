@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 from pathlib import Path
 
 import pytest
@@ -13,11 +14,14 @@ from omni_toolbox.app.outputs import (
     atomic_write,
     atomic_write_many,
     check_file_output,
+    check_outputs,
     check_paths_distinct,
+    check_regular_input,
+    deferred_signals,
     sha256_of,
     to_json,
 )
-from omni_toolbox.exceptions import OutputConflictError, OutputPathError
+from omni_toolbox.exceptions import InputFileError, OutputConflictError, OutputPathError
 
 
 def test_an_output_may_not_be_an_input_under_any_spelling(tmp_path: Path) -> None:
@@ -127,3 +131,169 @@ def test_a_folder_never_writes_through_a_link(tmp_path: Path) -> None:
         folder.write({"b.txt": lambda p: p.write_text("b")})
         folder.commit()
     assert set(json.loads((out / MANIFEST_NAME).read_text())["files"]) == {"b.txt"}
+
+
+def test_check_outputs_applies_every_rule_before_any_work(tmp_path: Path) -> None:
+    robot = tmp_path / "r.toml"
+    robot.write_text("mass = 6\n")
+    logs = [tmp_path / "a.csv", tmp_path / "b.csv"]
+    for log in logs:
+        log.write_text("t\n")
+    os.link(logs[1], tmp_path / "hard.toml")
+    csv = ((".csv",), "CSV file")
+    toml = ((".toml",), "TOML file")
+    # An input given as one of several paths, through a hard link.
+    with pytest.raises(
+        OutputPathError, match=r"--out .*hard\.toml: the same file as the input LOG"
+    ):
+        check_outputs({"LOG": logs}, {"--out": (tmp_path / "hard.toml", *toml)}, force=True)
+    with pytest.raises(OutputPathError, match=r"--out .*x\.toml and --box .*x\.toml"):
+        check_outputs(
+            {"--robot": robot},
+            {"--out": (tmp_path / "x.toml", *toml), "--box": (tmp_path / "x.toml", *toml)},
+        )
+    with pytest.raises(OutputConflictError, match=r"--out .*r\.toml: exists and is not a CSV"):
+        check_outputs({}, {"--out": (robot, *csv)})
+    with pytest.raises(OutputPathError, match=r"--out /dev/null: not a regular file"):
+        check_outputs({}, {"--out": (Path("/dev/null"), *csv)}, force=True)
+    check_outputs({"--robot": None, "LOG": logs}, {"--out": (None, *csv)})
+    check_outputs({"LOG": logs}, {"--out": (tmp_path / "new.csv", *csv)})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.csv", "b.csv", "hard.toml", "r.toml"]
+
+
+def test_an_input_must_be_a_regular_file(tmp_path: Path) -> None:
+    os.mkfifo(tmp_path / "f.csv")
+    with pytest.raises(InputFileError, match=r"PROFILE .*f\.csv: not a regular file"):
+        check_regular_input("PROFILE", tmp_path / "f.csv")
+    with pytest.raises(InputFileError, match=r"PROFILE /dev/zero: not a regular file"):
+        check_regular_input("PROFILE", Path("/dev/zero"))
+    with pytest.raises(InputFileError, match=r"PROFILE .*: is a directory"):
+        check_regular_input("PROFILE", tmp_path)
+    (tmp_path / "p.csv").write_text("t\n")
+    (tmp_path / "link.csv").symlink_to("p.csv")
+    check_regular_input("PROFILE", tmp_path / "link.csv")  # a link to a file is read
+    check_regular_input("PROFILE", tmp_path / "missing.csv")  # left to the reader
+
+
+def test_signals_are_held_during_the_renames_and_delivered_after() -> None:
+    with pytest.raises(KeyboardInterrupt), deferred_signals():
+        signal.raise_signal(signal.SIGINT)
+        reached = True  # not interrupted before the end of the block
+    assert reached
+
+
+def _folder_write(out: Path, names: dict[str, str], owner: str | None = "test") -> None:
+    with OutputFolder.prepare("--out", out, names, owner=owner) as folder:
+        folder.write(
+            {name: lambda p, text=text: p.write_text(text) for name, text in names.items()}
+        )
+        folder.commit()
+
+
+def test_an_interrupted_folder_run_leaves_the_old_output_whole(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    _folder_write(out, {"a.txt": "old a", "sub/b.txt": "old b"})
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+
+    def interrupted(path: Path) -> None:
+        raise KeyboardInterrupt
+
+    planned = ("a.txt", "sub/b.txt")
+    with (
+        pytest.raises(KeyboardInterrupt),
+        OutputFolder.prepare("--out", out, planned, owner="test") as folder,
+    ):
+        folder.write({"a.txt": lambda p: p.write_text("new a")})
+        assert folder.path != out and folder.path.parent == out  # a temporary folder
+        assert (out / "a.txt").read_text() == "old a"  # nothing in place before commit
+        folder.write({"sub/b.txt": interrupted})
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    assert sorted(p.name for p in out.iterdir()) == sorted([MANIFEST_NAME, "a.txt", "sub"])
+
+
+def test_a_commit_replaces_by_rename_and_removes_only_its_owners_stale_files(
+    tmp_path: Path,
+) -> None:
+    out = tmp_path / "out"
+    _folder_write(out, {"a.txt": "a1", "old/stale.txt": "s"})
+    _folder_write(out, {"theirs.txt": "t"}, owner="other")
+    (out / "mine.txt").write_text("user")
+    os.link(out / "a.txt", tmp_path / "copy.txt")
+    _folder_write(out, {"a.txt": "a2"})
+    assert (out / "a.txt").read_text() == "a2"
+    assert (tmp_path / "copy.txt").read_text() == "a1"  # a new inode, the copy untouched
+    assert not (out / "old").exists()  # the stale file and its emptied folder are gone
+    assert (out / "theirs.txt").read_text() == "t" and (out / "mine.txt").read_text() == "user"
+    manifest = json.loads((out / MANIFEST_NAME).read_text())
+    assert manifest["files"] == {
+        "a.txt": sha256_of(out / "a.txt"),
+        "theirs.txt": sha256_of(out / "theirs.txt"),
+    }
+    assert manifest["owners"] == {"a.txt": "test", "theirs.txt": "other"}
+
+
+def test_a_run_stopped_among_its_renames_is_recognised_next_time(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    _folder_write(out, {"a.txt": "a1", "b.txt": "b1"})
+    # The state after a kill between the renames: manifest of the new run, b still old.
+    (out / "a.txt").write_text("a2")
+    data = json.loads((out / MANIFEST_NAME).read_text())
+    data["previous"] = dict(data["files"])
+    data["files"] = {"a.txt": sha256_of(out / "a.txt"), "b.txt": "0" * 64}
+    (out / MANIFEST_NAME).write_text(json.dumps(data))
+    _folder_write(out, {"a.txt": "a3", "b.txt": "b3"})  # both are the toolbox's: no refusal
+    assert (out / "b.txt").read_text() == "b3"
+    assert "previous" not in json.loads((out / MANIFEST_NAME).read_text())
+
+
+def test_a_folder_is_locked_while_a_run_writes_into_it(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    with OutputFolder.prepare("--out", out, ("a.txt",)) as first:
+        second = OutputFolder.prepare("--out", out, ("a.txt",))
+        with pytest.raises(OutputConflictError, match="another omni-toolbox run is writing"):
+            second.__enter__()
+        first.write({"a.txt": lambda p: p.write_text("a")})
+        first.commit()
+    with second:  # free again
+        second.write({"a.txt": lambda p: p.write_text("b")})
+        second.commit()
+    assert (out / "a.txt").read_text() == "b"
+    assert sorted(p.name for p in out.iterdir()) == sorted([MANIFEST_NAME, "a.txt"])
+
+
+def test_text_naming_the_temporary_folder_names_the_destination(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    with OutputFolder.prepare("--out", out, ("report.md", "x.bin")) as folder:
+        staging = folder.path
+        folder.write(
+            {
+                "report.md": lambda p: p.write_text(f"C code in {staging / 'c'}\n"),
+                "x.bin": lambda p: p.write_bytes(b"\xff" + str(staging).encode()),
+            }
+        )
+        folder.commit()
+    assert (out / "report.md").read_text() == f"C code in {out / 'c'}\n"
+    assert (out / "x.bin").read_bytes() == b"\xff" + str(staging).encode()  # not text: as is
+    assert folder.path == out and folder.target("report.md") == out / "report.md"
+    manifest = json.loads((out / MANIFEST_NAME).read_text())
+    assert manifest["files"]["report.md"] == sha256_of(out / "report.md")
+
+
+def test_a_fifo_manifest_is_never_opened(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    os.mkfifo(out / MANIFEST_NAME)
+    for force in (False, True):
+        with pytest.raises(OutputPathError, match="not a regular file"):
+            OutputFolder.prepare("--out", out, ("a.txt",), force=force)
+
+
+def test_an_input_the_run_would_write_is_refused_even_with_force(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "Makefile").write_text("mass = 6\n")
+    with pytest.raises(OutputPathError, match=r"would replace .*Makefile, the input --robot"):
+        OutputFolder.prepare(
+            "--out", out, ("Makefile",), force=True, inputs={"--robot": out / "Makefile"}
+        )
+    OutputFolder.prepare("--out", out, ("other.c",), inputs={"--robot": out / "Makefile"})
