@@ -1,6 +1,7 @@
 """The plants of an uncertainty box as the boundary-layer loop sees them: cells of ``(r, a)``.
 
-For three wheels 120 deg apart (eq. (9)) each world axis ``i`` of a plant is
+For a balanced layout (:func:`omni_toolbox.model.has_balanced_layout`: three wheels 120
+deg apart, four at 90 deg, ...; eq. (9)) each world axis ``i`` of a plant is
 ``P_i'' = -a_i P_i' + (B_w U_C)_i + h_i F_i`` with ``a_i`` constant, and the
 nominal allocation of eq. (35) gives ``B_w(theta) B_w^+(theta_k) = diag(r) R(theta -
 theta_k)`` with ``r_i = beta_i / beta_hat_i`` (:func:`design.perturbation._scalars`).
@@ -86,10 +87,11 @@ def plant_cells(
     robot: RobotParams, uncertainty: UncertaintySpec, *, cell_width: float = CELL_LOG_WIDTH
 ) -> tuple[Cells, Cells]:
     """The cells of the ``xy`` and ``theta`` axes (module docstring)."""
-    if not model.has_symmetric_layout(robot):
+    if not model.has_balanced_layout(robot):
         raise SpecError(
-            "the sampled certificate needs three wheels 120 deg apart (A_w diagonal and "
-            "constant, eq. (9)); other layouts are not certified yet"
+            "the sampled certificate needs a balanced wheel layout (three wheels 120 deg apart, "
+            "four at 90 deg, ...: A_w diagonal and constant, eq. (9)); other layouts are not "
+            "certified yet"
         )
     nominal = _axis_values(robot)
     active = [name for name in RELATIVE_PARAMETERS if getattr(uncertainty, name) > 0.0]

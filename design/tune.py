@@ -93,7 +93,7 @@ from design.transient import sample_scenario, steady_residual
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import DEFAULT_KAPPA, Gains
-from omni_toolbox.model import has_symmetric_layout
+from omni_toolbox.model import has_balanced_layout
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import UncertaintySpec
 
@@ -327,7 +327,7 @@ def _choose(
     setting: Setting, bound: str, allow_saturation: bool
 ) -> tuple[Candidate, str, list[tuple[str, str]]]:
     """The candidate ``bound`` asks for (module docstring), why, and what was rejected."""
-    symmetric = has_symmetric_layout(setting.robot)
+    symmetric = has_balanced_layout(setting.robot)
     names = ["layer", "voltage"] if bound == "auto" else [bound]
     if bound == "auto" and not symmetric:
         names = ["voltage"]

@@ -30,6 +30,7 @@ __all__ = [
     "as_nlsys",
     "coefficients",
     "dynamics_matrices",
+    "has_balanced_layout",
     "has_symmetric_layout",
     "input_allocation",
     "inverse_mass_matrix",
@@ -296,6 +297,25 @@ def has_symmetric_layout(layout: Robot | Sequence[float] | npt.ArrayLike) -> boo
         return False
     # The sums of exp(i d) and exp(2 i d) vanish exactly for three directions 120 deg
     # apart, in any order and with any offset; then B_k B_k^T = diag(3/2, 3/2, 3 L^2).
+    phasors = np.exp(1j * angles)
+    first = np.abs(phasors.sum(axis=-1))
+    second = np.abs((phasors**2).sum(axis=-1))
+    return bool(np.all(first <= SYMMETRY_TOLERANCE) and np.all(second <= SYMMETRY_TOLERANCE))
+
+
+def has_balanced_layout(layout: Robot | Sequence[float] | npt.ArrayLike) -> bool:
+    """True for ``n >= 3`` drive directions whose first and second phasor sums vanish.
+
+    Then ``B_k B_k^T = diag(n/2, n/2, n L^2)`` is diagonal, ``A_w = R A_b R^T`` is
+    constant and diagonal with equal x and y entries, and the nominal allocation gives
+    ``B_w(theta) B_w^+(theta_k) = diag(r) R(theta - theta_k)`` for any plant whose motors
+    and mass differ from the nominal (all wheels alike): what the sampled certificate
+    (``design.sampled``) needs. Three wheels 120 deg apart (:func:`has_symmetric_layout`)
+    and four at 90 deg are balanced. Same tolerance, :data:`SYMMETRY_TOLERANCE`.
+    """
+    angles = np.asarray(getattr(layout, "wheel_angles", layout), dtype=float)
+    if angles.shape[-1] < 3:
+        return False
     phasors = np.exp(1j * angles)
     first = np.abs(phasors.sum(axis=-1))
     second = np.abs((phasors**2).sum(axis=-1))

@@ -45,7 +45,10 @@ def _axis_plant(nominal: RobotParams, real: RobotParams) -> tuple[np.ndarray, np
     return beta / beta_hat, alpha * gram
 
 
-def test_error_dynamics_hold_the_nominal_compensation_of_the_sample() -> None:
+@pytest.mark.parametrize(
+    "angles", [None, (0.25 * math.pi, 0.75 * math.pi, 1.25 * math.pi, 1.75 * math.pi)]
+)
+def test_error_dynamics_hold_the_nominal_compensation_of_the_sample(angles: object) -> None:
     """e'' = -a e'(t) + r (U_k + a_hat e'_k) + (1 - r) P''_k + (a - r a_hat) P'_k - h F + ...
 
     at the sample (t = t_k, so the held and the current velocity coincide), from
@@ -53,6 +56,8 @@ def test_error_dynamics_hold_the_nominal_compensation_of_the_sample() -> None:
     """
     rng = np.random.default_rng(3)
     nominal = RobotParams.default()
+    if angles is not None:
+        nominal = dataclasses.replace(nominal, wheel_angles=angles)
     box = UncertaintySpec.default()
     _, a_hat = _axis_plant(nominal, nominal)
     for _ in range(10):
@@ -212,16 +217,36 @@ def test_a_velocity_envelope_below_the_scenarios_is_refused() -> None:
         tune(velocity_envelope=(0.0, 0.0, 0.0), bound="layer")
 
 
-def test_an_asymmetric_robot_gets_no_proof_and_says_why() -> None:
+def test_an_unbalanced_robot_gets_no_proof_and_says_why() -> None:
     robot = RobotParams(
         mass=8, inertia=0.15, body_radius=0.2, wheel_radius=0.05, torque_constant=0.03,
         armature_resistance=2, wheel_angles=(0.0, 1.5707963, 3.14159265, 4.71238898),
     )  # fmt: skip
-    with pytest.raises(SpecError, match="needs three wheels 120 deg apart"):
+    robot = dataclasses.replace(robot, wheel_angles=(0.0, 1.5707963, 3.14159265, 4.5))
+    with pytest.raises(SpecError, match="needs a balanced wheel layout"):
         tune(robot, bound="layer")
     design = tune(robot, bound="voltage", allow_saturation=True)
     assert not design.certified and design.sampled is None
-    assert "three wheels 120 deg apart" in design.certificate.reason  # type: ignore[union-attr]
+    assert "balanced wheel layout" in design.certificate.reason  # type: ignore[union-attr]
+
+
+def test_four_wheels_at_90_deg_are_certified_and_hold_in_simulation() -> None:
+    """A balanced four-wheel layout: A_w constant, B_w B_w^+ = diag(r) R; the proof applies."""
+    robot = dataclasses.replace(
+        RobotParams.default(), wheel_angles=tuple(np.radians([45.0, 135.0, 225.0, 315.0]))
+    )
+    assert model.has_balanced_layout(robot) and not model.has_symmetric_layout(robot)
+    box = UncertaintySpec.default()
+    design = tune(robot, uncertainty=box, spec=PoleSpec(omega_n=3.0, zeta=1.0))
+    assert design.certified and design.sampled is not None
+    case = SCENARIOS["circle"]
+    runs = simulate_batch(
+        "ismc", case.trajectory, case.initial_pose, robot=robot,
+        plant_robot=stack_params(box.corners(robot)), gains=design.gains,
+        duration=case.duration,
+    )  # fmt: skip
+    assert np.all(np.max(np.abs(runs.s), axis=(0, 1)) <= np.array(design.sampled.surface))
+    assert float(np.max(np.abs(runs.voltage))) <= max(design.sampled.need.voltage_needed)
 
 
 def test_an_exact_robot_on_the_issue_row_one_holds_phi() -> None:
