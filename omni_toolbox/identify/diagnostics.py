@@ -8,7 +8,13 @@ residual ``e_k = phi_sim + o - phi_measured`` (rad) and ``N`` samples:
 * **whiteness**: the residual autocorrelation ``rho_e(k)``, ``k = 1..K``
   (:data:`LAGS`), with its 99 % band ``+-2.576/sqrt(N)`` (white noise), and the
   Ljung-Box portmanteau ``Q = N (N + 2) sum_k rho_e(k)^2 / (N - k)``, chi-square
-  with ``K`` degrees of freedom under whiteness;
+  with ``K`` degrees of freedom under whiteness. Encoder counts are not white
+  noise when a wheel turns a fraction of a count per sample (a 10-kHz log): the
+  quantisation error is then a sawtooth. For logged counts the null is therefore
+  simulated (:func:`quantisation_null`: the fitted angles quantised at
+  :data:`DRAWS` random encoder phases); where its mean autocorrelation leaves
+  ``1/sqrt(N)``, ``Q`` is taken about that mean and referred to a scaled
+  chi-square matched to the draws;
 * **input-residual**: the cross-correlation ``rho_ue(tau)`` of each wheel's
   voltage ``u_j`` with the residual, ``tau = -K..K`` (``tau > 0``: the residual
   after the input), with its 99 % band ``+-2.576 sigma``, ``sigma^2 = (1/N)
@@ -58,7 +64,42 @@ BAND_LAGS = 250
 ALPHA = 0.001
 """Family-wise false-misfit rate of the verdict (Bonferroni over every test)."""
 
+DRAWS = 200
+"""Encoder phases drawn for the quantisation null of the whiteness test."""
+
 _Z99 = 2.5758293035489004
+
+
+def _autocorrelations(residuals: Array, lags: int) -> Array:
+    """``rho(1..lags)`` of each row of ``residuals`` ``(B, N)`` (centred), by direct sums."""
+    centred = residuals - residuals.mean(axis=1, keepdims=True)
+    power = np.einsum("bk,bk->b", centred, centred)
+    power = np.where(power > 0, power, 1.0)
+    return np.stack(
+        [
+            np.einsum("bk,bk->b", centred[:, :-j], centred[:, j:]) / power
+            for j in range(1, lags + 1)
+        ],
+        axis=1,
+    )
+
+
+def quantisation_null(
+    signal: Array, quantum: float, lags: int, *, draws: int = DRAWS, seed: int = 0
+) -> Array:
+    """Autocorrelations ``(draws, lags)`` of the residual an exact model would leave.
+
+    The log's counts are ``floor((phi + z) / q)`` with an unknown encoder phase
+    ``z``; with the model exact, ``phi`` is the fitted ``signal`` and the residual
+    is the quantisation error alone. Each draw quantises ``signal`` at a phase
+    uniform in ``[0, q)`` (the encoders' power-on position): at a few counts per
+    sample the error is white, at a fraction of a count per sample it is a
+    sawtooth whose autocorrelation the whiteness test must not call a misfit.
+    """
+    rng = np.random.default_rng(seed)
+    phases = rng.uniform(0.0, quantum, (draws, 1))
+    quantised = quantum * np.floor((signal[None, :] + phases) / quantum)
+    return _autocorrelations(signal[None, :] - quantised, lags)
 
 
 def _correlations(x: Array, y: Array, lags: int) -> Array:
@@ -93,6 +134,9 @@ class ResidualTest:
     cross_band: Array  # (n_inputs,): the 99 % band per input
     cross_z: Array  # (n_inputs,): the largest |rho| / sigma
     cross_p: Array  # (n_inputs,): Bonferroni over the lags
+    null_autocorrelation: Array  # lags 1..K: what quantisation alone leaves (0: white)
+    ljung_box_scale: float  # Q's null is scale * chi2(dof)
+    ljung_box_dof: float
 
     def to_json(self) -> dict[str, Any]:
         """This wheel's entry of ``diagnostics.logs[...].wheels``."""
@@ -101,9 +145,11 @@ class ResidualTest:
             "rms_rad": self.rms,
             "autocorrelation": [float(v) for v in self.autocorrelation],
             "autocorrelation_band99": self.band,
+            "quantisation_autocorrelation": [float(v) for v in self.null_autocorrelation],
             "ljung_box": {
                 "Q": self.ljung_box,
-                "dof": len(self.autocorrelation),
+                "dof": self.ljung_box_dof,
+                "scale": self.ljung_box_scale,
                 "p_value": self.ljung_box_p,
             },
             "cross_correlation": [
@@ -120,15 +166,49 @@ class ResidualTest:
         }
 
 
-def _test(log: str, role: str, wheel: int, residual: Array, inputs: Array) -> ResidualTest:
+def _ljung_box(
+    auto: Array, count: int, null: Array | None
+) -> tuple[float, float, Array, float, float]:
+    """``(Q, p, null mean, scale, dof)``: the portmanteau about the null's mean autocorrelation.
+
+    With no quantisation null, or one whose mean autocorrelation is within
+    ``1/sqrt(N)`` of 0 at every lag (a white quantiser), ``Q ~ chi2(K)``;
+    otherwise ``Q`` about the null mean is referred to ``a chi2(nu)`` matched to the
+    null draws' mean and variance (Satterthwaite).
+    """
+    lags = len(auto)
+    weights = count * (count + 2) / (count - np.arange(1, lags + 1))
+    mean = np.zeros(lags)
+    scale, dof = 1.0, float(lags)
+    if null is not None and np.max(np.abs(null.mean(axis=0))) > 1.0 / math.sqrt(count):
+        mean = null.mean(axis=0)
+        draws = ((null - mean) ** 2) @ weights
+        first, spread = float(draws.mean()), float(draws.var(ddof=1))
+        if first > 0 and spread > 0:
+            scale, dof = spread / (2 * first), 2 * first**2 / spread
+    q = float(((auto - mean) ** 2) @ weights)
+    return q, float(chi2.sf(q / scale, dof)), mean, scale, dof
+
+
+def _test(
+    log: str,
+    role: str,
+    wheel: int,
+    residual: Array,
+    inputs: Array,
+    signal: Array | None = None,
+    quantum: float | None = None,
+) -> ResidualTest:
     count = len(residual)
     both = _correlations(residual, residual, max(LAGS, BAND_LAGS))
     middle = (len(both) - 1) // 2
     auto_all = both[middle:]  # lags 0..M
     lags = min(LAGS, count - 1)
     auto = auto_all[1 : lags + 1]
-    ks = np.arange(1, lags + 1)
-    q = float(count * (count + 2) * np.sum(auto**2 / (count - ks)))
+    null = None
+    if signal is not None and quantum is not None:
+        null = quantisation_null(signal, quantum, lags, seed=wheel)
+    q, p_value, null_mean, scale, dof = _ljung_box(auto, count, null)
     crosses, bands, zs, ps = [], [], [], []
     cross_lags = np.arange(-lags, lags + 1)
     for j in range(inputs.shape[1]):
@@ -155,7 +235,10 @@ def _test(log: str, role: str, wheel: int, residual: Array, inputs: Array) -> Re
         autocorrelation=auto,
         band=_Z99 / math.sqrt(count),
         ljung_box=q,
-        ljung_box_p=float(chi2.sf(q, lags)),
+        ljung_box_p=p_value,
+        null_autocorrelation=null_mean,
+        ljung_box_scale=scale,
+        ljung_box_dof=dof,
         cross_lags=cross_lags,
         cross=np.array(crosses),
         cross_band=np.array(bands),
@@ -245,6 +328,7 @@ def diagnose(
     entries: Sequence[tuple[str, str, Array, Array]],
     fit_percent: dict[str, float],
     validation_fit_percent: dict[str, float],
+    quantisers: Sequence[tuple[Array, float] | None] | None = None,
 ) -> Diagnostics:
     """Test every log's residuals (module docstring).
 
@@ -253,13 +337,19 @@ def diagnose(
     entries : sequence of (name, role, residual, voltage)
         Per log: its name, ``"estimation"`` or ``"validation"``, the residual
         ``(N, n)`` in rad and the logged voltages ``(N, n)``.
+    quantisers : sequence of (signal, quantum) or None, optional
+        Per log, for logged counts: the fitted wheel angles ``(N, n)`` and the
+        count in rad, for the quantisation null of :func:`quantisation_null`.
     fit_percent, validation_fit_percent : dict
         Fit % per log name.
     """
     tests = []
-    for name, role, residual, voltage in entries:
+    quantisers = list(quantisers) if quantisers is not None else [None] * len(entries)
+    for (name, role, residual, voltage), quantiser in zip(entries, quantisers, strict=True):
         for wheel in range(residual.shape[1]):
-            tests.append(_test(name, role, wheel + 1, residual[:, wheel], voltage))
+            signal = None if quantiser is None else quantiser[0][:, wheel]
+            quantum = None if quantiser is None else quantiser[1]
+            tests.append(_test(name, role, wheel + 1, residual[:, wheel], voltage, signal, quantum))
     count = sum(1 + len(test.cross_p) for test in tests)
     threshold = ALPHA / max(count, 1)
     reasons: list[tuple[float, dict[str, Any]]] = []

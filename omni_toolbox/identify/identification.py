@@ -191,12 +191,6 @@ def check_distinct(logs: Sequence[Log], validate: Sequence[Log]) -> None:
     seen: dict[str, str] = {}
     every = [(log, "log") for log in logs] + [(log, "--validate log") for log in validate]
     for index, (log, role) in enumerate(every):
-        if log.name in seen:
-            raise LogError(
-                f"{log.name}: two logs have this name ({seen[log.name]} and {role}); "
-                "give each log its own name"
-            )
-        seen[log.name] = role
         for other, other_role in every[:index]:
             if (
                 log.t.shape == other.t.shape
@@ -211,6 +205,12 @@ def check_distinct(logs: Sequence[Log], validate: Sequence[Log]) -> None:
                 raise LogError(
                     f"{log.name} ({role}): the same run as {other.name} ({other_role}); {what}"
                 )
+        if log.name in seen:
+            raise LogError(
+                f"{log.name}: two logs have this name ({seen[log.name]} and {role}); "
+                "give each log its own name"
+            )
+        seen[log.name] = role
 
 
 def _start(logs: Sequence[Log], robot: RobotParams, speed: float) -> tuple[Array, list[Array]]:
@@ -345,6 +345,10 @@ def identify(
         (log.name, "estimation", sim.phi + zero - _angles(log), log.voltage)
         for log, sim, zero in zip(logs, fit.simulations, fit.zeros, strict=True)
     ]
+    quantisers = [
+        _quantiser(log, sim.phi + zero)
+        for log, sim, zero in zip(logs, fit.simulations, fit.zeros, strict=True)
+    ]
     held: list[Fit] = []
     validation = {}
     for log in validate:
@@ -354,6 +358,7 @@ def identify(
         simulated = one.simulations[0].phi + one.zeros[0]
         validation[log.name] = fit_percent(log.wheel_angle, simulated)  # type: ignore[arg-type]
         entries.append((log.name, "validation", simulated - _angles(log), log.voltage))
+        quantisers.append(_quantiser(log, simulated))
         if log.pose is not None:
             poses[log.name] = _pose_fit(log, one.simulations[0].pose)
     return Identification(
@@ -370,10 +375,22 @@ def identify(
         validation=tuple(held),
         fixed=fixed,
         assumptions=_assumptions(physical, fixed, currents, logs, robot, friction_speed, fit),
-        diagnostics=diagnose(entries, fits, validation),
+        diagnostics=diagnose(entries, fits, validation, quantisers),
         logs=tuple(logs),
         validation_logs=tuple(validate),
     )
+
+
+def _quantiser(log: Log, simulated: Array) -> tuple[Array, float] | None:
+    """The fitted angles and the count (rad) of a log of counts, for the diagnostics' null.
+
+    The fitted zero ``o`` absorbs the mean quantisation error ``q/2`` of the floor
+    quantiser (see :mod:`.output_error`): the angle it quantises is ``phi + o - q/2``.
+    """
+    if log.counts_per_turn is None:
+        return None
+    quantum = 2.0 * math.pi / log.counts_per_turn
+    return simulated - 0.5 * quantum, quantum
 
 
 def _angles(log: Log) -> Array:

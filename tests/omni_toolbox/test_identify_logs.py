@@ -152,3 +152,58 @@ def test_cli_bad_log_exits_2_with_one_line(tmp_path: Path) -> None:
     assert result.stderr.count("\n") == 1
     assert "column 'u_1' row 8" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_byte_order_mark_is_read(tmp_path: Path) -> None:
+    path = _write(tmp_path, HEADER, _good_rows())
+    path.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())  # as Excel saves "CSV UTF-8"
+    log = read_log(path, n_wheels=3, counts_per_turn=COUNTS)
+    np.testing.assert_allclose(log.t, _good_rows()[:, 0])
+
+
+@pytest.mark.parametrize(
+    ("header", "message"),
+    [
+        ("t,u_1,u_2,u_3,count_1,count_2,count_3,u_01", "column 'u_01': wheel 1 is 'u_1'"),
+        ("t,u_01,u_2,u_3,count_1,count_2,count_3", "column 'u_01': wheel 1 is 'u_1'"),
+        ("t,u_1,u_2,u_3,count_1,count_2,count_03", "column 'count_03'"),
+    ],
+)
+def test_wheel_numbers_are_unique(tmp_path: Path, header: str, message: str) -> None:
+    rows = _good_rows()
+    if header.count(",") == 7:
+        rows = np.column_stack([rows, rows[:, 1]])
+    path = _write(tmp_path, header, rows)
+    with pytest.raises(LogError) as error:
+        read_log(path, n_wheels=3, counts_per_turn=COUNTS)
+    assert message in str(error.value) and "without leading zeros" in str(error.value)
+
+
+@pytest.mark.parametrize(
+    ("step", "shown"),
+    [(1000.0, "1000 s"), (1.0, "1 s"), (0.3, "0.3 s"), (0.051, "0.051 s"), (5e-5, "5e-05 s")],
+)
+def test_sample_time_outside_range_is_refused(tmp_path: Path, step: float, shown: str) -> None:
+    """Microseconds or milliseconds in ``t``, and logs slower than 20 Hz, refused in one line."""
+    rows = _good_rows()
+    rows[:, 0] = np.arange(len(rows)) * step
+    path = _write(tmp_path, HEADER, rows)
+    with pytest.raises(LogError) as error:
+        read_log(path, n_wheels=3, counts_per_turn=COUNTS)
+    assert f"column 't': sample time {shown}, expected 0.0001 to 0.05 s" in str(error.value)
+    result = subprocess.run(
+        [sys.executable, "-m", "omni_toolbox", "identify", str(path)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
+    assert "Traceback" not in result.stderr and "sample time" in result.stderr
+
+
+def test_sample_time_edges_are_read(tmp_path: Path) -> None:
+    for step in (1e-4, 5e-2):
+        rows = _good_rows()
+        rows[:, 0] = np.arange(len(rows)) * step
+        log = read_log(_write(tmp_path, HEADER, rows), n_wheels=3, counts_per_turn=COUNTS)
+        assert log.sample_time == pytest.approx(step)

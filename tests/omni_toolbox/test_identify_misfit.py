@@ -241,3 +241,116 @@ def test_hidden_robot_verdict(hidden: dict[str, list[Log]], case: str, tmp_path:
     )
     with pytest.raises(ValueError, match="no box written: the logs do not fit the model"):
         uncertainty_box(result)
+
+
+# --- issue 24: identify's hostile inputs -----------------------------------------------------
+
+
+def _one_error_line(result: Any, *fragments: str) -> None:
+    assert result.exit_code == 2, result.output
+    assert result.output.startswith("error: ") and result.output.count("\n") == 1, result.output
+    assert "Traceback" not in result.output
+    for fragment in fragments:
+        assert fragment in result.output, (fragment, result.output)
+
+
+def _hashes(root: Path) -> dict[str, bytes]:
+    return {str(path): path.read_bytes() for path in sorted(root.rglob("*")) if path.is_file()}
+
+
+def test_refused_before_any_work(played: dict[str, Path], tmp_path: Path) -> None:
+    """Each refused in one line naming the option or file, every existing file unchanged."""
+    a, b, guess = str(played["a"]), str(played["b"]), str(played["guess"])
+    copy = tmp_path / "copy.csv"
+    copy.write_bytes(played["a"].read_bytes())
+    box = tmp_path / "box.toml"
+    (tmp_path / "link.toml").symlink_to(box)
+    (tmp_path / "fit.png").write_bytes(b"\x89PNG not really")
+    before = _hashes(played["root"]) | _hashes(tmp_path)
+    cases = [
+        (
+            ["identify", a, a],
+            ["a.csv (log): the same run as", "a.csv (log);", "count its samples twice"],
+        ),
+        (["identify", a, str(copy)], ["copy.csv (log): the same run as a.csv"]),
+        (["identify", a, b, "--validate", a], ["--validate log", "another run"]),
+        (["identify", a, b, "--validate", str(copy)], ["copy.csv (--validate log)"]),
+        (
+            ["identify", a, b, "--fix", "mass=1e-300"],
+            ["--fix mass=1e-300: expected 0.001 to 10000 kg"],
+        ),
+        (["identify", a, b, "--fix", "inertia=5e9"], ["--fix inertia=5e+09"]),
+        (["identify", a, b, "--out", a], ["--out", "the same file as the input LOG"]),
+        (
+            ["identify", a, b, "--validate", str(copy), "--plot", str(copy)],
+            ["--plot", "--validate"],
+        ),
+        (
+            ["identify", a, b, "--robot", guess, "--uncertainty-out", guess],
+            ["--uncertainty-out", "--robot"],
+        ),
+        (
+            ["identify", a, b, "--out", str(box), "--uncertainty-out", str(box)],
+            ["--out", "--uncertainty-out", "are the same file"],
+        ),
+        (["identify", a, b, "--out", str(tmp_path / "link.toml")], ["symbolic link"]),
+        (["identify", a, b, "--out", "/dev/null"], ["--out /dev/null", "not a regular file"]),
+        (["identify", a, b, "--out", str(tmp_path / "fit.png")], ["--out", "--force"]),
+        (["identify", a, b, "--plot", str(tmp_path / "fit.txt")], ["--plot", "one of .png"]),
+        (["identify", a, b, "--out", str(tmp_path / "no" / "r.toml")], ["--out", "not found"]),
+    ]
+    for args, fragments in cases:
+        _one_error_line(run(*args), *fragments)
+    assert _hashes(played["root"]) | _hashes(tmp_path) == before
+    assert not box.exists()
+
+
+def test_logs_with_one_file_name_are_kept_apart(
+    played: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``x/log.csv y/log.csv``: two logs, keyed by the path as typed; and --json is standard
+    JSON: an unbounded interval end is null, not the non-JSON ``Infinity``."""
+    from omni_toolbox.identify.identification import Identification
+
+    original = Identification.to_json
+
+    def with_infinity(self: Identification) -> dict[str, Any]:
+        report = original(self)
+        report["groups"]["force_gain_arm_over_inertia"]["ci95"][1] = math.inf
+        return report
+
+    monkeypatch.setattr(Identification, "to_json", with_infinity)
+    paths = []
+    for folder, source in (("x", "a"), ("y", "b")):
+        (tmp_path / folder).mkdir()
+        paths.append(tmp_path / folder / "log.csv")
+        paths[-1].write_bytes(played[source].read_bytes())
+    result = run("identify", *map(str, paths), "--robot", str(played["guess"]), "--json")
+    assert result.exit_code == 0, result.output
+
+    def refuse(constant: str) -> None:
+        raise AssertionError(f"not JSON: {constant}")
+
+    report = json.loads(result.output, parse_constant=refuse)
+    assert set(report["fit_percent"]) == {str(paths[0]), str(paths[1])}
+    assert set(report["diagnostics"]["logs"]) == {str(paths[0]), str(paths[1])}
+    assert min(report["fit_percent"].values()) > 99.0
+    assert report["groups"]["force_gain_arm_over_inertia"]["ci95"][1] is None
+
+
+def test_twenty_hertz_log_is_fitted_and_called_a_misfit(
+    played: dict[str, Path], tmp_path: Path
+) -> None:
+    """50 ms (the slowest accepted): no traceback; one RK4 step per sample is not the robot."""
+    text = played["a"].read_text().splitlines()
+    for name, source in (("slow_a.csv", "a"), ("slow_b.csv", "b")):
+        lines = played[source].read_text().splitlines()
+        (tmp_path / name).write_text("\n".join([lines[0], *lines[1::50]]) + "\n")
+    assert len(text) > 400
+    args = ["identify", str(tmp_path / "slow_a.csv"), str(tmp_path / "slow_b.csv")]
+    result = run(*args, "--robot", str(played["guess"]), "--fix", "mass=3.5", "--json")
+    if result.exit_code == 2:  # refused: then in one line, naming the logs
+        _one_error_line(result, "slow_a.csv")
+        return
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output)["diagnostics"]["verdict"] == "misfit"
