@@ -11,7 +11,9 @@ tracking error of the last second over ``Design.steady_error_bound``, and the
 largest voltage of each wheel over the certificate's need for it; where the design
 carries its sampled-data proof (``Design.sampled``), also ``max |s|`` over the proven
 bound of ``|s_k|`` (which ``Phi`` exceeds by the margin) and ``max |e|`` over the proven
-peak error. A sound certificate keeps every ratio at most 1. The slow tables add four seeded
+peak error. A sound certificate keeps every ratio at most 1. The slow set also runs
+loads that reverse during the run (:func:`reversing_loads`): the certificate covers
+any load within the bounds, not only constant ones. The slow tables add four seeded
 plants from inside the box to the corners.
 
 The rows of issue 21 (certificates the simulator broke) and a seeded table of
@@ -35,7 +37,7 @@ import pytest
 from design.specs import PoleSpec
 from design.tune import DEFAULT_SCENARIOS, tune
 from omni_toolbox import model
-from omni_toolbox.disturbances import ConstantLoad
+from omni_toolbox.disturbances import ConstantLoad, Disturbance, StepLoad
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.params import RobotParams, stack_params
 from omni_toolbox.scenarios import SCENARIOS, Scenario
@@ -253,6 +255,21 @@ def substeps_for(plants: Sequence[RobotParams], sample_time: float) -> int:
     return min(_MAX_SUBSTEPS, 1 << (wanted - 1).bit_length())
 
 
+def reversing_loads(box: UncertaintySpec, times: Sequence[float]) -> list[list[Disturbance]]:
+    """Each :func:`worst_sign_loads` load, reversed at each of ``times`` (s).
+
+    ``L`` until ``t``, ``-L`` from then on (a constant ``L`` and a step of ``-2 L``):
+    within the bounds at every instant. The certificate covers any load within them,
+    and a reversal drives the loop harder than a constant.
+    """
+    return [
+        [load, StepLoad(t=t, fx=-2.0 * load.fx, fy=-2.0 * load.fy, m=-2.0 * load.m)]
+        for load in worst_sign_loads(box)
+        if (load.fx, load.fy, load.m) != (0.0, 0.0, 0.0)
+        for t in times
+    ]
+
+
 def _scenario(case: str | Scenario) -> Scenario:
     return SCENARIOS[case] if isinstance(case, str) else case
 
@@ -261,7 +278,7 @@ def simulate_design(
     design: Any,
     robot: RobotParams,
     box: UncertaintySpec,
-    loads: Sequence[ConstantLoad] | None = None,
+    loads: Sequence[Disturbance | Sequence[Disturbance]] | None = None,
     scenarios: Sequence[str | Scenario] = DEFAULT_SCENARIOS,
     *,
     lift_voltage: bool = True,
@@ -277,8 +294,9 @@ def simulate_design(
         The nominal robot (the controller's).
     box : UncertaintySpec
         Its corners are the plants; its load bounds give the loads when ``loads`` is None.
-    loads : sequence of ConstantLoad, optional
-        Default :func:`worst_sign_loads` of ``box``.
+    loads : sequence of Disturbance or of sequences of them, optional
+        The loads of the runs (each with every plant): one disturbance or the list of one
+        run's. Default :func:`worst_sign_loads` of ``box``.
     scenarios : sequence of str or Scenario
         Each from its initial pose, for its duration.
     lift_voltage : bool
@@ -292,12 +310,13 @@ def simulate_design(
         Largest ``|s|``, ``|e|`` (whole run and last :data:`STEADY_WINDOW`) per axis and
         ``|u_k|`` per wheel.
     """
-    loads = worst_sign_loads(box) if loads is None else list(loads)
+    given = worst_sign_loads(box) if loads is None else list(loads)
+    runs_loads = [list(item) if isinstance(item, Sequence) else [item] for item in given]
     nominal, plants = robot, corner_plants(robot, box, interior)
     if lift_voltage:
         nominal = dataclasses.replace(robot, voltage_limit=LIFTED_VOLTAGE)
         plants = [dataclasses.replace(p, voltage_limit=LIFTED_VOLTAGE) for p in plants]
-    pairs = list(itertools.product(plants, loads))
+    pairs = list(itertools.product(plants, runs_loads))
     s_peak = np.zeros(3)
     error_peak = np.zeros(3)
     steady_peak = np.zeros(3)
@@ -316,7 +335,7 @@ def simulate_design(
                 robot=nominal,
                 plant_robot=stack_params([p for p, _ in part]),
                 gains=design.gains,
-                disturbances=[[load] for _, load in part],
+                disturbances=[load for _, load in part],
                 duration=case.duration,
                 substeps=substeps,
             )
@@ -341,7 +360,7 @@ def _ratio(value: Array, bound: Any) -> tuple[float, float, float]:
 def violations(
     robot: RobotParams,
     box: UncertaintySpec,
-    loads: Sequence[ConstantLoad] | None,
+    loads: Sequence[Disturbance | Sequence[Disturbance]] | None,
     tune_kwargs: Mapping[str, Any],
     scenarios: Sequence[str | Scenario] = DEFAULT_SCENARIOS,
     *,
@@ -355,8 +374,9 @@ def violations(
         The nominal robot.
     box : UncertaintySpec
         The uncertainty box given to ``tune`` and whose corners are simulated.
-    loads : sequence of ConstantLoad or None
-        The constant loads simulated; None: :func:`worst_sign_loads` of ``box``.
+    loads : sequence of Disturbance or of sequences of them, or None
+        The loads simulated (:func:`simulate_design`); None: :func:`worst_sign_loads`
+        of ``box``.
     tune_kwargs : mapping
         Further keyword arguments of :func:`design.tune.tune` (``spec``,
         ``sample_time``, ...).
@@ -564,6 +584,43 @@ def test_issue_21_rows_are_sound_with_each_bound(row: str, bound: str) -> None:
     changes, box, options = ISSUE_ROWS[row]
     robot = dataclasses.replace(RobotParams.default(), **changes)
     assert_sound(violations(robot, box, None, {**options, "bound": bound}))
+
+
+REVERSAL_TIMES = (0.5, 1.5, 3.0)
+"""s: when :func:`reversing_loads` flip the load; 3.0 s is inside the last second, where
+the steady bound must still hold."""
+
+LOADED_ROWS = {
+    "gear 50 48 V loads 2 N 0.2 N m omega_n 2 200 Hz": ISSUE_ROWS[
+        "gear 50 48 V loads 2 N 0.2 N m omega_n 2 200 Hz"
+    ],
+    "README recipe omega_n 4": DESIGN_ROWS["README recipe omega_n 4"],
+    "documented box omega_n 3": DESIGN_ROWS["documented box omega_n 3"],
+}
+"""Rows with loads, where a load that reverses drives the loop harder than a constant
+(steady error up to 0.94 of the bound against 0.07 with constant loads, theta, gear 50)."""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("row", list(LOADED_ROWS))
+def test_loads_that_reverse_keep_the_certificate(row: str) -> None:
+    changes, box, options = LOADED_ROWS[row]
+    robot = dataclasses.replace(RobotParams.default(), **changes)
+    assert_sound(violations(robot, box, reversing_loads(box, REVERSAL_TIMES), options))
+
+
+def test_reversing_loads_stay_within_the_bounds() -> None:
+    box = _tiny(0.0, force=2.0, torque=0.2)
+    loads = reversing_loads(box, (1.0, 2.0))
+    assert len(loads) == 32
+    for constant, step in loads:
+        assert isinstance(constant, ConstantLoad) and isinstance(step, StepLoad)
+        before = np.array([constant.fx, constant.fy, constant.m])
+        after = before + np.array([step.fx, step.fy, step.m])
+        np.testing.assert_allclose(after, -before)
+        assert math.hypot(after[0], after[1]) == pytest.approx(2.0)
+        assert abs(after[2]) == pytest.approx(0.2)
+    assert reversing_loads(EXACT, (1.0,)) == []
 
 
 # ---------------------------------------------------------------------------------------
