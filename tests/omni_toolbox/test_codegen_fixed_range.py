@@ -11,6 +11,12 @@ so are positions near +-32768 m with ``--pose-range 10000``.
 Oracles: the declared range in SI and the formats of the header's macros (not the lowered
 program's limits), the header's ``ERR_INPUT``, the double CasADi law, and a C ``main`` that
 converts SI values with the header's own ``TO_FIXED`` and ``TO_ANGLE``.
+
+Declared ranges that make no sense (:mod:`omni_toolbox.codegen.fixed.limits`: an error
+range below 256 LSBs, a velocity range beyond ten times what the drives reach, a parameter
+box whose measured error is gross) are refused in one line naming the range, the value and
+what was expected; oracles: the formats' LSBs by hand, the no-load rim speed
+``V R_w / (g K_b)`` and the wheel geometry.
 """
 
 from __future__ import annotations
@@ -31,6 +37,17 @@ from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET
 from omni_toolbox.codegen.fixed.export import FixedExportResult, export_fixed
 from omni_toolbox.codegen.fixed.harness import CompiledFixed, compile_fixed
 from omni_toolbox.codegen.fixed.inputs import operating_inputs
+from omni_toolbox.codegen.fixed.limits import (
+    GROSS_SHARE,
+    RANGE_OPTIONS,
+    SPEED_MARGIN,
+    check_accuracy,
+    check_resolution,
+    check_speeds,
+    fastest,
+)
+from omni_toolbox.codegen.fixed.ranges import OperatingRange
+from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -411,3 +428,118 @@ def test_c_main_refuses_wrapping_positions(export: Export, tmp_path: Path) -> No
                 cases[k // 2],
                 line,
             )
+
+
+# -- declared ranges that make no sense ------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        (
+            {"error_range": (1e-300, 0.5, 0.5)},
+            r"^error_range x 1e-300 m is below 256 LSBs of the position format \(Q26, pose range"
+            r" 10 m\); expected >= 3\.81e-06 m$",
+        ),
+        (
+            {"error_range": (0.5, 0.5, 1e-300)},
+            r"^error_range theta 1e-300 rad is below 256 counts .*; expected >= 3\.75e-07 rad$",
+        ),
+        (
+            {"pose_range": 1e4, "error_range": (1e-3, 0.5, 0.5)},
+            r"^error_range x 0\.001 m is below 256 LSBs .*Q16.*; expected >= 0\.00391 m$",
+        ),
+        (
+            {"velocity_range": (1e6, 1.5, 6.0)},
+            r"^velocity_range x 1e\+06 m/s is above 10 times the fastest the drives move the"
+            r" robot \(2\.28 m/s at no load and 24 V\); expected <= 22\.8 m/s$",
+        ),
+        (
+            {"velocity_range": (1.5, 1.5, 1e6)},
+            r"^velocity_range theta 1e\+06 rad/s is above .*\(13\.2 rad/s.*<= 132 rad/s$",
+        ),
+        (
+            {"velocity_range": (1e-300, 1.5, 6.0)},
+            r"^velocity_range x 1e-300 m/s is below 256 LSBs .*; expected >= 2\.22e-16 m/s$",
+        ),
+        (
+            {"acceleration_range": (2.0, 1e-300, 20.0)},
+            r"^acceleration_range y 1e-300 m/s\^2 is below 256 LSBs",
+        ),
+    ],
+)
+def test_nonsense_ranges_are_refused_in_one_line(
+    tmp_path: Path, kwargs: dict, message: str
+) -> None:
+    with pytest.raises(ParameterError, match=message) as caught:
+        export_fixed(ROBOT, GAINS, tmp_path / "out", kind="pid", **kwargs)
+    assert "\n" not in str(caught.value)
+    assert not (tmp_path / "out").exists()  # refused before anything is written
+
+
+def test_fastest_is_the_no_load_rim_speed_over_the_wheel_geometry() -> None:
+    """Oracle: the rim speed ``V R_w / (g K_b)``; three wheels 120 degrees apart leave a
+    direction 30 degrees off every wheel's, so ``rim / cos 30``; a turn ``rim / L``."""
+    k_b = float(ROBOT.back_emf_constant or ROBOT.torque_constant)
+    rim = ROBOT.voltage_limit * ROBOT.wheel_radius / (ROBOT.gear_ratio * k_b)
+    spacing = np.diff(np.sort(np.mod(ROBOT.wheel_angles, 2 * np.pi)))
+    assert np.allclose(spacing, 2 * np.pi / 3)
+    vx, vy, w = fastest(ROBOT)
+    assert vx == pytest.approx(rim / math.cos(math.pi / 6), rel=1e-6) and vy == vx
+    assert w == pytest.approx(rim / ROBOT.body_radius, rel=1e-12)
+
+
+def test_ranges_at_the_limits_are_accepted() -> None:
+    top = fastest(ROBOT)
+    at = OperatingRange(
+        pose=10.0,
+        error=(3.82e-6, 3.82e-6, 3.76e-7),
+        velocity=(
+            0.999 * SPEED_MARGIN * top[0],
+            0.999 * SPEED_MARGIN * top[1],
+            0.999 * SPEED_MARGIN * top[2],
+        ),
+    )
+    given = ("pose_range", "error_range", "velocity_range", "acceleration_range")
+    check_resolution(at, given)
+    check_speeds(at, ROBOT, given)
+    # A default range is never refused here: only the ones given.
+    tiny = OperatingRange(error=(1e-300, 0.5, 0.5))
+    check_resolution(tiny, ("velocity_range",))
+
+
+def test_gross_measured_error_is_refused_naming_the_range() -> None:
+    limit = GROSS_SHARE * 24.0
+    check_accuracy(limit, 24.0, {"parameter_range": 4.0}, what="state error")
+    with pytest.raises(
+        ParameterError,
+        match=r"^parameter_range 4: the export's measured"
+        r" state error 0\.2401 V is above 0\.24 V \(1% of the 24 V voltage"
+        r" limit\); expected a narrower range$",
+    ):
+        check_accuracy(
+            0.2401, 24.0, {"parameter_range": 4.0, "pose_range": 5.0}, what="state error"
+        )
+    with pytest.raises(ParameterError, match=r"^fixed-point export: the export's measured"):
+        check_accuracy(1.0, 24.0, {}, what="max |dV|")
+    assert set(RANGE_OPTIONS) == {
+        "pose_range",
+        "error_range",
+        "velocity_range",
+        "acceleration_range",
+        "parameter_range",
+    }
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["ismc", "pid"])
+def test_parameter_range_16_is_refused_for_its_measured_error(tmp_path: Path, kind: str) -> None:
+    """The issue's ``--parameter-range 16``: a state error of hundreds of volts, exit 0."""
+    with pytest.raises(
+        ParameterError,
+        match=r"^parameter_range 16: the export's measured"
+        r" (state error|max \|dV\|) [\d.e+]+ V is above 0\.24 V",
+    ):
+        export_fixed(
+            ROBOT, GAINS, tmp_path / "out", kind=kind, parameters="vector", parameter_range=16.0
+        )

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Literal
 
 from omni_toolbox.codegen.fixed import accuracy as accuracy_module
+from omni_toolbox.codegen.fixed import limits
 from omni_toolbox.codegen.fixed.accuracy import Accuracy, measure
 from omni_toolbox.codegen.fixed.files import fixed_header_text, fixed_source_text
 from omni_toolbox.codegen.fixed.law import FixedLaw, fixed_law
@@ -136,8 +137,10 @@ def export_fixed(
     ``lowering``: ``"auto"`` the fast lowering where its measured error allows, else the
     precise one (:func:`_lowered`); or either one.
     Raises :class:`FixedPointError` for a law the lowering does not support,
-    :class:`~omni_toolbox.exceptions.ParameterError` for bad ranges and
-    :class:`InputFileError` for a bad ``out_dir``.
+    :class:`~omni_toolbox.exceptions.ParameterError` for bad ranges (also a given range
+    that makes no sense, or whose measured error is gross: :mod:`.limits`, messages led by
+    the keyword, ``error_range`` and the like) and :class:`InputFileError` for a bad
+    ``out_dir``.
     """
     if kind not in ("ismc", "pid"):
         raise FixedPointError(f"controller must be ismc or pid, got {kind!r}")
@@ -152,6 +155,21 @@ def export_fixed(
         velocity=velocity_range,
         acceleration=acceleration_range,
     )
+    given: dict[str, object] = {
+        keyword: value
+        for keyword, value in (
+            ("pose_range", pose_range),
+            ("error_range", error_range),
+            ("velocity_range", velocity_range),
+            ("acceleration_range", acceleration_range),
+            ("parameter_range", parameter_range if parameters == "vector" else None),
+        )
+        if value is not None
+    }
+    if given.get("parameter_range") == DEFAULT_FACTOR:
+        del given["parameter_range"]
+    limits.check_resolution(box, tuple(given))
+    limits.check_speeds(box, robot, tuple(given))
     ranges = None
     if parameters == "vector":
         ranges = parameter_box(
@@ -162,6 +180,9 @@ def export_fixed(
             ranges=parameter_ranges,
         )
     law, accuracy = _lowered(kind, robot, gains, box, ranges, lowering)
+    limits.check_design_parameters(law)
+    what = "max |dV|" if accuracy.voltage >= accuracy.state_voltage else "state error"
+    limits.check_accuracy(accuracy.worst, robot.voltage_limit, given, what=what)
     directory = Path(out_dir)
     if directory.exists() and not directory.is_dir():
         raise InputFileError(f"out directory {str(directory)!r} is a file; expected a directory")
