@@ -514,8 +514,9 @@ class OutputFolder:
             for name in written
             if (digest := _digest(where / name) or "") and old.ours(name, digest)
         }
-        self._write_manifest({**kept, **stale, **written}, owners, previous=replacing)
         with deferred_signals():
+            # A kill from here on leaves a manifest that knows both versions of every file.
+            self._write_manifest({**kept, **stale, **written}, owners, previous=replacing)
             for name in sorted(written):
                 destination = where / name
                 try:

@@ -142,6 +142,11 @@ CASES: list[Case] = [
          (_write("g.toml", GAINS_TOML),)),
     Case("excite-out-no-folder", (*EXCITE, "--out", "nope/x.csv"), "--out nope/x.csv"),
     Case("excite-out-dir", (*EXCITE, "--out", "sub"), "--out", (_folder("sub"),)),
+    Case("excite-duration-huge", ("excite", "--duration", "1e6", "--out", "x.csv"),
+         "--duration 1e+06 s"),
+    Case("excite-samples-huge",
+         ("excite", "--duration", "1000", "--sample-rate", "2000", "--out", "x.csv"),
+         "--duration 1000 s at --sample-rate 2000 Hz"),
     # -- play --out and its inputs ------------------------------------------------------------
     Case("play-out-profile", ("play", "ex.csv", "--out", "ex.csv"), "--out ex.csv",
          (EXCITATION,)),

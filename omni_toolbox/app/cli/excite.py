@@ -10,18 +10,24 @@ frequency band and the travel predicted on the nominal robot. ``--out`` is
 checked before the work by the rules of every command (``app.outputs``): not
 the robot file, not a link, a device or a folder, not a file of another kind
 without ``--force``; it is written to a temporary name and renamed into place.
+At most :data:`MAX_SAMPLES` samples (``--duration`` times ``--sample-rate``).
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import click
 
 from omni_toolbox.app.cli.options import check_sample_rate, force_option, load_robot, robot_option
 from omni_toolbox.app.outputs import atomic_write, check_outputs
+from omni_toolbox.exceptions import WorkLimitError
 
-__all__ = ["command"]
+__all__ = ["MAX_SAMPLES", "command"]
+
+MAX_SAMPLES = 1_000_000
+"""Most samples of one profile: 1000 s at 1 kHz, a 40 MB CSV and about 40 s of CPU."""
 
 
 @click.command("excite")
@@ -68,6 +74,13 @@ def command(
     from omni_toolbox.identify import design_excitation, write_log
 
     check_outputs({"--robot": robot}, {"--out": (out, (".csv",), "CSV file")}, force=force)
+    rate = check_sample_rate(sample_rate)
+    if math.isfinite(duration) and duration * rate > MAX_SAMPLES:
+        raise WorkLimitError(
+            f"--duration {duration:g} s at --sample-rate {rate:g} Hz is"
+            f" {duration * rate:,.0f} samples; at most {MAX_SAMPLES:,} (a shorter --duration"
+            " or a lower --sample-rate)"
+        )
     nominal = load_robot(robot)
     excitation = design_excitation(
         nominal,
@@ -75,7 +88,7 @@ def command(
         amplitude=amplitude,
         kind=kind,  # type: ignore[arg-type]
         max_travel=max_travel,
-        sample_rate=check_sample_rate(sample_rate),
+        sample_rate=rate,
         seed=seed,
     )
     atomic_write(
