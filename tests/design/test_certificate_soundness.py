@@ -84,7 +84,8 @@ two keep the compiled variants few. At 32, gear 50 at 200 Hz (``a T_s = 1.12``) 
 
 _SLACK = 1e-6
 """Relative tolerance of the comparisons: the RK4 error left at :data:`_STEP_RATE` and the
-rounding of the compiled loop, far below it (measured ~1e-9 on the exact-box rows)."""
+rounding of the compiled loop (together up to 9e-8 over the attained bounds of the
+exact-box rows)."""
 
 EXACT = UncertaintySpec(
     mass=0.0,
