@@ -130,29 +130,49 @@ def report_text(result: Identification) -> str:
 
 
 def plot_fit(result: Identification, path: str | Path | None = None) -> Figure:
-    """Measured (grey) and simulated wheel angles per log; saved to ``path`` if given."""
+    """Per log (rows): measured (grey) and simulated wheel angles; the residual
+    autocorrelation per wheel with its 99 % band (dotted: what quantisation alone
+    leaves); the cross-correlation of each wheel's voltage with its residual and
+    its 99 % band. The title of the figure is the verdict. Saved to ``path`` if given."""
     from matplotlib.figure import Figure
 
     logs = list(result.logs) + list(result.validation_logs)
     fits = list(zip(result.fit.simulations, result.fit.zeros, strict=True))
     fits += [(one.simulations[0], one.zeros[0]) for one in result.validation]
-    figure = Figure(figsize=(10, 2.6 * len(logs)), layout="constrained")
-    axes = figure.subplots(len(logs), 1, squeeze=False)[:, 0]
-    for index, (item, log, (sim, zero)) in enumerate(zip(axes, logs, fits, strict=True)):
+    figure = Figure(figsize=(16, 2.8 * len(logs)), layout="constrained")
+    grid = figure.subplots(len(logs), 3, squeeze=False, width_ratios=[2.2, 1, 1])
+    tests = {(test.log, test.wheel): test for test in result.diagnostics.tests}
+    for index, (row, log, (sim, zero)) in enumerate(zip(grid, logs, fits, strict=True)):
         held = index >= len(result.logs)
         style = "--" if held else "-"
+        item, auto, cross = row
         for wheel in range(log.n_wheels):
             item.plot(log.t, log.wheel_angle[:, wheel], color="0.6", lw=2.0)  # type: ignore[index]
-            item.plot(
+            line = item.plot(
                 log.t, sim.phi[:, wheel] + zero[wheel], style, lw=1.0, label=f"wheel {wheel + 1}"
-            )
+            )[0]
+            test = tests[(log.name, wheel + 1)]
+            lags = range(1, len(test.autocorrelation) + 1)
+            auto.plot(lags, test.autocorrelation, "o-", ms=2, lw=0.8, color=line.get_color())
+            auto.plot(lags, test.null_autocorrelation, ":", lw=0.8, color=line.get_color())
+            own = test.cross[wheel]
+            cross.plot(test.cross_lags, own, "o-", ms=2, lw=0.8, color=line.get_color())
+            band = float(test.cross_band[wheel])
+            cross.axhspan(-band, band, color=line.get_color(), alpha=0.08)
+        band = tests[(log.name, 1)].band
+        auto.axhspan(-band, band, color="0.5", alpha=0.2, label="99 % band (white)")
         percent = (result.validation_fit_percent if held else result.fit_percent)[log.name]
         kind = "validation" if held else "estimation"
         item.set(
             xlabel="t (s)", ylabel="phi (rad)", title=f"{log.name} ({kind}): fit {percent:.2f} %"
         )
-        item.grid(True, alpha=0.3)
+        auto.set(xlabel="lag (samples)", ylabel="residual autocorrelation")
+        cross.set(xlabel="lag (samples)", ylabel="u_i / residual_i cross-correlation")
+        for axes in row:
+            axes.grid(True, alpha=0.3)
         item.legend(fontsize="small", loc="upper right")
+        auto.legend(fontsize="small", loc="upper right")
+    figure.suptitle(f"residual diagnostics: {result.diagnostics.summary()[:160]}", fontsize=9)
     if path is not None:
         figure.savefig(path, dpi=110)
     return figure

@@ -24,7 +24,14 @@ from click.testing import CliRunner
 
 from omni_toolbox.cli import cli
 from omni_toolbox.disturbances import WheelFriction
-from omni_toolbox.identify import design_excitation, identify, play, uncertainty_box, write_log
+from omni_toolbox.identify import (
+    design_excitation,
+    identify,
+    play,
+    plot_fit,
+    uncertainty_box,
+    write_log,
+)
 from omni_toolbox.identify.diagnostics import ALPHA, LAGS, diagnose
 from omni_toolbox.identify.logs import Log
 from omni_toolbox.params import RobotParams
@@ -354,3 +361,28 @@ def test_twenty_hertz_log_is_fitted_and_called_a_misfit(
         return
     assert result.exit_code == 0, result.output
     assert json.loads(result.output)["diagnostics"]["verdict"] == "misfit"
+
+
+@pytest.mark.slow
+def test_ten_kilohertz_exact_structure_is_consistent() -> None:
+    """0.1 ms (the fastest accepted): a wheel turns a fraction of a count per sample, so the
+    quantisation error is a sawtooth, not white; the quantisation null must absorb it."""
+    runs = []
+    for seed in (41, 42):
+        excitation = design_excitation(GUESS, duration=4, seed=seed, sample_rate=10_000.0)
+        log, _ = play(
+            excitation.t, excitation.voltage, robot=TRUE, sensing="encoder", seed=seed,
+            disturbances=[WheelFriction(coulomb=COULOMB)], name=f"fast{seed}",
+        )  # fmt: skip
+        runs.append(log)
+    result = identify(runs, robot=GUESS, fix={"mass": TRUE.mass})
+    diagnostics = result.diagnostics
+    assert diagnostics.verdict == "consistent", diagnostics.summary()
+    # The residual is far from white here: the null's lag-1 autocorrelation is large.
+    assert max(float(test.null_autocorrelation[0]) for test in diagnostics.tests) > 0.2
+    assert max(abs(float(test.autocorrelation[0])) for test in diagnostics.tests) > 0.2
+    figure = plot_fit(result)  # the diagnostics plotted beside the fit, the verdict on top
+    assert len(figure.axes) == 3 * len(runs)
+    assert figure.get_suptitle().startswith("residual diagnostics: consistent")
+    labels = [axes.get_ylabel() for axes in figure.axes[:3]]
+    assert labels[1] == "residual autocorrelation" and "cross-correlation" in labels[2]
