@@ -51,6 +51,8 @@ __all__ = [
     "Diagnostics",
     "ResidualTest",
     "diagnose",
+    "quantisation_mean",
+    "quantisation_null",
 ]
 
 Array = npt.NDArray[np.float64]
@@ -64,7 +66,7 @@ BAND_LAGS = 250
 ALPHA = 0.001
 """Family-wise false-misfit rate of the verdict (Bonferroni over every test)."""
 
-DRAWS = 200
+DRAWS = 100
 """Encoder phases drawn for the quantisation null of the whiteness test."""
 
 _Z99 = 2.5758293035489004
@@ -82,6 +84,20 @@ def _autocorrelations(residuals: Array, lags: int) -> Array:
         ],
         axis=1,
     )
+
+
+def quantisation_mean(signal: Array, quantum: float, lags: int) -> Array:
+    """The mean of :func:`quantisation_null` in closed form, ``rho_0(1..lags)``.
+
+    For a phase uniform over a count, the sawtooth error ``e`` has
+    ``E[e_k e_(k+j)] = q^2 (1/12 - f (1 - f) / 2)`` with ``f`` the fractional part of
+    ``(phi_(k+j) - phi_k) / q``: so ``rho_0(j) = mean_k (1 - 6 f (1 - f))``.
+    """
+    values = []
+    for j in range(1, lags + 1):
+        f = np.mod((signal[j:] - signal[:-j]) / quantum, 1.0)
+        values.append(float(np.mean(1.0 - 6.0 * f * (1.0 - f))))
+    return np.array(values)
 
 
 def quantisation_null(
@@ -198,6 +214,7 @@ def _test(
     inputs: Array,
     signal: Array | None = None,
     quantum: float | None = None,
+    input_autocorrelations: Sequence[Array] | None = None,
 ) -> ResidualTest:
     count = len(residual)
     both = _correlations(residual, residual, max(LAGS, BAND_LAGS))
@@ -207,14 +224,20 @@ def _test(
     auto = auto_all[1 : lags + 1]
     null = None
     if signal is not None and quantum is not None:
-        null = quantisation_null(signal, quantum, lags, seed=wheel)
+        mean = quantisation_mean(signal, quantum, lags)
+        if np.max(np.abs(mean)) > 1.0 / math.sqrt(count):  # else white: chi2(K) holds
+            null = quantisation_null(signal, quantum, lags, seed=wheel)
     q, p_value, null_mean, scale, dof = _ljung_box(auto, count, null)
     crosses, bands, zs, ps = [], [], [], []
     cross_lags = np.arange(-lags, lags + 1)
     for j in range(inputs.shape[1]):
         u = inputs[:, j]
         cross = _correlations(u, residual, lags)
-        auto_u = _correlations(u, u, BAND_LAGS)
+        auto_u = (
+            _correlations(u, u, BAND_LAGS)
+            if input_autocorrelations is None
+            else input_autocorrelations[j]
+        )
         m = (len(auto_u) - 1) // 2
         width = min(m, len(auto_all) - 1)
         # sum over k = -M..M of rho_u(k) rho_e(k): both are even in k.
@@ -346,10 +369,13 @@ def diagnose(
     tests = []
     quantisers = list(quantisers) if quantisers is not None else [None] * len(entries)
     for (name, role, residual, voltage), quantiser in zip(entries, quantisers, strict=True):
+        inputs = [_correlations(u, u, BAND_LAGS) for u in voltage.T]
         for wheel in range(residual.shape[1]):
             signal = None if quantiser is None else quantiser[0][:, wheel]
             quantum = None if quantiser is None else quantiser[1]
-            tests.append(_test(name, role, wheel + 1, residual[:, wheel], voltage, signal, quantum))
+            tests.append(
+                _test(name, role, wheel + 1, residual[:, wheel], voltage, signal, quantum, inputs)
+            )
     count = sum(1 + len(test.cross_p) for test in tests)
     threshold = ALPHA / max(count, 1)
     reasons: list[tuple[float, dict[str, Any]]] = []
