@@ -374,7 +374,12 @@ def _whole(out: Path) -> str:
     assert "previous" not in manifest
     assert _listing(out) == set(files) | {MANIFEST_NAME}
     assert all(_sha((out / name).read_bytes()) == digest for name, digest in files.items())
-    kinds = [kind for kind in ("ismc", "pid") if set(files) == set(export_file_names("omni", kind))]
+    layouts = {
+        "ismc": export_file_names("omni", "ismc"),
+        "pid": export_file_names("omni", "pid"),
+        "pid fixed": ("omni_pid.h", "omni_pid.c", "Makefile"),
+    }
+    kinds = [kind for kind, names in layouts.items() if set(files) == set(names)]
     assert len(kinds) == 1, sorted(files)
     return kinds[0]
 
@@ -405,8 +410,9 @@ def test_an_interrupted_export_leaves_the_old_output_whole(tmp_path: Path) -> No
     out = tmp_path / "fw"
     _export("--out", str(out))
     before = _snapshot(tmp_path)
+    # The fixed-point export measures its accuracy for a second or more: time to stop it.
     run = subprocess.Popen(
-        _command("export", "--out", str(out), "--controller", "pid"),
+        _command("export", "--out", str(out), "--controller", "pid", "--real", "fixed"),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         env=_env(),
@@ -419,9 +425,8 @@ def test_an_interrupted_export_leaves_the_old_output_whole(tmp_path: Path) -> No
     run.send_signal(signal.SIGTERM)
     status = run.wait(timeout=30)
     error = run.communicate()[1].decode()
-    if status == 0:  # the signal came during the renames: held, then the run finished
-        pytest.skip("the export was already moving its files into place")
     assert status == 128 + signal.SIGTERM, error
     assert error.count("\n") == 1 and error.startswith("error: interrupted by SIGTERM")
+    if _whole(out) == "pid fixed":  # the signal came after the work, during the renames or after
+        pytest.skip("the export had finished its work before the signal")
     assert _snapshot(tmp_path) == before  # the old output whole, no temporary folder left
-    assert _whole(out) == "ismc"
