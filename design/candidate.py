@@ -150,6 +150,7 @@ def _finish(
     )
     phi = np.array([a.gains.phi for a in axes])
     sampled = setting.sampled
+    refusal: str | None
     if isinstance(sampled, str):
         need, refusal = _envelope_need(setting, axes), sampled
     else:

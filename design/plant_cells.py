@@ -113,11 +113,11 @@ def plant_cells(
             start=np.zeros(2),
         )
         centre = centre - np.array([log_ratio_hat[axis], 0.0])  # log r = log beta - log beta_hat
-        generators = np.array([0.5 * (hi[axis] - lo[axis]) for lo, hi in zip(low, high, strict=True)])
+        generators = np.array([0.5 * (h[axis] - lo[axis]) for lo, h in zip(low, high, strict=True)])
+        damping_hat = float(alpha_hat[axis] * gram[axis])
         result.append(
-            _grid(centre, generators.reshape(-1, 2), cell_width, float(alpha_hat[axis] * gram[axis]),
-                  float(inverse[axis]))
-        )  # fmt: skip
+            _grid(centre, generators.reshape(-1, 2), cell_width, damping_hat, float(inverse[axis]))
+        )
     return result[0], result[1]
 
 
@@ -154,7 +154,7 @@ def _grid(
     cell_half = np.array([h / n for h, n in zip(half, sides, strict=True)])
     offsets = np.array(list(itertools.product(mids[0], mids[1])))  # (C, 2), from the centre
     keep = _meets_zonotope(offsets, cell_half, generators)
-    offsets = offsets[keep]
+    offsets = offsets[np.flatnonzero(keep)]
     log_ratio = centre[0] + offsets[:, 0]
     log_damping = centre[1] + offsets[:, 1]
     ratio, damping = np.exp(log_ratio), np.exp(log_damping)

@@ -52,7 +52,7 @@ each output ``C x`` (``b >= 0`` elementwise for ``a_0 >= 0``; the triangle inequ
 over the sample's integral), by FFT convolution over the scenario. ``D_k`` depends
 on the bounds of the samples before ``k`` (strictly causal) and of sample ``k``'s own
 ``theta`` axis (which has no rotation term): the bound is the fixed point of this
-map, found by iteration and then **verified**: ``D* = (1 + 10^-5) D`` must satisfy
+map, found by iteration and then **verified**: ``D* = (1 + 10^-3) D`` must satisfy
 ``map(D*) <= D*`` elementwise. Then, by induction over ``k``, the true disturbance
 never exceeds ``D*`` and every output stays within its bound, as long as the law is
 linear, which the bounds themselves show (``|s_k| <= Phi``, no wheel above its
@@ -87,7 +87,7 @@ Array = npt.NDArray[np.float64]
 TIMING = "no computation delay (each command acts from the sample it was computed at)"
 """The timing the certificate covers: the simulator's (:mod:`omni_toolbox.simulate`)."""
 
-_INFLATE = 1e-5
+_INFLATE = 1e-3
 """Relative inflation of the fixed point before it is verified."""
 _ROUNDOFF = 1e-9
 """Relative slack on every FFT convolution (its round-off is ~1e-15 of the largest term)."""
@@ -114,6 +114,35 @@ class SampledBound:
     timing: str = TIMING
 
 
+class _Spectrum:
+    """A kernel ``(C, N, m)`` with its FFT kept, for many :meth:`delayed` convolutions.
+
+    ``delayed(signal)_k = sum_{j<k} kernel[k-1-j] signal_j`` (the state at ``k`` sees the
+    inputs before it), by FFT along axis 1.
+    """
+
+    def __init__(self, kernel: Array) -> None:
+        self.count = kernel.shape[1]
+        self.size = next_fast_len(2 * self.count)
+        self.spectrum = rfft(kernel, n=self.size, axis=1)
+        self.total = np.sum(np.abs(kernel), axis=1)  # (C, m)
+
+    def delayed(self, signal: Array, outputs: slice = slice(None)) -> Array:
+        """The convolution of ``signal`` (C, n), ``n <= N``, for the kernel's ``outputs``."""
+        count = signal.shape[1]
+        spectrum = rfft(signal, n=self.size, axis=1)[:, :, None] * self.spectrum[:, :, outputs]
+        full = irfft(spectrum, n=self.size, axis=1)[:, : count - 1]
+        out = np.zeros((signal.shape[0], count, full.shape[2]))
+        out[:, 1:] = full
+        return out
+
+    def deviation(self, bound: Array, outputs: slice = slice(None)) -> Array:
+        """:meth:`delayed` of a nonnegative bound, rounded up (module docstring)."""
+        raw = self.delayed(bound, outputs)
+        scale = self.total[:, outputs] * np.max(bound, axis=1)[:, None]  # covers any n <= N
+        return np.maximum(raw, 0.0) + _ROUNDOFF * scale[:, None, :]
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class _Loop:
     """The sampled closed loop of one axis for every cell (module docstring)."""
@@ -126,9 +155,15 @@ class _Loop:
     """``C F^m`` for m = 0 .. N - 1, shape (C, N, 4, 3)."""
     into: Array
     """``b``, shape (C, 3)."""
+    signed: _Spectrum
+    """``C F^m b``: the response to the held input."""
+    magnitude: _Spectrum
+    """``|C F^m| b``: the disturbance's kernel (module docstring)."""
 
 
-def _loop(cells: Cells, kp: float, kd: float, sample_time: float, kappa: float, count: int) -> _Loop:
+def _loop(
+    cells: Cells, kp: float, kd: float, sample_time: float, kappa: float, count: int
+) -> _Loop:
     """``F``, ``b`` and the output rows ``C F^m`` (module docstring)."""
     g = kappa / sample_time
     a_hat = cells.nominal_damping
@@ -159,36 +194,10 @@ def _loop(cells: Cells, kp: float, kd: float, sample_time: float, kappa: float, 
         power = power @ power
     into = np.zeros((size, 3))
     into[:, 1:] = b_d
-    return _Loop(cells, g, kd, rows[:, :count], into)
-
-
-def _delayed(kernel: Array, signal: Array) -> Array:
-    """``y_k = sum_{j<k} kernel[k-1-j] signal_j`` along axis 1: kernel (C, N, m), signal (C, N)."""
-    return _Spectrum(kernel).delayed(signal)
-
-
-class _Spectrum:
-    """A kernel ``(C, N, m)`` with its FFT kept, for many :meth:`delayed` convolutions."""
-
-    def __init__(self, kernel: Array) -> None:
-        self.count = kernel.shape[1]
-        self.size = next_fast_len(2 * self.count)
-        self.spectrum = rfft(kernel, n=self.size, axis=1)
-        self.total = np.sum(np.abs(kernel), axis=1)  # (C, m)
-
-    def delayed(self, signal: Array, outputs: slice = slice(None)) -> Array:
-        """:func:`_delayed` of ``signal`` (C, N) for the kernel's ``outputs``."""
-        spectrum = rfft(signal, n=self.size, axis=1)[:, :, None] * self.spectrum[:, :, outputs]
-        full = irfft(spectrum, n=self.size, axis=1)[:, : self.count - 1]
-        out = np.zeros((signal.shape[0], self.count, full.shape[2]))
-        out[:, 1:] = full
-        return out
-
-    def deviation(self, bound: Array, outputs: slice = slice(None)) -> Array:
-        """:meth:`delayed` of a nonnegative bound, rounded up (module docstring)."""
-        raw = self.delayed(bound, outputs)
-        scale = self.total[:, outputs] * np.max(bound, axis=1)[:, None]
-        return np.maximum(raw, 0.0) + _ROUNDOFF * scale[:, None, :]
+    rows = rows[:, :count]
+    signed = _Spectrum(np.einsum("cnoi,ci->cno", rows, into))
+    magnitude = _Spectrum(np.einsum("cnoi,ci->cno", np.abs(rows), into))
+    return _Loop(cells, g, kd, rows, into, signed, magnitude)
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -206,6 +215,10 @@ class _Axis:
     """``P''_k + hat a P'_k``, (N,)."""
     magnitude: _Spectrum
     """``|C F^m| b``, (C, N, 4)."""
+    size: Array
+    """``|known|``, (C, N, 4)."""
+    order: Array
+    """``|q|`` of the centre plants, ``|P''_k + hat a P'_k - v_k|``, (C, N)."""
 
 
 def _axis(
@@ -226,8 +239,7 @@ def _axis(
     drive = r0 * loop.gain * s0 + held
     count = acceleration.size
     rows = loop.rows[:, :count]
-    signed = np.einsum("cnoi,ci->cno", rows, loop.into)
-    known = rows[..., 1] * error + rows[..., 2] * rate + _delayed(signed, drive)
+    known = rows[..., 1] * error + rows[..., 2] * rate + loop.signed.delayed(drive)
     known[..., _S] -= s0
     known[..., _V] += loop.gain * s0
     d_acc, d_vel = variation
@@ -239,8 +251,8 @@ def _axis(
         + cells.ratio_deviation[:, None] * np.abs(command)
         + cells.damping_deviation[:, None] * (np.abs(velocity) + d_vel)
     )
-    magnitude = _Spectrum(np.einsum("cnoi,ci->cno", np.abs(rows), loop.into))
-    return _Axis(loop, known, np.abs(held), base, command, magnitude)
+    order = np.abs(command - known[..., _V])
+    return _Axis(loop, known, np.abs(held), base, command, loop.magnitude, np.abs(known), order)
 
 
 def _update(
@@ -256,30 +268,35 @@ def _update(
     The map needs only the bounds of ``e'`` and ``v``; ``every_output`` adds ``s`` and ``e``.
     """
     which = slice(None) if every_output else slice(_DE, _V + 1)
-    outputs = []
-    for axis, bound in zip(axes, bounds, strict=True):
-        out = np.abs(axis.known)
-        out[..., which] += axis.magnitude.deviation(bound, which)
-        outputs.append(out)
+    deviations = [
+        axis.magnitude.deviation(bound, which) for axis, bound in zip(axes, bounds, strict=True)
+    ]
+    # Columns of the deviations: e' and v (and s, e first when every output is asked).
+    rate_column, volt_column = (_DE, _V) if every_output else (0, 1)
     new: list[Array] = [np.empty(0)] * 3
     rate_sup: list[Array] = [np.empty(0)] * 3
     for index in (2, 0, 1):  # theta first: its sample-k bound enters x and y
-        axis, out = axes[index], outputs[index]
+        axis, dev = axes[index], deviations[index]
         cells = axis.loop.cells
         r0, dr = cells.ratio[:, None], cells.ratio_deviation[:, None]
         da = cells.damping_deviation[:, None]
-        volts, rate = out[..., _V], out[..., _DE]
-        state = dr * volts + da * (rate + sample_time * (r0 * volts + axis.held))
-        total = axis.base + state
+        volts = axis.size[..., _V] + dev[..., volt_column]
+        rate = axis.size[..., _DE] + dev[..., rate_column]
+        total = axis.base + dr * volts + da * (rate + sample_time * (r0 * volts + axis.held))
         if index < 2:
             turn = sample_time * (yaw + np.max(rate_sup[2], axis=0))  # (N,)
             planar = np.hypot(
-                np.abs(axes[0].command - axes[0].known[..., _V]) + outputs[0][..., _V],
-                np.abs(axes[1].command - axes[1].known[..., _V]) + outputs[1][..., _V],
+                axes[0].order + deviations[0][..., volt_column],
+                axes[1].order + deviations[1][..., volt_column],
             )
             total = total + (r0 + dr) * turn * planar
         new[index] = total / (1.0 - da * sample_time)
         rate_sup[index] = rate + sample_time * (r0 * volts + axis.held + new[index])
+    outputs = (
+        [axis.size + dev for axis, dev in zip(axes, deviations, strict=True)]
+        if every_output
+        else []
+    )
     return new, outputs
 
 
@@ -290,7 +307,9 @@ def _fixed_point(
     bounds = [np.zeros_like(axis.base) for axis in axes]
     for _ in range(_ITERATIONS):
         new, _ = _update(axes, bounds, yaw, sample_time, every_output=False)
-        change = max(float(np.max(np.abs(n - b), initial=0.0)) for n, b in zip(new, bounds, strict=True))
+        change = max(
+            float(np.max(np.abs(n - b), initial=0.0)) for n, b in zip(new, bounds, strict=True)
+        )
         size = max(float(np.max(n, initial=0.0)) for n in new)
         bounds = new
         if not math.isfinite(size) or size > 1e12:
@@ -318,7 +337,7 @@ def sampled_bound(
 ) -> SampledBound:
     """The certificate's bounds for the design scenarios ``cases`` (module docstring)."""
     xy, theta = plant_cells(robot, uncertainty)
-    counts = [int(math.floor(c.scenario.duration / sample_time + 1e-9)) + 1 for c in cases]
+    counts = [math.floor(c.scenario.duration / sample_time + 1e-9) + 1 for c in cases]
     longest = max(counts)
     loops = [
         _loop(xy if i < 2 else theta, pd[i][0], pd[i][1], sample_time, kappa, longest)
@@ -329,7 +348,7 @@ def sampled_bound(
     peak, steady = np.zeros(3), np.zeros(3)
     needs = []
     for case, count in zip(cases, counts, strict=True):
-        times = np.arange(count) * sample_time
+        times = np.arange(count, dtype=np.float64) * sample_time
         ref = case.scenario.trajectory.evaluate(times)
         moves = intersample_bounds(case.scenario.trajectory, times, sample_time)
         axes = [
@@ -389,11 +408,17 @@ def _voltage(
     """
     allocation = model.input_allocation(robot, 0.0)  # (n, 3): M
     q = [axis.command - axis.known[..., _V] for axis in axes]  # (C, N) centre commands
-    dev = [out[..., _V] - np.abs(axis.known[..., _V]) for axis, out in zip(axes, outputs, strict=True)]
+    dev = [
+        out[..., _V] - np.abs(axis.known[..., _V]) for axis, out in zip(axes, outputs, strict=True)
+    ]
     q_theta_low = np.min(q[2] - dev[2], axis=0)
     q_theta_high = np.max(q[2] + dev[2], axis=0)
-    heading_error_low = np.min(axes[2].known[..., _E] - (outputs[2][..., _E] - np.abs(axes[2].known[..., _E])), axis=0)
-    heading_error_high = np.max(axes[2].known[..., _E] + (outputs[2][..., _E] - np.abs(axes[2].known[..., _E])), axis=0)
+    heading_error_low = np.min(
+        axes[2].known[..., _E] - (outputs[2][..., _E] - np.abs(axes[2].known[..., _E])), axis=0
+    )
+    heading_error_high = np.max(
+        axes[2].known[..., _E] + (outputs[2][..., _E] - np.abs(axes[2].known[..., _E])), axis=0
+    )
     heading = ref.pose[:, 2]  # type: ignore[attr-defined]
     centre = heading - 0.5 * (heading_error_low + heading_error_high)
     half = 0.5 * (heading_error_high - heading_error_low)

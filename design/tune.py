@@ -64,20 +64,23 @@ error's transient; :mod:`design.loop_checks` the acceptance checks.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import warnings
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from design.axes import check_options, per_axis
 from design.candidate import Candidate, Setting, layer_candidate, voltage_candidate
+from design.certificate import certify
 from design.envelope import (
     ScenarioLike,
-    samples_peaks,
     reference_acceleration_envelope,
     reference_velocity_envelope,
     resolve_scenarios,
+    samples_peaks,
 )
 from design.loop_checks import (
     MAX_BANDWIDTH_FRACTION,
@@ -95,6 +98,7 @@ from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import DEFAULT_KAPPA, Gains
 from omni_toolbox.model import has_balanced_layout
 from omni_toolbox.params import RobotParams
+from omni_toolbox.scenarios import Scenario
 from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = [
@@ -108,6 +112,8 @@ __all__ = [
     "AxisDesign",
     "BoundMethod",
     "Design",
+    "NotCertifiedError",
+    "certifies",
     "reference_acceleration_envelope",
     "reference_velocity_envelope",
     "tune",
@@ -123,10 +129,16 @@ DEFAULT_SCENARIOS = ("line", "circle")
 """The paper's two scenarios (Section VI), from their initial poses."""
 
 REMEDY = (
-    "lower the bandwidth, use a smaller uncertainty box or loads, a slower path, a higher "
-    "voltage_limit, or allow saturation (--allow-saturation: uncertified gains)"
+    "lower the bandwidth (--fastest finds the fastest that certifies), use a smaller "
+    "uncertainty box or loads, a higher voltage_limit, or allow saturation "
+    "(--allow-saturation: uncertified gains)"
 )
 """What fixes a design whose drives saturate, as the refusal says it."""
+
+
+class NotCertifiedError(SpecError):
+    """:func:`tune` refused a design because it is not certified (the drives saturate, or the
+    proof does not apply); a spec the options refuse outright is a plain SpecError."""
 
 
 def tune(
@@ -194,6 +206,85 @@ def tune(
         If the sample rate cannot honour the spec, or the design is not certified
         and ``allow_saturation`` is false (module docstring).
     """
+    specs, setting = _setting(
+        robot,
+        spec,
+        uncertainty=uncertainty,
+        sample_time=sample_time,
+        alpha=alpha,
+        kappa=kappa,
+        margin=margin,
+        eta=eta,
+        error_bound=error_bound,
+        velocity_envelope=velocity_envelope,
+        voltage=voltage,
+        bound=bound,
+        acceleration_envelope=acceleration_envelope,
+        scenarios=scenarios,
+    )
+    chosen, reason, rejected = _choose(setting, bound, allow_saturation)
+    record = spec_record(
+        specs,
+        sample_time,
+        alpha,
+        kappa,
+        margin,
+        eta,
+        error_bound,
+        chosen.perturbation,
+        chosen.delta,
+        chosen.bound,  # type: ignore[arg-type]
+        scenarios=setting.names,
+    )
+    certificate = chosen.certificate
+    gains = Gains(
+        sample_time=sample_time,
+        axes=tuple(a.gains for a in chosen.axes),  # type: ignore[arg-type]
+        robot=setting.robot,
+        spec=record,
+        uncertainty=setting.uncertainty.to_dict(),
+        certified=certificate.certified,
+        certificate=certificate.reason,
+    )
+    initial = [max(abs(float(c.error[i])) for c in setting.cases) for i in range(3)]
+    kp_axes = np.array([a.gains.kp for a in chosen.axes])
+    kd_axes = np.array([a.gains.kd for a in chosen.axes])
+    residual = np.max([steady_residual(case, kp_axes, kd_axes) for case in setting.cases], axis=0)
+    return Design(
+        gains=gains,
+        axes=chosen.axes,
+        perturbation=chosen.perturbation,
+        envelope_source=chosen.source,
+        bound_method=chosen.bound,  # type: ignore[arg-type]
+        layer=chosen.layer,
+        certificate=certificate,
+        bound_reason=reason,
+        rejected=tuple(rejected),
+        scenarios=setting.names,
+        initial_error=(initial[0], initial[1], initial[2]),
+        steady_residual=(float(residual[0]), float(residual[1]), float(residual[2])),
+        sampled=None if isinstance(setting.sampled, str) else setting.sampled,
+    )
+
+
+def _setting(
+    robot: RobotParams | None,
+    spec: PDSpec | Sequence[PDSpec],
+    *,
+    uncertainty: UncertaintySpec | None,
+    sample_time: float,
+    alpha: float,
+    kappa: float,
+    margin: float,
+    eta: float,
+    error_bound: tuple[float, float, float] | None,
+    velocity_envelope: tuple[float, float, float] | None,
+    voltage: float | None,
+    bound: str,
+    acceleration_envelope: tuple[float, float, float] | None,
+    scenarios: ScenarioLike | Sequence[ScenarioLike],
+) -> tuple[tuple[PDSpec, PDSpec, PDSpec], Setting]:
+    """The checked options of :func:`tune` as one :class:`Setting`, with its proof."""
     robot = RobotParams.default() if robot is None else robot
     uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty
     check_options(sample_time, alpha, kappa, margin, eta, error_bound)
@@ -223,62 +314,80 @@ def tune(
         voltage=voltage,
     )
     _check_envelopes(setting)
-    setting = dataclasses.replace(setting, sampled=_prove(setting))
-    chosen, reason, rejected = _choose(setting, bound, allow_saturation)
-    record = spec_record(
-        specs,
-        sample_time,
-        alpha,
-        kappa,
-        margin,
-        eta,
-        error_bound,
-        chosen.perturbation,
-        chosen.delta,
-        chosen.bound,  # type: ignore[arg-type]
-        scenarios=setting.names,
-    )
-    certificate = chosen.certificate
-    gains = Gains(
-        sample_time=sample_time,
-        axes=tuple(a.gains for a in chosen.axes),  # type: ignore[arg-type]
-        robot=robot,
-        spec=record,
-        uncertainty=uncertainty.to_dict(),
-        certified=certificate.certified,
-        certificate=certificate.reason,
-    )
-    initial = [max(abs(float(c.error[i])) for c in setting.cases) for i in range(3)]
-    kp_axes = np.array([a.gains.kp for a in chosen.axes])
-    kd_axes = np.array([a.gains.kd for a in chosen.axes])
-    residual = np.max([steady_residual(case, kp_axes, kd_axes) for case in setting.cases], axis=0)
-    return Design(
-        gains=gains,
-        axes=chosen.axes,
-        perturbation=chosen.perturbation,
-        envelope_source=chosen.source,
-        bound_method=chosen.bound,  # type: ignore[arg-type]
-        layer=chosen.layer,
-        certificate=certificate,
-        bound_reason=reason,
-        rejected=tuple(rejected),
-        scenarios=setting.names,
-        initial_error=(initial[0], initial[1], initial[2]),
-        steady_residual=(float(residual[0]), float(residual[1]), float(residual[2])),
-        sampled=None if isinstance(setting.sampled, str) else setting.sampled,
-    )
+    return specs, dataclasses.replace(setting, sampled=_prove(setting))
+
+
+def certifies(spec: PDSpec | Sequence[PDSpec], **options: Any) -> tuple[bool, str]:
+    """Whether :func:`tune` with ``spec`` and ``options`` certifies, and the one-line reason.
+
+    Cheaper than :func:`tune` where the proof decides alone (``bound`` ``"auto"`` or
+    ``"layer"``: the layer bound's ``Phi`` holds the proven ``|s_k|`` by construction, so
+    the voltage need decides); used by :func:`design.search.fastest`. A spec the options
+    refuse outright (:class:`~omni_toolbox.exceptions.SpecError`) does not certify.
+    """
+    bound = options.get("bound", "auto")
+    try:
+        _, setting = _setting(
+            options.get("robot"),
+            spec,
+            uncertainty=options.get("uncertainty"),
+            sample_time=options.get("sample_time", 1e-3),
+            alpha=options.get("alpha", 1.0),
+            kappa=options.get("kappa", DEFAULT_KAPPA),
+            margin=options.get("margin", DEFAULT_MARGIN),
+            eta=options.get("eta", 0.0),
+            error_bound=options.get("error_bound"),
+            velocity_envelope=options.get("velocity_envelope"),
+            voltage=options.get("voltage"),
+            bound=bound,
+            acceleration_envelope=options.get("acceleration_envelope"),
+            scenarios=options.get("scenarios", DEFAULT_SCENARIOS),
+        )
+        proof = setting.sampled
+        if bound in ("auto", "layer") and not isinstance(proof, str) and setting.targets == (
+            None, None, None
+        ):  # fmt: skip
+            verdict = certify(
+                setting.robot, proof.need, scenarios=setting.names, bound="layer", sampled=proof
+            )
+            return verdict.certified, verdict.reason
+        chosen, _, _ = _choose(setting, bound, allow_saturation=True)
+    except SpecError as error:
+        return False, str(error)
+    return chosen.certificate.certified, chosen.certificate.reason
 
 
 def _prove(setting: Setting) -> SampledBound | str:
     """The sampled-data proof (:mod:`design.sampled`), or the one line why it does not apply."""
+    scenarios = tuple(case.scenario for case in setting.cases)
+    return _proof(
+        setting.robot,
+        setting.uncertainty,
+        setting.pd,
+        setting.sample_time,
+        setting.kappa,
+        scenarios,
+    )
+
+
+@functools.lru_cache(maxsize=8)
+def _proof(
+    robot: RobotParams,
+    uncertainty: UncertaintySpec,
+    pd: tuple[tuple[float, float], ...],
+    sample_time: float,
+    kappa: float,
+    scenarios: tuple[Scenario, ...],
+) -> SampledBound | str:
+    """:func:`_prove` of hashable inputs, cached: ``--fastest`` proves its result twice."""
     try:
         return sampled_bound(
-            setting.robot,
-            setting.uncertainty,
-            setting.pd,
-            sample_time=setting.sample_time,
-            kappa=setting.kappa,
-            cases=setting.cases,
+            robot,
+            uncertainty,
+            pd,
+            sample_time=sample_time,
+            kappa=kappa,
+            cases=[sample_scenario(scenario) for scenario in scenarios],
         )
     except SpecError as error:
         return str(error)
@@ -357,7 +466,7 @@ def _choose(
     # A bound whose own assumptions fail is no design at all: prefer those that only saturate.
     best = min(tried, key=lambda c: (c.certificate.refused, max(c.need.voltage_needed)))
     if not allow_saturation:
-        raise SpecError(f"{_reasons(rejected)}; {REMEDY}")
+        raise NotCertifiedError(f"{_reasons(rejected)}; {REMEDY}")
     rejected = [(name, why) for name, why in rejected if name != best.bound]
     why = (
         "given (--bound), not certified"

@@ -62,7 +62,9 @@ class CampaignSamples:
         """Number of samples ``B``."""
         return int(self.initial_poses.shape[0])
 
-    def plants(self, robot: RobotParams, indices: slice | Array = slice(None)) -> RobotArrays:
+    def plants(
+        self, robot: RobotParams, indices: slice | npt.NDArray[np.intp] = slice(None)
+    ) -> RobotArrays:
         """The true robots of the selected samples, as a :class:`RobotArrays` batch."""
         count = self.initial_poses[indices].shape[0]
         base = stack_params([robot])

@@ -101,7 +101,7 @@ def test_the_exact_plant_bound_is_the_python_control_loop() -> None:
     bound = sampled_bound(
         robot, EXACT, [(kp, kd)] * 3, sample_time=1e-3, kappa=0.1, cases=[sample_scenario(case)]
     )
-    r, a = _axis_plant(robot, robot)
+    _, a = _axis_plant(robot, robot)
     for axis, error in ((0, 0.1), (1, -0.05)):
         s = _python_control_surface(1.0, a[axis], a[axis], kp, kd, 1e-3, 0.1, error, 1001)
         assert np.max(np.abs(s)) > 1e-6  # the held compensation does move s

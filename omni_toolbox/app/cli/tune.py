@@ -6,21 +6,29 @@ Usage::
         [--omega-n 10 --zeta 1 | --settling-time TS --overshoot PCT |
          --lqr-q Q_E,Q_DE --lqr-r R | --crossover WC --phase-margin PM]
         [--uncertainty unc.toml] [--sample-rate 1000] [--error-bound X,Y,THETA]
-        [--bound auto|voltage|layer] [--allow-saturation]
-        [--out gains.toml] [--json]
+        [--bound auto|voltage|layer] [--allow-saturation] [--fastest]
+        [--scenario line|circle|waypoints.csv ...] [--out gains.toml] [--json]
 
 One spec form for every axis; none means ``--omega-n 10 --zeta 1``, and ``--omega-n`` alone
 means ``--zeta 1``.
 A partial or mixed spec, a bad file or a spec the sample rate cannot honour
 is one line ``error: ...`` on stderr and exit status 2.
 
-What is certified (``design.tune``): the design is for the paper's line and
-circle, each from its initial pose. It is certified when no wheel needs more
-than ``voltage_limit`` there, for every plant of the uncertainty box and every
-load within its bounds: then, with ideal sensing, ``|s| <= Phi`` at every
-sample and the error ends within ``error_bound``. Otherwise ``tune`` exits 2
-naming the wheel, the volts needed and available and what would fix it;
-``--allow-saturation`` writes the gains anyway, marked ``certified = false``.
+What is certified (``design.tune``, ``docs/certificate.md``): the design is for
+the design scenarios (``--scenario``, repeatable: ``line``, ``circle`` or a
+waypoints CSV with columns ``t,x,y,theta``, started on its first waypoint; default
+the paper's line and circle, each from its initial pose). For every plant of the
+uncertainty box, every load within its bounds, ideal sensing and no computation
+delay, the sampled-data proof bounds ``|s_k|``, the error and every wheel's voltage;
+the design is certified when its ``Phi`` holds the first and no wheel needs more than
+``voltage_limit``. Otherwise ``tune`` exits 2 naming the wheel, the volts needed and
+available, and one command that certifies (the ``--fastest`` result), or why none
+does; ``--allow-saturation`` writes the gains anyway, marked ``certified = false``.
+
+``--fastest`` searches the bandwidth (``--omega-n`` with the given ``--zeta``, or
+``--settling-time`` with the given ``--overshoot``) for the fastest design that
+certifies (``design.search``), prints the search (each speed tried and why it is
+refused) and writes the design found like any other; ``spec.omega_n`` holds it.
 
 ``--json`` prints one JSON object and nothing else (full table in
 :mod:`design.report`). Per-axis values are lists over x, y, theta; complex
@@ -101,6 +109,7 @@ from omni_toolbox.app.outputs import (
     check_paths_distinct,
     to_json,
 )
+from omni_toolbox.exceptions import InputFileError, SpecError
 
 _KEYS = __doc__.split("Keys:\n")[1] if __doc__ else ""
 # "\b" keeps click from re-wrapping the key table (one paragraph, no blank lines).
@@ -130,6 +139,18 @@ _EPILOG = "\b\nJSON keys (--json):\n" + _KEYS.strip("\n")
     default=None,
     help="Write the gains TOML here (read by simulate and export).",
 )
+@click.option(
+    "--fastest",
+    is_flag=True,
+    help="Search the bandwidth for the fastest design that certifies (keeps --zeta/--overshoot).",
+)
+@click.option(
+    "--scenario",
+    "scenarios",
+    multiple=True,
+    help="A design scenario: line, circle or a waypoints CSV (t,x,y,theta); repeatable. "
+    "Default: line and circle.",
+)
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 def command(
@@ -140,6 +161,8 @@ def command(
     bound: str,
     velocity_envelope: str | None,
     allow_saturation: bool,
+    fastest: bool,
+    scenarios: tuple[str, ...],
     out: Path | None,
     force: bool,
     as_json: bool,
@@ -158,28 +181,108 @@ def command(
     and the fix; --allow-saturation writes the gains marked not certified.
     """
     from design.report import design_json, design_table
-    from design.tune import tune
+    from design.search import describe
+    from design.search import fastest as search_fastest
+    from design.tune import NotCertifiedError, tune
 
-    spec = parse_spec(spec_values, command="tune")
+    spec = _spec(spec_values, fastest)
     check_sample_rate(sample_rate)
     bounds = None if error_bound is None else float_list("error_bound", error_bound, 3)
     check_paths_distinct({"--robot": robot, "--uncertainty": uncertainty}, {"--out": out})
     check_file_output("--out", out, suffixes=(".toml",), kind="TOML file", force=force)
-    design = tune(
-        load_robot(robot),
-        spec,
+    options: dict[str, Any] = dict(
+        robot=load_robot(robot),
         uncertainty=load_uncertainty(uncertainty),
         sample_time=1.0 / sample_rate,
-        error_bound=bounds,  # type: ignore[arg-type]
-        bound=bound,  # type: ignore[arg-type]
+        error_bound=bounds,
+        bound=bound,
         velocity_envelope=parse_velocity_envelope(velocity_envelope),
-        allow_saturation=allow_saturation,
+        scenarios=_scenarios(scenarios),
     )
+    search: list[str] = []
+    if fastest:
+        if allow_saturation:
+            raise SpecError(
+                "--fastest searches for a certified design: leave out --allow-saturation"
+            )
+        found = search_fastest(spec, **options)
+        design = found.design
+        search = ["Search (--fastest):", *describe(found)]
+    else:
+        try:
+            design = tune(spec=spec, allow_saturation=allow_saturation, **options)
+        except NotCertifiedError as error:
+            raise SpecError(f"{error}; {_fix(spec, options, search_fastest)}") from None
     if out is not None:
         atomic_write(out, design.gains.to_toml, option="--out")
     if as_json:
-        click.echo(to_json(design_json(design)))
+        data = design_json(design)
+        if fastest:
+            data["search"] = [
+                {"spec": step.spec.to_dict(), "certified": step.certified, "reason": step.reason}
+                for step in found.steps
+            ]
+        click.echo(to_json(data))
         return
     click.echo(design_table(design))
+    if search:
+        click.echo("\n" + "\n".join(search))
     if out is not None:
         click.echo(f"\ngains written to {out}")
+
+
+def _spec(values: dict[str, Any], fastest: bool) -> Any:
+    """The spec the options give; with ``--fastest`` its speed is searched, so not given."""
+    if not fastest:
+        return parse_spec(values, command="tune")
+    for name in ("omega_n", "settling_time"):
+        if values[name] is not None:
+            flag = "--" + name.replace("_", "-")
+            raise SpecError(f"--fastest searches {flag}: leave it out (give --zeta or --overshoot)")
+    if values["overshoot"] is not None:
+        return parse_spec({**values, "settling_time": 1.0}, command="tune")
+    return parse_spec({**values, "omega_n": 1.0}, command="tune")
+
+
+def _scenarios(names: tuple[str, ...]) -> Any:
+    """``--scenario`` values: names of the paper's scenarios or waypoint CSV files."""
+    from design.tune import DEFAULT_SCENARIOS
+    from omni_toolbox.scenarios import SCENARIOS, Scenario
+    from omni_toolbox.trajectories import Waypoints
+
+    if not names:
+        return DEFAULT_SCENARIOS
+    chosen: list[Any] = []
+    for name in names:
+        if name in SCENARIOS:
+            chosen.append(name)
+            continue
+        path = Path(name)
+        if path.suffix.lower() != ".csv" or not path.is_file():
+            raise InputFileError(
+                f"--scenario {name}: expected line, circle or a waypoints CSV file (t,x,y,theta)"
+            )
+        path_waypoints = Waypoints.from_csv(path)
+        start = tuple(float(v) for v in path_waypoints.poses[0])
+        # At rest on its first waypoint; over the path and at least one second.
+        duration = max(float(path_waypoints.times[-1]), 1.0)
+        chosen.append(Scenario(path.name, path_waypoints, start, duration))  # type: ignore[arg-type]
+    return chosen
+
+
+def _fix(spec: Any, options: dict[str, Any], search: Any) -> str:
+    """One command that certifies (the ``--fastest`` result), or why no bandwidth does."""
+    from design.specs import PoleSpec, TransientSpec
+
+    if not isinstance(spec, PoleSpec | TransientSpec):
+        return "a pole or settling-time spec with --fastest finds the fastest that certifies"
+    try:
+        found = search(spec, **options)
+    except SpecError as error:
+        return str(error)
+    value = found.design.gains.spec
+    if isinstance(spec, PoleSpec):
+        given = f"--omega-n {value['omega_n']:.4g} --zeta {value['zeta']:g}"
+    else:
+        given = f"--settling-time {value['settling_time']:.4g} --overshoot {spec.overshoot:g}"
+    return f"the same command with {given} certifies (what --fastest finds)"
