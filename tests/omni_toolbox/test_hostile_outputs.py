@@ -343,19 +343,31 @@ def test_another_commands_output_is_not_stale(tmp_path: Path) -> None:
     assert owners["robustness.json"] == "robustness" and owners["Makefile"] == "export"
 
 
-def test_a_locked_folder_is_refused_with_one_line(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("export", "--controller", "pid"),
+        ("design",),
+        ("robustness", "--samples", "2"),
+    ],
+    ids=["export", "design", "robustness"],
+)
+def test_a_locked_folder_is_refused_with_one_line(args: tuple[str, ...], tmp_path: Path) -> None:
     out = tmp_path / "fw"
     _export("--out", str(out))
     before = _snapshot(tmp_path)
     handle = os.open(out, os.O_RDONLY)
     try:
         fcntl.flock(handle, fcntl.LOCK_EX)  # as another run holds it
-        result = CliRunner().invoke(cli, ["export", "--out", str(out), "--controller", "pid"])
+        started = time.monotonic()
+        result = CliRunner().invoke(cli, [*args, "--out", str(out), "--force"])
+        seconds = time.monotonic() - started
     finally:
         os.close(handle)
-    assert result.exit_code == 2
-    assert result.stderr.count("\n") == 1
+    assert result.exit_code == 2, result.output
+    assert result.stderr.count("\n") == 1, result.stderr
     assert result.stderr.startswith(f"error: --out {out}: another omni-toolbox run is writing")
+    assert seconds < 10  # refused before the work
     assert _snapshot(tmp_path) == before
 
 
