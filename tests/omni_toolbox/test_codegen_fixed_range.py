@@ -33,10 +33,10 @@ import pytest
 
 from omni_toolbox import laws
 from omni_toolbox.codegen.build import compile_executable
-from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET
+from omni_toolbox.codegen.fixed.accuracy import SEQUENCE_ROWS, SEQUENCE_STEPS, VOLTAGE_TARGET
 from omni_toolbox.codegen.fixed.export import FixedExportResult, export_fixed
 from omni_toolbox.codegen.fixed.harness import CompiledFixed, compile_fixed
-from omni_toolbox.codegen.fixed.inputs import operating_inputs
+from omni_toolbox.codegen.fixed.inputs import operating_inputs, parameter_rows
 from omni_toolbox.codegen.fixed.limits import (
     GROSS_SHARE,
     RANGE_OPTIONS,
@@ -513,14 +513,16 @@ def test_gross_measured_error_is_refused_naming_the_range() -> None:
     check_accuracy(limit, 24.0, {"parameter_range": 4.0}, what="state error")
     with pytest.raises(
         ParameterError,
-        match=r"^parameter_range 4: the export's measured"
-        r" state error 0\.2401 V is above 0\.24 V \(1% of the 24 V voltage"
+        match=r"^parameter_range 4: state error of the export measured"
+        r" 0\.2401 V, above 0\.24 V \(1% of the 24 V voltage"
         r" limit\); expected a narrower range$",
     ):
         check_accuracy(
             0.2401, 24.0, {"parameter_range": 4.0, "pose_range": 5.0}, what="state error"
         )
-    with pytest.raises(ParameterError, match=r"^fixed-point export: the export's measured"):
+    with pytest.raises(
+        ParameterError, match=r"^fixed-point export: max \|dV\| of the export measured"
+    ):
         check_accuracy(1.0, 24.0, {}, what="max |dV|")
     assert set(RANGE_OPTIONS) == {
         "pose_range",
@@ -537,9 +539,52 @@ def test_parameter_range_16_is_refused_for_its_measured_error(tmp_path: Path, ki
     """The issue's ``--parameter-range 16``: a state error of hundreds of volts, exit 0."""
     with pytest.raises(
         ParameterError,
-        match=r"^parameter_range 16: the export's measured"
-        r" (state error|max \|dV\|) [\d.e+]+ V is above 0\.24 V",
+        match=r"^parameter_range 16: (the state error|max \|dV\|.*) of the export"
+        r" measured [\d.e+]+ V, above 0\.24 V",
     ):
         export_fixed(
             ROBOT, GAINS, tmp_path / "out", kind=kind, parameters="vector", parameter_range=16.0
         )
+
+
+# -- the stated accuracy over sequences ---------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_stated_sequence_error_is_what_the_c_shows_over_30_samples(tmp_path: Path) -> None:
+    """The fast PID with run-time parameters: 0.25 mV per sample, but its state errors
+    accumulate to about 10 mV over 30 samples. The header states the sequence figure (and
+    ABOVE the target); the C, run over the same sequences against the parametric double
+    law, shows the same figure; the automatic lowering takes the precise one instead."""
+    fast = export_fixed(
+        ROBOT, GAINS, tmp_path / "fast", kind="pid", parameters="vector", lowering="fast"
+    )
+    law, accuracy = fast.law, fast.accuracy
+    assert accuracy.sequence_voltage > max(5 * accuracy.voltage, VOLTAGE_TARGET)
+    assert accuracy.worst == accuracy.sequence_voltage and not accuracy.meets_target
+    header = fast.header.read_text()
+    stated = f"over {SEQUENCE_ROWS} sequences of {SEQUENCE_STEPS} samples:"
+    assert f"{stated} {accuracy.sequence_voltage * 1e3:.2f} mV" in " ".join(
+        line.lstrip(" *") for line in header.splitlines()
+    )
+    assert "ABOVE" in header
+    compiled = compile_fixed(law, fast.directory, fast.api, build=tmp_path)
+    kd = GAINS.column("kd")
+    p_int, p_si = parameter_rows(law, SEQUENCE_ROWS, 5)
+    ints, real = operating_inputs(law, kd, SEQUENCE_ROWS, 4)
+    x_c, x_d = ints[0], real[0]
+    double = laws.parametric_law_function("pid", ROBOT.wheel_angles)
+    bounds = np.asarray(law.integral_bounds)
+    worst = 0.0
+    for k in range(SEQUENCE_STEPS):
+        ints, real = operating_inputs(law, kd, SEQUENCE_ROWS, 100 + k)
+        status, voltage, _, x_c = compiled.step(x_c, *ints[1:], p_int)
+        assert not status.any()
+        out = double(*(a.T for a in (x_d, *real[1:], p_si)))
+        worst = max(worst, np.abs(voltage / 2.0**law.voltage_frac - np.asarray(out[0]).T).max())
+        x_d = np.array(out[2]).T
+        x_d[:, :3] = np.clip(x_d[:, :3], -bounds, bounds)
+    assert worst == pytest.approx(accuracy.sequence_voltage, rel=1e-9, abs=1e-12)
+    auto = export_fixed(ROBOT, GAINS, tmp_path / "auto", kind="pid", parameters="vector")
+    assert auto.law.precise and auto.accuracy.meets_target
+    assert auto.accuracy.sequence_voltage < 0.1 * accuracy.sequence_voltage

@@ -7,10 +7,14 @@ the largest voltage and ``s`` differences, and the largest change of the voltage
 (before the clamp) that the error of the next state causes to first order,
 ``|dV/dx (x_next_fixed - x_next_double)|`` (the integral and anti-windup arithmetic,
 which the voltages of the same sample do not show), after one sample and after
-:data:`HELD_STEPS` samples of held inputs. The export measures every law it writes
-(:func:`~.export.export_fixed`): the figures are measured, not proven (the largest
-errors sit in thin corners of the box, so more inputs can find a larger one), and are
-stated as such in the header.
+:data:`HELD_STEPS` samples of held inputs, and the largest voltage difference over
+:data:`SEQUENCE_ROWS` random sequences of :data:`SEQUENCE_STEPS` samples (fresh random
+inputs of the range each sample, the state carried from sample to sample in both laws: the
+state errors accumulate, which one sample does not show; the fast lowering of the PID with
+run-time parameters measured 0.25 mV per sample but 10.6 mV over 30). The export measures
+every law it writes (:func:`~.export.export_fixed`): the figures are measured, not proven
+(the largest errors sit in thin corners of the box, so more inputs can find a larger one),
+and are stated as such in the header.
 """
 
 from __future__ import annotations
@@ -55,6 +59,9 @@ class Accuracy:
         ``max |dV/dx (x_next_fixed - x_next_double)|``, V, with ``V`` the voltages before
         the clamp: what the state's error does to them once a wheel leaves the clamp
         (first order, at the same inputs).
+    sequence_voltage : float
+        ``max |V_fixed - V_double|`` over :data:`SEQUENCE_ROWS` random sequences of
+        :data:`SEQUENCE_STEPS` samples, V (module docstring).
     held_voltage : float
         The same after :data:`HELD_STEPS` samples of held inputs (most of them clamp a
         wheel): how the integral drifts under a long saturation. Not part of
@@ -75,6 +82,7 @@ class Accuracy:
 
     voltage: float
     state_voltage: float
+    sequence_voltage: float
     held_voltage: float
     s_over_phi: float | None
     samples: int
@@ -86,8 +94,19 @@ class Accuracy:
 
     @property
     def worst(self) -> float:
-        """The larger of ``voltage`` and ``state_voltage``, V."""
-        return max(self.voltage, self.state_voltage)
+        """The largest of ``voltage``, ``state_voltage`` and ``sequence_voltage``, V."""
+        return max(self.voltage, self.state_voltage, self.sequence_voltage)
+
+    @property
+    def worst_name(self) -> str:
+        """Which figure :attr:`worst` is: ``max |dV|``, ``the state error`` or ``max |dV|
+        over 30-step sequences``."""
+        figures = {
+            "max |dV|": self.voltage,
+            "the state error": self.state_voltage,
+            f"max |dV| over {SEQUENCE_STEPS}-step sequences": self.sequence_voltage,
+        }
+        return max(figures, key=lambda name: figures[name])
 
     @property
     def meets_target(self) -> bool:
@@ -99,7 +118,9 @@ class Accuracy:
         s = "" if self.s_over_phi is None else f", max |ds|/Phi {self.s_over_phi:.1e}"
         return (
             f"max |dV| {self.voltage * 1e3:.2f} mV (state error: {self.state_voltage * 1e3:.2f}"
-            f" mV; after {HELD_STEPS} held samples: {self.held_voltage * 1e3:.2f} mV){s}"
+            f" mV; over {SEQUENCE_ROWS} sequences of {SEQUENCE_STEPS} samples:"
+            f" {self.sequence_voltage * 1e3:.2f} mV; after {HELD_STEPS} held samples:"
+            f" {self.held_voltage * 1e3:.2f} mV){s}"
             f" against the double law over {self.samples:,} random inputs of the range"
             f" (seed {self.seed})"
         )
@@ -111,6 +132,9 @@ clamp, whose derivative says what a state error does once a wheel leaves the cla
 
 HELD_ROWS, HELD_STEPS = 200, 100
 """The held-input measurement: rows of the range, each held for this many samples."""
+
+SEQUENCE_ROWS, SEQUENCE_STEPS = 500, 30
+"""The sequence measurement: this many sequences of this many samples each."""
 
 Double = Callable[..., Any]
 
@@ -175,6 +199,30 @@ def _held(law: FixedLaw, robot: RobotParams, gains: Gains, seed: int) -> float:
     return float(np.max(effect, initial=0.0))
 
 
+def _sequences(law: FixedLaw, robot: RobotParams, gains: Gains, seed: int) -> float:
+    """``max |V_fixed - V_double|`` over random sequences (module docstring), V.
+
+    Each sequence starts from a random state of the range and draws fresh inputs of the
+    range every sample; with run-time parameters each sequence keeps one parameter row.
+    """
+    kd = gains.column("kd")
+    p_int, p_si = (None, None)
+    if law.parameters is not None:
+        p_int, p_si = parameter_rows(law, SEQUENCE_ROWS, seed + 5)
+    ints, real = operating_inputs(law, kd, SEQUENCE_ROWS, seed + 4)
+    double = _double(law, robot, gains)
+    x_fixed, x_double = ints[0], real[0]
+    worst = 0.0
+    for k in range(SEQUENCE_STEPS):
+        ints, real = operating_inputs(law, kd, SEQUENCE_ROWS, seed + 100 + k)
+        status, voltage, _, x_fixed = law.evaluate_step(x_fixed, *ints[1:], p_int)
+        out = double(x_double, *real[1:], p_si)
+        dv = np.abs(voltage / 2.0**law.voltage_frac - np.asarray(out[0]).T)[status == 0]
+        worst = max(worst, float(np.max(dv, initial=0.0)))
+        x_double = _clipped_state(law, np.asarray(out[2]).T)
+    return worst
+
+
 def measure(
     law: FixedLaw, robot: RobotParams, gains: Gains, *, samples: int = SAMPLES, seed: int = 0
 ) -> Accuracy:
@@ -204,6 +252,7 @@ def measure(
     return Accuracy(
         voltage=float(np.max(dv, initial=0.0)),
         state_voltage=float(np.max(state, initial=0.0)),
+        sequence_voltage=_sequences(law, robot, gains, seed),
         held_voltage=_held(law, robot, gains, seed),
         s_over_phi=s_over_phi,
         samples=samples,

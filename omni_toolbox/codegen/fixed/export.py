@@ -181,8 +181,7 @@ def export_fixed(
         )
     law, accuracy = _lowered(kind, robot, gains, box, ranges, lowering)
     limits.check_design_parameters(law)
-    what = "max |dV|" if accuracy.voltage >= accuracy.state_voltage else "state error"
-    limits.check_accuracy(accuracy.worst, robot.voltage_limit, given, what=what)
+    limits.check_accuracy(accuracy.worst, robot.voltage_limit, given, what=accuracy.worst_name)
     directory = Path(out_dir)
     if directory.exists() and not directory.is_dir():
         raise InputFileError(f"out directory {str(directory)!r} is a file; expected a directory")
@@ -227,7 +226,8 @@ def export_fixed(
 
 FAST_SHARE = 0.6
 """The fast lowering (15-bit constants where they save multiplies) is kept while its
-measured per-sample error (:attr:`~.accuracy.Accuracy.worst`) is at most this share of
+measured error (:attr:`~.accuracy.Accuracy.worst`: per sample, of the next state and over
+30-sample sequences) is at most this share of
 the target: over the sweep of robots, 400,000 inputs found at most 1.18 times the
 maximum of 50,000."""
 

@@ -197,7 +197,8 @@ def check_accuracy(
     """The measured error ``worst`` (V) at most :data:`GROSS_SHARE` of ``voltage_limit``.
 
     ``given``: the ranges declared (keyword -> value), the first of which the message
-    names (else ``fixed-point export``); ``what``: which figure ``worst`` is.
+    names (else ``fixed-point export``); ``what``: which figure ``worst`` is
+    (:attr:`~.accuracy.Accuracy.worst_name`).
 
     Raises
     ------
@@ -215,7 +216,7 @@ def check_accuracy(
         values = value if isinstance(value, tuple | list) else (value,)
         head = f"{named[0]} {','.join(f'{float(v):g}' for v in values)}:"
     raise ParameterError(
-        f"{head} the export's measured {what} {worst:.4g} V is above {limit:.3g} V"
+        f"{head} {what} of the export measured {worst:.4g} V, above {limit:.3g} V"
         f" ({GROSS_SHARE:.0%} of the {voltage_limit:g} V voltage limit); expected a narrower"
         " range"
     )
