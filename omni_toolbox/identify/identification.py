@@ -42,8 +42,10 @@ from omni_toolbox.params import RobotParams
 __all__ = [
     "EXCITATION_THRESHOLD",
     "Identification",
+    "check_currents",
     "check_distinct",
     "check_excitation",
+    "check_jumps",
     "identify",
 ]
 
@@ -181,6 +183,51 @@ class Identification:
         }
 
 
+JUMP_FACTOR = 20.0
+"""A wheel faster than this times the guess's no-load speed: a wrapped or glitched counter."""
+
+
+def check_jumps(logs: Sequence[Log], robot: RobotParams) -> None:
+    """Raise :class:`LogError` when a wheel angle jumps between two samples.
+
+    The limit is :data:`JUMP_FACTOR` times the no-load wheel speed of the
+    ``--robot`` guess, ``voltage_limit / (K_b N)``: a 16-bit counter that wraps
+    jumps by 65,536 counts in one sample, thousands of times faster than any
+    wheel the drives can turn.
+    """
+    k_b = float(robot.back_emf_constant or robot.torque_constant) * robot.gear_ratio
+    limit = JUMP_FACTOR * robot.voltage_limit / k_b
+    for log in logs:
+        angle = _angles(log)
+        steps = np.abs(np.diff(angle, axis=0)) / np.diff(log.t)[:, None]
+        if not np.any(steps > limit):
+            continue
+        row, wheel = np.unravel_index(int(np.argmax(steps)), steps.shape)
+        jump = float(angle[row + 1, wheel] - angle[row, wheel])
+        if log.counts_per_turn is not None:
+            column = f"count_{wheel + 1}"
+            size = f"{jump * log.counts_per_turn / (2 * math.pi):.0f} counts"
+        else:
+            column, size = f"phi_{wheel + 1}", f"{jump:.6g} rad"
+        raise LogError(
+            f"{log.name}: {column} jumps by {size} from sample {row + 1} to {row + 2} (a wheel "
+            f"speed of {steps[row, wheel]:.3g} rad/s, over {JUMP_FACTOR:g} times the no-load "
+            f"speed {limit / JUMP_FACTOR:.3g} rad/s of the --robot guess): a wrapped or "
+            "glitched counter; unwrap the counts before identifying"
+        )
+
+
+def check_currents(logs: Sequence[Log], validate: Sequence[Log]) -> None:
+    """Raise :class:`LogError` when some estimation logs have currents and others do not."""
+    with_currents = [log.name for log in logs if log.current is not None]
+    if with_currents and len(with_currents) != len(logs):
+        missing = next(log.name for log in logs if log.current is None)
+        raise LogError(
+            f"{missing}: no current columns i_1..i_n, but {with_currents[0]} has them; "
+            "give the currents in every log or in none"
+        )
+
+
 def check_distinct(logs: Sequence[Log], validate: Sequence[Log]) -> None:
     """Raise :class:`LogError` when two logs share a name or hold the same run.
 
@@ -282,6 +329,8 @@ def identify(
             f"--friction-speed must be a finite number > 0 m/s, got {friction_speed!r}"
         )
     check_distinct(logs, validate)
+    check_currents(logs, validate)
+    check_jumps([*logs, *validate], robot)
     check_excitation(logs, robot)
     n = robot.n_wheels
     currents = all(log.current is not None for log in logs)

@@ -386,3 +386,30 @@ def test_ten_kilohertz_exact_structure_is_consistent() -> None:
     assert figure.get_suptitle().startswith("residual diagnostics: consistent")
     labels = [axes.get_ylabel() for axes in figure.axes[:3]]
     assert labels[1] == "residual autocorrelation" and "cross-correlation" in labels[2]
+
+
+def test_wrapped_counts_and_partial_currents_are_refused(
+    played: dict[str, Path], tmp_path: Path
+) -> None:
+    """A 16-bit counter that wraps, and currents in one log only: one line naming the file."""
+    lines = played["a"].read_text().splitlines()
+    header = lines[0].split(",")
+    column = header.index("count_2")
+    rows = [line.split(",") for line in lines[1:]]
+    for row in rows[5000:]:
+        row[column] = str(int(row[column]) - 65536)
+    wrapped = tmp_path / "wrapped.csv"
+    wrapped.write_text("\n".join([lines[0], *(",".join(row) for row in rows)]) + "\n")
+    result = run("identify", str(wrapped), str(played["b"]), "--robot", str(played["guess"]))
+    _one_error_line(
+        result, "wrapped.csv: count_2 jumps by -655", "counts from sample 5000 to 5001",
+        "wrapped or glitched counter",
+    )  # fmt: skip
+    with_currents = tmp_path / "currents.csv"
+    rows = np.loadtxt(played["b"], delimiter=",", skiprows=1)
+    write_log(
+        with_currents, rows[:, 0], rows[:, 1:4], counts=rows[:, 4:7].astype(np.int64),
+        current=rows[:, 1:4] / TRUE.armature_resistance,
+    )  # fmt: skip
+    result = run("identify", str(played["a"]), str(with_currents), "--robot", str(played["guess"]))
+    _one_error_line(result, "a.csv: no current columns i_1..i_n, but currents.csv has them")
