@@ -1,6 +1,7 @@
 """``omni-toolbox tune`` speed: the library call, the python-control import and the CLI end to end.
 
-Target: ``omni-toolbox tune`` with an uncertainty spec under 2 s.
+Targets: ``omni-toolbox tune`` with an uncertainty spec under 3 s (the certificate issue),
+``omni-toolbox tune --fastest`` under 10 s (the design issue), as processes.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ def _subprocess_seconds(args: list[str], repeat: int = 5) -> float:
 def run() -> list[Row]:
     """Median times of the design call (cold caches), the control import and the CLI."""
     from design import analysis, perturbation
+    from design import tune as tune_module
     from design.tune import tune as tune_design
     from design.uncertainty import UncertaintySpec
 
@@ -47,6 +49,7 @@ def run() -> list[Row]:
         analysis.l1_norm.cache_clear()
         perturbation._corner_scalars.cache_clear()
         perturbation._heading_tables.cache_clear()
+        tune_module._proof.cache_clear()
         tune_design(uncertainty=box, allow_saturation=True)
 
     library = median_seconds(cold_tune, repeat=5)
@@ -57,6 +60,7 @@ def run() -> list[Row]:
         analysis.l1_norm.cache_clear()
         perturbation._corner_scalars.cache_clear()
         perturbation._heading_tables.cache_clear()
+        tune_module._proof.cache_clear()
         tune_design(uncertainty=box, bound="layer", allow_saturation=True)
 
     layer = median_seconds(cold_layer, repeat=5)
@@ -79,6 +83,10 @@ def run() -> list[Row]:
             *_UNCERTIFIED,
         ]
     )
+    fastest = _subprocess_seconds(
+        [python, "-c", _ENTRY, "tune", "--uncertainty", str(_UNCERTAINTY), "--fastest", "--json"],
+        repeat=3,
+    )
     return [
         Row("design.tune.tune, cold caches", library, "s"),
         Row("design.tune.tune bound=layer, cold caches", layer, "s"),
@@ -88,12 +96,18 @@ def run() -> list[Row]:
             "omni-toolbox tune --uncertainty --json",
             cli,
             "s",
-            f"target < 2 s; {cli / import_control:.2f}x the control import",
+            f"target < 3 s; {cli / import_control:.2f}x the control import",
         ),
         Row(
             "omni-toolbox tune --uncertainty --bound layer",
             cli_layer,
             "s",
-            f"target < 2 s; {cli_layer / import_control:.2f}x the control import",
+            f"target < 3 s; {cli_layer / import_control:.2f}x the control import",
+        ),
+        Row(
+            "omni-toolbox tune --uncertainty --fastest --json",
+            fastest,
+            "s",
+            f"target < 10 s; {fastest / cli_layer:.2f}x one tune",
         ),
     ]
