@@ -13,6 +13,7 @@ The steps (each in its own module):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -303,6 +304,7 @@ def identify(
     fix: Mapping[str, float] | None = None,
     validate: Sequence[Log] = (),
     friction_speed: float | None = None,
+    delay: int = 0,
 ) -> Identification:
     """Identify the robot from logged runs (module docstring).
 
@@ -320,9 +322,23 @@ def identify(
     friction_speed : float, optional
         Rim speed of the smooth Coulomb model ``tanh(v/speed)``, m/s, if known;
         by default it is estimated (starting from the simulator's 0.01 m/s).
+    delay : int
+        Known input delay, samples: the voltage logged at sample ``k`` reaches
+        the motors at ``k + delay`` (a drive that applies the command one
+        control period late, say). The logs' voltages are shifted by it (zeros
+        before the first) before anything is fitted; the residual diagnostics
+        show whether a delay is left.
     """
     if not logs:
         raise LogError("identify needs at least one log")
+    shortest = min(log.n_samples for log in [*logs, *validate])
+    if isinstance(delay, bool) or not isinstance(delay, int) or not 0 <= delay < shortest // 10:
+        raise ParameterError(
+            f"--delay {delay!r}: expected a whole number of samples from 0 to "
+            f"{shortest // 10 - 1} (a tenth of the shortest log)"
+        )
+    if delay:
+        logs, validate = _delayed(logs, delay), _delayed(validate, delay)
     fixed = check_fixes(dict(fix or {}))
     if friction_speed is not None and not (math.isfinite(friction_speed) and friction_speed > 0):
         raise ParameterError(
@@ -423,7 +439,12 @@ def identify(
         validation_fit_percent=validation,
         validation=tuple(held),
         fixed=fixed,
-        assumptions=_assumptions(physical, fixed, currents, logs, robot, friction_speed, fit),
+        assumptions=_assumptions(physical, fixed, currents, logs, robot, friction_speed, fit)
+        + (
+            (f"input delay {delay} samples (given): u_i reaches the motors {delay} samples late",)
+            if delay
+            else ()
+        ),
         diagnostics=diagnose(entries, fits, validation, quantisers),
         logs=tuple(logs),
         validation_logs=tuple(validate),
@@ -440,6 +461,15 @@ def _quantiser(log: Log, simulated: Array) -> tuple[Array, float] | None:
         return None
     quantum = 2.0 * math.pi / log.counts_per_turn
     return simulated - 0.5 * quantum, quantum
+
+
+def _delayed(logs: Sequence[Log], delay: int) -> list[Log]:
+    """The logs with each voltage applied ``delay`` samples later (zeros before the first)."""
+    result = []
+    for log in logs:
+        shifted = np.vstack([np.zeros((delay, log.n_wheels)), log.voltage[:-delay]])
+        result.append(dataclasses.replace(log, voltage=shifted))
+    return result
 
 
 def _angles(log: Log) -> Array:

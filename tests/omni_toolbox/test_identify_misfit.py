@@ -413,3 +413,32 @@ def test_wrapped_counts_and_partial_currents_are_refused(
     )  # fmt: skip
     result = run("identify", str(played["a"]), str(with_currents), "--robot", str(played["guess"]))
     _one_error_line(result, "a.csv: no current columns i_1..i_n, but currents.csv has them")
+
+
+@pytest.mark.slow
+def test_known_input_delay_recovers_the_hidden_robot() -> None:
+    """The drives apply each command 2 samples late: a misfit without --delay; with it the
+    residuals are white again and the intervals cover the true robot."""
+    runs = []
+    for seed in (51, 52):
+        excitation = design_excitation(GUESS, duration=20, seed=seed)
+        late = np.vstack([np.zeros((2, 3)), excitation.voltage[:-2]])
+        log, _ = play(
+            excitation.t, late, robot=TRUE, sensing="encoder", seed=seed,
+            disturbances=[WheelFriction(coulomb=COULOMB)], name=f"late{seed}",
+        )  # fmt: skip
+        runs.append(Log(log.name, log.t, excitation.voltage, log.wheel_angle, log.counts_per_turn))
+    plain = identify(runs, robot=GUESS, fix={"mass": TRUE.mass})
+    assert plain.diagnostics.verdict == "misfit"
+    delayed = identify(runs, robot=GUESS, fix={"mass": TRUE.mass}, delay=2)
+    assert delayed.diagnostics.verdict == "consistent", delayed.diagnostics.summary()
+    for name in ("inertia", "torque_constant", "armature_resistance"):
+        low, high = delayed.ci95()[name]  # type: ignore[misc]
+        z = (delayed.parameters()[name] - float(getattr(TRUE, name))) / ((high - low) / (2 * Z95))
+        assert abs(z) < 3.5, (name, z)
+        low, high = plain.ci95()[name]  # type: ignore[misc]
+        assert not low <= float(getattr(TRUE, name)) <= high or name == "armature_resistance"
+    assert any("input delay 2 samples" in note for note in delayed.assumptions)
+    _one_error_line(run("identify", "--delay", "-1", "x.csv"), "--delay -1: expected")
+    with pytest.raises(ValueError, match="--delay 5000: expected a whole number of samples"):
+        identify(runs, robot=GUESS, delay=5000)

@@ -134,6 +134,14 @@ def _check_files(
     help="Rim speed of the smooth Coulomb model -F tanh(v / speed), m/s, if known; "
     "default: estimated.",
 )
+@click.option(
+    "--delay",
+    type=int,
+    default=0,
+    show_default=True,
+    help="Known input delay, samples: the logged u_i reach the motors this many samples "
+    "late (try it when the diagnostics say misfit).",
+)
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="One JSON object on stdout, nothing else.")
 def command(
@@ -145,6 +153,7 @@ def command(
     uncertainty_out: Path | None,
     plot_path: Path | None,
     friction_speed: float | None,
+    delay: int,
     force: bool,
     as_json: bool,
 ) -> None:
@@ -180,6 +189,8 @@ def command(
     )
     from omni_toolbox.identify.report import robot_text
 
+    if delay < 0:
+        raise ParameterError(f"--delay {delay}: expected a whole number of samples >= 0")
     guess = load_robot(robot)
     fixed = _parse_fix(fixes)
     outputs: dict[str, tuple[Path | None, tuple[str, ...], str]] = {
@@ -210,6 +221,7 @@ def command(
         fix=fixed,
         validate=held,
         friction_speed=friction_speed,
+        delay=delay,
     )
     notes: list[str] = []
     texts: dict[Path, str] = {}
