@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -273,6 +274,7 @@ def test_refused_before_any_work(played: dict[str, Path], tmp_path: Path) -> Non
     box = tmp_path / "box.toml"
     (tmp_path / "link.toml").symlink_to(box)
     (tmp_path / "fit.png").write_bytes(b"\x89PNG not really")
+    os.mkfifo(tmp_path / "pipe.csv")
     before = _hashes(played["root"]) | _hashes(tmp_path)
     cases = [
         (

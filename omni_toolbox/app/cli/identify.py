@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING
 
 import click
 
-from omni_toolbox.app.cli.options import force_option, load_robot, robot_option
+from omni_toolbox.app.cli.options import InputFile, force_option, load_robot, robot_option
 from omni_toolbox.exceptions import ParameterError
 
 if TYPE_CHECKING:
@@ -92,7 +92,7 @@ def _check_files(
 
 
 @click.command("identify")
-@click.argument("logs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.argument("logs", nargs=-1, required=True, type=InputFile("log"))
 @robot_option(help_text="Geometry (exact) and starting guesses (TOML); default: built-in robot.")
 @click.option(
     "--fix",
@@ -105,7 +105,7 @@ def _check_files(
     "--validate",
     "validation",
     multiple=True,
-    type=click.Path(path_type=Path),
+    type=InputFile("log"),
     help="Repeatable: a held-out log; its fit % is reported with the parameters held.",
 )
 @click.option(
