@@ -198,6 +198,8 @@ class OutputFolder:
     _written: dict[str, str] = field(default_factory=dict)
     _created: list[Path] = field(default_factory=list)
     _staging: Path | None = None
+    _staged: Path | None = None
+    """The temporary folder of the run, kept after :meth:`commit` for :meth:`moved`."""
     _lock: int | None = None
     _committed: bool = False
 
@@ -383,7 +385,7 @@ class OutputFolder:
                 raise OutputPathError(
                     f"{self.option} {self.destination}: cannot write there ({_reason(error)})"
                 ) from None
-            self._staging = staging
+            self._staging = self._staged = staging
             for name in self.names:
                 (staging / name).parent.mkdir(parents=True, exist_ok=True)
         except BaseException:
@@ -453,6 +455,21 @@ class OutputFolder:
                 "(use the OutputFolder in a with block, before commit)"
             )
         return self._staging
+
+    def moved(self, path: Path) -> Path:
+        """Where ``path``, written under the temporary folder, is after :meth:`commit`.
+
+        A path under the temporary folder becomes the same path under
+        :attr:`destination`; any other path is returned as it is. For records
+        made while the run wrote (a figure's path in a result), once committed.
+        """
+        path = Path(path)
+        if self._staged is None or not self._committed:
+            return path
+        try:
+            return self.destination / path.relative_to(self._staged)
+        except ValueError:
+            return path
 
     def target(self, name: str) -> Path:
         """Where ``name`` (one of :attr:`names`) is: under :attr:`path`."""

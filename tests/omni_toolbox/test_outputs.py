@@ -297,3 +297,14 @@ def test_an_input_the_run_would_write_is_refused_even_with_force(tmp_path: Path)
             "--out", out, ("Makefile",), force=True, inputs={"--robot": out / "Makefile"}
         )
     OutputFolder.prepare("--out", out, ("other.c",), inputs={"--robot": out / "Makefile"})
+
+
+def test_paths_recorded_during_the_run_map_to_the_destination(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    with OutputFolder.prepare("--out", out, ("c/a.txt",)) as folder:
+        written = folder.target("c/a.txt")
+        assert folder.moved(written) == written  # not yet committed
+        folder.write({"c/a.txt": lambda p: p.write_text("a")})
+        folder.commit()
+    assert folder.moved(written) == out / "c" / "a.txt"
+    assert folder.moved(tmp_path / "elsewhere") == tmp_path / "elsewhere"
