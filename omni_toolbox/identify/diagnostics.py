@@ -18,8 +18,10 @@ residual ``e_k = phi_sim + o - phi_measured`` (rad) and ``N`` samples:
 * **input-residual**: the cross-correlation ``rho_ue(tau)`` of each wheel's
   voltage ``u_j`` with the residual, ``tau = -K..K`` (``tau > 0``: the residual
   after the input), with its 99 % band ``+-2.576 sigma``, ``sigma^2 = (1/N)
-  sum_|k|<=M rho_u(k) rho_e(k)`` (Bartlett's formula for two independent series,
-  ``M`` = :data:`BAND_LAGS`; it reduces to ``1/N`` for a white residual); its test
+  sum_|k|<=M w_k^2 rho_u(k) rho_e(k)`` (Bartlett's formula for two independent
+  series, ``M`` = :data:`BAND_LAGS`, tapered by the Bartlett window ``w_k = 1 -
+  |k|/(M + 1)`` so that it cannot come out negative, and at least ``1/N``, its
+  value for a white residual); its test
   statistic is the largest ``|rho_ue(tau)| / sigma`` over the lags, with a
   Bonferroni p-value ``(2K + 1) P(|Z| > z)``;
 * the fit % of the wheel angles (estimation logs; held-out logs with the
@@ -240,9 +242,12 @@ def _test(
         )
         m = (len(auto_u) - 1) // 2
         width = min(m, len(auto_all) - 1)
-        # sum over k = -M..M of rho_u(k) rho_e(k): both are even in k.
-        product = auto_u[m : m + width + 1] * auto_all[: width + 1]
-        variance = max(float(product[0] + 2.0 * product[1:].sum()), 1e-12) / count
+        # sum over k = -M..M of w_k^2 rho_u(k) rho_e(k) (both even in k), w the Bartlett
+        # window: each windowed autocorrelation has a non-negative spectrum, so the sum
+        # (their spectra's inner product) cannot come out negative as the raw one can.
+        taper = (1.0 - np.arange(width + 1) / (width + 1.0)) ** 2
+        product = taper * auto_u[m : m + width + 1] * auto_all[: width + 1]
+        variance = max(float(product[0] + 2.0 * product[1:].sum()), 1.0) / count
         sigma = math.sqrt(variance)
         z = float(np.max(np.abs(cross)) / sigma) if np.any(cross) else 0.0
         crosses.append(cross)

@@ -120,6 +120,8 @@ def test_decimated_logs_are_a_misfit(played: dict[str, Path]) -> None:
     for reason in whiteness:
         assert reason["lag"] == 1 and reason["value"] > 0.5 > reason["band99"]
         assert reason["p_value"] < diagnostics["per_test_threshold"]
+    for reason in reasons:  # a band is never below the white residual's 2.576 / sqrt(N)
+        assert reason["band99"] >= 2.5758 / math.sqrt(4001) * (1 - 1e-6), reason
     # What the verdict warns of: the model's interval misses the truth by many sigmas.
     low, high = report["ci95"]["inertia"]
     z = (report["parameters"]["inertia"] - TRUE.inertia) / ((high - low) / (2 * Z95))
