@@ -263,7 +263,10 @@ def _limit_memory() -> None:
         pytest.param(
             row,
             id=row.id,
-            marks=[pytest.mark.xfail(strict=True, reason=row.fixed_in)] if row.fixed_in else [],
+            # A reader that loads /dev/zero takes up to 10 s to reach the memory limit.
+            marks=[pytest.mark.xfail(strict=True, reason=row.fixed_in), pytest.mark.slow]
+            if row.fixed_in
+            else [],
         )
         for row in DEV_ZERO
     ],
@@ -376,7 +379,25 @@ INTERRUPTIONS = [
         "casadi",
         1.0,
     ),
+    Interruption("excite-sigint", ("excite", "--duration", "20"), signal.SIGINT, "cpu", 0.5),
+    Interruption("play-sigterm", ("play", "{profile}", "--with-pose"), signal.SIGTERM, "cpu", 0.5),
+    Interruption("identify-sigint", ("identify", "{log}"), signal.SIGINT, "casadi", 1.0),
 ]
+"""Each ends with the signal; ``{profile}`` and ``{log}`` are those of :func:`logs`."""
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
+    """A 20 s excitation profile and the log of playing it, for play and identify."""
+    folder = tmp_path_factory.mktemp("logs")
+    profile, log = folder / "ex.csv", folder / "log.csv"
+    for args in (
+        ("excite", "--duration", "20", "--out", str(profile)),
+        ("play", str(profile), "--with-pose", "--out", str(log)),
+    ):
+        done = subprocess.run(_command(*args), capture_output=True, text=True, env=_env())
+        assert done.returncode == 0, done.stderr
+    return {"profile": str(profile), "log": str(log)}
 
 
 def _output(path: Path) -> str:
@@ -398,17 +419,25 @@ def _wait_until_ready(process: subprocess.Popen[bytes], case: Interruption, logs
     raise AssertionError(f"{case.id}: never ready")
 
 
+def args_need_logs(case: Interruption) -> bool:
+    """Whether ``case`` names the profile or the log of :func:`logs`."""
+    return any("{" in arg for arg in case.args)
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs /proc")
 @pytest.mark.parametrize("case", INTERRUPTIONS, ids=[case.id for case in INTERRUPTIONS])
 def test_a_signal_stops_the_command_within_2_s_in_one_line(
-    case: Interruption, tmp_path: Path
+    case: Interruption, tmp_path: Path, request: pytest.FixtureRequest
 ) -> None:
     work = tmp_path / "work"
     work.mkdir()
-    args = list(case.args)
-    if args[0] in ("export", "design"):
-        args += ["--out", str(work / "out")]
+    inputs = request.getfixturevalue("logs") if args_need_logs(case) else {}
+    args = [arg.format(**inputs) for arg in case.args]
+    outputs = {"export": "c", "design": "o", "excite": "x.csv", "play": "o.csv"}
+    outputs |= {"identify": "id.toml", "tune": "g.toml"}
+    if args[0] in outputs:
+        args += ["--out", str(work / outputs[args[0]])]
     with (tmp_path / "out").open("wb") as out, (tmp_path / "err").open("wb") as err:
         # A session of its own: Ctrl-C in a terminal reaches the whole process group
         # (the compilers too), and so does the signal here.
@@ -437,3 +466,66 @@ def test_a_signal_stops_the_command_within_2_s_in_one_line(
     if args[0] != "design":  # design's stderr holds its progress lines before the error
         assert len(stderr.strip().splitlines()) == 1, stderr
     assert "PASSED" not in stdout, stdout
+
+
+# -- the gate itself: a library that swallows the interrupt, once or always ---------------
+
+_SCRIPT = """
+import sys, time
+import click
+import omni_toolbox.app.cli as app
+
+@click.command("probe")
+def probe():
+    print("ready", flush=True)
+    if sys.argv[1] == "stubborn":
+        while True:  # a library that swallows every interrupt: only the deadline ends it
+            try:
+                time.sleep(1)
+            except KeyboardInterrupt:
+                pass
+    else:
+        try:
+            time.sleep(30)
+        except KeyboardInterrupt:
+            pass  # a library that swallows the interrupt
+        print("=> PASSED", flush=True)
+
+app.cli.get_command = lambda ctx, name: probe
+app.main(["probe"])
+"""
+
+
+@pytest.mark.parametrize(
+    ("mode", "signal_number"),
+    [("stubborn", signal.SIGINT), ("stubborn", signal.SIGTERM), ("swallow", signal.SIGINT)],
+)
+def test_the_deadline_and_a_swallowed_interrupt(
+    mode: str, signal_number: int, tmp_path: Path
+) -> None:
+    script = tmp_path / "probe.py"
+    script.write_text(_SCRIPT)
+    process = subprocess.Popen(
+        [sys.executable, str(script), mode],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=_env(),
+        cwd=tmp_path,
+    )
+    try:
+        assert process.stdout is not None
+        assert process.stdout.readline() == b"ready\n"
+        time.sleep(0.2)
+        start = time.monotonic()
+        process.send_signal(signal_number)
+        _, stderr = process.communicate(timeout=30)
+        elapsed = time.monotonic() - start
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert process.returncode == 128 + signal_number, stderr
+    assert stderr.decode().splitlines() == [INTERRUPTED[signal_number]]
+    assert elapsed < 2.0, f"took {elapsed:.2f} s to stop"
+    if mode == "stubborn":
+        assert elapsed > 1.0  # not before the deadline: it ended the command

@@ -24,9 +24,11 @@ package on the stack). An exception raised there is cleared by its C++ code
 (the command ran on and said PASSED) or turned into a ``SystemError`` or
 ``NotImplementedError`` (a traceback), so the signal is recorded and raised again
 every 20 ms until the bindings have returned. A command that is still running
-:data:`STOP_WITHIN` s after the first signal (a C++ computation that does not
-return, an exception swallowed by a library) prints the same one line and exits
-with the same status at once. Any exception that ends a command after a signal
+:data:`STOP_WITHIN` s after the first signal (an exception swallowed by a
+library, a clean-up that hangs) prints the same one line and exits with the same
+status at once. That deadline is a thread, so it runs once a C call holding
+Python's lock returns (CasADi's longest take about 0.5 s); C code that never
+returns is beyond it. Any exception that ends a command after a signal
 was received, and a command that returns after one, give the same line and status.
 """
 
@@ -50,8 +52,12 @@ from omni_toolbox.exceptions import OmniToolboxError
 
 __all__ = ["STOP_WITHIN", "Terminated", "cli", "main", "one_line"]
 
-STOP_WITHIN = 1.5
-"""Seconds after the first SIGINT or SIGTERM within which a command has stopped (:func:`main`)."""
+STOP_WITHIN = 1.2
+"""Seconds after the first SIGINT or SIGTERM within which a command has stopped (:func:`main`).
+
+The deadline's thread needs Python's lock, which a C++ call of CasADi may hold for
+up to about 0.5 s (measured on 2 loaded cores): 1.2 s keeps the whole under 2 s.
+"""
 
 _RETRY = 0.02
 """Seconds between attempts to raise a signal received while CasADi's bindings ran."""
@@ -142,12 +148,18 @@ class _SignalGate:
 
     ``received`` is the first signal's number, or None. The first signal also
     starts the deadline: a daemon thread that, :data:`STOP_WITHIN` s later, says
-    the one line (unless it was said) and ends the process with ``os._exit``.
+    the one line (unless it was said), stops the command's worker processes and
+    ends the process with ``os._exit``. The signal is seen by a watcher thread
+    reading the wakeup pipe (:func:`signal.set_wakeup_fd`), which the C handler
+    writes to even while the main thread runs C code, so the deadline starts from
+    the signal, not from when the main thread next runs Python.
     """
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
         self._finished = threading.Event()
+        self._wakeup: tuple[int, int] | None = None
+        self._previous_wakeup = -1
         self.reset()
 
     def reset(self) -> None:
@@ -159,9 +171,19 @@ class _SignalGate:
         self._finished.clear()
 
     def activate(self) -> None:
-        """Handle signals from now on (called with the handlers installed)."""
+        """Handle signals from now on (in the main thread, with the handlers installed)."""
         self.reset()
         self._active = True
+        read, write = os.pipe()
+        os.set_blocking(write, False)
+        try:
+            self._previous_wakeup = signal.set_wakeup_fd(write, warn_on_full_buffer=False)
+        except (ValueError, OSError):  # pragma: no cover - not the main thread, or no pipes
+            os.close(read)
+            os.close(write)
+            return
+        self._wakeup = (read, write)
+        threading.Thread(target=self._watch, args=(read,), name="signals", daemon=True).start()
 
     def deactivate(self, *, interrupted: bool) -> None:
         """The command has ended; keep the deadline running through an interrupted exit."""
@@ -169,6 +191,11 @@ class _SignalGate:
             self._active = False  # no retry after this (_retry holds the lock)
         if not interrupted:
             self._finished.set()
+        if self._wakeup is not None:
+            with contextlib.suppress(ValueError, OSError):
+                signal.set_wakeup_fd(self._previous_wakeup)
+            os.close(self._wakeup[1])  # the watcher reads the end of the pipe and stops
+            self._wakeup = None
 
     def interrupted(self) -> _Interrupted:
         """The exception that ends a command after the first signal received."""
@@ -183,11 +210,7 @@ class _SignalGate:
 
     def handle(self, number: int, frame: FrameType | None) -> None:
         """The signal handler: record, then raise now or as soon as CasADi has returned."""
-        if self.received is None:
-            self.received = number
-            threading.Thread(
-                target=self._deadline, name="omni-toolbox-deadline", daemon=True
-            ).start()
+        self._note(number)
         if self._raised or not self._active:
             return  # already stopping: let the clean-up run
         if _in_bindings(frame):
@@ -197,6 +220,27 @@ class _SignalGate:
             return
         self._raised = True
         raise Terminated() if self.received == signal.SIGTERM else KeyboardInterrupt()
+
+    def _note(self, number: int) -> None:
+        """Record the first signal and start its deadline (from the handler or the watcher)."""
+        with self._lock:
+            if self.received is not None or not self._active:
+                return
+            self.received = number
+        threading.Thread(target=self._deadline, name="deadline", daemon=True).start()
+
+    def _watch(self, read: int) -> None:
+        """Read the wakeup pipe: each byte is the number of a signal just received."""
+        try:
+            while data := os.read(read, 64):
+                for number in data:
+                    if number in _INTERRUPTED:
+                        self._note(number)
+        except OSError:  # pragma: no cover - the pipe closed under the read
+            pass
+        finally:
+            with contextlib.suppress(OSError):
+                os.close(read)
 
     def _retry(self) -> None:
         with self._lock:
@@ -210,7 +254,25 @@ class _SignalGate:
             message = self.interrupted().format_message()
             with contextlib.suppress(OSError):
                 os.write(2, f"error: {message}\n".encode())
-        os._exit(128 + self.received)
+        _exit_now(128 + self.received)
+
+
+def _exit_now(status: int) -> None:
+    """End the process with ``status`` now, without the interpreter's finalisation.
+
+    After an interruption the command has said its line; freeing CasADi's graphs
+    and the modules at exit can take a second, during which no thread runs.
+    Buffered output is flushed and worker processes (a campaign's) stopped first.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    multiprocessing = sys.modules.get("multiprocessing")
+    if multiprocessing is not None:
+        with contextlib.suppress(Exception):
+            for child in multiprocessing.active_children():
+                child.terminate()
+    os._exit(status)
 
 
 _GATE = _SignalGate()
@@ -331,23 +393,30 @@ def cli() -> None:
     """
 
 
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``omni-toolbox`` console script.
 
     SIGINT and SIGTERM are handled by :class:`_SignalGate` while the command runs
     (module docstring): :class:`KeyboardInterrupt` or :class:`Terminated` in the
     main thread, so that a campaign stops its workers and writes nothing more,
-    raised outside CasADi's bindings, and exit 130 or 143 within :data:`STOP_WITHIN` s.
+    raised outside CasADi's bindings, and exit 130 or 143 within :data:`STOP_WITHIN` s
+    (and the longest C++ call of CasADi, which holds Python's lock: about 0.5 s).
     """
-    numbers = (signal.SIGINT, signal.SIGTERM)
     in_main_thread = threading.current_thread() is threading.main_thread()
-    previous = {number: signal.getsignal(number) for number in numbers}
+    previous = {number: signal.getsignal(number) for number in _SIGNALS}
     if in_main_thread:
         _GATE.activate()
-        for number in numbers:
+        for number in _SIGNALS:
             signal.signal(number, _GATE.handle)
     try:
         cli.main(args=argv, prog_name="omni-toolbox")
+    except SystemExit as done:
+        if in_main_thread and _GATE.received is not None and isinstance(done.code, int):
+            _exit_now(done.code)  # interrupted: the line is said, nothing is left to do
+        raise
     finally:
         if in_main_thread:
             interrupted = _GATE.received is not None
