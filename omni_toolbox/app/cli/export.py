@@ -231,12 +231,15 @@ def command(
         written = {path.relative_to(result.directory).as_posix() for path in result.files}
         folder.record(sorted(written & set(names)))
         folder.commit()
-    result = dataclasses.replace(result, **_under(out, result.directory, result.files))  # type: ignore[arg-type]
+    kept = tuple(p for p in result.files if p.relative_to(result.directory).as_posix() in names)
+    result = dataclasses.replace(result, **_under(out, result.directory, kept))  # type: ignore[arg-type]
     unplanned = sorted(written - set(names))
     if unplanned:
-        # The export wrote a file the check above did not know of: say so, never silently.
+        # The export wrote a file the checks did not know of: only planned files move into place.
         click.echo(
-            f"note: the export also wrote {', '.join(unplanned)} (not in the manifest)", err=True
+            f"note: the export also made {', '.join(unplanned)}, outside its documented layout;"
+            " not kept",
+            err=True,
         )
     click.echo(f"wrote {result.api} ({real}) to {result.directory}:", err=as_json)
     for path in result.files:
