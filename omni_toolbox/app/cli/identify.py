@@ -118,14 +118,16 @@ def _check_files(
     "--uncertainty-out",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
-    help="Write an uncertainty TOML covering the 95 % intervals and the friction (for tune).",
+    help="Write an uncertainty TOML covering the 95 % intervals and the friction (for tune); "
+    "refused when the residual diagnostics say misfit.",
 )
 @click.option(
     "--plot",
     "plot_path",
     type=click.Path(dir_okay=False, path_type=Path),
     default=None,
-    help="Write measured against simulated wheel angles (.png, .pdf, .svg).",
+    help="Write measured against simulated wheel angles and the residual diagnostics "
+    "(.png, .pdf, .svg).",
 )
 @click.option(
     "--friction-speed",
