@@ -295,8 +295,9 @@ class Diagnostics:
         """One line: the verdict and its first reasons."""
         if not self.misfit:
             return (
-                f"consistent: residuals white and uncorrelated with the inputs "
-                f"({len(self.tests)} log-wheel pairs, family-wise level {ALPHA:g})"
+                "consistent: no test rejects (residuals as white as the encoders' quantisation "
+                f"leaves them, uncorrelated with the inputs; {len(self.tests)} log-wheel pairs, "
+                f"family-wise level {ALPHA:g})"
             )
         parts = [describe(reason) for reason in self.reasons[:3]]
         more = len(self.reasons) - len(parts)
