@@ -442,3 +442,33 @@ def test_an_interrupted_export_leaves_the_old_output_whole(tmp_path: Path) -> No
     if _whole(out) == "pid fixed":  # the signal came after the work, during the renames or after
         pytest.skip("the export had finished its work before the signal")
     assert _snapshot(tmp_path) == before  # the old output whole, no temporary folder left
+
+
+@pytest.mark.slow
+def test_an_interrupted_design_leaves_the_old_output_whole(tmp_path: Path) -> None:
+    # An earlier design's output, as its manifest records it (a whole run takes minutes).
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "gains.toml").write_text(GAINS_TOML)
+    (out / "report.md").write_text("# the old report\n")
+    files = {name: _sha((out / name).read_bytes()) for name in ("gains.toml", "report.md")}
+    (out / MANIFEST_NAME).write_text(json.dumps({"generator": "omni-toolbox", "files": files}))
+    before = _snapshot(tmp_path)
+    run = subprocess.Popen(
+        _command("design", "--out", str(out)),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env=_env(),
+    )
+    deadline = time.monotonic() + 120
+    # Stop it once the new gains are written (into the temporary folder), before the report.
+    while not list(out.glob(f"{STAGING_PREFIX}*/gains.toml")):
+        assert run.poll() is None, run.communicate()[1].decode()
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    run.send_signal(signal.SIGTERM)
+    status = run.wait(timeout=30)
+    error = run.communicate()[1].decode()
+    assert status == 128 + signal.SIGTERM, error
+    assert error.strip().splitlines()[-1].startswith("error: interrupted by SIGTERM")
+    assert _snapshot(tmp_path) == before  # old gains beside the old report; nothing left over
