@@ -10,7 +10,8 @@ alarm instead of hanging.
 
 Then the folder commands as wholes (``app.manifest``): stale files of an
 earlier export removed and the user's kept, hard-linked copies of old output
-untouched, two exports into one folder at once, and an export interrupted while
+untouched, a locked folder, two exports into one folder at once, and an export and a
+design interrupted while
 it works leaving the old output whole.
 """
 
