@@ -10,9 +10,8 @@ alarm instead of hanging.
 
 Then the folder commands as wholes (``app.manifest``): stale files of an
 earlier export removed and the user's kept, hard-linked copies of old output
-untouched, a locked folder, two exports into one folder at once, and an export and a
-design interrupted while
-it works leaving the old output whole.
+untouched, a locked folder, two exports into one folder at once, and an export
+and a design interrupted while they work leaving the old output whole.
 """
 
 from __future__ import annotations
