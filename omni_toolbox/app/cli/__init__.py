@@ -184,6 +184,10 @@ class _SignalGate:
             return
         self._wakeup = (read, write)
         threading.Thread(target=self._watch, args=(read,), name="signals", daemon=True).start()
+        if not _GATE_FORKS:
+            # A forked worker's signals are its own, not a stop of the command.
+            os.register_at_fork(after_in_child=_forget_wakeup)
+            _GATE_FORKS.append(True)
 
     def deactivate(self, *, interrupted: bool) -> None:
         """The command has ended; keep the deadline running through an interrupted exit."""
@@ -276,6 +280,24 @@ def _exit_now(status: int) -> None:
 
 
 _GATE = _SignalGate()
+_GATE_FORKS: list[bool] = []  # whether _forget_wakeup is registered for forks
+
+
+def _forget_wakeup() -> None:
+    """In a forked child: its signals are its own, with Python's default handlers.
+
+    The child stops writing to the command's wakeup pipe, and Ctrl-C and SIGTERM
+    act in it as in any process (``terminate()`` ends a worker).
+    """
+    with contextlib.suppress(ValueError, OSError):
+        signal.set_wakeup_fd(-1)
+        for number, default in (
+            (signal.SIGINT, signal.default_int_handler),
+            (signal.SIGTERM, signal.SIG_DFL),
+        ):
+            if signal.getsignal(number) == _GATE.handle:
+                signal.signal(number, default)
+    _GATE.reset()
 
 
 def _signalled(run: Any, ctx: click.Context) -> Any:
