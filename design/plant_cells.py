@@ -84,9 +84,14 @@ def _axis_values(robot: RobotParams) -> Array:
 
 
 def plant_cells(
-    robot: RobotParams, uncertainty: UncertaintySpec, *, cell_width: float = CELL_LOG_WIDTH
+    robot: RobotParams,
+    uncertainty: UncertaintySpec,
+    *,
+    cell_width: float = CELL_LOG_WIDTH,
+    max_side: int = MAX_CELLS,
 ) -> tuple[Cells, Cells]:
-    """The cells of the ``xy`` and ``theta`` axes (module docstring)."""
+    """The cells of the ``xy`` and ``theta`` axes (module docstring), at most ``max_side``
+    per side of the grid."""
     if not model.has_balanced_layout(robot):
         raise SpecError(
             "the sampled certificate needs a balanced wheel layout (three wheels 120 deg apart, "
@@ -116,7 +121,13 @@ def plant_cells(
         generators = np.array([0.5 * (h[axis] - lo[axis]) for lo, h in zip(low, high, strict=True)])
         damping_hat = float(alpha_hat[axis] * gram[axis])
         result.append(
-            _grid(centre, generators.reshape(-1, 2), cell_width, damping_hat, float(inverse[axis]))
+            _grid(
+                centre,
+                generators.reshape(-1, 2),
+                (cell_width, max_side),
+                damping_hat,
+                float(inverse[axis]),
+            )
         )
     return result[0], result[1]
 
@@ -144,11 +155,17 @@ def _check_monomial(
 
 
 def _grid(
-    centre: Array, generators: Array, width: float, nominal_damping: float, inverse: float
+    centre: Array,
+    generators: Array,
+    size: tuple[float, int],
+    nominal_damping: float,
+    inverse: float,
 ) -> Cells:
-    """Cells of the bounding rectangle of the zonotope that meet it (module docstring)."""
+    """Cells of the bounding rectangle of the zonotope that meet it (module docstring);
+    ``size`` is the target cell width in log and the most cells per side."""
+    width, most = size
     half = np.sum(np.abs(generators), axis=0)  # (2,)
-    sides = [max(1, min(MAX_CELLS, math.ceil(2.0 * h / width))) for h in half]
+    sides = [max(1, min(most, math.ceil(2.0 * h / width))) for h in half]
     edges = [np.linspace(-h, h, n + 1) for h, n in zip(half, sides, strict=True)]
     mids = [0.5 * (e[1:] + e[:-1]) for e in edges]
     cell_half = np.array([h / n for h, n in zip(half, sides, strict=True)])

@@ -73,14 +73,14 @@ from scipy.fft import irfft, next_fast_len, rfft
 
 from design.certificate import VoltageNeed, _band_peak
 from design.intersample import intersample_bounds
-from design.plant_cells import Cells, plant_cells
+from design.plant_cells import MAX_CELLS, Cells, plant_cells
 from design.transient import STEADY_WINDOW, ScenarioSamples, expm_small
 from omni_toolbox import model
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import UncertaintySpec
 
-__all__ = ["TIMING", "SampledBound", "sampled_bound"]
+__all__ = ["CELL_SAMPLE_BUDGET", "MAX_PROOF_SAMPLES", "TIMING", "SampledBound", "sampled_bound"]
 
 Array = npt.NDArray[np.float64]
 
@@ -92,6 +92,14 @@ _INFLATE = 1e-3
 _ROUNDOFF = 1e-9
 """Relative slack on every FFT convolution (its round-off is ~1e-15 of the largest term)."""
 _ITERATIONS = 200
+
+MAX_PROOF_SAMPLES = 100_000
+"""Most samples per design scenario the proof runs over (25 kHz over the paper's 4 s)."""
+
+CELL_SAMPLE_BUDGET = 650_000
+"""Grid cells per side are cut to ``sqrt(budget / samples)`` (at most
+:data:`~design.plant_cells.MAX_CELLS`): memory and time grow with cells times samples.
+Fewer cells give a sound but looser bound."""
 _S, _E, _DE, _V = range(4)  # outputs of the loop: s, e, e', v
 
 
@@ -336,13 +344,24 @@ def sampled_bound(
     cases: Sequence[ScenarioSamples],
 ) -> SampledBound:
     """The certificate's bounds for the design scenarios ``cases`` (module docstring)."""
-    xy, theta = plant_cells(robot, uncertainty)
     counts = [math.floor(c.scenario.duration / sample_time + 1e-9) + 1 for c in cases]
     longest = max(counts)
-    loops = [
-        _loop(xy if i < 2 else theta, pd[i][0], pd[i][1], sample_time, kappa, longest)
-        for i in range(3)
-    ]
+    if longest > MAX_PROOF_SAMPLES:
+        raise SpecError(
+            f"the sampled proof runs over at most {MAX_PROOF_SAMPLES:,} samples per design "
+            f"scenario, and {max(cases, key=lambda c: c.scenario.duration).scenario.name} has "
+            f"{longest:,} at {1.0 / sample_time:g} Hz; certify at a lower --sample-rate"
+        )
+    side = max(1, min(MAX_CELLS, math.isqrt(CELL_SAMPLE_BUDGET // longest)))
+    xy, theta = plant_cells(robot, uncertainty, max_side=side)
+    built: dict[tuple[int, float, float], _Loop] = {}
+    loops = []
+    for i in range(3):
+        cells = xy if i < 2 else theta
+        key = (id(cells), pd[i][0], pd[i][1])  # x and y share theirs when their gains agree
+        if key not in built:
+            built[key] = _loop(cells, pd[i][0], pd[i][1], sample_time, kappa, longest)
+        loops.append(built[key])
     loads = (uncertainty.force, uncertainty.force, uncertainty.torque)
     surface, known_peak = np.zeros(3), np.zeros(3)
     peak, steady = np.zeros(3), np.zeros(3)

@@ -409,4 +409,25 @@ def run_pipeline(
         folder.write({"report.md": lambda path: write_report(result, path)})
         seconds["report"] = time.perf_counter() - start
         folder.commit()
-    return dataclasses.replace(result, report=folder.target("report.md"))
+    # The run wrote into a temporary folder (app.manifest): its paths, moved into place.
+    moved = folder.moved
+    cases = [
+        dataclasses.replace(
+            case,
+            figure=moved(case.figure),
+            signals_figure=moved(case.signals_figure),
+            csv=moved(case.csv),
+        )
+        for case in result.cases
+    ]
+    exports = [
+        dataclasses.replace(report, directory=moved(Path(report.directory)))
+        for report in result.exports
+    ]
+    return dataclasses.replace(
+        result,
+        out_dir=folder.path,
+        cases=cases,
+        exports=exports,
+        report=folder.target("report.md"),
+    )
