@@ -138,7 +138,15 @@ REMEDY = (
 
 class NotCertifiedError(SpecError):
     """:func:`tune` refused a design because it is not certified (the drives saturate, or the
-    proof does not apply); a spec the options refuse outright is a plain SpecError."""
+    proof does not apply); a spec the options refuse outright is a plain SpecError.
+
+    ``proof`` is False when the sampled proof does not apply at all (the layout, the
+    trajectory or the sample count), so that no other bandwidth can certify either.
+    """
+
+    def __init__(self, message: str, *, proof: bool = True) -> None:
+        super().__init__(message)
+        self.proof = proof
 
 
 def tune(
@@ -466,7 +474,9 @@ def _choose(
     # A bound whose own assumptions fail is no design at all: prefer those that only saturate.
     best = min(tried, key=lambda c: (c.certificate.refused, max(c.need.voltage_needed)))
     if not allow_saturation:
-        raise NotCertifiedError(f"{_reasons(rejected)}; {REMEDY}")
+        proof = not isinstance(setting.sampled, str)
+        remedy = REMEDY if proof else "--allow-saturation writes the design, not certified"
+        raise NotCertifiedError(f"{_reasons(rejected)}; {remedy}", proof=proof)
     rejected = [(name, why) for name, why in rejected if name != best.bound]
     why = (
         "given (--bound), not certified"

@@ -212,6 +212,8 @@ def command(
         try:
             design = tune(spec=spec, allow_saturation=allow_saturation, **options)
         except NotCertifiedError as error:
+            if not error.proof:  # no bandwidth can help: the proof itself does not apply
+                raise SpecError(str(error)) from None
             raise SpecError(f"{error}; {_fix(spec, options, search_fastest)}") from None
     if out is not None:
         atomic_write(out, design.gains.to_toml, option="--out")
