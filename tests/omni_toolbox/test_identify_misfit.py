@@ -410,10 +410,10 @@ def test_wrapped_counts_and_partial_currents_are_refused(
         "wrapped or glitched counter",
     )  # fmt: skip
     with_currents = tmp_path / "currents.csv"
-    rows = np.loadtxt(played["b"], delimiter=",", skiprows=1)
+    table = np.loadtxt(played["b"], delimiter=",", skiprows=1)
     write_log(
-        with_currents, rows[:, 0], rows[:, 1:4], counts=rows[:, 4:7].astype(np.int64),
-        current=rows[:, 1:4] / TRUE.armature_resistance,
+        with_currents, table[:, 0], table[:, 1:4], counts=table[:, 4:7].astype(np.int64),
+        current=table[:, 1:4] / TRUE.armature_resistance,
     )  # fmt: skip
     result = run("identify", str(played["a"]), str(with_currents), "--robot", str(played["guess"]))
     _one_error_line(result, "a.csv: no current columns i_1..i_n, but currents.csv has them")
