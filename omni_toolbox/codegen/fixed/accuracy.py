@@ -63,11 +63,13 @@ class Accuracy:
         ``max |V_fixed - V_double|`` over :data:`SEQUENCE_ROWS` random sequences of
         :data:`SEQUENCE_STEPS` samples, V (module docstring).
     held_voltage : float
-        The same after :data:`HELD_STEPS` samples of held inputs (most of them clamp a
+        ``state_voltage`` after :data:`HELD_STEPS` samples of held inputs (most of them clamp a
         wheel): how the integral drifts under a long saturation. Not part of
         :attr:`worst`: it grows with the time held.
     s_over_phi : float or None
         ``max |s_fixed - s_double| / Phi`` (ISMC), else None.
+    held_seconds : float
+        How long the held measurement holds its inputs, ``HELD_STEPS T_s``, s.
     samples, seed : int
         The inputs it was measured on.
     inputs : tuple of int arrays
@@ -85,6 +87,7 @@ class Accuracy:
     sequence_voltage: float
     held_voltage: float
     s_over_phi: float | None
+    held_seconds: float
     samples: int
     seed: int
     inputs: tuple[IntArray, IntArray, IntArray, IntArray]
@@ -119,8 +122,8 @@ class Accuracy:
         return (
             f"max |dV| {self.voltage * 1e3:.2f} mV (state error: {self.state_voltage * 1e3:.2f}"
             f" mV; over {SEQUENCE_ROWS} sequences of {SEQUENCE_STEPS} samples:"
-            f" {self.sequence_voltage * 1e3:.2f} mV; after {HELD_STEPS} held samples:"
-            f" {self.held_voltage * 1e3:.2f} mV){s}"
+            f" {self.sequence_voltage * 1e3:.2f} mV; after {HELD_STEPS} held samples"
+            f" ({self.held_seconds:g} s): {self.held_voltage * 1e3:.2f} mV){s}"
             f" against the double law over {self.samples:,} random inputs of the range"
             f" (seed {self.seed})"
         )
@@ -255,6 +258,7 @@ def measure(
         sequence_voltage=_sequences(law, robot, gains, seed),
         held_voltage=_held(law, robot, gains, seed),
         s_over_phi=s_over_phi,
+        held_seconds=HELD_STEPS * gains.sample_time,
         samples=samples,
         seed=seed,
         inputs=ints,
