@@ -51,13 +51,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
-
-if TYPE_CHECKING:
-    from design.sampled import SampledBound
 
 from design.transient import STEADY_WINDOW, ScenarioSamples
 from omni_toolbox import model
@@ -74,6 +71,20 @@ __all__ = [
 Array = npt.NDArray[np.float64]
 
 _UNITS = ("m/s^2", "m/s^2", "rad/s^2")
+
+
+class Proof(Protocol):
+    """What the certificate line quotes of the proof (``design.sampled.SampledBound``)."""
+
+    @property
+    def steady_error(self) -> tuple[float, float, float]:
+        """Proven ``|e|`` over the last second, m, m, rad."""
+        ...  # pragma: no cover - protocol
+
+    @property
+    def timing(self) -> str:
+        """The timing the proof covers."""
+        ...  # pragma: no cover - protocol
 
 
 @dataclass(frozen=True, slots=True)
@@ -253,7 +264,7 @@ def certify(
     bound: str,
     voltage: float | None = None,
     refusal: str | None = None,
-    sampled: SampledBound | None = None,
+    sampled: Proof | None = None,
 ) -> Certificate:
     """The :class:`Certificate` of a design whose worst-case voltages are ``need``.
 

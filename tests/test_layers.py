@@ -3,8 +3,8 @@
 Layers (bottom to top):
 
 * **core**: ``omni_toolbox`` itself and its modules ``conventions, exceptions,
-  params, gains, uncertainty, tomlio, model, trajectories, scenarios,
-  signals``; it imports only core;
+  params, gains, certificate_seal, uncertainty, tomlio, model, trajectories,
+  scenarios, signals``; it imports only core;
 * **derivation**, **design** and the **runtime** (every other ``omni_toolbox``
   module below the application): three siblings that import core and
   themselves, never each other;
@@ -41,6 +41,7 @@ CORE = frozenset(
         "exceptions",
         "params",
         "gains",
+        "certificate_seal",
         "uncertainty",
         "tomlio",
         "model",
