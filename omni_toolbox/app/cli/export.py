@@ -322,6 +322,7 @@ def _export_fixed(
     """``--real fixed``: the integer-only export (:mod:`omni_toolbox.codegen.fixed`)."""
     from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET
     from omni_toolbox.codegen.fixed.export import export_fixed, fixed_file_names
+    from omni_toolbox.codegen.fixed.limits import RANGE_OPTIONS
     from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR
     from omni_toolbox.codegen.fixed.verify import verify_fixed
 
@@ -331,19 +332,20 @@ def _export_fixed(
     prepared = OutputFolder.prepare("--out", out, names, force=force, inputs=inputs, owner="export")
     with prepared as folder:
         staging = folder.path
-        result = export_fixed(
-            params,  # type: ignore[arg-type]
-            gains,
-            staging,
-            kind=controller,
-            prefix=prefix,
-            parameters=parameters,  # type: ignore[arg-type]
-            parameter_range=DEFAULT_FACTOR if parameter_range is None else parameter_range,
-            lowering=lowering,  # type: ignore[arg-type]
-            robot_source=robot_source,
-            gains_source=gains_source,
-            **ranges,  # type: ignore[arg-type]
-        )
+        with options_named(RANGE_OPTIONS):  # errors name the options as typed
+            result = export_fixed(
+                params,  # type: ignore[arg-type]
+                gains,
+                staging,
+                kind=controller,
+                prefix=prefix,
+                parameters=parameters,  # type: ignore[arg-type]
+                parameter_range=DEFAULT_FACTOR if parameter_range is None else parameter_range,
+                lowering=lowering,  # type: ignore[arg-type]
+                robot_source=robot_source,
+                gains_source=gains_source,
+                **ranges,  # type: ignore[arg-type]
+            )
         folder.record(names)
         folder.commit()
     result = dataclasses.replace(result, **_under(out, result.directory, result.files))  # type: ignore[arg-type]
@@ -357,7 +359,7 @@ def _export_fixed(
     accuracy = result.accuracy
     click.echo(f"fixed point: {accuracy.line()}")
     if not accuracy.meets_target:
-        figure = "max |dV|" if accuracy.voltage >= accuracy.state_voltage else "the state error"
+        figure = accuracy.worst_name
         remedy = (
             "even with the precise lowering; narrow the declared ranges (--pose-range,"
             " --error-range, --velocity-range, --acceleration-range, --parameter-range)"
