@@ -529,3 +529,15 @@ def test_the_deadline_and_a_swallowed_interrupt(
     assert elapsed < 2.0, f"took {elapsed:.2f} s to stop"
     if mode == "stubborn":
         assert elapsed > 1.0  # not before the deadline: it ended the command
+
+
+def test_a_profile_with_a_byte_order_mark_is_played(tmp_path: Path) -> None:
+    # Spreadsheet programs write a UTF-8 BOM before the header; it is not part of 't'.
+    rows = "".join(f"{k / 1000:.3f},1.0,0.5,-1.0\n" for k in range(300))
+    profile = tmp_path / "bom.csv"
+    profile.write_bytes(b"\xef\xbb\xbf" + ("t,u_1,u_2,u_3\n" + rows).encode())
+    log = tmp_path / "log.csv"
+    result = CliRunner().invoke(cli, ["play", str(profile), "--out", str(log)])
+    assert result.exit_code == 0, result.stderr
+    assert log.read_text().startswith("t,u_1,u_2,u_3,")
+    assert len(log.read_text().splitlines()) == 301  # the header and every sample

@@ -125,22 +125,29 @@ _INTERRUPTED: dict[int, type[_Interrupted]] = {
 }
 
 
-def _in_bindings(frame: FrameType | None) -> bool:
-    """Whether ``frame`` or one of its callers is CasADi's Python code, or a finalizer.
+def _in_bindings(frame: FrameType | None) -> tuple[bool, FrameType | None]:
+    """Whether ``frame`` or a caller is CasADi's Python code or a finalizer; and who called it.
 
     An exception raised there may be cleared by C++ code or turned into another
     (``SystemError``, ``NotImplementedError``); a finalizer (``__del__``) only
-    prints it. CasADi's package directory is looked up once it is imported.
+    prints it. The second item is the frame that called the outermost such frame
+    (None when there is none): the first place where raising is safe again.
+    CasADi's package directory is looked up once it is imported.
     """
     casadi = sys.modules.get("casadi")
     origin = getattr(casadi, "__file__", None)
     root = os.path.dirname(origin) + os.sep if origin else None
+    inside, caller = False, None
     while frame is not None:
         code = frame.f_code
         if code.co_name == "__del__" or (root is not None and code.co_filename.startswith(root)):
-            return True
+            inside, caller = True, frame.f_back
         frame = frame.f_back
-    return False
+    return inside, caller
+
+
+def _no_trace(frame: FrameType, event: str, arg: object) -> None:
+    """The global trace function while a caller frame is armed: trace no new frame."""
 
 
 class _SignalGate:
@@ -166,6 +173,7 @@ class _SignalGate:
         """Forget any signal: a new command starts (:func:`main`)."""
         self.received: int | None = None
         self._raised = False
+        self._armed = False
         self._said = False
         self._active = False
         self._finished.clear()
@@ -217,13 +225,49 @@ class _SignalGate:
         self._note(number)
         if self._raised or not self._active:
             return  # already stopping: let the clean-up run
-        if _in_bindings(frame):
-            retry = threading.Timer(_RETRY, self._retry)
+        inside, caller = _in_bindings(frame)
+        if inside:
+            if caller is not None:
+                self._arm(caller)
+            retry = threading.Timer(_RETRY, self._retry)  # in case the caller runs no line
             retry.daemon = True
             retry.start()
             return
+        self._raise()
+
+    def _raise(self) -> None:
         self._raised = True
+        if self._armed:
+            sys.settrace(None)  # another tracer (a debugger, coverage) is left alone otherwise
         raise Terminated() if self.received == signal.SIGTERM else KeyboardInterrupt()
+
+    def _arm(self, caller: FrameType) -> None:
+        """Raise at the next line ``caller`` runs: the moment CasADi's call has returned.
+
+        A trace function on that frame alone (the global one traces nothing new), so
+        the interruption comes at once rather than at the next retry that happens to
+        find the main thread outside CasADi (loops of small CasADi calls made that
+        take a second).
+        """
+
+        def trace(frame: FrameType, event: str, arg: object) -> Any:
+            if self._raised or not self._active:
+                return None
+            if event == "line":
+                self._raise()
+            if event == "return" and frame.f_back is not None:
+                # A lambda returns without another line: raise in the frame it returns to.
+                inside, caller = _in_bindings(frame.f_back)
+                target = caller if inside else frame.f_back
+                if target is not None:
+                    self._arm(target)
+            return trace
+
+        caller.f_trace = trace
+        caller.f_trace_lines = True
+        if not self._armed:
+            sys.settrace(_no_trace)
+            self._armed = True
 
     def _note(self, number: int) -> None:
         """Record the first signal and start its deadline (from the handler or the watcher)."""
