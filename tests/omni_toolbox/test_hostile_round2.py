@@ -356,7 +356,7 @@ INTERRUPTIONS = [
             "wrote omni_ismc",
             after,
         )
-        for after in (0.3, 2.0, 4.5)
+        for after in (0.3, 1.2, 2.2)
     ),
     *(
         Interruption(
@@ -381,7 +381,7 @@ INTERRUPTIONS = [
     ),
     Interruption("excite-sigint", ("excite", "--duration", "20"), signal.SIGINT, "cpu", 0.5),
     Interruption("play-sigterm", ("play", "{profile}", "--with-pose"), signal.SIGTERM, "cpu", 0.5),
-    Interruption("identify-sigint", ("identify", "{log}"), signal.SIGINT, "casadi", 1.0),
+    Interruption("identify-sigint", ("identify", "{log}"), signal.SIGINT, "cpu", 0.5),
 ]
 """Each ends with the signal; ``{profile}`` and ``{log}`` are those of :func:`logs`."""
 
