@@ -1,11 +1,15 @@
 """The plants of an uncertainty box as the boundary-layer loop sees them: cells of ``(r, a)``.
 
-For a balanced layout (:func:`omni_toolbox.model.has_balanced_layout`: three wheels 120
-deg apart, four at 90 deg, ...; eq. (9)) each world axis ``i`` of a plant is
-``P_i'' = -a_i P_i' + (B_w U_C)_i + h_i F_i`` with ``a_i`` constant, and the
-nominal allocation of eq. (35) gives ``B_w(theta) B_w^+(theta_k) = diag(r) R(theta -
-theta_k)`` with ``r_i = beta_i / beta_hat_i`` (:func:`design.perturbation._scalars`).
-``x`` and ``y`` share ``(r, a)``; ``theta`` has its own.
+For any wheel layout, eq. (9) has ``A_w(theta) = R(theta) A_b R(theta)^T`` and
+``B_w(theta) = R(theta) B_b``, and the nominal allocation of eq. (35) gives
+``B_w(theta) B_w^+(theta_k) = diag(r) R(theta - theta_k)`` exactly, with ``r_i =
+beta_i / beta_hat_i`` (:func:`design.perturbation._scalars`): the wheel matrix cancels
+(``B_b B_b^+ = I``) and ``x``, ``y`` share ``r``. The damping splits into a per-axis
+part, ``a_xy`` (half the trace of the x-y block of ``-A_b``) and ``a_theta``, and a
+residual ``E(theta) = A_w(theta) + diag(a)`` that turns with the heading
+(:func:`layout_residual`); ``E = 0`` for a balanced layout
+(:func:`omni_toolbox.model.has_balanced_layout`: three wheels 120 deg apart, four at
+90 deg, ...), and the certificate carries it as a bounded disturbance otherwise.
 
 **Correlated ranges, exactly.** ``r_i`` and ``a_i`` are monomials in the
 uncertain parameters (mass, inertia, ``K_t`` with ``K_b``, ``R_a``, ``R_w``), so
@@ -38,7 +42,14 @@ from omni_toolbox.exceptions import SpecError
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import RELATIVE_PARAMETERS, UncertaintySpec
 
-__all__ = ["CELL_LOG_WIDTH", "MAX_CELLS", "Cells", "plant_cells"]
+__all__ = [
+    "CELL_LOG_WIDTH",
+    "MAX_CELLS",
+    "Cells",
+    "LayoutResidual",
+    "layout_residual",
+    "plant_cells",
+]
 
 Array = npt.NDArray[np.float64]
 
@@ -75,12 +86,61 @@ class Cells:
         return int(self.ratio.size)
 
 
+def _dampings(robot: RobotParams) -> Array:
+    """``a`` per axis: the rotation-invariant part of ``-A_w``, ``(a_xy, a_xy, a_theta)``.
+
+    ``A_w(theta) = R A_b R^T`` (eq. (9)); its x-y block is ``-a_xy I`` plus a part that
+    turns with the heading (:func:`layout_residual`), zero for a balanced layout.
+    """
+    damping, _ = model.dynamics_matrices(robot, 0.0)
+    planar = -0.5 * (damping[0, 0] + damping[1, 1])
+    return np.array([planar, planar, -damping[2, 2]])
+
+
 def _axis_values(robot: RobotParams) -> Array:
     """``[[log r, log a] for x, y, theta]`` of one robot against the nominal of ``robot``."""
-    alpha, beta, _ = _scalars(robot)
-    wheels = model.wheel_matrix(robot)
-    gram = np.diag(wheels @ wheels.T)
-    return np.stack([np.log(beta), np.log(alpha * gram)], axis=-1)  # (3, 2)
+    _, beta, _ = _scalars(robot)
+    return np.stack([np.log(beta), np.log(_dampings(robot))], axis=-1)  # (3, 2)
+
+
+def _residual(robot: RobotParams) -> Array:
+    """Entrywise bound over every heading of ``E(theta) = A_w(theta) + diag(a)`` (3, 3).
+
+    With ``S`` the x-y block of ``A_b = A_w(0)``: ``R S R^T - (tr S / 2) I`` is the skew
+    part ``w J`` (it commutes with ``R``) plus ``R D R^T`` with ``D`` symmetric and
+    traceless, whose entries stay within ``hypot((S_xx - S_yy)/2, (S_xy + S_yx)/2)``;
+    the x-y/theta entries are ``R A_b[:2, 2]`` and ``A_b[2, :2] R^T``, within the norms
+    of those vectors; ``E_theta,theta = 0``.
+    """
+    damping, _ = model.dynamics_matrices(robot, 0.0)
+    block = damping[:2, :2]
+    deviatoric = math.hypot(0.5 * (block[0, 0] - block[1, 1]), 0.5 * (block[0, 1] + block[1, 0]))
+    skew = abs(0.5 * (block[1, 0] - block[0, 1]))
+    column = float(np.hypot(*damping[:2, 2]))
+    row = float(np.hypot(*damping[2, :2]))
+    return np.array(
+        [
+            [deviatoric, deviatoric + skew, column],
+            [deviatoric + skew, deviatoric, column],
+            [row, row, 0.0],
+        ]
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class LayoutResidual:
+    """What of ``A_w`` the per-axis cells leave out (module docstring), (3, 3) each."""
+
+    plant: Array
+    """Bound of ``|E_ij(theta)|`` over every heading and every plant of the box, 1/s."""
+    nominal: Array
+    """The same for the controller's nominal ``A_w`` (eq. (35) compensates with it), 1/s."""
+
+
+def layout_residual(robot: RobotParams, uncertainty: UncertaintySpec) -> LayoutResidual:
+    """:class:`LayoutResidual` of the box: entries are monomials, so their maxima are at corners."""
+    corners = np.max([_residual(c) for c in uncertainty.corners(robot)], axis=0)
+    return LayoutResidual(plant=corners, nominal=_residual(robot))
 
 
 def plant_cells(
@@ -92,12 +152,6 @@ def plant_cells(
 ) -> tuple[Cells, Cells]:
     """The cells of the ``xy`` and ``theta`` axes (module docstring), at most ``max_side``
     per side of the grid."""
-    if not model.has_balanced_layout(robot):
-        raise SpecError(
-            "the sampled certificate needs a balanced wheel layout (three wheels 120 deg apart, "
-            "four at 90 deg, ...: A_w diagonal and constant, eq. (9)); other layouts are not "
-            "certified yet"
-        )
     nominal = _axis_values(robot)
     active = [name for name in RELATIVE_PARAMETERS if getattr(uncertainty, name) > 0.0]
     low = [_axis_values(uncertainty.perturb(robot, {name: -1.0})) - nominal for name in active]
@@ -108,9 +162,7 @@ def plant_cells(
     inverse = np.max(
         [_scalars(c)[2] for c in uncertainty.corners(robot)], axis=0
     )  # h at the corners
-    alpha_hat, _, _ = _scalars(robot)
-    wheels = model.wheel_matrix(robot)
-    gram = np.diag(wheels @ wheels.T)
+    damping_nominal = _dampings(robot)
     result = []
     for axis in (0, 2):
         centre = nominal[axis] + sum(
@@ -119,7 +171,7 @@ def plant_cells(
         )
         centre = centre - np.array([log_ratio_hat[axis], 0.0])  # log r = log beta - log beta_hat
         generators = np.array([0.5 * (h[axis] - lo[axis]) for lo, h in zip(low, high, strict=True)])
-        damping_hat = float(alpha_hat[axis] * gram[axis])
+        damping_hat = float(damping_nominal[axis])
         result.append(
             _grid(
                 centre,

@@ -73,11 +73,12 @@ from scipy.fft import irfft, next_fast_len, rfft
 
 from design.certificate import VoltageNeed, _band_peak
 from design.intersample import intersample_bounds
-from design.plant_cells import MAX_CELLS, Cells, plant_cells
+from design.plant_cells import MAX_CELLS, Cells, LayoutResidual, layout_residual, plant_cells
 from design.transient import STEADY_WINDOW, ScenarioSamples, expm_small
 from omni_toolbox import model
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.params import RobotParams
+from omni_toolbox.trajectories import Reference
 from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = ["CELL_SAMPLE_BUDGET", "MAX_PROOF_SAMPLES", "TIMING", "SampledBound", "sampled_bound"]
@@ -227,6 +228,8 @@ class _Axis:
     """``|known|``, (C, N, 4)."""
     order: Array
     """``|q|`` of the centre plants, ``|P''_k + hat a P'_k - v_k|``, (C, N)."""
+    speed: Array
+    """``|P'_des,k|`` and its bound over the sample, ``|P'_k| + |P'(t) - P'_k|``, (2, N)."""
 
 
 def _axis(
@@ -260,46 +263,67 @@ def _axis(
         + cells.damping_deviation[:, None] * (np.abs(velocity) + d_vel)
     )
     order = np.abs(command - known[..., _V])
-    return _Axis(loop, known, np.abs(held), base, command, loop.magnitude, np.abs(known), order)
+    speed = np.stack([np.abs(velocity), np.abs(velocity) + d_vel])
+    return _Axis(
+        loop, known, np.abs(held), base, command, loop.magnitude, np.abs(known), order, speed
+    )
 
 
 def _update(
     axes: Sequence[_Axis],
     bounds: Sequence[Array],
-    yaw: Array,
-    sample_time: float,
+    setting: tuple[Array, LayoutResidual, float],
     *,
     every_output: bool,
 ) -> tuple[list[Array], list[Array]]:
     """The map ``D -> map(D)`` of the module docstring, and the outputs' bounds under ``D``.
 
-    The map needs only the bounds of ``e'`` and ``v``; ``every_output`` adds ``s`` and ``e``.
+    ``setting`` is the heading rate bound of the reference, the layout residual and
+    ``T_s``. The map needs only the bounds of ``e'`` and ``v``; ``every_output`` adds
+    ``s`` and ``e``. What couples the axes within a sample (the heading turning, the
+    layout residual) is bounded with ``D`` itself, the candidate: the verification
+    (strict) then closes the argument within the sample by continuity of ``e'``.
     """
+    yaw, residual, sample_time = setting
     which = slice(None) if every_output else slice(_DE, _V + 1)
     deviations = [
         axis.magnitude.deviation(bound, which) for axis, bound in zip(axes, bounds, strict=True)
     ]
     # Columns of the deviations: e' and v (and s, e first when every output is asked).
     rate_column, volt_column = (_DE, _V) if every_output else (0, 1)
-    new: list[Array] = [np.empty(0)] * 3
-    rate_sup: list[Array] = [np.empty(0)] * 3
-    for index in (2, 0, 1):  # theta first: its sample-k bound enters x and y
-        axis, dev = axes[index], deviations[index]
+    volts, rates, rate_sup = [], [], []
+    for axis, dev, bound in zip(axes, deviations, bounds, strict=True):
+        r0 = axis.loop.cells.ratio[:, None]
+        volts.append(axis.size[..., _V] + dev[..., volt_column])
+        rates.append(axis.size[..., _DE] + dev[..., rate_column])
+        rate_sup.append(rates[-1] + sample_time * (r0 * volts[-1] + axis.held + bound))
+    # |P'_j| at the sample and over it, every cell of axis j: (3, N) each.
+    speed_now = np.array([a.speed[0] + np.max(r, axis=0) for a, r in zip(axes, rates, strict=True)])
+    speed_sup = np.array(
+        [a.speed[1] + np.max(r, axis=0) for a, r in zip(axes, rate_sup, strict=True)]
+    )
+    held = residual.nominal @ speed_now  # |E_hat P'_k| per axis, the compensation's residual
+    turn = sample_time * (yaw + np.max(rate_sup[2], axis=0))  # |Delta theta| over the sample
+    planar = np.hypot(
+        axes[0].order + deviations[0][..., volt_column],
+        axes[1].order + deviations[1][..., volt_column],
+    )
+    new: list[Array] = []
+    for index, axis in enumerate(axes):
         cells = axis.loop.cells
         r0, dr = cells.ratio[:, None], cells.ratio_deviation[:, None]
         da = cells.damping_deviation[:, None]
-        volts = axis.size[..., _V] + dev[..., volt_column]
-        rate = axis.size[..., _DE] + dev[..., rate_column]
-        total = axis.base + dr * volts + da * (rate + sample_time * (r0 * volts + axis.held))
+        total = (
+            axis.base
+            + dr * volts[index]
+            + da * (rates[index] + sample_time * (r0 * volts[index] + axis.held))
+        )
+        total = total + residual.plant[index] @ speed_sup  # E(theta) P'(t)
         if index < 2:
-            turn = sample_time * (yaw + np.max(rate_sup[2], axis=0))  # (N,)
-            planar = np.hypot(
-                axes[0].order + deviations[0][..., volt_column],
-                axes[1].order + deviations[1][..., volt_column],
-            )
-            total = total + (r0 + dr) * turn * planar
-        new[index] = total / (1.0 - da * sample_time)
-        rate_sup[index] = rate + sample_time * (r0 * volts + axis.held + new[index])
+            total = total + (r0 + dr) * (turn * planar + held[0] + held[1])
+        else:
+            total = total + (r0 + dr) * held[2]
+        new.append(total / (1.0 - da * sample_time))
     outputs = (
         [axis.size + dev for axis, dev in zip(axes, deviations, strict=True)]
         if every_output
@@ -309,12 +333,12 @@ def _update(
 
 
 def _fixed_point(
-    axes: Sequence[_Axis], yaw: Array, sample_time: float
+    axes: Sequence[_Axis], setting: tuple[Array, LayoutResidual, float]
 ) -> tuple[list[Array], list[Array]]:
     """The verified fixed point ``D*`` and the outputs' bounds under it (module docstring)."""
     bounds = [np.zeros_like(axis.base) for axis in axes]
     for _ in range(_ITERATIONS):
-        new, _ = _update(axes, bounds, yaw, sample_time, every_output=False)
+        new, _ = _update(axes, bounds, setting, every_output=False)
         change = max(
             float(np.max(np.abs(n - b), initial=0.0)) for n, b in zip(new, bounds, strict=True)
         )
@@ -324,8 +348,8 @@ def _fixed_point(
             break
         if change <= 0.1 * _INFLATE * size:
             inflated = [b * (1.0 + _INFLATE) + _INFLATE * 1e-12 for b in bounds]
-            check, outputs = _update(axes, inflated, yaw, sample_time, every_output=True)
-            if all(np.all(c <= i) for c, i in zip(check, inflated, strict=True)):
+            check, outputs = _update(axes, inflated, setting, every_output=True)
+            if all(np.all(c < i) for c, i in zip(check, inflated, strict=True)):
                 return inflated, outputs
     raise SpecError(
         "the certificate's bound of the plants' deviation from the cell centres does not "
@@ -354,6 +378,7 @@ def sampled_bound(
         )
     side = max(1, min(MAX_CELLS, math.isqrt(CELL_SAMPLE_BUDGET // longest)))
     xy, theta = plant_cells(robot, uncertainty, max_side=side)
+    residual = layout_residual(robot, uncertainty)
     built: dict[tuple[int, float, float], _Loop] = {}
     loops = []
     for i in range(3):
@@ -382,7 +407,7 @@ def sampled_bound(
             )
             for i in range(3)
         ]
-        bounds, outputs = _fixed_point(axes, moves.yaw_rate, sample_time)
+        bounds, outputs = _fixed_point(axes, (moves.yaw_rate, residual, sample_time))
         for i in range(3):
             out = outputs[i]
             surface[i] = max(surface[i], float(np.max(out[..., _S])))
@@ -398,7 +423,7 @@ def sampled_bound(
                 f"{case.scenario.name}: the heading error may reach pi, where its wrap acts; "
                 "the certificate does not cover it"
             )
-        needs.append(_voltage(robot, case.scenario.name, times, ref, axes, outputs))
+        needs.append(_voltage(robot, case.scenario.name, (times, ref), axes, outputs, residual))
     return SampledBound(
         surface=_triple(surface),
         surface_known=_triple(known_peak),
@@ -412,10 +437,10 @@ def sampled_bound(
 def _voltage(
     robot: RobotParams,
     name: str,
-    times: Array,
-    ref: object,
+    reference: tuple[Array, Reference],
     axes: Sequence[_Axis],
     outputs: Sequence[Array],
+    residual: LayoutResidual,
 ) -> VoltageNeed:
     """Worst-case ``|u|`` per wheel over the scenario (module docstring of design.certificate).
 
@@ -423,12 +448,19 @@ def _voltage(
     centre's ``q_x, q_y`` and their deviations; ``q_theta`` and the heading over the
     interval the ``theta`` cells allow: ``|m . R^T q|`` is ``A cos + B sin + C`` in the
     heading, largest on its band in closed form (:func:`design.certificate._band_peak`),
-    affine in ``C`` (extremes at the interval's ends).
+    affine in ``C`` (extremes at the interval's ends). The nominal compensation's layout
+    residual ``E_hat(theta_k) P'_k`` (zero for a balanced layout) widens each ``q``.
     """
+    times, ref = reference
     allocation = model.input_allocation(robot, 0.0)  # (n, 3): M
     q = [axis.command - axis.known[..., _V] for axis in axes]  # (C, N) centre commands
+    speed_now = np.array(
+        [a.speed[0] + np.max(o[..., _DE], axis=0) for a, o in zip(axes, outputs, strict=True)]
+    )
+    held = residual.nominal @ speed_now  # (3, N)
     dev = [
-        out[..., _V] - np.abs(axis.known[..., _V]) for axis, out in zip(axes, outputs, strict=True)
+        out[..., _V] - np.abs(axis.known[..., _V]) + held[i]
+        for i, (axis, out) in enumerate(zip(axes, outputs, strict=True))
     ]
     q_theta_low = np.min(q[2] - dev[2], axis=0)
     q_theta_high = np.max(q[2] + dev[2], axis=0)
@@ -438,7 +470,7 @@ def _voltage(
     heading_error_high = np.max(
         axes[2].known[..., _E] + (outputs[2][..., _E] - np.abs(axes[2].known[..., _E])), axis=0
     )
-    heading = ref.pose[:, 2]  # type: ignore[attr-defined]
+    heading = ref.pose[:, 2]
     centre = heading - 0.5 * (heading_error_low + heading_error_high)
     half = 0.5 * (heading_error_high - heading_error_low)
     spread = np.hypot(dev[0], dev[1])  # (C, N)

@@ -8,12 +8,10 @@ Steps per axis (order ``conventions.AXES``):
    (:mod:`design.bounds`). ``bound="voltage"`` bounds ``|d|`` over the whole
    voltage range (:mod:`design.perturbation`); ``bound="layer"`` takes the
    ``U``- and ``e'``-dependent part of ``d`` into the linear boundary-layer
-   loop and bounds the rest (:mod:`design.layer`), much tighter, for
-   symmetric three-wheel robots, and covers the transient from the initial
-   error of every design scenario. The voltage bound is conservative (for
-   the default robot a theta error bound of 0.47 rad against the layer's
-   8.6 mrad) and for stiffer robots its velocity fixed point may not
-   converge (:mod:`design.envelope`);
+   loop: its ``Phi`` is the smallest the sampled proof allows (:mod:`design.layer`,
+   :mod:`design.sampled`), for any wheel layout whose heading-dependent damping
+   the proof can carry. The voltage bound is conservative and for stiffer robots
+   its velocity fixed point may not converge (:mod:`design.envelope`);
 4. the loops analysed by python-control (:mod:`design.analysis`): the PD, the
    PID and the ISMC inside its boundary layer (``AxisGains.equivalent_pid``),
    each in continuous time and sampled with one sample of delay;
@@ -40,7 +38,7 @@ design marked ``certified=False`` with that reason (``Design.certificate``,
 ``Gains.certified``, ``Gains.certificate``).
 
 ``bound="auto"`` (the default) uses the first bound that certifies, the
-layer bound (symmetric three-wheel robots) and then the voltage bound; when
+layer bound and then the voltage bound; when
 none does, the one with the smaller voltage need (with ``allow_saturation``).
 Both are certified by the same proof (:mod:`design.sampled`), which does not
 depend on ``Phi``: the layer bound takes the smallest ``Phi`` the proof allows,
@@ -96,7 +94,6 @@ from design.transient import sample_scenario, steady_residual
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import DEFAULT_KAPPA, Gains
-from omni_toolbox.model import has_balanced_layout
 from omni_toolbox.params import RobotParams
 from omni_toolbox.scenarios import Scenario
 from omni_toolbox.uncertainty import UncertaintySpec
@@ -195,7 +192,7 @@ def tune(
     bound : {"auto", "voltage", "layer"}
         ``"voltage"``: ``delta`` bounds ``|d|`` over the voltage range
         (:mod:`design.perturbation`). ``"layer"``: the tighter bound for the
-        linear boundary layer (:mod:`design.layer`; symmetric three-wheel robots).
+        linear boundary layer (:mod:`design.layer`).
         ``"auto"`` (default): the first that certifies (module docstring).
     acceleration_envelope : tuple of 3 float, optional
         Bound of ``|P_des''|`` for ``bound="layer"``, m/s^2, rad/s^2; default
@@ -444,10 +441,7 @@ def _choose(
     setting: Setting, bound: str, allow_saturation: bool
 ) -> tuple[Candidate, str, list[tuple[str, str]]]:
     """The candidate ``bound`` asks for (module docstring), why, and what was rejected."""
-    symmetric = has_balanced_layout(setting.robot)
     names = ["layer", "voltage"] if bound == "auto" else [bound]
-    if bound == "auto" and not symmetric:
-        names = ["voltage"]
     builders = {"voltage": voltage_candidate, "layer": layer_candidate}
     tried: list[Candidate] = []
     rejected: list[tuple[str, str]] = []

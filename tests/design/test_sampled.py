@@ -217,17 +217,42 @@ def test_a_velocity_envelope_below_the_scenarios_is_refused() -> None:
         tune(velocity_envelope=(0.0, 0.0, 0.0), bound="layer")
 
 
-def test_an_unbalanced_robot_gets_no_proof_and_says_why() -> None:
+def _holds_in_simulation(robot: RobotParams, design: object, box: UncertaintySpec) -> None:
+    """Every corner on the circle: |s|, volts and the last second's error within the proof."""
+    proof = design.sampled  # type: ignore[attr-defined]
+    case = SCENARIOS["circle"]
+    runs = simulate_batch(
+        "ismc", case.trajectory, case.initial_pose, robot=robot,
+        plant_robot=stack_params(box.corners(robot)), gains=design.gains,  # type: ignore[attr-defined]
+        duration=case.duration, substeps=4,
+    )  # fmt: skip
+    assert np.all(np.max(np.abs(runs.s), axis=(0, 1)) <= np.array(proof.surface))
+    assert float(np.max(np.abs(runs.voltage))) <= max(proof.need.voltage_needed)
+    steady = runs.t >= case.duration - 1.0
+    assert np.all(np.max(np.abs(runs.error[:, steady]), axis=(0, 1)) <= proof.steady_error)
+
+
+def test_the_tutorial_layout_rounded_to_four_digits_is_certified() -> None:
+    """[0, 2.0944, 4.1888] is not balanced (phasor sums ~1e-5): its residual is carried."""
+    robot = dataclasses.replace(RobotParams.default(), wheel_angles=(0.0, 2.0944, 4.1888))
+    assert not model.has_balanced_layout(robot)
+    box = UncertaintySpec.default()
+    design = tune(robot, uncertainty=box, spec=PoleSpec(omega_n=3.0, zeta=1.0))
+    assert design.certified and design.sampled is not None
+    _holds_in_simulation(robot, design, box)
+
+
+def test_an_unbalanced_layout_gets_a_sound_proof() -> None:
+    """Four wheels at 0, 90, 180, 258 deg: A_w turns with the heading; bounds still hold."""
     robot = RobotParams(
         mass=8, inertia=0.15, body_radius=0.2, wheel_radius=0.05, torque_constant=0.03,
-        armature_resistance=2, wheel_angles=(0.0, 1.5707963, 3.14159265, 4.71238898),
+        armature_resistance=2, wheel_angles=(0.0, 1.5707963, 3.14159265, 4.5),
     )  # fmt: skip
-    robot = dataclasses.replace(robot, wheel_angles=(0.0, 1.5707963, 3.14159265, 4.5))
-    with pytest.raises(SpecError, match="needs a balanced wheel layout"):
-        tune(robot, bound="layer")
-    design = tune(robot, bound="voltage", allow_saturation=True)
-    assert not design.certified and design.sampled is None
-    assert "balanced wheel layout" in design.certificate.reason  # type: ignore[union-attr]
+    box = UncertaintySpec.default()
+    design = tune(robot, uncertainty=box, spec=PoleSpec(omega_n=2.0, zeta=1.0), bound="layer",
+                  allow_saturation=True)  # fmt: skip
+    assert design.sampled is not None
+    _holds_in_simulation(robot, design, box)
 
 
 def test_four_wheels_at_90_deg_are_certified_and_hold_in_simulation() -> None:
