@@ -193,17 +193,19 @@ def _scope(result: PipelineResult) -> str:
 def certificate_lines(result: PipelineResult, *, where: Where) -> list[str]:
     """What the certificate covers, for the place in the report that asks.
 
-    ``"opening"``: nothing when every axis is certified, else which axis is not
-    and why; ``"simulation"``: what the certificate says about the runs of
-    section 3; ``"advantage"``: what the sliding surface adds over a PID with
-    the same gains.
+    ``"opening"``: when certified, one sentence saying what is certified and for what
+    (the certificate's own line); else which axis is not and why; ``"simulation"``:
+    what the certificate says about the runs of section 3; ``"advantage"``: what the
+    sliding surface adds over a PID with the same gains.
     """
     axes = axis_certificates(result)
     missing = [(axis, why) for axis, ok, why in axes if not ok]
     held = [axis for axis, ok, _ in axes if ok]
     if where == "opening":
         if not missing:
-            return []
+            certificate = result.design.certificate
+            claim = "" if certificate is None else certificate.reason
+            return [f"**Certified.** {claim[:1].upper()}{claim[1:]}.", ""]
         certificate = result.design.certificate
         reason = "" if certificate is None else f" {_because(certificate.reason)}."
         ideal = [case.s_over_phi for case in result.cases if case.sensing == "ideal"]

@@ -191,9 +191,11 @@ def test_an_uncertified_report_opens_with_the_axes_and_why() -> None:
     assert "Not used: voltage bound, not certified" in table
 
 
-def test_a_certified_report_says_nothing_at_the_top_and_states_the_certificate() -> None:
+def test_a_certified_report_opens_with_what_is_certified_and_states_the_certificate() -> None:
     result = _certified_result(True)
-    assert certificate_lines(result, where="opening") == []  # type: ignore[arg-type]
+    opening = certificate_lines(result, where="opening")  # type: ignore[arg-type]
+    assert opening[0].startswith("**Certified.** ") and opening[1:] == [""]
+    assert result.design.certificate.reason[1:] in opening[0]  # type: ignore[attr-defined]
     assert all(ok for _, ok, _ in axis_certificates(result))  # type: ignore[arg-type]
     simulation = "\n".join(certificate_lines(result, where="simulation"))  # type: ignore[arg-type]
     assert simulation.startswith("The certificate of section 2 holds (delta by the boundary-layer")
