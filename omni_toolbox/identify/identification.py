@@ -362,10 +362,17 @@ def identify(
     groups, cov = fit.beta[:3].copy(), fit.covariance[:3, :3].copy()
     free_groups = list(free[:3])
     if currents:
-        value, variance = current_group(logs, robot, back_emf=math.exp(fit.beta[2]))
+        back_emf = math.exp(fit.beta[2])
+        value, variance = current_group(logs, robot, back_emf=back_emf)
+        # ln(1/R_a) depends on the fitted K_b N/R_w: carry its uncertainty (delta method).
+        step = 1e-4
+        moved, _ = current_group(logs, robot, back_emf=back_emf * math.exp(step))
+        row = np.zeros(len(groups))
+        row[2] = (moved - value) / step
         groups = np.append(groups, value)
         cov = np.pad(cov, ((0, 1), (0, 1)))
-        cov[-1, -1] = variance
+        cov[-1, :-1] = cov[:-1, -1] = row @ cov[:-1, :-1]
+        cov[-1, -1] = variance + float(row @ cov[:-1, :-1] @ row)
         free_groups.append(True)
     physical = solve_physical(robot, groups, cov, fixes=fixed, currents=currents, free=free_groups)
     values = {name: float(np.exp(z)) for name, z in zip(FIXABLE, physical.log_value, strict=True)}

@@ -52,3 +52,39 @@ def test_intervals_cover_the_truth_in_50_experiments() -> None:
     assert 0.90 <= pooled <= 0.99, message
     assert min(rates.values()) >= 0.84, message  # 42/50: p(X <= 41 | 0.95) = 0.2 %
     assert len(misfits) <= 1, message  # ALPHA = 0.001 per experiment
+
+
+@pytest.mark.slow
+def test_intervals_with_logged_currents_in_12_experiments() -> None:
+    """With currents and no fixed value: ``R_a`` from the current regression (eq. (6)).
+
+    Its errors are correlated over the rim-speed smoothing window and it depends on
+    the fitted back-EMF group: with the white least-squares variance alone the
+    intervals covered ``M_t`` and ``R_a`` in 26 % and 21 % of 19 experiments. With
+    the long-run variance and the back-EMF group's share: 83 % and 75 % of 12. Not
+    yet the 90-99 % of the fixed-mass case: the smoothing still biases ``R_a`` low
+    (mean z about -1.5), which this test bounds from getting worse.
+    """
+    names = ("mass", "inertia", "torque_constant", "armature_resistance")
+    z_scores: dict[str, list[float]] = {name: [] for name in names}
+    for seed in range(12):
+        runs = []
+        for k in (2 * seed, 2 * seed + 1):
+            excitation = design_excitation(GUESS, duration=20, seed=100 + k)
+            log, _ = play(
+                excitation.t, excitation.voltage, robot=TRUE, sensing="encoder", seed=k,
+                disturbances=[WheelFriction(coulomb=COULOMB)], with_currents=True,
+                name=f"run{k}",
+            )  # fmt: skip
+            runs.append(log)
+        result = identify(runs, robot=GUESS)
+        assert result.diagnostics.verdict == "consistent", result.diagnostics.summary()
+        for name in names:
+            low, high = result.ci95()[name]  # type: ignore[misc]
+            value, truth = result.parameters()[name], float(getattr(TRUE, name))
+            z_scores[name].append((value - truth) / ((high - low) / (2 * 1.959964)))
+    rates = {name: float(np.mean(np.abs(z) < 1.959964)) for name, z in z_scores.items()}
+    means = {name: float(np.mean(z)) for name, z in z_scores.items()}
+    print(f"coverage with currents {rates}, mean z {means}")
+    assert min(rates.values()) >= 0.6, (rates, means)
+    assert max(abs(m) for m in means.values()) < 2.0, (rates, means)
