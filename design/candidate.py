@@ -154,7 +154,7 @@ def _finish(
     if isinstance(sampled, str):
         need, refusal = _envelope_need(setting, axes), sampled
     else:
-        need, refusal = sampled.need, _layer_too_thin(phi, sampled)
+        need, refusal = sampled.need, _layer_too_thin(phi, sampled) or _misses(setting, sampled)
     certificate = certify(
         setting.robot,
         need,
@@ -187,6 +187,17 @@ def _layer_too_thin(phi: np.ndarray, sampled: SampledBound) -> str | None:
         f"Phi = {phi[i]:.4g} on axis {AXES[i]} is below the proven bound {sampled.surface[i]:.4g} "
         "of |s_k| (the law may leave its boundary layer); use the layer bound"
     )
+
+
+def _misses(setting: Setting, sampled: SampledBound) -> str | None:
+    """Why the proven steady error misses a target of ``error_bound``, or None."""
+    for i, target in enumerate(setting.targets):
+        if target is not None and sampled.steady_error[i] > target:
+            return (
+                f"the proven bound of |e| in the last second on axis {AXES[i]}, "
+                f"{sampled.steady_error[i]:.4g}, is above the target {target:g} (--error-bound)"
+            )
+    return None
 
 
 def _envelope_need(setting: Setting, axes: tuple[AxisDesign, ...]) -> VoltageNeed:

@@ -183,7 +183,9 @@ def tune(
     margin, eta : float
         ``rho = (1 + margin) delta + eta``; ``margin >= 0``, ``eta >= 0``.
     error_bound : tuple of 3 float, optional
-        Target ultimate bounds of ``|e|``, m, m, rad; None: no target.
+        Target bounds of ``|e|`` in the last second, m, m, rad; None: no target. The
+        design is certified only if the proven bound meets it; ``Phi`` is also kept
+        at most ``target / ||h||_1`` (:mod:`design.bounds`).
     velocity_envelope : tuple of 3 float, optional
         Bound of ``|P_w'|``, m/s, m/s, rad/s; default from the design scenarios
         (:mod:`design.envelope`).

@@ -294,3 +294,13 @@ def test_gains_round_trip_keeps_the_claim() -> None:
     design = tune(spec=PoleSpec(omega_n=3.0, zeta=1.0))
     again = Gains.from_dict(design.gains.to_dict())
     assert again.certified
+
+
+def test_an_error_target_is_checked_against_the_proven_bound() -> None:
+    """omega_n 1 leaves 3 cm of the initial error in the last second: a 1 cm target fails."""
+    spec = PoleSpec(omega_n=1.0, zeta=1.0)
+    design = tune(uncertainty=EXACT, spec=spec)
+    assert design.sampled is not None and design.sampled.steady_error[0] > 0.01
+    with pytest.raises(SpecError, match=r"proven bound of \|e\| in the last second on axis x"):
+        tune(uncertainty=EXACT, spec=spec, error_bound=(0.01, 0.1, 0.1))
+    assert tune(uncertainty=EXACT, spec=spec, error_bound=(0.1, 0.1, 0.1)).certified
