@@ -22,8 +22,10 @@ How a signal stops a command (:func:`main`): the handler raises
 thread, except while CasADi's bindings are running (a frame of the ``casadi``
 package on the stack). An exception raised there is cleared by its C++ code
 (the command ran on and said PASSED) or turned into a ``SystemError`` or
-``NotImplementedError`` (a traceback), so the signal is recorded and raised again
-every 20 ms until the bindings have returned. A command that is still running
+``NotImplementedError`` (a traceback), so the signal is recorded and raised at
+the first line run by the frame that called the bindings, once they have
+returned (a trace function on that frame alone), with a retry every 20 ms should
+that frame run no other line. A command that is still running
 :data:`STOP_WITHIN` s after the first signal (an exception swallowed by a
 library, a clean-up that hangs) prints the same one line and exits with the same
 status at once. That deadline is a thread, so it runs once a C call holding
@@ -302,17 +304,18 @@ class _SignalGate:
             message = self.interrupted().format_message()
             with contextlib.suppress(OSError):
                 os.write(2, f"error: {message}\n".encode())
-        _exit_now(128 + self.received)
+        _exit_now(128 + self.received, flush=False)
 
 
-def _exit_now(status: int) -> None:
+def _exit_now(status: int, *, flush: bool = True) -> None:
     """End the process with ``status`` now, without the interpreter's finalisation.
 
     After an interruption the command has said its line; freeing CasADi's graphs
     and the modules at exit can take a second, during which no thread runs.
-    Buffered output is flushed and worker processes (a campaign's) stopped first.
+    Buffered output is flushed (not from the deadline's thread: the main thread
+    may hold a stream's lock) and worker processes (a campaign's) stopped first.
     """
-    for stream in (sys.stdout, sys.stderr):
+    for stream in (sys.stdout, sys.stderr) if flush else ():
         with contextlib.suppress(Exception):
             stream.flush()
     multiprocessing = sys.modules.get("multiprocessing")
