@@ -412,8 +412,10 @@ def _check_envelopes(setting: Setting) -> None:
         low = [i for i in range(3) if given[i] < need[i]]
         if low:
             i = low[0]
+            # The command line has --velocity-envelope; the acceleration one is the API's.
+            option = "--velocity-envelope" if name == "velocity" else "acceleration_envelope"
             raise SpecError(
-                f"--{name}-envelope {','.join(f'{v:g}' for v in given)}: axis {AXES[i]} is "
+                f"{option} {','.join(f'{v:g}' for v in given)}: axis {AXES[i]} is "
                 f"{given[i]:g}, below the {need[i]:.4g} the design scenarios' reference reaches "
                 f"({'+'.join(setting.names)}); give at least that, or leave it out"
             )
