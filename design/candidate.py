@@ -108,7 +108,7 @@ def voltage_candidate(setting: Setting) -> Candidate:
 def layer_candidate(setting: Setting) -> Candidate:
     """``delta`` for the linear boundary layer, initial errors included (:mod:`design.layer`)."""
     if isinstance(setting.sampled, str):
-        raise SpecError(f"bound 'layer': {setting.sampled}")
+        raise SpecError(setting.sampled)
     velocity = setting.velocity_envelope or samples_peaks(setting.cases, "velocity")
     # The voltage-range figures over the reference envelope, for comparison only.
     bound = perturbation_bound(
