@@ -115,8 +115,8 @@ class Row:
 
     id: str
     args: tuple[str, ...]
-    names: str
-    """Text the one error line must hold: the option as typed and the path."""
+    names: tuple[str, ...]
+    """Texts the one error line must hold: the path and the option as typed."""
     fixed_in: str | None = None
 
 
@@ -143,19 +143,24 @@ def _rows() -> list[Row]:
     for name, command, option in readers:
         for path in ("pipe", "link", "folder", "/dev/null"):
             label = path.strip("/").replace("/", "-")
-            rows.append(Row(f"{name}-{label}", (*command, option, path), f"'{option}': {path}: "))
+            names = (f"{path}: ", f"({option})")
+            rows.append(Row(f"{name}-{label}", (*command, option, path), names))
     # Positional inputs and --validate, read by modules outside the shared options.
-    later = "identify.py/play.py: type=InputFile(...) for LOGS, --validate and PROFILE"
+    later = "play.py: type=InputFile(...) for PROFILE"
     for path in ("pipe", "link", "folder"):
         rows += [
-            Row(f"identify-log-{path}", ("identify", path), f"{path}: ", later),
+            Row(f"identify-log-{path}", ("identify", path), (f"{path}: ", "(LOGS")),
             Row(
                 f"identify-validate-{path}",
                 ("identify", "log.csv", "--validate", path),
-                f"'--validate': {path}: ",
+                (f"{path}: ", "(--validate)"),
+            ),
+            Row(
+                f"play-profile-{path}",
+                ("play", path, "--out", "o.csv"),
+                (f"{path}: ", "(PROFILE)"),
                 later,
             ),
-            Row(f"play-profile-{path}", ("play", path, "--out", "o.csv"), f"{path}: ", later),
         ]
     return rows
 
@@ -174,12 +179,13 @@ def _params() -> list[object]:
     ]
 
 
-def _one_error_line(status: int, stderr: str, names: str) -> None:
+def _one_error_line(status: int, stderr: str, names: tuple[str, ...]) -> None:
     lines = [line for line in stderr.splitlines() if line.strip()]
     assert status == 2, stderr
     assert "Traceback" not in stderr
     assert len(lines) == 1, stderr
-    assert lines[0].startswith("error: ") and names in lines[0], lines[0]
+    assert lines[0].startswith("error: "), lines[0]
+    assert all(name in lines[0] for name in names), lines[0]
 
 
 def test_the_table_covers_every_command_that_reads_a_file() -> None:
@@ -209,44 +215,38 @@ def test_a_file_that_is_no_regular_file_gets_one_line(
         result = CliRunner().invoke(cli, list(row.args))
     assert isinstance(result.exception, SystemExit | None), repr(result.exception)
     _one_error_line(result.exit_code, result.stderr, row.names)
-    if "is not a regular file" not in result.stderr:
+    if "not a regular file" not in result.stderr:
         raise AssertionError(f"the kind of file is not named: {result.stderr}")
     assert _snapshot(tmp_path) == before, "a file was changed or left behind"
 
 
 DEV_ZERO = [
-    Row("robot-dev-zero", ("robot", "--robot", "/dev/zero"), "'--robot': /dev/zero: "),
+    Row("robot-dev-zero", ("robot", "--robot", "/dev/zero"), ("/dev/zero: ", "(--robot)")),
     Row(
         "simulate-gains-dev-zero",
         ("simulate", "--scenario", "line", "--gains", "/dev/zero"),
-        "'--gains': /dev/zero: ",
+        ("/dev/zero: ", "(--gains)"),
     ),
     Row(
         "tune-uncertainty-dev-zero",
         ("tune", "--uncertainty", "/dev/zero"),
-        "'--uncertainty': /dev/zero: ",
+        ("/dev/zero: ", "(--uncertainty)"),
     ),
     Row(
         "play-plant-dev-zero",
         ("play", "profile.csv", "--plant-robot", "/dev/zero", "--out", "o.csv"),
-        "'--plant-robot': /dev/zero: ",
+        ("/dev/zero: ", "(--plant-robot)"),
     ),
-    Row(
-        "identify-log-dev-zero",
-        ("identify", "/dev/zero"),
-        "/dev/zero: ",
-        "identify.py: type=InputFile(...) for LOGS",
-    ),
+    Row("identify-log-dev-zero", ("identify", "/dev/zero"), ("/dev/zero: ", "(LOGS")),
     Row(
         "identify-validate-dev-zero",
         ("identify", "log.csv", "--validate", "/dev/zero"),
-        "'--validate': /dev/zero: ",
-        "identify.py: type=InputFile(...) for --validate",
+        ("/dev/zero: ", "(--validate)"),
     ),
     Row(
         "play-profile-dev-zero",
         ("play", "/dev/zero", "--out", "o.csv"),
-        "/dev/zero: ",
+        ("/dev/zero: ", "(PROFILE)"),
         "play.py: type=InputFile(...) for PROFILE",
     ),
 ]
@@ -286,7 +286,7 @@ def test_dev_zero_gets_one_line(row: Row, tmp_path: Path) -> None:
             check=False,
         )
     _one_error_line(result.returncode, result.stderr, row.names)
-    assert "is not a regular file (it is a character device)" in result.stderr
+    assert "is not a regular file: it is a character device" in result.stderr
     assert _snapshot(tmp_path) == before, "a file was changed or left behind"
 
 

@@ -19,7 +19,6 @@ __all__ = ["InputFile", "force_option", "load_gains", "load_robot", "robot_optio
 F = TypeVar("F", bound=Callable[..., Any])
 
 _KINDS = (
-    (stat.S_ISDIR, "a directory"),
     (stat.S_ISFIFO, "a FIFO, a named pipe"),
     (stat.S_ISCHR, "a character device"),
     (stat.S_ISBLK, "a block device"),
@@ -31,11 +30,11 @@ class InputFile(click.Path):
     """A file the command reads, refused while the options are parsed unless it is regular.
 
     A FIFO would block the command and ``/dev/zero`` would never end; a directory
-    or a device is no file of ``what`` either. The error names the option as
-    typed, the path and its kind, in one line (``error: Invalid value for
-    '--robot': /dev/zero: robot file is not a regular file (it is a character
-    device)``), before any work. A path that does not exist is left to
-    the reader, which says so with the file's role.
+    or a device is no file of ``what`` either. The error is one line naming the
+    path, the file's role, its kind and the option as typed, before any work
+    (``error: /dev/zero: robot file is not a regular file: it is a character
+    device (--robot)``). A path that does not exist is left to the reader, which
+    says so with the file's role.
 
     Parameters
     ----------
@@ -48,18 +47,25 @@ class InputFile(click.Path):
         self.what = what
 
     def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        from omni_toolbox.exceptions import InputFileError
+
         path = super().convert(value, param, ctx)
+        if isinstance(param, click.Option):
+            where = f" ({'/'.join(param.opts)})"
+        else:
+            where = f" ({param.human_readable_name})" if param is not None else ""
+        shown = f"{os.fsdecode(path)}: {self.what}"
         try:
             mode = os.stat(path).st_mode
         except FileNotFoundError:
             return path  # the reader says "not found", naming the file's role
         except OSError as error:
-            message = f"{os.fsdecode(path)}: {self.what} cannot be read ({error.strerror})"
-            self.fail(message, param, ctx)
+            raise InputFileError(f"{shown} cannot be read ({error.strerror}){where}") from None
+        if stat.S_ISDIR(mode):
+            raise InputFileError(f"{shown} is a directory, not a regular file{where}")
         for test, kind in _KINDS:
             if test(mode):
-                message = f"{os.fsdecode(path)}: {self.what} is not a regular file (it is {kind})"
-                self.fail(message, param, ctx)
+                raise InputFileError(f"{shown} is not a regular file: it is {kind}{where}")
         return path
 
 
