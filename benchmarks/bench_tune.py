@@ -34,9 +34,13 @@ def _subprocess_seconds(args: list[str], repeat: int = 5) -> float:
 
 def run() -> list[Row]:
     """Median times of the design call (cold caches), the control import and the CLI."""
+    import importlib
+
     from design import analysis, perturbation
-    from design import tune as tune_module
     from design.tune import tune as tune_design
+
+    # The module, not the function ``design.tune`` the package exports under the same name.
+    tune_module = importlib.import_module("design.tune")
     from design.uncertainty import UncertaintySpec
 
     box = UncertaintySpec.from_toml(_UNCERTAINTY)
