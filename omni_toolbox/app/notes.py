@@ -23,8 +23,9 @@ def certificate_note(gains: Gains) -> str | None:
     """``"note: ... NOT CERTIFIED ..."`` for gains marked not certified, else None.
 
     Gains whose certification is unknown (``certified is None``: the documented
-    defaults, files written before the field existed) get no note: nothing
-    was claimed for them either way.
+    defaults built in code) get no note: nothing was claimed for them either way. A
+    file without a matching seal reads as not certified (:mod:`omni_toolbox.certificate_seal`)
+    and gets the note.
     """
     if gains.certified is not False:
         return None

@@ -143,11 +143,11 @@ def test_allow_saturation_marks_the_gains_and_the_file_keeps_it(tmp_path: Path) 
     design.gains.to_toml(path)
     again = Gains.from_toml(path)
     assert again.certified is False and again.certificate == design.gains.certificate
-    # A file written before the field existed still loads, certification unknown.
+    # Deleted certificate lines claim nothing: the seal no longer ties the file, not certified.
     old = path.read_text()
     lines = [line for line in old.splitlines() if not line.startswith(("certified", "certificate"))]
     path.write_text("\n".join(lines) + "\n")
-    assert Gains.from_toml(path).certified is None
+    assert Gains.from_toml(path).certified is False
 
 
 def test_a_certified_design_says_what_it_covers() -> None:

@@ -146,7 +146,6 @@ def _rows() -> list[Row]:
             names = (f"{path}: ", f"({option})")
             rows.append(Row(f"{name}-{label}", (*command, option, path), names))
     # Positional inputs and --validate, read by modules outside the shared options.
-    later = "play.py: type=InputFile(...) for PROFILE"
     for path in ("pipe", "link", "folder"):
         rows += [
             Row(f"identify-log-{path}", ("identify", path), (f"{path}: ", "(LOGS")),
@@ -159,7 +158,6 @@ def _rows() -> list[Row]:
                 f"play-profile-{path}",
                 ("play", path, "--out", "o.csv"),
                 (f"{path}: ", "(PROFILE)"),
-                later,
             ),
         ]
     return rows
@@ -247,7 +245,6 @@ DEV_ZERO = [
         "play-profile-dev-zero",
         ("play", "/dev/zero", "--out", "o.csv"),
         ("/dev/zero: ", "(PROFILE)"),
-        "play.py: type=InputFile(...) for PROFILE",
     ),
 ]
 
@@ -298,15 +295,7 @@ COMMANDS += ("robustness", "excite", "play", "identify")
 
 @pytest.mark.parametrize(
     "command",
-    [
-        pytest.param(
-            name,
-            marks=[pytest.mark.xfail(strict=True, reason="export.py: '60 %%' in --real's help")]
-            if name == "export"
-            else [],
-        )
-        for name in COMMANDS
-    ],
+    [pytest.param(name) for name in COMMANDS],
 )
 def test_help_shows_percent_signs_once(command: str) -> None:
     # click does no %-formatting: a '%%' written for argparse is shown as it is.

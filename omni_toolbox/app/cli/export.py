@@ -129,7 +129,7 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     show_default=True,
     help="--real fixed: fast (15-bit products where the measured error allows; fewer"
     " Cortex-M0 instructions), precise (exact products, a 128-segment sin/cos table; no"
-    " integral drift under long saturation) or auto (fast unless its error is above 60 %% of"
+    " integral drift under long saturation) or auto (fast unless its error is above 60 % of"
     " 5 mV).",
 )
 @click.option(

@@ -21,14 +21,14 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.app.cli.options import force_option, load_robot, robot_option
+from omni_toolbox.app.cli.options import InputFile, force_option, load_robot, robot_option
 from omni_toolbox.app.outputs import atomic_write, check_outputs, check_regular_input
 
 __all__ = ["command"]
 
 
 @click.command("play")
-@click.argument("profile", type=click.Path(dir_okay=False, path_type=Path))
+@click.argument("profile", type=InputFile("profile"))
 @robot_option("--plant-robot", help_text="The true robot (TOML); default: the built-in robot.")
 @click.option(
     "--sensing",
