@@ -42,7 +42,7 @@ def run() -> list[Row]:
             excitation = design_excitation(guess, duration=20.0, seed=seed)
             log, counts = play(
                 excitation.t, excitation.voltage, robot=true, sensing="encoder", seed=seed,
-                disturbances=[WheelFriction(coulomb=0.3)],
+                disturbances=[WheelFriction(coulomb=0.3)], name=f"log{seed}",
             )  # fmt: skip
             path = scratch / f"log{seed}.csv"
             write_log(path, log.t, log.voltage, counts=counts)
