@@ -31,8 +31,9 @@ sample ``t`` of each design scenario:
   ``|m . R^T q| <= ||m_xy|| hypot(q_x, q_y) + |m_theta| |q_theta|`` with ``q``
   bounded by the error envelope (``e_bar``, ``e_bar'``) and ``rho``.
 
-The need is the largest sum over the samples and scenarios; it holds for every
-plant of the box and load within its bounds, because the error envelope does.
+The need is the largest sum over the samples and scenarios. It is an estimate,
+shown only where the sampled proof (:mod:`design.sampled`) does not apply: that
+proof computes the need it certifies itself, sample by sample.
 
 Authority
 ---------

@@ -80,8 +80,9 @@ class Design:
         second of a design scenario (:func:`design.transient.steady_residual`), m, m, rad.
     sampled : SampledBound or None
         The sampled-data proof (:mod:`design.sampled`): bounds of ``|s_k|``, ``|e|`` and the
-        voltages for every plant of the box; None where it does not apply (the reason is
-        in the certificate).
+        voltages for every plant of the box, *provided the law stays linear* (no wheel
+        saturates, ``|s_k| <= Phi``): proven only when :attr:`certified`. None where the
+        proof does not apply (the reason is in the certificate).
     """
 
     gains: Gains
@@ -102,9 +103,10 @@ class Design:
     def steady_error_bound(self) -> tuple[float, float, float] | None:
         """The proven bound of ``|e|`` over the last second (:mod:`design.sampled`), m, rad.
 
-        None when the sampled proof does not apply: then nothing bounds the error.
+        None unless the design is certified: the proof's bounds assume a law that stays
+        linear (no wheel saturated, ``|s_k| <= Phi``), which only the certificate shows.
         """
-        return None if self.sampled is None else self.sampled.steady_error
+        return self.sampled.steady_error if self.certified and self.sampled else None
 
     @property
     def certified(self) -> bool:

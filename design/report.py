@@ -68,7 +68,7 @@ are ``[re, im]`` pairs; infinite margins are ``null``):
                                last second of a design scenario, m, m, rad (bound over it)
 ``steady_error_bound``         the proven bound of ``|e|`` over the last second of the design
                                scenarios, every plant of the box (:mod:`design.sampled`), m, rad;
-                               ``null`` where the sampled proof does not apply
+                               ``null`` unless certified (the proof assumes a linear law)
 ``error_peak_bound``           the proven bound of ``|e(t)|`` over the whole scenarios (the
                                initial error included), m, rad; ``null`` likewise
 ``surface_bound``              the proven bound of ``|s_k|`` (any ``Phi`` above it keeps the law
@@ -179,6 +179,7 @@ def design_json(design: Design) -> dict[str, Any]:
 def _certificate(design: Design) -> dict[str, Any]:
     certificate = design.certificate
     proof = design.sampled
+    proven = proof if design.certified else None
     return {
         "certified": design.certified,
         "certificate": "" if certificate is None else certificate.reason,
@@ -192,10 +193,11 @@ def _certificate(design: Design) -> dict[str, Any]:
         "scenarios": list(design.scenarios),
         "initial_error": list(design.initial_error),
         "steady_residual": list(design.steady_residual),
-        "steady_error_bound": None if proof is None else list(proof.steady_error),
-        "error_peak_bound": None if proof is None else list(proof.error_peak),
-        "surface_bound": None if proof is None else list(proof.surface),
-        "surface_known": None if proof is None else list(proof.surface_known),
+        # The proof's bounds hold only where the law stays linear: shown when certified.
+        "steady_error_bound": None if proven is None else list(proven.steady_error),
+        "error_peak_bound": None if proven is None else list(proven.error_peak),
+        "surface_bound": None if proven is None else list(proven.surface),
+        "surface_known": None if proven is None else list(proven.surface_known),
         "timing": None if proof is None else proof.timing,
         "plant_cells": None if proof is None else list(proof.cells),
     }
@@ -285,7 +287,9 @@ def _rows(data: dict[str, Any]) -> list[tuple[str, list[str] | None]]:
         if key == "delta" and data["bound_used"] == "voltage":
             rows.extend((lab, [_fmt(v) for v in data[k]]) for lab, k in _VOLTAGE_ROWS)
         if key == "delta" and data["bound_used"] == "layer":
-            rows.extend((lab, [_fmt(v) for v in data[k]]) for lab, k in _LAYER_ROWS)
+            rows.extend(
+                (lab, [_fmt(v) for v in data[k]]) for lab, k in _LAYER_ROWS if data[k] is not None
+            )
     if data["bound_used"] == "layer":
         # Computed on the reference envelope, not the one a voltage design would use:
         # shown apart, as what the voltage-range analysis gives there, not as a rival.

@@ -262,11 +262,11 @@ def _axis(
         + cells.ratio_deviation[:, None] * np.abs(command)
         + cells.damping_deviation[:, None] * (np.abs(velocity) + d_vel)
     )
-    order = np.abs(command - known[..., _V])
+    # The FFT's round-off in the known part (~1e-13 of its largest value), rounded up.
+    size = np.abs(known) + _ROUNDOFF * np.max(np.abs(known), axis=1, keepdims=True)
+    order = np.abs(command - known[..., _V]) + (size - np.abs(known))[..., _V]
     speed = np.stack([np.abs(velocity), np.abs(velocity) + d_vel])
-    return _Axis(
-        loop, known, np.abs(held), base, command, loop.magnitude, np.abs(known), order, speed
-    )
+    return _Axis(loop, known, np.abs(held), base, command, loop.magnitude, size, order, speed)
 
 
 def _update(
@@ -378,6 +378,12 @@ def sampled_bound(
         )
     side = max(1, min(MAX_CELLS, math.isqrt(CELL_SAMPLE_BUDGET // longest)))
     xy, theta = plant_cells(robot, uncertainty, max_side=side)
+    spread = max(float(np.max(c.damping_deviation)) for c in (xy, theta)) * sample_time
+    if spread >= 0.5:  # the intersample bound divides by 1 - delta_a T_s
+        raise SpecError(
+            f"the plants' damping spread times T_s is {spread:.3g} (>= 0.5): the sampled "
+            "proof needs a narrower box or a higher sample rate"
+        )
     residual = layout_residual(robot, uncertainty)
     built: dict[tuple[int, float, float], _Loop] = {}
     loops = []
@@ -416,7 +422,8 @@ def sampled_bound(
             rate_sup = out[..., _DE] + sample_time * (r0 * out[..., _V] + axes[i].held + bounds[i])
             error = np.max(out[..., _E] + sample_time * rate_sup, axis=0)  # (N,), every t
             peak[i] = max(peak[i], float(np.max(error)))
-            window = times >= times[-1] - STEADY_WINDOW
+            # Every sample whose hold interval reaches into the last second of the scenario.
+            window = times + sample_time > case.scenario.duration - STEADY_WINDOW
             steady[i] = max(steady[i], float(np.max(error[window])))
         if float(np.max(np.max(outputs[2][..., _E], axis=0))) >= math.pi:
             raise SpecError(

@@ -72,7 +72,6 @@ import numpy as np
 
 from design.axes import check_options, per_axis
 from design.candidate import Candidate, Setting, layer_candidate, voltage_candidate
-from design.certificate import certify
 from design.envelope import (
     ScenarioLike,
     reference_acceleration_envelope,
@@ -327,10 +326,11 @@ def _setting(
 def certifies(spec: PDSpec | Sequence[PDSpec], **options: Any) -> tuple[bool, str]:
     """Whether :func:`tune` with ``spec`` and ``options`` certifies, and the one-line reason.
 
-    Cheaper than :func:`tune` where the proof decides alone (``bound`` ``"auto"`` or
-    ``"layer"``: the layer bound's ``Phi`` holds the proven ``|s_k|`` by construction, so
-    the voltage need decides); used by :func:`design.search.fastest`. A spec the options
-    refuse outright (:class:`~omni_toolbox.exceptions.SpecError`) does not certify.
+    Cheaper than :func:`tune` where the layer bound decides alone (``bound`` ``"auto"``
+    or ``"layer"``: the voltage bound, on the same proof with a larger ``Phi``, never
+    certifies where the layer bound does not); used by :func:`design.search.fastest`. A
+    spec the options refuse outright (:class:`~omni_toolbox.exceptions.SpecError`) does
+    not certify.
     """
     bound = options.get("bound", "auto")
     try:
@@ -350,14 +350,10 @@ def certifies(spec: PDSpec | Sequence[PDSpec], **options: Any) -> tuple[bool, st
             acceleration_envelope=options.get("acceleration_envelope"),
             scenarios=options.get("scenarios", DEFAULT_SCENARIOS),
         )
-        proof = setting.sampled
-        if bound in ("auto", "layer") and not isinstance(proof, str) and setting.targets == (
-            None, None, None
-        ):  # fmt: skip
-            verdict = certify(
-                setting.robot, proof.need, scenarios=setting.names, bound="layer", sampled=proof
-            )
-            return verdict.certified, verdict.reason
+        if bound in ("auto", "layer") and not isinstance(setting.sampled, str):
+            # The layer bound certifies whenever any does (same proof, the smallest Phi).
+            certificate = layer_candidate(setting).certificate
+            return certificate.certified, certificate.reason
         chosen, _, _ = _choose(setting, bound, allow_saturation=True)
     except SpecError as error:
         return False, str(error)

@@ -71,8 +71,12 @@ def _numbers(spec: ApiSpec) -> list[str]:
         lines += [
             "",
             f"NOT CERTIFIED: {reason}.",
-            "|s| <= Phi and the error bound ||h||_1 Phi are not guaranteed with these gains.",
+            "|s| <= Phi and the error bounds are not guaranteed with these gains.",
         ]
+    elif spec.gains.certified is True and spec.gains.certificate:
+        # The claim covers one timing: firmware that applies the command a sample late is
+        # outside it (docs/certificate.md).
+        lines += ["", f"CERTIFIED: {spec.gains.certificate.removeprefix('certified ')}."]
     lines += ["", "Nominal robot of eq. (35) (the model the law inverts):"]
     for name, value in spec.robot.to_dict().items():
         lines.append(f"  {name:<20} = {value}")
