@@ -16,7 +16,8 @@ uncertain parameters (mass, inertia, ``K_t`` with ``K_b``, ``R_a``, ``R_w``), so
 ``(log r, log a)`` is affine in ``(log p_1, ..., log p_k)``: the image of the box
 is the **zonotope** ``Z = c + sum_j [lo_j, hi_j] g_j`` whose generators are the
 images of each parameter alone at its two ends. :func:`plant_cells` checks the
-affinity at every corner of the box (a model that is not monomial is refused),
+affinity at every corner of the box (a model whose corners break it is refused;
+the affinity itself rests on eq. (9), where every such entry is a monomial),
 covers the bounding rectangle of ``Z`` with a grid of cells in ``(log r, log a)``
 and keeps the cells that meet ``Z`` (separating-axis test for convex polygons:
 the axes are the rectangle's two and the normals of the generators, exact).
