@@ -246,7 +246,9 @@ def _hand_source(robot: RobotParams, gains: Gains, *, trig: str) -> str:
         values["SINCOS"] = "c = cos(pose[2]);\n  sn = sin(pose[2]);"
     else:
         values["TRIG_HELPER"] = sincos_text("hand", "double")
-        values["SINCOS"] = "{\n    double trig[2];\n    hand_sincos(pose[2], trig);\n" + (
+        # Initialised: gcc 12 cannot see that hand_sincos writes both on every path.
+        values["SINCOS"] = (
+            "{\n    double trig[2] = {0.0, 0.0};\n    hand_sincos(pose[2], trig);\n"
             "    c = trig[0];\n    sn = trig[1];\n  }"
         )
     text = HAND_WRITTEN
