@@ -103,3 +103,12 @@ def test_an_unknown_scenario_is_one_line_naming_the_option(tmp_path: Path) -> No
     assert result.output.strip() == (
         "error: --scenario spiral: expected line, circle or a waypoints CSV file (t,x,y,theta)"
     )
+
+
+def test_a_refusal_where_the_proof_cannot_apply_offers_no_bandwidth() -> None:
+    """30 kHz over 4 s is past the proof's sample budget: no --omega-n can help."""
+    with pytest.raises(NotCertifiedError) as info:
+        tune(sample_time=1.0 / 30000.0, spec=PoleSpec(omega_n=4.0, zeta=1.0))
+    assert info.value.proof is False
+    assert "at most 100,000 samples" in str(info.value)
+    assert str(info.value).endswith("--allow-saturation writes the design, not certified")

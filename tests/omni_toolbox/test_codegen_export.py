@@ -172,10 +172,15 @@ def test_header_says_when_the_gains_are_not_certified(tmp_path: Path) -> None:
     result = export_controller(RobotParams.default(), uncertified, tmp_path / "u")
     header = next(p for p in result.files if p.name.endswith(".h")).read_text()
     assert "NOT CERTIFIED: the drives saturate (x)." in header
-    certified = export_controller(RobotParams.default(), Gains.default(), tmp_path / "c")
-    assert (
-        "NOT CERTIFIED" not in next(p for p in certified.files if p.name.endswith(".h")).read_text()
-    )
+    unknown = export_controller(RobotParams.default(), Gains.default(), tmp_path / "c")
+    text = next(p for p in unknown.files if p.name.endswith(".h")).read_text()
+    assert "NOT CERTIFIED" not in text and "CERTIFIED:" not in text
+    # A certified design's header says what is claimed, and for which timing.
+    claim = "certified (layer bound, no computation delay (...)): for every plant of the box"
+    sealed = dataclasses.replace(Gains.default(), certified=True, certificate=claim)
+    result = export_controller(RobotParams.default(), sealed, tmp_path / "s")
+    header = next(p for p in result.files if p.name.endswith(".h")).read_text()
+    assert "CERTIFIED: (layer bound, no computation delay (...)): for every plant of" in header
 
 
 def test_baked_header_lists_only_the_status_codes_it_returns(ismc: Path) -> None:
