@@ -171,9 +171,11 @@ CASES: list[Case] = [
          (EXCITATION, ROBOT)),
     Case("play-out-symlink-other", ("play", "ex.csv", "--out", "s.csv", "--force"),
          "--out s.csv: is a symbolic link", (EXCITATION, ROBOT, _symlink("s.csv", "r.toml"))),
-    Case("play-profile-fifo", ("play", "f.csv", "--out", "log.csv"), "PROFILE f.csv",
+    # Read through InputFile: "<path>: profile is not a regular file: ... (PROFILE)".
+    Case("play-profile-fifo", ("play", "f.csv", "--out", "log.csv"), "f.csv: profile is not a",
          (_fifo("f.csv"),)),
-    Case("play-profile-device", ("play", "/dev/null", "--out", "log.csv"), "PROFILE /dev/null"),
+    Case("play-profile-device", ("play", "/dev/null", "--out", "log.csv"),
+         "/dev/null: profile is not a regular file"),
     # -- export --out: inputs inside the folder, never replaced, --force or not --------------
     Case("export-robot-is-makefile", ("export", "--robot", "fw/Makefile", "--out", "fw",
          "--force"), "--out fw", (_write("fw/Makefile", ROBOT_TOML),)),
