@@ -94,32 +94,34 @@ def _verdict(spec: PDSpec, options: dict[str, Any]) -> SearchStep:
     return SearchStep(spec, certified, reason)
 
 
-def fastest(template: PDSpec | None = None, **options: Any) -> FastestDesign:
+def fastest(template: PDSpec | None = None, *, steps: int = STEPS, **options: Any) -> FastestDesign:
     """The fastest certified design for ``options`` (those of :func:`design.tune.tune`).
 
     ``template`` gives the form and its shape parameter (``zeta`` or the overshoot);
     its speed is ignored. Default: ``omega_n`` with ``zeta = 1``. ``allow_saturation`` is
-    not accepted: the search is for a certified design.
+    not accepted: the search is for a certified design. ``steps`` bounds the bracketing
+    (doublings or halvings from :data:`START`).
 
     Raises
     ------
     SpecError
-        When no speed from ``START / 2^STEPS`` to ``START 2^STEPS`` certifies, naming the
-        slowest one tried and why it is refused.
+        When no speed from :data:`START` down to about ``START / 2^steps`` certifies,
+        naming the slowest one tried and why it is refused, or when every speed up to
+        about ``START 2^steps`` does.
     """
     from design.tune import tune
 
     template = PoleSpec(omega_n=START, zeta=1.0) if template is None else template
     if options.get("allow_saturation"):
         raise SpecError("--fastest searches for a certified design: leave out --allow-saturation")
-    steps: dict[int, SearchStep] = {}
+    tried: dict[int, SearchStep] = {}
 
     def verdict(level: int) -> SearchStep:
-        if level not in steps:
-            steps[level] = _verdict(_spec_at(template, _speed(level)), options)
-        return steps[level]
+        if level not in tried:
+            tried[level] = _verdict(_spec_at(template, _speed(level)), options)
+        return tried[level]
 
-    low, high = _bracket(verdict)
+    low, high = _bracket(verdict, steps)
     while high - low > 1:
         middle = (low + high) // 2
         if verdict(middle).certified:
@@ -127,7 +129,7 @@ def fastest(template: PDSpec | None = None, **options: Any) -> FastestDesign:
         else:
             high = middle
     design = tune(spec=_spec_at(template, _speed(low)), **options)
-    return FastestDesign(design=design, steps=tuple(steps.values()), refused_above=steps[high])
+    return FastestDesign(design=design, steps=tuple(tried.values()), refused_above=tried[high])
 
 
 def _speed(level: int) -> float:
@@ -139,24 +141,24 @@ _OCTAVE = 7
 """Grid levels per bracketing step: ``1.1^7 = 1.95``, about a doubling."""
 
 
-def _bracket(verdict: Any) -> tuple[int, int]:
+def _bracket(verdict: Any, steps: int) -> tuple[int, int]:
     """Grid levels ``low < high``: ``low`` certifies, ``high`` does not (module docstring)."""
     if verdict(0).certified:
-        for step in range(1, STEPS + 1):
+        for step in range(1, steps + 1):
             if not verdict(step * _OCTAVE).certified:
                 return (step - 1) * _OCTAVE, step * _OCTAVE
         raise SpecError(
-            f"--fastest: every omega_n up to {_speed(STEPS * _OCTAVE):.4g} rad/s certifies; "
+            f"--fastest: every omega_n up to {_speed(steps * _OCTAVE):.4g} rad/s certifies; "
             "give a spec instead"
         )
-    for step in range(1, STEPS + 1):
+    for step in range(1, steps + 1):
         if verdict(-step * _OCTAVE).certified:
             return -step * _OCTAVE, -(step - 1) * _OCTAVE
-    slowest = verdict(-STEPS * _OCTAVE)
+    slowest = verdict(-steps * _OCTAVE)
     raise SpecError(
-        f"no bandwidth certifies (the slowest tried, omega_n {_speed(-STEPS * _OCTAVE):.3g} "
-        f"rad/s: {slowest.reason}); use a smaller uncertainty box or loads, or a higher "
-        "voltage_limit"
+        f"no omega_n from {_speed(0):.3g} down to {_speed(-steps * _OCTAVE):.3g} rad/s "
+        f"certifies (at the slowest: {slowest.reason}); use a smaller uncertainty box or loads, "
+        "or a higher voltage_limit"
     )
 
 

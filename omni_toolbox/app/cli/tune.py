@@ -279,7 +279,8 @@ def _fix(spec: Any, options: dict[str, Any], search: Any) -> str:
     if not isinstance(spec, PoleSpec | TransientSpec):
         return "a pole or settling-time spec with --fastest finds the fastest that certifies"
     try:
-        found = search(spec, **options)
+        # Down to omega_n 0.25 rad/s: a refusal should not cost more than a few proofs.
+        found = search(spec, steps=3, **options)
     except SpecError as error:
         return str(error)
     value = found.design.gains.spec
