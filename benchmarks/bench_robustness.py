@@ -19,7 +19,8 @@ TARGET = 4e6  # controller steps per second on this 2-core machine
 def run() -> list[Row]:
     """1,000 ISMC runs of the 4-s line at 1 kHz, in-process and on the local process pool."""
     robot, spec, line = RobotParams.default(), UncertaintySpec.default(), SCENARIOS["line"]
-    gains = tune(robot, uncertainty=spec).gains
+    # A timing benchmark: the default robot at omega_n 10 is not certified; time it all the same.
+    gains = tune(robot, uncertainty=spec, allow_saturation=True).gains
     drawn = sample_campaign(spec, line, samples=SAMPLES, seed=0)
     rows = []
     cores = os.cpu_count() or 1
