@@ -315,9 +315,9 @@ def bound_option(function: F) -> F:
         type=click.Choice(["auto", "voltage", "layer"]),
         default="auto",
         show_default=True,
-        help="delta over the whole voltage range, or the tighter boundary-layer bound "
-        "(symmetric three-wheel robots; design.layer); auto: the first that certifies "
-        "(voltage, then layer), named with the reason in the output.",
+        help="delta over the whole voltage range, or the boundary-layer bound (the smallest "
+        "Phi the sampled proof allows; design.layer); auto: the first that certifies "
+        "(layer, then voltage), named with the reason in the output.",
     )(function)
 
 
