@@ -16,9 +16,9 @@ robot, box, loads, sample rate and design scenarios given:
   result certifies and the one above it is refused whatever the case.)
 
 A speed *certifies* when :func:`design.tune.tune` would certify it (``bound="auto"``):
-the loop checks pass, the sampled proof applies and no wheel needs more than
-``voltage_limit``; the layer bound's ``Phi`` holds the proven ``|s_k|`` by construction,
-so the proof's voltage need decides. Each step records the speed, the verdict and the
+:func:`design.tune.certifies` runs tune's checks, the sampled proof and the layer
+candidate, whose ``Phi`` holds the proven ``|s_k|`` by construction, so the proof's
+voltage need (and tune's own kappa rule) decide. Each step records the speed, the verdict and the
 reason (the limiting wheel and axis when the drives saturate). The design returned is
 the full :func:`~design.tune.tune` at the speed found.
 """
@@ -33,7 +33,7 @@ from typing import Any
 from design.specs import PDSpec, PoleSpec, TransientSpec, pd_gains
 from omni_toolbox.exceptions import SpecError
 
-__all__ = ["RESOLUTION", "START", "STEPS", "FastestDesign", "SearchStep", "fastest"]
+__all__ = ["RESOLUTION", "START", "STEPS", "FastestDesign", "SearchStep", "describe", "fastest"]
 
 RESOLUTION = 1.1
 """The search stops when the refused speed is at most 10 % above the certified one."""
