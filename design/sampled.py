@@ -69,12 +69,12 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.fft import irfft, next_fast_len, rfft
 
 from design.certificate import VoltageNeed, _band_peak
 from design.intersample import intersample_bounds
-from design.plant_cells import MAX_CELLS, Cells, LayoutResidual, layout_residual, plant_cells
-from design.transient import STEADY_WINDOW, ScenarioSamples, expm_small
+from design.plant_cells import MAX_CELLS, LayoutResidual, layout_residual, plant_cells
+from design.sampled_loop import ROUNDOFF, Loop, Spectrum, sampled_loop
+from design.transient import STEADY_WINDOW, ScenarioSamples
 from omni_toolbox import model
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.params import RobotParams
@@ -90,8 +90,6 @@ TIMING = "no computation delay (each command acts from the sample it was compute
 
 _INFLATE = 1e-3
 """Relative inflation of the fixed point before it is verified."""
-_ROUNDOFF = 1e-9
-"""Relative slack on every FFT convolution (its round-off is ~1e-15 of the largest term)."""
 _ITERATIONS = 200
 
 MAX_PROOF_SAMPLES = 100_000
@@ -123,97 +121,11 @@ class SampledBound:
     timing: str = TIMING
 
 
-class _Spectrum:
-    """A kernel ``(C, N, m)`` with its FFT kept, for many :meth:`delayed` convolutions.
-
-    ``delayed(signal)_k = sum_{j<k} kernel[k-1-j] signal_j`` (the state at ``k`` sees the
-    inputs before it), by FFT along axis 1.
-    """
-
-    def __init__(self, kernel: Array) -> None:
-        self.count = kernel.shape[1]
-        self.size = next_fast_len(2 * self.count)
-        self.spectrum = rfft(kernel, n=self.size, axis=1)
-        self.total = np.sum(np.abs(kernel), axis=1)  # (C, m)
-
-    def delayed(self, signal: Array, outputs: slice = slice(None)) -> Array:
-        """The convolution of ``signal`` (C, n), ``n <= N``, for the kernel's ``outputs``."""
-        count = signal.shape[1]
-        spectrum = rfft(signal, n=self.size, axis=1)[:, :, None] * self.spectrum[:, :, outputs]
-        full = irfft(spectrum, n=self.size, axis=1)[:, : count - 1]
-        out = np.zeros((signal.shape[0], count, full.shape[2]))
-        out[:, 1:] = full
-        return out
-
-    def deviation(self, bound: Array, outputs: slice = slice(None)) -> Array:
-        """:meth:`delayed` of a nonnegative bound, rounded up (module docstring)."""
-        raw = self.delayed(bound, outputs)
-        scale = self.total[:, outputs] * np.max(bound, axis=1)[:, None]  # covers any n <= N
-        return np.maximum(raw, 0.0) + _ROUNDOFF * scale[:, None, :]
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class _Loop:
-    """The sampled closed loop of one axis for every cell (module docstring)."""
-
-    cells: Cells
-    gain: float
-    """``g = kappa / T_s``, 1/s."""
-    kd: float
-    rows: Array
-    """``C F^m`` for m = 0 .. N - 1, shape (C, N, 4, 3)."""
-    into: Array
-    """``b``, shape (C, 3)."""
-    signed: _Spectrum
-    """``C F^m b``: the response to the held input."""
-    magnitude: _Spectrum
-    """``|C F^m| b``: the disturbance's kernel (module docstring)."""
-
-
-def _loop(
-    cells: Cells, kp: float, kd: float, sample_time: float, kappa: float, count: int
-) -> _Loop:
-    """``F``, ``b`` and the output rows ``C F^m`` (module docstring)."""
-    g = kappa / sample_time
-    a_hat = cells.nominal_damping
-    size = cells.count
-    block = np.zeros((size, 3, 3))
-    block[:, 0, 1] = 1.0
-    block[:, 1, 1] = -cells.damping
-    block[:, 1, 2] = 1.0
-    phi = expm_small(block * sample_time)
-    a_d, b_d = phi[:, :2, :2], phi[:, :2, 2]
-    law = np.array([-g * kp, -kp - g * kd, -kd - g + a_hat])  # v = L x + g s_0
-    step = np.zeros((size, 3, 3))
-    step[:, 0, 0], step[:, 0, 1] = 1.0, sample_time
-    step[:, 1:, 1:] = a_d
-    step[:, 1:, :] += cells.ratio[:, None, None] * b_d[:, :, None] * law[None, None, :]
-    radius = np.max(np.abs(np.linalg.eigvals(step)), axis=-1)
-    if np.any(radius >= 1.0):
-        raise SpecError(
-            f"a plant of the uncertainty box makes the sampled boundary layer unstable "
-            f"(|z| = {np.max(radius):.4g}); use a smaller kappa, less uncertainty or a higher "
-            "sample rate"
-        )
-    outputs = np.array([[kp, kd, 1.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], law])
-    rows = np.broadcast_to(outputs, (size, 1, 4, 3)).copy()
-    power = step
-    while rows.shape[1] < count:
-        rows = np.concatenate([rows, rows @ power[:, None]], axis=1)
-        power = power @ power
-    into = np.zeros((size, 3))
-    into[:, 1:] = b_d
-    rows = rows[:, :count]
-    signed = _Spectrum(np.einsum("cnoi,ci->cno", rows, into))
-    magnitude = _Spectrum(np.einsum("cnoi,ci->cno", np.abs(rows), into))
-    return _Loop(cells, g, kd, rows, into, signed, magnitude)
-
-
 @dataclass(frozen=True, slots=True, eq=False)
 class _Axis:
     """One axis of one scenario: the known response and what the disturbance bound needs."""
 
-    loop: _Loop
+    loop: Loop
     known: Array
     """``[s, e, e', v]`` of the centre plants, (C, N, 4)."""
     held: Array
@@ -222,7 +134,7 @@ class _Axis:
     """The state-independent part of ``D_k``, (C, N)."""
     command: Array
     """``P''_k + hat a P'_k``, (N,)."""
-    magnitude: _Spectrum
+    magnitude: Spectrum
     """``|C F^m| b``, (C, N, 4)."""
     size: Array
     """``|known|``, (C, N, 4)."""
@@ -233,7 +145,7 @@ class _Axis:
 
 
 def _axis(
-    loop: _Loop,
+    loop: Loop,
     acceleration: Array,
     velocity: Array,
     start: tuple[float, float],
@@ -263,7 +175,7 @@ def _axis(
         + cells.damping_deviation[:, None] * (np.abs(velocity) + d_vel)
     )
     # The FFT's round-off in the known part (~1e-13 of its largest value), rounded up.
-    size = np.abs(known) + _ROUNDOFF * np.max(np.abs(known), axis=1, keepdims=True)
+    size = np.abs(known) + ROUNDOFF * np.max(np.abs(known), axis=1, keepdims=True)
     order = np.abs(command - known[..., _V]) + (size - np.abs(known))[..., _V]
     speed = np.stack([np.abs(velocity), np.abs(velocity) + d_vel])
     return _Axis(loop, known, np.abs(held), base, command, loop.magnitude, size, order, speed)
@@ -385,13 +297,13 @@ def sampled_bound(
             "proof needs a narrower box or a higher sample rate"
         )
     residual = layout_residual(robot, uncertainty)
-    built: dict[tuple[int, float, float], _Loop] = {}
+    built: dict[tuple[int, float, float], Loop] = {}
     loops = []
     for i in range(3):
         cells = xy if i < 2 else theta
         key = (id(cells), pd[i][0], pd[i][1])  # x and y share theirs when their gains agree
         if key not in built:
-            built[key] = _loop(cells, pd[i][0], pd[i][1], sample_time, kappa, longest)
+            built[key] = sampled_loop(cells, pd[i][0], pd[i][1], sample_time, kappa, longest)
         loops.append(built[key])
     loads = (uncertainty.force, uncertainty.force, uncertainty.torque)
     surface, known_peak = np.zeros(3), np.zeros(3)
