@@ -39,8 +39,8 @@ def run() -> list[Row]:
     from design import analysis, perturbation
     from design.tune import tune as tune_design
 
-    # The module, not the function ``design.tune`` the package exports under the same name.
-    tune_module = importlib.import_module("design.tune")
+    # The proof's cache lives in design.setting (imported as a module: importlib is plain).
+    tune_module = importlib.import_module("design.setting")
     from design.uncertainty import UncertaintySpec
 
     box = UncertaintySpec.from_toml(_UNCERTAINTY)

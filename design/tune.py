@@ -52,7 +52,8 @@ loop checks of :mod:`design.loop_checks`, and the sampled-data and
 error-bound conflict of :mod:`design.bounds`. The velocity envelope that
 ``delta`` covers is described in :mod:`design.envelope`.
 
-Modules: this one chooses the bound; :mod:`design.candidate` carries one
+Modules: this one chooses the bound; :mod:`design.setting` checks the options and
+attaches the sampled proof (:mod:`design.sampled`); :mod:`design.candidate` carries one
 bound through steps 3-5; :mod:`design.axes` designs one axis;
 :mod:`design.record` holds what :func:`tune` returns (:class:`Design`);
 :mod:`design.envelope` the envelopes; :mod:`design.transient` the initial
@@ -61,40 +62,29 @@ error's transient; :mod:`design.loop_checks` the acceptance checks.
 
 from __future__ import annotations
 
-import dataclasses
-import functools
-import math
-import warnings
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from design.axes import check_options, per_axis
 from design.candidate import Candidate, Setting, layer_candidate, voltage_candidate
 from design.envelope import (
     ScenarioLike,
     reference_acceleration_envelope,
     reference_velocity_envelope,
-    resolve_scenarios,
-    samples_peaks,
 )
 from design.loop_checks import (
     MAX_BANDWIDTH_FRACTION,
     MIN_GAIN_MARGIN,
     MIN_PHASE_MARGIN_DEG,
-    check_linear_loops,
-    check_pd_gains,
 )
 from design.record import AxisDesign, BoundMethod, Design, spec_record
-from design.sampled import SampledBound, sampled_bound
-from design.specs import PDSpec, PoleSpec, pd_gains
-from design.transient import sample_scenario, steady_residual
-from omni_toolbox.conventions import AXES
+from design.setting import build_setting
+from design.specs import PDSpec, PoleSpec
+from design.transient import steady_residual
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import DEFAULT_KAPPA, Gains
 from omni_toolbox.params import RobotParams
-from omni_toolbox.scenarios import Scenario
 from omni_toolbox.uncertainty import UncertaintySpec
 
 __all__ = [
@@ -212,7 +202,7 @@ def tune(
         If the sample rate cannot honour the spec, or the design is not certified
         and ``allow_saturation`` is false (module docstring).
     """
-    specs, setting = _setting(
+    specs, setting = build_setting(
         robot,
         spec,
         uncertainty=uncertainty,
@@ -273,56 +263,6 @@ def tune(
     )
 
 
-def _setting(
-    robot: RobotParams | None,
-    spec: PDSpec | Sequence[PDSpec],
-    *,
-    uncertainty: UncertaintySpec | None,
-    sample_time: float,
-    alpha: float,
-    kappa: float,
-    margin: float,
-    eta: float,
-    error_bound: tuple[float, float, float] | None,
-    velocity_envelope: tuple[float, float, float] | None,
-    voltage: float | None,
-    bound: str,
-    acceleration_envelope: tuple[float, float, float] | None,
-    scenarios: ScenarioLike | Sequence[ScenarioLike],
-) -> tuple[tuple[PDSpec, PDSpec, PDSpec], Setting]:
-    """The checked options of :func:`tune` as one :class:`Setting`, with its proof."""
-    robot = RobotParams.default() if robot is None else robot
-    uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty
-    check_options(sample_time, alpha, kappa, margin, eta, error_bound)
-    specs = per_axis(spec)
-    pd = tuple(_pd_gains(s) for s in specs)
-    for axis, (kp, kd) in zip(AXES, pd, strict=True):
-        # The linear loops first: a spec the sample rate cannot honour is the likelier fault.
-        check_pd_gains(axis, kp, kd, sample_time)
-        check_linear_loops(axis, kp, kd, sample_time, alpha)
-    if voltage is not None and not (math.isfinite(voltage) and voltage > 0.0):
-        raise SpecError(f"voltage must be a finite number > 0 V, got {voltage!r}")
-    if bound not in ("auto", "voltage", "layer"):
-        raise SpecError(f"bound must be 'auto', 'voltage' or 'layer', got {bound!r}")
-    setting = Setting(
-        robot=robot,
-        uncertainty=uncertainty,
-        pd=pd,  # type: ignore[arg-type]
-        cases=tuple(sample_scenario(case) for case in resolve_scenarios(scenarios)),
-        sample_time=sample_time,
-        alpha=alpha,
-        kappa=kappa,
-        margin=margin,
-        eta=eta,
-        targets=(None, None, None) if error_bound is None else tuple(error_bound),  # type: ignore[arg-type]
-        velocity_envelope=velocity_envelope,
-        acceleration_envelope=acceleration_envelope,
-        voltage=voltage,
-    )
-    _check_envelopes(setting)
-    return specs, dataclasses.replace(setting, sampled=_prove(setting))
-
-
 def certifies(spec: PDSpec | Sequence[PDSpec], **options: Any) -> tuple[bool, str]:
     """Whether :func:`tune` with ``spec`` and ``options`` certifies, and the one-line reason.
 
@@ -334,7 +274,7 @@ def certifies(spec: PDSpec | Sequence[PDSpec], **options: Any) -> tuple[bool, st
     """
     bound = options.get("bound", "auto")
     try:
-        _, setting = _setting(
+        _, setting = build_setting(
             options.get("robot"),
             spec,
             uncertainty=options.get("uncertainty"),
@@ -358,83 +298,6 @@ def certifies(spec: PDSpec | Sequence[PDSpec], **options: Any) -> tuple[bool, st
     except SpecError as error:
         return False, str(error)
     return chosen.certificate.certified, chosen.certificate.reason
-
-
-def _prove(setting: Setting) -> SampledBound | str:
-    """The sampled-data proof (:mod:`design.sampled`), or the one line why it does not apply."""
-    scenarios = tuple(case.scenario for case in setting.cases)
-    return _proof(
-        setting.robot,
-        setting.uncertainty,
-        setting.pd,
-        setting.sample_time,
-        setting.kappa,
-        scenarios,
-    )
-
-
-@functools.lru_cache(maxsize=8)
-def _proof(
-    robot: RobotParams,
-    uncertainty: UncertaintySpec,
-    pd: tuple[tuple[float, float], ...],
-    sample_time: float,
-    kappa: float,
-    scenarios: tuple[Scenario, ...],
-) -> SampledBound | str:
-    """:func:`_prove` of hashable inputs, cached: ``--fastest`` proves its result twice."""
-    try:
-        return sampled_bound(
-            robot,
-            uncertainty,
-            pd,
-            sample_time=sample_time,
-            kappa=kappa,
-            cases=[sample_scenario(scenario) for scenario in scenarios],
-        )
-    except SpecError as error:
-        return str(error)
-
-
-def _check_envelopes(setting: Setting) -> None:
-    """Refuse a given envelope below what the design scenarios' own reference reaches."""
-    for name, given in (
-        ("velocity", setting.velocity_envelope),
-        ("acceleration", setting.acceleration_envelope),
-    ):
-        if given is None:
-            continue
-        need = samples_peaks(setting.cases, name)
-        low = [i for i in range(3) if given[i] < need[i]]
-        if low:
-            i = low[0]
-            # The command line has --velocity-envelope; the acceleration one is the API's.
-            option = "--velocity-envelope" if name == "velocity" else "acceleration_envelope"
-            raise SpecError(
-                f"{option} {','.join(f'{v:g}' for v in given)}: axis {AXES[i]} is "
-                f"{given[i]:g}, below the {need[i]:.4g} the design scenarios' reference reaches "
-                f"({'+'.join(setting.names)}); give at least that, or leave it out"
-            )
-
-
-def _pd_gains(spec: PDSpec) -> tuple[float, float]:
-    """:func:`design.specs.pd_gains`, with numeric failure on extreme specs as a SpecError."""
-    try:
-        with warnings.catch_warnings(), np.errstate(all="ignore"):
-            warnings.simplefilter("ignore")
-            kp, kd = pd_gains(spec)
-    except (ArithmeticError, ValueError, np.linalg.LinAlgError) as error:
-        given = " ".join(
-            f"--{key.replace('_percent', '').replace('_deg', '').replace('_', '-')} "
-            + (",".join(f"{v:g}" for v in value) if isinstance(value, list) else f"{value:g}")
-            for key, value in spec.to_dict().items()
-            if key != "method"
-        )
-        raise SpecError(
-            f"the spec {given} gives no usable PD gains ({error}); choose values nearer the "
-            "robot's time scale (e.g. --omega-n 10 --zeta 1)"
-        ) from None
-    return float(kp), float(kd)
 
 
 def _choose(
