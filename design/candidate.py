@@ -60,6 +60,17 @@ class Setting:
         """The design scenarios' names."""
         return tuple(case.scenario.name for case in self.cases)
 
+    @property
+    def joins(self) -> tuple[float, ...]:
+        """The join time of each design scenario with a shaped start (s); () for the step."""
+        found = [getattr(case.scenario.trajectory, "join_time", None) for case in self.cases]
+        return tuple(float(t) for t in found if t is not None)
+
+    @property
+    def start(self) -> str:
+        """How the design scenarios start: ``"step"`` (the paper's) or ``"shaped"``."""
+        return "shaped" if self.joins else "step"
+
 
 @dataclass(frozen=True, slots=True)
 class Candidate:
@@ -159,6 +170,7 @@ def _finish(
         setting.robot,
         need,
         scenarios=setting.names,
+        joins=setting.joins,
         bound=name,
         # Only the voltage bound sizes delta for |u| <= V: the need must stay within it.
         voltage=setting.voltage if name == "voltage" else None,

@@ -263,6 +263,7 @@ def certify(
     *,
     scenarios: Sequence[str],
     bound: str,
+    joins: Sequence[float] = (),
     voltage: float | None = None,
     refusal: str | None = None,
     sampled: Proof | None = None,
@@ -274,7 +275,8 @@ def certify(
     wheel above ``V`` leaves the range ``delta`` covers. ``refusal``, when given, is why
     the bound's own assumptions fail on the design scenarios: the design is then not
     certified whatever the voltages. ``sampled`` is the proof of :mod:`design.sampled`
-    (None: no proof, so nothing is certified).
+    (None: no proof, so nothing is certified). ``joins`` are the join times of a shaped
+    start (:mod:`design.start`), one per scenario; empty for the paper's step start.
     """
     limit = float(robot.voltage_limit)
     if voltage is not None:
@@ -286,6 +288,8 @@ def certify(
         AXES[i] for i in range(3) if need.demand[i] > authority[i] and need.demand[i] > 0.0
     )
     where = ", ".join(scenarios)
+    if joins:
+        where += " with the shaped start (joined by " + ", ".join(f"{t:.3g}" for t in joins) + " s)"
     if refusal is None and sampled is None:
         refusal = "no sampled-data proof for this design"
     if refusal is not None:

@@ -24,6 +24,14 @@ from each trajectory's closed form (:mod:`omni_toolbox.trajectories`):
   value at a knot; outside the waypoints the pose is held, so a sample whose interval
   holds the first or the last waypoint time also gets the jump of ``P_des''`` there.
 
+* :class:`~omni_toolbox.trajectories.ShapedStart` (a path joined from the robot's start
+  by ``T_j``): the path's own bounds plus, on the samples whose interval meets
+  ``[0, T_j]``, those of the correction ``g c``: with ``|c(t)| <= |c_0| + |c_1| T_j``
+  and the peaks ``beta_j`` of :data:`~omni_toolbox.trajectories.SMOOTHSTEP_PEAKS`,
+  the third derivative of ``g c`` is at most ``beta_3 |c| / T_j^3 + 3 beta_2 |c_1| / T_j^2``,
+  the second ``beta_2 |c| / T_j^2 + 2 beta_1 |c_1| / T_j`` and the first
+  ``beta_1 |c| / T_j + |c_1|`` (per axis).
+
 Any other trajectory has no such bound here, and the certificate says so
 (:class:`~omni_toolbox.exceptions.SpecError`).
 """
@@ -36,7 +44,16 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.exceptions import SpecError
-from omni_toolbox.trajectories import Circle, ConstantPose, FigureEight, Line, Trajectory, Waypoints
+from omni_toolbox.trajectories import (
+    SMOOTHSTEP_PEAKS,
+    Circle,
+    ConstantPose,
+    FigureEight,
+    Line,
+    ShapedStart,
+    Trajectory,
+    Waypoints,
+)
 
 __all__ = ["IntersampleBounds", "intersample_bounds"]
 
@@ -82,10 +99,12 @@ def intersample_bounds(
         return IntersampleBounds(sample_time * jerk * ones, sample_time * peak * ones, 0.0 * times)
     if isinstance(trajectory, Waypoints):
         return _waypoints(trajectory, np.asarray(times, dtype=float), sample_time)
+    if isinstance(trajectory, ShapedStart):
+        return _shaped(trajectory, np.asarray(times, dtype=float), sample_time)
     raise SpecError(
         f"the certificate needs a bound of how far the reference moves within a sample, and "
         f"trajectory {type(trajectory).__name__} has none (supported: Line, Circle, "
-        "FigureEight, ConstantPose, Waypoints)"
+        "FigureEight, ConstantPose, Waypoints, ShapedStart)"
     )
 
 
@@ -107,3 +126,21 @@ def _waypoints(path: Waypoints, times: Array, sample_time: float) -> Intersample
     velocity = sample_time * peak * np.ones((len(times), 3))
     yaw_now = np.abs(path.evaluate(times).velocity[:, 2])
     return IntersampleBounds(acceleration, velocity, yaw_now + sample_time * peak[2])
+
+
+def _shaped(path: ShapedStart, times: Array, sample_time: float) -> IntersampleBounds:
+    """The path's bounds plus the join correction's (module docstring)."""
+    base = intersample_bounds(path.path, times, sample_time)
+    c0, c1 = (np.abs(v) for v in path.offsets)
+    join = path.join_time
+    _, b1, b2, b3 = SMOOTHSTEP_PEAKS
+    size = c0 + c1 * join  # |c(t)| on [0, T_j]
+    jerk = b3 * size / join**3 + 3.0 * b2 * c1 / join**2
+    peak = b2 * size / join**2 + 2.0 * b1 * c1 / join
+    rate = b1 * size / join + c1
+    meets = ((times + sample_time >= 0.0) & (times <= join))[:, None]
+    return IntersampleBounds(
+        base.acceleration + np.where(meets, sample_time * jerk, 0.0),
+        base.velocity + np.where(meets, sample_time * peak, 0.0),
+        base.yaw_rate + np.where(meets[:, 0], rate[2] + sample_time * peak[2], 0.0),
+    )

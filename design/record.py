@@ -73,6 +73,10 @@ class Design:
         The bounds ``auto`` tried and did not use, each with the one-line reason.
     scenarios : tuple of str
         Names of the design scenarios (reference and initial pose) everything is for.
+    start : {"step", "shaped"}
+        How the design scenarios start (:mod:`design.start`).
+    join_times : tuple of float
+        With the shaped start, each scenario's join time, s; () for the step start.
     initial_error : tuple of 3 float
         Largest ``|e(0)|`` over the design scenarios, m, m, rad.
     steady_residual : tuple of 3 float
@@ -95,6 +99,8 @@ class Design:
     bound_reason: str = ""
     rejected: tuple[tuple[str, str], ...] = ()
     scenarios: tuple[str, ...] = ()
+    start: str = "step"
+    join_times: tuple[float, ...] = ()
     initial_error: tuple[float, float, float] = (0.0, 0.0, 0.0)
     steady_residual: tuple[float, float, float] = (0.0, 0.0, 0.0)
     sampled: SampledBound | None = None
@@ -136,6 +142,7 @@ def spec_record(
     method: BoundMethod,
     *,
     scenarios: Sequence[str] = (),
+    joins: Sequence[float] = (),
 ) -> dict[str, Any]:
     """The ``[spec]`` table: the spec, the options, ``delta`` and what it covers."""
     record: dict[str, Any] = (
@@ -163,6 +170,10 @@ def spec_record(
     )
     if scenarios:
         record["scenarios"] = list(scenarios)
+    # The start the certificate covers; simulate --start shaped replays these join times.
+    record["start"] = "shaped" if joins else "step"
+    if joins:
+        record["join_time"] = [float(t) for t in joins]
     if error_bound is not None:
         record["error_bound"] = list(error_bound)
     return record

@@ -63,6 +63,8 @@ are ``[re, im]`` pairs; infinite margins are ``null``):
 ``voltage_needed``             worst-case ``|u_k|`` per wheel (a list over the wheels), V
 ``voltage_limit``              the drives' limit, V (a number)
 ``scenarios``                  the design scenarios (reference and initial pose), names
+``start``, ``join_time``       ``"step"`` or ``"shaped"`` (:mod:`design.start`); the join
+                               time per scenario (s), null for the step start
 ``initial_error``              largest ``|e(0)|`` over them, m, m, rad
 ``steady_residual``            what the PD transient from the initial error still leaves in the
                                last second of a design scenario, m, m, rad (bound over it)
@@ -191,6 +193,8 @@ def _certificate(design: Design) -> dict[str, Any]:
         "voltage_needed": None if certificate is None else list(certificate.voltage_needed),
         "voltage_limit": None if certificate is None else certificate.voltage_limit,
         "scenarios": list(design.scenarios),
+        "start": design.start,
+        "join_time": list(design.join_times) or None,
         "initial_error": list(design.initial_error),
         "steady_residual": list(design.steady_residual),
         # The proof's bounds hold only where the law stays linear: shown when certified.
@@ -321,7 +325,14 @@ def design_table(design: Design) -> str:
         data["certificate"] or "certificate: not computed",
         f"T_s = {data['sample_time']:g} s; spec {data['spec'].get('method')}; "
         f"delta by the {data['bound_used']} bound ({data['bound_reason']}); "
-        f"design scenarios {', '.join(data['scenarios'])}",
+        f"design scenarios {', '.join(data['scenarios'])}"
+        + (
+            ""
+            if data["join_time"] is None
+            else " with the shaped start (joined by "
+            + ", ".join(f"{t:.3g}" for t in data["join_time"])
+            + " s)"
+        ),
         f"voltage needed per wheel {volts} V of {data['voltage_limit']:g} V",
         f"timing: {data['timing'] or 'no sampled-data proof'}; plant cells "
         f"{'x'.join(str(c) for c in data['plant_cells'] or [])} (xy x theta)",

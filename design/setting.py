@@ -22,6 +22,7 @@ from design.envelope import ScenarioLike, resolve_scenarios, samples_peaks
 from design.loop_checks import check_linear_loops, check_pd_gains
 from design.sampled import SampledBound, sampled_bound
 from design.specs import PDSpec, pd_gains
+from design.start import start_scenarios
 from design.transient import sample_scenario
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import SpecError
@@ -48,8 +49,13 @@ def build_setting(
     bound: str,
     acceleration_envelope: tuple[float, float, float] | None,
     scenarios: ScenarioLike | Sequence[ScenarioLike],
+    start: str = "step",
+    join_time: float | Sequence[float] | None = None,
 ) -> tuple[tuple[PDSpec, PDSpec, PDSpec], Setting]:
-    """The checked options of :func:`tune` as one :class:`Setting`, with its proof."""
+    """The checked options of :func:`tune` as one :class:`Setting`, with its proof.
+
+    ``start`` and ``join_time`` start the design scenarios (:func:`design.start.start_scenarios`).
+    """
     robot = RobotParams.default() if robot is None else robot
     uncertainty = UncertaintySpec.default() if uncertainty is None else uncertainty
     check_options(sample_time, alpha, kappa, margin, eta, error_bound)
@@ -67,7 +73,10 @@ def build_setting(
         robot=robot,
         uncertainty=uncertainty,
         pd=pd,  # type: ignore[arg-type]
-        cases=tuple(sample_scenario(case) for case in resolve_scenarios(scenarios)),
+        cases=tuple(
+            sample_scenario(case)
+            for case in start_scenarios(robot, resolve_scenarios(scenarios), start, join_time)
+        ),
         sample_time=sample_time,
         alpha=alpha,
         kappa=kappa,

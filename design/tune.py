@@ -81,6 +81,7 @@ from design.loop_checks import (
 from design.record import AxisDesign, BoundMethod, Design, spec_record
 from design.setting import build_setting
 from design.specs import PDSpec, PoleSpec
+from design.start import Start
 from design.transient import steady_residual
 from omni_toolbox.exceptions import SpecError
 from omni_toolbox.gains import DEFAULT_KAPPA, Gains
@@ -152,6 +153,8 @@ def tune(
     acceleration_envelope: tuple[float, float, float] | None = None,
     scenarios: ScenarioLike | Sequence[ScenarioLike] = DEFAULT_SCENARIOS,
     allow_saturation: bool = False,
+    start: Start = "step",
+    join_time: float | Sequence[float] | None = None,
 ) -> Design:
     """Design PD, PID and switching gains for every axis, and certify them (module docstring).
 
@@ -195,6 +198,14 @@ def tune(
     allow_saturation : bool
         Return a design whose drives saturate, marked not certified, instead of
         raising.
+    start : {"step", "shaped"}
+        ``"step"`` (default, the paper's): the reference is the scenario's path from
+        ``t = 0``. ``"shaped"``: it starts at the robot's initial pose at rest and joins
+        the path C2 by a join time the design chooses (:mod:`design.start`); the
+        certificate covers the join.
+    join_time : float or sequence of float, optional
+        With ``start="shaped"``: the join time (s), one for every scenario or one per
+        scenario, instead of the one :func:`design.start.join_time` chooses.
 
     Raises
     ------
@@ -217,6 +228,8 @@ def tune(
         bound=bound,
         acceleration_envelope=acceleration_envelope,
         scenarios=scenarios,
+        start=start,
+        join_time=join_time,
     )
     chosen, reason, rejected = _choose(setting, bound, allow_saturation)
     record = spec_record(
@@ -231,6 +244,7 @@ def tune(
         chosen.delta,
         chosen.bound,  # type: ignore[arg-type]
         scenarios=setting.names,
+        joins=setting.joins,
     )
     certificate = chosen.certificate
     gains = Gains(
@@ -257,6 +271,8 @@ def tune(
         bound_reason=reason,
         rejected=tuple(rejected),
         scenarios=setting.names,
+        start=setting.start,
+        join_times=setting.joins,
         initial_error=(initial[0], initial[1], initial[2]),
         steady_residual=(float(residual[0]), float(residual[1]), float(residual[2])),
         sampled=None if isinstance(setting.sampled, str) else setting.sampled,
@@ -289,6 +305,8 @@ def certifies(spec: PDSpec | Sequence[PDSpec], **options: Any) -> tuple[bool, st
             bound=bound,
             acceleration_envelope=options.get("acceleration_envelope"),
             scenarios=options.get("scenarios", DEFAULT_SCENARIOS),
+            start=options.get("start", "step"),
+            join_time=options.get("join_time"),
         )
         if bound in ("auto", "layer") and not isinstance(setting.sampled, str):
             # The layer bound certifies whenever any does (same proof, the smallest Phi).

@@ -7,7 +7,8 @@ Usage::
          --lqr-q Q_E,Q_DE --lqr-r R | --crossover WC --phase-margin PM]
         [--uncertainty unc.toml] [--sample-rate 1000] [--error-bound X,Y,THETA]
         [--bound auto|voltage|layer] [--allow-saturation] [--fastest]
-        [--scenario line|circle|waypoints.csv ...] [--out gains.toml] [--json]
+        [--scenario line|circle|waypoints.csv ...] [--start step|shaped [--join-time S]]
+        [--out gains.toml] [--json]
 
 One spec form for every axis; none means ``--omega-n 10 --zeta 1``, and ``--omega-n`` alone
 means ``--zeta 1``.
@@ -30,6 +31,12 @@ does; ``--allow-saturation`` writes the gains anyway, marked ``certified = false
 certifies (``design.search``), prints the search (each speed tried and why it is
 refused) and writes the design found like any other; ``spec.omega_n`` holds it.
 
+``--start shaped`` designs for a reference that starts at the robot's initial pose, at
+rest, and joins each scenario's path C2 by a join time the design chooses (the
+shortest whose reference needs at most half the voltage limit, ``design.start``) or
+``--join-time`` gives; the certificate covers the join, and the gains record it
+(``[spec] start``, ``join_time``) for ``simulate --start shaped``.
+
 ``--json`` prints one JSON object and nothing else (full table in
 :mod:`design.report`). Per-axis values are lists over x, y, theta; complex
 poles are [re, im] pairs; infinite margins are null. Keys:
@@ -49,6 +56,7 @@ poles are [re, im] pairs; infinite margins are null. Keys:
   voltage_needed          worst-case |u| per wheel (a list over wheels), V;
                           voltage_limit: the drives' limit, V
   scenarios, initial_error   design scenarios and largest |e(0)| (m, m, rad)
+  start, join_time        "step" or "shaped"; the join time per scenario, s
   delta                   perturbation bound used, eq. (51)
   delta_voltage           bound over the voltage range; delta_damping,
                           delta_input, delta_load: its three parts;
@@ -103,6 +111,7 @@ from omni_toolbox.app.cli.options import (
     uncertainty_option,
     velocity_envelope_option,
 )
+from omni_toolbox.app.cli.start import parse_join_time, start_options
 from omni_toolbox.app.outputs import (
     atomic_write,
     check_file_output,
@@ -151,6 +160,7 @@ _EPILOG = "\b\nJSON keys (--json):\n" + _KEYS.strip("\n")
     help="A design scenario: line, circle or a waypoints CSV (t,x,y,theta); repeatable. "
     "Default: line and circle.",
 )
+@start_options("step")
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
 def command(
@@ -163,6 +173,8 @@ def command(
     allow_saturation: bool,
     fastest: bool,
     scenarios: tuple[str, ...],
+    start: str,
+    join_time: str | None,
     out: Path | None,
     force: bool,
     as_json: bool,
@@ -198,6 +210,8 @@ def command(
         bound=bound,
         velocity_envelope=parse_velocity_envelope(velocity_envelope),
         scenarios=_scenarios(scenarios),
+        start=start,
+        join_time=_join(parse_join_time(join_time, start)),
     )
     search: list[str] = []
     if fastest:
@@ -214,7 +228,7 @@ def command(
         except NotCertifiedError as error:
             if not error.proof:  # no bandwidth can help: the proof itself does not apply
                 raise SpecError(str(error)) from None
-            raise SpecError(f"{error}; {_fix(spec, options, search_fastest)}") from None
+            raise SpecError(f"{error}; {_fix(spec, options)}") from None
     if out is not None:
         atomic_write(out, design.gains.to_toml, option="--out")
     if as_json:
@@ -272,10 +286,26 @@ def _scenarios(names: tuple[str, ...]) -> Any:
     return chosen
 
 
-def _fix(spec: Any, options: dict[str, Any], search: Any) -> str:
-    """One command that certifies (the ``--fastest`` result), or why no bandwidth does."""
-    from design.specs import PoleSpec, TransientSpec
+def _join(values: tuple[float, ...] | None) -> float | tuple[float, ...] | None:
+    """``--join-time``: one value for every scenario, or one per scenario."""
+    if values is not None and len(values) == 1:
+        return values[0]
+    return values
 
+
+def _fix(spec: Any, options: dict[str, Any]) -> str:
+    """One command that certifies: ``--start shaped`` or the ``--fastest`` result, or why none.
+
+    The shaped start is tried first at the same spec (one proof): it keeps the bandwidth.
+    """
+    from design.search import fastest as search
+    from design.specs import PoleSpec, TransientSpec
+    from design.tune import certifies
+
+    if options.get("start") == "step":
+        shaped = {**options, "start": "shaped", "join_time": None}
+        if certifies(spec, **shaped)[0]:
+            return "the same command with --start shaped certifies (the reference joins the path)"
     if not isinstance(spec, PoleSpec | TransientSpec):
         return "a pole or settling-time spec with --fastest finds the fastest that certifies"
     try:
