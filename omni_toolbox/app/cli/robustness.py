@@ -5,10 +5,13 @@ Usage::
     omni-toolbox robustness [--samples 1000] [--uncertainty unc.toml] [--gains gains.toml]
         [--robot robot.toml] [--scenario line|circle] [--duration 4] [--controller ismc]
         [--workers N | --scheduler ADDRESS] [--seed 0] [--out DIR [--force]] [--json]
+        [--start step|shaped [--join-time S]]
 
 Without ``--gains`` the gains are tuned for the uncertainty spec first
 (``omni-toolbox tune`` with its defaults), so the campaign checks the design
-against the box it was designed for. ``--scheduler`` sends the chunks to a
+against the box it was designed for (with ``--start``: for that start). ``--start shaped``
+runs the reference of the shaped start (``design.start``) with the gains' join time; the
+drawn initial poses are offsets from the pose where it starts. ``--scheduler`` sends the chunks to a
 ``dask.distributed`` scheduler (``pip install omni-toolbox[distributed]``).
 
 Bounds: ``--samples`` at most :data:`MAX_SAMPLES` (and what fits in half the
@@ -40,6 +43,7 @@ from omni_toolbox.app.cli.options import (
     robot_option,
     uncertainty_option,
 )
+from omni_toolbox.app.cli.start import parse_join_time, start_options, started_case
 from omni_toolbox.app.manifest import OutputFolder
 from omni_toolbox.app.notes import certificate_note
 from omni_toolbox.app.outputs import check_paths_distinct, to_json
@@ -118,6 +122,7 @@ OUTPUT_NAMES = ("robustness.png", "robustness.json")
 )
 @force_option(writes="folder")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
+@start_options("step")
 def command(
     samples: int,
     uncertainty: Path | None,
@@ -132,6 +137,8 @@ def command(
     out: Path | None,
     force: bool,
     as_json: bool,
+    start: str,
+    join_time: str | None,
 ) -> None:
     """Monte Carlo robustness campaign over the uncertainty box."""
     from omni_toolbox.robustness import (
@@ -178,10 +185,20 @@ def command(
             from design.tune import tune
 
             # A design whose drives saturate is still measured, and said to be not certified.
-            gains = tune(params, uncertainty=spec, allow_saturation=True).gains
+            joins = parse_join_time(join_time, start)
+            gains = tune(
+                params,
+                uncertainty=spec,
+                allow_saturation=True,
+                start=start,  # type: ignore[arg-type]
+                join_time=None if joins is None else (joins[0] if len(joins) == 1 else joins),
+            ).gains
         note = certificate_note(gains)
         if note is not None:
             click.echo(note, err=True)
+        case, notes = started_case(scenario, start, join_time, gains, params)
+        for line in notes:
+            click.echo(line, err=True)
         drawn = sample_campaign(spec, case, samples=samples, seed=seed)
         with click.progressbar(length=samples, label="simulating", file=sys.stderr) as bar:
             result = run_campaign(

@@ -26,6 +26,7 @@ from omni_toolbox.app.cli.options import (
     options_named,
     robot_option,
 )
+from omni_toolbox.app.cli.start import start_options, started_case
 from omni_toolbox.app.notes import certificate_note
 from omni_toolbox.app.outputs import atomic_write, check_file_output, check_paths_distinct
 from omni_toolbox.exceptions import OutputPathError, ParameterError
@@ -104,6 +105,7 @@ _FIELDS = {"duration": "--duration", "cutoff_hz": "--cutoff"}
     default=None,
     help="Write the figure in the layout of the paper's Figs. 4-7 (.png, .pdf, .svg).",
 )
+@start_options("step")
 @force_option
 def command(
     scenario: str,
@@ -120,10 +122,15 @@ def command(
     no_anti_windup: bool,
     csv_path: Path | None,
     plot_path: Path | None,
+    start: str,
+    join_time: str | None,
     force: bool,
 ) -> None:
-    """Simulate PID, ISMC or SMC on the paper's scenarios; print metrics."""
-    from omni_toolbox import scenarios
+    """Simulate PID, ISMC or SMC on the paper's scenarios; print metrics.
+
+    --start shaped: the reference starts at the robot, at rest, and joins the path by the
+    gains' recorded join time (or --join-time, or the design.start rule).
+    """
     from omni_toolbox.disturbances import parse_disturbance
     from omni_toolbox.gains import Gains
     from omni_toolbox.metrics import compute_metrics, metrics_table, pd_settling_time, peak_after
@@ -191,7 +198,9 @@ def command(
                 f"--disturbance: at most one {repeated} load may be given, got {given}"
             )
         chosen = list(dict.fromkeys(controllers)) or ["pid", "ismc"]
-        case = scenarios.scenario(scenario)
+        case, notes = started_case(scenario, start, join_time, gains, nominal)
+        for line in notes:
+            click.echo(line, err=True)
         runs = [
             simulate(
                 kind,  # type: ignore[arg-type]
@@ -211,7 +220,8 @@ def command(
         (run.controller, compute_metrics(run.t, run.error, run.voltage, run.voltage_limit))
         for run in runs
     ]
-    click.echo(f"scenario {scenario}, {sensing} sensing, T_s = {sample_time:g} s")
+    started = "" if start == "step" else ", shaped start"
+    click.echo(f"scenario {scenario}{started}, {sensing} sensing, T_s = {sample_time:g} s")
     # The transient ends, as in the report, at the PD design's 2 % settling time.
     ends = [
         pd_settling_time(kp, kd)

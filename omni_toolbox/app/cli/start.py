@@ -98,3 +98,37 @@ def join_for(
     if shaped and isinstance(recorded, list) and len(recorded) == len(names):  # type: ignore[arg-type]
         return float(recorded[names.index(name)])  # type: ignore[union-attr]
     return None
+
+
+def started_case(
+    name: str, start: str, join_text: str | None, gains: Any, robot: Any
+) -> tuple[Any, list[str]]:
+    """Scenario ``name`` as ``--start`` starts it, and the notes to print (stderr).
+
+    The join time is ``--join-time``, else the gains' recorded one, else chosen by
+    :func:`design.start.join_time`. A note says so, and when the gains' certificate was
+    issued for another start than the run's (it does not cover this run then).
+    """
+    from design.start import join_time, shaped_scenario
+    from omni_toolbox.scenarios import scenario
+
+    case = scenario(name)
+    given = parse_join_time(join_text, start)
+    spec = dict(gains.spec)
+    notes = []
+    designed = spec.get("start", "step")
+    if gains.certified and designed != start:
+        notes.append(
+            f"note: the gains are certified for the {designed} start; this run uses the "
+            f"{start} start, which the certificate does not cover"
+        )
+    if start != "shaped":
+        return case, notes
+    join = join_for(name, spec, given)
+    source = "given" if given is not None else "recorded in the gains"
+    if join is None:
+        join, source = join_time(robot, case), "chosen by design.start"
+    notes.append(
+        f"note: shaped start on {name}: the reference joins the path by {join:.3g} s ({source})"
+    )
+    return shaped_scenario(case, join), notes
