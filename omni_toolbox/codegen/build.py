@@ -14,16 +14,44 @@ from pathlib import Path
 
 from omni_toolbox.compiled import CompileError
 
-__all__ = ["STRICT_FLAGS", "CompileError", "compile_executable", "compile_shared", "run_tool"]
+__all__ = [
+    "STRICT_FLAGS",
+    "TOOL_PACKAGES",
+    "CompileError",
+    "compile_executable",
+    "compile_shared",
+    "require_build_tools",
+    "run_tool",
+]
 
 STRICT_FLAGS: tuple[str, ...] = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
 """The verification flags: C99, all warnings as errors."""
 
 
+TOOL_PACKAGES = {"cc": ("the C compiler", "gcc"), "make": ("the build tool", "make")}
+"""The host tools a verification runs: what each is and its Debian package."""
+
+
+def _missing(tool: str, what: str) -> str:
+    kind, package = TOOL_PACKAGES.get(tool, ("", ""))
+    install = f"; install the Debian package {package} (apt-get install {package})"
+    name = f"{kind} {tool!r}" if kind else repr(tool)
+    return f"{what} needs {name}, not found on PATH" + (install if package else "")
+
+
+def require_build_tools(tools: Sequence[str], *, what: str) -> None:
+    """Raise :class:`CompileError` (one line naming the first missing tool and its Debian
+    package) unless every one of ``tools`` is on PATH; ``what`` names who needs them
+    (``--verify``)."""
+    for tool in tools:
+        if shutil.which(tool) is None:
+            raise CompileError(_missing(tool, what))
+
+
 def run_tool(command: Sequence[str], *, cwd: Path | None = None, what: str) -> str:
     """Run ``command``; raise :class:`CompileError` with its first error line if it fails."""
     if shutil.which(command[0]) is None:
-        raise CompileError(f"{what}: {command[0]!r} was not found on PATH")
+        raise CompileError(_missing(command[0], what))
     result = subprocess.run(list(command), cwd=cwd, capture_output=True, text=True, check=False)
     if result.returncode != 0:
         lines = (result.stderr.strip() or result.stdout.strip() or "(no output)").splitlines()

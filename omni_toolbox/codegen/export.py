@@ -36,7 +36,16 @@ from omni_toolbox.scenarios import SCENARIOS
 if TYPE_CHECKING:
     import casadi
 
-__all__ = ["EXPORT_KINDS", "REALS", "ExportResult", "check_prefix", "export_controller"]
+__all__ = [
+    "EXPORT_KINDS",
+    "MAX_EXTERNAL_NAME",
+    "REALS",
+    "ExportResult",
+    "check_external_names",
+    "check_prefix",
+    "export_controller",
+    "external_names",
+]
 
 EXPORT_KINDS: tuple[ExportKind, ...] = ("ismc", "pid")
 REALS: tuple[Real, ...] = ("double", "float")
@@ -101,6 +110,43 @@ def check_prefix(prefix: object) -> str:
             f"not a keyword, not starting with 'casadi'), got {prefix!r}"
         )
     return prefix
+
+
+MAX_EXTERNAL_NAME = 31
+"""Longest external C name an export defines: C99 (5.2.4.1) promises 31 significant
+initial characters of an external identifier, so a longer one may clash at link time."""
+
+
+def external_names(prefix: str, kind: str, *, parametric: bool) -> tuple[str, ...]:
+    """The external C names an export of ``kind`` defines (every real type alike).
+
+    ``<prefix>_<kind>_step`` and ``_reset``, and ``_set_parameters`` with run-time
+    parameters; the rest of the C (CasADi's functions, tables) is ``static``.
+    """
+    api = f"{prefix}_{kind}"
+    names = (f"{api}_step", f"{api}_reset")
+    return (*names, f"{api}_set_parameters") if parametric else names
+
+
+def check_external_names(prefix: str, kind: str, *, parametric: bool) -> None:
+    """Refuse a ``prefix`` that makes an external C name longer than :data:`MAX_EXTERNAL_NAME`.
+
+    Raises
+    ------
+    ParameterError
+        Led by ``prefix`` (the CLI names it ``--prefix``): the value, the longest name and
+        the longest prefix this export allows.
+    """
+    longest = max(external_names(prefix, kind, parametric=parametric), key=len)
+    if len(longest) <= MAX_EXTERNAL_NAME:
+        return
+    allowed = MAX_EXTERNAL_NAME - (len(longest) - len(prefix))
+    which = f"controller {kind}" + (" with run-time parameters" if parametric else "")
+    raise ParameterError(
+        f"prefix {prefix!r} ({len(prefix)} characters) makes the external C name {longest}"
+        f" of {len(longest)} characters, above C99's {MAX_EXTERNAL_NAME}; expected at most"
+        f" {allowed} characters for the {which}"
+    )
 
 
 @dataclass(frozen=True)
@@ -206,6 +252,7 @@ def export_controller(
     if real not in REALS:
         raise ParameterError(f"real must be one of {', '.join(REALS)}, got {real!r}")
     prefix = check_prefix(prefix)
+    check_external_names(prefix, kind, parametric=parametric)
     directory = _prepare(Path(out_dir))
     api = f"{prefix}_{kind}"
     functions = export_functions(kind, robot, gains, api=api, parametric=parametric)

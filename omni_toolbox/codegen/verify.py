@@ -34,14 +34,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from omni_toolbox.codegen.backtoback import back_to_back, random_inputs
-from omni_toolbox.codegen.build import run_tool
+from omni_toolbox.codegen.build import require_build_tools, run_tool
 from omni_toolbox.codegen.checks import B2B_LIMITS, SIL_LIMITS, Check, VerificationReport
 from omni_toolbox.codegen.example import FINAL_ERROR_KEY
 from omni_toolbox.codegen.export import ExportResult
 from omni_toolbox.codegen.failsafe import fail_safe
 from omni_toolbox.codegen.harness import CompiledController, compile_controller
 from omni_toolbox.codegen.sil import software_in_the_loop
-from omni_toolbox.exceptions import CompileError
 
 __all__ = [
     "B2B_LIMITS",
@@ -67,8 +66,7 @@ def _make_check(result: ExportResult, copy: Path) -> Check:
     A failing build or example is a failed check, named with the example's own
     final-error line (or the build's last line when the example did not run).
     """
-    if shutil.which("make") is None:
-        raise CompileError("make check: 'make' was not found on PATH")
+    require_build_tools(("make",), what="make check")
     for path in result.files:
         target = copy / path.relative_to(result.directory)
         target.parent.mkdir(parents=True, exist_ok=True)

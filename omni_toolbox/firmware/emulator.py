@@ -20,6 +20,7 @@ import re
 import subprocess
 from bisect import bisect_right
 from collections import Counter
+from collections.abc import Sequence
 from pathlib import Path
 
 from omni_toolbox.exceptions import ToolchainError
@@ -48,11 +49,21 @@ def _command(elf: Path, target: Target) -> list[str]:
     ]
 
 
-def run_image(elf: Path, target: Target, *, cwd: Path, timeout: float = 120.0) -> str:
+def run_image(
+    elf: Path,
+    target: Target,
+    *,
+    cwd: Path,
+    timeout: float = 120.0,
+    expect: Sequence[str] = (),
+) -> str:
     """Run ``elf`` on the target's board in ``cwd`` (semihosting files live there).
 
     Returns what the firmware wrote to the console. :class:`ToolchainError` if QEMU
-    fails, the firmware exits nonzero (a fault included) or the run exceeds ``timeout``.
+    fails, the firmware exits nonzero (a fault included), the run exceeds ``timeout``
+    or a file of ``expect`` (names in ``cwd`` the firmware writes) is missing after it:
+    a QEMU that exits without running the image (one line naming QEMU and the
+    image, not the temporary folder).
     """
     try:
         result = subprocess.run(
@@ -67,6 +78,13 @@ def run_image(elf: Path, target: Target, *, cwd: Path, timeout: float = 120.0) -
         first = output.strip().splitlines()[0] if output.strip() else "(no output)"
         raise ToolchainError(
             f"{elf.name} on {target.board} exited with status {result.returncode}: {first}"
+        )
+    missing = [name for name in expect if not (cwd / name).is_file()]
+    if missing:
+        raise ToolchainError(
+            f"qemu-system-arm -M {target.board} exited without running {elf.name} (it wrote"
+            f" no {missing[0]}); check that qemu-system-arm runs (Debian package"
+            " qemu-system-arm)"
         )
     return output
 
@@ -96,6 +114,11 @@ def _trace(elf: Path, target: Target, cwd: Path, timeout: float) -> Path:
     if result.returncode != 0:
         trace.unlink(missing_ok=True)
         raise ToolchainError(f"traced {elf.name} on {target.board} exited {result.returncode}")
+    if not trace.is_file():
+        raise ToolchainError(
+            f"traced qemu-system-arm -M {target.board} exited without running {elf.name} (it"
+            " wrote no trace); check that qemu-system-arm runs (Debian package qemu-system-arm)"
+        )
     return trace
 
 

@@ -40,28 +40,55 @@ DEBIAN_PACKAGES = ("gcc-arm-none-eabi", "libnewlib-arm-none-eabi", "qemu-system-
 OPTIMIZATIONS = ("-O2", "-Os", "-O3")
 """The optimisation levels a PIL build may use."""
 
-_TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm", "qemu-system-arm", "cc")
+_TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-nm", "qemu-system-arm")
+
+HOST_COMPILER = ("cc", "gcc")
+"""The host C compiler the PIL compares against (its build of the export) and its Debian
+package."""
 
 COMMON_FLAGS: tuple[str, ...] = ("-std=c99", "-ffunction-sections", "-fdata-sections")
 """Flags of every target compilation besides the core and the optimisation level."""
 
 
 def require_tools() -> None:
-    """Raise :class:`ToolchainError` (one line naming the packages) if a tool is missing."""
+    """Raise :class:`ToolchainError` (one line naming the tool and its package) if a tool
+    is missing or does not run.
+
+    The cross tools and QEMU (:data:`DEBIAN_PACKAGES`) and the host compiler ``cc``
+    (Debian ``gcc``), each named with its own package; a cross compiler that is found but
+    fails is named as such, not as a missing newlib.
+    """
+    compiler, package = HOST_COMPILER
     missing = [tool for tool in _TOOLS if shutil.which(tool) is None]
-    if not missing:
-        found = subprocess.run(
-            ["arm-none-eabi-gcc", "-mthumb", "-mcpu=cortex-m3", "-print-file-name=libm.a"],
-            capture_output=True,
-            text=True,
-            check=False,
-        ).stdout.strip()
-        if not Path(found).is_absolute():
-            missing.append("newlib libm.a")
+    no_compiler = shutil.which(compiler) is None
     if missing:
+        also = f" and {compiler!r} ({package})" if no_compiler else ""
+        packages = " ".join((*DEBIAN_PACKAGES, *([package] if no_compiler else [])))
         raise ToolchainError(
-            f"processor-in-the-loop needs {', '.join(missing)}, not found; install the Debian"
-            f" packages {' '.join(DEBIAN_PACKAGES)} (apt-get install {' '.join(DEBIAN_PACKAGES)})"
+            f"processor-in-the-loop needs {', '.join(missing)}{also}, not found on PATH;"
+            f" install the Debian packages {packages} (apt-get install {packages})"
+        )
+    if no_compiler:
+        raise ToolchainError(
+            f"processor-in-the-loop needs the host C compiler {compiler!r}, not found on PATH;"
+            f" install the Debian package {package} (apt-get install {package})"
+        )
+    command = ["arm-none-eabi-gcc", "-mthumb", "-mcpu=cortex-m3", "-print-file-name=libm.a"]
+    try:
+        found = subprocess.run(command, capture_output=True, text=True, check=False, timeout=60)
+    except (OSError, subprocess.TimeoutExpired) as error:
+        raise ToolchainError(f"arm-none-eabi-gcc does not run ({error})") from None
+    if found.returncode != 0:
+        lines = (found.stderr.strip() or found.stdout.strip() or "(no output)").splitlines()
+        raise ToolchainError(
+            f"arm-none-eabi-gcc does not run (exit {found.returncode}: {lines[0].strip()});"
+            " reinstall the Debian package gcc-arm-none-eabi"
+        )
+    if not Path(found.stdout.strip()).is_absolute():
+        raise ToolchainError(
+            "processor-in-the-loop needs newlib's libm.a for arm-none-eabi-gcc, not found;"
+            " install the Debian package libnewlib-arm-none-eabi"
+            " (apt-get install libnewlib-arm-none-eabi)"
         )
 
 

@@ -114,7 +114,8 @@ def test_help_texts_say_what_each_option_does() -> None:
     for file_command in ("tune", "simulate", "derive"):
         assert "Replace an existing output file" in helptext(file_command)
     export = helptext("export")
-    assert "--out DIRECTORY" in export and "at most 32 characters" in export
+    assert "--out DIRECTORY" in export
+    assert "every external C name is at most 31 characters" in export
     robustness = helptext("robustness")
     assert "The paper's trajectory every sample tracks" in robustness
     assert "pid: the tuned PID" in robustness

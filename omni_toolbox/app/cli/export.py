@@ -67,9 +67,10 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     "--prefix",
     default="omni",
     show_default=True,
-    help="Stem of the C names (omni_ismc_step, ...): a C identifier of at most 32 "
-    "characters, a letter, then letters, digits or single '_' (not at the end), not a C "
-    "keyword, not starting with 'casadi'.",
+    help="Stem of the C names (omni_ismc_step, ...): a C identifier, a letter, then letters,"
+    " digits or single '_' (not at the end), not a C keyword, not starting with 'casadi';"
+    " short enough that every external C name is at most 31 characters (C99): at most 20"
+    " characters (ismc), 21 (pid), 11 and 12 with --parameters vector.",
 )
 @click.option(
     "--real",
@@ -169,10 +170,15 @@ def command(
 
     if as_json and not pil_targets:
         raise click.UsageError("--json needs --pil TARGET")
+    if verify:
+        from omni_toolbox.codegen.build import require_build_tools
+
+        # Before writing anything; a missing tool is the machine's, not a failed check: status 2.
+        require_build_tools(("cc",) if real == "fixed" else ("cc", "make"), what="--verify")
     if pil_targets:
         require_tools()  # before writing anything
 
-    prefix = _checked_prefix(prefix, check_prefix)
+    prefix = _checked_prefix(prefix, check_prefix, controller, parametric=parameters == "vector")
     inputs = {"--robot": robot, "--gains": gains_path}
     check_paths_distinct(inputs, {"--out": out})
     params = load_robot(robot)
@@ -209,6 +215,7 @@ def command(
             force=force,
             inputs=inputs,
             pil_targets=pil_targets,
+            as_json=as_json,
             robot_source=f"file {robot}" if robot else "built-in default (RobotParams.default())",
             gains_source=gains_source,
         )
@@ -265,16 +272,16 @@ def command(
         raise SystemExit(1)
 
 
-MAX_PREFIX = 32
-"""Longest ``--prefix``: the C names are ``<prefix>_<controller>_step`` and the like, and
-C99 promises only 31 significant characters of an external name."""
+def _checked_prefix(
+    prefix: str, check: Callable[[object], str], controller: str, *, parametric: bool
+) -> str:
+    """``--prefix`` if it is a C identifier whose external names fit C99's 31 characters."""
+    from omni_toolbox.codegen.export import check_external_names
 
-
-def _checked_prefix(prefix: str, check: Callable[[object], str]) -> str:
-    if len(prefix) > MAX_PREFIX:
-        raise ParameterError(f"--prefix must be at most {MAX_PREFIX} characters, got {len(prefix)}")
     with options_named({"prefix": "--prefix"}):
-        return check(prefix)
+        prefix = check(prefix)
+        check_external_names(prefix, controller, parametric=parametric)
+    return prefix
 
 
 def _operating_ranges(
@@ -316,10 +323,15 @@ def _export_fixed(
     force: bool,
     inputs: dict[str, Path | None] | None = None,
     pil_targets: tuple[str, ...] = (),
+    as_json: bool = False,
     robot_source: str,
     gains_source: str,
 ) -> None:
-    """``--real fixed``: the integer-only export (:mod:`omni_toolbox.codegen.fixed`)."""
+    """``--real fixed``: the integer-only export (:mod:`omni_toolbox.codegen.fixed`).
+
+    With ``as_json`` the PIL results are the only output on stdout (JSON), as for the
+    floating exports; every other line goes to stderr.
+    """
     from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET
     from omni_toolbox.codegen.fixed.export import export_fixed, fixed_file_names
     from omni_toolbox.codegen.fixed.limits import RANGE_OPTIONS
@@ -352,12 +364,13 @@ def _export_fixed(
     kind = "precise" if result.law.precise else "fast"
     click.echo(
         f"wrote {result.api} (fixed, {parameters} parameters, {kind} lowering)"
-        f" to {result.directory}:"
+        f" to {result.directory}:",
+        err=as_json,
     )
     for path in result.files:
-        click.echo(f"  {path.relative_to(result.directory)}")
+        click.echo(f"  {path.relative_to(result.directory)}", err=as_json)
     accuracy = result.accuracy
-    click.echo(f"fixed point: {accuracy.line()}")
+    click.echo(f"fixed point: {accuracy.line()}", err=as_json)
     if not accuracy.meets_target:
         figure = accuracy.worst_name
         remedy = (
@@ -375,13 +388,17 @@ def _export_fixed(
     failed = False
     if verify:
         report = verify_fixed(result)
-        click.echo(report.format())
+        click.echo(report.format(), err=as_json)
         failed = not report.passed
     if pil_targets:
-        from omni_toolbox.codegen.fixed.pil import fixed_pil_lines
+        from omni_toolbox.codegen.fixed.pil import fixed_pil_json, fixed_pil_lines
 
-        lines, passed = fixed_pil_lines(result, pil_targets)
-        click.echo("\n".join(lines))
+        if as_json:
+            document, passed = fixed_pil_json(result, pil_targets)
+            click.echo(to_json(document, indent=2))
+        else:
+            lines, passed = fixed_pil_lines(result, pil_targets)
+            click.echo("\n".join(lines))
         failed = failed or not passed
     if failed:
         raise SystemExit(1)

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
+from omni_toolbox.codegen.export import check_external_names, check_prefix
 from omni_toolbox.codegen.fixed import accuracy as accuracy_module
 from omni_toolbox.codegen.fixed import limits
 from omni_toolbox.codegen.fixed.accuracy import Accuracy, measure
@@ -148,6 +149,8 @@ def export_fixed(
         raise FixedPointError(f"parameters must be baked or vector, got {parameters!r}")
     if lowering not in ("auto", "fast", "precise"):
         raise FixedPointError(f"lowering must be auto, fast or precise, got {lowering!r}")
+    prefix = check_prefix(prefix)
+    check_external_names(prefix, kind, parametric=parameters == "vector")
     box = operating_range(
         gains,
         pose=pose_range,

@@ -32,7 +32,15 @@ from omni_toolbox.firmware.emulator import instructions, profile, run_image
 from omni_toolbox.firmware.harness import copy_sources, write_linker_script
 from omni_toolbox.firmware.toolchain import compile_object, link, object_size, symbol_table
 
-__all__ = ["FIXED_PIL_LIMITS", "FixedPilResult", "fixed_pil_lines", "run_fixed_pil"]
+__all__ = [
+    "FIXED_PIL_LIMITS",
+    "FixedPilResult",
+    "FixedPilRow",
+    "fixed_pil_json",
+    "fixed_pil_lines",
+    "fixed_pil_rows",
+    "run_fixed_pil",
+]
 
 FIXED_PIL_LIMITS = {"loop": 1e-5}
 """Largest closed-loop position difference target - host, m (as for float)."""
@@ -153,7 +161,7 @@ def run_fixed_pil(
             return link([controller, startup, obj], board, script, main.with_suffix(".elf"))
 
         (build / "inputs.bin").write_bytes(_inputs_blob(x, pose, velocity, ref))
-        run_image(image(len(pose), 1), board, cwd=build, timeout=600.0)
+        run_image(image(len(pose), 1), board, cwd=build, timeout=600.0, expect=("outputs.bin",))
         raw = (build / "outputs.bin").read_bytes()
         record = np.dtype([("out", "<i4", (1 + n_wheels + 3,)), ("x", "<i8", (n_state,))])
         got = np.frombuffer(raw, dtype=record)
@@ -195,8 +203,40 @@ def run_fixed_pil(
     )
 
 
-def fixed_pil_lines(result: FixedExportResult, targets: tuple[str, ...]) -> tuple[list[str], bool]:
-    """The ``--pil`` table of a fixed-point export (``FixedExportResult``) and whether it passed.
+@dataclass(frozen=True)
+class FixedPilRow:
+    """One target of a fixed-point export's ``--pil`` run (:func:`fixed_pil_rows`)."""
+
+    target: str
+    random: FixedPilResult
+    tracking: FixedPilResult
+    loop: float
+
+    @property
+    def passed(self) -> bool:
+        """Bit for bit on both input sets, the loop within :data:`FIXED_PIL_LIMITS`."""
+        same = self.random.mismatches == 0 and self.tracking.mismatches == 0
+        return same and self.loop <= FIXED_PIL_LIMITS["loop"]
+
+    def to_dict(self) -> dict[str, object]:
+        """The JSON record of this target."""
+        return {
+            "target": self.target,
+            "board": get_target(self.target).board,
+            "real": "fixed",
+            "instructions_per_step_tracking": self.tracking.instructions_per_step,
+            "instructions_per_step_random": self.random.instructions_per_step,
+            "text_bytes": self.random.text_bytes,
+            "data_bytes": self.random.data_bytes,
+            "helper_bytes": self.random.helper_bytes,
+            "status_mismatches": self.random.mismatches + self.tracking.mismatches,
+            "closed_loop_max_difference_m": self.loop,
+            "passed": self.passed,
+        }
+
+
+def fixed_pil_rows(result: FixedExportResult, targets: tuple[str, ...]) -> list[FixedPilRow]:
+    """Run the ``--pil`` checks of a fixed-point export on each target.
 
     Per target: 300 random inputs of the box back to back (must be bit for bit),
     instructions per step on tracking inputs (``s`` inside the layer) and on the
@@ -210,12 +250,7 @@ def fixed_pil_lines(result: FixedExportResult, targets: tuple[str, ...]) -> tupl
     gains = result.gains
     ints = operating_inputs(law, gains.column("kd"), 300, 0)[0]
     layer = layer_inputs(law, gains.column("kd"), 20, 1)
-    lines = [
-        f"processor in the loop: {result.api} (fixed, arm-none-eabi-gcc -O2) against the host"
-        " model",
-        "  target      instr/step (tracking, random)  flash+helper  b2b    loop max  result",
-    ]
-    passed = True
+    rows = []
     for target in targets:
         box = run_fixed_pil(law, result.directory, result.api, ints, target=target)
         track = run_fixed_pil(law, result.directory, result.api, layer, target=target)
@@ -228,12 +263,46 @@ def fixed_pil_lines(result: FixedExportResult, targets: tuple[str, ...]) -> tupl
             scenario="circle",
             target=target,
         )
-        ok = box.mismatches == 0 and track.mismatches == 0 and loop <= FIXED_PIL_LIMITS["loop"]
-        passed = passed and ok
+        rows.append(FixedPilRow(target=target, random=box, tracking=track, loop=loop))
+    return rows
+
+
+def fixed_pil_json(
+    result: FixedExportResult, targets: tuple[str, ...]
+) -> tuple[dict[str, object], bool]:
+    """The ``--pil --json`` document of a fixed-point export and whether it passed
+    (:func:`fixed_pil_rows`; the form of :meth:`omni_toolbox.firmware.PilReport.to_dict`)."""
+    rows = fixed_pil_rows(result, targets)
+    passed = all(row.passed for row in rows)
+    document = {
+        "api": result.api,
+        "real": "fixed",
+        "optimization": "-O2",
+        "limits": dict(FIXED_PIL_LIMITS),
+        "passed": passed,
+        "targets": [row.to_dict() for row in rows],
+    }
+    return document, passed
+
+
+def fixed_pil_lines(result: FixedExportResult, targets: tuple[str, ...]) -> tuple[list[str], bool]:
+    """The ``--pil`` table of a fixed-point export and whether it passed
+    (:func:`fixed_pil_rows`)."""
+    lines = [
+        f"processor in the loop: {result.api} (fixed, arm-none-eabi-gcc -O2) against the host"
+        " model",
+        "  target      instr/step (tracking, random)  flash+helper  b2b    loop max  result",
+    ]
+    rows = fixed_pil_rows(result, targets)
+    for row in rows:
+        box, track = row.random, row.tracking
         lines.append(
-            f"  {target:<11} {track.instructions_per_step:>9.1f} {box.instructions_per_step:>9.1f}"
+            f"  {row.target:<11} {track.instructions_per_step:>9.1f}"
+            f" {box.instructions_per_step:>9.1f}"
             f"            {box.flash_bytes:>5}+{box.helper_bytes:<4}  "
-            f"{'same' if box.mismatches == 0 else 'DIFF':<6} {loop:8.1e}  {'ok' if ok else 'FAIL'}"
+            f"{'same' if box.mismatches == 0 else 'DIFF':<6} {row.loop:8.1e}"
+            f"  {'ok' if row.passed else 'FAIL'}"
         )
+    passed = all(row.passed for row in rows)
     lines.append(f"  => {'PASSED' if passed else 'FAILED'}")
     return lines, passed

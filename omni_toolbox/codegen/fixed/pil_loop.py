@@ -179,6 +179,6 @@ def closed_loop_pil(
         elf = link(objects, board, script, build / "loop.elf")
         blob = state.astype("<f8").tobytes() + refs.astype("<i4").tobytes()
         (build / "loop_in.bin").write_bytes(blob)
-        run_image(elf, board, cwd=build, timeout=900.0)
+        run_image(elf, board, cwd=build, timeout=900.0, expect=("loop_out.bin",))
         got = np.frombuffer((build / "loop_out.bin").read_bytes(), dtype="<f8").reshape(-1, 3)
     return float(np.max(np.hypot(*(got[:, :2] - host[:, :2]).T)))

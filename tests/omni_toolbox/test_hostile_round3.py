@@ -1,0 +1,228 @@
+"""Hostile input, round three (issue 24): the export's tools, names, options and output.
+
+Missing or broken tools are set up by pointing PATH at a folder of ``tmp_path``
+holding links to the real tools and fake ones (a cross compiler that fails, a
+QEMU that exits at once): each must end with exit status 2 and one ``error:``
+line naming the tool and its Debian package, no temporary file, nothing written.
+Then ``--prefix`` against C99's 31 characters of an external name (an oracle:
+the symbols ``nm`` finds in the compiled export), the fixed-point ``--pil
+--json``, and the range options named as typed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from omni_toolbox.app.cli import cli
+from omni_toolbox.firmware import DEBIAN_PACKAGES
+
+from .test_firmware import TOOLS_MISSING
+
+needs_tools = pytest.mark.skipif(TOOLS_MISSING is not None, reason=TOOLS_MISSING or "")
+needs_cc = pytest.mark.skipif(
+    shutil.which("cc") is None or shutil.which("nm") is None, reason="no cc or nm"
+)
+
+_TOOLS = (
+    "arm-none-eabi-gcc",
+    "arm-none-eabi-size",
+    "arm-none-eabi-nm",
+    "qemu-system-arm",
+    "cc",
+    "make",
+)
+
+
+def _export(*args: str):
+    return CliRunner().invoke(cli, ["export", *args])
+
+
+def _tool_folder(tmp_path: Path, *, drop: tuple[str, ...] = (), fake: dict[str, str]) -> Path:
+    """A PATH folder: links to the real tools but ``drop``, and ``fake`` name -> sh script."""
+    folder = tmp_path / "bin"
+    folder.mkdir()
+    for tool in _TOOLS:
+        real = shutil.which(tool)
+        if real is not None and tool not in drop and tool not in fake:
+            (folder / tool).symlink_to(real)
+    for tool, script in fake.items():
+        path = folder / tool
+        path.write_text(f"#!/bin/sh\n{script}\n")
+        path.chmod(0o755)
+    return folder
+
+
+def _one_error(result) -> str:
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    (line,) = result.stderr.splitlines()
+    assert line.startswith("error: ")
+    return line
+
+
+# -- --verify and --pil without their tools ---------------------------------------------------
+
+
+@pytest.mark.parametrize("real", ["float", "double", "fixed"])
+def test_verify_without_cc_is_exit_2_naming_the_compiler_and_package(
+    real: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("PATH", str(_tool_folder(tmp_path, drop=("cc",), fake={})))
+    result = _export("--real", real, "--verify", "--out", str(tmp_path / "e"))
+    line = _one_error(result)
+    assert line == (
+        "error: --verify needs the C compiler 'cc', not found on PATH; install the Debian"
+        " package gcc (apt-get install gcc)"
+    )
+    assert not (tmp_path / "e").exists()  # refused before anything was written
+
+
+def test_verify_without_make_names_make(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    if shutil.which("cc") is None:
+        pytest.skip("no cc")
+    monkeypatch.setenv("PATH", str(_tool_folder(tmp_path, drop=("make",), fake={})))
+    line = _one_error(_export("--real", "float", "--verify", "--out", str(tmp_path / "e")))
+    assert "'make'" in line and "Debian package make" in line
+
+
+def test_pil_without_cc_names_the_host_compiler_not_the_arm_packages(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv(
+        "PATH",
+        str(
+            _tool_folder(
+                tmp_path,
+                drop=("cc",),
+                fake={
+                    tool: "exit 0" for tool in _TOOLS if tool != "cc" and shutil.which(tool) is None
+                },
+            )
+        ),
+    )
+    line = _one_error(_export("--pil", "cortex-m3", "--out", str(tmp_path / "e")))
+    assert "host C compiler 'cc'" in line and "Debian package gcc" in line
+    assert not any(package in line for package in DEBIAN_PACKAGES)
+    assert not (tmp_path / "e").exists()
+
+
+def test_a_broken_cross_compiler_is_not_reported_as_missing_newlib(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    broken = "echo 'arm-none-eabi-gcc: fatal error: cannot execute cc1' >&2; exit 1"
+    fake = {"arm-none-eabi-gcc": broken}
+    fake.update({t: "exit 0" for t in _TOOLS[1:4] if shutil.which(t) is None})
+    monkeypatch.setenv("PATH", str(_tool_folder(tmp_path, fake=fake)))
+    line = _one_error(_export("--pil", "cortex-m3", "--out", str(tmp_path / "e")))
+    assert line == (
+        "error: arm-none-eabi-gcc does not run (exit 1: arm-none-eabi-gcc: fatal error: cannot"
+        " execute cc1); reinstall the Debian package gcc-arm-none-eabi"
+    )
+
+
+@needs_tools
+@pytest.mark.slow
+@pytest.mark.parametrize(("real", "written"), [("float", "b2b.out"), ("fixed", "outputs.bin")])
+def test_a_qemu_that_exits_without_running_is_one_line_without_temporary_files(
+    real: str, written: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    fake = _tool_folder(tmp_path, fake={"qemu-system-arm": "exit 0"})
+    monkeypatch.setenv("PATH", f"{fake}{os.pathsep}{os.environ['PATH']}")  # cc finds as, ld
+    result = _export("--real", real, "--pil", "cortex-m3", "--out", str(tmp_path / "e"))
+    assert result.exit_code == 2, result.output
+    last = result.stderr.splitlines()[-1]
+    assert re.fullmatch(
+        rf"error: qemu-system-arm -M mps2-an385 exited without running \S+\.elf \(it wrote no"
+        rf" {re.escape(written)}\); check that qemu-system-arm runs \(Debian package"
+        r" qemu-system-arm\)",
+        last,
+    ), last
+    assert "/tmp" not in result.stderr and "omni-" not in last
+
+
+# -- --prefix and C99's 31 characters -----------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("controller", "parameters", "longest"),
+    [("ismc", "baked", 20), ("pid", "baked", 21), ("ismc", "vector", 11), ("pid", "vector", 12)],
+)
+def test_prefix_one_character_too_long_is_refused_naming_the_maximum(
+    controller: str, parameters: str, longest: int, tmp_path: Path
+) -> None:
+    prefix = "p" * (longest + 1)
+    for real in ("double", "fixed"):
+        result = _export(
+            "--real", real, "--controller", controller, "--parameters", parameters,
+            "--prefix", prefix, "--out", str(tmp_path / "e"),
+        )  # fmt: skip
+        line = _one_error(result)
+        assert line.startswith(f"error: --prefix '{prefix}' ({longest + 1} characters) makes")
+        assert f"above C99's 31; expected at most {longest} characters" in line
+        assert not (tmp_path / "e").exists()
+
+
+def _external_symbols(folder: Path) -> set[str]:
+    symbols = set()
+    for source in folder.glob("*.c"):
+        obj = source.with_suffix(".o")
+        subprocess.run(
+            ["cc", "-std=c99", "-c", str(source), f"-I{folder}", "-o", str(obj)], check=True
+        )
+        listing = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True)
+        for line in listing.stdout.splitlines():
+            fields = line.split()
+            if len(fields) == 3 and fields[1].isupper() and fields[1] != "U":
+                symbols.add(fields[2])
+    return symbols
+
+
+@needs_cc
+@pytest.mark.parametrize("real", ["float", "fixed"])
+def test_the_longest_accepted_prefix_makes_external_names_of_31_characters(
+    real: str, tmp_path: Path
+) -> None:
+    prefix = "q" * 11
+    out = tmp_path / "e"
+    result = _export(
+        "--real", real, "--parameters", "vector", "--prefix", prefix, "--out", str(out)
+    )
+    assert result.exit_code == 0, result.output
+    symbols = _external_symbols(out)
+    assert f"{prefix}_ismc_set_parameters" in symbols
+    assert max(len(name) for name in symbols) == 31
+
+
+def test_the_prefix_help_states_the_rule() -> None:
+    result = CliRunner().invoke(cli, ["export", "--help"], terminal_width=200)
+    text = " ".join(result.output.split())
+    assert "every external C name is at most 31 characters (C99): at most 20 characters" in text
+
+
+# -- --pil --json of the fixed-point export -------------------------------------------------------
+
+
+@needs_tools
+@pytest.mark.slow
+def test_fixed_pil_json_is_the_only_stdout(tmp_path: Path) -> None:
+    result = _export(
+        "--real", "fixed", "--pil", "cortex-m0", "--json", "--out", str(tmp_path / "e")
+    )
+    assert result.exit_code == 0, result.output
+    record = json.loads(result.stdout)  # nothing else on stdout
+    assert "fixed point: max |dV|" in result.stderr
+    assert record["api"] == "omni_ismc" and record["real"] == "fixed"
+    (target,) = record["targets"]
+    assert target["target"] == "cortex-m0" and target["board"] == "microbit"
+    assert target["status_mismatches"] == 0 and target["passed"] is True
+    assert 500 < target["instructions_per_step_random"] < 5_000
+    assert 0 < target["text_bytes"] < 16_384
+    assert 0 <= target["closed_loop_max_difference_m"] <= 1e-5
