@@ -77,6 +77,7 @@ _COMMANDS: dict[str, tuple[str, str]] = {
     "excite": ("excite", "Design a voltage profile that excites every axis, for identify."),
     "play": ("play", "Play a voltage profile open loop on the simulated robot; log it."),
     "identify": ("identify", "Identify the robot from logs: parameters, 95 % CIs, a box."),
+    "app": ("app", "Serve the live design page on 127.0.0.1: tune, certified, in the browser."),
 }
 
 
