@@ -50,6 +50,7 @@ if TYPE_CHECKING:
     from derivation.checks import CheckReport
     from design.specs import PDSpec
     from design.tune import Design
+    from omni_toolbox.scenarios import Scenario
     from omni_toolbox.sensing import EncoderSensing
     from omni_toolbox.simulate import Results
 
@@ -142,17 +143,26 @@ _VARIANTS = (("ideal", "nominal"), ("encoder", "nominal"), ("ideal", "perturbed"
 EXPORT_KINDS: tuple[Literal["ismc"], Literal["pid"]] = ("ismc", "pid")
 
 
-def _stem(scenario: str, sensing: str, plant: str) -> str:
-    return f"{scenario}_{sensing}" + ("" if plant == "nominal" else "_perturbed")
+def _stem(scenario: str, sensing: str, plant: str, prefix: str = "") -> str:
+    return f"{prefix}{scenario}_{sensing}" + ("" if plant == "nominal" else "_perturbed")
 
 
-def planned_outputs() -> tuple[str, ...]:
-    """Every file the pipeline writes, relative to its output folder (``app.outputs``)."""
+PAPER_PREFIX = "paper_"
+"""File prefix of the paper-reproduction runs (the paper's design from its step start)."""
+
+
+def planned_outputs(automatic: bool = False) -> tuple[str, ...]:
+    """Every file the pipeline writes, relative to its output folder (``app.outputs``).
+
+    ``automatic``: the design was chosen (:mod:`omni_toolbox.app.selection`), so the
+    paper-reproduction runs are written too, prefixed :data:`PAPER_PREFIX`.
+    """
     names = ["gains.toml", "report.md"]
-    for scenario_name in SCENARIO_NAMES:
-        for sensing, plant in _VARIANTS:
-            stem = _stem(scenario_name, sensing, plant)
-            names += [f"{stem}.png", f"{stem}_signals.png", f"{stem}.csv"]
+    for prefix in ("", PAPER_PREFIX) if automatic else ("",):
+        for scenario_name in SCENARIO_NAMES:
+            for sensing, plant in _VARIANTS:
+                stem = _stem(scenario_name, sensing, plant, prefix)
+                names += [f"{stem}.png", f"{stem}_signals.png", f"{stem}.csv"]
     for kind in EXPORT_KINDS:
         names += [f"c/{kind}/{name}" for name in export_file_names("omni", kind)]
     return tuple(names)
@@ -162,18 +172,34 @@ _RUN_LABELS = {"pid": "PID (tuned)", "ismc": "ISMC", "pid_equivalent": "PID (ISM
 _RUN_STYLES = {"pid": "--", "ismc": "-", "pid_equivalent": ":"}
 
 
+def _started(robot: RobotParams, design: Design, name: str) -> Scenario:
+    """Scenario ``name`` as ``design`` starts it: the paper's step, or its shaped start.
+
+    The join time is the design's own for a design scenario of that name, else the one
+    :func:`design.start.join_time` chooses.
+    """
+    from design.start import join_time, shaped_scenario
+    from omni_toolbox.scenarios import scenario
+
+    case = scenario(name)
+    if design.start != "shaped":
+        return case
+    joins = dict(zip(design.scenarios, design.join_times, strict=False))
+    return shaped_scenario(case, joins.get(name) or join_time(robot, case))
+
+
 def _simulate_stage(
     robot: RobotParams,
     design: Design,
     perturbed: PerturbedPlant,
     encoder: EncoderSensing,
     folder: OutputFolder,
+    prefix: str = "",
 ) -> list[SimulationCase]:
     import numpy as np
 
     from omni_toolbox.disturbances import ConstantLoad
     from omni_toolbox.metrics import compute_metrics
-    from omni_toolbox.scenarios import scenario
     from omni_toolbox.sensing import IdealSensing, Sensing
     from omni_toolbox.simulate import simulate
 
@@ -190,7 +216,7 @@ def _simulate_stage(
     )
     cases = []
     for name in SCENARIO_NAMES:
-        case = scenario(name)
+        case = _started(robot, design, name)
         for sensing_name, plant_name, sensing, plant, loads in variants:
             options: dict[str, Any] = {
                 "robot": robot,
@@ -206,8 +232,10 @@ def _simulate_stage(
             }
             first = np.abs(runs["ismc"].error[0])
             peak = np.max(np.abs(runs["ismc"].s), axis=0) / np.asarray(phi)
-            stem = _stem(name, sensing_name, plant_name)
-            title = f"{name}, {plant_name} plant, {sensing_name} sensing"
+            stem = _stem(name, sensing_name, plant_name, prefix)
+            title = f"{name}, {plant_name} plant, {sensing_name} sensing" + (
+                ", shaped start" if design.start == "shaped" else ""
+            )
             ordered = [runs[k] for k in _RUN_LABELS]
             folder.write(
                 {
@@ -247,6 +275,7 @@ def _simulate_stage(
                     figure=figure,
                     signals_figure=signals,
                     csv=csv,
+                    start=design.start,
                 )
             )
     return cases
@@ -309,6 +338,9 @@ def run_pipeline(
     progress: Callable[[str], None] | None = None,
     force: bool = False,
     out_option: str = "out_dir",
+    start: str | None = None,
+    scenarios: Any = None,
+    join_time: float | Sequence[float] | None = None,
 ) -> PipelineResult:
     """Run derive, tune, simulate, export and report (module docstring) into ``out_dir``.
 
@@ -317,7 +349,17 @@ def run_pipeline(
     robot : RobotParams, optional
         Default ``RobotParams.default()``.
     spec : PDSpec, optional
-        The PD spec of :func:`design.tune.tune`; default ``omega_n = 10``, ``zeta = 1``.
+        The PD spec of :func:`design.tune.tune`. With neither ``spec`` nor ``start`` the
+        design is chosen (:func:`omni_toolbox.app.selection.choose_design`: the best
+        certified one) and the paper's design (``omega_n = 10``, step start) is simulated
+        beside it; a ``start`` alone means ``omega_n = 10``, ``zeta = 1``.
+    start : {"step", "shaped"}, optional
+        How the design scenarios start (:mod:`design.start`); with a ``spec``, default step.
+    scenarios : optional
+        The design scenarios of :func:`design.tune.tune`; default the paper's line and circle.
+        The simulations run the paper's line and circle whatever they are.
+    join_time : float or sequence of float, optional
+        With ``start="shaped"``: the join times of :func:`design.tune.tune`.
     uncertainty : UncertaintySpec, optional
         Default the documented default box.
     sample_rate : float
@@ -346,9 +388,9 @@ def run_pipeline(
     OutputPathError
         If ``out_dir`` is a file or cannot be created.
     """
-    from design.specs import PoleSpec
-    from design.tune import tune
+    from design.tune import DEFAULT_SCENARIOS
     from omni_toolbox.app.report import write_report
+    from omni_toolbox.app.selection import choose_design
     from omni_toolbox.sensing import EncoderSensing
 
     robot = RobotParams.default() if robot is None else robot
@@ -361,39 +403,52 @@ def run_pipeline(
         return time.perf_counter()
 
     # Checked before any work; a rejected spec or an interruption removes the folders it made.
-    with OutputFolder.prepare(out_option, Path(out_dir), planned_outputs(), force=force) as folder:
-        start = stage("derive")
+    automatic = spec is None and start is None
+    planned = planned_outputs(automatic)
+    with OutputFolder.prepare(out_option, Path(out_dir), planned, force=force) as folder:
+        began = stage("derive")
         checks = _derive_stage(robot)
-        seconds["derive"] = time.perf_counter() - start
+        seconds["derive"] = time.perf_counter() - began
 
-        start = stage("tune")
-        design = tune(
+        began = stage("tune")
+        # The pipeline does not stop for drives that cannot deliver: it carries on with
+        # the design marked not certified, and the report opens by saying so.
+        choice = choose_design(
             robot,
-            PoleSpec(omega_n=10.0, zeta=1.0) if spec is None else spec,
-            uncertainty=uncertainty,
-            sample_time=1.0 / sample_rate,
-            bound=bound,  # type: ignore[arg-type]
-            velocity_envelope=velocity_envelope,
-            # The pipeline does not stop for drives that cannot deliver: it carries on with
-            # the design marked not certified, and the report opens by saying so.
-            allow_saturation=True,
+            spec=spec,
+            start=start,
+            options=dict(
+                robot=robot,
+                uncertainty=uncertainty,
+                sample_time=1.0 / sample_rate,
+                bound=bound,
+                velocity_envelope=velocity_envelope,
+                scenarios=DEFAULT_SCENARIOS if scenarios is None else scenarios,
+                **({} if join_time is None else {"join_time": join_time}),
+            ),
         )
+        design = choice.chosen
         folder.write({"gains.toml": design.gains.to_toml})
-        seconds["tune"] = time.perf_counter() - start
+        seconds["tune"] = time.perf_counter() - began
 
-        start = stage("simulate")
+        began = stage("simulate")
         perturbed = perturbed_case(robot, uncertainty)
         # The model-based observer: with the filtered difference, the ISMC's high
         # equivalent derivative gain amplifies the encoder quantisation (chattering).
         encoder = EncoderSensing(velocity="observer")
         cases = _simulate_stage(robot, design, perturbed, encoder, folder)
-        seconds["simulate"] = time.perf_counter() - start
+        paper_cases = []
+        if automatic:
+            # The paper's design from its step start: the reproduction of its figures.
+            paper = choice.paper or design
+            paper_cases = _simulate_stage(robot, paper, perturbed, encoder, folder, PAPER_PREFIX)
+        seconds["simulate"] = time.perf_counter() - began
 
-        start = stage("export")
+        began = stage("export")
         exports = _export_stage(robot, design.gains, folder)
-        seconds["export"] = time.perf_counter() - start
+        seconds["export"] = time.perf_counter() - began
 
-        start = stage("report")
+        began = stage("report")
         result = PipelineResult(
             folder.path,
             robot,
@@ -405,21 +460,26 @@ def run_pipeline(
             derivation=checks,
             perturbed=perturbed,
             encoder=encoder,
+            choice=choice,
+            paper_cases=paper_cases,
         )
         folder.write({"report.md": lambda path: write_report(result, path)})
-        seconds["report"] = time.perf_counter() - start
+        seconds["report"] = time.perf_counter() - began
         folder.commit()
     # The run wrote into a temporary folder (app.manifest): its paths, moved into place.
     moved = folder.moved
-    cases = [
-        dataclasses.replace(
-            case,
-            figure=moved(case.figure),
-            signals_figure=moved(case.signals_figure),
-            csv=moved(case.csv),
-        )
-        for case in result.cases
-    ]
+    cases, paper_cases = (
+        [
+            dataclasses.replace(
+                case,
+                figure=moved(case.figure),
+                signals_figure=moved(case.signals_figure),
+                csv=moved(case.csv),
+            )
+            for case in group
+        ]
+        for group in (result.cases, result.paper_cases)
+    )
     exports = [
         dataclasses.replace(report, directory=moved(Path(report.directory)))
         for report in result.exports
@@ -428,6 +488,7 @@ def run_pipeline(
         result,
         out_dir=folder.path,
         cases=cases,
+        paper_cases=paper_cases,
         exports=exports,
         report=folder.target("report.md"),
     )

@@ -22,6 +22,7 @@ from omni_toolbox.app.comparison import (
 )
 from omni_toolbox.app.markdown import fmt, table
 from omni_toolbox.app.report_advantage import advantage_section
+from omni_toolbox.app.report_choice import choice_section, paper_result, start_text
 from omni_toolbox.app.report_sections import (
     certificate_lines,
     certificate_table,
@@ -78,6 +79,8 @@ _SPEC_NAMES = {
     "velocity_envelope": ("velocity envelope", "m/s, m/s, rad/s"),
     "voltage": ("voltage range covered", "V"),
     "scenarios": ("design scenarios", ""),
+    "start": ("start", ""),
+    "join_time": ("join time per scenario", "s"),
 }
 """Readable names and units of the spec record's keys (``design.report.design_json``)."""
 
@@ -319,10 +322,16 @@ def _plant_lines(result: PipelineResult) -> list[str]:
     return lines
 
 
-def _simulation_section(result: PipelineResult) -> list[str]:
+def _simulation_section(
+    result: PipelineResult, title: str = "## 3. Simulation of the paper's scenarios"
+) -> list[str]:
     transient = result.cases[0].transient_end if result.cases else (math.nan,) * 3
+    design = result.design
     lines = [
-        "## 3. Simulation of the paper's scenarios",
+        title,
+        "",
+        f"Gains of this report's design ({_bandwidth(design.gains.spec)}), every run "
+        f"{start_text(design.start, design.join_times)}.",
         "",
         f"The paper's initial poses, robot at rest at t = 0, the robot's "
         f"{result.robot.voltage_limit:g} V limit on every wheel. Three controllers: the tuned "
@@ -342,8 +351,9 @@ def _simulation_section(result: PipelineResult) -> list[str]:
         *certificate_lines(result, where="simulation"),
     ]
     for case in result.cases:
+        shaped = ", shaped start" if case.start == "shaped" else ""
         lines += [
-            f"### {case.scenario}, {case.plant} plant, {case.sensing} sensing",
+            f"### {case.scenario}, {case.plant} plant, {case.sensing} sensing{shaped}",
             "",
             f"![{case.scenario} {case.plant} {case.sensing}]({case.figure.name})",
             "",
@@ -355,6 +365,22 @@ def _simulation_section(result: PipelineResult) -> list[str]:
             *_metrics_table(case),
         ]
     return lines
+
+
+def _bandwidth(spec: dict[str, Any]) -> str:
+    """The spec's form and speed in words (``omega_n = 10 rad/s, zeta = 1``)."""
+    keys = [k for k in ("omega_n", "zeta", "settling_time", "overshoot") if k in spec]
+    return ", ".join(f"{k} = {fmt(spec[k])}" for k in keys) or str(spec.get("method", "given"))
+
+
+def _paper_section(result: PipelineResult) -> list[str]:
+    """Section 3b: the paper's design from its step start, when ``design`` chose another."""
+    paper = paper_result(result)
+    if paper is None:
+        return []
+    return _simulation_section(
+        paper, "## 3b. The paper's design from its step start (reproduction, not certified)"
+    )
 
 
 def _export_section(result: PipelineResult) -> list[str]:
@@ -385,6 +411,7 @@ def write_report(result: PipelineResult, path: Path) -> Path:
         "# omni-toolbox design report",
         "",
         *certificate_lines(result, where="opening"),
+        *choice_section(result),
         "Integral sliding mode control (Kao, Chiou and Ho, ASCC 2011) designed for one "
         "robot by `omni-toolbox design`. Everything here was computed by that command; "
         f"checks: {'all passed' if result.passed else 'SOME FAILED'}.",
@@ -393,7 +420,8 @@ def write_report(result: PipelineResult, path: Path) -> Path:
         *derivation_section(result),
         *_design_section(result),
         *_simulation_section(result),
-        *advantage_section(result),
+        *_paper_section(result),
+        *advantage_section(paper_result(result) or result),
         *_export_section(result),
         *_timing_section(result),
     ]

@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Literal
 
 from omni_toolbox.app.markdown import table
+from omni_toolbox.app.report_choice import opening_claim
 from omni_toolbox.conventions import AXES
 
 if TYPE_CHECKING:
@@ -204,8 +205,8 @@ def certificate_lines(result: PipelineResult, *, where: Where) -> list[str]:
     if where == "opening":
         if not missing:
             certificate = result.design.certificate
-            claim = "" if certificate is None else certificate.reason
-            return [f"**Certified.** {claim[:1].upper()}{claim[1:]}.", ""]
+            claim = "" if certificate is None else opening_claim(certificate.reason)
+            return [f"**Certified.** {claim}", ""]
         certificate = result.design.certificate
         reason = "" if certificate is None else f" {_because(certificate.reason)}."
         ideal = [case.s_over_phi for case in result.cases if case.sensing == "ideal"]

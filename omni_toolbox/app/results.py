@@ -16,6 +16,7 @@ from omni_toolbox.params import RobotParams
 if TYPE_CHECKING:
     from derivation.checks import CheckReport
     from design.tune import Design
+    from omni_toolbox.app.selection import DesignChoice
     from omni_toolbox.metrics import Metrics
     from omni_toolbox.sensing import EncoderSensing
     from omni_toolbox.simulate import Results
@@ -55,6 +56,8 @@ class SimulationCase:
     signals_figure: Path
     """Its companion: wheel voltages and ``s / Phi`` (``omni_toolbox.plotting.plot_signals``)."""
     csv: Path
+    start: str = "step"
+    """How the runs' reference starts: the paper's ``"step"`` or ``"shaped"`` (design.start)."""
 
 
 @dataclass(frozen=True)
@@ -86,6 +89,10 @@ class PipelineResult:
     perturbed: PerturbedPlant | None = None
     encoder: EncoderSensing | None = None
     """The sensing of the ``"encoder"`` cases."""
+    choice: DesignChoice | None = None
+    """How the design was chosen (:mod:`omni_toolbox.app.selection`)."""
+    paper_cases: list[SimulationCase] = field(default_factory=list)
+    """The paper's design from its step start, when the design was chosen (reproduction)."""
 
     @property
     def gains(self) -> Gains:

@@ -120,7 +120,8 @@ def test_help_texts_say_what_each_option_does() -> None:
     assert "The paper's trajectory every sample tracks" in robustness
     assert "pid: the tuned PID" in robustness
     design = helptext("design")
-    assert "--omega-n 10 --zeta 1" in design and "Exit 0 when every check passed, 1 when" in design
+    assert "With no spec and no --start: the best certified design" in design
+    assert "Exit 0 when every check passed, 1 when" in design
     assert "--zeta defaults to 1 with it" in helptext("tune")
     envelope = "solved with Phi as a fixed point; the layer bound uses the reference speed alone"
     for command in ("tune", "design"):

@@ -47,7 +47,10 @@ def test_files_written(outcome) -> None:  # type: ignore[no-untyped-def]
     out: Path = result.out_dir
     assert Gains.from_toml(out / "gains.toml") == result.gains
     for scenario in ("line", "circle"):
-        for stem in ("ideal", "encoder", "ideal_perturbed"):
+        for stem in ("ideal", "encoder", "ideal_perturbed", "paper_"):
+            if stem == "paper_":  # the paper's design, beside the chosen one
+                assert (out / f"paper_{scenario}_ideal.csv").is_file()
+                continue
             assert (out / f"{scenario}_{stem}.png").stat().st_size > 20_000
             assert (out / f"{scenario}_{stem}_signals.png").stat().st_size > 20_000
             header = (out / f"{scenario}_{stem}.csv").read_text().splitlines()[0]
@@ -93,11 +96,12 @@ def test_report_tells_the_story(outcome) -> None:  # type: ignore[no-untyped-def
 @pytest.mark.slow
 def test_nominal_ismc_has_no_overshoot_and_pid_does(outcome) -> None:  # type: ignore[no-untyped-def]
     # zeta = 1: the nominal PD error response never crosses zero, and ISMC follows it
-    # (s(0) = 0); the PID integrates the initial error and overshoots.
+    # (s(0) = 0); the PID integrates the initial error and overshoots. The paper's design
+    # from its step start (the reproduction runs).
     result, _ = outcome
     line = next(
         c
-        for c in result.cases
+        for c in result.paper_cases
         if c.scenario == "line" and c.plant == "nominal" and c.sensing == "ideal"
     )
     assert max(line.overshoot["ismc"]) < 1e-3
@@ -171,12 +175,13 @@ def test_initial_error_is_the_scenario_offset_and_separate_from_the_later_peak(o
     from omni_toolbox.scenarios import scenario
 
     result, _ = outcome
-    for case in result.cases:
+    assert result.paper_cases and all(case.start == "step" for case in result.paper_cases)
+    for case in result.paper_cases:
         paper = scenario(case.scenario)
         offset = np.abs(paper.trajectory.evaluate(np.array([0.0])).pose[0] - paper.initial_pose)
         assert case.initial_error == pytest.approx(tuple(offset), rel=1e-12)
         assert case.transient_end == pytest.approx(
-            tuple(a.transient.settling_time for a in result.design.axes)
+            tuple(a.transient.settling_time for a in result.choice.paper.axes)
         )
         for label, run in case.runs.items():
             assert case.peak_after_transient[label] == peak_after(run, case.transient_end)
@@ -240,14 +245,44 @@ def test_perturbed_case_carries_the_largest_loads() -> None:
 
 
 @pytest.mark.slow
-def test_an_uncertified_design_carries_on_and_the_report_opens_with_it(outcome) -> None:  # type: ignore[no-untyped-def]
-    # The default robot on the paper's paths: x and y would need more than its drives give,
-    # so design does not stop, marks the gains, and the report opens with the axes.
+def test_design_is_certified_by_default_and_says_why_this_one(outcome) -> None:  # type: ignore[no-untyped-def]
+    # No spec: the shaped start at the paper's omega_n 10 certifies on the default robot and
+    # box, with a smaller proven steady error than the fastest certified step start.
+    import numpy as np
+
+    result, _ = outcome
+    design = result.design
+    assert design.certified and design.start == "shaped"
+    assert design.gains.spec["omega_n"] == 10.0 and design.gains.spec["start"] == "shaped"
+    assert Gains.from_toml(result.out_dir / "gains.toml").certified is True
+    assert design.initial_error == pytest.approx((0.0, 0.0, 0.0), abs=1e-12)
+    fastest = next(o for o in result.choice.options if o.label.startswith("fastest"))
+    assert fastest.certified and fastest.design.gains.spec["omega_n"] < 10.0
+    assert max(design.sampled.steady_error[:2]) < fastest.steady
+    text = result.report.read_text()
+    opening = text.split("## Robot")[0]
+    assert opening.startswith("# omni-toolbox design report\n\n**Certified.** For every plant")
+    assert (
+        "with the shaped start (joined by" in opening and "## How this design was chosen" in opening
+    )
+    assert "fastest certified step start (omega_n" in opening
+    # The runs of the certified design: every wheel within the limit, |s| <= Phi (measured).
+    for case in result.cases:
+        assert case.start == "shaped" and max(case.s_over_phi) <= 1.0
+        if case.sensing == "ideal":  # (the simulator clips at the limit: below it, never at it)
+            assert case.metrics["ismc"].saturation_time == 0.0
+            assert float(np.max(np.abs(case.runs["ismc"].voltage))) < 0.99 * 24.0
+    assert "### line, perturbed plant, ideal sensing, shaped start" in text
+
+
+@pytest.mark.slow
+def test_the_papers_design_is_shown_beside_it_not_certified(outcome) -> None:  # type: ignore[no-untyped-def]
+    # The default robot on the paper's paths from the step start: x and y would need more
+    # than its drives give; the report shows that design marked not certified, and why.
     result, _ = outcome
     robot = result.robot
-    certificate = result.design.certificate
-    assert not result.design.certified and not certificate.certified
-    assert Gains.from_toml(result.out_dir / "gains.toml").certified is False
+    certificate = result.choice.paper.certificate
+    assert not result.choice.paper.certified and not certificate.certified
     # Authority along x at rest, closed form 3 b_1 V with b_1 = n K_t / (2 R_w M_t R_a).
     b_1 = (
         robot.gear_ratio
@@ -257,12 +292,7 @@ def test_an_uncertified_design_carries_on_and_the_report_opens_with_it(outcome) 
     assert certificate.authority[0] == pytest.approx(3 * b_1 * robot.voltage_limit, rel=1e-12)
     text = result.report.read_text()
     opening = text.split("## Robot")[0]
-    assert "**Not certified.**" in opening
-    for axis in certificate.limiting_axes:
-        i = ("x", "y", "theta").index(axis)
-        unit = "rad/s^2" if axis == "theta" else "m/s^2"
-        assert (
-            f"- {axis}: beyond the drives: the law may ask {certificate.demand[i]:.4g} {unit}, "
-            f"the drives give {certificate.authority[i]:.4g} {unit} at rest"
-        ) in opening
-    assert "Nothing here is certified" in text
+    assert "from the paper's step start) is simulated beside it" in opening
+    assert certificate.reason in opening and certificate.reason.startswith("not certified")
+    paper = text.split("## 3b. The paper's design from its step start")[1].split("## 4.")[0]
+    assert "Nothing here is certified" in paper

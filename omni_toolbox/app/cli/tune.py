@@ -125,6 +125,16 @@ _KEYS = __doc__.split("Keys:\n")[1] if __doc__ else ""
 _EPILOG = "\b\nJSON keys (--json):\n" + _KEYS.strip("\n")
 
 
+scenario_option = click.option(
+    "--scenario",
+    "scenarios",
+    multiple=True,
+    help="A design scenario: line, circle or a waypoints CSV (t,x,y,theta); repeatable. "
+    "Default: line and circle.",
+)
+"""``--scenario`` (repeatable) of tune and design: :func:`scenarios_given` reads it."""
+
+
 @click.command("tune", epilog=_EPILOG)
 @robot_option()
 @spec_options
@@ -153,13 +163,7 @@ _EPILOG = "\b\nJSON keys (--json):\n" + _KEYS.strip("\n")
     is_flag=True,
     help="Search the bandwidth for the fastest design that certifies (keeps --zeta/--overshoot).",
 )
-@click.option(
-    "--scenario",
-    "scenarios",
-    multiple=True,
-    help="A design scenario: line, circle or a waypoints CSV (t,x,y,theta); repeatable. "
-    "Default: line and circle.",
-)
+@scenario_option
 @start_options("step")
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object and nothing else.")
@@ -209,7 +213,7 @@ def command(
         error_bound=bounds,
         bound=bound,
         velocity_envelope=parse_velocity_envelope(velocity_envelope),
-        scenarios=_scenarios(scenarios),
+        scenarios=scenarios_given(scenarios),
         start=start,
         join_time=_join(parse_join_time(join_time, start)),
     )
@@ -260,7 +264,7 @@ def _spec(values: dict[str, Any], fastest: bool) -> Any:
     return parse_spec({**values, "omega_n": 1.0}, command="tune")
 
 
-def _scenarios(names: tuple[str, ...]) -> Any:
+def scenarios_given(names: tuple[str, ...]) -> Any:
     """``--scenario`` values: names of the paper's scenarios or waypoint CSV files."""
     from design.tune import DEFAULT_SCENARIOS
     from omni_toolbox.scenarios import SCENARIOS, Scenario
