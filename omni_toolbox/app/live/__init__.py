@@ -23,7 +23,7 @@ import importlib.util
 
 from omni_toolbox.exceptions import OmniToolboxError
 
-__all__ = ["INSTALL_HINT", "MissingDependencyError", "require_bokeh"]
+__all__ = ["INSTALL_HINT", "MissingDependencyError", "ServerError", "require_bokeh"]
 
 INSTALL_HINT = 'python -m pip install "omni-toolbox[app]" (or -e ".[app]" in a checkout)'
 """What installs the page's web library (the command's one-line refusal)."""
@@ -31,6 +31,10 @@ INSTALL_HINT = 'python -m pip install "omni-toolbox[app]" (or -e ".[app]" in a c
 
 class MissingDependencyError(OmniToolboxError, ImportError):
     """The web library of the live page (Bokeh) is not installed."""
+
+
+class ServerError(OmniToolboxError, OSError):
+    """The page cannot be served (its port is taken, say)."""
 
 
 def require_bokeh() -> None:

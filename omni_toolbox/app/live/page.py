@@ -218,7 +218,7 @@ class LivePage:
         self.detail = Div(text="", name="detail", width=820, styles={"color": "#555"})
         self.status = Div(text="", name="status", width=820, styles={"color": "#777"})
 
-        self.wheels = ColumnDataSource({"wheel": [], "volts": [], "colour": []})
+        self.wheels = ColumnDataSource({"wheel": [], "volts": [], "colour": []}, name="wheels")
         volts = _figure(
             "worst-case |u| per wheel over the box (V)", "wheel", "V", x_range=["1", "2", "3"]
         )
@@ -229,8 +229,12 @@ class LivePage:
         volts.add_layout(self.limit)
         self.volts_plot = volts
 
-        self.poles_s = ColumnDataSource({"re": [], "im": [], "axis": [], "colour": []})
-        self.poles_z = ColumnDataSource({"re": [], "im": [], "axis": [], "colour": []})
+        self.poles_s = ColumnDataSource(
+            {"re": [], "im": [], "axis": [], "colour": []}, name="poles_s"
+        )
+        self.poles_z = ColumnDataSource(
+            {"re": [], "im": [], "axis": [], "colour": []}, name="poles_z"
+        )
         splane = _figure("poles, continuous (s-plane)", "Re (1/s)", "Im (1/s)", width=300)
         splane.scatter("re", "im", source=self.poles_s, size=9, color="colour", marker="x")
         zplane = _figure(
@@ -306,6 +310,20 @@ class LivePage:
             row(error_plot, volt_plot, ratio_plot),
             self.firmware,
         )
+        for model in (
+            self.speed,
+            self.zeta,
+            self.overshoot,
+            self.rate,
+            self.voltage,
+            self.folder,
+            self.save_gains_button,
+            self.save_report_button,
+            self.save_export_button,
+            self.fastest,
+            *self.box.values(),
+        ):
+            model.css_classes = [f"omni-{model.name}"]
         self.document.title = "omni-toolbox: live design"
         self.document.add_root(row(controls, views))
 

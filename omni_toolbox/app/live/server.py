@@ -49,6 +49,21 @@ def free_port() -> int:
         return int(probe.getsockname()[1])
 
 
+def _server(factory: Any, port_given: bool, *arguments: Any, **options: Any) -> Any:
+    """``factory(*arguments, **options)``, a port that cannot be bound as one line."""
+    from omni_toolbox.app.live import ServerError
+
+    try:
+        return factory(*arguments, **options)
+    except OSError as error:
+        reason = error.strerror or str(error)
+        where = f"--port {options['port']}" if port_given else f"port {options['port']}"
+        raise ServerError(
+            f"{where}: cannot listen on {ADDRESS} ({reason}); choose another port, or leave "
+            "--port out for a free one"
+        ) from None
+
+
 def serve(
     initial: LiveInputs,
     *,
@@ -67,6 +82,7 @@ def serve(
     from omni_toolbox.app.live.service import Service
 
     _quiet()
+    port_given = bool(port)
     if not port:
         port = free_port()
     service = Service(workers)
@@ -77,7 +93,9 @@ def serve(
             LivePage(document, service, initial, gains_file=gains_file)
 
         application = Application(FunctionHandler(make_document))
-        server = Server(
+        server = _server(
+            Server,
+            port_given,
             {"/": application},
             address=ADDRESS,
             port=port,

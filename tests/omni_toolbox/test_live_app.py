@@ -1,0 +1,211 @@
+"""``omni-toolbox app`` without a browser: the page's design is tune's, its fields, the server.
+
+The browser test is ``test_live_app_browser.py``. Here: the numbers the page shows come
+from the same design as ``omni-toolbox tune --json`` (run as a process, the oracle),
+the page's command designs exactly what it shows, typed fields are checked with a
+message naming the field, and the server binds 127.0.0.1 only, prints its address,
+stops within 2 s on SIGINT and SIGTERM with one line and 130 or 143, and leaves no
+worker process behind.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+pytest.importorskip("bokeh", reason="the live page needs Bokeh (the app extra)")
+
+from omni_toolbox.app.cli import cli
+from omni_toolbox.app.live import engine
+from omni_toolbox.app.live.browser import RunningApp
+from omni_toolbox.app.live.inputs import FieldError, LiveInputs, parse_box, parse_voltage
+from omni_toolbox.params import RobotParams
+from omni_toolbox.uncertainty import UncertaintySpec
+
+BOX = {
+    "mass": "0.2",
+    "inertia": "0.2",
+    "torque_constant": "0.1",
+    "armature_resistance": "0.2",
+    "wheel_radius": "0.05",
+    "force": "2",
+    "torque": "0.2",
+}
+
+
+def _inputs(**changes: object) -> LiveInputs:
+    base = LiveInputs(robot=RobotParams.default(), uncertainty=UncertaintySpec.default())
+    return base.replace(**changes)
+
+
+def _tune_json(arguments: list[str]) -> dict[str, object]:
+    result = subprocess.run(
+        [sys.executable, "-m", "omni_toolbox", "tune", *arguments, "--json"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    return json.loads(result.stdout)  # type: ignore[no-any-return]
+
+
+def _same(page: object, oracle: object, path: str = "") -> None:
+    """Every number of ``page`` equals ``oracle``'s (to 1e-12 relative), key by key."""
+    if isinstance(oracle, dict):
+        assert isinstance(page, dict), path
+        assert set(page) == set(oracle), path
+        for key in oracle:
+            _same(page[key], oracle[key], f"{path}.{key}")
+    elif isinstance(oracle, list):
+        assert isinstance(page, list | tuple) and len(page) == len(oracle), path
+        for i, (a, b) in enumerate(zip(page, oracle, strict=True)):
+            _same(a, b, f"{path}[{i}]")
+    elif isinstance(oracle, float) and not isinstance(page, str):
+        assert page is not None and math.isclose(float(page), oracle, rel_tol=1e-12), path  # type: ignore[arg-type]
+    elif oracle is None:
+        assert page is None or not math.isfinite(float(page)), path  # type: ignore[arg-type]
+    else:
+        assert page == oracle, path
+
+
+@pytest.mark.slow
+def test_the_page_design_is_tune_json_for_its_command() -> None:
+    # Grid level 8 of tune --fastest: omega_n 2 * 1.1^8 = 4.287, rounded to 4 digits.
+    inputs = _inputs(level=8, scenarios=("line",))
+    assert inputs.command() == (
+        "omni-toolbox tune --omega-n 4.287 --zeta 1 --sample-rate 1000 --scenario line"
+    )
+    shown = engine.compute_design(inputs)
+    assert shown.error is None and shown.data is not None
+    oracle = _tune_json(inputs.tune_arguments())
+    assert oracle["certified"] is True
+    _same(json.loads(json.dumps(shown.data, default=float)), oracle)
+
+
+@pytest.mark.slow
+def test_an_uncertified_page_design_is_tune_allow_saturation() -> None:
+    inputs = _inputs(level=12, form="transient", shape=5.0, sample_rate=500.0)
+    shown = engine.compute_design(inputs)
+    assert shown.data is not None
+    oracle = _tune_json([*inputs.tune_arguments(), "--allow-saturation"])
+    assert oracle["certified"] is False
+    _same(json.loads(json.dumps(shown.data, default=float)), oracle)
+
+
+def test_box_fields_name_the_field_and_the_value() -> None:
+    assert parse_box(BOX) == UncertaintySpec.default()
+    with pytest.raises(FieldError, match=r"^mass \(relative, \+-\): -0.1 is outside \[0, 1\)") as bad:
+        parse_box({**BOX, "mass": "-0.1"})
+    assert bad.value.field == "mass"
+    with pytest.raises(FieldError, match=r"^load force \(N\): empty; expected a number$"):
+        parse_box({**BOX, "force": " "})
+    with pytest.raises(FieldError, match="'abc' is not a number"):
+        parse_box({**BOX, "torque": "abc"})
+    with pytest.raises(FieldError, match="expected a number > 0 V"):
+        parse_voltage("-3")
+    assert parse_voltage(" 12.5 ") == 12.5
+
+
+def test_edited_box_and_voltage_appear_in_the_command() -> None:
+    edited = _inputs(uncertainty=UncertaintySpec(mass=0.1), robot=RobotParams.default())
+    assert edited.uncertainty_edited and not edited.robot_edited
+    assert edited.command().endswith("--uncertainty uncertainty.toml")
+
+
+def test_without_bokeh_the_command_says_what_to_install(monkeypatch: pytest.MonkeyPatch) -> None:
+    real = importlib.util.find_spec
+
+    def find_spec(name: str, *args: object) -> object:
+        return None if name == "bokeh" else real(name, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(importlib.util, "find_spec", find_spec)
+    result = CliRunner().invoke(cli, ["app", "--no-browser"])
+    assert result.exit_code == 2
+    assert result.stderr == (
+        'error: omni-toolbox app needs Bokeh: python -m pip install "omni-toolbox[app]" '
+        '(or -e ".[app]" in a checkout)\n'
+    )
+
+
+def _listening(port: int) -> set[str]:
+    """Local addresses listening on ``port`` (/proc/net/tcp and tcp6), as hex strings."""
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            address, hexport = local.split(":")
+            if state == "0A" and int(hexport, 16) == port:
+                found.add(address)
+    return found
+
+
+def _alive(pids: list[int]) -> list[str]:
+    """The command lines of those of ``pids`` still running (not zombies)."""
+    alive = []
+    for pid in pids:
+        try:
+            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+            command = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+        except (FileNotFoundError, ProcessLookupError):
+            continue
+        if state != "Z":
+            alive.append(f"{pid} {command}")
+    return alive
+
+
+def _children(pid: int) -> list[int]:
+    children = Path(f"/proc/{pid}/task/{pid}/children")
+    return [int(p) for p in children.read_text().split()] if children.exists() else []
+
+
+@pytest.mark.parametrize("number", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_server_binds_localhost_and_stops_on_a_signal(tmp_path: Path, number: int) -> None:
+    with RunningApp(cwd=tmp_path) as app:
+        assert app.first_line == f"live design page on {app.url} (Ctrl-C stops it)"
+        assert app.url.startswith("http://127.0.0.1:")
+        assert _listening(app.port) == {"0100007F"}  # 127.0.0.1 alone, no IPv6, no 0.0.0.0
+        with urllib.request.urlopen(app.url, timeout=20) as response:  # a session: workers
+            assert response.status == 200
+            assert "omni-toolbox: live design" in response.read().decode()
+        deadline = time.monotonic() + 20
+        while len(_children(app.process.pid)) < 3 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        workers = _children(app.process.pid)
+        assert workers  # the design and slow lanes (and the resource tracker)
+        time.sleep(1.0)  # let the workers start computing
+        status, stderr, seconds = app.stop(number)
+    name = signal.Signals(number).name
+    assert status == 128 + number
+    assert stderr == f"error: interrupted by {name}; nothing more was written\n"
+    assert seconds < 2.0
+    deadline = time.monotonic() + 3.0  # the resource tracker exits once its pipe closes
+    while _alive(workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _alive(workers) == []
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_a_taken_port_is_one_line(tmp_path: Path) -> None:
+    with RunningApp(cwd=tmp_path) as app:
+        result = subprocess.run(
+            [sys.executable, "-m", "omni_toolbox", "app", "--no-browser", "--port", str(app.port)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=False,
+        )
+        app.stop()
+    assert result.returncode == 2
+    assert result.stderr.startswith(f"error: --port {app.port}: ")
+    assert result.stderr.count("\n") == 1
