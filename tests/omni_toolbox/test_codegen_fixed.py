@@ -405,9 +405,9 @@ def test_verify_passes(exported) -> None:
 
 
 def test_bad_input_is_one_error() -> None:
-    with pytest.raises(ParameterError, match="pose range must be"):
+    with pytest.raises(ParameterError, match="pose_range must be"):
         OperatingRange(pose=-1.0)
-    with pytest.raises(ParameterError, match="heading error range must be < pi"):
+    with pytest.raises(ParameterError, match="error_range theta must be < pi"):
         OperatingRange(error=(0.5, 0.5, 4.0))
     with pytest.raises(FixedPointError, match="controller must be ismc or pid"):
         fixed_law("smc", ROBOT, GAINS, DEFAULT_RANGE)

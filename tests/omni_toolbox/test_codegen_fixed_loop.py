@@ -125,7 +125,7 @@ def test_cli_warns_when_the_measured_error_is_above_target(
         (["--real", "fixed", "--error-range", "0.5,0.5"], "3 comma-separated numbers"),
         (["--real", "fixed", "--velocity-range", "2,2,-1"], "--velocity-range must be 3 finite"),
         (["--real", "fixed", "--acceleration-range", "2,2,inf"], "--acceleration-range must"),
-        (["--real", "fixed", "--error-range", "1,1,4"], "heading error range must be < pi"),
+        (["--real", "fixed", "--error-range", "1,1,4"], "error: --error-range theta must be < pi"),
     ],
 )
 def test_cli_bad_fixed_options_exit_2(tmp_path: Path, args: list[str], message: str) -> None:

@@ -226,3 +226,35 @@ def test_fixed_pil_json_is_the_only_stdout(tmp_path: Path) -> None:
     assert 500 < target["instructions_per_step_random"] < 5_000
     assert 0 < target["text_bytes"] < 16_384
     assert 0 <= target["closed_loop_max_difference_m"] <= 1e-5
+
+
+# -- the fixed-point ranges, named as typed -----------------------------------------------------
+
+RANGE_CASES = [
+    (["--pose-range", "0.001"], "error: --pose-range 0.001 m is below the x, y error range 0.5 m"),
+    (["--pose-range", "5", "--error-range", "6,1,1"], "error: --pose-range 5 m is below"),
+    (["--error-range", "100,100,3"], "error: --error-range x 100 m is above the pose range 10 m"),
+    (["--error-range", "0.5,0.5,3.2"], "error: --error-range theta must be < pi rad"),
+    (["--error-range", "1e-300,0.5,0.5"], "error: --error-range x 1e-300 m is below 256 LSBs"),
+    (["--velocity-range", "1e6,1,1"], "error: --velocity-range x 1e+06 m/s is above 10 times"),
+    (["--acceleration-range", "1e9,1,1"], "error: --acceleration-range x 1e+09 m/s^2 is above"),
+    (["--acceleration-range", "1,1,1e9"], "error: --acceleration-range theta 1e+09 rad/s^2"),
+    (
+        ["--parameters", "vector", "--parameter-range", "16"],
+        "error: --parameter-range 16: the state error of the export measured",
+    ),
+]
+
+
+@pytest.mark.parametrize(("args", "start"), RANGE_CASES, ids=[" ".join(a) for a, _ in RANGE_CASES])
+def test_a_bad_range_is_one_line_naming_the_option_as_typed(
+    args: list[str], start: str, tmp_path: Path
+) -> None:
+    result = _export("--real", "fixed", *args, "--out", str(tmp_path / "e"))
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert errors == [result.stderr.splitlines()[-1]] and errors[0].startswith(start), errors
+    assert "expected" in errors[0] or "must be" in errors[0]
+    assert "fixed-point export" not in errors[0] and "_range" not in errors[0]
+    assert not (tmp_path / "e").exists()

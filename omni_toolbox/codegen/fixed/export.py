@@ -21,7 +21,7 @@ from omni_toolbox.codegen.fixed.files import fixed_header_text, fixed_source_tex
 from omni_toolbox.codegen.fixed.law import FixedLaw, fixed_law
 from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR, ParameterBox, parameter_box
 from omni_toolbox.codegen.fixed.ranges import OperatingRange, operating_range
-from omni_toolbox.exceptions import FixedPointError, InputFileError
+from omni_toolbox.exceptions import FixedPointError, InputFileError, ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -171,8 +171,10 @@ def export_fixed(
     }
     if given.get("parameter_range") == DEFAULT_FACTOR:
         del given["parameter_range"]
+    limits.check_pose_holds_errors(box, tuple(given))
     limits.check_resolution(box, tuple(given))
     limits.check_speeds(box, robot, tuple(given))
+    limits.check_accelerations(box, robot, tuple(given))
     ranges = None
     if parameters == "vector":
         ranges = parameter_box(
@@ -182,7 +184,17 @@ def export_fixed(
             factor=parameter_range,
             ranges=parameter_ranges,
         )
-    law, accuracy = _lowered(kind, robot, gains, box, ranges, lowering)
+    try:
+        law, accuracy = _lowered(kind, robot, gains, box, ranges, lowering)
+    except FixedPointError as error:
+        # A value of the law outside int32 in every format: the declared ranges are too wide.
+        named = [k for k in limits.RANGE_OPTIONS if k in given]
+        if not named or "does not fit int32" not in str(error):
+            raise
+        text = str(error).removeprefix("fixed-point export: ")
+        raise ParameterError(
+            f"{named[0]} {limits.shown(given[named[0]])}: {text}; expected narrower ranges"
+        ) from None
     limits.check_design_parameters(law)
     limits.check_accuracy(accuracy.worst, robot.voltage_limit, given, what=accuracy.worst_name)
     directory = Path(out_dir)

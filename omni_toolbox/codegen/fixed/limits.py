@@ -40,11 +40,15 @@ __all__ = [
     "MIN_STEPS",
     "RANGE_OPTIONS",
     "SPEED_MARGIN",
+    "check_accelerations",
     "check_accuracy",
     "check_design_parameters",
+    "check_pose_holds_errors",
     "check_resolution",
     "check_speeds",
     "fastest",
+    "shown",
+    "strongest",
 ]
 
 MIN_STEPS = 256
@@ -158,6 +162,66 @@ def check_speeds(box: OperatingRange, robot: RobotParams, given: Sequence[str]) 
             _refuse("velocity_range", axis, bound, why, f"<= {SPEED_MARGIN * top:.3g} {unit}")
 
 
+def strongest(robot: RobotParams) -> tuple[float, float, float]:
+    """An upper bound of the acceleration the drives give ``robot`` per axis, from rest.
+
+    Every wheel pushing its most, ``V_max K`` (``K`` :attr:`~.RobotParams.force_gain`), all
+    in the one direction (more than any layout gives): ``n V_max K / M_t`` along x and y
+    and ``n V_max K L / I_z`` about z (eq. (1)).
+    """
+    force = robot.n_wheels * robot.voltage_limit * robot.force_gain
+    linear = force / robot.mass
+    return (linear, linear, force * robot.body_radius / robot.inertia)
+
+
+def check_accelerations(box: OperatingRange, robot: RobotParams, given: Sequence[str]) -> None:
+    """A given acceleration range at most :data:`SPEED_MARGIN` times :func:`strongest`.
+
+    Raises
+    ------
+    ParameterError
+        Naming the axis, the value, the bound and the largest accepted value.
+    """
+    if "acceleration_range" not in given:
+        return
+    for axis, (bound, top) in enumerate(zip(box.acceleration, strongest(robot), strict=True)):
+        if bound > SPEED_MARGIN * top:
+            unit = _UNITS["acceleration_range"][axis]
+            why = (
+                f"is above {SPEED_MARGIN:g} times the most the drives can accelerate the robot"
+                f" ({top:.3g} {unit}: every wheel at {robot.voltage_limit:g} V, from rest)"
+            )
+            _refuse("acceleration_range", axis, bound, why, f"<= {SPEED_MARGIN * top:.3g} {unit}")
+
+
+def check_pose_holds_errors(box: OperatingRange, given: Sequence[str]) -> None:
+    """The pose range at least the x and y error ranges (``e = ref - pose`` of two
+    positions of the pose range is checked against the error range).
+
+    Raises
+    ------
+    ParameterError
+        Led by the range given (``pose_range`` where it was, else ``error_range``): the
+        value and the least (or largest) accepted.
+    """
+    widest = max(box.error[0], box.error[1])
+    if widest <= box.pose:
+        return
+    if "pose_range" in given or "error_range" not in given:
+        raise ParameterError(
+            f"pose_range {box.pose:g} m is below the x, y error range {widest:g} m the"
+            f" positions must hold; expected a pose range of at least {widest:g} m"
+        )
+    axis = 0 if box.error[0] >= box.error[1] else 1
+    _refuse(
+        "error_range",
+        axis,
+        box.error[axis],
+        f"is above the pose range {box.pose:g} m",
+        f"<= {box.pose:g} m, or a wider pose range",
+    )
+
+
 def check_design_parameters(law: object) -> None:
     """With run-time parameters: ``set_parameters`` accepts the design values.
 
@@ -191,6 +255,12 @@ def check_design_parameters(law: object) -> None:
     )
 
 
+def shown(value: object) -> str:
+    """A declared range as typed: ``0.5,0.5,0.5`` or ``10``."""
+    values = value if isinstance(value, tuple | list) else (value,)
+    return ",".join(f"{float(v):g}" for v in values)  # type: ignore[arg-type]
+
+
 def check_accuracy(
     worst: float, voltage_limit: float, given: Mapping[str, object], *, what: str
 ) -> None:
@@ -212,9 +282,7 @@ def check_accuracy(
     named = [k for k in (*order, "pose_range") if k in given]
     head = "fixed-point export:"
     if named:
-        value = given[named[0]]
-        values = value if isinstance(value, tuple | list) else (value,)
-        head = f"{named[0]} {','.join(f'{float(v):g}' for v in values)}:"
+        head = f"{named[0]} {shown(given[named[0]])}:"
     raise ParameterError(
         f"{head} {what} of the export measured {worst:.4g} V, above {limit:.3g} V"
         f" ({GROSS_SHARE:.0%} of the {voltage_limit:g} V voltage limit); expected a narrower"

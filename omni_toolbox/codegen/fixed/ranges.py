@@ -56,14 +56,21 @@ class OperatingRange:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.pose) and 0.0 < self.pose <= 1.0e4):
-            raise ParameterError(f"pose range must be a number in (0, 1e4] m, got {self.pose!r}")
+            raise ParameterError(f"pose_range must be a number in (0, 1e4] m, got {self.pose!r}")
         object.__setattr__(self, "pose", float(self.pose))
-        object.__setattr__(self, "error", _triple("error range", self.error, "m, m, rad"))
+        object.__setattr__(self, "error", _triple("error_range", self.error, "m, m, rad"))
         if self.error[2] >= math.pi:
-            raise ParameterError(f"heading error range must be < pi rad, got {self.error[2]!r}")
-        object.__setattr__(self, "velocity", _triple("velocity range", self.velocity, "m/s"))
+            raise ParameterError(
+                f"error_range theta must be < pi rad (the heading error is wrapped into"
+                f" [-pi, pi)), got {self.error[2]!r}"
+            )
         object.__setattr__(
-            self, "acceleration", _triple("acceleration range", self.acceleration, "m/s^2")
+            self, "velocity", _triple("velocity_range", self.velocity, "m/s, m/s, rad/s")
+        )
+        object.__setattr__(
+            self,
+            "acceleration",
+            _triple("acceleration_range", self.acceleration, "m/s^2, m/s^2, rad/s^2"),
         )
 
     def lines(self) -> list[str]:
