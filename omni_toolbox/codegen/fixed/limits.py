@@ -258,7 +258,7 @@ def check_design_parameters(law: object) -> None:
 def shown(value: object) -> str:
     """A declared range as typed: ``0.5,0.5,0.5`` or ``10``."""
     values = value if isinstance(value, tuple | list) else (value,)
-    return ",".join(f"{float(v):g}" for v in values)  # type: ignore[arg-type]
+    return ",".join(f"{float(v):g}" for v in values)
 
 
 def check_accuracy(
