@@ -104,7 +104,8 @@ def test_an_uncertified_page_design_is_tune_allow_saturation() -> None:
 
 def test_box_fields_name_the_field_and_the_value() -> None:
     assert parse_box(BOX) == UncertaintySpec.default()
-    with pytest.raises(FieldError, match=r"^mass \(relative, \+-\): -0.1 is outside \[0, 1\)") as bad:
+    outside = r"^mass \(relative, \+-\): -0.1 is outside \[0, 1\)"
+    with pytest.raises(FieldError, match=outside) as bad:
         parse_box({**BOX, "mass": "-0.1"})
     assert bad.value.field == "mass"
     with pytest.raises(FieldError, match=r"^load force \(N\): empty; expected a number$"):
