@@ -241,7 +241,8 @@ def _sensitivity_step(wheel_angles: tuple[float, ...]) -> casadi.Function:
         ca.SX.zeros(n_state, N_INITIAL), ca.jacobian(x_next, beta)
     )
     big_x = ca.vertcat(x, ca.vec(sens))
-    y = ca.vertcat(x[0:3], x[6:], ca.vec(sens[6:, :]))
+    wheel_speed = derivative(x, ca.SX(0.0))[6:]  # kinematic: it does not depend on u or beta
+    y = ca.vertcat(x[0:3], x[6:], wheel_speed, ca.vec(sens[6:, :]))
     outputs = ca.cse([ca.vertcat(x_next, ca.vec(s_next)), y])
     return ca.Function(
         f"omni_identify_{n}", [big_x, u, p], outputs, ["X", "u", "p"], ["X_next", "y"]
@@ -260,8 +261,8 @@ def sensitivity_stepper(wheel_angles: Sequence[float]) -> Stepper:
     * ``params = [beta (4 + n), L, R_w, voltage_limit, T_s]``,
       ``beta = [ln(g/M_t), ln(g L/I_z), ln(K_b N/R_w), ln(speed), e_1..e_n (V)]``;
 
-    logs ``y = [pose (3), phi (n), vec(dphi/dtheta) (n x (7 + n), column-major)]``
-    at each sample before its step.
+    logs ``y = [pose (3), phi (n), phi' (n), vec(dphi/dtheta) (n x (7 + n), column-major)]``
+    at each sample before its step (``phi'`` the wheel speeds, rad/s).
     """
     return _sensitivity_stepper(tuple(float(a) for a in wheel_angles))
 

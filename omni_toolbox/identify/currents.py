@@ -1,64 +1,160 @@
-"""Logged wheel currents: the armature resistance from the motor equation, eq. (6).
+"""Logged wheel currents: the armature resistance (and the back-EMF) from eq. (6).
 
-An ideal DC motor without inductance draws ``i = (u - K_b N omega) / R_a``. With
-the back-EMF per rim speed ``kb = K_b N / R_w`` already identified from the
-motion, ``K_b N omega = kb v`` (``v`` the rim speed), so one regression of
-``i`` on ``u - kb v`` gives ``1/R_a``; it is the extra equation that separates
-``K_t`` from ``R_a`` (:mod:`omni_toolbox.identify.physical`). Samples at
-the voltage limit are left out. The rim speed is smoothed over a window, so the
-regression errors are correlated over it: the slope's variance is the Bartlett
-(Newey-West) long-run variance of its scores over twice the window (the textbook
-``sigma^2 / sum x^2`` covered ``R_a`` in 21 % of 19 experiments), and the caller
-adds the share of the fitted back-EMF group's uncertainty (delta method).
+An ideal DC motor without inductance draws ``i = (u - K_b N omega) / R_a``. The
+wheel speeds ``omega`` are the fitted model's (the output-error simulation of
+each log, :mod:`.output_error`): smooth and free of encoder noise, so the
+regressors carry no measurement error. With ``v = R_w omega`` the rim speed:
+
+* default: the motion's damping group ``d = K_b N / R_w`` is the back-EMF, and
+  one regression of ``i`` on ``u - d v`` gives ``a = 1/R_a``;
+* ``viscous=True`` (``identify --friction viscous``): viscous rim friction
+  ``c v`` damps the motion exactly as the back-EMF does, so the motion's group is
+  ``d = K_b N / R_w + c / g``; the currents see the back-EMF alone. The
+  regression of ``i`` on ``[u, -v]`` gives ``a = 1/R_a`` and ``b = kb / R_a``,
+  hence ``kb = K_b N / R_w = b / a``, and ``c = g (d - kb)``.
+
+Samples at the voltage limit are left out of the regression (the residuals are
+formed everywhere, with the voltage clipped as the model clips it).
+
+Uncertainty (a two-step estimator): the regression's own covariance is the
+sandwich with the Bartlett long-run covariance of its scores (any colour in the
+current noise), plus the share of the fitted model vector ``beta`` through the
+simulated wheel speeds and ``d``, by the delta method (central differences of
+the whole regression in each fitted entry of ``beta``); the current noise is
+taken independent of the encoders', so the two steps' scores are uncorrelated.
+The initial velocities' share is left out (it decays within the first time
+constant of each log).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from omni_toolbox.exceptions import LogError
-from omni_toolbox.identify.equation_error import _window, body_motion
 from omni_toolbox.identify.logs import Log
+from omni_toolbox.identify.output_error import Fit, Simulation, _bartlett, _lag, simulate_logs
 from omni_toolbox.params import RobotParams
 
-__all__ = ["current_group"]
+__all__ = ["CurrentFit", "fit_currents"]
+
+Array = npt.NDArray[np.float64]
+
+_STEP = 1e-5
 
 
-def current_group(
-    logs: Sequence[Log], robot: RobotParams, *, back_emf: float
-) -> tuple[float, float]:
-    """``(ln(1/R_a), its variance)`` from the logged currents of every log."""
-    regressor, target, masks = [], [], []
-    for log in logs:
+@dataclass(frozen=True)
+class CurrentFit:
+    """What the currents give.
+
+    ``log_values`` is ``[ln(1/R_a)]`` or, with ``viscous``, ``[ln(1/R_a), ln(K_b N/R_w)]``;
+    ``covariance`` its covariance (the fit's share included) and ``cross`` its
+    covariance with the model vector ``beta`` (``(k, len(beta))``); ``residuals``
+    per log ``(N, n)``, A: logged minus modelled current.
+    """
+
+    log_values: Array
+    covariance: Array
+    cross: Array
+    residuals: tuple[Array, ...]
+    viscous: bool
+
+
+def _regression(
+    logs: Sequence[Log],
+    robot: RobotParams,
+    sims: Sequence[Simulation],
+    damping: float,
+    viscous: bool,
+) -> tuple[Array, list[Array], list[Array], list[npt.NDArray[np.bool_]]]:
+    """``(coefficients, regressors, currents, masks)``: ``a`` or ``[a, b]`` (module docstring)."""
+    regressors, targets, masks = [], [], []
+    for log, sim in zip(logs, sims, strict=True):
         assert log.current is not None
-        rim, _, _ = body_motion(log, robot)
-        keep = np.abs(log.voltage) < 0.999 * robot.voltage_limit
-        regressor.append(log.voltage - back_emf * rim)
-        target.append(log.current)
-        masks.append(keep)
-    x = np.concatenate([r[k] for r, k in zip(regressor, masks, strict=True)])
-    y = np.concatenate([t[k] for t, k in zip(target, masks, strict=True)])
-    power = float(x @ x)
-    if power == 0.0:
-        raise LogError("the logged currents cannot be fitted: no unsaturated samples")
-    slope = float(x @ y) / power
-    if slope <= 0.0:
+        rim = robot.wheel_radius * sim.wheel_speed
+        applied = np.clip(log.voltage, -robot.voltage_limit, robot.voltage_limit)
+        if viscous:
+            regressors.append(np.stack([applied, -rim], axis=-1))
+        else:
+            regressors.append((applied - damping * rim)[..., None])
+        targets.append(log.current)
+        masks.append(np.abs(log.voltage) < 0.999 * robot.voltage_limit)
+    x = np.concatenate([r[k] for r, k in zip(regressors, masks, strict=True)])
+    y = np.concatenate([t[k] for t, k in zip(targets, masks, strict=True)])
+    if x.shape[0] <= x.shape[1] or not np.any(x):
+        raise LogError("the logged currents cannot be fitted: too few unsaturated samples")
+    coefficients = np.linalg.lstsq(x, y, rcond=None)[0]
+    return coefficients, regressors, targets, masks
+
+
+def _logs_of(coefficients: Array, viscous: bool) -> Array:
+    """``ln a`` (and ``ln(b/a)``), refusing a sign that no motor has."""
+    a = float(coefficients[0])
+    if a <= 0.0:
         raise LogError(
-            f"the logged currents fall as the voltage rises (1/R_a = {slope:.3g} 1/ohm): "
+            f"the logged currents fall as the voltage rises (1/R_a = {a:.3g} 1/ohm): "
             "check the sign of the i_i columns"
         )
-    # The rim speed is smoothed over a window, so the regression errors are correlated over
-    # it: the variance is the Bartlett (Newey-West) long-run one over twice that window.
-    lag = 2 * max(_window(log) for log in logs)
-    long_run = 0.0
-    for r, t, k in zip(regressor, target, masks, strict=True):
-        score = np.where(k, r * (t - slope * r), 0.0)  # (N, n), zero where left out
-        total = np.vstack([np.zeros((1, score.shape[1])), np.cumsum(score, axis=0)])
-        width = min(lag + 1, score.shape[0])
-        windows = total[width:] - total[:-width]
-        long_run += float(np.sum(windows**2)) * score.shape[0] / (windows.shape[0] * width)
-    variance = long_run / power**2
-    return math.log(slope), variance / slope**2
+    if not viscous:
+        return np.array([math.log(a)])
+    b = float(coefficients[1])
+    if b <= 0.0:
+        raise LogError(
+            f"the logged currents rise with the wheel speed (back-EMF {b / a:.3g} V s/m): "
+            "check the sign of the i_i columns, or drop --friction viscous"
+        )
+    return np.array([math.log(a), math.log(b / a)])
+
+
+def fit_currents(
+    logs: Sequence[Log], robot: RobotParams, fit: Fit, *, viscous: bool = False
+) -> CurrentFit:
+    """The current regression on the fitted model's wheel speeds (module docstring)."""
+    damping = math.exp(float(fit.beta[2]))
+    coefficients, regressors, targets, masks = _regression(
+        logs, robot, fit.simulations, damping, viscous
+    )
+    values = _logs_of(coefficients, viscous)
+    residuals = [t - r @ coefficients for r, t in zip(regressors, targets, strict=True)]
+    # The regression's own sandwich, with the long-run covariance of its scores.
+    information = sum(
+        np.einsum("kip,kiq,ki->pq", r, r, k.astype(float))
+        for r, k in zip(regressors, masks, strict=True)
+    )
+    scores = [
+        np.einsum("kip,ki->kp", r, np.where(k, e, 0.0))
+        for r, e, k in zip(regressors, residuals, masks, strict=True)
+    ]
+    inverse = np.linalg.inv(information)
+    own = inverse @ _bartlett(scores, _lag(residuals)) @ inverse
+    # d(log values)/d(coefficients)
+    if viscous:
+        a, b = coefficients
+        to_logs = np.array([[1.0 / a, 0.0], [-1.0 / a, 1.0 / b]])
+    else:
+        to_logs = np.array([[1.0 / float(coefficients[0])]])
+    covariance = to_logs @ own @ to_logs.T
+    # The fitted model vector's share: central differences in each fitted entry.
+    gradient = np.zeros((len(values), len(fit.beta)))
+    for j in np.flatnonzero(np.asarray(fit.free)):
+        moved = []
+        for sign in (1.0, -1.0):
+            beta = fit.beta.copy()
+            beta[j] += sign * _STEP
+            sims = simulate_logs(logs, robot, beta, fit.initial_velocity)
+            c, *_ = _regression(logs, robot, sims, math.exp(float(beta[2])), viscous)
+            moved.append(_logs_of(c, viscous))
+        gradient[:, j] = (moved[0] - moved[1]) / (2 * _STEP)
+    cross = gradient @ fit.covariance
+    covariance = covariance + cross @ gradient.T
+    return CurrentFit(
+        log_values=values,
+        covariance=covariance,
+        cross=cross,
+        residuals=tuple(residuals),
+        viscous=viscous,
+    )

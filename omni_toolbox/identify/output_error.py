@@ -52,12 +52,13 @@ Array = npt.NDArray[np.float64]
 @dataclass(frozen=True)
 class Simulation:
     """The model's response to one log: ``pose (N, 3)`` from a zero pose, ``phi (N, n)``
-    (without the zeros ``o``), and ``dphi/dtheta_log`` ``(N, n, 3 + 4 + n)`` over
-    ``[v_0, beta]``."""
+    (without the zeros ``o``), ``dphi/dtheta_log`` ``(N, n, 3 + 4 + n)`` over
+    ``[v_0, beta]`` and the wheel speeds ``phi' (N, n)``, rad/s, at each sample."""
 
     pose: Array
     phi: Array
     sensitivity: Array
+    wheel_speed: Array
 
 
 @dataclass(frozen=True)
@@ -110,8 +111,15 @@ def simulate_logs(
     result = []
     for b, log in enumerate(logs):
         rows = y[b, : log.n_samples]
-        sens = rows[:, 3 + n :].reshape(log.n_samples, n_theta, n).transpose(0, 2, 1)
-        result.append(Simulation(pose=rows[:, 0:3], phi=rows[:, 3 : 3 + n], sensitivity=sens))
+        sens = rows[:, 3 + 2 * n :].reshape(log.n_samples, n_theta, n).transpose(0, 2, 1)
+        result.append(
+            Simulation(
+                pose=rows[:, 0:3],
+                phi=rows[:, 3 : 3 + n],
+                sensitivity=sens,
+                wheel_speed=rows[:, 3 + n : 3 + 2 * n],
+            )
+        )
     return result
 
 

@@ -4,13 +4,14 @@ Usage::
 
     omni-toolbox identify LOG.csv [LOG.csv ...] [--robot R] [--fix NAME=VALUE ...]
         [--validate LOG.csv ...] [--out identified.toml] [--uncertainty-out unc.toml]
-        [--plot fit.png] [--json]
+        [--plot fit.png] [--delay SAMPLES] [--friction coulomb|viscous] [--json]
 
 ``--robot`` gives the geometry (exact) and the starting guesses. ``--fix`` pins
 known values of mass, inertia, torque_constant, back_emf_constant or
 armature_resistance (SI). ``--json`` prints one JSON object with the keys
 parameters, ci95 (name: [low, high], null where not identifiable), groups,
-coulomb_friction, fit_percent (per log), pose_fit_percent, validation_fit_percent,
+coulomb_friction, friction_speed, viscous_friction, fit_percent (per log),
+pose_fit_percent, validation_fit_percent,
 not_identifiable, remedy, fixed, assumptions, diagnostics (the residual tests per log
 and wheel, their ``verdict`` and ``reasons``: :mod:`omni_toolbox.identify.diagnostics`)
 and ci95_meaning. With the verdict ``"misfit"`` the intervals are called the model's,
@@ -144,6 +145,14 @@ def _check_files(
     help="Known input delay, samples: the logged u_i reach the motors this many samples "
     "late (try it when the diagnostics say misfit).",
 )
+@click.option(
+    "--friction",
+    type=click.Choice(["coulomb", "viscous"]),
+    default="coulomb",
+    show_default=True,
+    help="Rim friction model: Coulomb per wheel, or viscous c v too (needs logged currents "
+    "i_1..i_n; try it when the current residuals say misfit).",
+)
 @force_option
 @click.option("--json", "as_json", is_flag=True, help="One JSON object on stdout, nothing else.")
 def command(
@@ -156,6 +165,7 @@ def command(
     plot_path: Path | None,
     friction_speed: float | None,
     delay: int,
+    friction: str,
     force: bool,
     as_json: bool,
 ) -> None:
@@ -169,12 +179,14 @@ def command(
 
     \b
     --json keys: parameters, ci95 (name: [low, high], null where not
-    identifiable), groups, coulomb_friction, friction_speed, fit_percent,
+    identifiable), groups, coulomb_friction, friction_speed, viscous_friction
+    (null unless --friction viscous), fit_percent,
     pose_fit_percent, validation_fit_percent, not_identifiable, remedy, fixed,
     assumptions, diagnostics, ci95_meaning.
 
     \b
-    Residual diagnostics per log and wheel: Ljung-Box whiteness (25 lags) and
+    Residual diagnostics per log and wheel (wheel angles, and currents where
+    logged): Ljung-Box whiteness (25 lags) and
     the input-residual cross-correlation against their 99 % bands; verdict
     "consistent" or "misfit" (family-wise level 0.001). With "misfit" the
     intervals are the model's only (not 95 % intervals of the true robot), the
@@ -224,6 +236,7 @@ def command(
         validate=held,
         friction_speed=friction_speed,
         delay=delay,
+        friction=friction,
     )
     notes: list[str] = []
     texts: dict[Path, str] = {}
