@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from design.specs import PoleSpec
+from design.start import shaped_scenario
 from design.tune import tune
 from omni_toolbox.disturbances import ConstantLoad
 from omni_toolbox.exceptions import SpecError
@@ -56,8 +57,11 @@ def _confirm(robot: RobotParams, box: UncertaintySpec, **options: object) -> Non
         ConstantLoad(fx=sign * box.force, fy=-sign * box.force / 2, m=sign * box.torque)
         for sign in (1.0, -1.0)
     ]
+    joins = dict(zip(design.scenarios, design.join_times, strict=False))
     for name in ("line", "circle"):
         case = SCENARIOS[name]
+        if design.start == "shaped":  # the reference the design was certified for
+            case = shaped_scenario(case, joins[name])
         for load in loads:
             runs = simulate_batch(
                 "ismc",
@@ -92,6 +96,20 @@ def test_layer_bound_with_the_transient_holds_where_theta_des_is_constant() -> N
 def test_a_certified_default_robot_design_holds_with_the_loads() -> None:
     """The default robot with a small box at omega_n = 4: auto certifies (layer bound)."""
     _confirm(RobotParams.default(), SMALL, spec=PoleSpec(omega_n=4.0, zeta=1.0))
+
+
+@pytest.mark.slow
+def test_the_shaped_start_at_the_papers_bandwidth_holds_on_the_documented_box() -> None:
+    """omega_n = 10 from the step start needs 63 V; from the shaped start it certifies, and
+    every corner of the documented box, with its loads, keeps |s| <= Phi and every wheel
+    below the limit and below the certified need (24 V)."""
+    robot, box = RobotParams.default(), UncertaintySpec.default()
+    spec = PoleSpec(omega_n=10.0, zeta=1.0)
+    assert not tune(robot, uncertainty=box, spec=spec, allow_saturation=True).certified
+    design = tune(robot, uncertainty=box, spec=spec, start="shaped")
+    assert design.certified and design.initial_error == pytest.approx((0, 0, 0), abs=1e-12)
+    assert len(design.join_times) == 2 and design.gains.spec["start"] == "shaped"
+    _confirm(robot, box, spec=spec, start="shaped")
 
 
 # Model exact, tiny loads: the voltage bound's delta is tiny, but the sampled surface
