@@ -16,6 +16,7 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -258,3 +259,72 @@ def test_a_bad_range_is_one_line_naming_the_option_as_typed(
     assert "expected" in errors[0] or "must be" in errors[0]
     assert "fixed-point export" not in errors[0] and "_range" not in errors[0]
     assert not (tmp_path / "e").exists()
+
+
+# -- a signal before main() handles signals ---------------------------------------------------
+
+_REPO = Path(__file__).resolve().parents[2]
+
+
+def _python(code: str) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(_REPO)}
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60
+    )
+
+
+@pytest.mark.parametrize(("name", "status"), [("SIGINT", 130), ("SIGTERM", 143)])
+def test_a_signal_while_the_entry_point_imports_is_one_line(name: str, status: int) -> None:
+    # The console script's start: its module imported, main() not yet called; the signal
+    # lands while the subcommand's imports (NumPy, CasADi) would run.
+    run = _python(
+        "import sys; sys.argv[0] = '/usr/bin/omni-toolbox'\n"
+        "import os, signal, omni_toolbox.app.cli\n"
+        f"os.kill(os.getpid(), signal.{name})\n"
+        "import casadi\n"
+        "print('went on')\n"
+    )
+    assert run.returncode == status, run.stderr
+    assert run.stderr == f"error: interrupted by {name}; nothing more was written\n"
+    assert run.stdout == ""
+
+
+def test_python_m_installs_them_too_and_a_library_import_does_not() -> None:
+    run = _python(
+        "import runpy, signal, sys\n"
+        "import omni_toolbox.app.cli\n"
+        "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)\n"
+        "sys.argv = ['omni_toolbox', '--version']\n"
+        "sys.modules.pop('omni_toolbox.app.cli'); sys.modules.pop('omni_toolbox._startup')\n"
+        "try:\n"
+        "    runpy.run_module('omni_toolbox', run_name='__main__', alter_sys=True)\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "print(signal.getsignal(signal.SIGTERM).__name__)\n"
+    )
+    assert run.returncode == 0, run.stderr
+    library, entry = run.stdout.splitlines()[0], run.stdout.splitlines()[-1]
+    assert library == "True"  # importing the module as a library leaves the handlers
+    assert entry == "_stop_at_once"
+
+
+@pytest.mark.parametrize(
+    ("argv", "orig_argv", "expected"),
+    [
+        (["/usr/bin/omni-toolbox", "export"], ["python", "/usr/bin/omni-toolbox"], True),
+        (["-m"], ["python3", "-m", "omni_toolbox", "export"], True),
+        (["-m"], ["python3", "-X", "importtime", "-momni_toolbox"], True),
+        (["-m"], ["python3", "-m", "pytest", "tests"], False),
+        (["-c"], ["python3", "-c", "import omni_toolbox"], False),
+        (["-c"], ["python3", "-W", "error", "-c", "-m omni_toolbox"], False),
+        (["notebook.py"], ["python3", "notebook.py"], False),
+    ],
+)
+def test_only_the_program_start_is_an_entry_point(
+    argv: list[str], orig_argv: list[str], expected: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from omni_toolbox import _startup
+
+    monkeypatch.setattr(sys, "argv", argv)
+    monkeypatch.setattr(sys, "orig_argv", orig_argv)
+    assert _startup.is_entry_point() is expected

@@ -36,6 +36,10 @@ was received, and a command that returns after one, give the same line and statu
 
 from __future__ import annotations
 
+# First: Ctrl-C and SIGTERM while the imports below run (omni_toolbox._startup).
+import omni_toolbox._startup  # noqa: F401
+
+# isort: split
 import _thread
 import contextlib
 import importlib
