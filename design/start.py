@@ -133,7 +133,11 @@ def start_scenarios(
     if join is None:
         joins = [join_time(robot, case) for case in scenarios]
     else:
-        joins = [float(join)] * len(scenarios) if np.ndim(join) == 0 else [float(j) for j in join]  # type: ignore[arg-type]
+        joins = (
+            [float(join)] * len(scenarios)
+            if isinstance(join, int | float)
+            else [float(j) for j in join]
+        )
         if len(joins) != len(scenarios):
             raise SpecError(
                 f"join times: give one, or one per design scenario ({len(scenarios)}), "

@@ -11,7 +11,7 @@ the axes differ (m against rad) the unit is in the cell.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -367,7 +367,7 @@ def _simulation_section(
     return lines
 
 
-def _bandwidth(spec: dict[str, Any]) -> str:
+def _bandwidth(spec: Mapping[str, Any]) -> str:
     """The spec's form and speed in words (``omega_n = 10 rad/s, zeta = 1``)."""
     keys = [k for k in ("omega_n", "zeta", "settling_time", "overshoot") if k in spec]
     return ", ".join(f"{k} = {fmt(spec[k])}" for k in keys) or str(spec.get("method", "given"))

@@ -115,7 +115,8 @@ def _shaped(spec: Any, options: dict[str, Any]) -> DesignOption:
         design = tune(spec=spec, start="shaped", allow_saturation=True, **options)
     except SpecError as error:
         return DesignOption(label, None, str(error))
-    return DesignOption(label, design, "" if design.certified else design.certificate.reason)
+    reason = "" if design.certified or design.certificate is None else design.certificate.reason
+    return DesignOption(label, design, reason)
 
 
 def _fastest(options: dict[str, Any]) -> DesignOption:
