@@ -19,6 +19,7 @@ __all__ = [
     "check_distinct",
     "check_excitation",
     "check_jumps",
+    "check_voltages",
 ]
 
 Array = npt.NDArray[np.float64]
@@ -138,3 +139,29 @@ def _angles(log: Log) -> Array:
     """The logged wheel angles (a log for identify always has them)."""
     assert log.wheel_angle is not None
     return log.wheel_angle
+
+
+def check_voltages(logs: Sequence[Log], robot: RobotParams, *, what: str = "log") -> None:
+    """Raise :class:`LogError` when a logged voltage exceeds the robot's ``voltage_limit``.
+
+    The ``u_i`` of a log are the applied voltages, which the drive clips at the
+    limit: one above it is a unit slip (millivolts), a commanded rather than an
+    applied voltage, or a wrong ``voltage_limit`` in ``--robot``.
+    """
+    limit = robot.voltage_limit
+    for log in logs:
+        peak = np.abs(log.voltage)
+        if not np.any(peak > limit * (1.0 + 1e-9)):
+            continue
+        row, wheel = np.unravel_index(int(np.argmax(peak)), peak.shape)
+        value = float(log.voltage[row, wheel])
+        hint = (
+            "it looks like millivolts: give volts"
+            if abs(value) / 1000.0 <= limit and abs(value) > 20.0 * limit
+            else f"give the applied voltages (the drive clips at {limit:g} V), or correct "
+            "voltage_limit in --robot"
+        )
+        raise LogError(
+            f"{log.name}: column 'u_{wheel + 1}' row {row + 1}: {value:.6g} V, beyond the "
+            f"robot's voltage_limit {limit:g} V ({what} voltages must be volts within it); {hint}"
+        )

@@ -30,6 +30,7 @@ from omni_toolbox.identify.checks import (
     check_distinct,
     check_excitation,
     check_jumps,
+    check_voltages,
 )
 from omni_toolbox.identify.currents import fit_currents
 from omni_toolbox.identify.diagnostics import diagnose
@@ -173,6 +174,7 @@ def identify(
             "--friction viscous needs the wheel currents i_1..i_n in every log: without "
             "them viscous rim friction cannot be told from the back-EMF"
         )
+    check_voltages([*logs, *validate], robot)
     check_jumps([*logs, *validate], robot)
     check_excitation(logs, robot)
     n = robot.n_wheels

@@ -132,42 +132,85 @@ def _parse(path: Path) -> tuple[list[str], Array]:
         raise LogError(f"{path}: is a directory, expected a CSV log") from None
     except UnicodeDecodeError:
         raise LogError(f"{path}: not a CSV text file (not UTF-8)") from None
-    lines = [line for line in text.splitlines() if line.strip()]
-    if not lines:
+    numbered = [(n + 1, line) for n, line in enumerate(text.splitlines()) if line.strip()]
+    if not numbered:
         raise LogError(f"{path}: empty file, expected a CSV header t,u_1,...")
+    lines = [line for _, line in numbered]
+    _check_delimiter(path, numbered[0][0], lines[0])
     header = [name.strip() for name in lines[0].split(",")]
     seen: set[str] = set()
     for name in header:
         if name in seen:
             raise LogError(f"{path}: duplicate column {name!r}")
         seen.add(name)
-    try:  # the fast path; the loop below finds and names any defect
+    try:  # the fast path, for plain decimal data only; the loop below names any defect
         if len(lines) < 2:
             raise ValueError("no rows")
-        rows = np.loadtxt(io.StringIO("\n".join(lines[1:])), delimiter=",", ndmin=2)
+        data = "\n".join(lines[1:])
+        if _PLAIN_DATA.fullmatch(data) is None:
+            raise ValueError("not plain decimal numbers")
+        rows = np.loadtxt(io.StringIO(data), delimiter=",", ndmin=2)
         if rows.shape == (len(lines) - 1, len(header)) and np.all(np.isfinite(rows)):
             return header, rows
     except ValueError:
         pass
     rows = np.empty((len(lines) - 1, len(header)))
-    for row, line in enumerate(lines[1:]):
+    for row, (line_number, line) in enumerate(numbered[1:]):
         fields = line.split(",")
         if len(fields) != len(header):
+            _check_delimiter(path, line_number, line, within=True)
             raise LogError(
                 f"{path}: row {row + 1} has {len(fields)} fields, the header has {len(header)}"
             )
         for column, field in enumerate(fields):
-            try:
-                value = float(field)
-            except ValueError:
-                value = math.nan
-            if not math.isfinite(value):
-                raise LogError(
-                    f"{path}: column {header[column]!r} row {row + 1}: {field.strip()!r} "
-                    "is not a finite number"
-                )
-            rows[row, column] = value
+            rows[row, column] = _number(path, line_number, header[column], row, field)
     return header, rows
+
+
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+"""A plain decimal number: digits, one point, an exponent; no digit separators."""
+
+_PLAIN_DATA = re.compile(r"[0-9eE+\-.,\s]*")
+"""The characters of rows of plain decimal numbers (the fast path's precondition)."""
+
+_DELIMITERS = {";": "semicolons", "\t": "tabs", "|": "vertical bars"}
+
+
+def _check_delimiter(path: Path, line_number: int, line: str, *, within: bool = False) -> None:
+    """Refuse a line separated by another delimiter than the comma (naming it); ``within``:
+    any of them inside one field."""
+    if not within and line.count(",") >= max(line.count(d) for d in _DELIMITERS):
+        return
+    found = max(_DELIMITERS, key=line.count)
+    if not line.count(found):
+        return
+    raise LogError(
+        f"{path}: line {line_number} is separated by {_DELIMITERS[found]}, not commas: the "
+        "log must be comma-separated (t,u_1,...) with '.' as the decimal point; save it "
+        "as CSV with the ',' delimiter"
+    )
+
+
+def _number(path: Path, line_number: int, name: str, row: int, field: str) -> float:
+    """One field as a finite plain decimal number, or a :class:`LogError` naming where."""
+    text = field.strip()
+    if _NUMBER.fullmatch(text) is None:
+        _check_delimiter(path, line_number, text, within=True)
+        if "_" in text:
+            raise LogError(
+                f"{path}: line {line_number}, column {name!r}: {text!r} is not a plain "
+                "decimal number (no digit separators such as '_': write 1000, not 1_000)"
+            )
+    try:
+        value = float(text) if _NUMBER.fullmatch(text) else math.nan
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise LogError(
+            f"{path}: column {name!r} row {row + 1}: {text!r} is not a finite number "
+            f"(line {line_number})"
+        )
+    return value
 
 
 def _indexed(path: Path, header: list[str], prefix: str) -> list[int]:

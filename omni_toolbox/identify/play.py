@@ -25,7 +25,10 @@ from omni_toolbox.identify._plant import Disturbance, encoder_counts, simulate_o
 from omni_toolbox.identify.logs import Log
 from omni_toolbox.params import RobotParams
 
-__all__ = ["play"]
+__all__ = ["CURRENT_NOISE", "play"]
+
+CURRENT_NOISE = 0.01
+"""Default rms noise of a played current sensor, A (a Hall-effect sensor's)."""
 
 Array = npt.NDArray[np.float64]
 
@@ -40,6 +43,7 @@ def play(
     seed: int = 0,
     with_pose: bool = False,
     with_currents: bool = False,
+    current_noise: float = CURRENT_NOISE,
     name: str = "play",
 ) -> tuple[Log, npt.NDArray[np.int64] | None]:
     """Play ``voltage`` on the true ``robot``; return the log and, with encoders, the counts.
@@ -61,6 +65,10 @@ def play(
         Also log the true pose ``x, y, theta`` (as motion capture would).
     with_currents : bool
         Also log the wheel currents ``i = (u - K_b N omega) / R_a`` (eq. (6)).
+    current_noise : float
+        Rms of the current sensor's white Gaussian noise, A (drawn from ``seed``);
+        0 for exact currents. The residual tests of ``identify`` assume a sensor's
+        noise: exact currents leave only the fit's own error, which is not white.
     name : str
         The log's name.
 
@@ -74,6 +82,10 @@ def play(
         raise ParameterError(
             f"the profile has {voltage.shape[-1]} wheel voltages, the plant robot has "
             f"{robot.n_wheels} wheels"
+        )
+    if not (math.isfinite(current_noise) and current_noise >= 0.0):
+        raise ParameterError(
+            f"--current-noise {current_noise!r}: expected a finite number >= 0 (A rms)"
         )
     if sensing not in ("ideal", "encoder"):
         raise ParameterError(f"--sensing must be ideal or encoder, got {sensing!r}")
@@ -91,6 +103,9 @@ def play(
         applied = np.clip(voltage, -robot.voltage_limit, robot.voltage_limit)
         back_emf = float(robot.back_emf_constant) * robot.gear_ratio * speed  # type: ignore[arg-type]
         current = (applied - back_emf) / robot.armature_resistance
+        if current_noise:
+            rng = np.random.default_rng([seed, 1])
+            current = current + rng.normal(0.0, current_noise, current.shape)
     log = Log(
         name=name,
         t=np.asarray(t, dtype=float),

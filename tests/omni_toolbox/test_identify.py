@@ -17,7 +17,7 @@ from click.testing import CliRunner
 
 from omni_toolbox.cli import cli
 from omni_toolbox.disturbances import WheelFriction
-from omni_toolbox.identify import FIXABLE, design_excitation, identify, play
+from omni_toolbox.identify import FIXABLE, Log, design_excitation, identify, play
 from omni_toolbox.params import RobotParams
 
 # Unlike the default (6 kg, 0.08 kg m^2, K_t 0.026, R_a 7.1, N 14, R_w 0.03, L 0.15, 24 V).
@@ -170,7 +170,7 @@ def test_without_a_fixed_value_only_the_groups(logs: dict[str, Path]) -> None:
     assert robot.mass != pytest.approx(TRUE.mass, rel=0.05)  # the logs could not tell
 
 
-def _runs_with_currents(robot: RobotParams) -> list:  # type: ignore[type-arg]
+def _runs_with_currents(robot: RobotParams) -> list[Log]:
     runs = []
     for seed in (5, 6):
         excitation = design_excitation(GUESS, duration=10, seed=seed)
@@ -201,7 +201,7 @@ def test_currents_and_a_mass_tell_k_b_from_k_t() -> None:
 
 def test_unknown_initial_velocity_and_saturated_samples() -> None:
     excitation = design_excitation(GUESS, duration=12, seed=9)
-    # Commanded beyond the limit: the drive clips, the log holds the commanded voltage.
+    # Commanded beyond the limit: the drive clips, the log holds the applied voltage.
     commanded = 3.0 * excitation.voltage
     log, _ = play(
         excitation.t, commanded, robot=TRUE, sensing="encoder", seed=9,
@@ -209,9 +209,9 @@ def test_unknown_initial_velocity_and_saturated_samples() -> None:
     )  # fmt: skip
     saturated = np.abs(commanded) >= TRUE.voltage_limit
     assert saturated.mean() > 0.02
-    from omni_toolbox.identify import Log
 
-    raw = Log("raw", log.t, commanded, log.wheel_angle, log.counts_per_turn)
+    raw = Log("raw", log.t, log.voltage, log.wheel_angle, log.counts_per_turn)
+    assert np.max(np.abs(log.voltage)) == TRUE.voltage_limit
     # Cut the first 3 s: the run now starts in motion, with counts far from zero.
     moving = raw.sliced(3000)
     result = identify([moving], robot=GUESS, fix={"mass": TRUE.mass})

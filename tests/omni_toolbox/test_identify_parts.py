@@ -57,7 +57,7 @@ def test_play_matches_the_numpy_model() -> None:
     voltage = np.column_stack([10 * np.sin(9 * t), 14 * np.cos(5 * t), -6 + 0 * t])  # clips
     log, counts = play(
         t, voltage, robot=TRUE, sensing="ideal", with_pose=True, with_currents=True,
-        disturbances=[WheelFriction(coulomb=0.3)],
+        disturbances=[WheelFriction(coulomb=0.3)], current_noise=0.0,
     )  # fmt: skip
     oracle = _numpy_rk4(TRUE, t, voltage, coulomb=0.3)
     assert counts is None
@@ -68,6 +68,14 @@ def test_play_matches_the_numpy_model() -> None:
     omega = model.wheel_speeds(TRUE, oracle[:, 2], oracle[:, 3:6])
     expected = (log.voltage - TRUE.back_emf_constant * TRUE.gear_ratio * omega) / 3.2
     np.testing.assert_allclose(log.current, expected, atol=1e-9)
+    # By default a current sensor's white noise, 0.01 A rms, on top.
+    noisy, _ = play(
+        t, voltage, robot=TRUE, sensing="ideal", with_currents=True,
+        disturbances=[WheelFriction(coulomb=0.3)],
+    )  # fmt: skip
+    error = noisy.current - expected  # type: ignore[operator]
+    assert float(np.std(error)) == pytest.approx(0.01, rel=0.05)
+    assert abs(float(np.mean(error))) < 0.001
 
 
 def test_encoder_counts_are_the_floor_of_the_angle() -> None:

@@ -8,8 +8,10 @@ Usage::
 Writes CSV ``t,u_1,...,u_n`` at the sample rate and prints the amplitude, the
 frequency band and the travel predicted on the nominal robot. ``--out`` is
 checked before the work by the rules of every command (``app.outputs``): not
-the robot file, not a link, a device or a folder, not a file of another kind
-without ``--force``; it is written to a temporary name and renamed into place.
+the robot file, not a link, a device or a folder; and an existing file is never
+replaced without ``--force`` (:func:`refuse_existing`: a profile cannot say who
+wrote it, so every existing file counts as the user's); it is written to a
+temporary name and renamed into place.
 At most :data:`MAX_SAMPLES` samples (``--duration`` times ``--sample-rate``).
 """
 
@@ -20,14 +22,32 @@ from pathlib import Path
 
 import click
 
-from omni_toolbox.app.cli.options import check_sample_rate, force_option, load_robot, robot_option
+from omni_toolbox.app.cli.options import check_sample_rate, load_robot, robot_option
 from omni_toolbox.app.outputs import atomic_write, check_outputs
-from omni_toolbox.exceptions import WorkLimitError
+from omni_toolbox.exceptions import OutputConflictError, ParameterError, WorkLimitError
+from omni_toolbox.identify.logs import MIN_SAMPLES
 
-__all__ = ["MAX_SAMPLES", "command"]
+__all__ = ["MAX_SAMPLES", "command", "refuse_existing", "replace_option"]
 
 MAX_SAMPLES = 1_000_000
 """Most samples of one profile: 1000 s at 1 kHz, a 40 MB CSV and about 40 s of CPU."""
+
+
+def refuse_existing(option: str, path: Path, force: bool) -> None:
+    """Raise :class:`OutputConflictError` when ``path`` exists and ``force`` is not given."""
+    if not force and (path.exists() or path.is_symlink()):
+        raise OutputConflictError(
+            f"{option} {path}: exists; give --force to replace it, or choose another name"
+        )
+
+
+replace_option = click.option(
+    "--force",
+    is_flag=True,
+    help="Replace an existing --out file (never an input of the command); without it an "
+    "existing file is never replaced.",
+)
+"""The ``--force`` of ``excite`` and ``play``: any existing ``--out`` is the user's."""
 
 
 @click.command("excite")
@@ -58,7 +78,7 @@ MAX_SAMPLES = 1_000_000
     required=True,
     help="CSV to write (t,u_1,...,u_n).",
 )
-@force_option
+@replace_option
 def command(
     robot: Path | None,
     duration: float,
@@ -74,7 +94,14 @@ def command(
     from omni_toolbox.identify import design_excitation, write_log
 
     check_outputs({"--robot": robot}, {"--out": (out, (".csv",), "CSV file")}, force=force)
+    refuse_existing("--out", out, force)
     rate = check_sample_rate(sample_rate)
+    if math.isfinite(duration) and duration * rate < MIN_SAMPLES:
+        raise ParameterError(
+            f"--duration {duration:g} s at --sample-rate {rate:g} Hz gives "
+            f"{max(int(duration * rate), 0)} samples; identify needs at least {MIN_SAMPLES} "
+            f"(--duration >= {MIN_SAMPLES / rate:g} s at this rate)"
+        )
     if math.isfinite(duration) and duration * rate > MAX_SAMPLES:
         raise WorkLimitError(
             f"--duration {duration:g} s at --sample-rate {rate:g} Hz is"

@@ -10,18 +10,21 @@ Writes the identification log format (README, "From logs to tune"):
 ``t, u_i`` and ``count_i`` (encoder sensing) or ``phi_i`` (ideal), then
 ``x, y, theta`` and ``i_i`` when asked for. ``--out`` is checked before the
 work by the rules of every command (``app.outputs``): not the profile or the
-robot file, not a link, a device or a folder, not a file of another kind
-without ``--force``; it is written to a temporary name and renamed into place.
+robot file, not a link, a device or a folder, and an existing file is never
+replaced without ``--force``; it is written to a temporary name and renamed into
+place. The profile's voltages must be within the plant's ``voltage_limit``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
 import click
 
-from omni_toolbox.app.cli.options import InputFile, force_option, load_robot, robot_option
+from omni_toolbox.app.cli.excite import refuse_existing, replace_option
+from omni_toolbox.app.cli.options import InputFile, load_robot, robot_option
 from omni_toolbox.app.outputs import atomic_write, check_outputs, check_regular_input
 
 __all__ = ["command"]
@@ -54,9 +57,17 @@ __all__ = ["command"]
 @click.option("--with-pose", is_flag=True, help="Also log the true pose x, y, theta.")
 @click.option("--with-currents", is_flag=True, help="Also log the wheel currents i_1..i_n.")
 @click.option(
+    "--current-noise",
+    type=float,
+    default=0.01,
+    show_default=True,
+    help="With --with-currents: rms of the current sensor's white noise, A (0: exact "
+    "currents, which identify's residual tests call a misfit: they assume sensor noise).",
+)
+@click.option(
     "--out", type=click.Path(dir_okay=False, path_type=Path), required=True, help="Log CSV."
 )
-@force_option
+@replace_option
 def command(
     profile: Path,
     plant_robot: Path | None,
@@ -65,12 +76,14 @@ def command(
     seed: int,
     with_pose: bool,
     with_currents: bool,
+    current_noise: float,
     out: Path,
     force: bool,
 ) -> None:
     """Play a voltage profile open loop on the simulated robot; write the log."""
     from omni_toolbox.disturbances import parse_disturbance
     from omni_toolbox.identify import play, read_profile, write_log
+    from omni_toolbox.identify.checks import check_voltages
 
     check_regular_input("PROFILE", profile)
     check_outputs(
@@ -78,9 +91,11 @@ def command(
         {"--out": (out, (".csv",), "CSV file")},
         force=force,
     )
+    refuse_existing("--out", out, force)
     plant = load_robot(plant_robot)
     loads = [parse_disturbance(token) for token in disturbances]
     voltages = read_profile(profile, n_wheels=plant.n_wheels)
+    check_voltages([dataclasses.replace(voltages, name=str(profile))], plant, what="profile")
     log, counts = play(
         voltages.t,
         voltages.voltage,
@@ -90,6 +105,7 @@ def command(
         seed=seed,
         with_pose=with_pose,
         with_currents=with_currents,
+        current_noise=current_noise,
     )
     atomic_write(
         out,
