@@ -65,7 +65,9 @@ def _diagnostic_lines(result: Identification) -> list[str]:
         lines.append(f"  {diagnostics.summary()}")
     for test in diagnostics.tests:
         lines.append(
-            f"  {test.log} ({test.role}) wheel {test.wheel}: Ljung-Box p {test.ljung_box_p:.2g}, "
+            f"  {test.log} ({test.role}) wheel {test.wheel}"
+            f"{' current' if test.quantity == 'current' else ''}: "
+            f"Ljung-Box p {test.ljung_box_p:.2g}, "
             f"max |autocorrelation| {max(abs(test.autocorrelation)):.3f} (99 % band "
             f"{test.band:.3f}), input-residual max z {max(test.cross_z):.2f} "
             f"(p {min(test.cross_p):.2g})"
@@ -111,6 +113,17 @@ def report_text(result: Identification) -> str:
         lines.append(
             f"  its rim speed (tanh width): {value:.3g} m/s  {level} [{low:.3g}, {high:.3g}]"
         )
+    viscous = result.viscous_friction
+    if viscous is not None:
+        low, high = viscous["voltage_per_rim_speed_ci95"]
+        text = (
+            f"viscous rim friction (every wheel): {viscous['voltage_per_rim_speed']:.4g} V s/m  "
+            f"{level} [{low:.4g}, {high:.4g}]"
+        )
+        if viscous["value"] is not None:
+            low, high = viscous["ci95"]
+            text += f"  = {viscous['value']:.4g} N s/m  {level} [{low:.4g}, {high:.4g}]"
+        lines.append(text)
     for title, table in (
         ("fit % (wheel angles), estimation", result.fit_percent),
         ("fit % (wheel angles), validation", result.validation_fit_percent),
@@ -141,7 +154,11 @@ def plot_fit(result: Identification, path: str | Path | None = None) -> Figure:
     fits += [(one.simulations[0], one.zeros[0]) for one in result.validation]
     figure = Figure(figsize=(16, 2.8 * len(logs)), layout="constrained")
     grid = figure.subplots(len(logs), 3, squeeze=False, width_ratios=[2.2, 1, 1])
-    tests = {(test.log, test.wheel): test for test in result.diagnostics.tests}
+    tests = {
+        (test.log, test.wheel): test
+        for test in result.diagnostics.tests
+        if test.quantity == "wheel_angle"  # the currents' tests are in the text and JSON
+    }
     for index, (row, log, (sim, zero)) in enumerate(zip(grid, logs, fits, strict=True)):
         held = index >= len(result.logs)
         style = "--" if held else "-"
