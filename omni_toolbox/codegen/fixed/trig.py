@@ -128,7 +128,9 @@ def _quarter(r: IntArray, bits: int) -> IntArray:
     w = (u16 * ((1 << 16) - u16)) >> (33 - wf)
     c = (((w * ((2 << 16) - u16)) >> 16) * THIRD) >> 16
     quadratic = (w * d2 + (1 << (wf - 1))) >> wf
-    return f0 + linear - quadratic + ((c * d3 + (1 << (wf - 1))) >> wf)
+    value = f0 + linear - quadratic + ((c * d3 + (1 << (wf - 1))) >> wf)
+    # The C's final min (for a static analysis; never taken at 64 or 128 segments).
+    return np.minimum(value, 1 << FRAC)
 
 
 def sincos(angle: IntArray, bits: int = SEGMENT_BITS) -> tuple[IntArray, IntArray]:

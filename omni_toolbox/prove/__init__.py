@@ -1,0 +1,29 @@
+"""Exported C proven free of run-time errors: Frama-C Eva on the header's contract.
+
+:func:`prove_export` writes a Frama-C driver for an exported folder (every input any
+value of its C type, NaN and infinities included; any sequence of ``reset``, ``step``
+and ``set_parameters`` calls, :mod:`omni_toolbox.prove.driver`), runs ``frama-c -eva``
+with the settings :data:`EVA_SETTINGS` and returns a :class:`ProofResult`: per function
+the alarms by kind and the properties proven, and one verdict. Frama-C is Debian's
+``frama-c-base`` (:data:`DEBIAN_PACKAGE`); without it :func:`require_frama_c` raises
+:class:`~omni_toolbox.exceptions.ToolchainError` naming the package.
+"""
+
+from __future__ import annotations
+
+from omni_toolbox.prove.driver import ExportInfo, describe, driver_text
+from omni_toolbox.prove.result import Alarm, FunctionProof, ProofResult
+from omni_toolbox.prove.run import DEBIAN_PACKAGE, EVA_SETTINGS, prove_export, require_frama_c
+
+__all__ = [
+    "DEBIAN_PACKAGE",
+    "EVA_SETTINGS",
+    "Alarm",
+    "ExportInfo",
+    "FunctionProof",
+    "ProofResult",
+    "describe",
+    "driver_text",
+    "prove_export",
+    "require_frama_c",
+]

@@ -1,0 +1,122 @@
+"""The result of a proof: per function the alarms by kind and the properties proven."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["Alarm", "FunctionProof", "ProofResult"]
+
+
+@dataclass(frozen=True)
+class Alarm:
+    """One property Frama-C Eva could not prove (an alarm or an unproven assertion)."""
+
+    function: str
+    kind: str
+    """Frama-C's kind: ``signed_overflow``, ``mem_access``, ``user assertion``, ..."""
+    file: str
+    line: int
+    property: str
+
+    def format(self) -> str:
+        """``file:line function kind: property``."""
+        return f"{self.file}:{self.line} {self.function} {self.kind}: {self.property}"
+
+
+@dataclass(frozen=True)
+class FunctionProof:
+    """The properties of one C function: Eva's alarms by kind and what was proven."""
+
+    function: str
+    alarms: tuple[tuple[str, int], ...]
+    """``(kind, count)`` of the unproven properties, by kind (empty: none)."""
+    proven: int
+    total: int
+
+    @property
+    def alarm_count(self) -> int:
+        """Unproven properties of this function."""
+        return sum(count for _, count in self.alarms)
+
+
+@dataclass(frozen=True)
+class ProofResult:
+    """What :func:`omni_toolbox.prove.prove_export` found for one export."""
+
+    api: str
+    real: str
+    functions: tuple[FunctionProof, ...]
+    alarms: tuple[Alarm, ...]
+    settings: str
+    """The Frama-C command line's analysis settings, as run."""
+    reached: tuple[str, ...]
+    """The exported functions the analysis reached (each must be, or the proof is void)."""
+    missing: tuple[str, ...]
+    """Exported functions the analysis did not reach (a non-empty tuple fails the proof)."""
+    seconds: float
+
+    @property
+    def alarm_count(self) -> int:
+        """All unproven properties."""
+        return len(self.alarms)
+
+    @property
+    def passed(self) -> bool:
+        """0 alarms and every exported function reached."""
+        return not self.alarms and not self.missing
+
+    def verdict(self) -> str:
+        """The one verdict line."""
+        proven = sum(f.proven for f in self.functions)
+        total = sum(f.total for f in self.functions)
+        head = f"proof of {self.api} ({self.real}): "
+        if self.passed:
+            return (
+                head + f"PROVEN: 0 alarms, {proven}/{total} properties valid ({self.seconds:.0f} s)"
+            )
+        reasons = []
+        if self.alarms:
+            reasons.append(f"{len(self.alarms)} alarms")
+        if self.missing:
+            reasons.append(f"not reached: {', '.join(self.missing)}")
+        return head + "NOT PROVEN: " + "; ".join(reasons) + f" ({self.seconds:.0f} s)"
+
+    def format(self) -> str:
+        """The report: settings, a line per function, the alarms, the verdict."""
+        lines = [f"Frama-C: {self.settings}"]
+        width = max((len(f.function) for f in self.functions), default=8)
+        for f in self.functions:
+            kinds = ", ".join(f"{kind} {count}" for kind, count in f.alarms) or "none"
+            lines.append(
+                f"  {f.function:<{width}}  {f.proven}/{f.total} properties valid; alarms: {kinds}"
+            )
+        lines += [f"  alarm {a.format()}" for a in self.alarms]
+        lines.append(self.verdict())
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, object]:
+        """The result as JSON-ready data."""
+        return {
+            "api": self.api,
+            "real": self.real,
+            "passed": self.passed,
+            "verdict": self.verdict(),
+            "settings": self.settings,
+            "seconds": round(self.seconds, 2),
+            "functions": {
+                f.function: {"alarms": dict(f.alarms), "proven": f.proven, "total": f.total}
+                for f in self.functions
+            },
+            "alarms": [
+                {
+                    "function": a.function,
+                    "kind": a.kind,
+                    "file": a.file,
+                    "line": a.line,
+                    "property": a.property,
+                }
+                for a in self.alarms
+            ],
+            "reached": list(self.reached),
+            "missing": list(self.missing),
+        }

@@ -1,0 +1,206 @@
+"""Run Frama-C Eva on an exported folder and read its report."""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import subprocess
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+
+from omni_toolbox.exceptions import ToolchainError
+from omni_toolbox.prove.driver import ExportInfo, describe, driver_text
+from omni_toolbox.prove.result import Alarm, FunctionProof, ProofResult
+
+__all__ = ["DEBIAN_PACKAGE", "EVA_SETTINGS", "prove_export", "require_frama_c"]
+
+DEBIAN_PACKAGE = "frama-c-base"
+"""The Debian package of Frama-C (Eva and WP)."""
+
+EVA_SETTINGS = (
+    "-eva-precision",
+    "1",
+    "-eva-split-limit",
+    "256",
+    "-eva-split-return",
+    "auto",
+    "-eva-partition-history",
+    "1",
+    "-eva-interprocedural-history",
+    "-eva-auto-loop-unroll",
+    "64",
+)
+"""Eva's precision settings, as passed. ``-eva-precision 1`` (Eva's own presets: slevel,
+plevel, ...); ``-eva-split-limit 256`` lets the ``split`` comment of the fixed-point
+``fx_quarter`` analyse each of its (at most 129) table segments apart;
+``-eva-split-return auto`` with ``-eva-partition-history 1 -eva-interprocedural-history``
+keeps a call's refused and accepted paths apart up to the caller, so that the driver's
+assertions see each status alone; ``-eva-auto-loop-unroll 64`` unrolls the loops over
+the parameter vector (31 elements), so that each element keeps its own range. None
+restricts an input: the driver gives every input every value of its C type. Signed
+overflow, invalid memory access, division by zero, invalid shifts, uninitialised reads,
+float-to-int conversions out of range and (fixed point) every assertion of the driver
+are alarms (Frama-C's defaults)."""
+
+TIMEOUT_SECONDS = 600.0
+
+
+def require_frama_c() -> str:
+    """The path of ``frama-c``; :class:`ToolchainError` (one line naming the Debian
+    package) if it is not on ``PATH``."""
+    found = shutil.which("frama-c")
+    if found is None:
+        raise ToolchainError(
+            f"--prove needs frama-c, not found on PATH; install the Debian package"
+            f" {DEBIAN_PACKAGE} (apt-get install {DEBIAN_PACKAGE})"
+        )
+    return found
+
+
+def _special_float(info: ExportInfo) -> tuple[str, ...]:
+    # The float exports detect a non-finite input or result by computing with it (x - x
+    # is NaN for NaN and +-Inf) and refuse it with a status: such an operation is the
+    # design, not an error, so Eva is told not to alarm on non-finite values; what must
+    # hold, finite voltages within the limit on status 0, is the driver's assertion.
+    return () if info.fixed else ("-warn-special-float", "none")
+
+
+def _run(command: list[str], cwd: Path) -> str:
+    try:
+        done = subprocess.run(
+            command,
+            cwd=cwd,
+            capture_output=True,
+            text=True,
+            check=False,
+            timeout=TIMEOUT_SECONDS,
+        )
+    except subprocess.TimeoutExpired:
+        raise ToolchainError(f"frama-c did not finish in {TIMEOUT_SECONDS:g} s") from None
+    output = done.stdout + done.stderr
+    if done.returncode != 0:
+        tail = " ".join(line.strip() for line in output.strip().splitlines()[-3:])
+        raise ToolchainError(f"frama-c failed (exit status {done.returncode}): {tail}")
+    return output
+
+
+def _read_report(path: Path, source: Path, driver: Path) -> list[dict[str, str]]:
+    """The report's rows of the export's source and the driver (not Frama-C's library)."""
+    names = {source.name, driver.name}
+    with path.open(encoding="utf-8", newline="") as stream:
+        rows = list(csv.DictReader(stream, delimiter="\t"))
+    return [row for row in rows if row.get("file") in names]
+
+
+_VALID = {"Valid", "Valid under hyp.", "Valid but dead"}
+
+
+def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
+    """Frama-C Eva on the export in ``directory`` driven by its header's contract.
+
+    Parameters
+    ----------
+    directory
+        A folder ``omni-toolbox export`` wrote (``--real`` any, either controller, baked
+        or vector parameters).
+    frama_c
+        The ``frama-c`` executable (default: :func:`require_frama_c`).
+
+    Returns
+    -------
+    ProofResult
+        Per function the alarms by kind and the properties proven, the analysis
+        settings and the verdict. The export's folder is not written to.
+
+    Raises
+    ------
+    ToolchainError
+        If Frama-C is missing (naming :data:`DEBIAN_PACKAGE`), fails or times out.
+    InputFileError
+        If ``directory`` holds no export.
+    """
+    info = describe(Path(directory))
+    executable = frama_c or require_frama_c()
+    start = time.monotonic()
+    with tempfile.TemporaryDirectory(prefix="omni-prove-") as scratch:
+        work = Path(scratch)
+        driver = work / "omni_prove_driver.c"
+        driver.write_text(driver_text(info), encoding="utf-8")
+        report = work / "report.csv"
+        settings = (*EVA_SETTINGS, *_special_float(info))
+        command = [
+            executable,
+            "-machdep",
+            "x86_64",
+            f"-cpp-extra-args=-I{info.directory.resolve()}",
+            str(info.source.resolve()),
+            str(driver),
+            "-main",
+            "main",
+            "-eva",
+            *settings,
+            "-eva-msg-key=-summary",
+            "-then",
+            "-report-csv",
+            str(report),
+        ]
+        output = _run(command, work)
+        rows = _read_report(report, info.source, driver)
+    seconds = time.monotonic() - start
+    exported = [info.api + "_reset", info.api + "_step"]
+    if info.parameters:
+        exported.append(info.api + "_set_parameters")
+    # Eva prints a function's final values only if some call of it returns.
+    reached = tuple(name for name in exported if f"Values at end of function {name}:" in output)
+    missing = tuple(name for name in exported if name not in reached)
+    alarms, functions = _tally(rows)
+    return ProofResult(
+        api=info.api,
+        real="fixed" if info.fixed else info.real,
+        functions=functions,
+        alarms=alarms,
+        settings="frama-c -eva " + " ".join(settings),
+        reached=reached,
+        missing=missing,
+        seconds=seconds,
+    )
+
+
+def _tally(rows: list[dict[str, str]]) -> tuple[tuple[Alarm, ...], tuple[FunctionProof, ...]]:
+    alarms: list[Alarm] = []
+    per_kind: dict[str, Counter[str]] = {}
+    proven: Counter[str] = Counter()
+    total: Counter[str] = Counter()
+    for row in rows:
+        function = row.get("function", "")
+        status = row.get("status", "")
+        kind = row.get("property kind", "")
+        if kind in {"assigns clause", "from clause"} and status == "Considered valid":
+            continue  # the library's specifications of Frama-C's own builtins
+        total[function] += 1
+        per_kind.setdefault(function, Counter())
+        if status in _VALID:
+            proven[function] += 1
+            continue
+        per_kind[function][kind] += 1
+        alarms.append(
+            Alarm(
+                function=function,
+                kind=kind,
+                file=row.get("file", ""),
+                line=int(row.get("line") or 0),
+                property=row.get("property", ""),
+            )
+        )
+    functions = tuple(
+        FunctionProof(
+            function=name,
+            alarms=tuple(sorted(per_kind[name].items())),
+            proven=proven[name],
+            total=total[name],
+        )
+        for name in sorted(total)
+    )
+    return tuple(alarms), functions
