@@ -142,6 +142,13 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     help="Processor in the loop: build for cortex-m4f, cortex-m3 or cortex-m0 and run it"
     " under qemu-system-arm against the host build (repeatable).",
 )
+@click.option(
+    "--prove",
+    is_flag=True,
+    help="Run Frama-C Eva on the export, driven by the header's contract (any input,"
+    " any sequence of calls); print the alarms per function and a verdict, exit 1 on an"
+    " alarm (Debian package frama-c-base).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the --pil results as JSON.")
 @force_option(writes="folder")
 def command(
@@ -160,6 +167,7 @@ def command(
     parameter_range: float | None,
     lowering: str,
     pil_targets: tuple[str, ...],
+    prove: bool,
     as_json: bool,
     force: bool,
 ) -> None:
@@ -168,8 +176,14 @@ def command(
     from omni_toolbox.codegen.export import check_prefix
     from omni_toolbox.firmware import require_tools, run_pil
 
-    if as_json and not pil_targets:
-        raise click.UsageError("--json needs --pil TARGET")
+    if as_json and not pil_targets and not prove:
+        raise click.UsageError("--json needs --pil TARGET or --prove")
+    if as_json and pil_targets and prove:
+        raise click.UsageError("--json prints one of --pil and --prove; give one of them")
+    if prove:
+        from omni_toolbox.prove import require_frama_c
+
+        require_frama_c()  # before writing anything
     if verify:
         from omni_toolbox.codegen.build import require_build_tools
 
@@ -219,6 +233,8 @@ def command(
             robot_source=f"file {robot}" if robot else "built-in default (RobotParams.default())",
             gains_source=gains_source,
         )
+        if prove and not _proved(out, as_json):
+            raise SystemExit(1)
         return
     names = export_file_names(prefix, controller)
     prepared = OutputFolder.prepare("--out", out, names, force=force, inputs=inputs, owner="export")
@@ -268,8 +284,19 @@ def command(
         pil = run_pil(result, pil_targets)
         click.echo(to_json(pil.to_dict(), indent=2) if as_json else pil.format())
         failed = failed or not pil.passed
+    if prove:
+        failed = not _proved(result.directory, as_json) or failed
     if failed:
         raise SystemExit(1)
+
+
+def _proved(directory: Path, as_json: bool) -> bool:
+    """``--prove``: Frama-C Eva on the written export; print the report (or JSON)."""
+    from omni_toolbox.prove import prove_export
+
+    proof = prove_export(directory)
+    click.echo(to_json(proof.to_dict(), indent=2) if as_json else proof.format())
+    return proof.passed
 
 
 def _checked_prefix(
