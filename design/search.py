@@ -33,7 +33,16 @@ from typing import Any
 from design.specs import PDSpec, PoleSpec, TransientSpec, pd_gains
 from omni_toolbox.exceptions import SpecError
 
-__all__ = ["RESOLUTION", "START", "STEPS", "FastestDesign", "SearchStep", "describe", "fastest"]
+__all__ = [
+    "RESOLUTION",
+    "START",
+    "STEPS",
+    "FastestDesign",
+    "SearchStep",
+    "describe",
+    "fastest",
+    "steps_to_reach",
+]
 
 RESOLUTION = 1.1
 """The search stops when the refused speed is at most 10 % above the certified one."""
@@ -78,6 +87,22 @@ def _spec_at(template: PDSpec, speed: float) -> PDSpec:
         "--fastest searches --omega-n (with --zeta) or --settling-time (with --overshoot); "
         f"got a {type(template).__name__}"
     )
+
+
+def steps_to_reach(template: PDSpec) -> int:
+    """Bracketing steps (doublings from :data:`START`) whose last speed is above ``template``'s.
+
+    A refused spec's certified neighbour is below its speed: searching that far up (and
+    at least 3 steps down) finds it.
+    """
+    if isinstance(template, PoleSpec):
+        speed = template.omega_n
+    elif isinstance(template, TransientSpec):
+        speed = _settling_scale(template) / template.settling_time
+    else:
+        return STEPS
+    ratio = max(speed / START, 1.0)
+    return max(3, math.ceil(math.log(ratio) / math.log(RESOLUTION**_OCTAVE)) + 1)
 
 
 def _settling_scale(template: TransientSpec) -> float:

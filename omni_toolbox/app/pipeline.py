@@ -11,7 +11,8 @@
    plant, and with ideal sensing on a *perturbed* plant (the weakest corner
    of the uncertainty box: every parameter at the end of its range that
    lowers the traction, and the box's largest constant load,
-   :func:`perturbed_case`). The robot's voltage limit applies throughout.
+   :func:`perturbed_case`). The robot's voltage limit applies throughout
+   (:mod:`omni_toolbox.app.simulation_stage`).
    Each case gets two figures: the paper's layout (paths and errors) and the
    wheel voltages with ``s / Phi`` (:mod:`omni_toolbox.plotting`);
 4. **export**: C code of the ISMC and PID laws, compiled and verified against
@@ -33,8 +34,6 @@ what the integral sliding surface adds. The report states both.
 from __future__ import annotations
 
 import dataclasses
-import functools
-import math
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -42,6 +41,14 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from omni_toolbox.app.manifest import OutputFolder, export_file_names
 from omni_toolbox.app.results import PerturbedPlant, PipelineResult, SimulationCase
+from omni_toolbox.app.simulation_stage import (
+    PAPER_PREFIX,
+    case_files,
+    equivalent_pid_gains,
+    overshoot,
+    peak_after,
+    simulate_stage,
+)
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import WEAKEST_SIGNS, UncertaintySpec
@@ -49,10 +56,6 @@ from omni_toolbox.uncertainty import WEAKEST_SIGNS, UncertaintySpec
 if TYPE_CHECKING:
     from derivation.checks import CheckReport
     from design.specs import PDSpec
-    from design.tune import Design
-    from omni_toolbox.scenarios import Scenario
-    from omni_toolbox.sensing import EncoderSensing
-    from omni_toolbox.simulate import Results
 
 __all__ = [
     "STAGES",
@@ -71,50 +74,23 @@ __all__ = [
 STAGES = ("derive", "tune", "simulate", "export", "report")
 """The stages, in order; ``progress`` is called with each name as it starts."""
 
-SCENARIO_NAMES = ("line", "circle")
 
+def planned_outputs(automatic: bool = False) -> tuple[str, ...]:
+    """Every file the pipeline writes, relative to its output folder (``app.outputs``).
 
-def equivalent_pid_gains(gains: Gains) -> Gains:
-    """``gains`` with the PID gains replaced by the ISMC's boundary-layer equivalents."""
-    axes = []
-    for axis in gains.axes:
-        kp, ki, kd = axis.equivalent_pid
-        axes.append(dataclasses.replace(axis, kp_pid=kp, ki_pid=ki, kd_pid=kd))
-    return dataclasses.replace(gains, axes=tuple(axes))  # type: ignore[arg-type]
+    ``automatic``: the design is chosen, and the paper's design is simulated beside it
+    (:func:`omni_toolbox.app.simulation_stage.case_files`).
+    """
+    names = ["gains.toml", "report.md", *case_files(automatic)]
+    for kind in EXPORT_KINDS:
+        names += [f"c/{kind}/{name}" for name in export_file_names("omni", kind)]
+    return tuple(names)
 
 
 def _derive_stage(robot: RobotParams) -> CheckReport:
     from derivation.checks import run_checks
 
     return run_checks(wheel_angles=robot.wheel_angles)
-
-
-def overshoot(run: Results) -> tuple[float, float, float]:
-    """Largest swing of the error past zero, against the sign of the initial error, per axis.
-
-    0 for an error that decays without crossing zero (the nominal PD response
-    at ``zeta = 1``); a PID integrating the initial error overshoots.
-    """
-    import numpy as np
-
-    sign = np.sign(run.error[0])
-    swing = np.max(np.maximum(-sign * run.error, 0.0), axis=0)
-    return float(swing[0]), float(swing[1]), float(swing[2])
-
-
-def peak_after(run: Results, start: Sequence[float]) -> tuple[float, float, float]:
-    """``max |e|`` per axis over the samples with ``t >= start[axis]`` (m, m, rad).
-
-    The peak error once the transient from the initial offset is over; NaN for
-    an axis whose window holds no sample.
-    """
-    import numpy as np
-
-    peaks = []
-    for axis in range(3):
-        window = np.abs(run.error[run.t >= start[axis], axis])
-        peaks.append(float(np.max(window)) if window.size else math.nan)
-    return peaks[0], peaks[1], peaks[2]
 
 
 def perturbed_plant(robot: RobotParams, uncertainty: UncertaintySpec) -> RobotParams:
@@ -138,178 +114,7 @@ def perturbed_case(robot: RobotParams, uncertainty: UncertaintySpec) -> Perturbe
     return PerturbedPlant(perturbed_plant(robot, uncertainty), load)
 
 
-_VARIANTS = (("ideal", "nominal"), ("encoder", "nominal"), ("ideal", "perturbed"))
-"""Sensing and plant of the simulated cases, per scenario (module docstring)."""
 EXPORT_KINDS: tuple[Literal["ismc"], Literal["pid"]] = ("ismc", "pid")
-
-
-def _stem(scenario: str, sensing: str, plant: str, prefix: str = "") -> str:
-    return f"{prefix}{scenario}_{sensing}" + ("" if plant == "nominal" else "_perturbed")
-
-
-PAPER_PREFIX = "paper_"
-"""File prefix of the paper-reproduction runs (the paper's design from its step start)."""
-
-
-def planned_outputs(automatic: bool = False) -> tuple[str, ...]:
-    """Every file the pipeline writes, relative to its output folder (``app.outputs``).
-
-    ``automatic``: the design was chosen (:mod:`omni_toolbox.app.selection`), so the
-    paper-reproduction runs are written too, prefixed :data:`PAPER_PREFIX`.
-    """
-    names = ["gains.toml", "report.md"]
-    for prefix in ("", PAPER_PREFIX) if automatic else ("",):
-        for scenario_name in SCENARIO_NAMES:
-            for sensing, plant in _VARIANTS:
-                stem = _stem(scenario_name, sensing, plant, prefix)
-                names += [f"{stem}.png", f"{stem}_signals.png", f"{stem}.csv"]
-    for kind in EXPORT_KINDS:
-        names += [f"c/{kind}/{name}" for name in export_file_names("omni", kind)]
-    return tuple(names)
-
-
-_RUN_LABELS = {"pid": "PID (tuned)", "ismc": "ISMC", "pid_equivalent": "PID (ISMC-equivalent)"}
-_RUN_STYLES = {"pid": "--", "ismc": "-", "pid_equivalent": ":"}
-
-
-def _started(robot: RobotParams, design: Design, name: str) -> Scenario:
-    """Scenario ``name`` as ``design`` starts it: the paper's step, or its shaped start.
-
-    The join time is the design's own for a design scenario of that name, else the one
-    :func:`design.start.join_time` chooses.
-    """
-    from design.start import join_time, shaped_scenario
-    from omni_toolbox.scenarios import scenario
-
-    case = scenario(name)
-    if design.start != "shaped":
-        return case
-    joins = dict(zip(design.scenarios, design.join_times, strict=False))
-    return shaped_scenario(case, joins.get(name) or join_time(robot, case))
-
-
-def _simulate_stage(
-    robot: RobotParams,
-    design: Design,
-    perturbed: PerturbedPlant,
-    encoder: EncoderSensing,
-    folder: OutputFolder,
-    prefix: str = "",
-) -> list[SimulationCase]:
-    import numpy as np
-
-    from omni_toolbox.disturbances import ConstantLoad
-    from omni_toolbox.metrics import compute_metrics
-    from omni_toolbox.sensing import IdealSensing, Sensing
-    from omni_toolbox.simulate import simulate
-
-    gains = design.gains
-    phi = gains.column("phi")
-    transient_end = tuple(float(axis.transient.settling_time) for axis in design.axes)
-    equivalent = equivalent_pid_gains(gains)
-    fx, fy, torque = perturbed.load
-    load = [ConstantLoad(fx=fx, fy=fy, m=torque)]
-    variants: tuple[tuple[str, str, Sensing, RobotParams, list[ConstantLoad]], ...] = (
-        ("ideal", "nominal", IdealSensing(), robot, []),
-        ("encoder", "nominal", encoder, robot, []),
-        ("ideal", "perturbed", IdealSensing(), perturbed.robot, load),
-    )
-    cases = []
-    for name in SCENARIO_NAMES:
-        case = _started(robot, design, name)
-        for sensing_name, plant_name, sensing, plant, loads in variants:
-            options: dict[str, Any] = {
-                "robot": robot,
-                "plant_robot": plant,
-                "sensing": sensing,
-                "disturbances": loads,
-            }
-            runs = {kind: simulate(kind, case, gains=gains, **options) for kind in ("pid", "ismc")}
-            runs["pid_equivalent"] = simulate("pid", case, gains=equivalent, **options)
-            metrics = {
-                label: compute_metrics(r.t, r.error, r.voltage, r.voltage_limit)
-                for label, r in runs.items()
-            }
-            first = np.abs(runs["ismc"].error[0])
-            peak = np.max(np.abs(runs["ismc"].s), axis=0) / np.asarray(phi)
-            stem = _stem(name, sensing_name, plant_name, prefix)
-            title = f"{name}, {plant_name} plant, {sensing_name} sensing" + (
-                ", shaped start" if design.start == "shaped" else ""
-            )
-            ordered = [runs[k] for k in _RUN_LABELS]
-            folder.write(
-                {
-                    f"{stem}.png": functools.partial(_plot, ordered, title=title),
-                    f"{stem}_signals.png": functools.partial(
-                        _plot_signals, ordered, title=title, phi=phi
-                    ),
-                    f"{stem}.csv": functools.partial(
-                        _csv,
-                        [
-                            runs["pid"],
-                            runs["ismc"],
-                            # A PID too, so the CSV names it apart from the tuned one.
-                            dataclasses.replace(
-                                runs["pid_equivalent"], controller="pid_equivalent"
-                            ),
-                        ],
-                    ),
-                }
-            )
-            figure, signals = folder.target(f"{stem}.png"), folder.target(f"{stem}_signals.png")
-            csv = folder.target(f"{stem}.csv")
-            cases.append(
-                SimulationCase(
-                    scenario=name,
-                    sensing=sensing_name,
-                    plant=plant_name,
-                    runs=runs,
-                    metrics=metrics,
-                    overshoot={label: overshoot(r) for label, r in runs.items()},
-                    initial_error=(float(first[0]), float(first[1]), float(first[2])),
-                    transient_end=(transient_end[0], transient_end[1], transient_end[2]),
-                    peak_after_transient={
-                        label: peak_after(r, transient_end) for label, r in runs.items()
-                    },
-                    s_over_phi=(float(peak[0]), float(peak[1]), float(peak[2])),
-                    figure=figure,
-                    signals_figure=signals,
-                    csv=csv,
-                    start=design.start,
-                )
-            )
-    return cases
-
-
-def _plot(runs: list[Results], path: Path, *, title: str) -> None:
-    from omni_toolbox.plotting import plot_tracking
-
-    plot_tracking(
-        runs,
-        path,
-        title=title,
-        labels=list(_RUN_LABELS.values()),
-        styles=list(_RUN_STYLES.values()),
-    )
-
-
-def _plot_signals(runs: list[Results], path: Path, *, title: str, phi: Sequence[float]) -> None:
-    from omni_toolbox.plotting import plot_signals
-
-    plot_signals(
-        runs,
-        path,
-        phi=phi,
-        title=title,
-        labels=list(_RUN_LABELS.values()),
-        styles=list(_RUN_STYLES.values()),
-    )
-
-
-def _csv(runs: list[Results], path: Path) -> None:
-    from omni_toolbox.simulate import write_csv
-
-    write_csv(runs, path)
 
 
 def _export_stage(robot: RobotParams, gains: Gains, folder: OutputFolder) -> list[Any]:
@@ -436,12 +241,12 @@ def run_pipeline(
         # The model-based observer: with the filtered difference, the ISMC's high
         # equivalent derivative gain amplifies the encoder quantisation (chattering).
         encoder = EncoderSensing(velocity="observer")
-        cases = _simulate_stage(robot, design, perturbed, encoder, folder)
+        cases = simulate_stage(robot, design, perturbed, encoder, folder)
         paper_cases = []
         if automatic:
             # The paper's design from its step start: the reproduction of its figures.
             paper = choice.paper or design
-            paper_cases = _simulate_stage(robot, paper, perturbed, encoder, folder, PAPER_PREFIX)
+            paper_cases = simulate_stage(robot, paper, perturbed, encoder, folder, PAPER_PREFIX)
         seconds["simulate"] = time.perf_counter() - began
 
         began = stage("export")

@@ -150,6 +150,9 @@ def _why(best: DesignOption, considered: Sequence[DesignOption]) -> str:
         text += (
             " The price of the shaped start: the robot follows a reference that starts where "
             f"it stands and joins the paper's path by {joins} s, not the path itself from t = 0 "
-            "(firmware reproduces the join: README, shaped start)."
+            "(firmware reproduces the join: README, shaped start). Faster shaped designs may "
+            "certify too (`tune --fastest --start shaped` finds the fastest), but the "
+            "certificate assumes ideal sensing, and higher gains amplify the encoders' "
+            "quantisation (the encoder runs of section 3): design keeps the paper's bandwidth."
         )
     return text

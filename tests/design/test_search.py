@@ -71,12 +71,21 @@ def test_the_cli_search_writes_what_it_found_and_prints_the_search(tmp_path: Pat
 
 @pytest.mark.slow
 def test_a_refusal_names_a_command_that_certifies() -> None:
-    refused = _cli("--omega-n", "10")
-    assert refused.exit_code == 2
-    line = refused.output.strip().splitlines()[-1]
-    assert line.startswith("error: ") and "the same command with --omega-n" in line
-    fix = line.split("the same command with ")[1].split(" certifies")[0].split()
-    assert _cli(*fix).exit_code == 0
+    # From the step start at omega_n 10 the shaped start certifies (same bandwidth); with
+    # the shaped start given, a bandwidth too high for the sample rate's proof gets the
+    # --fastest result. Each named command certifies, and no generic advice is printed.
+    for given, changed in (
+        (["--omega-n", "10"], lambda fix: ["--omega-n", "10", *fix]),
+        (["--omega-n", "150", "--start", "shaped"], lambda fix: [*fix, "--start", "shaped"]),
+    ):
+        refused = _cli(*given)
+        assert refused.exit_code == 2, given
+        line = refused.output.strip().splitlines()[-1]
+        assert line.startswith("error: ") and "the same command with " in line
+        assert "lower the bandwidth" not in line
+        fix = line.split("the same command with ")[1].split(" certifies")[0].split()
+        assert fix[0] == ("--start" if "--start" not in given else "--omega-n")
+        assert _cli(*changed(fix)).exit_code == 0, fix
 
 
 def test_fastest_refuses_a_given_speed() -> None:

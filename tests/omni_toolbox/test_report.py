@@ -195,7 +195,9 @@ def test_a_certified_report_opens_with_what_is_certified_and_states_the_certific
     result = _certified_result(True)
     opening = certificate_lines(result, where="opening")  # type: ignore[arg-type]
     assert opening[0].startswith("**Certified.** ") and opening[1:] == [""]
-    assert result.design.certificate.reason[1:] in opening[0]  # type: ignore[attr-defined]
+    reason = result.design.certificate.reason  # type: ignore[attr-defined]
+    claim = reason.split("): ", 1)[1]  # the claim first, then the bound and timing
+    assert opening[0].startswith(f"**Certified.** {claim[0].upper()}{claim[1:]}")
     assert all(ok for _, ok, _ in axis_certificates(result))  # type: ignore[arg-type]
     simulation = "\n".join(certificate_lines(result, where="simulation"))  # type: ignore[arg-type]
     assert simulation.startswith("The certificate of section 2 holds (delta by the boundary-layer")

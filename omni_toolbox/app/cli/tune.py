@@ -199,7 +199,7 @@ def command(
     from design.report import design_json, design_table
     from design.search import describe
     from design.search import fastest as search_fastest
-    from design.tune import NotCertifiedError, tune
+    from design.tune import REMEDY, NotCertifiedError, tune
 
     spec = _spec(spec_values, fastest)
     check_sample_rate(sample_rate)
@@ -232,7 +232,9 @@ def command(
         except NotCertifiedError as error:
             if not error.proof:  # no bandwidth can help: the proof itself does not apply
                 raise SpecError(str(error)) from None
-            raise SpecError(f"{error}; {_fix(spec, options)}") from None
+            # The generic remedies give way to one that was computed to work (or why none).
+            reasons = str(error).removesuffix(f"; {REMEDY}")
+            raise SpecError(f"{reasons}; {_fix(spec, options)}") from None
     if out is not None:
         atomic_write(out, design.gains.to_toml, option="--out")
     if as_json:
@@ -303,6 +305,7 @@ def _fix(spec: Any, options: dict[str, Any]) -> str:
     The shaped start is tried first at the same spec (one proof): it keeps the bandwidth.
     """
     from design.search import fastest as search
+    from design.search import steps_to_reach
     from design.specs import PoleSpec, TransientSpec
     from design.tune import certifies
 
@@ -313,10 +316,10 @@ def _fix(spec: Any, options: dict[str, Any]) -> str:
     if not isinstance(spec, PoleSpec | TransientSpec):
         return "a pole or settling-time spec with --fastest finds the fastest that certifies"
     try:
-        # Down to omega_n 0.25 rad/s: a refusal should not cost more than a few proofs.
-        found = search(spec, steps=3, **options)
+        # Up to the refused speed, and down to omega_n 0.25 rad/s: a few proofs, not a sweep.
+        found = search(spec, steps=steps_to_reach(spec), **options)
     except SpecError as error:
-        return str(error)
+        return f"{error}; --allow-saturation writes the gains, marked not certified"
     value = found.design.gains.spec
     if isinstance(spec, PoleSpec):
         given = f"--omega-n {value['omega_n']:.4g} --zeta {value['zeta']:g}"
