@@ -91,6 +91,10 @@ def run() -> list[Row]:
         [python, "-c", _ENTRY, "tune", "--uncertainty", str(_UNCERTAINTY), "--fastest", "--json"],
         repeat=3,
     )
+    shaped = _subprocess_seconds(
+        [python, "-c", _ENTRY, "tune", "--uncertainty", str(_UNCERTAINTY), "--start", "shaped"],
+        repeat=3,
+    )
     return [
         Row("design.tune.tune, cold caches", library, "s"),
         Row("design.tune.tune bound=layer, cold caches", layer, "s"),
@@ -113,5 +117,11 @@ def run() -> list[Row]:
             fastest,
             "s",
             f"target < 10 s; {fastest / cli_layer:.2f}x one tune",
+        ),
+        Row(
+            "omni-toolbox tune --uncertainty --start shaped",
+            shaped,
+            "s",
+            f"certified at omega_n 10; {shaped / cli_layer:.2f}x one step-start tune",
         ),
     ]
