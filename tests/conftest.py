@@ -103,3 +103,28 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
                 f"FAILED: the tests left files in the source tree: {shown}", red=True
             )
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+# -- nothing left behind in the temporary folder ---------------------------------------------
+# pytest keeps the last runs' tmp_path folders under <tmp>/pytest-of-<user> by default. The
+# run's base folder is a fresh temporary folder instead (its workers' under it, by xdist),
+# removed when the run ends; --basetemp given on the command line is the user's and kept.
+_OWN_BASETEMP = pytest.StashKey[Path]()
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    if hasattr(config, "workerinput") or config.option.basetemp:
+        return
+    import tempfile
+
+    base = Path(tempfile.mkdtemp(prefix="omni-toolbox-tests-"))
+    config.option.basetemp = str(base)
+    config.stash[_OWN_BASETEMP] = base
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    base = config.stash.get(_OWN_BASETEMP, None)
+    if base is not None:
+        import shutil
+
+        shutil.rmtree(base, ignore_errors=True)
