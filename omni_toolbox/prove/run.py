@@ -31,6 +31,7 @@ EVA_SETTINGS = (
     "-eva-interprocedural-history",
     "-eva-auto-loop-unroll",
     "64",
+    "-warn-signed-downcast",
 )
 """Eva's precision settings, as passed. ``-eva-precision 1`` (Eva's own presets: slevel,
 plevel, ...); ``-eva-split-limit 256`` lets the ``split`` comment of the fixed-point
@@ -39,7 +40,10 @@ plevel, ...); ``-eva-split-limit 256`` lets the ``split`` comment of the fixed-p
 keeps a call's refused and accepted paths apart up to the caller, so that the driver's
 assertions see each status alone; ``-eva-auto-loop-unroll 64`` unrolls the loops over
 the parameter vector (31 elements), so that each element keeps its own range. None
-restricts an input: the driver gives every input every value of its C type. Signed
+restricts an input: the driver gives every input every value of its C type.
+``-warn-signed-downcast`` makes every conversion to a signed type of a value it cannot hold
+an alarm too (C99 leaves its result to the implementation; the fixed-point products are
+``int64`` narrowed to ``int32``, so this is where their overflow would show). Signed
 overflow, invalid memory access, division by zero, invalid shifts, uninitialised reads,
 float-to-int conversions out of range and (fixed point) every assertion of the driver
 are alarms (Frama-C's defaults)."""
@@ -156,6 +160,15 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
     reached = tuple(name for name in exported if f"Values at end of function {name}:" in output)
     missing = tuple(name for name in exported if name not in reached)
     alarms, functions = _tally(rows)
+    listed = {f.function for f in functions}
+    # An exported function with no property left to check (every operation proven safe
+    # without an alarm to report) is listed too, with 0 of 0.
+    functions = tuple(
+        sorted(
+            (*functions, *(FunctionProof(n, (), 0, 0) for n in reached if n not in listed)),
+            key=lambda f: f.function,
+        )
+    )
     return ProofResult(
         api=info.api,
         real="fixed" if info.fixed else info.real,

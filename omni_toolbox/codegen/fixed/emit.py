@@ -260,9 +260,17 @@ def program_body(
             )
         elif node.op == "angerr":
             a, b = (name[i] for i in node.args)
+            # The difference modulo 2^32 as a signed value, without relying on the
+            # implementation-defined conversion of a uint32_t above INT32_MAX (so that a
+            # static analysis checking every signed conversion proves it): GCC makes it
+            # the one subtraction the plain conversion is.
             lines.append(
-                f"  const int32_t d{node.id} = (int32_t) ((uint32_t) {a} - (uint32_t) {b});"
+                f"  const uint32_t w{node.id} = (uint32_t) {a} - (uint32_t) {b};"
                 "  /* wrapped heading error, binary angle */"
+            )
+            lines.append(
+                f"  const int32_t d{node.id} = w{node.id} < 0x80000000u ? (int32_t) w{node.id}"
+                f" : -(int32_t) ~w{node.id} - 1;"
             )
             value = f"d{node.id}"
         test = f"{value} > {node.limit} || {value} < -{node.limit}"

@@ -1,0 +1,120 @@
+"""omni_toolbox.prove: Frama-C Eva on an exported folder, driven by the header's contract."""
+
+from __future__ import annotations
+
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from omni_toolbox.cli import cli
+from omni_toolbox.codegen import export_controller
+from omni_toolbox.codegen.fixed.export import export_fixed
+from omni_toolbox.exceptions import InputFileError, ToolchainError
+from omni_toolbox.gains import Gains
+from omni_toolbox.params import RobotParams
+from omni_toolbox.prove import DEBIAN_PACKAGE, describe, driver_text, prove_export
+from omni_toolbox.prove import run as prove_run
+
+ROBOT = RobotParams.default()
+GAINS = Gains.default()
+
+needs_frama_c = pytest.mark.skipif(
+    shutil.which("frama-c") is None,
+    reason=f"frama-c not on PATH (Debian package {DEBIAN_PACKAGE})",
+)
+
+
+@pytest.fixture(scope="module", params=["ismc", "pid"])
+def fixed_export(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    directory = tmp_path_factory.mktemp(f"prove-{request.param}") / "export"
+    export_fixed(ROBOT, GAINS, directory, kind=request.param)
+    return directory
+
+
+def test_driver_reads_the_header_and_covers_every_call(tmp_path: Path) -> None:
+    export_controller(ROBOT, GAINS, tmp_path, kind="ismc", real="float", parametric=True)
+    info = describe(tmp_path)
+    assert (info.api, info.real, info.wheels, info.parameters) == ("omni_ismc", "float", 3, 31)
+    text = driver_text(info)
+    # every input any bit pattern (NaN and +-Inf included), every call the header allows
+    assert "Frama_C_make_unknown((char *) v, (size_t) n * sizeof (float))" in text
+    for call in ("omni_ismc_reset(&st,", "omni_ismc_step(&st,", "omni_ismc_set_parameters(&st, p)"):
+        assert call in text
+    assert "fc_any(st.p, OMNI_ISMC_N_PARAMETERS);" in text  # write st.p, then reset
+    assert "Frama_C_interval(0, 3)" in text
+    assert re.search(r"assert step_refused: voltage\[0\] == 0 .* s\[2\] == 0;", text)
+    # a vector's limit: the largest set_parameters accepts, sqrt(FLT_MAX)
+    assert "-1.8446742974197924e19f <= voltage[0] <= 1.8446742974197924e19f" in text
+
+
+def test_describe_refuses_a_folder_without_an_export(tmp_path: Path) -> None:
+    (tmp_path / "other.h").write_text("int f(void);\n")
+    with pytest.raises(InputFileError, match=r"expected one exported header .* found 0"):
+        describe(tmp_path)
+
+
+def test_missing_frama_c_is_one_line_naming_the_package(monkeypatch, tmp_path: Path) -> None:
+    monkeypatch.setattr(prove_run.shutil, "which", lambda name: None)
+    with pytest.raises(ToolchainError, match="install the Debian package frama-c-base"):
+        prove_run.require_frama_c()
+    out = tmp_path / "export"
+    result = CliRunner().invoke(cli, ["export", "--out", str(out), "--prove"])
+    assert result.exit_code == 2
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "frama-c-base" in lines[0]
+    assert not out.exists()  # checked before anything is written
+
+
+def test_json_needs_pil_or_prove(tmp_path: Path) -> None:
+    result = CliRunner().invoke(cli, ["export", "--out", str(tmp_path / "e"), "--json"])
+    assert result.exit_code == 2 and "--json needs --pil TARGET or --prove" in result.output
+
+
+@pytest.mark.slow
+@needs_frama_c
+def test_fixed_baked_export_is_proven_free_of_alarms(fixed_export: Path) -> None:
+    proof = prove_export(fixed_export)
+    assert proof.alarms == () and proof.passed, proof.format()
+    api = proof.api
+    assert set(proof.reached) == {f"{api}_reset", f"{api}_step"} and proof.missing == ()
+    driver = {f.function: f for f in proof.functions}["main"]
+    # the two status assertions of the step and Frama_C_interval's precondition
+    assert (driver.proven, driver.total) == (3, 3)
+    assert "-eva-precision 1" in proof.settings
+    assert proof.verdict().startswith(f"proof of {api} (fixed): PROVEN: 0 alarms")
+    assert proof.to_dict()["passed"] is True
+
+
+BREAKS = {
+    # the min that bounds the interpolation for the analysis: without it Eva cannot bound
+    # sin and cos by 1, and the products with them may overflow (imprecision, reported)
+    "sin/cos bound removed": (r"return v < 1073741824 \? v : 1073741824;", "return v;"),
+    # a real overflow: the step no longer checks ref[0], so ref[0] - pose[0] can leave int32
+    "range check removed": (
+        r"(n6 < -805306368\n\s*)\|\| n10 > 671088640 \|\| n10 < -671088640\n\s*",
+        r"\1",
+    ),
+}
+
+
+@pytest.mark.slow
+@needs_frama_c
+@pytest.mark.parametrize("name", sorted(BREAKS))
+def test_a_broken_generator_makes_the_proof_report_an_alarm(name: str, tmp_path: Path) -> None:
+    directory = tmp_path / "export"
+    # the fast lowering: its 15-bit products of sin and cos need |sin|, |cos| <= 1
+    export_fixed(ROBOT, GAINS, directory, kind="ismc", lowering="fast")
+    assert prove_export(directory).passed  # the control: unbroken, it is proven
+    source = directory / "omni_ismc.c"
+    pattern, replacement = BREAKS[name]
+    text, count = re.subn(pattern, replacement, source.read_text(), count=1)
+    assert count == 1, f"the export no longer has the line that {name!r} breaks"
+    source.write_text(text)
+    proof = prove_export(directory)
+    assert not proof.passed
+    kinds = {(a.function, a.kind) for a in proof.alarms}
+    assert ("omni_ismc_step", "signed_overflow") in kinds, proof.format()
+    assert "NOT PROVEN" in proof.verdict()
