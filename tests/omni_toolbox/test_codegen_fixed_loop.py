@@ -79,7 +79,8 @@ def test_cli_export_fixed_verify(tmp_path: Path) -> None:
         cli, ["export", "--real", "fixed", "--out", str(tmp_path), "--pose-range", "5", "--verify"]
     )
     assert result.exit_code == 0, result.output
-    assert "wrote omni_ismc (fixed, baked parameters, fast lowering)" in result.output
+    # The precise lowering: the fast one drifts 0.9 V over the default 10 s hold.
+    assert "wrote omni_ismc (fixed, baked parameters, precise lowering)" in result.output
     assert "PASSED" in result.output
     assert "fixed point: max |dV| " in result.output and "50,000 random inputs" in result.output
     assert "|x|, |y| of pose and ref  <= 5 m" in (tmp_path / "omni_ismc.h").read_text()
@@ -108,7 +109,8 @@ def test_cli_warns_when_the_measured_error_is_above_target(
     monkeypatch.setattr(accuracy, "VOLTAGE_TARGET", 1e-9)
     result = CliRunner().invoke(cli, ["export", "--real", "fixed", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
-    assert "warning: fixed point: max |dV|" in result.output
+    # The largest figure of the precise ISMC: its drift over the default 10 s hold.
+    assert "warning: fixed point: the drift over 10 s of held inputs" in result.output
     assert "ABOVE" in (tmp_path / "omni_ismc.h").read_text()
 
 

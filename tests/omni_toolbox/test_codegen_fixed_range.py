@@ -530,6 +530,7 @@ def test_gross_measured_error_is_refused_naming_the_range() -> None:
         "velocity_range",
         "acceleration_range",
         "parameter_range",
+        "hold_seconds",
     }
 
 

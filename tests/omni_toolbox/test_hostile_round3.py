@@ -187,7 +187,7 @@ def _external_symbols(folder: Path) -> set[str]:
 
 
 @needs_cc
-@pytest.mark.parametrize("real", ["float", "fixed"])
+@pytest.mark.parametrize("real", ["float", pytest.param("fixed", marks=pytest.mark.slow)])
 def test_the_longest_accepted_prefix_makes_external_names_of_31_characters(
     real: str, tmp_path: Path
 ) -> None:
@@ -240,14 +240,15 @@ RANGE_CASES = [
     (["--velocity-range", "1e6,1,1"], "error: --velocity-range x 1e+06 m/s is above 10 times"),
     (["--acceleration-range", "1e9,1,1"], "error: --acceleration-range x 1e+09 m/s^2 is above"),
     (["--acceleration-range", "1,1,1e9"], "error: --acceleration-range theta 1e+09 rad/s^2"),
-    (
+    pytest.param(
         ["--parameters", "vector", "--parameter-range", "16"],
         "error: --parameter-range 16: the state error of the export measured",
+        marks=pytest.mark.slow,  # 20 s: both lowerings measured
     ),
 ]
 
 
-@pytest.mark.parametrize(("args", "start"), RANGE_CASES, ids=[" ".join(a) for a, _ in RANGE_CASES])
+@pytest.mark.parametrize(("args", "start"), RANGE_CASES)
 def test_a_bad_range_is_one_line_naming_the_option_as_typed(
     args: list[str], start: str, tmp_path: Path
 ) -> None:
@@ -328,3 +329,99 @@ def test_only_the_program_start_is_an_entry_point(
     monkeypatch.setattr(sys, "argv", argv)
     monkeypatch.setattr(sys, "orig_argv", orig_argv)
     assert _startup.is_entry_point() is expected
+
+
+# -- fixed point: the drift over a declared hold ------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def default_pid():
+    from omni_toolbox.codegen.fixed.law import fixed_law
+    from omni_toolbox.codegen.fixed.ranges import operating_range
+    from omni_toolbox.gains import Gains
+    from omni_toolbox.params import RobotParams
+
+    robot, gains = RobotParams.default(), Gains.default()
+    return fixed_law("pid", robot, gains, operating_range(gains)), robot, gains
+
+
+def test_the_hold_runs_both_laws_step_by_step(default_pid, tmp_path: Path) -> None:
+    # Oracle: the NumPy model and CasADi's own evaluation of the double law, one step at a
+    # time, against the C harness and the compiled double stepper the export uses.
+    import numpy as np
+
+    from omni_toolbox.codegen.fixed import accuracy, hold
+    from omni_toolbox.codegen.fixed.export import _hold
+    from omni_toolbox.codegen.fixed.inputs import operating_inputs
+
+    law, robot, gains = default_pid
+    steps = 7
+    ints, real = operating_inputs(law, gains.column("kd"), hold.HOLD_ROWS, 1)
+    double = accuracy._double(law, robot, gains)
+    x_fixed, x_double = ints[0], real[0]
+    for _ in range(steps):
+        x_fixed = law.evaluate_step(x_fixed, *ints[1:], None)[3]
+        x_double = accuracy._clipped_state(law, np.asarray(double(x_double, *real[1:], None)[2]).T)
+    dx = x_fixed / 2.0 ** np.asarray(law.state_fracs) - x_double
+    expected = accuracy._state_effect(law, robot, gains)(x_double, *real[1:], None, dx).max()
+    seconds = steps * gains.sample_time
+    model = hold.measure_hold(law, robot, gains, seconds=seconds, engine="model")
+    assert model.steps == steps and model.engine == "model"
+    if shutil.which("cc") is not None:
+        compiled = _hold(law, robot, gains, seconds)
+        assert compiled.engine == "C"
+        assert compiled.voltage == model.voltage  # the C is the model bit for bit
+    # The worst over the hold is at least the drift at its end.
+    assert model.voltage >= expected * (1 - 1e-9) > 0.0
+
+
+def test_a_held_input_drifts_the_fast_pid_beyond_the_target(default_pid) -> None:
+    from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET
+    from omni_toolbox.codegen.fixed.export import _hold
+
+    law, robot, gains = default_pid
+    assert not law.precise
+    drift = _hold(law, robot, gains, 10.0)
+    assert drift.seconds == pytest.approx(10.0) and drift.rows == 200
+    assert drift.voltage > VOLTAGE_TARGET  # measured 45 mV (the README's figure)
+
+
+@pytest.mark.parametrize("controller", ["pid", "ismc"])
+def test_the_header_states_the_drift_over_the_declared_hold(
+    controller: str, tmp_path: Path
+) -> None:
+    result = _export("--real", "fixed", "--controller", controller, "--out", str(tmp_path / "e"))
+    assert result.exit_code == 0, result.output
+    header = (tmp_path / "e" / f"omni_{controller}.h").read_text()
+    text = " ".join(line.strip(" */") for line in header.splitlines())
+    match = re.search(r"worst over 200 inputs held 10 s: (\d+\.\d+) mV", text)
+    assert match is not None, text
+    assert float(match.group(1)) < 5.0 and "precise lowering" in result.output
+    assert "below the 5 mV target on these inputs, the drift over 10 s of held inputs" in text
+    assert f"worst over 200 inputs held 10 s: {match.group(1)} mV" in result.output
+
+
+def test_the_fast_pid_held_too_long_warns_and_says_above(tmp_path: Path) -> None:
+    result = _export(
+        "--real", "fixed", "--controller", "pid", "--lowering", "fast", "--hold-duration",
+        "2", "--out", str(tmp_path / "e"),
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    (warning,) = [line for line in result.stderr.splitlines() if "target" in line]
+    assert re.fullmatch(
+        r"warning: fixed point: the drift over 2 s of held inputs \d+\.\d\d mV is above the"
+        r" 5 mV target with the fast lowering; try --lowering precise",
+        warning,
+    ), warning
+    header = (tmp_path / "e" / "omni_pid.h").read_text()
+    assert "ABOVE (narrow the declared ranges) the 5 mV target" in header
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "601", "nan", "inf"])
+def test_a_bad_hold_duration_is_refused_before_writing(value: str, tmp_path: Path) -> None:
+    result = _export("--real", "fixed", "--hold-duration", value, "--out", str(tmp_path / "e"))
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and errors[0] == result.stderr.splitlines()[-1]
+    assert errors[0].startswith("error: --hold-duration must be a duration in (0, 600] s")
+    assert not (tmp_path / "e").exists()

@@ -124,6 +124,15 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     " [v/F, v*F] around its design value v (default 1.25; wider costs precision).",
 )
 @click.option(
+    "--hold-duration",
+    type=float,
+    default=None,
+    metavar="S",
+    help="--real fixed: the longest an input stays held (a robot against an obstacle, a"
+    " wheel clamped), s; the integral's drift over it is measured, stated in the header and"
+    " counted against the 5 mV target (default 10, at most 600).",
+)
+@click.option(
     "--lowering",
     type=click.Choice(["auto", "fast", "precise"]),
     default="auto",
@@ -165,6 +174,7 @@ def command(
     velocity_range: str | None,
     acceleration_range: str | None,
     parameter_range: float | None,
+    hold_duration: float | None,
     lowering: str,
     pil_targets: tuple[str, ...],
     prove: bool,
@@ -210,6 +220,7 @@ def command(
         "--velocity-range": velocity_range,
         "--acceleration-range": acceleration_range,
         "--parameter-range": parameter_range,
+        "--hold-duration": hold_duration,
     }
     given = [option for option, value in box.items() if value is not None]
     if given and real != "fixed":
@@ -225,6 +236,7 @@ def command(
             verify,
             ranges=_operating_ranges(pose_range, error_range, velocity_range, acceleration_range),
             parameter_range=parameter_range,
+            hold_duration=hold_duration,
             lowering=lowering,
             force=force,
             inputs=inputs,
@@ -346,6 +358,7 @@ def _export_fixed(
     *,
     ranges: dict[str, object],
     parameter_range: float | None = None,
+    hold_duration: float | None = None,
     lowering: str = "auto",
     force: bool,
     inputs: dict[str, Path | None] | None = None,
@@ -361,12 +374,18 @@ def _export_fixed(
     """
     from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET
     from omni_toolbox.codegen.fixed.export import export_fixed, fixed_file_names
+    from omni_toolbox.codegen.fixed.hold import HOLD_SECONDS
     from omni_toolbox.codegen.fixed.limits import RANGE_OPTIONS
     from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR
     from omni_toolbox.codegen.fixed.verify import verify_fixed
 
     if parameter_range is not None and parameters != "vector":
         raise click.UsageError("--parameter-range applies to --parameters vector only")
+    if hold_duration is not None:
+        from omni_toolbox.codegen.fixed.hold import check_hold_seconds
+
+        with options_named(RANGE_OPTIONS):  # before anything is written
+            check_hold_seconds(hold_duration)
     names = fixed_file_names(prefix, controller)
     prepared = OutputFolder.prepare("--out", out, names, force=force, inputs=inputs, owner="export")
     with prepared as folder:
@@ -381,6 +400,7 @@ def _export_fixed(
                 parameters=parameters,  # type: ignore[arg-type]
                 parameter_range=DEFAULT_FACTOR if parameter_range is None else parameter_range,
                 lowering=lowering,  # type: ignore[arg-type]
+                hold_seconds=HOLD_SECONDS if hold_duration is None else hold_duration,
                 robot_source=robot_source,
                 gains_source=gains_source,
                 **ranges,  # type: ignore[arg-type]
@@ -402,8 +422,8 @@ def _export_fixed(
         figure = accuracy.worst_name
         remedy = (
             "even with the precise lowering; narrow the declared ranges (--pose-range,"
-            " --error-range, --velocity-range, --acceleration-range, --parameter-range)"
-            " or use --real float"
+            " --error-range, --velocity-range, --acceleration-range, --parameter-range,"
+            " --hold-duration) or use --real float"
             if result.law.precise
             else "with the fast lowering; try --lowering precise"
         )

@@ -6,8 +6,10 @@ one with each row's parameters) on the same random inputs (:mod:`.inputs`) and r
 the largest voltage and ``s`` differences, and the largest change of the voltages
 (before the clamp) that the error of the next state causes to first order,
 ``|dV/dx (x_next_fixed - x_next_double)|`` (the integral and anti-windup arithmetic,
-which the voltages of the same sample do not show), after one sample and after
-:data:`HELD_STEPS` samples of held inputs, and the largest voltage difference over
+which the voltages of the same sample do not show), after one sample and under
+held inputs (:data:`HELD_STEPS` samples here; an export replaces it by the drift over the
+declared duration, :func:`.hold.measure_hold`, 10 s by default), and the largest voltage
+difference over
 :data:`SEQUENCE_ROWS` random sequences of :data:`SEQUENCE_STEPS` samples (fresh random
 inputs of the range each sample, the state carried from sample to sample in both laws: the
 state errors accumulate, which one sample does not show; the fast lowering of the PID with
@@ -22,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -34,6 +36,9 @@ from omni_toolbox.codegen.fixed.model import Events
 from omni_toolbox.conventions import AXES
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
+
+if TYPE_CHECKING:
+    from omni_toolbox.codegen.fixed.hold import Hold
 
 __all__ = ["SAMPLES", "VOLTAGE_TARGET", "Accuracy", "measure"]
 
@@ -63,13 +68,14 @@ class Accuracy:
         ``max |V_fixed - V_double|`` over :data:`SEQUENCE_ROWS` random sequences of
         :data:`SEQUENCE_STEPS` samples, V (module docstring).
     held_voltage : float
-        ``state_voltage`` after :data:`HELD_STEPS` samples of held inputs (most of them clamp a
-        wheel): how the integral drifts under a long saturation. Not part of
-        :attr:`worst`: it grows with the time held.
+        The largest ``state_voltage`` while inputs are held for ``held_seconds`` (most of
+        them clamp a wheel): how the integral drifts under a long saturation. Part of
+        :attr:`worst`: a robot held against an obstacle is an operating case.
     s_over_phi : float or None
         ``max |s_fixed - s_double| / Phi`` (ISMC), else None.
     held_seconds : float
-        How long the held measurement holds its inputs, ``HELD_STEPS T_s``, s.
+        How long the held measurement holds its inputs, s (``HELD_STEPS T_s`` from
+        :func:`measure`; the declared duration once an export measured it, ``hold``).
     samples, seed : int
         The inputs it was measured on.
     inputs : tuple of int arrays
@@ -80,6 +86,9 @@ class Accuracy:
         The model's ``(status, voltage, s, x_next)`` on those inputs.
     events : Events
         The model's counts over them.
+    hold : Hold or None
+        The held measurement over the declared duration (:func:`.hold.measure_hold`), or
+        None for the :data:`HELD_STEPS` samples of :func:`measure`.
     """
 
     voltage: float
@@ -94,21 +103,31 @@ class Accuracy:
     parameters: IntArray | None
     model: tuple[IntArray, IntArray, IntArray, IntArray]
     events: Events
+    hold: Hold | None = None
 
-    @property
-    def worst(self) -> float:
-        """The largest of ``voltage``, ``state_voltage`` and ``sequence_voltage``, V."""
-        return max(self.voltage, self.state_voltage, self.sequence_voltage)
-
-    @property
-    def worst_name(self) -> str:
-        """Which figure :attr:`worst` is: ``max |dV|``, ``the state error`` or ``max |dV|
-        over 30-step sequences``."""
+    def figures(self, *, held: bool = True) -> dict[str, float]:
+        """The figures by name (``max |dV|``, ``the state error``, ``max |dV| over 30-step
+        sequences``, ``the drift over 10 s of held inputs``), V; ``held=False``: without
+        the last (what the law does whatever the time held)."""
         figures = {
             "max |dV|": self.voltage,
             "the state error": self.state_voltage,
             f"max |dV| over {SEQUENCE_STEPS}-step sequences": self.sequence_voltage,
         }
+        if held:
+            figures[f"the drift over {self.held_seconds:g} s of held inputs"] = self.held_voltage
+        return figures
+
+    @property
+    def worst(self) -> float:
+        """The largest of ``voltage``, ``state_voltage``, ``sequence_voltage`` and
+        ``held_voltage``, V."""
+        return max(self.figures().values())
+
+    @property
+    def worst_name(self) -> str:
+        """Which figure :attr:`worst` is (:meth:`figures`)."""
+        figures = self.figures()
         return max(figures, key=lambda name: figures[name])
 
     @property
@@ -119,12 +138,15 @@ class Accuracy:
     def line(self) -> str:
         """One line: the figures and what they were measured on."""
         s = "" if self.s_over_phi is None else f", max |ds|/Phi {self.s_over_phi:.1e}"
+        if self.hold is None:
+            held = f"after {HELD_STEPS} held samples ({self.held_seconds:g} s)"
+        else:
+            held = f"worst over {self.hold.rows} inputs held {self.held_seconds:g} s"
         return (
             f"max |dV| {self.voltage * 1e3:.2f} mV (state error: {self.state_voltage * 1e3:.2f}"
             f" mV; over {SEQUENCE_ROWS} sequences of {SEQUENCE_STEPS} samples:"
-            f" {self.sequence_voltage * 1e3:.2f} mV; after {HELD_STEPS} held samples"
-            f" ({self.held_seconds:g} s): {self.held_voltage * 1e3:.2f} mV){s}"
-            f" against the double law over {self.samples:,} random inputs of the range"
+            f" {self.sequence_voltage * 1e3:.2f} mV; {held}: {self.held_voltage * 1e3:.2f}"
+            f" mV){s} against the double law over {self.samples:,} random inputs of the range"
             f" (seed {self.seed})"
         )
 
@@ -227,10 +249,20 @@ def _sequences(law: FixedLaw, robot: RobotParams, gains: Gains, seed: int) -> fl
 
 
 def measure(
-    law: FixedLaw, robot: RobotParams, gains: Gains, *, samples: int = SAMPLES, seed: int = 0
+    law: FixedLaw,
+    robot: RobotParams,
+    gains: Gains,
+    *,
+    samples: int = SAMPLES,
+    seed: int = 0,
+    held: bool = True,
 ) -> Accuracy:
     """The accuracy of ``law`` (module docstring); ``robot`` and ``gains`` are the baked ones
-    (with run-time parameters, the wheel layout and the design values)."""
+    (with run-time parameters, the wheel layout and the design values).
+
+    ``held=False`` leaves the held figure 0 for the caller to measure over its declared
+    duration (:func:`.hold.measure_hold`, as :func:`~.export.export_fixed` does).
+    """
     ints, real = operating_inputs(law, gains.column("kd"), samples, seed)
     p_int, p_si = (None, None)
     if law.parameters is not None:
@@ -256,9 +288,9 @@ def measure(
         voltage=float(np.max(dv, initial=0.0)),
         state_voltage=float(np.max(state, initial=0.0)),
         sequence_voltage=_sequences(law, robot, gains, seed),
-        held_voltage=_held(law, robot, gains, seed),
+        held_voltage=_held(law, robot, gains, seed) if held else 0.0,
         s_over_phi=s_over_phi,
-        held_seconds=HELD_STEPS * gains.sample_time,
+        held_seconds=HELD_STEPS * gains.sample_time if held else 0.0,
         samples=samples,
         seed=seed,
         inputs=ints,

@@ -8,16 +8,24 @@ Layout (``api = <prefix>_<kind>``): ``<api>.h`` (the API, formats, ranges, macro
 from __future__ import annotations
 
 import importlib.metadata
-from collections.abc import Mapping, Sequence
+import tempfile
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Literal, TypeVar
 
 from omni_toolbox.codegen.export import check_external_names, check_prefix
 from omni_toolbox.codegen.fixed import accuracy as accuracy_module
 from omni_toolbox.codegen.fixed import limits
 from omni_toolbox.codegen.fixed.accuracy import Accuracy, measure
 from omni_toolbox.codegen.fixed.files import fixed_header_text, fixed_source_text
+from omni_toolbox.codegen.fixed.hold import (
+    HOLD_SECONDS,
+    Hold,
+    check_hold_seconds,
+    measure_hold,
+    with_hold,
+)
 from omni_toolbox.codegen.fixed.law import FixedLaw, fixed_law
 from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR, ParameterBox, parameter_box
 from omni_toolbox.codegen.fixed.ranges import OperatingRange, operating_range
@@ -26,6 +34,8 @@ from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
 __all__ = ["FixedExportResult", "export_fixed", "fixed_file_names"]
+
+_T = TypeVar("_T")
 
 _MAKEFILE = """# Makefile: GENERATED FILE (omni-toolbox export --real fixed), do not edit.
 # make lib CC=arm-none-eabi-gcc AR=arm-none-eabi-ar builds lib{api}.a for a target.
@@ -125,6 +135,7 @@ def export_fixed(
     parameter_range: float = DEFAULT_FACTOR,
     parameter_ranges: Mapping[str, tuple[float, float]] | None = None,
     lowering: Literal["auto", "fast", "precise"] = "auto",
+    hold_seconds: float = HOLD_SECONDS,
     robot_source: str = "given RobotParams",
     gains_source: str = "given Gains",
 ) -> FixedExportResult:
@@ -136,7 +147,9 @@ def export_fixed(
     model at run time from ``st->p``, declared in ``[v / parameter_range, v
     parameter_range]`` or ``parameter_ranges[name]`` (:func:`~.parameters.parameter_box`).
     ``lowering``: ``"auto"`` the fast lowering where its measured error allows, else the
-    precise one (:func:`_lowered`); or either one.
+    precise one (:func:`_lowered`); or either one. ``hold_seconds``: the declared duration
+    of a held input, s, over which the drift is measured (:func:`.hold.measure_hold`) and
+    stated; part of the measured error.
     Raises :class:`FixedPointError` for a law the lowering does not support,
     :class:`~omni_toolbox.exceptions.ParameterError` for bad ranges (also a given range
     that makes no sense, or whose measured error is gross: :mod:`.limits`, messages led by
@@ -151,6 +164,7 @@ def export_fixed(
         raise FixedPointError(f"lowering must be auto, fast or precise, got {lowering!r}")
     prefix = check_prefix(prefix)
     check_external_names(prefix, kind, parametric=parameters == "vector")
+    hold_seconds = check_hold_seconds(hold_seconds)
     box = operating_range(
         gains,
         pose=pose_range,
@@ -185,7 +199,7 @@ def export_fixed(
             ranges=parameter_ranges,
         )
     try:
-        law, accuracy = _lowered(kind, robot, gains, box, ranges, lowering)
+        law, accuracy = _lowered(kind, robot, gains, box, ranges, lowering, hold_seconds)
     except FixedPointError as error:
         # A value of the law outside int32 in every format: the declared ranges are too wide.
         named = [k for k in limits.RANGE_OPTIONS if k in given]
@@ -196,7 +210,11 @@ def export_fixed(
             f"{named[0]} {limits.shown(given[named[0]])}: {text}; expected narrower ranges"
         ) from None
     limits.check_design_parameters(law)
-    limits.check_accuracy(accuracy.worst, robot.voltage_limit, given, what=accuracy.worst_name)
+    # Gross per-sample errors refuse the ranges; the drift over the declared hold warns (it
+    # is the declared duration's, and the header and the command line state it).
+    sample = accuracy.figures(held=False)
+    worst = max(sample, key=lambda name: sample[name])
+    limits.check_accuracy(sample[worst], robot.voltage_limit, given, what=worst)
     directory = Path(out_dir)
     if directory.exists() and not directory.is_dir():
         raise InputFileError(f"out directory {str(directory)!r} is a file; expected a directory")
@@ -241,8 +259,8 @@ def export_fixed(
 
 FAST_SHARE = 0.6
 """The fast lowering (15-bit constants where they save multiplies) is kept while its
-measured error (:attr:`~.accuracy.Accuracy.worst`: per sample, of the next state and over
-30-sample sequences) is at most this share of
+measured error (:attr:`~.accuracy.Accuracy.worst`: per sample, of the next state, over
+30-sample sequences and the drift over the declared hold) is at most this share of
 the target: over the sweep of robots, 400,000 inputs found at most 1.18 times the
 maximum of 50,000."""
 
@@ -254,25 +272,101 @@ def _lowered(
     box: OperatingRange,
     parameters: ParameterBox | None,
     lowering: str = "auto",
+    hold_seconds: float = HOLD_SECONDS,
 ) -> tuple[FixedLaw, Accuracy]:
     """The fast lowering if it is accurate enough, else the more accurate of it and the
-    precise one (:func:`~.law.fixed_law`), with its measured accuracy; or the one asked."""
-    if lowering == "precise":
-        law = fixed_law(kind, robot, gains, box, parameters=parameters, precise=True)  # type: ignore[arg-type]
-        return law, measure(law, robot, gains)
-    fast = fixed_law(kind, robot, gains, box, parameters=parameters)  # type: ignore[arg-type]
-    measured = measure(fast, robot, gains)
-    if lowering == "fast" or measured.worst <= FAST_SHARE * accuracy_module.VOLTAGE_TARGET:
-        return fast, measured
-    precise = fixed_law(
-        kind,  # type: ignore[arg-type]
-        robot,
-        gains,
-        box,
-        parameters=parameters,
-        precise=True,
-    )
-    measured_precise = measure(precise, robot, gains)
+    precise one (:func:`~.law.fixed_law`), with its measured accuracy; or the one asked.
+
+    ``auto`` measures the fast lowering's drift under held inputs first: where that alone
+    is above :data:`FAST_SHARE` of the target, its other figures are measured only if the
+    precise lowering does no better than that drift.
+    """
+    case = (kind, robot, gains, box, parameters)
+    if lowering in ("precise", "fast"):
+        return _measured(*case, lowering == "precise", hold_seconds)
+    limit = FAST_SHARE * accuracy_module.VOLTAGE_TARGET
+    drift = _held_law(*case, False, hold_seconds)[1].voltage
+    if drift <= limit:
+        fast, measured = _measured(*case, False, hold_seconds)
+        if measured.worst <= limit:
+            return fast, measured
+    precise, measured_precise = _measured(*case, True, hold_seconds)
+    if measured_precise.worst < drift:
+        return precise, measured_precise
+    fast, measured = _measured(*case, False, hold_seconds)
     if measured_precise.worst < measured.worst:
         return precise, measured_precise
     return fast, measured
+
+
+_CACHE: dict[str, object] = {}
+"""Lowered laws, their drifts and measurements by what determines them (:func:`_measured`,
+:func:`_held_law`): the measurements are deterministic (seeded) and take seconds; a
+process that exports one law again (a test suite, a design re-run) measures it once."""
+
+_CACHE_KEEP = 64
+"""Most entries :data:`_CACHE` keeps (the oldest go first)."""
+
+_HOLD_ENGINE = "auto"
+"""The engine of :func:`.hold.measure_hold` (``auto``: the law's C where ``cc`` is on
+PATH, else the model); tests set ``model`` to compare."""
+
+
+def _cached(key: tuple[object, ...], make: Callable[[], _T]) -> _T:
+    text = repr((*key, _HOLD_ENGINE))
+    if text not in _CACHE:
+        while len(_CACHE) >= _CACHE_KEEP:
+            del _CACHE[next(iter(_CACHE))]
+        _CACHE[text] = make()
+    return _CACHE[text]  # type: ignore[return-value]
+
+
+def _held_law(
+    kind: str,
+    robot: RobotParams,
+    gains: Gains,
+    box: OperatingRange,
+    parameters: ParameterBox | None,
+    precise: bool,
+    hold_seconds: float,
+) -> tuple[FixedLaw, Hold]:
+    """The lowered law and its drift over ``hold_seconds`` of held inputs (:func:`_hold`)."""
+    law = _cached(
+        ("law", kind, robot, gains, box, parameters, precise),
+        lambda: fixed_law(kind, robot, gains, box, parameters=parameters, precise=precise),  # type: ignore[arg-type]
+    )
+    key = ("hold", kind, robot, gains, box, parameters, precise, hold_seconds)
+    return law, _cached(key, lambda: _hold(law, robot, gains, hold_seconds))
+
+
+def _measured(
+    kind: str,
+    robot: RobotParams,
+    gains: Gains,
+    box: OperatingRange,
+    parameters: ParameterBox | None,
+    precise: bool,
+    hold_seconds: float,
+) -> tuple[FixedLaw, Accuracy]:
+    """The lowered law and its :class:`~.accuracy.Accuracy`, the drift over ``hold_seconds``
+    of held inputs included."""
+    law, hold = _held_law(kind, robot, gains, box, parameters, precise, hold_seconds)
+    key = ("accuracy", kind, robot, gains, box, parameters, precise)
+    accuracy = _cached(key, lambda: measure(law, robot, gains, held=False))
+    return law, with_hold(accuracy, hold)
+
+
+def _hold(law: FixedLaw, robot: RobotParams, gains: Gains, seconds: float) -> Hold:
+    """The drift of ``law`` over ``seconds`` of held inputs, run in the law's own C (written
+    to a temporary folder with its header) where a compiler is found."""
+    api = "omni_hold"
+    with tempfile.TemporaryDirectory(prefix="omni-fixed-hold-") as folder:
+        directory = Path(folder)
+        header = fixed_header_text(
+            law, api=api, provenance=[], sample_time=gains.sample_time, accuracy=None
+        )
+        (directory / f"{api}.h").write_text(header)
+        (directory / f"{api}.c").write_text(fixed_source_text(law, api=api, provenance=[]))
+        return measure_hold(
+            law, robot, gains, seconds=seconds, source=directory, api=api, engine=_HOLD_ENGINE
+        )

@@ -91,21 +91,30 @@ def _saturation_line(law: FixedLaw) -> str:
     return "sat(s/Phi): s (1/Phi) formed exactly in int64, compared with +-1 before any shift."
 
 
-def _accuracy_lines(law: FixedLaw, accuracy: Accuracy) -> list[str]:
+def _accuracy_lines(law: FixedLaw, accuracy: Accuracy | None) -> list[str]:
     products = (
         "exact products (the 15-bit constants of the fast lowering cost too much here)"
         if law.precise
         else "fast products (some constants cut to 15 bits where the error allows)"
     )
+    if accuracy is None:
+        return [f"Accuracy: not measured; {products}."]
     verdict = "below" if accuracy.meets_target else "ABOVE (narrow the declared ranges)"
     return [
         f"Accuracy (measured on random inputs, not proven): {accuracy.line()};",
-        f"{verdict} the {VOLTAGE_TARGET * 1e3:g} mV target on these inputs; {products}.",
+        f"{verdict} the {VOLTAGE_TARGET * 1e3:g} mV target on these inputs, the drift over"
+        f" {accuracy.held_seconds:g} s of held inputs included (omni-toolbox export",
+        f"--hold-duration declares another duration); {products}.",
     ]
 
 
 def fixed_header_text(
-    law: FixedLaw, *, api: str, provenance: list[str], sample_time: float, accuracy: Accuracy
+    law: FixedLaw,
+    *,
+    api: str,
+    provenance: list[str],
+    sample_time: float,
+    accuracy: Accuracy | None,
 ) -> str:
     """``<api>.h`` of the fixed-point export."""
     m = api.upper()

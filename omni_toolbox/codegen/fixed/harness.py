@@ -71,6 +71,26 @@ void {api}_test_reset(long n, const int64_t *x, const int32_t *pose, const int32
     save(&st, x0 + {macro}_N_STATE * i);
   }}
 }}
+
+/* Held inputs: each row from its state x for `checks` x `every` steps, the state saved
+   after every `every` steps into x_out (row-major: row, checkpoint, element). */
+void {api}_test_held(long n, long checks, long every, const int64_t *x, const int32_t *pose,
+    const int32_t *vel, const int32_t *ref, const int32_t *p, int32_t *status,
+    int64_t *x_out) {{
+  long i, c, k;
+  int32_t voltage[{macro}_N_WHEELS], s[3];
+  for (i = 0; i < n; ++i) {{
+    {api}_state st = {macro}_STATE_INIT;
+    load(&st, x + {macro}_N_STATE * i);
+    status[i] = {set_p}
+    for (c = 0; c < checks; ++c) {{
+      for (k = 0; k < every && status[i] == {macro}_OK; ++k) {{
+        status[i] = {api}_step(&st, pose + 3 * i, vel + 3 * i, ref + 9 * i, voltage, s);
+      }}
+      save(&st, x_out + {macro}_N_STATE * (i * checks + c));
+    }}
+  }}
+}}
 {setup}"""
 
 _SET_P = "p != 0 ? {api}_set_parameters(&st, p + {macro}_N_PARAMETERS * i) : {macro}_OK;"
@@ -151,6 +171,38 @@ class CompiledFixed:
             _pointer(x_next),
         )
         return (status.astype(np.int64), voltage.astype(np.int64), s.astype(np.int64), x_next)
+
+    def held(
+        self,
+        x: IntArray,
+        pose: IntArray,
+        velocity: IntArray,
+        ref: IntArray,
+        p: IntArray | None,
+        *,
+        checks: int,
+        every: int,
+    ) -> tuple[IntArray, IntArray]:
+        """Each row's inputs held for ``checks * every`` steps from its state ``x``:
+        ``(status, states)``, ``states[i, c]`` the state after ``(c + 1) every`` steps (the
+        last status of the row; a row whose step refused stops there)."""
+        n = len(pose)
+        rows = self._parameters(p, n)
+        x64 = np.ascontiguousarray(x, dtype=np.int64)
+        args = [np.ascontiguousarray(a, dtype=np.int32) for a in (pose, velocity, ref)]
+        status = np.zeros(n, dtype=np.int32)
+        states = np.zeros((n, checks, self.n_state), dtype=np.int64)
+        getattr(self.library, f"{self.api}_test_held")(
+            ctypes.c_long(n),
+            ctypes.c_long(checks),
+            ctypes.c_long(every),
+            _pointer(x64),
+            *(_pointer(a) for a in args),
+            _null_or(rows),
+            _pointer(status),
+            _pointer(states),
+        )
+        return status.astype(np.int64), states
 
     def reset(
         self,

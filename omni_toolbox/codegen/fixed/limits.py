@@ -67,6 +67,7 @@ RANGE_OPTIONS: Mapping[str, str] = {
     "velocity_range": "--velocity-range",
     "acceleration_range": "--acceleration-range",
     "parameter_range": "--parameter-range",
+    "hold_seconds": "--hold-duration",
 }
 """The keyword of each range -> its option of ``omni-toolbox export``."""
 
