@@ -37,12 +37,19 @@ def run() -> list[Row]:
     )  # fmt: skip
     scratch = Path(tempfile.mkdtemp(prefix="omni-bench-identify-"))
     try:
-        logs, paths = [], []
+        logs, paths, with_currents = [], [], []
         for seed in (1, 2):
             excitation = design_excitation(guess, duration=20.0, seed=seed)
             log, counts = play(
                 excitation.t, excitation.voltage, robot=true, sensing="encoder", seed=seed,
                 disturbances=[WheelFriction(coulomb=0.3)], name=f"log{seed}",
+            )  # fmt: skip
+            with_currents.append(
+                play(
+                    excitation.t, excitation.voltage, robot=true, sensing="encoder", seed=seed,
+                    disturbances=[WheelFriction(coulomb=0.3, viscous=8.0)], name=f"log{seed}",
+                    with_currents=True,
+                )[0]
             )  # fmt: skip
             path = scratch / f"log{seed}.csv"
             write_log(path, log.t, log.voltage, counts=counts)
@@ -50,6 +57,9 @@ def run() -> list[Row]:
             paths.append(str(path))
         guess.to_toml(scratch / "guess.toml")
         library = median_seconds(lambda: identify(logs, robot=guess, fix={"mass": 3.5}), repeat=3)
+        viscous = median_seconds(
+            lambda: identify(with_currents, robot=guess, friction="viscous"), repeat=3
+        )
         command = [
             sys.executable, "-c", _ENTRY, "identify", *paths, "--robot",
             str(scratch / "guess.toml"), "--fix", "mass=3.5", "--out", str(scratch / "id.toml"),
@@ -64,6 +74,7 @@ def run() -> list[Row]:
         shutil.rmtree(scratch, ignore_errors=True)
     return [
         Row("identify(), two 20-s 1-kHz logs, --fix mass", library, "s"),
+        Row("identify(), the same logs with currents, --friction viscous", viscous, "s"),
         Row(
             "omni-toolbox identify, two 20-s 1-kHz logs (process)",
             cli,

@@ -19,7 +19,7 @@ formed everywhere, with the voltage clipped as the model clips it).
 Uncertainty (a two-step estimator): the regression's own covariance is the
 sandwich with the Bartlett long-run covariance of its scores (any colour in the
 current noise), plus the share of the fitted model vector ``beta`` through the
-simulated wheel speeds and ``d``, by the delta method (central differences of
+simulated wheel speeds and ``d``, by the delta method (forward differences of
 the whole regression in each fitted entry of ``beta``); the current noise is
 taken independent of the encoders', so the two steps' scores are uncorrelated.
 The initial velocities' share is left out (it decays within the first time
@@ -138,17 +138,14 @@ def fit_currents(
     else:
         to_logs = np.array([[1.0 / float(coefficients[0])]])
     covariance = to_logs @ own @ to_logs.T
-    # The fitted model vector's share: central differences in each fitted entry.
+    # The fitted model vector's share: forward differences in each fitted entry.
     gradient = np.zeros((len(values), len(fit.beta)))
     for j in np.flatnonzero(np.asarray(fit.free)):
-        moved = []
-        for sign in (1.0, -1.0):
-            beta = fit.beta.copy()
-            beta[j] += sign * _STEP
-            sims = simulate_logs(logs, robot, beta, fit.initial_velocity)
-            c, *_ = _regression(logs, robot, sims, math.exp(float(beta[2])), viscous)
-            moved.append(_logs_of(c, viscous))
-        gradient[:, j] = (moved[0] - moved[1]) / (2 * _STEP)
+        beta = fit.beta.copy()
+        beta[j] += _STEP
+        sims = simulate_logs(logs, robot, beta, fit.initial_velocity)
+        c, *_ = _regression(logs, robot, sims, math.exp(float(beta[2])), viscous)
+        gradient[:, j] = (_logs_of(c, viscous) - values) / _STEP
     cross = gradient @ fit.covariance
     covariance = covariance + cross @ gradient.T
     return CurrentFit(
