@@ -60,7 +60,10 @@ class RunningApp:
             env=env,
         )
         self._lines: queue.Queue[str] = queue.Queue()
+        self._errors: list[str] = []
         threading.Thread(target=self._read, daemon=True).start()
+        self._error_reader = threading.Thread(target=self._read_errors, daemon=True)
+        self._error_reader.start()
         try:
             line = self._lines.get(timeout=start_timeout)
         except queue.Empty:
@@ -79,6 +82,11 @@ class RunningApp:
         for line in self.process.stdout:
             self._lines.put(line)
 
+    def _read_errors(self) -> None:
+        assert self.process.stderr is not None
+        for line in self.process.stderr:
+            self._errors.append(line)
+
     def stop(self, number: int = signal.SIGTERM, timeout: float = 10.0) -> tuple[int, str, float]:
         """Send ``number``; return the exit status, the stderr text and the seconds it took."""
         start = time.perf_counter()
@@ -90,8 +98,9 @@ class RunningApp:
             self.process.kill()
             self.process.wait()
         seconds = time.perf_counter() - start
-        stderr = self.process.stderr.read() if self.process.stderr else ""
-        return self.process.returncode, stderr, seconds
+        # A process left behind holding stderr would keep it open: wait a little only.
+        self._error_reader.join(timeout=3.0)
+        return self.process.returncode, "".join(self._errors), seconds
 
     def __enter__(self) -> RunningApp:
         return self
@@ -209,8 +218,7 @@ class PageDriver:
         from selenium.webdriver.common.keys import Keys
 
         field = self.element(css_class, "input")
-        field.send_keys(Keys.CONTROL, "a")
-        field.send_keys(Keys.BACKSPACE)
+        self.script("arguments[0].value = '';", field)  # typed over, as a person selects all
         field.send_keys(text, Keys.ENTER)
 
     def click(self, css_class: str) -> None:

@@ -20,6 +20,8 @@ from __future__ import annotations
 import os
 import signal
 import tempfile
+import threading
+import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,9 +50,25 @@ __all__ = [
 
 
 def worker_init() -> None:
-    """Worker processes ignore Ctrl-C (the server stops them) and import the design code."""
+    """Worker processes ignore Ctrl-C (the server stops them), end on SIGTERM and with the
+    server, and import the design code.
+
+    A thread checks every 0.2 s that the server process is still this worker's parent
+    and ends the worker at once when it is not (the server was killed), so that no worker
+    outlives it.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # The program's start-up handler (omni_toolbox._startup) would say the command's line.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     warnings.simplefilter("ignore")
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.2)
+        os._exit(0)
+
+    threading.Thread(target=watch, daemon=True).start()
     import design.tune  # noqa: F401
 
 

@@ -23,6 +23,7 @@ import itertools
 import multiprocessing
 import sys
 import threading
+import time
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Iterable
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -211,13 +212,21 @@ class Service:
             self._closed = True
             for lane in self._lanes.values():
                 lane.queue.clear()
+        processes = []
+        managers = []
         for lane in self._lanes.values():
-            processes = list(getattr(lane.pool, "_processes", {}).values())
+            processes += list(getattr(lane.pool, "_processes", {}).values())
+            managers.append(getattr(lane.pool, "_executor_manager_thread", None))
             lane.pool.shutdown(wait=False, cancel_futures=True)
-            for process in processes:
-                if process.is_alive():
-                    process.terminate()
-            for process in processes:
-                process.join(timeout=0.5)
-                if process.is_alive():
-                    process.kill()
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+        end = time.monotonic() + 0.5
+        for process in processes:
+            process.join(timeout=max(0.0, end - time.monotonic()))
+            if process.is_alive():
+                process.kill()
+        end = time.monotonic() + 0.3  # their threads end once the processes are gone
+        for thread in managers:
+            if thread is not None:
+                thread.join(timeout=max(0.0, end - time.monotonic()))
