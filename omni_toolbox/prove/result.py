@@ -82,14 +82,20 @@ class ProofResult:
         return head + "NOT PROVEN: " + "; ".join(reasons) + f" ({self.seconds:.0f} s)"
 
     def format(self) -> str:
-        """The report: settings, a line per function, the alarms, the verdict."""
+        """The report: settings, a line per function, the alarms, the verdict.
+
+        The driver's ``main`` is shown as ``contract (driver)``: its properties are the
+        status assertions after each call; its helper ``fc_any`` is left out."""
         lines = [f"Frama-C: {self.settings}"]
-        width = max((len(f.function) for f in self.functions), default=8)
-        for f in self.functions:
+        shown = [f for f in self.functions if f.function != "fc_any"]
+        names = {
+            f.function: "contract (driver)" if f.function == "main" else f.function for f in shown
+        }
+        width = max((len(n) for n in names.values()), default=8)
+        for f in shown:
             kinds = ", ".join(f"{kind} {count}" for kind, count in f.alarms) or "none"
-            lines.append(
-                f"  {f.function:<{width}}  {f.proven}/{f.total} properties valid; alarms: {kinds}"
-            )
+            valid = f"{f.proven}/{f.total} properties valid; " if f.total else ""
+            lines.append(f"  {names[f.function]:<{width}}  {valid}alarms: {kinds}")
         lines += [f"  alarm {a.format()}" for a in self.alarms]
         lines.append(self.verdict())
         return "\n".join(lines)
