@@ -30,7 +30,13 @@ from omni_toolbox.params import RobotParams
 from omni_toolbox.scenarios import Scenario
 from omni_toolbox.uncertainty import UncertaintySpec
 
-__all__ = ["build_setting"]
+__all__ = ["DEFAULT_MARGIN", "DEFAULT_SCENARIOS", "build_setting"]
+
+DEFAULT_MARGIN = 0.2
+"""``rho = (1 + margin) delta + eta``: 20 % above the bound."""
+
+DEFAULT_SCENARIOS = ("line", "circle")
+"""The paper's two scenarios (Section VI), from their initial poses."""
 
 
 def build_setting(

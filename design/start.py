@@ -18,7 +18,9 @@ The design chooses ``T_j`` (:func:`join_time`): the shortest on the grid
 what the certificate adds: the plants of the box, the loads and the feedback. The
 certificate (:mod:`design.sampled`) then runs over the whole shaped reference, the join
 included, from the robot's initial pose: it, not this rule, decides whether the design
-is certified.
+is certified. When it does not, :func:`design.tune.tune` tries the longer joins of the
+smaller shares :data:`JOIN_SHARES` (:func:`join_choices`) and keeps the first that
+certifies.
 """
 
 from __future__ import annotations
@@ -39,9 +41,11 @@ from omni_toolbox.trajectories import ShapedStart
 __all__ = [
     "JOIN_GRID_START",
     "JOIN_SHARE",
+    "JOIN_SHARES",
     "START_CHOICES",
     "Start",
     "feedforward_peak",
+    "join_choices",
     "join_time",
     "shaped_scenario",
     "start_scenarios",
@@ -52,6 +56,9 @@ START_CHOICES: tuple[Start, Start] = ("step", "shaped")
 
 JOIN_SHARE = 0.5
 """Most of the voltage limit the shaped reference's nominal feedforward may use."""
+
+JOIN_SHARES = (JOIN_SHARE, 0.35, 0.25)
+"""The shares tried in turn when the join of the first does not certify (longer joins)."""
 
 JOIN_GRID_START = 0.05
 """Shortest join time tried, s; the grid grows by 10 % per step."""
@@ -112,6 +119,23 @@ def join_time(robot: RobotParams, scenario: Scenario, share: float = JOIN_SHARE)
         f"{scenario.name}: no join within half the scenario ({longest:g} s) keeps the shaped "
         f"reference within {share:.0%} of the {robot.voltage_limit:g} V limit"
     )
+
+
+def join_choices(robot: RobotParams, scenarios: Sequence[Scenario]) -> list[tuple[float, ...]]:
+    """The join times of each share of :data:`JOIN_SHARES`, one per scenario, in turn.
+
+    A share no join can meet is left out; when none can, the first share's error is raised.
+    """
+    choices, first = [], None
+    for share in JOIN_SHARES:
+        try:
+            choices.append(tuple(join_time(robot, case, share) for case in scenarios))
+        except SpecError as error:
+            first = first or error
+    if not choices:
+        assert first is not None
+        raise first
+    return choices
 
 
 def start_scenarios(

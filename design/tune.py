@@ -52,7 +52,9 @@ loop checks of :mod:`design.loop_checks`, and the sampled-data and
 error-bound conflict of :mod:`design.bounds`. The velocity envelope that
 ``delta`` covers is described in :mod:`design.envelope`.
 
-Modules: this one chooses the bound; :mod:`design.setting` checks the options and
+Modules: this one assembles the design; :mod:`design.verdict` chooses the bound and
+answers whether a spec certifies; :mod:`design.start` the shaped start's join;
+:mod:`design.setting` checks the options and
 attaches the sampled proof (:mod:`design.sampled`); :mod:`design.candidate` carries one
 bound through steps 3-5; :mod:`design.axes` designs one axis;
 :mod:`design.record` holds what :func:`tune` returns (:class:`Design`);
@@ -63,11 +65,9 @@ error's transient; :mod:`design.loop_checks` the acceptance checks.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
-from design.candidate import Candidate, Setting, layer_candidate, voltage_candidate
 from design.envelope import (
     ScenarioLike,
     reference_acceleration_envelope,
@@ -79,11 +79,11 @@ from design.loop_checks import (
     MIN_PHASE_MARGIN_DEG,
 )
 from design.record import AxisDesign, BoundMethod, Design, spec_record
-from design.setting import build_setting
+from design.setting import DEFAULT_MARGIN, DEFAULT_SCENARIOS, build_setting
 from design.specs import PDSpec, PoleSpec
 from design.start import Start
 from design.transient import steady_residual
-from omni_toolbox.exceptions import SpecError
+from design.verdict import REMEDY, NotCertifiedError, certifies, choose_bound, joined_options
 from omni_toolbox.gains import DEFAULT_KAPPA, Gains
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import UncertaintySpec
@@ -106,34 +106,8 @@ __all__ = [
     "tune",
 ]
 
-DEFAULT_MARGIN = 0.2
-"""``rho = (1 + margin) delta + eta``: 20 % above the bound."""
-
 DEFAULT_SPEC = PoleSpec(omega_n=10.0, zeta=1.0)
 """``omega_n = 10 rad/s``, ``zeta = 1``: the spec of ``Gains.default()``."""
-
-DEFAULT_SCENARIOS = ("line", "circle")
-"""The paper's two scenarios (Section VI), from their initial poses."""
-
-REMEDY = (
-    "lower the bandwidth (--fastest finds the fastest that certifies), use a smaller "
-    "uncertainty box or loads, a higher voltage_limit, or allow saturation "
-    "(--allow-saturation: uncertified gains)"
-)
-"""What fixes a design whose drives saturate, as the refusal says it."""
-
-
-class NotCertifiedError(SpecError):
-    """:func:`tune` refused a design because it is not certified (the drives saturate, or the
-    proof does not apply); a spec the options refuse outright is a plain SpecError.
-
-    ``proof`` is False when the sampled proof does not apply at all (the layout, the
-    trajectory or the sample count), so that no other bandwidth can certify either.
-    """
-
-    def __init__(self, message: str, *, proof: bool = True) -> None:
-        super().__init__(message)
-        self.proof = proof
 
 
 def tune(
@@ -213,6 +187,17 @@ def tune(
         If the sample rate cannot honour the spec, or the design is not certified
         and ``allow_saturation`` is false (module docstring).
     """
+    if start == "shaped" and join_time is None:
+        join_time = joined_options(
+            spec,
+            dict(
+                robot=robot, uncertainty=uncertainty, sample_time=sample_time, alpha=alpha,
+                kappa=kappa, margin=margin, eta=eta, error_bound=error_bound,
+                velocity_envelope=velocity_envelope, voltage=voltage, bound=bound,
+                acceleration_envelope=acceleration_envelope, scenarios=scenarios,
+                start=start,
+            ),
+        )["join_time"]  # fmt: skip
     specs, setting = build_setting(
         robot,
         spec,
@@ -231,7 +216,7 @@ def tune(
         start=start,
         join_time=join_time,
     )
-    chosen, reason, rejected = _choose(setting, bound, allow_saturation)
+    chosen, reason, rejected = choose_bound(setting, bound, allow_saturation)
     record = spec_record(
         specs,
         sample_time,
@@ -276,94 +261,4 @@ def tune(
         initial_error=(initial[0], initial[1], initial[2]),
         steady_residual=(float(residual[0]), float(residual[1]), float(residual[2])),
         sampled=None if isinstance(setting.sampled, str) else setting.sampled,
-    )
-
-
-def certifies(spec: PDSpec | Sequence[PDSpec], **options: Any) -> tuple[bool, str]:
-    """Whether :func:`tune` with ``spec`` and ``options`` certifies, and the one-line reason.
-
-    Cheaper than :func:`tune` where the layer bound decides alone (``bound`` ``"auto"``
-    or ``"layer"``: the voltage bound, on the same proof with a larger ``Phi``, never
-    certifies where the layer bound does not); used by :func:`design.search.fastest`. A
-    spec the options refuse outright (:class:`~omni_toolbox.exceptions.SpecError`) does
-    not certify.
-    """
-    bound = options.get("bound", "auto")
-    try:
-        _, setting = build_setting(
-            options.get("robot"),
-            spec,
-            uncertainty=options.get("uncertainty"),
-            sample_time=options.get("sample_time", 1e-3),
-            alpha=options.get("alpha", 1.0),
-            kappa=options.get("kappa", DEFAULT_KAPPA),
-            margin=options.get("margin", DEFAULT_MARGIN),
-            eta=options.get("eta", 0.0),
-            error_bound=options.get("error_bound"),
-            velocity_envelope=options.get("velocity_envelope"),
-            voltage=options.get("voltage"),
-            bound=bound,
-            acceleration_envelope=options.get("acceleration_envelope"),
-            scenarios=options.get("scenarios", DEFAULT_SCENARIOS),
-            start=options.get("start", "step"),
-            join_time=options.get("join_time"),
-        )
-        if bound in ("auto", "layer") and not isinstance(setting.sampled, str):
-            # The layer bound certifies whenever any does (same proof, the smallest Phi).
-            certificate = layer_candidate(setting).certificate
-            return certificate.certified, certificate.reason
-        chosen, _, _ = _choose(setting, bound, allow_saturation=True)
-    except SpecError as error:
-        return False, str(error)
-    return chosen.certificate.certified, chosen.certificate.reason
-
-
-def _choose(
-    setting: Setting, bound: str, allow_saturation: bool
-) -> tuple[Candidate, str, list[tuple[str, str]]]:
-    """The candidate ``bound`` asks for (module docstring), why, and what was rejected."""
-    names = ["layer", "voltage"] if bound == "auto" else [bound]
-    builders = {"voltage": voltage_candidate, "layer": layer_candidate}
-    tried: list[Candidate] = []
-    rejected: list[tuple[str, str]] = []
-    for name in names:
-        try:
-            candidate = builders[name](setting)
-        except SpecError as error:
-            if bound != "auto":
-                raise
-            rejected.append((name, str(error)))
-            continue
-        if candidate.certificate.certified:
-            if bound != "auto":
-                return candidate, "given (--bound)", rejected
-            why = "auto: the first bound that certifies" + (
-                f" ({rejected[0][0]} bound not used: {rejected[0][1]})" if rejected else ""
-            )
-            return candidate, why, rejected
-        tried.append(candidate)
-        rejected.append((name, candidate.certificate.reason))
-    if not tried:
-        # auto and every bound failed outright: say why for each.
-        raise SpecError(_reasons(rejected))
-    # A bound whose own assumptions fail is no design at all: prefer those that only saturate.
-    best = min(tried, key=lambda c: (c.certificate.refused, max(c.need.voltage_needed)))
-    if not allow_saturation:
-        proof = not isinstance(setting.sampled, str)
-        remedy = REMEDY if proof else "--allow-saturation writes the design, not certified"
-        raise NotCertifiedError(f"{_reasons(rejected)}; {remedy}", proof=proof)
-    rejected = [(name, why) for name, why in rejected if name != best.bound]
-    why = (
-        "given (--bound), not certified"
-        if bound != "auto"
-        else "auto: no bound certifies; the one with the smaller voltage need"
-    )
-    return best, why, rejected
-
-
-def _reasons(rejected: list[tuple[str, str]]) -> str:
-    """Every rejected bound with its reason, on one line (``auto`` reports all it tried)."""
-    return "; ".join(
-        f"{name} bound {why}" if why.startswith("not certified") else f"{name} bound: {why}"
-        for name, why in rejected
     )
