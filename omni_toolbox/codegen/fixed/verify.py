@@ -33,9 +33,10 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.codegen.checks import Check, VerificationReport
-from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET, measure
+from omni_toolbox.codegen.fixed.accuracy import SEQUENCE_STEPS, VOLTAGE_TARGET, measure
 from omni_toolbox.codegen.fixed.export import FixedExportResult
 from omni_toolbox.codegen.fixed.harness import CompiledFixed, compile_fixed
+from omni_toolbox.codegen.fixed.hold import HOLD_SECONDS, measure_hold
 from omni_toolbox.codegen.fixed.inputs import (
     layer_inputs,
     operating_inputs,
@@ -169,7 +170,7 @@ def verify_fixed(
         )
         checks = [Check("cc -std=c99 -Wall -Wextra -Werror -pedantic -O2 (0 = ok)", 0.0, 0.0)]
         checks += _no_float_checks(result, build / "c.o")
-        accuracy = measure(law, result.robot, result.gains, samples=samples, seed=seed)
+        accuracy = measure(law, result.robot, result.gains, samples=samples, seed=seed, held=False)
         # The C on the very inputs (and parameter rows) the model was measured on.
         x, pose, velocity, ref = accuracy.inputs
         p_int = accuracy.parameters
@@ -201,6 +202,32 @@ def verify_fixed(
         )
         checks.append(
             Check("max |V_fixed - V_double|", accuracy.voltage, FIXED_LIMITS["voltage"], "V")
+        )
+        checks.append(
+            Check(
+                f"max |V_fixed - V_double| over {SEQUENCE_STEPS}-sample sequences",
+                accuracy.sequence_voltage,
+                FIXED_LIMITS["voltage"],
+                "V",
+            )
+        )
+        # The drift under a held input over the export's declared duration, in its own C.
+        held = measure_hold(
+            law,
+            result.robot,
+            result.gains,
+            seconds=result.accuracy.held_seconds or HOLD_SECONDS,
+            source=result.directory,
+            api=result.api,
+            engine="C",
+        )
+        checks.append(
+            Check(
+                f"drift over {held.seconds:g} s of held inputs (C, first order)",
+                held.voltage,
+                FIXED_LIMITS["voltage"],
+                "V",
+            )
         )
         if accuracy.s_over_phi is not None:
             checks.append(
