@@ -54,7 +54,8 @@ class CurrentFit:
     ``log_values`` is ``[ln(1/R_a)]`` or, with ``viscous``, ``[ln(1/R_a), ln(K_b N/R_w)]``;
     ``covariance`` its covariance (the fit's share included) and ``cross`` its
     covariance with the model vector ``beta`` (``(k, len(beta))``); ``residuals``
-    per log ``(N, n)``, A: logged minus modelled current.
+    per log ``(N, n)``, A: logged minus modelled current; ``coefficients`` ``a`` or
+    ``[a, b]`` and ``damping`` the motion's ``d`` they were regressed with.
     """
 
     log_values: Array
@@ -62,6 +63,25 @@ class CurrentFit:
     cross: Array
     residuals: tuple[Array, ...]
     viscous: bool
+    coefficients: Array
+    damping: float
+
+    def residual(self, log: Log, robot: RobotParams, sim: Simulation) -> Array:
+        """Logged minus modelled current of another log (a held-out one), ``(N, n)``, A."""
+        assert log.current is not None
+        regressor = _regressor(log, robot, sim, self.damping, self.viscous)
+        return np.asarray(log.current - regressor @ self.coefficients)
+
+
+def _regressor(
+    log: Log, robot: RobotParams, sim: Simulation, damping: float, viscous: bool
+) -> Array:
+    """``(N, n, k)``: ``u - d v`` (k = 1) or ``[u, -v]`` (k = 2, viscous), ``u`` clipped."""
+    rim = robot.wheel_radius * sim.wheel_speed
+    applied = np.clip(log.voltage, -robot.voltage_limit, robot.voltage_limit)
+    if viscous:
+        return np.stack([applied, -rim], axis=-1)
+    return (applied - damping * rim)[..., None]
 
 
 def _regression(
@@ -75,12 +95,7 @@ def _regression(
     regressors, targets, masks = [], [], []
     for log, sim in zip(logs, sims, strict=True):
         assert log.current is not None
-        rim = robot.wheel_radius * sim.wheel_speed
-        applied = np.clip(log.voltage, -robot.voltage_limit, robot.voltage_limit)
-        if viscous:
-            regressors.append(np.stack([applied, -rim], axis=-1))
-        else:
-            regressors.append((applied - damping * rim)[..., None])
+        regressors.append(_regressor(log, robot, sim, damping, viscous))
         targets.append(log.current)
         masks.append(np.abs(log.voltage) < 0.999 * robot.voltage_limit)
     x = np.concatenate([r[k] for r, k in zip(regressors, masks, strict=True)])
@@ -154,4 +169,6 @@ def fit_currents(
         cross=cross,
         residuals=tuple(residuals),
         viscous=viscous,
+        coefficients=coefficients,
+        damping=damping,
     )

@@ -261,6 +261,11 @@ def identify(
             for log, residual in zip(logs, currents_fit.residuals, strict=True)
         ]
         quantisers += [None] * len(logs)
+        for log, one in zip(validate, held, strict=True):
+            if log.current is not None:
+                residual = currents_fit.residual(log, robot, one.simulations[0])
+                entries.append((log.name, "validation", residual, log.voltage, "current"))
+                quantisers.append(None)
         if viscous:
             viscous_found = viscous_friction(fit, currents_fit, physical, groups, cov)
     return Identification(

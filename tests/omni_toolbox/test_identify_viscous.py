@@ -137,3 +137,22 @@ def test_viscous_in_the_json(viscous_logs: list[Log], tmp_path: Path) -> None:
         for wheel in entry["wheels"]
     }
     assert signals == {"wheel_angle", "current"}
+
+
+@pytest.mark.slow
+def test_held_out_currents_are_tested(viscous_logs: list[Log]) -> None:
+    """A held-out log's currents: its residual tests too, with the estimated parameters."""
+    result = identify(viscous_logs[:1], robot=GUESS, validate=viscous_logs[1:], friction="viscous")
+    held = [test for test in result.diagnostics.tests if test.role == "validation"]
+    assert sorted({test.quantity for test in held}) == ["current", "wheel_angle"]
+    assert len(held) == 6
+    assert result.diagnostics.verdict == "consistent", result.diagnostics.summary()
+    for test in held:
+        if test.quantity == "current":  # the sensor's white noise is what is left
+            assert test.rms == pytest.approx(NOISE, rel=0.1)
+    # Without the extension the held-out currents are a misfit too.
+    without = identify(viscous_logs[:1], robot=GUESS, validate=viscous_logs[1:])
+    assert any(
+        reason["role"] == "validation" and reason["signal"] == "current"
+        for reason in without.diagnostics.reasons
+    )
