@@ -118,3 +118,16 @@ def test_a_broken_generator_makes_the_proof_report_an_alarm(name: str, tmp_path:
     kinds = {(a.function, a.kind) for a in proof.alarms}
     assert ("omni_ismc_step", "signed_overflow") in kinds, proof.format()
     assert "NOT PROVEN" in proof.verdict()
+
+
+def test_one_pointer_rule_s_must_not_be_null(tmp_path: Path) -> None:
+    # The rule the README states: no argument may be NULL, s included; the fixed-point
+    # header says the same and its code no longer tests s (the float header already did).
+    fixed = export_fixed(ROBOT, GAINS, tmp_path / "fixed", kind="pid", lowering="fast")
+    header, source = fixed.header.read_text(), fixed.source.read_text()
+    assert "(none may be NULL,\n * s included)" in header and "s may be NULL" not in header
+    assert "s != 0" not in source and "s == 0" not in source
+    floating = export_controller(ROBOT, GAINS, tmp_path / "float", kind="pid", real="float")
+    assert "none may\n * be NULL" in floating.header.read_text()
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    assert "no argument may be NULL, `s` included" in readme

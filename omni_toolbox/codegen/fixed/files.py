@@ -155,8 +155,9 @@ def fixed_header_text(
         "",
         f"Sample time T_s = {sample_time:g} s ({m}_SAMPLE_TIME_US us): call *_step once every T_s.",
         "",
-        "Pointers: st, pose, velocity, ref and voltage must be valid and not overlap the",
-        "outputs; s may be NULL. The functions keep no static data (reentrant).",
+        "Pointers: st, pose, velocity, ref, voltage and s must be valid (none may be NULL,",
+        "s included) and the outputs must not overlap an input, each other or the state.",
+        "The functions keep no static data (reentrant).",
         "",
         "Status: every function returns 0 (" + m + "_OK) or a nonzero code below.",
     ]
@@ -284,10 +285,10 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         step_source["x"] = "st->acc[{}]"
     zero = [
         " ".join(f"voltage[{j}] = 0;" for j in range(n_wheels)),
-        "if (s != 0) { s[0] = 0; s[1] = 0; s[2] = 0; }",
+        "s[0] = 0; s[1] = 0; s[2] = 0;",
     ]
     store = [f"  voltage[{j}] = {{voltage{j}}};" for j in range(n_wheels)]
-    store += ["  if (s != 0) {", *(f"    s[{j}] = {{s{j}}};" for j in range(3)), "  }"]
+    store += [f"  s[{j}] = {{s{j}}};" for j in range(3)]
     store += [f"  st->acc[{j}] = {{x_next{j}}};" for j in range(3)]
     store += [f"  st->s0[{j - 3}] = {{x_next{j}}};" for j in range(3, n_state)]
     step = program_body(
