@@ -425,3 +425,61 @@ def test_a_bad_hold_duration_is_refused_before_writing(value: str, tmp_path: Pat
     assert len(errors) == 1 and errors[0] == result.stderr.splitlines()[-1]
     assert errors[0].startswith("error: --hold-duration must be a duration in (0, 600] s")
     assert not (tmp_path / "e").exists()
+
+
+# -- a campaign on export: what it found ------------------------------------------------------
+
+CAMPAIGN = [
+    (["--out", ""], "error: Invalid value for '--out': expected a folder name, got ''"),
+    (["--out="], "error: Invalid value for '--out': expected a folder name, got ''"),
+    (
+        ["--real", "fixed", "--error-range", "1_0,1,1"],
+        "error: --error-range must be 3 comma-separated numbers, got '1_0,1,1'",
+    ),
+    (
+        ["--real", "fixed", "--parameters", "vector", "--parameter-range", "nan"],
+        "error: --parameter-range must be a factor F in [1, 16], got nan",
+    ),
+    (
+        ["--real", "fixed", "--hold-duration", "1e-9"],
+        "error: --hold-duration 1e-09 s is shorter than one sample; expected at least the"
+        " sample time 0.001 s",
+    ),
+    (
+        ["--real", "float", "--hold-duration", "5"],
+        "error: --hold-duration applies to --real fixed only, got --real float",
+    ),
+]
+
+
+@pytest.mark.parametrize(("args", "start"), CAMPAIGN)
+def test_export_campaign_is_refused_in_one_line_writing_nothing(
+    args: list[str], start: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # an empty --out must not write into the current folder
+    extra = [] if any(a.startswith("--out") for a in args) else ["--out", "e"]
+    result = _export(*args, *extra)
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and errors[0] == result.stderr.splitlines()[-1]
+    assert errors[0].startswith(start), errors[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_pil_target_given_twice_runs_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    from omni_toolbox.app.cli import export as export_cli
+
+    seen: list[tuple[str, ...]] = []
+
+    def stop(result: object, targets: tuple[str, ...]):
+        seen.append(targets)
+        raise SystemExit(0)
+
+    monkeypatch.setattr("omni_toolbox.firmware.require_tools", lambda: None)
+    monkeypatch.setattr("omni_toolbox.firmware.run_pil", stop)
+    assert export_cli is not None
+    with CliRunner().isolated_filesystem():
+        result = _export("--pil", "cortex-m3", "--pil", "cortex-m3", "--out", "e")
+    assert result.exit_code == 0, result.output
+    assert seen == [("cortex-m3",)]

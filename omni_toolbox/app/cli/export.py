@@ -41,6 +41,13 @@ from omni_toolbox.gains import Gains
 __all__ = ["command"]
 
 
+def _named_folder(ctx: click.Context, param: click.Parameter, value: str) -> Path:
+    """``--out`` as a path, refusing an empty one (``Path('')`` is the current folder)."""
+    if not value:
+        raise click.BadParameter("expected a folder name, got ''", ctx=ctx, param=param)
+    return Path(value)
+
+
 def _under(out: Path, directory: Path, files: tuple[Path, ...]) -> dict[str, object]:
     """The path fields of an export into ``directory``, moved under ``out``, for ``replace``."""
     return {"directory": out, "files": tuple(out / path.relative_to(directory) for path in files)}
@@ -57,10 +64,11 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
 @gains_option("Gains TOML (omni-toolbox tune); default: the design defaults.")
 @click.option(
     "--out",
-    type=click.Path(path_type=Path),
+    type=click.Path(),
     metavar="DIRECTORY",
-    default=Path("export"),
+    default="export",
     show_default=True,
+    callback=lambda ctx, param, value: _named_folder(ctx, param, value),
     help="Export directory (created if missing).",
 )
 @click.option(
@@ -182,6 +190,7 @@ def command(
     force: bool,
 ) -> None:
     """Generate C code of the control law with CasADi; verify it."""
+    pil_targets = tuple(dict.fromkeys(pil_targets))  # a target given twice runs once
     from omni_toolbox.codegen import export_controller, verify_precisions
     from omni_toolbox.codegen.export import check_prefix
     from omni_toolbox.firmware import require_tools, run_pil

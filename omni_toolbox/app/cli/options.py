@@ -204,7 +204,8 @@ def float_list(name: str, text: str, count: int) -> tuple[float, ...]:
     from omni_toolbox.exceptions import SpecError
 
     try:
-        values = tuple(float(part) for part in text.split(","))
+        # Python's float() takes "1_000" as 1000: a typo here, not a number.
+        values = () if "_" in text else tuple(float(part) for part in text.split(","))
     except ValueError:
         values = ()
     if len(values) != count:

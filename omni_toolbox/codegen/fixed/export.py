@@ -164,7 +164,7 @@ def export_fixed(
         raise FixedPointError(f"lowering must be auto, fast or precise, got {lowering!r}")
     prefix = check_prefix(prefix)
     check_external_names(prefix, kind, parametric=parameters == "vector")
-    hold_seconds = check_hold_seconds(hold_seconds)
+    hold_seconds = check_hold_seconds(hold_seconds, gains.sample_time)
     box = operating_range(
         gains,
         pose=pose_range,

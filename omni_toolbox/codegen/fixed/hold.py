@@ -83,9 +83,10 @@ class Hold:
     engine: str
 
 
-def check_hold_seconds(seconds: object) -> float:
-    """``seconds`` if it is a duration in ``(0, MAX_HOLD_SECONDS]``; ParameterError led by
-    ``hold_seconds`` otherwise (the CLI names it ``--hold-duration``)."""
+def check_hold_seconds(seconds: object, sample_time: float | None = None) -> float:
+    """``seconds`` if it is a duration in ``(0, MAX_HOLD_SECONDS]`` (of at least one
+    ``sample_time`` where given); ParameterError led by ``hold_seconds`` otherwise (the CLI
+    names it ``--hold-duration``)."""
     try:
         value = float(seconds)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -93,6 +94,11 @@ def check_hold_seconds(seconds: object) -> float:
     if not 0.0 < value <= MAX_HOLD_SECONDS:
         raise ParameterError(
             f"hold_seconds must be a duration in (0, {MAX_HOLD_SECONDS:g}] s, got {seconds!r}"
+        )
+    if sample_time is not None and value < sample_time:
+        raise ParameterError(
+            f"hold_seconds {value:g} s is shorter than one sample; expected at least the"
+            f" sample time {sample_time:g} s"
         )
     return value
 

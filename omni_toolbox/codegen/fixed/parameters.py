@@ -254,7 +254,7 @@ def parameter_box(
     """
     if not (math.isfinite(factor) and 1.0 <= factor <= _MAX_FACTOR):
         raise ParameterError(
-            f"parameter range must be a factor F in [1, {_MAX_FACTOR:g}], got {factor!r}"
+            f"parameter_range must be a factor F in [1, {_MAX_FACTOR:g}], got {factor!r}"
         )
     values = tuple(float(v) for v in laws.law_parameters(robot, gains))
     used = parametric_functions(kind, robot.wheel_angles).used() | {_SAMPLE_TIME}
