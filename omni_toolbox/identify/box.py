@@ -16,7 +16,11 @@ the load bounds ``force`` (N) and ``torque`` (N m).
 * ``wheel_radius`` is 0: the fit took the geometry as exact.
 * ``force`` and ``torque`` bound the Coulomb friction of the wheels, at the
   upper ends of their intervals, as world loads: the largest ``|sum_i s_i F_i
-  (cos d_i, sin d_i)|`` over the signs ``s_i`` and ``L sum_i F_i``. Without a
+  (cos d_i, sin d_i)|`` over the signs ``s_i`` and ``L sum_i F_i``. With
+  ``--friction viscous`` each ``F_i`` also carries the viscous friction ``c |v|``
+  at the upper end of ``c``'s interval, ``|v|`` bounded by the no-load rim speed
+  ``voltage_limit R_w / (K_b N)`` (a rim driven within the voltage limit and
+  braked by friction turns no faster); the written robot has no viscous term. Without a
   known mass the friction is in the written robot's units (``e_i g`` with its
   force gain ``g``), which is what the box needs: the same acceleration.
 
@@ -99,6 +103,20 @@ def uncertainty_box(result: Identification) -> tuple[dict[str, float], list[str]
             box[name] = _CAP
     gain = robot.force_gain
     upper = np.array([max(high, 0.0) * gain for _, _, high in result.coulomb_voltage])
+    viscous = result.viscous_friction
+    if viscous is not None:  # c v at each rim, |v| below the no-load rim speed
+        high = max(float(viscous["voltage_per_rim_speed_ci95"][1]), 0.0)
+        no_load = (
+            robot.voltage_limit
+            * robot.wheel_radius
+            / (float(robot.back_emf_constant or robot.torque_constant) * robot.gear_ratio)
+        )
+        upper = upper + high * gain * no_load
+        notes.append(
+            f"viscous rim friction (up to {high * gain:.4g} N s/m) bounded as a load of "
+            f"{high * gain * no_load:.4g} N per wheel: at most the no-load rim speed "
+            f"{no_load:.3g} m/s (the written robot has no viscous term)"
+        )
     angles = np.asarray(robot.wheel_angles)
     directions = np.column_stack([np.cos(angles), np.sin(angles)])
     force = 0.0

@@ -48,6 +48,12 @@ def robot_text(result: Identification) -> str:
     if diagnostics.misfit:
         header.append("# " + diagnostics.summary())
         header.append(f"# {MISFIT_NOTE}")
+    if result.viscous_friction is not None:
+        header.append(
+            "# viscous rim friction identified (not in this file: eq. (9) has no such term): "
+            f"{result.viscous_friction['voltage_per_rim_speed']:.6g} V s/m per rim speed; "
+            "the --uncertainty-out box carries it as a load"
+        )
     return "\n".join(header) + "\n" + tomli_w.dumps(result.robot.to_dict())
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -123,11 +124,25 @@ def test_viscous_in_the_json(viscous_logs: list[Log], tmp_path: Path) -> None:
         paths.append(str(path))
     guess = tmp_path / "guess.toml"
     GUESS.to_toml(guess)
+    box = tmp_path / "box.toml"
+    robot = tmp_path / "id.toml"
     result = CliRunner().invoke(
-        cli, ["identify", *paths, "--robot", str(guess), "--friction", "viscous", "--json"]
-    )
+        cli,
+        [
+            "identify", *paths, "--robot", str(guess), "--friction", "viscous", "--json",
+            "--uncertainty-out", str(box), "--out", str(robot),
+        ],
+    )  # fmt: skip
     assert result.exit_code == 0, result.output
     report = json.loads(result.output)
+    # The box carries c |v| at each rim as a load, |v| within the no-load rim speed.
+    loads = tomllib.loads(box.read_text())
+    no_load = (
+        TRUTH.voltage_limit * TRUTH.wheel_radius / (TRUTH.back_emf_constant * TRUTH.gear_ratio)
+    )
+    per_wheel = VISCOUS * no_load + TRUTH.coulomb
+    assert loads["torque"] == pytest.approx(TRUTH.body_radius * 3 * per_wheel, rel=0.03)
+    assert "viscous rim friction identified" in robot.read_text()
     assert report["diagnostics"]["verdict"] == "consistent"
     assert report["viscous_friction"]["unit"] == "N s/m"
     assert report["viscous_friction"]["value"] == pytest.approx(VISCOUS, rel=0.1)
