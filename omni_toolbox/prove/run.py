@@ -90,9 +90,10 @@ def _run(command: list[str], cwd: Path) -> str:
     return output
 
 
-def _read_report(path: Path, source: Path, driver: Path) -> list[dict[str, str]]:
-    """The report's rows of the export's source and the driver (not Frama-C's library)."""
-    names = {source.name, driver.name}
+def _read_report(path: Path, info: ExportInfo, driver: Path) -> list[dict[str, str]]:
+    """The report's rows of the export (source, and the header's contracts) and the driver
+    (not Frama-C's library)."""
+    names = {info.source.name, info.header.name, driver.name}
     with path.open(encoding="utf-8", newline="") as stream:
         rows = list(csv.DictReader(stream, delimiter="\t"))
     return [row for row in rows if row.get("file") in names]
@@ -151,7 +152,7 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
             str(report),
         ]
         output = _run(command, work)
-        rows = _read_report(report, info.source, driver)
+        rows = _read_report(report, info, driver)
     seconds = time.monotonic() - start
     exported = [info.api + "_reset", info.api + "_step"]
     if info.parameters:

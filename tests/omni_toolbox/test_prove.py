@@ -80,9 +80,12 @@ def test_fixed_baked_export_is_proven_free_of_alarms(fixed_export: Path) -> None
     assert proof.alarms == () and proof.passed, proof.format()
     api = proof.api
     assert set(proof.reached) == {f"{api}_reset", f"{api}_step"} and proof.missing == ()
-    driver = {f.function: f for f in proof.functions}["main"]
+    functions = {f.function: f for f in proof.functions}
     # the two status assertions of the step and Frama_C_interval's precondition
-    assert (driver.proven, driver.total) == (3, 3)
+    assert (functions["main"].proven, functions["main"].total) == (3, 3)
+    # the header's ACSL contract of the step: refused and within_limit, both valid
+    assert (functions[f"{api}_step"].proven, functions[f"{api}_step"].total) == (2, 2)
+    assert "ensures refused:" in (fixed_export / f"{api}.h").read_text()
     assert "-eva-precision 1" in proof.settings
     assert proof.verdict().startswith(f"proof of {api} (fixed): PROVEN: 0 alarms")
     assert proof.to_dict()["passed"] is True

@@ -11,7 +11,7 @@ from __future__ import annotations
 from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET, Accuracy
 from omni_toolbox.codegen.fixed.emit import node_table, program_body
-from omni_toolbox.codegen.fixed.helpers import mul_helpers, sincos_text
+from omni_toolbox.codegen.fixed.helpers import mul_helpers, sincos_text, status_contract
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.codegen.fixed.parameter_text import (
     derive_text,
@@ -226,6 +226,9 @@ def fixed_header_text(
         + f"int {api}_reset({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"
         + "    const int32_t ref[9]);\n\n"
         + "/* One sample: the voltages and s at this sample, then the integral advances. */\n"
+        + status_contract(
+            m, len(law.step.outputs["voltage"]), round(law.voltage_limit * 2**law.voltage_frac)
+        )
         + f"int {api}_step({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"
         + f"    const int32_t ref[9], int32_t voltage[{m}_N_WHEELS], int32_t s[3]);\n\n"
         + (

@@ -178,3 +178,19 @@ def sincos_text(table_bits: int = trig.SEGMENT_BITS) -> str:
         + "  }\n"
         + "}\n"
     )
+
+
+def status_contract(macro: str, wheels: int, bound: int) -> str:
+    """The ACSL contract of ``<api>_step``'s status, for the header (a C compiler reads a
+    comment): a nonzero status leaves every voltage and ``s`` at 0; status 0 gives voltages
+    within ``+-bound`` (the voltage limit in the voltage's Q format). ``omni-toolbox export
+    --prove`` (:mod:`omni_toolbox.prove`) has Frama-C Eva prove both at every call."""
+    zero = [f"voltage[{i}] == 0" for i in range(wheels)] + [f"s[{i}] == 0" for i in range(3)]
+    within = [f"-{bound} <= voltage[{i}] <= {bound}" for i in range(wheels)]
+    join = "\n      && "
+    return (
+        "/* The status contract in ACSL (Frama-C; `omni-toolbox export --prove` proves it). */\n"
+        f"/*@ ensures refused: \\result != {macro}_OK\n      ==> {join.join(zero)};\n"
+        f"    ensures within_limit: \\result == {macro}_OK\n      ==> {join.join(within)};\n"
+        "*/\n"
+    )
