@@ -483,3 +483,24 @@ def test_a_pil_target_given_twice_runs_once(monkeypatch: pytest.MonkeyPatch) -> 
         result = _export("--pil", "cortex-m3", "--pil", "cortex-m3", "--out", "e")
     assert result.exit_code == 0, result.output
     assert seen == [("cortex-m3",)]
+
+
+@pytest.mark.parametrize(
+    ("args", "start"),
+    [
+        (["--out", ""], "error: Invalid value for '--out': expected a folder name, got ''"),
+        (["--scheduler", ""], "error: --scheduler must be a scheduler's address"),
+        (["--scheduler", "  "], "error: --scheduler must be a scheduler's address"),
+    ],
+)
+def test_robustness_campaign_is_refused_in_one_line_writing_nothing(
+    args: list[str], start: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # an empty --out wrote the campaign into the current folder
+    result = CliRunner().invoke(cli, ["robustness", "--samples", "2", *args])
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and errors[0].startswith(start), result.stderr
+    assert "simulating" not in result.output
+    assert list(tmp_path.iterdir()) == []

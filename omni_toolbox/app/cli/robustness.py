@@ -64,6 +64,15 @@ MAX_DURATION = 600.0
 OUTPUT_NAMES = ("robustness.png", "robustness.json")
 
 
+def _named_folder(ctx: click.Context, param: click.Parameter, value: str | None) -> Path | None:
+    """``--out`` as a path, refusing an empty one (``Path('')`` is the current folder)."""
+    if value is None:
+        return None
+    if not value:
+        raise click.BadParameter("expected a folder name, got ''", ctx=ctx, param=param)
+    return Path(value)
+
+
 @click.command("robustness")
 @click.option(
     "--samples",
@@ -116,8 +125,9 @@ OUTPUT_NAMES = ("robustness.png", "robustness.json")
 )
 @click.option(
     "--out",
-    type=click.Path(file_okay=False, path_type=Path),
+    type=click.Path(file_okay=False),
     default=None,
+    callback=lambda ctx, param, value: _named_folder(ctx, param, value),
     help="Write robustness.png (histograms) and robustness.json here.",
 )
 @force_option(writes="folder")
@@ -155,6 +165,10 @@ def command(
         raise ParameterError(
             f"--duration must be a number of seconds in (1, {MAX_DURATION:g}] (the last second "
             f"is the steady window), got {duration!r}"
+        )
+    if scheduler is not None and not scheduler.strip():
+        raise ParameterError(
+            f"--scheduler must be a scheduler's address (tcp://host:8786), got {scheduler!r}"
         )
     inputs = {"--robot": robot, "--uncertainty": uncertainty, "--gains": gains_path}
     check_paths_distinct(inputs, {"--out": out})
