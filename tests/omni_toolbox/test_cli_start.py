@@ -73,6 +73,21 @@ def test_simulate_replays_the_join_time_the_gains_record(tmp_path: Path) -> None
     assert float(peak.split()[-1]) < 2e-3
     code, _, stderr = _run("simulate", "--scenario", "line", "--gains", str(out))
     assert code == 0 and "certified for the shaped start; this run uses the step start" in stderr
+    code, _, stderr = _run(
+        "simulate",
+        "--scenario",
+        "line",
+        "--gains",
+        str(out),
+        "--start",
+        "shaped",
+        "--join-time",
+        "1.5",
+    )
+    assert (
+        code == 0
+        and f"certified for the join of {join:.3g} s on line; this run joins by 1.5 s" in stderr
+    )
 
 
 @pytest.mark.slow

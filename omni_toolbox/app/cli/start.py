@@ -18,7 +18,7 @@ import click
 
 from omni_toolbox.exceptions import SpecError
 
-__all__ = ["join_for", "parse_join_time", "start_options"]
+__all__ = ["join_for", "parse_join_time", "start_options", "started_case"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -126,6 +126,12 @@ def started_case(
         return case, notes
     join = join_for(name, spec, given)
     source = "given" if given is not None else "recorded in the gains"
+    recorded = join_for(name, spec, None)
+    if gains.certified and recorded is not None and join != recorded:
+        notes.append(
+            f"note: the gains are certified for the join of {recorded:.3g} s on {name}; this "
+            f"run joins by {join:.3g} s, which the certificate does not cover"
+        )
     if join is None:
         join, source = join_time(robot, case), "chosen by design.start"
     notes.append(
