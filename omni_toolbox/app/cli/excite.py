@@ -12,7 +12,9 @@ the robot file, not a link, a device or a folder; and an existing file is never
 replaced without ``--force`` (:func:`refuse_existing`: a profile cannot say who
 wrote it, so every existing file counts as the user's); it is written to a
 temporary name and renamed into place.
-At most :data:`MAX_SAMPLES` samples (``--duration`` times ``--sample-rate``).
+At least :data:`~omni_toolbox.identify.logs.MIN_SAMPLES` (200, the fewest a log for
+``identify`` may have) and at most :data:`MAX_SAMPLES` samples (``--duration`` times
+``--sample-rate``).
 """
 
 from __future__ import annotations
@@ -52,7 +54,12 @@ replace_option = click.option(
 
 @click.command("excite")
 @robot_option(help_text="Nominal robot (TOML): voltage limit and poles; default: built-in robot.")
-@click.option("--duration", type=float, required=True, help="Length of the profile, s.")
+@click.option(
+    "--duration",
+    type=float,
+    required=True,
+    help="Length of the profile, s (at least 200 samples at --sample-rate).",
+)
 @click.option(
     "--amplitude",
     type=float,
