@@ -32,6 +32,9 @@ status at once. That deadline is a thread, so it runs once a C call holding
 Python's lock returns (CasADi's longest take about 0.5 s); C code that never
 returns is beyond it. Any exception that ends a command after a signal
 was received, and a command that returns after one, give the same line and status.
+Before :func:`main` runs (the imports of click, NumPy, a subcommand's CasADi), the
+program's start has already made SIGINT and SIGTERM print that line and exit at once
+(:mod:`omni_toolbox._startup`, imported first by this module).
 """
 
 from __future__ import annotations
