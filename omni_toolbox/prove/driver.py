@@ -183,8 +183,12 @@ def driver_text(info: ExportInfo) -> str:
     bounds = ", ".join(f"{b}, -{b}" for b in info.state_bounds)
     clauses = " ".join(f"loop widen_hints st.acc[{k}], {bounds};" for k in range(3))
     hints = f"  /*@ {clauses} */\n" if bounds else ""
+    # With run-time parameters the analysis keeps the states of a refused p (ready 0) apart
+    # from those of an accepted one (run.py partitions on fc_ready, set after each call):
+    # joined, its intervals would give the accepted state the refused p's values.
+    mark = " fc_ready = st.ready;" if info.parameters else ""
     calls = [
-        f"    case 0: {api}_reset(&st, pose, velocity, ref); break;",
+        f"    case 0: {api}_reset(&st, pose, velocity, ref);{mark} break;",
         "    case 1:",
         f"      status = {api}_step(&st, pose, velocity, ref, voltage, s);",
         "      if (status != 0) {",
@@ -199,11 +203,11 @@ def driver_text(info: ExportInfo) -> str:
         calls += [
             "    case 2:",
             f"      fc_any(p, {macro}_N_PARAMETERS);",
-            f"      {api}_set_parameters(&st, p);",
+            f"      {api}_set_parameters(&st, p);{mark}",
             "      break;",
             "    case 3:  /* the header's other way: write st.p, then reset */",
             f"      fc_any(st.p, {macro}_N_PARAMETERS);",
-            f"      {api}_reset(&st, pose, velocity, ref);",
+            f"      {api}_reset(&st, pose, velocity, ref);{mark}",
             "      break;",
         ]
         cases = 4
@@ -211,11 +215,19 @@ def driver_text(info: ExportInfo) -> str:
     return (
         "/* Frama-C driver written by omni_toolbox.prove: the header's contract. */\n"
         f'#include "{info.header.name}"\n'
-        '#include "__fc_builtin.h"\n\n' + _fill(real) + "\nint main(void) {\n"
+        '#include "__fc_builtin.h"\n\n'
+        + _fill(real)
+        + (
+            "\nint fc_ready;  /* st.ready after the last call (Eva partitions on it) */\n"
+            if info.parameters
+            else ""
+        )
+        + "\nint main(void) {\n"
         f"  {api}_state st = {macro}_STATE_INIT;\n"
         f"  {real} pose[3], velocity[3], ref[9], voltage[{macro}_N_WHEELS], s[3];\n"
         + p_decl
         + "  int status;\n"
+        + ("  fc_ready = st.ready;\n" if info.parameters else "")
         + hints
         + "  while (Frama_C_nondet(0, 1)) {\n"
         "    fc_any(pose, 3);\n"

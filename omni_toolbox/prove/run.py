@@ -71,6 +71,12 @@ def _special_float(info: ExportInfo) -> tuple[str, ...]:
     return () if info.fixed else ("-warn-special-float", "none")
 
 
+def _partition(info: ExportInfo) -> tuple[str, ...]:
+    # Run-time parameters: the driver's fc_ready is st.ready after each call; keeping the
+    # states of each value apart keeps a refused p out of the accepted states' intervals.
+    return ("-eva-partition-value", "fc_ready") if info.parameters else ()
+
+
 def _run(command: list[str], cwd: Path) -> str:
     try:
         done = subprocess.run(
@@ -134,7 +140,7 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
         driver = work / "omni_prove_driver.c"
         driver.write_text(driver_text(info), encoding="utf-8")
         report = work / "report.csv"
-        settings = (*EVA_SETTINGS, *_special_float(info))
+        settings = (*EVA_SETTINGS, *_partition(info), *_special_float(info))
         command = [
             executable,
             "-machdep",

@@ -27,10 +27,13 @@ needs_frama_c = pytest.mark.skipif(
 )
 
 
-@pytest.fixture(scope="module", params=["ismc", "pid"])
+@pytest.fixture(
+    scope="module", params=[("ismc", "baked"), ("pid", "baked"), ("ismc", "vector")], ids=str
+)
 def fixed_export(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    directory = tmp_path_factory.mktemp(f"prove-{request.param}") / "export"
-    export_fixed(ROBOT, GAINS, directory, kind=request.param)
+    kind, parameters = request.param
+    directory = tmp_path_factory.mktemp(f"prove-{kind}-{parameters}") / "export"
+    export_fixed(ROBOT, GAINS, directory, kind=kind, parameters=parameters)
     return directory
 
 
@@ -79,7 +82,9 @@ def test_fixed_baked_export_is_proven_free_of_alarms(fixed_export: Path) -> None
     proof = prove_export(fixed_export)
     assert proof.alarms == () and proof.passed, proof.format()
     api = proof.api
-    assert set(proof.reached) == {f"{api}_reset", f"{api}_step"} and proof.missing == ()
+    vector = "set_parameters" in (fixed_export / f"{api}.h").read_text()
+    expected = {f"{api}_reset", f"{api}_step"} | ({f"{api}_set_parameters"} if vector else set())
+    assert set(proof.reached) == expected and proof.missing == ()
     functions = {f.function: f for f in proof.functions}
     # the two status assertions of the step and Frama_C_interval's precondition
     assert (functions["main"].proven, functions["main"].total) == (3, 3)
