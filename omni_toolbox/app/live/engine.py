@@ -51,13 +51,14 @@ __all__ = [
 
 def worker_init() -> None:
     """Worker processes ignore Ctrl-C (the server stops them), end on SIGTERM and with the
-    server, and import the design code.
+    server, run at a lower priority than the server, and import the design code.
 
     A thread checks every 0.2 s that the server process is still this worker's parent
     and ends the worker at once when it is not (the server was killed), so that no worker
     outlives it.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.nice(5)  # the server's own process answers the page first
     # The program's start-up handler (omni_toolbox._startup) would say the command's line.
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     warnings.simplefilter("ignore")

@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import html
 import math
+import time
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
@@ -217,6 +218,9 @@ class LivePage:
         self.command = Div(text="", name="command", width=820)
         self.detail = Div(text="", name="detail", width=820, styles={"color": "#555"})
         self.status = Div(text="", name="status", width=820, styles={"color": "#777"})
+        # The server's own time from a control's change to the design shown, ms (benchmark).
+        self.timing = Div(text="", name="timing", visible=False)
+        self._changed_at = time.perf_counter()
 
         self.wheels = ColumnDataSource({"wheel": [], "volts": [], "colour": []}, name="wheels")
         volts = _figure(
@@ -303,6 +307,7 @@ class LivePage:
             self.command,
             self.detail,
             self.status,
+            self.timing,
             row(volts, splane, zplane),
             self.loops,
             self.runs_title,
@@ -363,6 +368,7 @@ class LivePage:
         self._changed(attr, old, new)
 
     def _changed(self, attr: str, old: Any, new: Any) -> None:
+        self._changed_at = time.perf_counter()
         try:
             inputs = self._read()
         except FieldError as error:
@@ -445,7 +451,7 @@ class LivePage:
         certificate = design.certificate
         self.fix = None
         if not certificate.certified:
-            task = Task(("fix", inputs), engine.compute_fix, (inputs,))
+            task = Task(("fix", inputs), engine.compute_fix, (inputs,), lane="slow")
             found = self.service.request(
                 task, priority=2, callback=self._later(self._fix_arrived, inputs)
             )
@@ -466,6 +472,7 @@ class LivePage:
         self.poles_s.data = _poles(data["poles_continuous"])
         self.poles_z.data = _poles(data["poles_discrete"])
         self.loops.text = _loops_table(data)
+        self.timing.text = f"{(time.perf_counter() - self._changed_at) * 1e3:.1f}"
         self.run_scenario.options = _options(inputs.scenarios)
         if self.run_scenario.value not in inputs.scenarios:
             self.run_scenario.value = inputs.scenarios[0]
@@ -574,7 +581,9 @@ class LivePage:
     def _fastest(self) -> None:
         inputs = self.current
         self.fastest_text.text = "searching the bandwidth (tune --fastest) ..."
-        task = Task(("fastest", inputs.replace(level=0)), engine.compute_fastest, (inputs,))
+        task = Task(
+            ("fastest", inputs.replace(level=0)), engine.compute_fastest, (inputs,), lane="slow"
+        )
         result = self.service.request(
             task, priority=1, callback=self._later(self._fastest_arrived, inputs)
         )

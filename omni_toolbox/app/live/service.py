@@ -3,13 +3,14 @@
 One :class:`Service` serves every browser tab of a server. Work runs in worker
 processes (``spawn``; they ignore Ctrl-C and are stopped by :meth:`Service.close`):
 
-* the **design lane**, one process per usable core: the designs,
-  their fix commands, the simulations and ``--fastest``;
-* the **slow lane**, one process: the firmware figures and the saves that build C or run
-  the whole pipeline, so that they never hold up a design.
+* the **design lane**, one process per usable core: the designs and the simulations;
+* the **slow lane**, one process: the searches (a refused design's fix command,
+  ``--fastest``), the firmware figures and the saves that build C or run the whole
+  pipeline, so that they never hold up a design.
 
 Each lane runs the queued task of the best priority first: the current design (0), its
-simulations and a requested search (1), its fix command (2), then the designs of the
+simulations and a requested search (1), its fix command (2), its firmware figures (3),
+then the designs of the
 slider positions around the current one (:meth:`Service.prefetch`, 10 and up by
 distance), so that the next move of a slider finds its design computed. Results are
 kept (at most :data:`KEEP`), keyed by their inputs: a position once computed answers at
