@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -36,9 +36,6 @@ from omni_toolbox.codegen.fixed.model import Events
 from omni_toolbox.conventions import AXES
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
-
-if TYPE_CHECKING:
-    from omni_toolbox.codegen.fixed.hold import Hold
 
 __all__ = ["SAMPLES", "VOLTAGE_TARGET", "Accuracy", "measure"]
 
@@ -103,7 +100,7 @@ class Accuracy:
     parameters: IntArray | None
     model: tuple[IntArray, IntArray, IntArray, IntArray]
     events: Events
-    hold: Hold | None = None
+    hold: Any = None  # a .hold.Hold (not imported: hold uses this module)
 
     def figures(self, *, held: bool = True) -> dict[str, float]:
         """The figures by name (``max |dV|``, ``the state error``, ``max |dV| over 30-step
