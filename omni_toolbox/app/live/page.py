@@ -224,7 +224,11 @@ class LivePage:
 
         self.wheels = ColumnDataSource({"wheel": [], "volts": [], "colour": []}, name="wheels")
         volts = _figure(
-            "worst-case |u| per wheel over the box (V)", "wheel", "V", x_range=["1", "2", "3"]
+            "worst-case |u| per wheel over the box (V)",
+            "wheel",
+            "V",
+            x_range=["1", "2", "3"],
+            width=300,
         )
         volts.vbar(x="wheel", top="volts", width=0.6, source=self.wheels, color="colour")
         self.limit = Span(
