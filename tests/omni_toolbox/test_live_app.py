@@ -29,6 +29,7 @@ from omni_toolbox.app.cli import cli
 from omni_toolbox.app.live import engine
 from omni_toolbox.app.live.browser import RunningApp
 from omni_toolbox.app.live.inputs import FieldError, LiveInputs, parse_box, parse_voltage
+from omni_toolbox.exceptions import OmniToolboxError
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import UncertaintySpec
 
@@ -210,3 +211,64 @@ def test_a_taken_port_is_one_line(tmp_path: Path) -> None:
     assert result.returncode == 2
     assert result.stderr.startswith(f"error: --port {app.port}: ")
     assert result.stderr.count("\n") == 1
+
+
+@pytest.mark.slow
+def test_the_fix_and_fastest_are_what_tune_finds(tmp_path: Path) -> None:
+    # omega_n 5.187 (level 10) saturates wheel 3 on the default robot and box; tune's
+    # refusal names the command that certifies, and the page's fix designs that command.
+    inputs = _inputs(level=10)
+    refused = subprocess.run(
+        [sys.executable, "-m", "omni_toolbox", "tune", *inputs.tune_arguments()],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert refused.returncode == 2
+    fix = engine.compute_fix(inputs)
+    assert fix.inputs is not None
+    if fix.inputs.start == "shaped":
+        assert "the same command with --start shaped certifies" in refused.stderr
+    else:
+        given = " ".join(fix.inputs.spec_arguments())
+        assert f"the same command with {given} certifies" in refused.stderr
+    assert engine.compute_design(fix.inputs).design.certificate.certified
+    found = engine.compute_fastest(inputs)
+    oracle = _tune_json(["--fastest", "--zeta", "1"])
+    assert found.level is not None
+    speed = oracle["spec"]["omega_n"]  # type: ignore[index]
+    assert math.isclose(2.0 * 1.1**found.level, speed, rel_tol=1e-12)
+
+
+@pytest.mark.slow
+def test_saves_follow_the_output_rules(tmp_path: Path) -> None:
+    from omni_toolbox.app.live import saving
+    from omni_toolbox.exceptions import OutputConflictError
+
+    inputs = _inputs(level=8, uncertainty=UncertaintySpec(mass=0.1))
+    design = engine.compute_design(inputs).design
+    folder = tmp_path / "saved"
+    line = saving.save_gains(folder, inputs, design, None)
+    assert line == f"wrote {folder / 'gains.toml'}, {folder / 'uncertainty.toml'}"
+    # The command the page shows, run with the saved box, writes the same gains file.
+    out = tmp_path / "tune.toml"
+    arguments = inputs.tune_arguments(uncertainty_file=str(folder / "uncertainty.toml"))
+    written = subprocess.run(
+        [sys.executable, "-m", "omni_toolbox", "tune", *arguments, "--out", str(out)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert written.returncode == 0, written.stderr
+    assert (folder / "gains.toml").read_bytes() == out.read_bytes()
+
+    line = saving.save_export(folder, inputs, design, None)
+    assert line == f"wrote the C export omni_ismc to {folder / 'export'}"
+    manifest = json.loads((folder / "export" / "omni-toolbox-manifest.json").read_text())
+    assert "omni_ismc.c" in json.dumps(manifest)
+    (folder / "export" / "omni_ismc.c").write_text("/* mine */\n")
+    with pytest.raises(OutputConflictError, match=r"omni_ismc\.c"):
+        saving.save_export(folder, inputs, design, None)
+    assert (folder / "export" / "omni_ismc.c").read_text() == "/* mine */\n"
+    with pytest.raises(OmniToolboxError, match="choose scenario 'line and circle'"):
+        saving.save_report(folder, inputs.replace(scenarios=("line",)), None)
