@@ -28,7 +28,9 @@ needs_frama_c = pytest.mark.skipif(
 
 
 @pytest.fixture(
-    scope="module", params=[("ismc", "baked"), ("pid", "baked"), ("ismc", "vector")], ids=str
+    scope="module",
+    params=[("ismc", "baked"), ("pid", "baked"), ("ismc", "vector"), ("pid", "vector")],
+    ids=str,
 )
 def fixed_export(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
     kind, parameters = request.param

@@ -12,7 +12,7 @@ is an arithmetic shift, and converting a ``uint32_t`` above ``INT32_MAX`` to
 
 from __future__ import annotations
 
-from omni_toolbox.codegen.fixed.helpers import mul_call
+from omni_toolbox.codegen.fixed.helpers import mul_call, sqrt_bounds
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.codegen.fixed.nodes import Node, Program, sum_plan
 
@@ -195,7 +195,9 @@ def _runtime_expression(node: Node, a: list[str], f: list[int]) -> str:
         )
         return f"fx_div({num}, {den})"
     if op == "sqrt":
-        return f"fx_isqrt((uint64_t) ({a[0]} > 0 ? {a[0]} : 0) * UINT64_C({1 << k}))"
+        lo, hi = sqrt_bounds(node.frac, node.lo, node.hi)
+        radicand = f"(uint64_t) ({a[0]} > 0 ? {a[0]} : 0) * UINT64_C({1 << k})"
+        return f"fx_isqrt({radicand}, {lo}, {hi})"
     if op in ("vmin", "vmax"):
         x, y = (_converted(a[i], f[i], node.frac) for i in (0, 1))
         return f"({_picks_first(op, a, f)} ? {x} : {y})"

@@ -12,11 +12,20 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 
 from omni_toolbox.codegen.fixed import trig
 
-__all__ = ["RUNTIME_HELPERS", "mul_call", "mul_helpers", "sincos_text", "table_text"]
+__all__ = [
+    "RUNTIME_HELPERS",
+    "mul_call",
+    "mul_helpers",
+    "sincos_text",
+    "sqrt_bounds",
+    "status_contract",
+    "table_text",
+]
 
 _MUL_COMMENT = """
 /* fx_mul_S(a, b) = round(a b / 2^S), exactly (ties up), one function per shift S (a constant
@@ -94,11 +103,13 @@ static int32_t fx_div(int64_t num, int64_t den) {
 }
 """,
     "sqrt": """
-/* floor(sqrt(m)), bit by bit (one copy, as fx_div). */
+/* floor(sqrt(m)), bit by bit (one copy, as fx_div), within [lo, hi]: the range the export's
+   analysis gives the root, which an accepted p never leaves (the clamp states it for a
+   static analysis, whose intervals cannot follow the bits of the loop). */
 #if defined(__GNUC__)
 __attribute__((noinline))
 #endif
-static int32_t fx_isqrt(uint64_t m) {
+static int32_t fx_isqrt(uint64_t m, int32_t lo, int32_t hi) {
   uint64_t root = 0, bit = UINT64_C(1) << 62;
   while (bit > m) bit >>= 2;
   while (bit != 0) {
@@ -110,7 +121,7 @@ static int32_t fx_isqrt(uint64_t m) {
     }
     bit >>= 2;
   }
-  return (int32_t) root;
+  return root < (uint64_t) lo ? lo : (root > (uint64_t) hi ? hi : (int32_t) root);
 }
 """,
 }
@@ -194,3 +205,9 @@ def status_contract(macro: str, wheels: int, bound: int) -> str:
         f"    ensures within_limit: \\result == {macro}_OK\n      ==> {join.join(within)};\n"
         "*/\n"
     )
+
+
+def sqrt_bounds(frac: int, lo: float, hi: float) -> tuple[int, int]:
+    """``[lo, hi]`` of ``fx_isqrt``'s result for a root of range ``[lo, hi]`` in Q ``frac``:
+    one count wider each way than the range (its float ends may round)."""
+    return max(0, math.floor(lo * 2.0**frac) - 1), min(2**31 - 1, math.ceil(hi * 2.0**frac) + 1)

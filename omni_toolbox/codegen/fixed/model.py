@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.codegen.fixed import trig
+from omni_toolbox.codegen.fixed.helpers import sqrt_bounds
 from omni_toolbox.codegen.fixed.nodes import Node, Program, sum_plan
 
 __all__ = ["Events", "rshift", "run", "split_product", "wrap32"]
@@ -166,7 +167,8 @@ def _runtime(node: Node, args: list[IntArray], fr: list[int], events: Events) ->
         return np.where(num >= 0, (num + half) // den, -((-num + half) // den))
     if op == "sqrt":
         radicand = np.maximum(args[0], 0) * (1 << k)
-        return np.array([math.isqrt(int(v)) for v in radicand], dtype=np.int64)
+        root = np.array([math.isqrt(int(v)) for v in radicand], dtype=np.int64)
+        return np.clip(root, *sqrt_bounds(node.frac, node.lo, node.hi))
     if op in ("vmin", "vmax"):
         a, b = args[0] * (1 << (k - fr[0])), args[1] * (1 << (k - fr[1]))
         active = a > b if op == "vmin" else a < b
