@@ -272,3 +272,20 @@ def test_saves_follow_the_output_rules(tmp_path: Path) -> None:
     assert (folder / "export" / "omni_ismc.c").read_text() == "/* mine */\n"
     with pytest.raises(OmniToolboxError, match="choose scenario 'line and circle'"):
         saving.save_report(folder, inputs.replace(scenarios=("line",)), None)
+
+
+def test_gains_file_sets_the_first_design(tmp_path: Path) -> None:
+    from omni_toolbox.app.cli.app import _from_gains
+
+    inputs = _inputs(level=7, shape=0.9, sample_rate=500.0, scenarios=("circle",))
+    design = engine.compute_design(inputs.replace(uncertainty=UncertaintySpec(force=1.0))).design
+    path = tmp_path / "gains.toml"
+    design.gains.to_toml(path)
+    started = _from_gains(_inputs(), path, True)
+    assert (started.level, started.shape, started.sample_rate) == (7, 0.9, 500.0)
+    assert started.scenarios == ("circle",) and started.start == "step"
+    assert started.uncertainty == UncertaintySpec(force=1.0)
+    assert started.command() == (
+        "omni-toolbox tune --omega-n 3.897 --zeta 0.9 --sample-rate 500 --scenario circle "
+        "--uncertainty uncertainty.toml"
+    )
