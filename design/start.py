@@ -152,7 +152,7 @@ def start_scenarios(
         raise SpecError(f"start must be one of {', '.join(START_CHOICES)}, got {start!r}")
     if start == "step":
         if join is not None:
-            raise SpecError("a join time applies to the shaped start only (start='shaped')")
+            raise SpecError("join_time applies to the shaped start only (start='shaped')")
         return tuple(scenarios)
     if join is None:
         joins = [join_time(robot, case) for case in scenarios]
@@ -164,15 +164,15 @@ def start_scenarios(
         )
         if len(joins) != len(scenarios):
             raise SpecError(
-                f"join times: give one, or one per design scenario ({len(scenarios)}), "
-                f"got {len(joins)}"
+                f"join_time ({len(joins)} values): give one, or one per design scenario "
+                f"({len(scenarios)})"
             )
     shaped = []
     for case, value in zip(scenarios, joins, strict=True):
         if not (math.isfinite(value) and 0.0 < value <= float(case.duration)):
             raise SpecError(
-                f"join time of {case.name}: expected a number of seconds in (0, "
-                f"{case.duration:g}] (the scenario's duration), got {value!r}"
+                f"join_time {value!r} on {case.name}: expected seconds in (0, "
+                f"{case.duration:g}] (the scenario's duration)"
             )
         shaped.append(shaped_scenario(case, value))
     return tuple(shaped)

@@ -8,6 +8,10 @@ CasADi or python-control (those load with the modules that need them).
 
 from __future__ import annotations
 
+# First, before NumPy loads: the command line's signal handlers (installed only when this
+# process is the omni-toolbox program; a library import gets none), so that Ctrl-C or
+# SIGTERM during the imports gives one line and 130/143 (omni_toolbox._startup).
+import omni_toolbox._startup  # noqa: F401
 from omni_toolbox.params import RobotArrays, RobotParams, stack_params
 
 __all__ = ["RobotArrays", "RobotParams", "__version__", "stack_params"]

@@ -2,9 +2,10 @@
 
 Layers (bottom to top):
 
-* **core**: ``omni_toolbox`` itself and its modules ``conventions, exceptions,
-  params, gains, certificate_seal, uncertainty, tomlio, model, trajectories,
-  scenarios, signals``; it imports only core;
+* **core**: ``omni_toolbox`` itself and its modules ``_startup`` (the program's first
+  signal handlers, standard library only), ``conventions, exceptions, params, gains,
+  certificate_seal, uncertainty, tomlio, model, trajectories, scenarios, signals``; it
+  imports only core;
 * **derivation**, **design** and the **runtime** (every other ``omni_toolbox``
   module below the application): three siblings that import core and
   themselves, never each other;
@@ -37,6 +38,7 @@ PACKAGES = ("omni_toolbox", "derivation", "design")
 CORE = frozenset(
     f"omni_toolbox.{name}"
     for name in (
+        "_startup",
         "conventions",
         "exceptions",
         "params",

@@ -18,7 +18,7 @@ from omni_toolbox.trajectories.base import Array, Reference
 __all__ = ["Waypoints"]
 
 _CSV_COLUMNS = ("t", "x", "y", "theta")
-_DECIMAL = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 """A number as a CSV holds it: digits, one decimal point, an exponent; no ``_``, inf or nan."""
 
 

@@ -46,8 +46,8 @@ def test_a_given_join_time_is_used_and_checked(tmp_path: Path) -> None:
         ("0", "--join-time 0: expected seconds > 0"),
         ("1_0", "--join-time 1_0: expected seconds > 0"),
         ("nan", "--join-time nan: expected seconds > 0"),
-        ("1,2,3", "one per design scenario (2), got 3"),
-        ("9", "join time of line: expected a number of seconds in (0, 4]"),
+        ("1,2,3", "error: --join-time (3 values): give one, or one per design scenario (2)"),
+        ("9", "error: --join-time 9.0 on line: expected seconds in (0, 4]"),
     ):
         code, _, stderr = _run("tune", "--start", "shaped", "--join-time", text)
         assert code == 2 and message in stderr and "Traceback" not in stderr, text

@@ -504,3 +504,15 @@ def test_robustness_campaign_is_refused_in_one_line_writing_nothing(
     assert len(errors) == 1 and errors[0].startswith(start), result.stderr
     assert "simulating" not in result.output
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("args", [["--out", ""], ["--out="]])
+def test_design_refuses_an_empty_out_writing_nothing(
+    args: list[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Path('') is the current folder: design --out '' wrote its 48 files into it.
+    monkeypatch.chdir(tmp_path)
+    result = CliRunner().invoke(cli, ["design", *args])
+    assert result.exit_code == 2
+    assert "Invalid value for '--out': expected a folder name, got ''" in result.stderr
+    assert list(tmp_path.iterdir()) == []

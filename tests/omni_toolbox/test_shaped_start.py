@@ -131,11 +131,11 @@ def test_start_scenarios_refuse_what_they_cannot_do() -> None:
     assert start_scenarios(robot, cases, "step") == cases
     with pytest.raises(SpecError, match="start must be one of step, shaped, got 'ramp'"):
         start_scenarios(robot, cases, "ramp")
-    with pytest.raises(SpecError, match="applies to the shaped start only"):
+    with pytest.raises(SpecError, match="join_time applies to the shaped start only"):
         start_scenarios(robot, cases, "step", 0.5)
-    with pytest.raises(SpecError, match=r"one per design scenario \(2\), got 3"):
+    with pytest.raises(SpecError, match=r"join_time \(3 values\): give one, or one per design scenario \(2\)"):
         start_scenarios(robot, cases, "shaped", (0.5, 0.6, 0.7))
-    with pytest.raises(SpecError, match=r"join time of line: expected .* in \(0, 4\]"):
+    with pytest.raises(SpecError, match=r"join_time 5.0 on line: expected seconds in \(0, 4\]"):
         start_scenarios(robot, cases, "shaped", 5.0)
     shaped = start_scenarios(robot, cases, "shaped", (0.5, 0.6))
     assert [c.trajectory.join_time for c in shaped] == [0.5, 0.6]  # type: ignore[attr-defined]

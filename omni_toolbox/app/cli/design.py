@@ -43,6 +43,8 @@ from omni_toolbox.app.cli.options import (
     force_option,
     load_robot,
     load_uncertainty,
+    named_folder,
+    options_named,
     parse_spec,
     parse_velocity_envelope,
     robot_option,
@@ -67,9 +69,11 @@ from omni_toolbox.app.outputs import check_paths_distinct
 )
 @click.option(
     "--out",
-    type=click.Path(file_okay=False, path_type=Path),
-    default=Path("omni_out"),
+    type=click.Path(file_okay=False),
+    metavar="DIRECTORY",
+    default="omni_out",
     show_default=True,
+    callback=named_folder,
     help="Output directory (created if missing; see the README on what it replaces).",
 )
 @start_options(None)
@@ -119,21 +123,22 @@ def command(
         elapsed = time.perf_counter() - began
         click.echo(f"[{number}/{len(STAGES)}] {stage} ... (t = {elapsed:.1f} s)", err=True)
 
-    result = run_pipeline(
-        params,
-        spec=spec,
-        uncertainty=box,
-        sample_rate=sample_rate,
-        bound=bound,
-        velocity_envelope=parse_velocity_envelope(velocity_envelope),
-        out_dir=out,
-        progress=progress,
-        force=force,
-        out_option="--out",
-        start=start,
-        join_time=None if joins is None else (joins[0] if len(joins) == 1 else joins),
-        scenarios=scenarios_given(scenarios),
-    )
+    with options_named({"join_time": "--join-time"}):
+        result = run_pipeline(
+            params,
+            spec=spec,
+            uncertainty=box,
+            sample_rate=sample_rate,
+            bound=bound,
+            velocity_envelope=parse_velocity_envelope(velocity_envelope),
+            out_dir=out,
+            progress=progress,
+            force=force,
+            out_option="--out",
+            start=start,
+            join_time=None if joins is None else (joins[0] if len(joins) == 1 else joins),
+            scenarios=scenarios_given(scenarios),
+        )
     total = time.perf_counter() - began
     failed = [label for label, ok, _ in result.derivation_checks if not ok]
     failed += [report.api + f" ({report.real})" for report in result.exports if not report.passed]

@@ -28,6 +28,7 @@ from omni_toolbox.app.cli.options import (
     force_option,
     gains_option,
     load_robot,
+    named_folder,
     options_named,
     robot_option,
     warn_if_designed_for_another_robot,
@@ -39,13 +40,6 @@ from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 
 __all__ = ["command"]
-
-
-def _named_folder(ctx: click.Context, param: click.Parameter, value: str) -> Path:
-    """``--out`` as a path, refusing an empty one (``Path('')`` is the current folder)."""
-    if not value:
-        raise click.BadParameter("expected a folder name, got ''", ctx=ctx, param=param)
-    return Path(value)
 
 
 def _under(out: Path, directory: Path, files: tuple[Path, ...]) -> dict[str, object]:
@@ -68,7 +62,7 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     metavar="DIRECTORY",
     default="export",
     show_default=True,
-    callback=lambda ctx, param, value: _named_folder(ctx, param, value),
+    callback=named_folder,
     help="Export directory (created if missing).",
 )
 @click.option(

@@ -380,3 +380,15 @@ def warn_if_designed_for_another_robot(gains: Any, robot: RobotParams) -> None:
             f"{', '.join(changed)}); using them unchanged with this one",
             err=True,
         )
+
+
+def named_folder(ctx: click.Context, param: click.Parameter, value: str | None) -> Path | None:
+    """A folder option's value as a path, refusing an empty one (``Path('')`` is ``.``).
+
+    A click callback: ``--out ''`` would otherwise write into the current folder.
+    """
+    if value is None:
+        return None
+    if not value:
+        raise click.BadParameter("expected a folder name, got ''", ctx=ctx, param=param)
+    return Path(value)

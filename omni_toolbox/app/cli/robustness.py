@@ -39,6 +39,7 @@ from omni_toolbox.app.cli.options import (
     load_gains,
     load_robot,
     load_uncertainty,
+    named_folder,
     options_named,
     robot_option,
     uncertainty_option,
@@ -62,15 +63,6 @@ MAX_WORKERS = 256
 MAX_DURATION = 600.0
 """Longest simulated run, s."""
 OUTPUT_NAMES = ("robustness.png", "robustness.json")
-
-
-def _named_folder(ctx: click.Context, param: click.Parameter, value: str | None) -> Path | None:
-    """``--out`` as a path, refusing an empty one (``Path('')`` is the current folder)."""
-    if value is None:
-        return None
-    if not value:
-        raise click.BadParameter("expected a folder name, got ''", ctx=ctx, param=param)
-    return Path(value)
 
 
 @click.command("robustness")
@@ -127,7 +119,7 @@ def _named_folder(ctx: click.Context, param: click.Parameter, value: str | None)
     "--out",
     type=click.Path(file_okay=False),
     default=None,
-    callback=lambda ctx, param, value: _named_folder(ctx, param, value),
+    callback=named_folder,
     help="Write robustness.png (histograms) and robustness.json here.",
 )
 @force_option(writes="folder")

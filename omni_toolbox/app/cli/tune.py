@@ -104,6 +104,7 @@ from omni_toolbox.app.cli.options import (
     force_option,
     load_robot,
     load_uncertainty,
+    options_named,
     parse_spec,
     parse_velocity_envelope,
     robot_option,
@@ -218,23 +219,22 @@ def command(
         join_time=_join(parse_join_time(join_time, start)),
     )
     search: list[str] = []
-    if fastest:
-        if allow_saturation:
-            raise SpecError(
-                "--fastest searches for a certified design: leave out --allow-saturation"
-            )
-        found = search_fastest(spec, **options)
-        design = found.design
-        search = ["Search (--fastest):", *describe(found)]
-    else:
-        try:
-            design = tune(spec=spec, allow_saturation=allow_saturation, **options)
-        except NotCertifiedError as error:
-            if not error.proof:  # no bandwidth can help: the proof itself does not apply
-                raise SpecError(str(error)) from None
-            # The generic remedies give way to one that was computed to work (or why none).
-            reasons = str(error).removesuffix(f"; {REMEDY}")
-            raise SpecError(f"{reasons}; {_fix(spec, options)}") from None
+    if fastest and allow_saturation:
+        raise SpecError("--fastest searches for a certified design: leave out --allow-saturation")
+    with options_named({"join_time": "--join-time"}):
+        if fastest:
+            found = search_fastest(spec, **options)
+            design = found.design
+            search = ["Search (--fastest):", *describe(found)]
+        else:
+            try:
+                design = tune(spec=spec, allow_saturation=allow_saturation, **options)
+            except NotCertifiedError as error:
+                if not error.proof:  # no bandwidth can help: the proof does not apply
+                    raise SpecError(str(error)) from None
+                # The generic remedies give way to one computed to work (or why none does).
+                reasons = str(error).removesuffix(f"; {REMEDY}")
+                raise SpecError(f"{reasons}; {_fix(spec, options)}") from None
     if out is not None:
         atomic_write(out, design.gains.to_toml, option="--out")
     if as_json:
