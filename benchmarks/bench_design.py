@@ -32,9 +32,9 @@ def _design_seconds(*options: str) -> float:
 
 
 def run() -> list[Row]:
-    """Median of 3 runs each: the default (chosen) design, and one given spec."""
-    chosen = statistics.median(_design_seconds() for _ in range(3))
-    given = statistics.median(_design_seconds("--omega-n", "10") for _ in range(3))
+    """Median of 2 runs each (a run takes tens of seconds): the chosen design, one given spec."""
+    chosen = statistics.median(_design_seconds() for _ in range(2))
+    given = statistics.median(_design_seconds("--omega-n", "10") for _ in range(2))
     return [
         Row("omni-toolbox design (no options)", chosen, "s", "the Quickstart's first command"),
         Row(
