@@ -213,11 +213,11 @@ class LivePage:
         self.fastest.on_click(self._fastest)
 
         self.verdict = Div(
-            text="computing ...", name="verdict", width=820, styles={"font-size": "15px"}
+            text="computing ...", name="verdict", width=900, styles={"font-size": "15px"}
         )
-        self.command = Div(text="", name="command", width=820)
-        self.detail = Div(text="", name="detail", width=820, styles={"color": "#555"})
-        self.status = Div(text="", name="status", width=820, styles={"color": "#777"})
+        self.command = Div(text="", name="command", width=900)
+        self.detail = Div(text="", name="detail", width=900, styles={"color": "#555"})
+        self.status = Div(text="", name="status", width=900, styles={"color": "#777"})
         # The server's own time from a control's change to the design shown, ms (benchmark).
         self.timing = Div(text="", name="timing", visible=False)
         self._changed_at = time.perf_counter()
@@ -251,9 +251,9 @@ class LivePage:
         angle = np.linspace(0.0, 2.0 * math.pi, 200)
         zplane.line(np.cos(angle), np.sin(angle), color="#999")
         zplane.scatter("re", "im", source=self.poles_z, size=9, color="colour", marker="x")
-        self.loops = Div(text="", name="loops", width=820)
+        self.loops = Div(text="", name="loops", width=900)
 
-        self.runs_title = Div(text="", name="runs_title", width=820)
+        self.runs_title = Div(text="", name="runs_title", width=900)
         self.run_scenario = Select(
             title="simulated scenario",
             value=initial.scenarios[0],
@@ -275,7 +275,7 @@ class LivePage:
         )
         volt_plot.add_layout(self.run_limit)
         ratio_plot.add_layout(Span(location=1.0, dimension="width", line_dash="dashed"))
-        self.firmware = Div(text="", name="firmware", width=820)
+        self.firmware = Div(text="", name="firmware", width=900)
 
         self.folder = TextInput(title="save folder", value=save_folder, name="save_folder")
         self.save_gains_button = Button(label="save gains TOML", name="save_gains")
@@ -465,19 +465,23 @@ class LivePage:
         self.detail.text = html.escape(certificate.reason)
         needed = list(certificate.voltage_needed)
         limit = certificate.voltage_limit
-        self.volts_plot.x_range.factors = [str(i + 1) for i in range(len(needed))]
+        factors = [str(i + 1) for i in range(len(needed))]
+        if list(self.volts_plot.x_range.factors) != factors:  # a re-layout in the browser
+            self.volts_plot.x_range.factors = factors
         self.wheels.data = {
             "wheel": [str(i + 1) for i in range(len(needed))],
             "volts": needed,
             "colour": ["#d62728" if v > limit else "#2ca02c" for v in needed],
         }
-        self.limit.location = limit
-        self.run_limit.location = limit
+        if self.limit.location != limit:
+            self.limit.location = limit
+            self.run_limit.location = limit
         self.poles_s.data = _poles(data["poles_continuous"])
         self.poles_z.data = _poles(data["poles_discrete"])
         self.loops.text = _loops_table(data)
         self.timing.text = f"{(time.perf_counter() - self._changed_at) * 1e3:.1f}"
-        self.run_scenario.options = _options(inputs.scenarios)
+        if list(self.run_scenario.options) != list(inputs.scenarios):
+            self.run_scenario.options = _options(inputs.scenarios)
         if self.run_scenario.value not in inputs.scenarios:
             self.run_scenario.value = inputs.scenarios[0]
         self._request_runs()
@@ -642,12 +646,14 @@ class LivePage:
 
     def _status(self) -> None:
         pending = self.service.pending()
-        self.status.text = (
+        text = (
             f"background: {pending} computations queued or running (neighbouring designs, "
             "simulations, firmware)"
             if pending
             else "background: idle"
         )
+        if self.status.text != text:
+            self.status.text = text
 
 
 def _options(values: Any) -> Any:
