@@ -170,9 +170,26 @@ def _children(pid: int) -> list[int]:
     return [int(p) for p in children.read_text().split()] if children.exists() else []
 
 
+def test_server_prints_its_address_and_binds_localhost_only(tmp_path: Path) -> None:
+    with RunningApp(cwd=tmp_path) as app:
+        assert app.first_line == f"live design page on {app.url} (Ctrl-C stops it)"
+        assert _listening(app.port) == {"0100007F"}
+        with urllib.request.urlopen(app.url, timeout=20) as response:
+            assert "omni-toolbox: live design" in response.read().decode()
+        status, stderr, seconds = app.stop(signal.SIGTERM)
+    assert (status, stderr) == (143, "error: interrupted by SIGTERM; nothing more was written\n")
+    assert seconds < 2.0
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("number", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_server_binds_localhost_and_stops_on_a_signal(tmp_path: Path, number: int) -> None:
-    with RunningApp(cwd=tmp_path) as app:
+    scratch = tmp_path / "tmp"  # the server's and its workers' temporary files
+    scratch.mkdir()
+    work = tmp_path / "work"
+    work.mkdir()
+    with RunningApp(cwd=work, environment={"TMPDIR": str(scratch)}) as app:
         assert app.first_line == f"live design page on {app.url} (Ctrl-C stops it)"
         assert app.url.startswith("http://127.0.0.1:")
         assert _listening(app.port) == {"0100007F"}  # 127.0.0.1 alone, no IPv6, no 0.0.0.0
@@ -184,7 +201,11 @@ def test_server_binds_localhost_and_stops_on_a_signal(tmp_path: Path, number: in
             time.sleep(0.1)
         workers = _children(app.process.pid)
         assert workers  # the design and slow lanes (and the resource tracker)
-        time.sleep(1.0)  # let the workers start computing
+        # Stop while the firmware of the first design is built in a temporary folder.
+        deadline = time.monotonic() + 60
+        while not list(scratch.glob("omni-live-*")) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert list(scratch.glob("omni-live-*"))
         status, stderr, seconds = app.stop(number)
     name = signal.Signals(number).name
     assert status == 128 + number
@@ -194,7 +215,8 @@ def test_server_binds_localhost_and_stops_on_a_signal(tmp_path: Path, number: in
     while _alive(workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert _alive(workers) == []
-    assert list(tmp_path.iterdir()) == []
+    assert list(work.iterdir()) == []
+    assert list(scratch.iterdir()) == []
 
 
 @pytest.mark.slow

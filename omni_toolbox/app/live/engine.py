@@ -49,6 +49,11 @@ __all__ = [
 ]
 
 
+def _stop(number: int, frame: object) -> None:
+    """A worker's SIGTERM: end the task (its ``with`` blocks clean up), then the process."""
+    raise SystemExit(0)
+
+
 def worker_init() -> None:
     """Worker processes ignore Ctrl-C (the server stops them), end on SIGTERM and with the
     server, run at a lower priority than the server, and import the design code.
@@ -59,8 +64,9 @@ def worker_init() -> None:
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.nice(5)  # the server's own process answers the page first
-    # The program's start-up handler (omni_toolbox._startup) would say the command's line.
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    # SIGTERM (the server stopping) unwinds the task, so that its temporary folders go:
+    # not the program's start-up handler (omni_toolbox._startup), which says a command's line.
+    signal.signal(signal.SIGTERM, _stop)
     warnings.simplefilter("ignore")
     parent = os.getppid()
 
