@@ -200,7 +200,7 @@ CORNERS: tuple[tuple[str, dict[str, float] | None], ...] = (
 """The plants simulated: the nominal one unloaded, three corners of the box with its largest
 loads (force on x and the torque, constant in the world frame, as ``design``'s perturbed case)."""
 
-_POINTS = 600
+_POINTS = 400
 """Samples kept per run for the plots."""
 
 

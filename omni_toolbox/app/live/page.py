@@ -529,12 +529,13 @@ class LivePage:
                 f"<b>ISMC on {scenario}</b>: not simulated ({html.escape(reason)})"
             )
             return
-        xs = [result.t.tolist()] * len(result.labels)
+        # float32 arrays: sent as binary buffers, not as JSON numbers.
+        xs = [result.t.astype(np.float32)] * len(result.labels)
         self.runs.data = {
             "xs": xs,
-            "e": [row.tolist() for row in result.position_error_mm],
-            "u": [row.tolist() for row in result.voltage],
-            "r": [row.tolist() for row in result.surface_ratio],
+            "e": list(result.position_error_mm.astype(np.float32)),
+            "u": list(result.voltage.astype(np.float32)),
+            "r": list(result.surface_ratio.astype(np.float32)),
             "label": list(result.labels),
             "colour": list(_COLOURS[: len(result.labels)]),
         }
