@@ -31,7 +31,6 @@ import numpy as np
 
 from benchmarks.harness import Row
 from omni_toolbox.codegen.fixed import trig
-from omni_toolbox.codegen.fixed.accuracy import HELD_STEPS
 from omni_toolbox.codegen.fixed.export import export_fixed
 from omni_toolbox.codegen.fixed.harness import compile_fixed
 from omni_toolbox.codegen.fixed.inputs import layer_inputs, operating_inputs, parameter_rows
@@ -79,10 +78,10 @@ def _kind(kind: str, scratch: Path, parameters: str = "baked") -> list[Row]:
             "max |dV/dx (x_next - x_next_double)|, first order, V before the clamp",
         ),
         Row(
-            f"{label} state error, {HELD_STEPS} held samples",
+            f"{label} fixed drift, inputs held {accuracy.held_seconds:g} s",
             accuracy.held_voltage * 1e3,
             "mV",
-            "the same after the inputs are held (the integral under a long saturation)",
+            "worst |dV| against the double law over the declared hold (codegen.fixed.hold)",
         ),
     ]
     if accuracy.s_over_phi is not None:
