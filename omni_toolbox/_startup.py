@@ -33,8 +33,12 @@ def is_entry_point() -> bool:
 
     The console script (``sys.argv[0]`` named ``omni-toolbox``) or ``python -m
     omni_toolbox`` (``sys.orig_argv``: while the package is imported for ``-m``,
-    ``sys.argv[0]`` is still ``"-m"``; once ``__main__`` runs, its spec names it).
+    ``sys.argv[0]`` is still ``"-m"``; once ``__main__`` runs, its spec names it). Not a
+    worker process that multiprocessing spawned for it (``--multiprocessing-fork``: it
+    copies the program's ``sys.argv``, but its parent handles the signals).
     """
+    if "--multiprocessing-fork" in getattr(sys, "orig_argv", ()):
+        return False
     if sys.argv and os.path.basename(sys.argv[0]) == "omni-toolbox":
         return True
     spec = getattr(sys.modules.get("__main__"), "__spec__", None)

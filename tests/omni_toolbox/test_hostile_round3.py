@@ -319,6 +319,18 @@ def test_python_m_installs_them_too_and_a_library_import_does_not() -> None:
         (["-c"], ["python3", "-c", "import omni_toolbox"], False),
         (["-c"], ["python3", "-W", "error", "-c", "-m omni_toolbox"], False),
         (["notebook.py"], ["python3", "notebook.py"], False),
+        # A worker multiprocessing spawned for the program copies its argv, not its role.
+        (
+            ["/usr/bin/omni-toolbox", "app"],
+            [
+                "python3",
+                "-B",
+                "-c",
+                "from multiprocessing.spawn import spawn_main; spawn_main()",
+                "--multiprocessing-fork",
+            ],
+            False,
+        ),
     ],
 )
 def test_only_the_program_start_is_an_entry_point(
