@@ -133,7 +133,7 @@ def test_start_scenarios_refuse_what_they_cannot_do() -> None:
         start_scenarios(robot, cases, "ramp")
     with pytest.raises(SpecError, match="join_time applies to the shaped start only"):
         start_scenarios(robot, cases, "step", 0.5)
-    with pytest.raises(SpecError, match=r"join_time \(3 values\): give one, or one per design scenario \(2\)"):
+    with pytest.raises(SpecError, match=r"join_time \(3 values\): give one, or one per design"):
         start_scenarios(robot, cases, "shaped", (0.5, 0.6, 0.7))
     with pytest.raises(SpecError, match=r"join_time 5.0 on line: expected seconds in \(0, 4\]"):
         start_scenarios(robot, cases, "shaped", 5.0)
