@@ -6,6 +6,7 @@ the result, refused 10 % above it), and the search's own record of every speed t
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -18,6 +19,7 @@ from design.specs import PoleSpec, TransientSpec
 from design.tune import NotCertifiedError, tune
 from omni_toolbox.cli import cli
 from omni_toolbox.exceptions import SpecError
+from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import UncertaintySpec
 
 
@@ -70,13 +72,15 @@ def test_the_cli_search_writes_what_it_found_and_prints_the_search(tmp_path: Pat
 
 
 @pytest.mark.slow
-def test_a_refusal_names_a_command_that_certifies() -> None:
-    # From the step start at omega_n 10 the shaped start certifies (same bandwidth); with
-    # the shaped start given, a bandwidth too high for the sample rate's proof gets the
-    # --fastest result. Each named command certifies, and no generic advice is printed.
+def test_a_refusal_names_a_command_that_certifies(tmp_path: Path) -> None:
+    # From the step start at omega_n 10 the shaped start certifies (same bandwidth). On a
+    # robot with 12 V drives no shaped start fits, so the refusal names the --fastest
+    # result. Each named command certifies, and no generic advice is printed.
+    weak = tmp_path / "robot12.toml"
+    dataclasses.replace(RobotParams.default(), voltage_limit=12.0).to_toml(weak)
     for given, changed in (
         (["--omega-n", "10"], lambda fix: ["--omega-n", "10", *fix]),
-        (["--omega-n", "150", "--start", "shaped"], lambda fix: [*fix, "--start", "shaped"]),
+        (["--omega-n", "10", "--robot", str(weak)], lambda fix: [*fix, "--robot", str(weak)]),
     ):
         refused = _cli(*given)
         assert refused.exit_code == 2, given
@@ -84,7 +88,7 @@ def test_a_refusal_names_a_command_that_certifies() -> None:
         assert line.startswith("error: ") and "the same command with " in line
         assert "lower the bandwidth" not in line
         fix = line.split("the same command with ")[1].split(" certifies")[0].split()
-        assert fix[0] == ("--start" if "--start" not in given else "--omega-n")
+        assert fix[0] == ("--start" if "--robot" not in given else "--omega-n"), line
         assert _cli(*changed(fix)).exit_code == 0, fix
 
 

@@ -562,7 +562,10 @@ def test_stated_sequence_error_is_what_the_c_shows_over_30_samples(tmp_path: Pat
     )
     law, accuracy = fast.law, fast.accuracy
     assert accuracy.sequence_voltage > max(5 * accuracy.voltage, VOLTAGE_TARGET)
-    assert accuracy.worst == accuracy.sequence_voltage and not accuracy.meets_target
+    # Of the per-sample figures the sequence is the worst (the drift over the 10 s hold,
+    # larger still for the fast lowering, is the header's other figure).
+    assert max(accuracy.figures(held=False).values()) == accuracy.sequence_voltage
+    assert not accuracy.meets_target
     header = fast.header.read_text()
     stated = f"over {SEQUENCE_ROWS} sequences of {SEQUENCE_STEPS} samples:"
     assert f"{stated} {accuracy.sequence_voltage * 1e3:.2f} mV" in " ".join(

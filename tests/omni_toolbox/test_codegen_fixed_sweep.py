@@ -130,7 +130,11 @@ def _params(kinds: tuple[LawKind, ...]) -> list:
     ]
 
 
-_ONE_LINE = re.compile(r"^(fixed-point export: |[a-z_ ]+ must )\S[^\n]{5,200}$")
+_ONE_LINE = re.compile(
+    r"^(fixed-point export: |[a-z_ ]+ must |[a-z_]+ [0-9.e+-]+ \S+ is )\S[^\n]{5,200}$"
+)
+"""One line that names what it refuses: the export, a field that must be something, or a
+field with the value given (``pose_range 0.001 m is below ...``)."""
 
 
 @pytest.mark.parametrize(("key", "kind"), _params(KINDS))
