@@ -11,13 +11,14 @@ the firmware figures follow when ready; each view says when it is stale.
 
 A bad value in a typed field is an inline message under the fields; the last valid
 design stays shown.
+
+The widgets are built by :class:`.layout.PageLayout`; the texts and tables by :mod:`.views`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import html
-import math
 import time
 from collections.abc import Callable
 from functools import partial
@@ -26,95 +27,33 @@ from typing import Any
 
 import numpy as np
 from bokeh.document import Document
-from bokeh.layouts import column, row
-from bokeh.models import ColumnDataSource
-from bokeh.models.annotations import Span
-from bokeh.models.widgets import Button, Div, RadioButtonGroup, Select, Slider, TextInput
-from bokeh.plotting import figure
 
 from omni_toolbox.app.live import engine, saving
 from omni_toolbox.app.live.inputs import (
-    BOX_FIELDS,
     FORMS,
     LEVELS,
     SCENARIO_CHOICES,
-    STARTS,
     FieldError,
     LiveInputs,
     parse_box,
     parse_voltage,
-    speed_spec,
 )
+from omni_toolbox.app.live.layout import OVERSHOOT as _OVERSHOOT
+from omni_toolbox.app.live.layout import RATE as _RATE
+from omni_toolbox.app.live.layout import ZETA as _ZETA
+from omni_toolbox.app.live.layout import PageLayout
 from omni_toolbox.app.live.service import Failed, Service, Task
+from omni_toolbox.app.live.views import COLOURS as _COLOURS
+from omni_toolbox.app.live.views import loops_table as _loops_table
+from omni_toolbox.app.live.views import options_list as _options
+from omni_toolbox.app.live.views import pole_columns as _poles
+from omni_toolbox.app.live.views import verdict_sentence
 from omni_toolbox.exceptions import OmniToolboxError
 
 __all__ = ["LivePage", "verdict_sentence"]
 
-_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
-_AXES = ("x", "y", "theta")
-_ZETA = (0.4, 2.0, 0.05)
-_OVERSHOOT = (1.0, 30.0, 1.0)
-_RATE = (200.0, 5000.0, 100.0)
 
-
-def _join(names: tuple[str, ...]) -> str:
-    return " and ".join(names)
-
-
-def verdict_sentence(
-    inputs: LiveInputs, design: Any, data: dict[str, Any], fix: engine.FixResult | None
-) -> str:
-    """The certificate in one sentence (plain text; the page shows it in bold)."""
-    certificate = design.certificate
-    needed = list(certificate.voltage_needed)
-    worst = int(np.argmax(needed))
-    limit = certificate.voltage_limit
-    scenarios = _join(certificate.scenarios)
-    if certificate.certified:
-        bound = data.get("steady_error_bound") or [math.nan] * 3
-        return (
-            f"Certified: for every plant of the box with loads within its bounds, on {scenarios}, "
-            f"|s_k| <= Phi at every sample, no wheel needs more than {needed[worst]:.4g} V "
-            f"of {limit:g} V (wheel {worst + 1}) and |e| in the last second stays within "
-            f"{bound[0] * 1e3:.3g} mm, {bound[1] * 1e3:.3g} mm, {bound[2] * 1e3:.3g} mrad."
-        )
-    if fix is None:
-        remedy = "searching for a bandwidth that certifies ..."
-    elif fix.inputs is None:
-        remedy = fix.message
-    else:
-        remedy = f"{fix.inputs.command()} certifies."
-    if certificate.saturating_wheels:
-        wheel = certificate.saturating_wheels[0]
-        axes = [_AXES.index(a) for a in certificate.limiting_axes if a in _AXES]
-        axis = (
-            f"; axis {_AXES[axes[0]]} may ask {certificate.demand[axes[0]]:.4g}, the drives give "
-            f"{certificate.authority[axes[0]]:.4g} (m/s^2 or rad/s^2) at rest"
-            if axes
-            else ""
-        )
-        return (
-            f"Not certified: wheel {wheel} may need up to {needed[wheel - 1]:.4g} V of "
-            f"{limit:g} V on {scenarios} (worst case over the box){axis}; {remedy}"
-        )
-    reason = certificate.reason.removeprefix("not certified: ")
-    return f"Not certified: {reason}; {remedy}"
-
-
-def _figure(title: str, x_label: str, y_label: str, **options: Any) -> Any:
-    plot = figure(
-        title=title,
-        height=options.pop("height", 220),
-        width=options.pop("width", 400),
-        toolbar_location=None,
-        x_axis_label=x_label,
-        y_axis_label=y_label,
-        **options,
-    )
-    return plot
-
-
-class LivePage:
+class LivePage(PageLayout):
     """The controls and views of one tab (module docstring)."""
 
     def __init__(
@@ -139,210 +78,6 @@ class LivePage:
         document.add_periodic_callback(self._status, 500)
 
     # -- widgets ---------------------------------------------------------------------------
-
-    def _build(self, initial: LiveInputs, save_folder: str) -> None:
-        self.form = RadioButtonGroup(
-            labels=["omega_n and zeta", "settling time and overshoot"],
-            active=FORMS.index(initial.form),
-            name="form",
-        )
-        self.speed = Slider(
-            start=LEVELS[0],
-            end=LEVELS[1],
-            step=1,
-            value=initial.level,
-            show_value=False,
-            title=self._speed_title(initial),
-            name="speed",
-            width=300,
-        )
-        zeta = initial.shape if initial.form == "poles" else 1.0
-        overshoot = initial.shape if initial.form == "transient" else 5.0
-        self.zeta = Slider(
-            start=_ZETA[0], end=_ZETA[1], step=_ZETA[2], value=zeta, title="zeta", name="zeta"
-        )
-        self.overshoot = Slider(
-            start=_OVERSHOOT[0],
-            end=_OVERSHOOT[1],
-            step=_OVERSHOOT[2],
-            value=overshoot,
-            title="overshoot (%)",
-            name="overshoot",
-        )
-        self.zeta.visible = initial.form == "poles"
-        self.overshoot.visible = initial.form == "transient"
-        self.rate = Slider(
-            start=_RATE[0],
-            end=_RATE[1],
-            step=_RATE[2],
-            value=initial.sample_rate,
-            title="sample rate (Hz)",
-            name="sample_rate",
-        )
-        label = next(k for k, v in SCENARIO_CHOICES.items() if v == initial.scenarios)
-        self.scenario = Select(
-            title="design scenarios",
-            value=label,
-            options=_options(SCENARIO_CHOICES),
-            name="scenario",
-        )
-        self.start = Select(
-            title="start", value=initial.start, options=_options(STARTS), name="start"
-        )
-        box = initial.uncertainty.to_dict()
-        self.box = {
-            name: TextInput(title=text, value=f"{box[name]:g}", name=f"box_{name}", width=190)
-            for name, text in BOX_FIELDS.items()
-        }
-        self.voltage = TextInput(
-            title="voltage limit (V)",
-            value=f"{initial.robot.voltage_limit:g}",
-            name="voltage_limit",
-            width=190,
-        )
-        self.message = Div(text="", name="field_message", styles={"color": "#b00020"})
-        self.fastest = Button(label="fastest certified", name="fastest", button_type="primary")
-        self.fastest_text = Div(text="", name="fastest_text", width=400)
-        for slider in (self.speed, self.zeta, self.overshoot, self.rate):
-            slider.on_change("value_throttled", self._changed)
-        self.form.on_change("active", self._form_changed)
-        self.scenario.on_change("value", self._changed)
-        self.start.on_change("value", self._changed)
-        for field in (*self.box.values(), self.voltage):
-            field.on_change("value", self._changed)
-        self.fastest.on_click(self._fastest)
-
-        self.verdict = Div(
-            text="computing ...", name="verdict", width=900, styles={"font-size": "15px"}
-        )
-        self.command = Div(text="", name="command", width=900)
-        self.detail = Div(text="", name="detail", width=900, styles={"color": "#555"})
-        self.status = Div(text="", name="status", width=900, styles={"color": "#777"})
-        # The server's own time from a control's change to the design shown, ms (benchmark).
-        self.timing = Div(text="", name="timing", visible=False)
-        self._changed_at = time.perf_counter()
-
-        self.wheels = ColumnDataSource({"wheel": [], "volts": [], "colour": []}, name="wheels")
-        volts = _figure(
-            "worst-case |u| per wheel over the box (V)",
-            "wheel",
-            "V",
-            x_range=["1", "2", "3"],
-            width=300,
-        )
-        volts.vbar(x="wheel", top="volts", width=0.6, source=self.wheels, color="colour")
-        self.limit = Span(
-            location=initial.robot.voltage_limit, dimension="width", line_dash="dashed"
-        )
-        volts.add_layout(self.limit)
-        self.volts_plot = volts
-
-        self.poles_s = ColumnDataSource(
-            {"re": [], "im": [], "axis": [], "colour": []}, name="poles_s"
-        )
-        self.poles_z = ColumnDataSource(
-            {"re": [], "im": [], "axis": [], "colour": []}, name="poles_z"
-        )
-        splane = _figure("poles, continuous (s-plane)", "Re (1/s)", "Im (1/s)", width=300)
-        splane.scatter("re", "im", source=self.poles_s, size=9, color="colour", marker="x")
-        zplane = _figure(
-            "poles, sampled with one delay (z-plane)", "Re", "Im", width=300, match_aspect=True
-        )
-        angle = np.linspace(0.0, 2.0 * math.pi, 200)
-        zplane.line(np.cos(angle), np.sin(angle), color="#999")
-        zplane.scatter("re", "im", source=self.poles_z, size=9, color="colour", marker="x")
-        self.loops = Div(text="", name="loops", width=900)
-
-        self.runs_title = Div(text="", name="runs_title", width=900)
-        self.run_scenario = Select(
-            title="simulated scenario",
-            value=initial.scenarios[0],
-            options=_options(initial.scenarios),
-        )
-        self.run_scenario.on_change("value", lambda attr, old, new: self._request_runs())
-        self.runs = ColumnDataSource(
-            {"xs": [], "e": [], "u": [], "r": [], "label": [], "colour": []}
-        )
-        error_plot = _figure("position error |(e_x, e_y)| (mm)", "t (s)", "mm", width=270)
-        volt_plot = _figure("largest wheel |u| (V)", "t (s)", "V", width=270)
-        ratio_plot = _figure("largest |s| / Phi over the axes", "t (s)", "|s|/Phi", width=270)
-        for plot, key in ((error_plot, "e"), (volt_plot, "u"), (ratio_plot, "r")):
-            plot.multi_line("xs", key, source=self.runs, color="colour", legend_field="label")
-            plot.legend.label_text_font_size = "8pt"
-            plot.legend.location = "top_right"
-        self.run_limit = Span(
-            location=initial.robot.voltage_limit, dimension="width", line_dash="dashed"
-        )
-        volt_plot.add_layout(self.run_limit)
-        ratio_plot.add_layout(Span(location=1.0, dimension="width", line_dash="dashed"))
-        self.firmware = Div(text="", name="firmware", width=900)
-
-        self.folder = TextInput(title="save folder", value=save_folder, name="save_folder")
-        self.save_gains_button = Button(label="save gains TOML", name="save_gains")
-        self.save_report_button = Button(label="save report (design)", name="save_report")
-        self.save_export_button = Button(label="save C export", name="save_export")
-        self.save_gains_button.on_click(partial(self._save, "gains"))
-        self.save_report_button.on_click(partial(self._save, "report"))
-        self.save_export_button.on_click(partial(self._save, "export"))
-        self.save_text = Div(text="", name="save_text", width=400)
-
-        controls = column(
-            Div(text="<b>Spec</b>"),
-            self.form,
-            self.speed,
-            self.zeta,
-            self.overshoot,
-            self.rate,
-            row(self.scenario, self.start),
-            Div(text="<b>Uncertainty box and loads</b>"),
-            *[row(*list(self.box.values())[i : i + 2]) for i in range(0, len(self.box), 2)],
-            row(self.voltage),
-            self.message,
-            self.fastest,
-            self.fastest_text,
-            Div(text="<b>Save</b>"),
-            self.folder,
-            row(self.save_gains_button, self.save_report_button, self.save_export_button),
-            self.save_text,
-            width=420,
-        )
-        views = column(
-            self.verdict,
-            self.command,
-            self.detail,
-            self.status,
-            self.timing,
-            row(volts, splane, zplane),
-            self.loops,
-            self.runs_title,
-            self.run_scenario,
-            row(error_plot, volt_plot, ratio_plot),
-            self.firmware,
-        )
-        for model in (
-            self.speed,
-            self.zeta,
-            self.overshoot,
-            self.rate,
-            self.voltage,
-            self.folder,
-            self.save_gains_button,
-            self.save_report_button,
-            self.save_export_button,
-            self.fastest,
-            *self.box.values(),
-        ):
-            model.css_classes = [f"omni-{model.name}"]
-        self.document.title = "omni-toolbox: live design"
-        self.document.add_root(row(controls, views))
-
-    def _speed_title(self, inputs: LiveInputs) -> str:
-        spec: Any = speed_spec(inputs.form, inputs.level, inputs.shape)
-        if inputs.form == "poles":
-            return f"omega_n = {spec.omega_n:g} rad/s"
-        return f"settling time = {spec.settling_time:g} s"
-
-    # -- reading the controls --------------------------------------------------------------
 
     def _read(self) -> LiveInputs:
         """The controls as :class:`LiveInputs`; :class:`FieldError` for a bad typed field."""
@@ -655,57 +390,3 @@ class LivePage:
         )
         if self.status.text != text:
             self.status.text = text
-
-
-def _options(values: Any) -> Any:
-    """A Select's options (Bokeh's property type is narrower than a list of str)."""
-    return list(values)
-
-
-def _poles(per_axis: list[Any]) -> dict[str, list[Any]]:
-    re: list[float] = []
-    im: list[float] = []
-    axis: list[str] = []
-    colour: list[str] = []
-    for index, poles in enumerate(per_axis):
-        for pole in poles:
-            value = complex(*pole) if isinstance(pole, list | tuple) else complex(pole)
-            re.append(value.real)
-            im.append(value.imag)
-            axis.append(_AXES[index])
-            colour.append(_COLOURS[index])
-    return {"re": re, "im": im, "axis": axis, "colour": colour}
-
-
-def _number(value: Any, digits: int = 4) -> str:
-    if value is None:
-        return "inf"
-    return f"{float(value):.{digits}g}"
-
-
-def _loops_table(data: dict[str, Any]) -> str:
-    """Margins of the PD loop (python-control) and the PID gains, per axis."""
-    pid = data["pid"]
-    equivalent = data["equivalent_pid"]
-    head = (
-        "<tr><th>axis</th><th>Kp</th><th>Kd</th><th>phase margin (deg)</th>"
-        "<th>sampled</th><th>gain margin, sampled</th><th>crossover (rad/s)</th>"
-        "<th>PID kp, ki, kd</th><th>equivalent PID kp, ki, kd</th></tr>"
-    )
-    rows = []
-    for i, axis in enumerate(_AXES):
-        rows.append(
-            f"<tr><td>{axis}</td><td>{_number(data['kp'][i])}</td><td>{_number(data['kd'][i])}</td>"
-            f"<td>{_number(data['phase_margin_deg'][i])}</td>"
-            f"<td>{_number(data['phase_margin_discrete_deg'][i])}</td>"
-            f"<td>{_number(data['gain_margin_discrete'][i])}</td>"
-            f"<td>{_number(data['crossover'][i])}</td>"
-            f"<td>{_number(pid['kp'][i])}, {_number(pid['ki'][i])}, {_number(pid['kd'][i])}</td>"
-            f"<td>{_number(equivalent['kp'][i])}, {_number(equivalent['ki'][i])}, "
-            f"{_number(equivalent['kd'][i])}</td></tr>"
-        )
-    return (
-        "<b>Loops</b> (the PD loop (K_d s + K_p)/s^2, continuous and sampled with one sample of "
-        "delay; the comparison PID of eq. (36) and the ISMC's equivalent PID inside its "
-        f"boundary layer)<table>{head}{''.join(rows)}</table>"
-    )
