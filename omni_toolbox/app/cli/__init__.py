@@ -17,7 +17,7 @@ A closed pipe on stdout (``omni-toolbox robot | head -2``) ends the command
 quietly with status 0. Ctrl-C and SIGTERM stop a command with one line and
 status 130 or 143; what it was writing is left as it was (``app.outputs``).
 
-How a signal stops a command (:func:`main`): the handler raises
+How a signal stops a command (:func:`main`, :mod:`.gate`): the handler raises
 :class:`KeyboardInterrupt` (SIGINT) or :class:`Terminated` (SIGTERM) in the main
 thread, except while CasADi's bindings are running (a frame of the ``casadi``
 package on the stack). An exception raised there is cleared by its C++ code
@@ -43,7 +43,6 @@ from __future__ import annotations
 import omni_toolbox._startup  # noqa: F401
 
 # isort: split
-import _thread
 import contextlib
 import importlib
 import importlib.util
@@ -52,24 +51,23 @@ import signal
 import sys
 import threading
 import warnings
-from types import FrameType
 from typing import Any
 
 import click
 
+from omni_toolbox.app.cli.gate import (
+    GATE,
+    STOP_WITHIN,
+    Interrupted,
+    InterruptedBySigint,
+    InterruptedBySigterm,
+    Terminated,
+    exit_now,
+    signalled,
+)
 from omni_toolbox.exceptions import OmniToolboxError
 
 __all__ = ["STOP_WITHIN", "Terminated", "cli", "main", "one_line"]
-
-STOP_WITHIN = 1.2
-"""Seconds after the first SIGINT or SIGTERM within which a command has stopped (:func:`main`).
-
-The deadline's thread needs Python's lock, which a C++ call of CasADi may hold for
-up to about 0.5 s (measured on 2 loaded cores): 1.2 s keeps the whole under 2 s.
-"""
-
-_RETRY = 0.02
-"""Seconds between attempts to raise a signal received while CasADi's bindings ran."""
 
 # name -> (module under omni_toolbox.app.cli, one-line help). The order is the
 # pipeline's: parameters -> derivation -> design -> simulation -> C code.
@@ -95,278 +93,6 @@ class _UserError(click.ClickException):
 
     def show(self, file: Any = None) -> None:
         click.echo(f"error: {one_line(self.format_message())}", err=True)
-
-
-class _Interrupted(click.ClickException):
-    """Ctrl-C or SIGTERM: one line on stderr, status 128 + the signal number.
-
-    ``exit_code`` is a class variable of click's exceptions, so each signal has its
-    own subclass (:data:`_INTERRUPTED`) rather than an instance attribute.
-    """
-
-    signal_number = signal.SIGINT
-
-    def __init__(self) -> None:
-        name = signal.Signals(self.signal_number).name
-        super().__init__(f"interrupted by {name}; nothing more was written")
-
-    def show(self, file: Any = None) -> None:
-        if _GATE.claim_message():  # not when the deadline already said it (_SignalGate)
-            click.echo(f"error: {self.format_message()}", err=True)
-
-
-class _InterruptedBySigint(_Interrupted):
-    signal_number = signal.SIGINT
-    exit_code = 128 + signal.SIGINT
-
-
-class _InterruptedBySigterm(_Interrupted):
-    signal_number = signal.SIGTERM
-    exit_code = 128 + signal.SIGTERM
-
-
-class Terminated(KeyboardInterrupt):
-    """Raised in the main thread on SIGTERM (:func:`main`), so work stops as on Ctrl-C."""
-
-
-_INTERRUPTED: dict[int, type[_Interrupted]] = {
-    signal.SIGINT: _InterruptedBySigint,
-    signal.SIGTERM: _InterruptedBySigterm,
-}
-
-
-def _in_bindings(frame: FrameType | None) -> tuple[bool, FrameType | None]:
-    """Whether ``frame`` or a caller is CasADi's Python code or a finalizer; and who called it.
-
-    An exception raised there may be cleared by C++ code or turned into another
-    (``SystemError``, ``NotImplementedError``); a finalizer (``__del__``) only
-    prints it. The second item is the frame that called the outermost such frame
-    (None when there is none): the first place where raising is safe again.
-    CasADi's package directory is looked up once it is imported.
-    """
-    casadi = sys.modules.get("casadi")
-    origin = getattr(casadi, "__file__", None)
-    root = os.path.dirname(origin) + os.sep if origin else None
-    inside, caller = False, None
-    while frame is not None:
-        code = frame.f_code
-        if code.co_name == "__del__" or (root is not None and code.co_filename.startswith(root)):
-            inside, caller = True, frame.f_back
-        frame = frame.f_back
-    return inside, caller
-
-
-def _no_trace(frame: FrameType, event: str, arg: object) -> None:
-    """The global trace function while a caller frame is armed: trace no new frame."""
-
-
-class _SignalGate:
-    """The SIGINT and SIGTERM handler of a command run by :func:`main` (module docstring).
-
-    ``received`` is the first signal's number, or None. The first signal also
-    starts the deadline: a daemon thread that, :data:`STOP_WITHIN` s later, says
-    the one line (unless it was said), stops the command's worker processes and
-    ends the process with ``os._exit``. The signal is seen by a watcher thread
-    reading the wakeup pipe (:func:`signal.set_wakeup_fd`), which the C handler
-    writes to even while the main thread runs C code, so the deadline starts from
-    the signal, not from when the main thread next runs Python.
-    """
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._finished = threading.Event()
-        self._wakeup: tuple[int, int] | None = None
-        self._previous_wakeup = -1
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget any signal: a new command starts (:func:`main`)."""
-        self.received: int | None = None
-        self._raised = False
-        self._armed = False
-        self._said = False
-        self._active = False
-        self._finished.clear()
-
-    def activate(self) -> None:
-        """Handle signals from now on (in the main thread, with the handlers installed)."""
-        self.reset()
-        self._active = True
-        read, write = os.pipe()
-        os.set_blocking(write, False)
-        try:
-            self._previous_wakeup = signal.set_wakeup_fd(write, warn_on_full_buffer=False)
-        except (ValueError, OSError):  # pragma: no cover - not the main thread, or no pipes
-            os.close(read)
-            os.close(write)
-            return
-        self._wakeup = (read, write)
-        threading.Thread(target=self._watch, args=(read,), name="signals", daemon=True).start()
-        if not _GATE_FORKS:
-            # A forked worker's signals are its own, not a stop of the command.
-            os.register_at_fork(after_in_child=_forget_wakeup)
-            _GATE_FORKS.append(True)
-
-    def deactivate(self, *, interrupted: bool) -> None:
-        """The command has ended; keep the deadline running through an interrupted exit."""
-        with self._lock:
-            self._active = False  # no retry after this (_retry holds the lock)
-        if not interrupted:
-            self._finished.set()
-        if self._wakeup is not None:
-            with contextlib.suppress(ValueError, OSError):
-                signal.set_wakeup_fd(self._previous_wakeup)
-            os.close(self._wakeup[1])  # the watcher reads the end of the pipe and stops
-            self._wakeup = None
-
-    def interrupted(self) -> _Interrupted:
-        """The exception that ends a command after the first signal received."""
-        number = signal.SIGINT if self.received is None else self.received
-        return _INTERRUPTED.get(number, _InterruptedBySigint)()
-
-    def claim_message(self) -> bool:
-        """True once: whoever gets it prints the interruption's line."""
-        with self._lock:
-            said, self._said = self._said, True
-        return not said
-
-    def handle(self, number: int, frame: FrameType | None) -> None:
-        """The signal handler: record, then raise now or as soon as CasADi has returned."""
-        self._note(number)
-        if self._raised or not self._active:
-            return  # already stopping: let the clean-up run
-        inside, caller = _in_bindings(frame)
-        if inside:
-            if caller is not None:
-                self._arm(caller)
-            retry = threading.Timer(_RETRY, self._retry)  # in case the caller runs no line
-            retry.daemon = True
-            retry.start()
-            return
-        self._raise()
-
-    def _raise(self) -> None:
-        self._raised = True
-        if self._armed:
-            sys.settrace(None)  # another tracer (a debugger, coverage) is left alone otherwise
-        raise Terminated() if self.received == signal.SIGTERM else KeyboardInterrupt()
-
-    def _arm(self, caller: FrameType) -> None:
-        """Raise at the next line ``caller`` runs: the moment CasADi's call has returned.
-
-        A trace function on that frame alone (the global one traces nothing new), so
-        the interruption comes at once rather than at the next retry that happens to
-        find the main thread outside CasADi (loops of small CasADi calls made that
-        take a second).
-        """
-
-        def trace(frame: FrameType, event: str, arg: object) -> Any:
-            if self._raised or not self._active:
-                return None
-            if event == "line":
-                self._raise()
-            if event == "return" and frame.f_back is not None:
-                # A lambda returns without another line: raise in the frame it returns to.
-                inside, caller = _in_bindings(frame.f_back)
-                target = caller if inside else frame.f_back
-                if target is not None:
-                    self._arm(target)
-            return trace
-
-        caller.f_trace = trace
-        caller.f_trace_lines = True
-        if not self._armed:
-            sys.settrace(_no_trace)
-            self._armed = True
-
-    def _note(self, number: int) -> None:
-        """Record the first signal and start its deadline (from the handler or the watcher)."""
-        with self._lock:
-            if self.received is not None or not self._active:
-                return
-            self.received = number
-        threading.Thread(target=self._deadline, name="deadline", daemon=True).start()
-
-    def _watch(self, read: int) -> None:
-        """Read the wakeup pipe: each byte is the number of a signal just received."""
-        try:
-            while data := os.read(read, 64):
-                for number in data:
-                    if number in _INTERRUPTED:
-                        self._note(number)
-        except OSError:  # pragma: no cover - the pipe closed under the read
-            pass
-        finally:
-            with contextlib.suppress(OSError):
-                os.close(read)
-
-    def _retry(self) -> None:
-        with self._lock:
-            if self._active and not self._raised and self.received is not None:
-                _thread.interrupt_main(signal.Signals(self.received))
-
-    def _deadline(self) -> None:
-        if self._finished.wait(STOP_WITHIN) or self.received is None:
-            return
-        if self.claim_message():
-            message = self.interrupted().format_message()
-            with contextlib.suppress(OSError):
-                os.write(2, f"error: {message}\n".encode())
-        _exit_now(128 + self.received, flush=False)
-
-
-def _exit_now(status: int, *, flush: bool = True) -> None:
-    """End the process with ``status`` now, without the interpreter's finalisation.
-
-    After an interruption the command has said its line; freeing CasADi's graphs
-    and the modules at exit can take a second, during which no thread runs.
-    Buffered output is flushed (not from the deadline's thread: the main thread
-    may hold a stream's lock) and worker processes (a campaign's) stopped first.
-    """
-    for stream in (sys.stdout, sys.stderr) if flush else ():
-        with contextlib.suppress(Exception):
-            stream.flush()
-    multiprocessing = sys.modules.get("multiprocessing")
-    if multiprocessing is not None:
-        with contextlib.suppress(Exception):
-            for child in multiprocessing.active_children():
-                child.terminate()
-    os._exit(status)
-
-
-_GATE = _SignalGate()
-_GATE_FORKS: list[bool] = []  # whether _forget_wakeup is registered for forks
-
-
-def _forget_wakeup() -> None:
-    """In a forked child: its signals are its own, with Python's default handlers.
-
-    The child stops writing to the command's wakeup pipe, and Ctrl-C and SIGTERM
-    act in it as in any process (``terminate()`` ends a worker).
-    """
-    with contextlib.suppress(ValueError, OSError):
-        signal.set_wakeup_fd(-1)
-        for number, default in (
-            (signal.SIGINT, signal.default_int_handler),
-            (signal.SIGTERM, signal.SIG_DFL),
-        ):
-            if signal.getsignal(number) == _GATE.handle:
-                signal.signal(number, default)
-    _GATE.reset()
-
-
-def _signalled(run: Any, ctx: click.Context) -> Any:
-    """``run(ctx)``; whatever ends it after a signal, or its return, is the interruption."""
-    try:
-        result = run(ctx)
-    except (Exception, KeyboardInterrupt, SystemExit):
-        if _GATE.received is not None:
-            raise _GATE.interrupted() from None
-        raise
-    if _GATE.received is not None:
-        # A library swallowed the interruption: what the command printed is not a whole run.
-        raise _GATE.interrupted()
-    return result
 
 
 def one_line(message: str) -> str:
@@ -423,13 +149,13 @@ class _LazyGroup(click.Group):
     def invoke(self, ctx: click.Context) -> Any:
         with warnings.catch_warnings(record=True) as caught:
             try:
-                result = _signalled(super().invoke, ctx)
-            except _Interrupted:
+                result = signalled(super().invoke, ctx)
+            except Interrupted:
                 raise
             except KeyboardInterrupt as interrupt:
                 if isinstance(interrupt, Terminated):
-                    raise _InterruptedBySigterm() from None
-                raise _InterruptedBySigint() from None
+                    raise InterruptedBySigterm() from None
+                raise InterruptedBySigint() from None
             except BrokenPipeError:
                 _quiet_stdout()
                 raise click.exceptions.Exit(0) from None
@@ -476,7 +202,7 @@ _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the ``omni-toolbox`` console script.
 
-    SIGINT and SIGTERM are handled by :class:`_SignalGate` while the command runs
+    SIGINT and SIGTERM are handled by :class:`SignalGate` while the command runs
     (module docstring): :class:`KeyboardInterrupt` or :class:`Terminated` in the
     main thread, so that a campaign stops its workers and writes nothing more,
     raised outside CasADi's bindings, and exit 130 or 143 within :data:`STOP_WITHIN` s
@@ -485,19 +211,19 @@ def main(argv: list[str] | None = None) -> None:
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = {number: signal.getsignal(number) for number in _SIGNALS}
     if in_main_thread:
-        _GATE.activate()
+        GATE.activate()
         for number in _SIGNALS:
-            signal.signal(number, _GATE.handle)
+            signal.signal(number, GATE.handle)
     try:
         cli.main(args=argv, prog_name="omni-toolbox")
     except SystemExit as done:
-        if in_main_thread and _GATE.received is not None and isinstance(done.code, int):
-            _exit_now(done.code)  # interrupted: the line is said, nothing is left to do
+        if in_main_thread and GATE.received is not None and isinstance(done.code, int):
+            exit_now(done.code)  # interrupted: the line is said, nothing is left to do
         raise
     finally:
         if in_main_thread:
-            interrupted = _GATE.received is not None
-            _GATE.deactivate(interrupted=interrupted)
+            interrupted = GATE.received is not None
+            GATE.deactivate(interrupted=interrupted)
             for number, handler in previous.items():
                 # After an interruption the process is ending: the inactive gate stays, so a
                 # retry already tripped (or a second Ctrl-C) is not a KeyboardInterrupt at exit.
