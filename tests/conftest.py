@@ -106,10 +106,13 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
 
 
 # -- nothing left behind in the temporary folder ---------------------------------------------
-# pytest keeps the last runs' tmp_path folders under <tmp>/pytest-of-<user> by default. The
-# run's base folder is a fresh temporary folder instead (its workers' under it, by xdist),
-# removed when the run ends; --basetemp given on the command line is the user's and kept.
-_OWN_BASETEMP = pytest.StashKey[Path]()
+# pytest keeps the last runs' tmp_path folders under <tmp>/pytest-of-<user> by default, and
+# the code under test (compilers, the live page's workers, exports, Chromium) makes its own
+# temporary folders. The run gets one fresh folder instead: pytest's base temporary folder
+# (xdist's workers get theirs under it) and TMPDIR for everything else, inherited by every
+# process the tests start; it is removed when the run ends, so whatever a killed process
+# left in it goes too. A --basetemp given on the command line is the user's and kept.
+_OWN_ROOT = pytest.StashKey[Path]()
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -117,14 +120,18 @@ def pytest_configure(config: pytest.Config) -> None:
         return
     import tempfile
 
-    base = Path(tempfile.mkdtemp(prefix="omni-toolbox-tests-"))
-    config.option.basetemp = str(base)
-    config.stash[_OWN_BASETEMP] = base
+    root = Path(tempfile.mkdtemp(prefix="omni-toolbox-tests-"))
+    # pytest empties its base folder when it first makes it: TMPDIR lives beside it.
+    config.option.basetemp = str(root / "pytest")
+    (root / "tmp").mkdir()
+    os.environ["TMPDIR"] = str(root / "tmp")
+    tempfile.tempdir = None  # gettempdir() reads TMPDIR again
+    config.stash[_OWN_ROOT] = root
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
-    base = config.stash.get(_OWN_BASETEMP, None)
-    if base is not None:
+    root = config.stash.get(_OWN_ROOT, None)
+    if root is not None:
         import shutil
 
-        shutil.rmtree(base, ignore_errors=True)
+        shutil.rmtree(root, ignore_errors=True)
