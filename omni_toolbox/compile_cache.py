@@ -126,9 +126,34 @@ def verified(entry: Entry) -> bool | None:
         return False
 
 
+def run_process(
+    command: list[str], *, cwd: Path | None = None, timeout: float | None = None
+) -> subprocess.CompletedProcess[str]:
+    """``subprocess.run(command, capture_output=True, text=True)``, stopped gracefully.
+
+    Interrupted (Ctrl-C, SIGTERM raised in this thread, a timeout), the tool gets SIGTERM
+    and up to 2 s to finish, SIGKILL after: a compiler driver stopped by SIGKILL (what
+    ``subprocess.run`` sends) leaves its temporary files and its running passes behind.
+    """
+    with subprocess.Popen(
+        command, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    ) as process:
+        try:
+            stdout, stderr = process.communicate(timeout=timeout)
+        except BaseException:
+            process.terminate()
+            try:
+                process.communicate(timeout=2.0)
+            except BaseException:
+                process.kill()
+                process.wait()
+            raise
+    return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
+
+
 def _run(command: list[str]) -> subprocess.CompletedProcess[str]:
     try:
-        return subprocess.run(command, capture_output=True, text=True, check=False)
+        return run_process(command)
     except (FileNotFoundError, PermissionError, NotADirectoryError):
         raise CompilerMissingError(f"no C compiler: {command[0]!r} could not be started") from None
 

@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import ctypes
 import shutil
-import subprocess
 from collections.abc import Sequence
 from pathlib import Path
 
+from omni_toolbox.compile_cache import run_process
 from omni_toolbox.compiled import CompileError
 
 __all__ = [
@@ -52,7 +52,7 @@ def run_tool(command: Sequence[str], *, cwd: Path | None = None, what: str) -> s
     """Run ``command``; raise :class:`CompileError` with its first error line if it fails."""
     if shutil.which(command[0]) is None:
         raise CompileError(_missing(command[0], what))
-    result = subprocess.run(list(command), cwd=cwd, capture_output=True, text=True, check=False)
+    result = run_process(list(command), cwd=cwd)
     if result.returncode != 0:
         lines = (result.stderr.strip() or result.stdout.strip() or "(no output)").splitlines()
         first = next((line for line in lines if "error" in line), lines[0])

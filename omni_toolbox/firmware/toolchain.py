@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from omni_toolbox.compile_cache import run_process
 from omni_toolbox.exceptions import ToolchainError
 from omni_toolbox.firmware.targets import Target
 
@@ -95,9 +96,7 @@ def require_tools() -> None:
 def run(command: Sequence[str], *, cwd: Path | None = None, timeout: float = 120.0) -> str:
     """Run a tool; :class:`ToolchainError` with its first error line if it fails or hangs."""
     try:
-        result = subprocess.run(
-            list(command), cwd=cwd, capture_output=True, text=True, check=False, timeout=timeout
-        )
+        result = run_process(list(command), cwd=cwd, timeout=timeout)
     except subprocess.TimeoutExpired:
         raise ToolchainError(f"{command[0]} did not finish within {timeout:g} s") from None
     if result.returncode != 0:

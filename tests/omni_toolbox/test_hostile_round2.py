@@ -369,7 +369,9 @@ INTERRUPTIONS = [
         1.0,
     ),
     Interruption("excite-sigint", ("excite", "--duration", "20"), signal.SIGINT, "cpu", 0.5),
-    Interruption("play-sigterm", ("play", "{profile}", "--with-pose"), signal.SIGTERM, "cpu", 0.5),
+    # play's run after its imports is short (a compiled 20 s loop): signal it at once, not
+    # in the last milliseconds, where the command has written its whole output.
+    Interruption("play-sigterm", ("play", "{profile}", "--with-pose"), signal.SIGTERM, "cpu", 0.0),
     Interruption("identify-sigint", ("identify", "{log}"), signal.SIGINT, "cpu", 0.5),
 ]
 """Each ends with the signal; ``{profile}`` and ``{log}`` are those of :func:`logs`."""
