@@ -16,7 +16,7 @@ run-time (``vector``) parameters:
 * **flash**: ``text + data`` of the controller object (its sin/cos table included)
   and the libgcc 64-bit multiply it links on the M0;
 * **closed loop on the target**: the circle scenario on the M0 with the plant of eq. (9)
-  on the target (:mod:`omni_toolbox.codegen.fixed.pil_loop`) against the host loop.
+  on the target (:mod:`omni_toolbox.firmware.fixed_pil_loop`) against the host loop.
 
 Targets: Cortex-M0 at most 2,000 instructions per step and 4 KB of flash; max |dV|
 at most 5 mV. Without the cross tools the target rows say so.
@@ -87,13 +87,12 @@ def _kind(kind: str, scratch: Path, parameters: str = "baked") -> list[Row]:
     if accuracy.s_over_phi is not None:
         rows.append(Row(f"{label} max |ds|/Phi", accuracy.s_over_phi, "", "target <= 1e-4"))
     try:
-        from omni_toolbox.codegen.fixed.pil import run_fixed_pil
-        from omni_toolbox.firmware import require_tools
+        from omni_toolbox.firmware import require_tools, run_fixed_pil
 
         require_tools()
     except ToolchainError as error:
         return [*rows, Row(f"{label} on target", float("nan"), "", f"skipped: {error}")]
-    from omni_toolbox.codegen.fixed.pil_loop import closed_loop_pil
+    from omni_toolbox.firmware import closed_loop_pil
 
     loop = closed_loop_pil(law, result.directory, result.api, robot, gains, scenario="circle")
     rows.append(

@@ -39,7 +39,7 @@ def test_campaign_has_no_unintended_event(scenario: str, parameters: str) -> Non
 
 
 def _pil(tmp_path: Path, target: str, kind: str = "ismc"):
-    from omni_toolbox.codegen.fixed.pil import run_fixed_pil
+    from omni_toolbox.firmware import run_fixed_pil
 
     result = export_fixed(ROBOT, GAINS, tmp_path, kind=kind)
     ints, _ = operating_inputs(result.law, GAINS.column("kd"), 300, 2)
@@ -60,8 +60,8 @@ def test_pil_agrees_bit_for_bit(tmp_path: Path, target: str) -> None:
 @pytest.mark.skipif(not TOOLS, reason="needs gcc-arm-none-eabi and qemu-system-arm")
 @pytest.mark.parametrize("kind", ["ismc", "pid"])
 def test_cortex_m0_budget(tmp_path: Path, kind: str) -> None:
-    from omni_toolbox.codegen.fixed.pil import run_fixed_pil
     from omni_toolbox.codegen.fixed.verify import layer_inputs
+    from omni_toolbox.firmware import run_fixed_pil
 
     result = export_fixed(ROBOT, GAINS, tmp_path, kind=kind)
     for inputs in (
@@ -162,7 +162,7 @@ def test_make_lib_builds_a_static_library(tmp_path: Path) -> None:
 @pytest.mark.skipif(not TOOLS, reason="needs gcc-arm-none-eabi and qemu-system-arm")
 @pytest.mark.parametrize("kind", ["ismc", "pid"])
 def test_closed_loop_on_target_agrees_with_host(tmp_path: Path, kind: str) -> None:
-    from omni_toolbox.codegen.fixed.pil_loop import closed_loop_pil
+    from omni_toolbox.firmware import closed_loop_pil
 
     result = export_fixed(ROBOT, GAINS, tmp_path, kind=kind)
     difference = closed_loop_pil(

@@ -441,7 +441,7 @@ def _export_fixed(
         click.echo(report.format(), err=as_json)
         failed = not report.passed
     if pil_targets:
-        from omni_toolbox.codegen.fixed.pil import fixed_pil_json, fixed_pil_lines
+        from omni_toolbox.firmware import fixed_pil_json, fixed_pil_lines
 
         if as_json:
             document, passed = fixed_pil_json(result, pil_targets)

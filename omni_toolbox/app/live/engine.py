@@ -293,9 +293,8 @@ def compute_firmware(robot: Any, gains: Any) -> FirmwareResult:
     """
     from omni_toolbox.codegen import export_controller
     from omni_toolbox.codegen.fixed.export import export_fixed
-    from omni_toolbox.codegen.fixed.pil import run_fixed_pil
     from omni_toolbox.codegen.fixed.verify import layer_inputs
-    from omni_toolbox.firmware import require_tools, run_pil
+    from omni_toolbox.firmware import require_tools, run_fixed_pil, run_pil
 
     try:
         require_tools()

@@ -20,8 +20,10 @@ its CasADi instruction list to integer-only C99 (``int32`` values, ``int64`` pro
 * :mod:`.emit`, :mod:`.helpers`, :mod:`.files`, :mod:`.parameter_text`: the C text;
   :mod:`.harness`: the C driven by ctypes;
 * :mod:`.export`: writes an export; :mod:`.verify`: its verification;
-* :mod:`.montecarlo`: the model on campaign plants; :mod:`.pil`, :mod:`.pil_loop`: on
-  emulated Cortex-M (back to back and instructions; closed loop with the plant on target).
+* :mod:`.montecarlo`: the model on campaign plants. On emulated Cortex-M (back to back
+  and instructions; closed loop with the plant on target) the export runs in
+  :mod:`omni_toolbox.firmware` (``run_fixed_pil``, ``closed_loop_pil``): firmware sits
+  above code generation, which imports nothing of it.
 """
 
 from __future__ import annotations

@@ -20,10 +20,10 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.firmware import get_target, require_tools
 from omni_toolbox.firmware.emulator import run_image
 from omni_toolbox.firmware.harness import copy_sources, write_linker_script
-from omni_toolbox.firmware.toolchain import compile_object, link
+from omni_toolbox.firmware.targets import get_target
+from omni_toolbox.firmware.toolchain import compile_object, link, require_tools
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 

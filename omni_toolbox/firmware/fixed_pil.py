@@ -24,13 +24,19 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox.codegen.fixed.law import FixedLaw
+from omni_toolbox.firmware.emulator import instructions, profile, run_image
+from omni_toolbox.firmware.harness import copy_sources, write_linker_script
+from omni_toolbox.firmware.targets import get_target
+from omni_toolbox.firmware.toolchain import (
+    compile_object,
+    link,
+    object_size,
+    require_tools,
+    symbol_table,
+)
 
 if TYPE_CHECKING:
     from omni_toolbox.codegen.fixed.export import FixedExportResult
-from omni_toolbox.firmware import get_target, require_tools
-from omni_toolbox.firmware.emulator import instructions, profile, run_image
-from omni_toolbox.firmware.harness import copy_sources, write_linker_script
-from omni_toolbox.firmware.toolchain import compile_object, link, object_size, symbol_table
 
 __all__ = [
     "FIXED_PIL_LIMITS",
@@ -241,10 +247,10 @@ def fixed_pil_rows(result: FixedExportResult, targets: tuple[str, ...]) -> list[
     Per target: 300 random inputs of the box back to back (must be bit for bit),
     instructions per step on tracking inputs (``s`` inside the layer) and on the
     random ones, flash, and the circle scenario in closed loop with the plant on the
-    target (:mod:`.pil_loop`), within :data:`FIXED_PIL_LIMITS` of the host loop.
+    target (:mod:`.fixed_pil_loop`), within :data:`FIXED_PIL_LIMITS` of the host loop.
     """
-    from omni_toolbox.codegen.fixed.pil_loop import closed_loop_pil
     from omni_toolbox.codegen.fixed.verify import layer_inputs, operating_inputs
+    from omni_toolbox.firmware.fixed_pil_loop import closed_loop_pil
 
     law = result.law
     gains = result.gains
