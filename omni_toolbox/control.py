@@ -1,4 +1,4 @@
-"""Controllers for step-by-step use: ISMC, PID and classical SMC, one interface.
+"""Controllers for step-by-step use: ISMC, PID, classical SMC and super-twisting, one interface.
 
 Each controller evaluates the CasADi law of :mod:`omni_toolbox.laws` (the one
 definition also compiled into the simulator and exported to C), compiled to C
@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox import laws
+from omni_toolbox import controllers, laws
 from omni_toolbox.compiled import Stepper, compile_stepper
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
@@ -39,7 +39,15 @@ from omni_toolbox.signals import CONTROLLER_INPUT_LAYOUT, controller_output_layo
 if TYPE_CHECKING:
     import casadi
 
-__all__ = ["ISMC", "PID", "ControlOutput", "Controller", "SlidingMode", "make_controller"]
+__all__ = [
+    "ISMC",
+    "PID",
+    "ControlOutput",
+    "Controller",
+    "SlidingMode",
+    "SuperTwisting",
+    "make_controller",
+]
 
 Array = npt.NDArray[np.float64]
 
@@ -55,7 +63,7 @@ class ControlOutput:
     voltage : (B, n)  wheel voltages ``U_C``, V, saturated at the robot's limit.
     e : (B, 3)        ``P_des - P_w`` (eq. (30)).
     e_dot : (B, 3)    ``P_des' - P_w'``.
-    s : (B, 3)        sliding variable (ISMC eq. (49), SMC) or ``int e`` (PID).
+    s : (B, 3)        sliding variable (ISMC and STA eq. (49), SMC) or ``int e`` (PID).
     u : (B, 3)        outer-loop acceleration ``U`` (eq. (33)) as commanded.
     """
 
@@ -88,6 +96,9 @@ class Controller:
         Default :meth:`Gains.default` (1 kHz).
     smc_lambda : 3 floats, optional
         Classical-SMC slope, 1/s (default ``sqrt(K_p)``).
+    sta_gains : (3 floats, 3 floats), optional
+        Super-twisting ``(k_1, k_2)`` per axis
+        (default :func:`omni_toolbox.laws.sta_gains_default`).
     anti_windup : bool
         Back-calculation anti-windup on the integral states (see :mod:`omni_toolbox.laws`).
     """
@@ -100,11 +111,14 @@ class Controller:
         gains: Gains | None = None,
         *,
         smc_lambda: Sequence[float] | None = None,
+        sta_gains: tuple[Sequence[float], Sequence[float]] | None = None,
         anti_windup: bool = True,
     ) -> None:
         self.robot = robot
         self.gains = Gains.default() if gains is None else gains
-        self.parameters = laws.law_parameters(robot, self.gains, smc_lambda=smc_lambda)
+        self.parameters = laws.law_parameters(
+            robot, self.gains, smc_lambda=smc_lambda, sta_gains=sta_gains
+        )
         self._stepper = _compiled_law(self.kind, tuple(robot.wheel_angles), anti_windup)
         self._init = laws.parametric_initial_state_function(self.kind)
         self._maps: dict[int, casadi.Function] = {}
@@ -210,19 +224,29 @@ class Controller:
 class ISMC(Controller):
     """Integral sliding mode control, eqs. (47)-(52)."""
 
-    kind = "ismc"
+    kind = controllers.ISMC.name
 
 
 class PID(Controller):
     """PID with exact linearisation, eqs. (36)-(37)."""
 
-    kind = "pid"
+    kind = controllers.PID.name
 
 
 class SlidingMode(Controller):
     """Classical sliding mode, ``s = e' + lambda e``: has a reaching phase."""
 
-    kind = "smc"
+    kind = controllers.SMC.name
+
+
+class SuperTwisting(Controller):
+    """Levant's super-twisting algorithm on the ISMC's sliding variable (eq. (49)).
+
+    ``U = -K_p e - K_d e' - k_1 |s|^(1/2) sgn(s) + v``, ``v' = -k_2 sgn(s)``
+    (:data:`omni_toolbox.controllers.STA`).
+    """
+
+    kind = controllers.STA.name
 
 
 @lru_cache(maxsize=16)
@@ -252,7 +276,9 @@ def _compiled_law(
     return compile_stepper(step)
 
 
-_CLASSES: dict[str, type[Controller]] = {"ismc": ISMC, "pid": PID, "smc": SlidingMode}
+_CLASSES: dict[str, type[Controller]] = {
+    cls.kind: cls for cls in (ISMC, PID, SlidingMode, SuperTwisting)
+}
 
 
 def make_controller(
@@ -261,9 +287,11 @@ def make_controller(
     gains: Gains | None = None,
     *,
     smc_lambda: Sequence[float] | None = None,
+    sta_gains: tuple[Sequence[float], Sequence[float]] | None = None,
     anti_windup: bool = True,
 ) -> Controller:
-    """The controller class for ``kind`` (``"ismc"``, ``"pid"`` or ``"smc"``)."""
-    if kind not in _CLASSES:
-        raise ParameterError(f"controller must be one of {', '.join(_CLASSES)}, got {kind!r}")
-    return _CLASSES[kind](robot, gains, smc_lambda=smc_lambda, anti_windup=anti_windup)
+    """The controller of ``kind``, a name of :data:`omni_toolbox.controllers.CONTROLLERS`."""
+    controllers.controller(kind)  # one error naming the controllers there are
+    return _CLASSES[kind](
+        robot, gains, smc_lambda=smc_lambda, sta_gains=sta_gains, anti_windup=anti_windup
+    )

@@ -33,6 +33,7 @@ from typing import Any, Final
 import numpy as np
 import numpy.typing as npt
 
+from omni_toolbox.controllers import controller
 from omni_toolbox.conventions import AXES, POSE, REFERENCE, VELOCITY, wheel_names
 from omni_toolbox.exceptions import ParameterError
 
@@ -261,7 +262,9 @@ def _scalars(names: str) -> list[tuple[str, None]]:
     return [(n, None) for n in names.split()]
 
 
-LAW_GAIN_NAMES: Final = ("kp", "kd", "rho", "phi", "kp_pid", "ki_pid", "kd_pid", "lambda")
+LAW_GAIN_NAMES: Final = (
+    *("kp", "kd", "rho", "phi", "kp_pid", "ki_pid", "kd_pid", "lambda", "k1_sta", "k2_sta"),
+)
 """Per-axis gains of the law parameters, each ``[x, y, theta]``."""
 
 LAW_MODEL_NAMES: Final = (
@@ -327,24 +330,16 @@ CONTROLLER_INPUT_LAYOUT: Final = Layout.of(
 )
 """Per-sample input of the compiled law: measured pose, velocity and the reference."""
 
-_CONTROLLER_STATES: Final = {
-    "ismc": (("int_e", tuple(f"int_e_{a}" for a in AXES)), ("s0", tuple(f"s0_{a}" for a in AXES))),
-    "pid": (("int_e", tuple(f"int_e_{a}" for a in AXES)),),
-    "smc": (),
-}
-
 
 @lru_cache(maxsize=8)
 def controller_state_layout(kind: str) -> Layout:
-    """Controller state of law ``kind``: ismc ``int_e, s0``; pid ``int_e``; smc empty.
+    """Controller state of law ``kind``: the fields of its registry entry.
 
-    ``s0 = K_d e(0) + e'(0)`` are the stored initial error terms of eq. (49).
+    ismc ``int_e, s0``; pid ``int_e``; smc empty; sta ``int_e, s0, v``
+    (:data:`omni_toolbox.controllers.CONTROLLERS`). ``s0 = K_d e(0) + e'(0)`` are the
+    stored initial error terms of eq. (49).
     """
-    if kind not in _CONTROLLER_STATES:
-        raise ParameterError(
-            f"controller must be one of {', '.join(_CONTROLLER_STATES)}, got {kind!r}"
-        )
-    return Layout.of(f"{kind} controller state", *_CONTROLLER_STATES[kind])
+    return Layout.of(f"{kind} controller state", *controller(kind).state)
 
 
 @lru_cache(maxsize=32)

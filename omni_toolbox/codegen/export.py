@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from omni_toolbox import controllers
 from omni_toolbox.codegen.buildfiles import cmake_text, makefile_text
 from omni_toolbox.codegen.example import example_text
 from omni_toolbox.codegen.generate import ExportKind, Real, casadi_source, export_functions
@@ -47,7 +48,8 @@ __all__ = [
     "external_names",
 ]
 
-EXPORT_KINDS: tuple[ExportKind, ...] = ("ismc", "pid")
+EXPORT_KINDS: tuple[ExportKind, ...] = controllers.names(exportable=True)
+"""The controllers ``export`` writes to C: the registry's ``exportable`` ones."""
 REALS: tuple[Real, ...] = ("double", "float")
 
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
@@ -206,7 +208,7 @@ def export_controller(
     gains: Gains,
     out_dir: str | Path,
     *,
-    kind: ExportKind = "ismc",
+    kind: ExportKind = controllers.ISMC.name,
     prefix: str = "omni",
     real: Real = "double",
     parametric: bool = False,
@@ -223,7 +225,8 @@ def export_controller(
         Gains and ``T_s``.
     out_dir : path
         Created if missing; existing files of the same names are overwritten.
-    kind : {"ismc", "pid"}
+    kind : str
+        One of :data:`EXPORT_KINDS`.
     prefix : str
         Stem of the C names: ``<prefix>_<kind>_step`` etc.; a C identifier.
     real : {"double", "float"}

@@ -148,13 +148,13 @@ def _parameter_checks(compiled: CompiledController) -> list[Check]:
             p = design.copy()
             p[i] = value
             vectors.append(p)
-    # Out of the documented ranges: T_s, and T_s rho / Phi >= 1 (ISMC).
+    # Out of the documented ranges: T_s, and T_s rho / Phi >= 1 (a boundary layer).
     ts = names.index("sample_time")
     for value in (SAMPLE_TIME_RANGE[0] / 2, SAMPLE_TIME_RANGE[1] * 2, 1.0):
         p = design.copy()
         p[ts] = value
         vectors.append(p)
-    if spec.kind == "ismc":
+    if "phi" in spec.info.gains:  # a boundary layer
         for axis in AXES:
             p = design.copy()
             p[names.index(f"phi_{axis}")] = p[ts] * p[names.index(f"rho_{axis}")]

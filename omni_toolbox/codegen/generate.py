@@ -58,6 +58,7 @@ from typing import TYPE_CHECKING, Literal
 from omni_toolbox import laws
 from omni_toolbox.codegen import postprocess, rewrite
 from omni_toolbox.codegen.rewrite import reciprocal_divisions
+from omni_toolbox.controllers import ControllerName
 from omni_toolbox.conventions import POSE, wrap_angle
 from omni_toolbox.exceptions import GeneratedCodeError
 from omni_toolbox.gains import Gains
@@ -78,7 +79,8 @@ __all__ = [
     "reciprocal_divisions",
 ]
 
-ExportKind = Literal["ismc", "pid"]
+ExportKind = ControllerName
+"""A controller :func:`omni_toolbox.controllers.names` lists as ``exportable``."""
 Real = Literal["double", "float"]
 
 

@@ -24,14 +24,11 @@ from omni_toolbox.signals import REFERENCE_LAYOUT
 
 __all__ = ["header_text"]
 
-_S_MEANING = {
-    "ismc": "the integral sliding variable of eq. (49), m/s, m/s, rad/s",
-    "pid": "the integral of the error, int e (eq. (36)), m s, m s, rad s",
-}
-_GAINS = {
-    "ismc": ("kp", "kd", "rho", "phi"),
-    "pid": ("kp_pid", "ki_pid", "kd_pid"),
-}
+
+def _gain_values(spec: ApiSpec) -> list[tuple[str, str]]:
+    """``(name, "x, y, theta")`` of each per-axis gain the law reads: its design values in ``p``."""
+    p = dict(zip(laws.LAW_PARAMETERS, laws.law_parameters(spec.robot, spec.gains), strict=True))
+    return [(name, ", ".join(f"{p[f'{name}_{a}']:.17g}" for a in AXES)) for name in spec.info.gains]
 
 
 def _orders(spec: ApiSpec) -> list[str]:
@@ -47,7 +44,7 @@ def _orders(spec: ApiSpec) -> list[str]:
         f"  voltage[{spec.n_wheels}]   = [{', '.join(wheel_names(spec.n_wheels))}]  V,"
         f" saturated at +-{spec.robot.voltage_limit:g} V;",
         f"                 wheel i drives along body angle d_i = {degrees} deg",
-        f"  s[3]         = per axis [{', '.join(AXES)}]: {_S_MEANING[spec.kind]}",
+        f"  s[3]         = per axis [{', '.join(AXES)}]: {spec.info.s_meaning}",
         f"  st->x[{spec.n_state}]     = [{', '.join(laws.state_names(spec.kind))}]",
         "Signs: e = P_des - P_w (eq. (30)); U enters eq. (35) with a minus sign.",
     ]
@@ -61,8 +58,7 @@ def _numbers(spec: ApiSpec) -> list[str]:
         "",
         "Gains per axis (x, y, theta), SI:",
     ]
-    for name in _GAINS[spec.kind]:
-        values = ", ".join(f"{v:.17g}" for v in spec.gains.column(name))
+    for name, values in _gain_values(spec):
         lines.append(f"  {name:<7} = [{values}]")
     if spec.gains.robot is not None and spec.gains.robot != spec.robot:
         lines += ["", "NOTE: the gains record names a different design robot than the one below."]
@@ -111,7 +107,7 @@ def _parameter_lines(spec: ApiSpec) -> list[str]:
                 "boundary layer); Phi > 0 needs T_s rho / Phi < 1, the boundary layer's",
                 "stability rule with one sample of delay (omni_toolbox.gains.DEFAULT_KAPPA).",
             ]
-            if spec.kind == "ismc"
+            if "phi" in spec.info.gains
             else []
         ),
         "Elements marked 'unused' keep the vector layout; this law ignores them (any",
@@ -156,17 +152,11 @@ def _rules(spec: ApiSpec) -> list[str]:
         "",
         "Usage:",
         f"  {api}_state st = {m}_STATE_INIT;",
-        f"  {api}_reset(&st, pose, velocity, ref);        at t = 0: {_RESET_EFFECT[spec.kind]}",
+        f"  {api}_reset(&st, pose, velocity, ref);        at t = 0: {spec.info.reset}",
         "  every T_s:",
         f"  if ({api}_step(&st, pose, velocity, ref, voltage, s) != {m}_OK) {{ ... }}",
     ]
     return lines
-
-
-_RESET_EFFECT = {
-    "ismc": "s = 0 (eq. (22))",
-    "pid": "int e = 0",
-}
 
 
 def _status_macros(spec: ApiSpec) -> str:
@@ -214,7 +204,7 @@ def _prototypes(spec: ApiSpec) -> str:
     r, api, m = spec.real, spec.api, spec.macro
     text = (
         f"/* Start (or restart) the controller at this instant: afterwards "
-        f"{_RESET_EFFECT[spec.kind]}.\n"
+        f"{spec.info.reset}.\n"
         f"   {m}_ERR_INPUT/{m}_ERR_NUMERIC: st is unchanged"
         + (
             f" (but q follows a written st->p that passes).\n   {m}_ERR_PARAMETER: st->p"
@@ -230,7 +220,7 @@ def _prototypes(spec: ApiSpec) -> str:
         + "/* One sample: eq. (35) with the law above and the voltage limit; returns the\n"
         + "   voltages and s at this sample, then advances the integral by T_s. Before any\n"
         + f"   reset, a state from {m}_STATE_INIT steps from x = 0, which is not the\n"
-        + f"   reset's state: call {api}_reset first for {_RESET_EFFECT[spec.kind]}. */\n"
+        + f"   reset's state: call {api}_reset first for {spec.info.reset}. */\n"
         + f"int {api}_step({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         + f"    const {r} ref[9], {r} voltage[{m}_N_WHEELS], {r} s[3]);\n\n"
     )

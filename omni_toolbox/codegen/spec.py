@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Final
 
-from omni_toolbox import laws
+from omni_toolbox import controllers, laws
 from omni_toolbox.codegen.generate import ExportKind, GeneratedCode, Real
 from omni_toolbox.conventions import AXES
 from omni_toolbox.gains import Gains
@@ -50,23 +50,26 @@ STATUS_CODES: Final = {
 }
 """``<MACRO>_<name>`` status macros of the C API: name -> (value, meaning)."""
 
+_MAY_BE_ZERO: Final = ("rho", "phi", "k1_sta", "k2_sta")
+
 PARAMETER_LOWER_BOUNDS: Final = {
-    **{f"{g}_{a}": ">= 0" if g in ("rho", "phi") else "> 0" for g in laws.GAIN_NAMES for a in AXES},
+    **{f"{g}_{a}": ">= 0" if g in _MAY_BE_ZERO else "> 0" for g in laws.GAIN_NAMES for a in AXES},
     **{name: ">= 0" if name == "damping_gain" else "> 0" for name in laws.MODEL_NAMES},
 }
 """What ``<api>_set_parameters`` accepts for each element of ``p`` (all must be finite).
 
 The ranges of :class:`~omni_toolbox.gains.AxisGains` and
 :class:`~omni_toolbox.params.RobotParams`: ``rho``, ``Phi`` (0 is the ``sgn``
-of eq. (50)) and the damping gain may be 0, everything else must be positive.
+of eq. (50)), the super-twisting ``k_1, k_2`` and the damping gain may be 0,
+everything else must be positive.
 """
 
 UNUSED_PARAMETERS: Final = {
-    "ismc": frozenset(f"{g}_{a}" for g in ("kp_pid", "ki_pid", "kd_pid", "lambda") for a in AXES),
-    "pid": frozenset(f"{g}_{a}" for g in ("kp", "kd", "rho", "phi", "lambda") for a in AXES),
+    info.name: frozenset(f"{g}_{a}" for g in laws.GAIN_NAMES if g not in info.gains for a in AXES)
+    for info in controllers.CONTROLLERS.values()
 }
-"""Elements of ``p`` a law does not read: they keep the documented vector layout, and
-the setter only requires them finite."""
+"""Elements of ``p`` a law does not read (the registry's ``gains`` say which it does): they
+keep the documented vector layout, and the setter only requires them finite."""
 
 PARAMETER_UNITS: Final = {
     **{f"kp_{a}": "1/s^2" for a in AXES},
@@ -77,6 +80,8 @@ PARAMETER_UNITS: Final = {
     **{f"ki_pid_{a}": "1/s^3" for a in AXES},
     **{f"kd_pid_{a}": "1/s" for a in AXES},
     **{f"lambda_{a}": "1/s" for a in AXES},
+    **{f"k1_sta_{a}": "m^0.5/s^1.5" if a != "theta" else "rad^0.5/s^1.5" for a in AXES},
+    **{f"k2_sta_{a}": "m/s^3" if a != "theta" else "rad/s^3" for a in AXES},
     "mass": "kg",
     "inertia": "kg m^2",
     "body_radius": "m",
@@ -95,10 +100,8 @@ BOUNDARY_LAYER_LIMIT: Final = 1.0
 """``T_s rho / Phi`` must be below this for ``Phi > 0``: the stability rule of the
 boundary layer with one sample of delay (:data:`omni_toolbox.gains.DEFAULT_KAPPA`)."""
 
-LAW_TITLE = {
-    "ismc": "integral sliding mode control, eqs. (35), (47)-(52)",
-    "pid": "PID with exact linearisation, eqs. (35)-(37)",
-}
+LAW_TITLE: Final = {info.name: info.title for info in controllers.CONTROLLERS.values()}
+"""One line per controller for the generated files (the registry's ``title``)."""
 
 
 @dataclass(frozen=True)
@@ -121,6 +124,11 @@ class ApiSpec:
     def api(self) -> str:
         """``<prefix>_<kind>``: the stem of every exported name."""
         return f"{self.prefix}_{self.kind}"
+
+    @property
+    def info(self) -> controllers.ControllerInfo:
+        """The registry entry of the exported controller."""
+        return controllers.controller(self.kind)
 
     @property
     def macro(self) -> str:

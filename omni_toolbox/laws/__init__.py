@@ -35,20 +35,22 @@ numbers of instructions are small (ISMC, 3 wheels: about 210).
 
 Signals and orders (all column vectors)
 ---------------------------------------
-* ``kind``: ``"ismc"`` (eqs. (47)-(52)), ``"pid"`` (eqs. (36)-(37)), ``"smc"``
-  (classical sliding mode, ``s = e' + lambda e``).
+* ``kind``: a controller of the registry :mod:`omni_toolbox.controllers`: ismc
+  (eqs. (47)-(52)), pid (eqs. (36)-(37)), smc (classical sliding mode,
+  ``s = e' + lambda e``), sta (super-twisting on eq. (49)'s ``s``).
 * ``x``: controller state, ``state_names(kind)``; size ``state_size(kind)``:
 
   - ismc: ``[int_e_x, int_e_y, int_e_theta, s0_x, s0_y, s0_theta]``, 6, with
     ``s0 = K_d e(0) + e'(0)`` the stored initial error terms of eq. (49);
   - pid: ``[int_e_x, int_e_y, int_e_theta]``, 3;
-  - smc: no state, size 0.
+  - smc: no state, size 0;
+  - sta: the ISMC's six, then ``[v_x, v_y, v_theta]`` (the super-twisting integral), 9.
 
 * ``pose`` (3) ``[x, y, theta]`` and ``velocity`` (3) ``[x', y', theta']``:
   the measured robot state (``conventions.POSE``, ``conventions.VELOCITY``).
 * ``ref`` (9): ``[P_des, P_des', P_des'']``, order ``conventions.REFERENCE``.
 * ``voltage`` (n): saturated wheel voltages ``U_C`` (V), wheel order of ``robot.wheel_angles``.
-* ``s`` (3): the sliding variable (ismc: eq. (49); smc: ``e' + lambda e``);
+* ``s`` (3): the sliding variable (ismc, sta: eq. (49); smc: ``e' + lambda e``);
   for pid the integral of the error ``int e`` (what the CSV logs in its s columns).
 * ``x_next``: controller state at the next sample (integral updated at ``T_s``).
 * ``e`` (3) ``= P_des - P_w`` (eq. (30)) with ``e_theta`` wrapped to ``(-pi, pi]``
@@ -60,7 +62,7 @@ Parameter vector
 ----------------
 :data:`LAW_PARAMETERS` is the one declared order of ``p``
 (:data:`omni_toolbox.signals.LAW_PARAMETER_LAYOUT`): per axis
-``kp, kd, rho, phi, kp_pid, ki_pid, kd_pid, lambda`` (x, y, theta each), then
+``kp, kd, rho, phi, kp_pid, ki_pid, kd_pid, lambda, k1_sta, k2_sta`` (x, y, theta each), then
 the nominal model ``mass, inertia, body_radius, force_gain, damping_gain,
 voltage_limit`` and ``sample_time``. The wheel layout (angles) is structural
 and always baked in.
@@ -85,6 +87,7 @@ from omni_toolbox.laws.parameters import (
     LawKind,
     law_parameters,
     smc_lambda_default,
+    sta_gains_default,
     state_names,
     state_size,
 )
@@ -104,6 +107,7 @@ __all__ = [
     "parametric_initial_state_function",
     "parametric_law_function",
     "smc_lambda_default",
+    "sta_gains_default",
     "state_names",
     "state_size",
 ]

@@ -15,6 +15,9 @@ measured ``pose`` and ``velocity`` (3 each), ``ref = [P_des, P_des', P_des'']``
 * Classical SMC: ``s = e' + lambda e``, ``U = -lambda e' - rho sat(s / Phi)``
   (equivalent control of ``s' = U + lambda e'`` plus the same switching term).
   It has a reaching phase from ``s(0) = e'(0) + lambda e(0)``.
+* Super-twisting (Levant 1993) on the ISMC's ``s`` of eq. (49):
+  ``U = U_0 - k_1 |s|^(1/2) sgn(s) + v`` with ``v_{k+1} = v_k - T_s k_2 sgn(s_k)``;
+  ``v`` holds while the clipping cuts that axis (with anti-windup).
 * Feedback linearisation, eq. (35), with the **nominal** parameters:
   ``U_C = B_w^+ (P_des'' - A_w P_w' - U)``, built by :class:`omni_toolbox.plant.Dynamics`
   (``B_w^+ = B_w^{-1}`` for three wheels; only ``cos(theta)`` and ``sin(theta)``
@@ -29,6 +32,7 @@ measured ``pose`` and ``velocity`` (3 each), ``ref = [P_des, P_des', P_des'']``
   - ISMC: ``K_aw = K_p``. Then ``s' = U_1 + d`` holds even while saturated,
     i.e. the surface integrates the control actually applied (eq. (21) with the
     achieved ``u_0``): in the nominal case ``s`` stays 0 and nothing winds up.
+  - STA: ``K_aw = K_p``, as ISMC (the same ``s``).
   - PID: ``K_aw = K_i T_t`` with the tracking time ``T_t = sqrt(K_d / K_i)``
     (``sqrt(T_i T_d)``, Astrom and Hagglund).
 
@@ -37,20 +41,22 @@ measured ``pose`` and ``velocity`` (3 each), ``ref = [P_des, P_des', P_des'']``
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from omni_toolbox.controllers import ISMC, PID, SMC, STA, controller
 from omni_toolbox.conventions import wrap_angle
-from omni_toolbox.laws.parameters import LawKind, state_size
+from omni_toolbox.laws.parameters import LawKind
 from omni_toolbox.plant import Dynamics
 from omni_toolbox.signals import LAW_PARAMETER_LAYOUT, REFERENCE_LAYOUT, controller_state_layout
 
 if TYPE_CHECKING:
     import casadi
 
-__all__ = ["heading_error", "initial_expressions", "law_expressions"]
+__all__ = ["BUILDERS", "LawTerms", "heading_error", "initial_expressions", "law_expressions"]
 
 
 def _sat(value: casadi.SX) -> casadi.SX:
@@ -78,6 +84,90 @@ def heading_error(reference: casadi.SX, pose: casadi.SX) -> casadi.SX:
     return ca.vertcat(e[0], e[1], wrap_angle(e[2], ceil=ca.ceil))
 
 
+@dataclass(frozen=True)
+class LawTerms:
+    """What a controller's builder defines: its ``s``, its ``U`` and how its state advances.
+
+    Attributes
+    ----------
+    s : SX (3)
+        The ``s`` output (registry: ``s_meaning``).
+    u : SX (3)
+        The commanded outer-loop acceleration ``U`` of eq. (33).
+    k_aw : SX (3) or None
+        The back-calculation gain of the integral ``int e``; None without one.
+    advance : callable or None
+        ``clipped -> {field: next value}`` for the state fields other than ``int_e``
+        that change (``s0`` never does); ``clipped = U - U_ach`` is the acceleration
+        the voltage clipping removed (0 without anti-windup).
+    """
+
+    s: casadi.SX
+    u: casadi.SX
+    k_aw: casadi.SX | None
+    advance: Callable[[casadi.SX], dict[str, casadi.SX]] | None = None
+
+
+Gains = dict[str, "casadi.SX"]
+Builder = Callable[[Gains, Gains, "casadi.SX", "casadi.SX"], LawTerms]
+
+
+def _integral_surface(g: Gains, state: Gains, e: casadi.SX, e_dot: casadi.SX) -> casadi.SX:
+    """``s = e' + K_d e + K_p int e - s0``, eq. (49)."""
+    return e_dot + g["kd"] * e + g["kp"] * state["int_e"] - state["s0"]
+
+
+def _ismc(g: Gains, state: Gains, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
+    """ISMC, eqs. (49), (52): ``U = -K_p e - K_d e' - rho sat(s / Phi)``."""
+    s = _integral_surface(g, state, e, e_dot)
+    u = -g["kp"] * e - g["kd"] * e_dot - _switching(s, g["rho"], g["phi"])
+    return LawTerms(s, u, k_aw=g["kp"])
+
+
+def _pid(g: Gains, state: Gains, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
+    """PID, eq. (36): ``U = -K_p e - K_d e' - K_i int e``; ``s`` is ``int e``."""
+    import casadi as ca
+
+    u = -g["kp_pid"] * e - g["kd_pid"] * e_dot - g["ki_pid"] * state["int_e"]
+    return LawTerms(state["int_e"], u, k_aw=g["ki_pid"] * ca.sqrt(g["kd_pid"] / g["ki_pid"]))
+
+
+def _smc(g: Gains, state: Gains, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
+    """Classical SMC: ``s = e' + lambda e``, ``U = -lambda e' - rho sat(s / Phi)``."""
+    s = e_dot + g["lambda"] * e
+    return LawTerms(s, -g["lambda"] * e_dot - _switching(s, g["rho"], g["phi"]), k_aw=None)
+
+
+def _sta(g: Gains, state: Gains, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
+    """Super-twisting (Levant 1993) on eq. (49)'s ``s``.
+
+    ``U = -K_p e - K_d e' - k_1 |s|^(1/2) sgn(s) + v`` and ``v' = -k_2 sgn(s)``, by
+    forward Euler at ``T_s``. With anti-windup ``v`` holds on an axis whose
+    acceleration the clipping cut (conditional integration): the ``int e`` update
+    already keeps ``s`` honest, and an integrating ``v`` would wind up.
+    """
+    import casadi as ca
+
+    s = _integral_surface(g, state, e, e_dot)
+    sign = ca.sign(s)
+    u = -g["kp"] * e - g["kd"] * e_dot - g["k1_sta"] * ca.sqrt(ca.fabs(s)) * sign + state["v"]
+
+    def advance(clipped: casadi.SX) -> dict[str, casadi.SX]:
+        stepped = state["v"] - g["sample_time"] * g["k2_sta"] * sign
+        return {"v": ca.if_else(clipped == 0, stepped, state["v"])}
+
+    return LawTerms(s, u, k_aw=g["kp"], advance=advance)
+
+
+BUILDERS: dict[str, Builder] = {
+    ISMC.name: _ismc,
+    PID.name: _pid,
+    SMC.name: _smc,
+    STA.name: _sta,
+}
+"""One builder per controller of the registry (checked by ``tests/omni_toolbox/test_laws.py``)."""
+
+
 def law_expressions(
     kind: LawKind,
     wheel_angles: Sequence[float],
@@ -97,46 +187,58 @@ def law_expressions(
     state = controller_state_layout(kind).split(x)
     e = heading_error(r["position"], pose)  # eq. (30), e_theta wrapped
     e_dot = r["velocity"] - velocity
-    if kind == "ismc":
-        s = e_dot + g["kd"] * e + g["kp"] * state["int_e"] - state["s0"]  # eq. (49)
-        u = -g["kp"] * e - g["kd"] * e_dot - _switching(s, g["rho"], g["phi"])  # eq. (52)
-        k_aw = g["kp"]
-    elif kind == "pid":
-        s = state["int_e"]
-        u = -g["kp_pid"] * e - g["kd_pid"] * e_dot - g["ki_pid"] * state["int_e"]  # eq. (36)
-        k_aw = g["ki_pid"] * ca.sqrt(g["kd_pid"] / g["ki_pid"])
-    else:
-        s = e_dot + g["lambda"] * e
-        u = -g["lambda"] * e_dot - _switching(s, g["rho"], g["phi"])
-        k_aw = g["lambda"]  # unused: classical SMC has no integral state
+    terms = BUILDERS[kind](g, state, e, e_dot)
     model = Dynamics(wheel_angles, pose[2], g)
-    command = model.allocate(r["acceleration"] - model.damping(velocity) - u)  # eq. (35)
+    command = model.allocate(r["acceleration"] - model.damping(velocity) - terms.u)  # eq. (35)
     limit = g["voltage_limit"]
     voltage = ca.fmin(ca.fmax(command, -limit), limit)
-    if kind == "smc":
-        x_next = x
-    else:
-        integrand = e
-        if anti_windup:
-            # U - U_ach = B_w (U_C,sat - U_C): the acceleration the clipping removed.
-            integrand = e + model.forward(voltage - command) / k_aw
-        # The integral advances; the stored initial terms (ISMC) stay.
-        stored = [state["s0"]] if "s0" in state else []
-        x_next = ca.vertcat(state["int_e"] + g["sample_time"] * integrand, *stored)
+    # U - U_ach = B_w (U_C,sat - U_C): the acceleration the clipping removed.
+    clipped = model.forward(voltage - command) if anti_windup else None
+    x_next = _next_state(kind, state, terms, e, clipped, g["sample_time"]) if state else x
     # One evaluation of each common subexpression (e.g. the clipped voltages).
-    return list(ca.cse([voltage, s, x_next, e, e_dot, u]))
+    return list(ca.cse([voltage, terms.s, x_next, e, e_dot, terms.u]))
+
+
+def _next_state(
+    kind: LawKind,
+    state: Gains,
+    terms: LawTerms,
+    e: casadi.SX,
+    clipped: casadi.SX | None,
+    sample_time: casadi.SX,
+) -> casadi.SX:
+    """The state at the next sample, field by field in the registry's order.
+
+    ``int e`` advances by forward Euler, with back-calculation when ``clipped`` is
+    given (``int e + T_s (e + clipped / K_aw)``); the builder's ``advance`` moves its
+    own fields, and the stored initial terms (``s0``) stay.
+    """
+    import casadi as ca
+
+    moved = {}
+    if terms.advance is not None:
+        moved = terms.advance(ca.SX.zeros(3) if clipped is None else clipped)
+    if "int_e" in state and terms.k_aw is not None:
+        integrand = e if clipped is None else e + clipped / terms.k_aw
+        moved["int_e"] = state["int_e"] + sample_time * integrand
+    return ca.vertcat(*(moved.get(name, state[name]) for name, _ in controller(kind).state))
 
 
 def initial_expressions(
     kind: LawKind, pose: casadi.SX, velocity: casadi.SX, ref: casadi.SX, p: casadi.SX
 ) -> casadi.SX:
-    """The controller state at reset; for ISMC eq. (22): ``s(0) = 0``."""
+    """The controller state at reset: 0, except ``s0`` where the law stores it.
+
+    ``s(0) = 0`` of eq. (22) needs ``s0 = K_d e(0) + e'(0)`` with ``int e(0) = 0``.
+    """
     import casadi as ca
 
     g = LAW_PARAMETER_LAYOUT.split(p)
     r = REFERENCE_LAYOUT.split(ref)
-    if kind == "ismc":
-        # s(0) = 0 needs s0 = K_d e(0) + e'(0), with int e(0) = 0.
-        s0 = g["kd"] * heading_error(r["position"], pose) + r["velocity"] - velocity
-        return ca.vertcat(ca.SX.zeros(3), s0)
-    return ca.SX.zeros(state_size(kind))
+    fields = controller(kind).state
+    if not fields:
+        return ca.SX.zeros(0)
+    s0 = g["kd"] * heading_error(r["position"], pose) + r["velocity"] - velocity
+    return ca.vertcat(
+        *(s0 if name == "s0" else ca.SX.zeros(len(elements)) for name, elements in fields)
+    )

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import click
 
+from omni_toolbox import controllers
 from omni_toolbox.app.cli import one_line
 from omni_toolbox.app.cli.options import (
     force_option,
@@ -72,7 +73,7 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     help="Stem of the C names (omni_ismc_step, ...): a C identifier, a letter, then letters,"
     " digits or single '_' (not at the end), not a C keyword, not starting with 'casadi';"
     " short enough that every external C name is at most 31 characters (C99): at most 20"
-    " characters (ismc), 21 (pid), 11 and 12 with --parameters vector.",
+    " characters for ismc, 21 for pid and sta, 11 and 12 with --parameters vector.",
 )
 @click.option(
     "--real",
@@ -81,7 +82,15 @@ def _load_gains(path: Path | None) -> tuple[Gains, str]:
     show_default=True,
     help="C floating type throughout, or fixed: integer-only C (int32/int64).",
 )
-@click.option("--controller", type=click.Choice(["ismc", "pid"]), default="ismc", show_default=True)
+@click.option(
+    "--controller",
+    type=click.Choice(controllers.names(exportable=True)),
+    default=controllers.ISMC.name,
+    show_default=True,
+    help="The law to export (omni_toolbox.controllers); --real fixed: "
+    + ", ".join(controllers.names(exportable=True, fixed_point=True))
+    + ".",
+)
 @click.option(
     "--parameters",
     type=click.Choice(["baked", "vector"]),
@@ -215,6 +224,12 @@ def command(
     note = certificate_note(gains)
     if note is not None:
         click.echo(note, err=True)
+    if real == "fixed" and not controllers.controller(controller).fixed_point:
+        supported = ", ".join(controllers.names(exportable=True, fixed_point=True))
+        raise click.UsageError(
+            f"--real fixed supports --controller {supported}, got --controller {controller}"
+            " (the fixed-point compiler has no lowering of its law)"
+        )
     if lowering != "auto" and real != "fixed":
         raise click.UsageError(f"--lowering applies to --real fixed only, got --real {real}")
     box = {
