@@ -34,6 +34,9 @@ Capabilities
     the fixed-point export (``--real fixed``) supports it.
 ``certifiable``
     ``tune``'s certificate (``design.certificate``) is a proof about this law.
+``boundary_layer`` (derived: the law reads ``phi``)
+    its ``s`` has the boundary layer ``Phi`` of eq. (52), so ``|s| / Phi`` and the
+    rule ``T_s rho / Phi < 1`` apply.
 """
 
 from __future__ import annotations
@@ -106,6 +109,11 @@ class ControllerInfo:
     certifiable: bool
 
     @property
+    def boundary_layer(self) -> bool:
+        """Whether the law has the boundary layer ``Phi`` of eq. (52) (it reads ``phi``)."""
+        return "phi" in self.gains
+
+    @property
     def state_names(self) -> tuple[str, ...]:
         """The elements of the controller state ``x``, in order."""
         return tuple(name for _, elements in self.state for name in elements)
@@ -174,7 +182,9 @@ CONTROLLERS: Final = {info.name: info for info in (ISMC, PID, SMC, STA)}
 BASELINE: Final = PID
 """The controller the paper compares ISMC against (the design report's baseline)."""
 
-_CAPABILITIES: Final = frozenset(f.name for f in fields(ControllerInfo) if f.type in ("bool", bool))
+_CAPABILITIES: Final = frozenset(
+    {"boundary_layer", *(f.name for f in fields(ControllerInfo) if f.type in ("bool", bool))}
+)
 
 
 def controller(name: str) -> ControllerInfo:
@@ -187,7 +197,7 @@ def controller(name: str) -> ControllerInfo:
     """
     if name not in CONTROLLERS:
         raise ParameterError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
-    return CONTROLLERS[name]  # type: ignore[index]
+    return CONTROLLERS[name]
 
 
 def names(**capabilities: bool) -> tuple[ControllerName, ...]:

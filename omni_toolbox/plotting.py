@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from omni_toolbox.controllers import CONTROLLERS, names
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import ParameterError
 
@@ -34,16 +35,18 @@ if TYPE_CHECKING:
 
 __all__ = ["LINE_STYLES", "SLIDING_CONTROLLERS", "S_FLOOR", "plot_signals", "plot_tracking"]
 
-LINE_STYLES = {"pid": "--", "ismc": "-", "smc": "-."}
-"""Matplotlib line style per controller."""
+LINE_STYLES: dict[str, str] = {info.name: info.line_style for info in CONTROLLERS.values()}
+"""Matplotlib line style per controller (the registry's)."""
 
-SLIDING_CONTROLLERS = ("ismc", "smc")
-"""Controllers whose ``Results.s`` is a sliding variable (a PID logs ``int e`` there)."""
+SLIDING_CONTROLLERS = names(boundary_layer=True)
+"""Controllers whose ``Results.s`` is a sliding variable with a boundary layer ``Phi``, the
+ones the ``|s| / Phi`` panels show (a PID logs ``int e`` there; the super-twisting law has
+no ``Phi``)."""
 
 S_FLOOR = 1e-6
 """Bottom of the log-scale ``|s| / Phi`` panels of :func:`plot_signals`; less sits on it."""
 
-_LABELS = {"pid": "PID", "ismc": "ISMC", "smc": "SMC"}
+_LABELS: dict[str, str] = {info.name: info.label for info in CONTROLLERS.values()}
 
 
 def _names(

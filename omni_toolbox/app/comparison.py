@@ -27,6 +27,7 @@ from typing import Literal
 
 import numpy as np
 
+from omni_toolbox.app.results import EQUIVALENT_PID, ISMC_RUN, TUNED_PID
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.model import kinematics_matrix
 from omni_toolbox.params import RobotParams
@@ -64,14 +65,15 @@ def advantage_from_gains(
 ) -> float | None:
     """Share of ISMC's improvement over the tuned PID that the equivalent PID also gets.
 
-    ``values`` maps ``"pid"``, ``"ismc"`` and ``"pid_equivalent"`` to one metric
+    ``values`` maps the runs ``TUNED_PID``, ``ISMC_RUN`` and ``EQUIVALENT_PID`` of
+    :mod:`omni_toolbox.app.results` to one metric
     per axis (lower is better). The share is ``(m_pid - m_equivalent) /
     (m_pid - m_ismc)`` on ``axis``, unbounded. None when it would mean
     nothing: a value is not finite (a run that never settles), both PID and
     ISMC are below ``floor``, or ISMC is not better than the PID by at least
     :data:`MATERIAL_IMPROVEMENT` of the PID's value and by more than ``floor``.
     """
-    pid, ismc, equivalent = (values[k][axis] for k in ("pid", "ismc", "pid_equivalent"))
+    pid, ismc, equivalent = (values[k][axis] for k in (TUNED_PID, ISMC_RUN, EQUIVALENT_PID))
     if not all(math.isfinite(v) for v in (pid, ismc, equivalent)):
         return None
     if max(abs(pid), abs(ismc)) < floor:
@@ -121,7 +123,8 @@ def compare(values: Mapping[str, Sequence[float]], axis: int, *, resolution: flo
     Parameters
     ----------
     values : mapping
-        ``"pid"``, ``"ismc"``, ``"pid_equivalent"`` to one metric per axis, lower is better.
+        The runs ``TUNED_PID``, ``ISMC_RUN``, ``EQUIVALENT_PID`` to one metric per axis,
+        lower is better.
     axis : int
     resolution : float
         The smallest difference that counts, in the metric's unit; > 0.
@@ -133,7 +136,7 @@ def compare(values: Mapping[str, Sequence[float]], axis: int, *, resolution: flo
     """
     if not resolution > 0:
         raise ParameterError(f"resolution must be > 0, got {resolution!r}")
-    pid, ismc, equivalent = (float(values[k][axis]) for k in ("pid", "ismc", "pid_equivalent"))
+    pid, ismc, equivalent = (float(values[k][axis]) for k in (TUNED_PID, ISMC_RUN, EQUIVALENT_PID))
 
     def cell(kind: Kind, share: float | None = None) -> Comparison:
         return Comparison(kind, pid, ismc, equivalent, resolution, share)

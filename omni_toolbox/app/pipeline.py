@@ -37,8 +37,9 @@ import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any, Final
 
+from omni_toolbox import controllers
 from omni_toolbox.app.manifest import OutputFolder, export_file_names
 from omni_toolbox.app.results import PerturbedPlant, PipelineResult, SimulationCase
 from omni_toolbox.app.simulation_stage import (
@@ -114,7 +115,8 @@ def perturbed_case(robot: RobotParams, uncertainty: UncertaintySpec) -> Perturbe
     return PerturbedPlant(perturbed_plant(robot, uncertainty), load)
 
 
-EXPORT_KINDS: tuple[Literal["ismc"], Literal["pid"]] = ("ismc", "pid")
+EXPORT_KINDS: Final = (controllers.ISMC.name, controllers.BASELINE.name)
+"""The design exports the ISMC it designed and the PID it compares it with."""
 
 
 def _export_stage(robot: RobotParams, gains: Gains, folder: OutputFolder) -> list[Any]:

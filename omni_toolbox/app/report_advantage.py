@@ -19,6 +19,7 @@ from omni_toolbox.app.comparison import (
 )
 from omni_toolbox.app.markdown import table
 from omni_toolbox.app.report_sections import certificate_lines
+from omni_toolbox.app.results import EQUIVALENT_PID, ISMC_RUN, STA_RUN, TUNED_PID
 from omni_toolbox.conventions import AXES
 
 if TYPE_CHECKING:
@@ -46,7 +47,7 @@ def _values(case: SimulationCase, name: str) -> dict[str, Sequence[float]]:
 
 def _resolution(result: PipelineResult, case: SimulationCase, kind: str, axis: int) -> float:
     """The smallest difference of a metric that counts (:mod:`omni_toolbox.app.comparison`)."""
-    run = case.runs["ismc"]
+    run = case.runs[ISMC_RUN]
     if kind == "time":
         return float(run.sample_time)
     step = pose_resolution(result.robot)[axis]
@@ -173,12 +174,17 @@ def _verdict(result: PipelineResult, cells: dict[str, list[Comparison]]) -> list
             )
         )
     lines += [""]
-    encoder = [c for c in result.cases if c.sensing == "encoder" and "pid_equivalent" in c.metrics]
+    encoder = [c for c in result.cases if c.sensing == "encoder" and EQUIVALENT_PID in c.metrics]
     if encoder:
         parts = [
-            f"{c.scenario}: tuned PID {c.metrics['pid'].chattering:.4g} V, ISMC "
-            f"{c.metrics['ismc'].chattering:.4g} V, equivalent PID "
-            f"{c.metrics['pid_equivalent'].chattering:.4g} V"
+            f"{c.scenario}: tuned PID {c.metrics[TUNED_PID].chattering:.4g} V, ISMC "
+            f"{c.metrics[ISMC_RUN].chattering:.4g} V, equivalent PID "
+            f"{c.metrics[EQUIVALENT_PID].chattering:.4g} V"
+            + (
+                f", super-twisting {c.metrics[STA_RUN].chattering:.4g} V"
+                if STA_RUN in c.metrics
+                else ""
+            )
             for c in encoder
         ]
         lines += [

@@ -11,20 +11,20 @@ import math
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
+from omni_toolbox import controllers
 from omni_toolbox.app.comparison import NUMERICAL_ZERO
 from omni_toolbox.app.markdown import fmt, table
 from omni_toolbox.app.report_choice import paper_result, start_text
 from omni_toolbox.app.report_sections import certificate_lines
+from omni_toolbox.app.results import ISMC_RUN, RUN_LABELS
 from omni_toolbox.conventions import AXES
 
 if TYPE_CHECKING:
     from omni_toolbox.app.results import PipelineResult, SimulationCase
 
-__all__ = ["ROBOT_UNITS", "RUN_LABELS", "paper_section", "simulation_section"]
+__all__ = ["ROBOT_UNITS", "paper_section", "simulation_section"]
 
 _AXIS_UNITS = ("m", "m", "rad")
-RUN_LABELS = {"pid": "PID (tuned)", "ismc": "ISMC", "pid_equivalent": "PID (ISMC-equivalent gains)"}
-"""The runs' names in the metrics tables."""
 ROBOT_UNITS = {
     "mass": "kg",
     "inertia": "kg m^2",
@@ -83,9 +83,17 @@ def _metrics_table(case: SimulationCase) -> list[str]:
     for title, name, unit in _VOLTAGE_ROWS:
         rows.append([f"{title} [{unit}]", *(getattr(case.metrics[k], name) for k in labels)])
     for i, axis in enumerate(AXES):
-        ratios: list[Any] = [case.s_over_phi[i] if k == "ismc" else "n/a (no s)" for k in labels]
+        ratios: list[Any] = [_s_over_phi(case, k, i) for k in labels]
         rows.append([f"max abs(s)/Phi, {axis} [1]", *ratios])
     return table(["metric", *(RUN_LABELS.get(k, k) for k in labels)], rows)
+
+
+def _s_over_phi(case: SimulationCase, run: str, axis: int) -> Any:
+    """The ISMC's ``max |s| / Phi``; the other runs have no ``s`` or no ``Phi``."""
+    if run == ISMC_RUN:
+        return case.s_over_phi[axis]
+    info = controllers.controller(case.runs[run].controller)
+    return "n/a (no Phi)" if info.sliding else "n/a (no s)"
 
 
 def _plant_lines(result: PipelineResult) -> list[str]:

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Final
 
+from omni_toolbox import controllers
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -21,9 +22,42 @@ if TYPE_CHECKING:
     from omni_toolbox.sensing import EncoderSensing
     from omni_toolbox.simulate import Results
 
-__all__ = ["PerturbedPlant", "PipelineResult", "SimulationCase"]
+__all__ = [
+    "EQUIVALENT_PID",
+    "ISMC_RUN",
+    "RUN_LABELS",
+    "RUN_STYLES",
+    "STA_RUN",
+    "TUNED_PID",
+    "PerturbedPlant",
+    "PipelineResult",
+    "SimulationCase",
+]
 
 Triple = tuple[float, float, float]
+
+TUNED_PID: Final = controllers.BASELINE.name
+"""The run of the tuned PID, the paper's baseline."""
+ISMC_RUN: Final = controllers.ISMC.name
+"""The run of the designed ISMC."""
+EQUIVALENT_PID: Final = f"{controllers.BASELINE.name}_equivalent"
+"""The run of a PID with the ISMC's equivalent gains (``design.analysis``)."""
+STA_RUN: Final = controllers.STA.name
+"""The run of the super-twisting law on the same design (its default gains)."""
+RUN_LABELS: Final = {
+    TUNED_PID: f"{controllers.BASELINE.label} (tuned)",
+    ISMC_RUN: controllers.ISMC.label,
+    EQUIVALENT_PID: f"{controllers.BASELINE.label} (ISMC-equivalent gains)",
+    STA_RUN: f"{controllers.STA.label} (super-twisting)",
+}
+"""Every run of a case, in the order of the figures, tables and CSV files, with its name."""
+RUN_STYLES: Final = {
+    TUNED_PID: controllers.BASELINE.line_style,
+    ISMC_RUN: controllers.ISMC.line_style,
+    EQUIVALENT_PID: ":",
+    STA_RUN: "-.",
+}
+"""The line style of each run (four runs, Matplotlib's four named styles)."""
 
 
 @dataclass(frozen=True)
@@ -39,7 +73,8 @@ class SimulationCase:
     plant: str
     """``"nominal"`` or ``"perturbed"`` (:class:`PerturbedPlant`)."""
     runs: dict[str, Results]
-    """``"pid"``, ``"ismc"`` and ``"pid_equivalent"`` (a PID with the ISMC's equivalent gains)."""
+    """Keyed by the names of :data:`RUN_LABELS`: the tuned PID, the ISMC, the PID with the
+    ISMC's equivalent gains and the super-twisting law."""
     metrics: dict[str, Metrics]
     overshoot: dict[str, Triple]
     """How far the error swings past zero against its initial sign."""

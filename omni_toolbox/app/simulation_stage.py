@@ -14,8 +14,18 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from omni_toolbox import controllers
 from omni_toolbox.app.manifest import OutputFolder
-from omni_toolbox.app.results import PerturbedPlant, SimulationCase
+from omni_toolbox.app.results import (
+    EQUIVALENT_PID,
+    ISMC_RUN,
+    RUN_LABELS,
+    RUN_STYLES,
+    STA_RUN,
+    TUNED_PID,
+    PerturbedPlant,
+    SimulationCase,
+)
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -100,10 +110,6 @@ def case_files(automatic: bool = False) -> list[str]:
     return names
 
 
-_RUN_LABELS = {"pid": "PID (tuned)", "ismc": "ISMC", "pid_equivalent": "PID (ISMC-equivalent)"}
-_RUN_STYLES = {"pid": "--", "ismc": "-", "pid_equivalent": ":"}
-
-
 def _started(robot: RobotParams, design: Design, name: str) -> Scenario:
     """Scenario ``name`` as ``design`` starts it: the paper's step, or its shaped start.
 
@@ -156,19 +162,25 @@ def simulate_stage(
                 "sensing": sensing,
                 "disturbances": loads,
             }
-            runs = {kind: simulate(kind, case, gains=gains, **options) for kind in ("pid", "ismc")}
-            runs["pid_equivalent"] = simulate("pid", case, gains=equivalent, **options)
+            runs = {
+                TUNED_PID: simulate(controllers.BASELINE.name, case, gains=gains, **options),
+                ISMC_RUN: simulate(controllers.ISMC.name, case, gains=gains, **options),
+                EQUIVALENT_PID: simulate(
+                    controllers.BASELINE.name, case, gains=equivalent, **options
+                ),
+                STA_RUN: simulate(controllers.STA.name, case, gains=gains, **options),
+            }
             metrics = {
                 label: compute_metrics(r.t, r.error, r.voltage, r.voltage_limit)
                 for label, r in runs.items()
             }
-            first = np.abs(runs["ismc"].error[0])
-            peak = np.max(np.abs(runs["ismc"].s), axis=0) / np.asarray(phi)
+            first = np.abs(runs[ISMC_RUN].error[0])
+            peak = np.max(np.abs(runs[ISMC_RUN].s), axis=0) / np.asarray(phi)
             stem = _stem(name, sensing_name, plant_name, prefix)
             title = f"{name}, {plant_name} plant, {sensing_name} sensing" + (
                 ", shaped start" if design.start == "shaped" else ""
             )
-            ordered = [runs[k] for k in _RUN_LABELS]
+            ordered = [runs[k] for k in RUN_LABELS]
             folder.write(
                 {
                     f"{stem}.png": functools.partial(_plot, ordered, title=title),
@@ -178,12 +190,9 @@ def simulate_stage(
                     f"{stem}.csv": functools.partial(
                         _csv,
                         [
-                            runs["pid"],
-                            runs["ismc"],
-                            # A PID too, so the CSV names it apart from the tuned one.
-                            dataclasses.replace(
-                                runs["pid_equivalent"], controller="pid_equivalent"
-                            ),
+                            # The equivalent PID is a PID too: the CSV names it apart.
+                            dataclasses.replace(run, controller=name)
+                            for name, run in runs.items()
                         ],
                     ),
                 }
@@ -220,8 +229,8 @@ def _plot(runs: list[Results], path: Path, *, title: str) -> None:
         runs,
         path,
         title=title,
-        labels=list(_RUN_LABELS.values()),
-        styles=list(_RUN_STYLES.values()),
+        labels=list(RUN_LABELS.values()),
+        styles=list(RUN_STYLES.values()),
     )
 
 
@@ -233,8 +242,8 @@ def _plot_signals(runs: list[Results], path: Path, *, title: str, phi: Sequence[
         path,
         phi=phi,
         title=title,
-        labels=list(_RUN_LABELS.values()),
-        styles=list(_RUN_STYLES.values()),
+        labels=list(RUN_LABELS.values()),
+        styles=list(RUN_STYLES.values()),
     )
 
 

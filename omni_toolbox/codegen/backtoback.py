@@ -84,7 +84,7 @@ def back_to_back(compiled: CompiledController, samples: int, seed: int) -> list[
         Check("b2b reset x0, rel. to max(1,|x|)", _relative(c_x0, x0), limit),
         Check("b2b share of saturated voltages", saturated, None),
     ]
-    if "phi" in spec.info.gains:  # a boundary layer
+    if spec.info.boundary_layer:
         phi = np.array(spec.gains.column("phi"))
         inside = float(np.mean(np.abs(output.s) < phi))
         checks.append(Check("b2b share of s inside the boundary layer", inside, None))

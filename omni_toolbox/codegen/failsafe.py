@@ -154,7 +154,7 @@ def _parameter_checks(compiled: CompiledController) -> list[Check]:
         p = design.copy()
         p[ts] = value
         vectors.append(p)
-    if "phi" in spec.info.gains:  # a boundary layer
+    if spec.info.boundary_layer:
         for axis in AXES:
             p = design.copy()
             p[names.index(f"phi_{axis}")] = p[ts] * p[names.index(f"rho_{axis}")]

@@ -107,7 +107,7 @@ def _parameter_lines(spec: ApiSpec) -> list[str]:
                 "boundary layer); Phi > 0 needs T_s rho / Phi < 1, the boundary layer's",
                 "stability rule with one sample of delay (omni_toolbox.gains.DEFAULT_KAPPA).",
             ]
-            if "phi" in spec.info.gains
+            if spec.info.boundary_layer
             else []
         ),
         "Elements marked 'unused' keep the vector layout; this law ignores them (any",

@@ -88,7 +88,7 @@ def _setter(spec: ApiSpec) -> str:
     ts = names.index("sample_time")
     low, high = (real_literal(v, r) for v in SAMPLE_TIME_RANGE)
     layer = ""
-    if "phi" in spec.info.gains:  # a boundary layer
+    if spec.info.boundary_layer:
         for a in AXES:
             rho, phi = names.index(f"rho_{a}"), names.index(f"phi_{a}")
             layer += (

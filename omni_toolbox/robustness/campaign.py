@@ -27,6 +27,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import numpy.typing as npt
 
+from omni_toolbox import controllers
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotArrays, RobotParams
@@ -92,7 +93,7 @@ def _run_task(task: _Task) -> _Outcome:
     figures = tracking_errors(batch.t, batch.error, steady_window=STEADY_WINDOW)
     count = batch.error.shape[0]
     phi = np.asarray(task.gains.column("phi"))
-    if task.controller == "pid":
+    if not controllers.controller(task.controller).boundary_layer:
         s_ratio = np.full((count, 3), np.nan)
     else:
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -196,7 +197,7 @@ def run_campaign(
     *,
     robot: RobotParams,
     gains: Gains,
-    controller: str = "ismc",
+    controller: str = controllers.ISMC.name,
     duration: float | None = None,
     error_bound: tuple[float, float, float] | None = None,
     workers: int | None = None,
@@ -214,7 +215,8 @@ def run_campaign(
     robot : RobotParams
         The nominal robot the controller uses.
     gains : Gains
-    controller : {"ismc", "pid", "smc"}
+    controller : str
+        A controller of :data:`omni_toolbox.controllers.CONTROLLERS`.
     duration : float, optional
         Simulated time, s (> 1, the steady window); default the scenario's.
     error_bound : 3 floats, optional
@@ -246,8 +248,7 @@ def run_campaign(
     thread) stops the campaign at once: the pool's processes are killed, none is
     left behind, and nothing is returned.
     """
-    if controller not in ("ismc", "pid", "smc"):
-        raise ParameterError(f"controller must be one of ismc, pid, smc, got {controller!r}")
+    controllers.controller(controller)  # one error naming the controllers there are
     if workers is not None and (
         isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
     ):

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from omni_toolbox import controllers
 from omni_toolbox.conventions import AXES
 from omni_toolbox.robustness.results import CampaignResult
 
@@ -36,7 +37,7 @@ def plot_histograms(result: CampaignResult, path: str | os.PathLike[str] | None 
         else ("peak |e| after the transient", result.peak_error)
     )
     quantities = [first, ("steady |e| (last 1 s)", result.steady_error)]
-    if result.controller != "pid":
+    if controllers.controller(result.controller).boundary_layer:
         quantities.append(("max |s| / Phi", result.s_ratio))
     figure = Figure(figsize=(11, 2.8 * len(quantities)), layout="constrained")
     grid = figure.subplots(len(quantities), 3, squeeze=False)

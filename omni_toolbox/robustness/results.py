@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from omni_toolbox import controllers
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
@@ -56,11 +57,12 @@ class CampaignResult:
 
     @property
     def certified(self) -> bool:
-        """Whether the designed bound applies: it is the ISMC's (``s(0) = 0``, eq. (49)).
+        """Whether the designed bound applies: the controller is ``certifiable`` (the ISMC).
 
-        A PID has no ``s``; the classical SMC's ``s`` starts away from 0 (reaching phase).
+        A PID has no ``s``; the classical SMC's ``s`` starts away from 0 (reaching phase);
+        the super-twisting law is not what the certificate proves.
         """
-        return self.controller == "ismc"
+        return controllers.controller(self.controller).certifiable
 
     @property
     def judged(self) -> bool:
@@ -151,7 +153,11 @@ def summary(result: CampaignResult, *, gains: Gains | None = None) -> dict[str, 
         ),
         "transient_end": None if result.transient_end is None else list(result.transient_end),
         "rms_error": spread(result.rms_error),
-        "s_over_phi": spread(result.s_ratio) if result.controller != "pid" else None,
+        "s_over_phi": (
+            spread(result.s_ratio)
+            if controllers.controller(result.controller).boundary_layer
+            else None
+        ),
         "steady_error": spread(result.steady_error),
         "error_bound": None if result.error_bound is None else list(result.error_bound),
         # The designed bound is the ISMC's; for PID and SMC the fractions mean nothing.

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING
 
 import click
 
+from omni_toolbox import controllers
 from omni_toolbox.app.cli.options import (
     force_option,
     gains_option,
@@ -91,11 +92,12 @@ OUTPUT_NAMES = ("robustness.png", "robustness.json")
 )
 @click.option(
     "--controller",
-    type=click.Choice(["ismc", "pid", "smc"]),
-    default="ismc",
+    type=click.Choice(controllers.names()),
+    default=controllers.ISMC.name,
     show_default=True,
     help="ismc: the paper's integral sliding mode (judged against the designed bound); "
-    "pid: the tuned PID, eq. (36); smc: classical sliding mode with a reaching phase.",
+    "pid: the tuned PID, eq. (36); smc: classical sliding mode with a reaching phase; "
+    "sta: super-twisting on the ISMC's sliding variable (omni_toolbox.controllers).",
 )
 @click.option(
     "--workers",

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import click
 
+from omni_toolbox import controllers as registry
 from omni_toolbox.app.cli.options import (
     force_option,
     gains_option,
@@ -47,7 +48,7 @@ _FIELDS = {"duration": "--duration", "cutoff_hz": "--cutoff"}
 @click.option(
     "--controller",
     "controllers",
-    type=click.Choice(["ismc", "pid", "smc"]),
+    type=click.Choice(registry.names()),
     multiple=True,
     help="Controller to simulate; repeat to compare. Default: pid and ismc.",
 )
@@ -197,7 +198,7 @@ def command(
             raise ParameterError(
                 f"--disturbance: at most one {repeated} load may be given, got {given}"
             )
-        chosen = list(dict.fromkeys(controllers)) or ["pid", "ismc"]
+        chosen = list(dict.fromkeys(controllers)) or [registry.BASELINE.name, registry.ISMC.name]
         case, notes = started_case(scenario, start, join_time, gains, nominal)
         for line in notes:
             click.echo(line, err=True)

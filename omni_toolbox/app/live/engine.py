@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from omni_toolbox import controllers
 from omni_toolbox.app.live.inputs import LiveInputs, level_of
 from omni_toolbox.exceptions import OmniToolboxError
 
@@ -247,7 +248,7 @@ def compute_runs(design: Any, inputs: LiveInputs, scenario: str) -> RunsResult:
         with warnings.catch_warnings(), np.errstate(all="ignore"):
             warnings.simplefilter("ignore")
             runs = simulate_batch(
-                "ismc",
+                controllers.ISMC.name,
                 case.trajectory,
                 case.initial_pose,
                 robot=inputs.robot,
@@ -305,7 +306,7 @@ def compute_firmware(robot: Any, gains: Any) -> FirmwareResult:
                 robot,
                 gains,
                 root / "float",
-                kind="ismc",
+                kind=controllers.ISMC.name,
                 prefix="omni",
                 real="float",
                 robot_source="omni-toolbox app",
@@ -317,7 +318,7 @@ def compute_firmware(robot: Any, gains: Any) -> FirmwareResult:
                 robot,
                 gains,
                 root / "fixed",
-                kind="ismc",
+                kind=controllers.ISMC.name,
                 prefix="omni",
                 robot_source="omni-toolbox app",
                 gains_source="omni-toolbox app",

@@ -25,6 +25,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from omni_toolbox import controllers
 from omni_toolbox.app.live.inputs import LiveInputs
 from omni_toolbox.app.manifest import OutputFolder, export_file_names
 from omni_toolbox.exceptions import OmniToolboxError
@@ -91,7 +92,7 @@ def save_export(folder: Path, inputs: LiveInputs, design: Any, gains_file: str |
     """Write the C export of the design (ISMC, double) into ``folder/export``."""
     from omni_toolbox.codegen import export_controller
 
-    names = export_file_names("omni", "ismc")
+    names = export_file_names("omni", controllers.ISMC.name)
     target = Path(folder) / "export"
     prepared = OutputFolder.prepare(
         OPTION, target, names, inputs=_inputs(inputs, gains_file), owner="export"
@@ -102,7 +103,7 @@ def save_export(folder: Path, inputs: LiveInputs, design: Any, gains_file: str |
             inputs.robot,
             design.gains,
             output.path,
-            kind="ismc",
+            kind=controllers.ISMC.name,
             prefix="omni",
             real="double",
             robot_source=inputs.robot_file or "built-in default (RobotParams.default())",
