@@ -94,6 +94,7 @@ from typing import Any
 
 from design.analysis import LoopReport
 from design.tune import Design
+from omni_toolbox.controllers import PID
 
 __all__ = ["design_json", "design_table"]
 
@@ -159,7 +160,7 @@ def design_json(design: Design) -> dict[str, Any]:
     data["velocity_envelope"] = list(bound.velocity_envelope)
     data["voltage"] = bound.voltage
     data["input_gain_ratio"] = list(bound.input_gain_ratio)
-    data["pid"] = {
+    data[PID.name] = {
         "kp": data["kp_pid"],
         "ki": data["ki_pid"],
         "kd": data["kd_pid"],
@@ -300,7 +301,7 @@ def _rows(data: dict[str, Any]) -> list[tuple[str, list[str] | None]]:
         rows.append(("Voltage-range analysis on the reference envelope (not used)", None))
         rows.extend((lab, [_fmt(v) for v in data[k]]) for lab, k in _VOLTAGE_ROWS)
     rows.append(("PID (eq. (36)); ISMC in its layer (equivalent PID)", None))
-    for group, title in (("pid", "PID"), ("equivalent_pid", "equivalent")):
+    for group, title in ((PID.name, PID.label), ("equivalent_pid", "equivalent")):
         for key, label in (
             ("kp", "kp"),
             ("ki", "ki"),
@@ -344,7 +345,7 @@ def design_table(design: Design) -> str:
         else:
             lines.append(f"{label:<{label_width}}  " + "  ".join(f"{c:>{width}}" for c in cells))
     lines.extend(["", "Closed-loop poles: continuous (s) | sampled with the delay (z)"])
-    loops = (("PD", data), ("PID", data["pid"]), ("equivalent", data["equivalent_pid"]))
+    loops = (("PD", data), (PID.label, data[PID.name]), ("equivalent", data["equivalent_pid"]))
     for title, block in loops:
         for index, axis in enumerate(data["axes"]):
             continuous = _fmt(block["poles_continuous"][index])

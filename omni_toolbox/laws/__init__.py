@@ -11,7 +11,7 @@ Modules: :mod:`~omni_toolbox.laws.parameters` (kinds, states, the vector ``p``),
 
 Functions built here
 --------------------
-``law_function(kind, robot, gains, *, smc_lambda=None, anti_windup=True, name=None)``
+``law_function(kind, robot, gains, *, smc_lambda=None, sta_gains=None, anti_windup=True)``
     Gains and nominal model baked in as constants (the default for export).
     Inputs ``(x, pose, velocity, ref)``, outputs ``(voltage, s, x_next, e, e_dot, U)``.
 ``parametric_law_function(kind, wheel_angles, *, anti_windup=True, name=None)``

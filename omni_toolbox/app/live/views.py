@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from bokeh.plotting import figure
 
+from omni_toolbox import controllers
 from omni_toolbox.app.live import engine
 from omni_toolbox.app.live.inputs import LiveInputs
 
@@ -115,7 +116,7 @@ def _number(value: Any, digits: int = 4) -> str:
 
 def loops_table(data: dict[str, Any]) -> str:
     """Margins of the PD loop (python-control) and the PID gains, per axis."""
-    pid = data["pid"]
+    pid = data[controllers.PID.name]
     equivalent = data["equivalent_pid"]
     head = (
         "<tr><th>axis</th><th>Kp</th><th>Kd</th><th>phase margin (deg)</th>"

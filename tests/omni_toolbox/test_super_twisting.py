@@ -1,0 +1,125 @@
+"""The super-twisting controller (``sta``) against its equations and Levant's property.
+
+Oracles: the law written out in NumPy (``U = -K_p e - K_d e' - k_1 |s|^(1/2) sgn(s) + v``,
+``v_{k+1} = v_k - T_s k_2 sgn(s_k)``), and the closed form of what the integral
+``v`` must converge to under a constant load: ``s' = U_1 + d`` with
+``d = -F / m`` (``e'' = U - F / m`` on the nominal model), so at rest on the
+surface ``v = F / m`` on x and ``M / J`` on theta.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from omni_toolbox import laws, model
+from omni_toolbox.control import SuperTwisting, make_controller
+from omni_toolbox.disturbances import ConstantLoad
+from omni_toolbox.exceptions import ParameterError
+from omni_toolbox.gains import Gains
+from omni_toolbox.metrics import compute_metrics
+from omni_toolbox.params import RobotParams
+from omni_toolbox.scenarios import scenario
+from omni_toolbox.simulate import simulate
+
+ROBOT = dataclasses.replace(RobotParams.default(), voltage_limit=1e4)
+GAINS = Gains.default()
+K1, K2 = (3.0, 4.0, 5.0), (30.0, 40.0, 50.0)
+
+
+def _evaluate(function, *args):  # type: ignore[no-untyped-def]
+    return [np.asarray(v, dtype=float).ravel() for v in function.call(list(args))]
+
+
+def test_default_gains_follow_levants_rule() -> None:
+    k1, k2 = laws.sta_gains_default(GAINS)
+    rate = np.array(GAINS.column("rho")) * np.sqrt(GAINS.column("kp"))
+    np.testing.assert_allclose(k1, 1.5 * np.sqrt(rate))
+    np.testing.assert_allclose(k2, 1.1 * rate)
+    assert k2 == pytest.approx((22.0, 22.0, 220.0))  # rho 2, 2, 20 at omega_n 10
+
+
+def test_law_matches_the_super_twisting_equations() -> None:
+    rng = np.random.default_rng(7)
+    law = laws.law_function("sta", ROBOT, GAINS, sta_gains=(K1, K2))
+    kp, kd = np.array(GAINS.column("kp")), np.array(GAINS.column("kd"))
+    for _ in range(5):
+        pose, velocity = rng.normal(size=3) * 0.1, rng.normal(size=3) * 0.1
+        ref = rng.normal(size=9) * 0.1
+        x = rng.normal(size=9) * 0.01
+        voltage, s, x_next, e, e_dot, u = _evaluate(law, x, pose, velocity, ref)
+        int_e, s0, v = x[:3], x[3:6], x[6:]
+        expected_s = e_dot + kd * e + kp * int_e - s0  # eq. (49)
+        np.testing.assert_allclose(s, expected_s, atol=1e-15)
+        u1 = -np.array(K1) * np.sqrt(np.abs(s)) * np.sign(s) + v
+        np.testing.assert_allclose(u, -kp * e - kd * e_dot + u1, atol=1e-12)
+        damping, _ = model.dynamics_matrices(ROBOT, pose[2])
+        command = model.input_allocation(ROBOT, pose[2]) @ (ref[6:9] - damping @ velocity - u)
+        np.testing.assert_allclose(voltage, command, atol=1e-10)  # eq. (35), unsaturated
+        ts = GAINS.sample_time
+        np.testing.assert_allclose(x_next[:3], int_e + ts * e, atol=1e-15)
+        np.testing.assert_array_equal(x_next[3:6], s0)
+        np.testing.assert_allclose(x_next[6:], v - ts * np.array(K2) * np.sign(s), atol=1e-15)
+
+
+def test_reset_starts_on_the_surface_with_no_integral() -> None:
+    controller = SuperTwisting(ROBOT, GAINS, sta_gains=(K1, K2))
+    pose, velocity = np.array([0.1, -0.2, 0.3]), np.array([0.05, 0.0, -0.1])
+    reference = np.array([0.0, 0.0, 0.0, 0.1, 0.2, 0.0, 0.0, 0.0, 0.0])
+    controller.reset(pose, velocity, reference)
+    assert controller.state is not None
+    np.testing.assert_array_equal(controller.state[0, 6:], 0.0)  # v = 0
+    out = controller.step(0.0, pose, velocity, reference[:3], reference[3:6], reference[6:])
+    np.testing.assert_allclose(out.s, 0.0, atol=1e-15)  # eq. (22)
+
+
+def test_the_integral_holds_while_the_drive_clips() -> None:
+    robot = dataclasses.replace(ROBOT, voltage_limit=1.0)
+    law = laws.law_function("sta", robot, GAINS, sta_gains=(K1, K2))
+    x = np.zeros(9)
+    x[6:] = (0.1, -0.2, 0.3)
+    ref = np.array([0.5, -0.3, 0.4, 0, 0, 0, 0, 0, 0])  # a large error: every axis clipped
+    voltage, _, x_next, _, _, _ = _evaluate(law, x, np.array([0, 0, 0.3]), np.zeros(3), ref)
+    assert np.max(np.abs(voltage)) == pytest.approx(1.0)
+    np.testing.assert_array_equal(x_next[6:], x[6:])
+    plain = laws.law_function("sta", robot, GAINS, sta_gains=(K1, K2), anti_windup=False)
+    _, s, x_plain, _, _, _ = _evaluate(plain, x, np.array([0, 0, 0.3]), np.zeros(3), ref)
+    np.testing.assert_allclose(x_plain[6:], x[6:] - GAINS.sample_time * np.array(K2) * np.sign(s))
+
+
+def test_bad_gains_are_refused_naming_them() -> None:
+    with pytest.raises(ParameterError, match=r"sta_gains k_2 must be 3 finite numbers >= 0"):
+        make_controller("sta", ROBOT, GAINS, sta_gains=(K1, (1.0, -1.0, 1.0)))
+
+
+def test_under_a_constant_load_the_control_converges_to_the_load_and_s_to_zero() -> None:
+    """On the surface with ``e, e' -> 0`` the logged ``U`` is ``v``, which must cancel the load."""
+    robot = RobotParams.default()
+    load = ConstantLoad(fx=3.0, fy=-2.0, m=0.05)
+    run = simulate("sta", scenario("line"), robot=robot, gains=GAINS, disturbances=[load])
+    last = slice(-1000, None)  # the last second
+    expected = np.array([load.fx / robot.mass, load.fy / robot.mass, load.m / robot.inertia])
+    np.testing.assert_allclose(np.mean(run.u[last], axis=0), expected, rtol=0.02)
+    np.testing.assert_array_less(np.max(np.abs(run.s[last]), axis=0), [1e-4, 1e-4, 1e-3])
+    np.testing.assert_array_less(np.max(np.abs(run.error[last]), axis=0), [1e-5, 1e-5, 1e-4])
+
+
+def test_it_chatters_less_than_the_ismc_with_sgn() -> None:
+    """The super-twisting law is continuous in ``U``; the ISMC with ``Phi = 0`` (eq. (50)) is not."""
+    robot = RobotParams.default()
+    sgn = Gains(
+        sample_time=GAINS.sample_time,
+        axes=tuple(dataclasses.replace(a, phi=0.0) for a in GAINS.axes),  # type: ignore[arg-type]
+    )
+    case = scenario("circle")
+    runs = {
+        "sta": simulate("sta", case, robot=robot, gains=GAINS),
+        "ismc sgn": simulate("ismc", case, robot=robot, gains=sgn),
+    }
+    chattering = {
+        name: compute_metrics(r.t, r.error, r.voltage, r.voltage_limit).chattering
+        for name, r in runs.items()
+    }
+    assert chattering["sta"] < 0.5 * chattering["ismc sgn"], chattering
