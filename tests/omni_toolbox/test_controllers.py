@@ -24,7 +24,7 @@ MAX_LITERAL_FILES = 6
 def test_the_name_type_builders_and_controllers_are_one_list() -> None:
     assert tuple(CONTROLLERS) == get_args(ControllerName)
     assert tuple(BUILDERS) == tuple(CONTROLLERS)
-    assert laws.LAW_KINDS == tuple(CONTROLLERS)
+    assert tuple(CONTROLLERS) == laws.LAW_KINDS
 
 
 def _gains_read(kind: str) -> set[str]:

@@ -107,7 +107,7 @@ def test_under_a_constant_load_the_control_converges_to_the_load_and_s_to_zero()
 
 
 def test_it_chatters_less_than_the_ismc_with_sgn() -> None:
-    """The super-twisting law is continuous in ``U``; the ISMC with ``Phi = 0`` (eq. (50)) is not."""
+    """The super-twisting ``U`` is continuous; the ISMC with ``Phi = 0`` (eq. (50)) is not."""
     robot = RobotParams.default()
     sgn = Gains(
         sample_time=GAINS.sample_time,
