@@ -96,9 +96,6 @@ class Controller:
         Default :meth:`Gains.default` (1 kHz).
     smc_lambda : 3 floats, optional
         Classical-SMC slope, 1/s (default ``sqrt(K_p)``).
-    sta_gains : (3 floats, 3 floats), optional
-        Super-twisting ``(k_1, k_2)`` per axis
-        (default :func:`omni_toolbox.laws.sta_gains_default`).
     anti_windup : bool
         Back-calculation anti-windup on the integral states (see :mod:`omni_toolbox.laws`).
     """
@@ -111,14 +108,11 @@ class Controller:
         gains: Gains | None = None,
         *,
         smc_lambda: Sequence[float] | None = None,
-        sta_gains: tuple[Sequence[float], Sequence[float]] | None = None,
         anti_windup: bool = True,
     ) -> None:
         self.robot = robot
         self.gains = Gains.default() if gains is None else gains
-        self.parameters = laws.law_parameters(
-            robot, self.gains, smc_lambda=smc_lambda, sta_gains=sta_gains
-        )
+        self.parameters = laws.law_parameters(robot, self.gains, smc_lambda=smc_lambda)
         self._stepper = _compiled_law(self.kind, tuple(robot.wheel_angles), anti_windup)
         self._init = laws.parametric_initial_state_function(self.kind)
         self._maps: dict[int, casadi.Function] = {}
@@ -242,8 +236,9 @@ class SlidingMode(Controller):
 class SuperTwisting(Controller):
     """Levant's super-twisting algorithm on the ISMC's sliding variable (eq. (49)).
 
-    ``U = -K_p e - K_d e' - k_1 |s|^(1/2) sgn(s) + v``, ``v' = -k_2 sgn(s)``
-    (:data:`omni_toolbox.controllers.STA`).
+    ``U = -K_p e - K_d e' - k_1 |s|^(1/2) sgn(s) + v``, ``v' = -k_2 sgn(s)``, with
+    ``k_1, k_2`` from ``rho`` and ``K_p`` by Levant's rule (:func:`omni_toolbox.laws.levant_gains`;
+    :data:`omni_toolbox.controllers.STA`).
     """
 
     kind = controllers.STA.name
@@ -287,11 +282,8 @@ def make_controller(
     gains: Gains | None = None,
     *,
     smc_lambda: Sequence[float] | None = None,
-    sta_gains: tuple[Sequence[float], Sequence[float]] | None = None,
     anti_windup: bool = True,
 ) -> Controller:
     """The controller of ``kind``, a name of :data:`omni_toolbox.controllers.CONTROLLERS`."""
     controllers.controller(kind)  # one error naming the controllers there are
-    return _CLASSES[kind](
-        robot, gains, smc_lambda=smc_lambda, sta_gains=sta_gains, anti_windup=anti_windup
-    )
+    return _CLASSES[kind](robot, gains, smc_lambda=smc_lambda, anti_windup=anti_windup)

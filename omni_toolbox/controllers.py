@@ -19,8 +19,9 @@ Controllers (``name``: law)
   (A. Levant, "Sliding order and sliding accuracy in sliding mode control",
   Int. J. Control 58(6), 1993; gains as in Y. Shtessel et al., *Sliding Mode
   Control and Observation*, 2014, sec. 4.3): ``U = -K_p e - K_d e' + U_1`` with
-  ``U_1 = -k_1 |s|^(1/2) sgn(s) + v``, ``v' = -k_2 sgn(s)``. The voltages are
-  continuous (``v`` is an integral), so it chatters less than a ``sgn``.
+  ``U_1 = -k_1 |s|^(1/2) sgn(s) + v``, ``v' = -k_2 sgn(s)``; ``k_1, k_2`` follow from
+  ``rho`` and ``K_p`` by Levant's rule (``omni_toolbox.laws.levant_gains``). In continuous
+  time ``U`` is continuous (``v`` is an integral); sampled, it still switches at ``s = 0``.
 
 Capabilities
 ------------
@@ -167,7 +168,7 @@ STA: Final = ControllerInfo(
     title="super-twisting sliding mode (Levant) on the sliding variable of eq. (49), with eq. (35)",
     line_style=":",
     state=(_INT_E, _S0, _V),
-    gains=("kp", "kd", "k1_sta", "k2_sta"),
+    gains=("kp", "kd", "rho"),
     s_meaning="the integral sliding variable of eq. (49), m/s, m/s, rad/s",
     reset="s = 0 (eq. (22)), v = 0",
     sliding=True,

@@ -262,9 +262,7 @@ def _scalars(names: str) -> list[tuple[str, None]]:
     return [(n, None) for n in names.split()]
 
 
-LAW_GAIN_NAMES: Final = (
-    *("kp", "kd", "rho", "phi", "kp_pid", "ki_pid", "kd_pid", "lambda", "k1_sta", "k2_sta"),
-)
+LAW_GAIN_NAMES: Final = ("kp", "kd", "rho", "phi", "kp_pid", "ki_pid", "kd_pid", "lambda")
 """Per-axis gains of the law parameters, each ``[x, y, theta]``."""
 
 LAW_MODEL_NAMES: Final = (

@@ -50,18 +50,15 @@ STATUS_CODES: Final = {
 }
 """``<MACRO>_<name>`` status macros of the C API: name -> (value, meaning)."""
 
-_MAY_BE_ZERO: Final = ("rho", "phi", "k1_sta", "k2_sta")
-
 PARAMETER_LOWER_BOUNDS: Final = {
-    **{f"{g}_{a}": ">= 0" if g in _MAY_BE_ZERO else "> 0" for g in laws.GAIN_NAMES for a in AXES},
+    **{f"{g}_{a}": ">= 0" if g in ("rho", "phi") else "> 0" for g in laws.GAIN_NAMES for a in AXES},
     **{name: ">= 0" if name == "damping_gain" else "> 0" for name in laws.MODEL_NAMES},
 }
 """What ``<api>_set_parameters`` accepts for each element of ``p`` (all must be finite).
 
 The ranges of :class:`~omni_toolbox.gains.AxisGains` and
 :class:`~omni_toolbox.params.RobotParams`: ``rho``, ``Phi`` (0 is the ``sgn``
-of eq. (50)), the super-twisting ``k_1, k_2`` and the damping gain may be 0,
-everything else must be positive.
+of eq. (50)) and the damping gain may be 0, everything else must be positive.
 """
 
 UNUSED_PARAMETERS: Final = {
@@ -80,8 +77,6 @@ PARAMETER_UNITS: Final = {
     **{f"ki_pid_{a}": "1/s^3" for a in AXES},
     **{f"kd_pid_{a}": "1/s" for a in AXES},
     **{f"lambda_{a}": "1/s" for a in AXES},
-    **{f"k1_sta_{a}": "m^0.5/s^1.5" if a != "theta" else "rad^0.5/s^1.5" for a in AXES},
-    **{f"k2_sta_{a}": "m/s^3" if a != "theta" else "rad/s^3" for a in AXES},
     "mass": "kg",
     "inertia": "kg m^2",
     "body_radius": "m",

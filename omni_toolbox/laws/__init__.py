@@ -11,7 +11,7 @@ Modules: :mod:`~omni_toolbox.laws.parameters` (kinds, states, the vector ``p``),
 
 Functions built here
 --------------------
-``law_function(kind, robot, gains, *, smc_lambda=None, sta_gains=None, anti_windup=True)``
+``law_function(kind, robot, gains, *, smc_lambda=None, anti_windup=True, name=None)``
     Gains and nominal model baked in as constants (the default for export).
     Inputs ``(x, pose, velocity, ref)``, outputs ``(voltage, s, x_next, e, e_dot, U)``.
 ``parametric_law_function(kind, wheel_angles, *, anti_windup=True, name=None)``
@@ -62,7 +62,7 @@ Parameter vector
 ----------------
 :data:`LAW_PARAMETERS` is the one declared order of ``p``
 (:data:`omni_toolbox.signals.LAW_PARAMETER_LAYOUT`): per axis
-``kp, kd, rho, phi, kp_pid, ki_pid, kd_pid, lambda, k1_sta, k2_sta`` (x, y, theta each), then
+``kp, kd, rho, phi, kp_pid, ki_pid, kd_pid, lambda`` (x, y, theta each), then
 the nominal model ``mass, inertia, body_radius, force_gain, damping_gain,
 voltage_limit`` and ``sample_time``. The wheel layout (angles) is structural
 and always baked in.
@@ -86,8 +86,9 @@ from omni_toolbox.laws.parameters import (
     MODEL_NAMES,
     LawKind,
     law_parameters,
+    levant_gains,
     smc_lambda_default,
-    sta_gains_default,
+    sta_gains,
     state_names,
     state_size,
 )
@@ -102,12 +103,13 @@ __all__ = [
     "initial_state_function",
     "law_function",
     "law_parameters",
+    "levant_gains",
     "linearisation_function",
     "nominal_acceleration",
     "parametric_initial_state_function",
     "parametric_law_function",
     "smc_lambda_default",
-    "sta_gains_default",
+    "sta_gains",
     "state_names",
     "state_size",
 ]

@@ -49,7 +49,7 @@ import numpy as np
 
 from omni_toolbox.controllers import ISMC, PID, SMC, STA, controller
 from omni_toolbox.conventions import wrap_angle
-from omni_toolbox.laws.parameters import LawKind
+from omni_toolbox.laws.parameters import LawKind, levant_gains
 from omni_toolbox.plant import Dynamics
 from omni_toolbox.signals import LAW_PARAMETER_LAYOUT, REFERENCE_LAYOUT, controller_state_layout
 
@@ -142,18 +142,20 @@ def _sta(g: Gains, state: Gains, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
     """Super-twisting (Levant 1993) on eq. (49)'s ``s``.
 
     ``U = -K_p e - K_d e' - k_1 |s|^(1/2) sgn(s) + v`` and ``v' = -k_2 sgn(s)``, by
-    forward Euler at ``T_s``. With anti-windup ``v`` holds on an axis whose
-    acceleration the clipping cut (conditional integration): the ``int e`` update
-    already keeps ``s`` honest, and an integrating ``v`` would wind up.
+    forward Euler at ``T_s``, with ``k_1, k_2`` from ``rho`` and ``K_p`` by Levant's rule
+    (:func:`~omni_toolbox.laws.parameters.levant_gains`). With anti-windup ``v`` holds
+    on an axis whose acceleration the clipping cut (conditional integration): the
+    ``int e`` update already keeps ``s`` honest, and an integrating ``v`` would wind up.
     """
     import casadi as ca
 
     s = _integral_surface(g, state, e, e_dot)
     sign = ca.sign(s)
-    u = -g["kp"] * e - g["kd"] * e_dot - g["k1_sta"] * ca.sqrt(ca.fabs(s)) * sign + state["v"]
+    k1, k2 = levant_gains(g["rho"], g["kp"])
+    u = -g["kp"] * e - g["kd"] * e_dot - k1 * ca.sqrt(ca.fabs(s)) * sign + state["v"]
 
     def advance(clipped: casadi.SX) -> dict[str, casadi.SX]:
-        stepped = state["v"] - g["sample_time"] * g["k2_sta"] * sign
+        stepped = state["v"] - g["sample_time"] * k2 * sign
         return {"v": ca.if_else(clipped == 0, stepped, state["v"])}
 
     return LawTerms(s, u, k_aw=g["kp"], advance=advance)

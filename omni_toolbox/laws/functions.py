@@ -81,7 +81,6 @@ def law_function(
     gains: Gains,
     *,
     smc_lambda: Sequence[float] | None = None,
-    sta_gains: tuple[Sequence[float], Sequence[float]] | None = None,
     anti_windup: bool = True,
     name: str | None = None,
 ) -> casadi.Function:
@@ -93,7 +92,7 @@ def law_function(
     import casadi as ca
 
     general = parametric_law_function(kind, robot.wheel_angles, anti_windup=anti_windup)
-    p = ca.DM(law_parameters(robot, gains, smc_lambda=smc_lambda, sta_gains=sta_gains))
+    p = ca.DM(law_parameters(robot, gains, smc_lambda=smc_lambda))
     symbols = [ca.SX.sym(n, general.size1_in(i)) for i, n in enumerate(general.name_in()[:4])]
     # Calling the SX function on SX symbols with numeric p expands it inline and
     # folds the constants: straight-line code with literals.
@@ -120,18 +119,13 @@ def parametric_initial_state_function(kind: LawKind) -> casadi.Function:
 
 
 def initial_state_function(
-    kind: LawKind,
-    robot: RobotParams,
-    gains: Gains,
-    *,
-    smc_lambda: Sequence[float] | None = None,
-    sta_gains: tuple[Sequence[float], Sequence[float]] | None = None,
+    kind: LawKind, robot: RobotParams, gains: Gains, *, smc_lambda: Sequence[float] | None = None
 ) -> casadi.Function:
     """``(pose, velocity, ref) -> x0`` with gains baked in (eq. (22) for ISMC)."""
     import casadi as ca
 
     general = parametric_initial_state_function(kind)
-    p = ca.DM(law_parameters(robot, gains, smc_lambda=smc_lambda, sta_gains=sta_gains))
+    p = ca.DM(law_parameters(robot, gains, smc_lambda=smc_lambda))
     pose, velocity, ref, _ = _signal_symbols()
     x0 = general(pose, velocity, ref, p)
     return ca.Function(

@@ -1,7 +1,7 @@
 """Law kinds, controller states and the law parameter vector ``p`` (order ``LAW_PARAMETERS``).
 
 ``p`` holds, per axis (``x, y, theta`` each), ``kp, kd, rho, phi, kp_pid, ki_pid,
-kd_pid, lambda, k1_sta, k2_sta``, then the nominal model ``mass, inertia, body_radius,
+kd_pid, lambda``, then the nominal model ``mass, inertia, body_radius,
 force_gain, damping_gain, voltage_limit`` and ``sample_time``: the layout
 :data:`omni_toolbox.signals.LAW_PARAMETER_LAYOUT`. The wheel layout (angles) is
 structural and always baked in. ``force_gain = g K_t / (R_w R_a)`` and
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 import numpy.typing as npt
@@ -37,8 +37,9 @@ __all__ = [
     "LawKind",
     "check_kind",
     "law_parameters",
+    "levant_gains",
     "smc_lambda_default",
-    "sta_gains_default",
+    "sta_gains",
     "state_names",
     "state_size",
 ]
@@ -57,10 +58,6 @@ MODEL_NAMES: Final = LAW_MODEL_NAMES
 
 LAW_PARAMETERS: Final = LAW_PARAMETER_LAYOUT.elements
 """The order of the parameter vector ``p`` of ``parametric_law_function``."""
-
-
-_NOT_RECORDED: Final = ("lambda", "k1_sta", "k2_sta")
-"""Gains of ``p`` the gains record does not hold: given to :func:`law_parameters` or defaulted."""
 
 
 def check_kind(kind: str) -> None:
@@ -90,32 +87,27 @@ def smc_lambda_default(gains: Gains) -> tuple[float, float, float]:
     return tuple(math.sqrt(k) for k in gains.column("kp"))  # type: ignore[return-value]
 
 
-def sta_gains_default(gains: Gains) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """Default super-twisting gains ``(k_1, k_2)`` per axis, Levant's rule.
+def levant_gains(rho: Any, kp: Any) -> tuple[Any, Any]:
+    """Super-twisting gains ``(k_1, k_2)`` of one axis by Levant's rule, from ``rho`` and ``K_p``.
 
-    ``k_1 = 1.5 sqrt(L)``, ``k_2 = 1.1 L`` (Shtessel et al. 2014, sec. 4.3) for a
-    perturbation whose rate is at most ``L``. The default takes ``L = rho omega_n``
-    with ``omega_n = sqrt(K_p)``: the perturbation ``rho`` bounds, changing at most
-    over the closed loop's time constant. Units (x, y; theta in rad):
-    ``k_1`` m^(1/2)/s^(3/2), ``k_2`` m/s^3. A starting point, not a certificate.
+    ``k_1 = 1.5 sqrt(L)``, ``k_2 = 1.1 L`` (Y. Shtessel et al., *Sliding Mode Control
+    and Observation*, 2014, sec. 4.3) for a perturbation whose rate is at most ``L``,
+    with ``L = rho omega_n``, ``omega_n = sqrt(K_p)``: the perturbation ``rho`` bounds
+    (eq. (51)), changing over the closed loop's time constant. Units (x, y; theta in
+    rad): ``k_1`` m^(1/2)/s^(3/2), ``k_2`` m/s^3. Floats or CasADi SX alike (the law
+    builds them from ``p`` with this function). A rule, not a certificate.
     """
-    rate = [
-        rho * math.sqrt(kp) for rho, kp in zip(gains.column("rho"), gains.column("kp"), strict=True)
+    rate = rho * kp**0.5
+    return 1.5 * rate**0.5, 1.1 * rate
+
+
+def sta_gains(gains: Gains) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """``(k_1, k_2)`` per axis (x, y, theta) that the super-twisting law uses with ``gains``."""
+    pairs = [
+        levant_gains(r, k) for r, k in zip(gains.column("rho"), gains.column("kp"), strict=True)
     ]
-    return tuple(1.5 * math.sqrt(r) for r in rate), tuple(1.1 * r for r in rate)
-
-
-def _axis_values(
-    name: str, values: Sequence[float], *, positive: bool, unit: str
-) -> tuple[float, ...]:
-    numbers = tuple(float(v) for v in values)
-    ok = len(numbers) == 3 and all(
-        math.isfinite(v) and (v > 0 if positive else v >= 0) for v in numbers
-    )
-    if not ok:
-        expected = "> 0" if positive else ">= 0"
-        raise ParameterError(f"{name} must be 3 finite numbers {expected} ({unit}), got {values!r}")
-    return numbers
+    k1, k2 = (tuple(float(pair[i]) for pair in pairs) for i in (0, 1))
+    return k1, k2  # type: ignore[return-value]
 
 
 def law_parameters(
@@ -123,7 +115,6 @@ def law_parameters(
     gains: Gains,
     *,
     smc_lambda: Sequence[float] | None = None,
-    sta_gains: tuple[Sequence[float], Sequence[float]] | None = None,
 ) -> npt.NDArray[np.float64]:
     """The parameter vector ``p`` in the order :data:`LAW_PARAMETERS`.
 
@@ -135,15 +126,12 @@ def law_parameters(
         Gains and sample time.
     smc_lambda : sequence of 3 floats, optional
         Classical-SMC slope per axis, 1/s; default :func:`smc_lambda_default`.
-    sta_gains : (3 floats, 3 floats), optional
-        Super-twisting ``(k_1, k_2)`` per axis, each >= 0; default :func:`sta_gains_default`.
     """
-    lam = smc_lambda_default(gains) if smc_lambda is None else smc_lambda
-    k1, k2 = sta_gains_default(gains) if sta_gains is None else sta_gains
-    values: dict[str, object] = {n: gains.column(n) for n in GAIN_NAMES if n not in _NOT_RECORDED}
-    values["lambda"] = _axis_values("smc_lambda", lam, positive=True, unit="1/s")
-    values["k1_sta"] = _axis_values("sta_gains k_1", k1, positive=False, unit="m^(1/2)/s^(3/2)")
-    values["k2_sta"] = _axis_values("sta_gains k_2", k2, positive=False, unit="m/s^3")
+    lam = smc_lambda_default(gains) if smc_lambda is None else tuple(float(v) for v in smc_lambda)
+    if len(lam) != 3 or not all(math.isfinite(v) and v > 0 for v in lam):
+        raise ParameterError(f"smc_lambda must be 3 finite numbers > 0 (1/s), got {lam!r}")
+    values: dict[str, object] = {n: gains.column(n) for n in GAIN_NAMES if n != "lambda"}
+    values["lambda"] = lam
     values.update({n: getattr(robot, n) for n in MODEL_NAMES if n != "sample_time"})
     values["sample_time"] = gains.sample_time
     return LAW_PARAMETER_LAYOUT.pack(values)  # type: ignore[arg-type]

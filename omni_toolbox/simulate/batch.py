@@ -124,7 +124,6 @@ def simulate_batch(
     duration: float = 4.0,
     sample_time: float | None = None,
     smc_lambda: Sequence[float] | None = None,
-    sta_gains: tuple[Sequence[float], Sequence[float]] | None = None,
     anti_windup: bool = True,
     substeps: int = 1,
     log_every: int = 1,
@@ -156,8 +155,6 @@ def simulate_batch(
         Controller period ``T_s``, s; default ``gains.sample_time`` (or 1 ms).
     smc_lambda : 3 floats, optional
         Classical-SMC slope, 1/s; default ``sqrt(K_p)``.
-    sta_gains : (3 floats, 3 floats), optional
-        Super-twisting ``(k_1, k_2)`` per axis; default ``laws.sta_gains_default``.
     anti_windup : bool
         Back-calculation on the integral states (``laws``); True by default.
     substeps : int
@@ -196,7 +193,7 @@ def simulate_batch(
     p_plant = _per_run(p_plant, batch, PLANT_PARAMETER_LAYOUT.size, "plant_robot")
     p_dist = _per_run(_disturbance_matrix(disturbances), batch, _N_DIST, "disturbances")
     timed = dataclasses.replace(gains, sample_time=t_s)  # keeps any other field
-    p_law = laws.law_parameters(robot, timed, smc_lambda=smc_lambda, sta_gains=sta_gains)
+    p_law = laws.law_parameters(robot, timed, smc_lambda=smc_lambda)
     params = CLOSED_LOOP_PARAMETER_LAYOUT.pack(
         {
             "law": p_law,
@@ -297,7 +294,6 @@ def simulate(
     duration: float | None = None,
     sample_time: float | None = None,
     smc_lambda: Sequence[float] | None = None,
-    sta_gains: tuple[Sequence[float], Sequence[float]] | None = None,
     anti_windup: bool = True,
     initial_pose: Sequence[float] | None = None,
 ) -> Results:
@@ -318,7 +314,6 @@ def simulate(
         duration=scenario.duration if duration is None else duration,
         sample_time=sample_time,
         smc_lambda=smc_lambda,
-        sta_gains=sta_gains,
         anti_windup=anti_windup,
         threads=1,
     )

@@ -143,7 +143,7 @@ def test_bad_arguments(tmp_path: Path) -> None:
     a_file.write_text("")
     with pytest.raises(InputFileError, match="is a file"):
         export_controller(ROBOT, GAINS, a_file)
-    with pytest.raises(ParameterError, match="controller must be one of ismc, pid, got 'smc'"):
+    with pytest.raises(ParameterError, match="controller must be one of ismc, pid, sta, got 'smc'"):
         export_controller(ROBOT, GAINS, tmp_path, kind="smc")  # type: ignore[arg-type]
     with pytest.raises(ParameterError, match="real must be one of double, float"):
         export_controller(ROBOT, GAINS, tmp_path, real="long double")  # type: ignore[arg-type]

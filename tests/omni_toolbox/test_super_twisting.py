@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 
 from omni_toolbox import laws, model
-from omni_toolbox.control import SuperTwisting, make_controller
+from omni_toolbox.control import SuperTwisting
 from omni_toolbox.disturbances import ConstantLoad
-from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.metrics import compute_metrics
 from omni_toolbox.params import RobotParams
@@ -26,24 +25,28 @@ from omni_toolbox.simulate import simulate
 
 ROBOT = dataclasses.replace(RobotParams.default(), voltage_limit=1e4)
 GAINS = Gains.default()
-K1, K2 = (3.0, 4.0, 5.0), (30.0, 40.0, 50.0)
+K1, K2 = laws.sta_gains(GAINS)
 
 
 def _evaluate(function, *args):  # type: ignore[no-untyped-def]
     return [np.asarray(v, dtype=float).ravel() for v in function.call(list(args))]
 
 
-def test_default_gains_follow_levants_rule() -> None:
-    k1, k2 = laws.sta_gains_default(GAINS)
-    rate = np.array(GAINS.column("rho")) * np.sqrt(GAINS.column("kp"))
-    np.testing.assert_allclose(k1, 1.5 * np.sqrt(rate))
-    np.testing.assert_allclose(k2, 1.1 * rate)
-    assert k2 == pytest.approx((22.0, 22.0, 220.0))  # rho 2, 2, 20 at omega_n 10
+def test_gains_follow_levants_rule() -> None:
+    rate = np.array(GAINS.column("rho")) * np.sqrt(GAINS.column("kp"))  # L = rho omega_n
+    np.testing.assert_allclose(K1, 1.5 * np.sqrt(rate))
+    np.testing.assert_allclose(K2, 1.1 * rate)
+    assert pytest.approx((22.0, 22.0, 220.0)) == K2  # rho 2, 2, 20 at omega_n 10
+    # The law reads them from p: a different rho in p is a different k_1, k_2.
+    other = dataclasses.replace(
+        GAINS, axes=tuple(dataclasses.replace(a, rho=8.0) for a in GAINS.axes)
+    )
+    assert laws.sta_gains(other)[1] == pytest.approx((88.0, 88.0, 88.0))
 
 
 def test_law_matches_the_super_twisting_equations() -> None:
     rng = np.random.default_rng(7)
-    law = laws.law_function("sta", ROBOT, GAINS, sta_gains=(K1, K2))
+    law = laws.law_function("sta", ROBOT, GAINS)
     kp, kd = np.array(GAINS.column("kp")), np.array(GAINS.column("kd"))
     for _ in range(5):
         pose, velocity = rng.normal(size=3) * 0.1, rng.normal(size=3) * 0.1
@@ -65,7 +68,7 @@ def test_law_matches_the_super_twisting_equations() -> None:
 
 
 def test_reset_starts_on_the_surface_with_no_integral() -> None:
-    controller = SuperTwisting(ROBOT, GAINS, sta_gains=(K1, K2))
+    controller = SuperTwisting(ROBOT, GAINS)
     pose, velocity = np.array([0.1, -0.2, 0.3]), np.array([0.05, 0.0, -0.1])
     reference = np.array([0.0, 0.0, 0.0, 0.1, 0.2, 0.0, 0.0, 0.0, 0.0])
     controller.reset(pose, velocity, reference)
@@ -77,21 +80,16 @@ def test_reset_starts_on_the_surface_with_no_integral() -> None:
 
 def test_the_integral_holds_while_the_drive_clips() -> None:
     robot = dataclasses.replace(ROBOT, voltage_limit=1.0)
-    law = laws.law_function("sta", robot, GAINS, sta_gains=(K1, K2))
+    law = laws.law_function("sta", robot, GAINS)
     x = np.zeros(9)
     x[6:] = (0.1, -0.2, 0.3)
     ref = np.array([0.5, -0.3, 0.4, 0, 0, 0, 0, 0, 0])  # a large error: every axis clipped
     voltage, _, x_next, _, _, _ = _evaluate(law, x, np.array([0, 0, 0.3]), np.zeros(3), ref)
     assert np.max(np.abs(voltage)) == pytest.approx(1.0)
     np.testing.assert_array_equal(x_next[6:], x[6:])
-    plain = laws.law_function("sta", robot, GAINS, sta_gains=(K1, K2), anti_windup=False)
+    plain = laws.law_function("sta", robot, GAINS, anti_windup=False)
     _, s, x_plain, _, _, _ = _evaluate(plain, x, np.array([0, 0, 0.3]), np.zeros(3), ref)
     np.testing.assert_allclose(x_plain[6:], x[6:] - GAINS.sample_time * np.array(K2) * np.sign(s))
-
-
-def test_bad_gains_are_refused_naming_them() -> None:
-    with pytest.raises(ParameterError, match=r"sta_gains k_2 must be 3 finite numbers >= 0"):
-        make_controller("sta", ROBOT, GAINS, sta_gains=(K1, (1.0, -1.0, 1.0)))
 
 
 def test_under_a_constant_load_the_control_converges_to_the_load_and_s_to_zero() -> None:
