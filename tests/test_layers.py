@@ -4,14 +4,33 @@ Layers (bottom to top):
 
 * **core**: ``omni_toolbox`` itself and its modules ``_startup`` (the program's first
   signal handlers, standard library only), ``conventions, exceptions, params, gains,
-  certificate_seal, uncertainty, tomlio, model, trajectories, scenarios, signals``; it
-  imports only core;
+  certificate_seal, uncertainty, tomlio, model, trajectories, scenarios, signals,
+  controllers`` (the registry of controllers); it imports only core;
 * **derivation**, **design** and the **runtime** (every other ``omni_toolbox``
   module below the application): three siblings that import core and
   themselves, never each other;
 * **app**: ``omni_toolbox.app`` and everything under it, ``omni_toolbox.__main__``
   and the alias ``omni_toolbox.cli``; it may import anything, and nothing
   imports it.
+
+The runtime is split into ordered sub-layers (bottom to top; a module imports core,
+its own sub-layer and the sub-layers of lower rank, never one of its rank beside it
+nor one above it):
+
+0. **base**: ``compile_cache`` (the C compiler and its cache), ``integrate`` (RK4),
+   ``disturbances``, ``sensing``, ``metrics``;
+1. **model**: ``plant`` (eq. (9) in CasADi), ``laws`` (the control laws),
+   ``compiled`` (their C steps), ``control``;
+2. **simulation** (``simulate``) and, beside it, **identification** (``identify``:
+   parameters from logs, with the plant and the sensors, not the closed loop);
+3. **analysis**: ``robustness`` (the campaign) and ``plotting``;
+4. **codegen**: ``codegen`` (the float and the fixed-point C exports and their checks
+   on the host);
+5. **firmware** (``firmware``: the exports on emulated Cortex-M, float and fixed
+   point) and, beside it, **proof** (``prove``: Frama-C on an exported folder).
+
+So code generation imports nothing of firmware (firmware is above it), and every
+runtime module must be named in a sub-layer (a new one fails the test until it is).
 
 Every ``import`` and ``from ... import`` in the three packages counts: at
 module level, inside functions (lazy imports hide an edge, they do not remove
@@ -50,6 +69,7 @@ CORE = frozenset(
         "trajectories",
         "scenarios",
         "signals",
+        "controllers",
     )
 )
 APP_ROOTS = ("omni_toolbox.app", "omni_toolbox.__main__", "omni_toolbox.cli")
@@ -62,6 +82,18 @@ ALLOWED = {
     "runtime": {"core", "runtime"},
     "app": {"core", "derivation", "design", "runtime", "app"},
 }
+
+RUNTIME_SUBLAYERS: dict[str, tuple[int, tuple[str, ...]]] = {
+    "base": (0, ("compile_cache", "integrate", "disturbances", "sensing", "metrics")),
+    "model": (1, ("plant", "laws", "compiled", "control")),
+    "simulation": (2, ("simulate",)),
+    "identification": (2, ("identify",)),
+    "analysis": (3, ("robustness", "plotting")),
+    "codegen": (4, ("codegen",)),
+    "firmware": (5, ("firmware",)),
+    "proof": (5, ("prove",)),
+}
+"""Runtime sub-layer -> (rank, ``omni_toolbox`` packages and modules in it)."""
 
 
 def _under(module: str, root: str) -> bool:
@@ -79,6 +111,14 @@ def layer_of(module: str) -> str:
     if any(_under(module, root) for root in APP_ROOTS):
         return "app"
     return "runtime"
+
+
+def sublayer_of(module: str) -> str | None:
+    """The runtime sub-layer of a runtime module (module docstring), None if unnamed."""
+    for name, (_, members) in RUNTIME_SUBLAYERS.items():
+        if any(_under(module, f"omni_toolbox.{member}") for member in members):
+            return name
+    return None
 
 
 @dataclass(frozen=True)
@@ -174,13 +214,32 @@ def layer_violations(edges: Iterable[Edge]) -> list[str]:
     """One message per edge that breaks the layers: ``a.b imports c.d (layer X above Y)``."""
     messages = []
     for edge in edges:
+        where = f"line {edge.line}, {edge.how} import"
         low, high = layer_of(edge.importer), layer_of(edge.imported)
-        if high in ALLOWED[low]:
+        if high not in ALLOWED[low]:
+            relation = "above" if RANK[high] > RANK[low] else "beside"
+            messages.append(
+                f"{edge.importer} imports {edge.imported} (layer {high} {relation} layer "
+                f"{low}; {where})"
+            )
             continue
-        relation = "above" if RANK[high] > RANK[low] else "beside"
+        if low != "runtime" or high != "runtime":
+            continue
+        sub_low, sub_high = sublayer_of(edge.importer), sublayer_of(edge.imported)
+        unnamed = [m for m, s in ((edge.importer, sub_low), (edge.imported, sub_high)) if not s]
+        if sub_low is None or sub_high is None:
+            messages.append(
+                f"{edge.importer} imports {edge.imported} ({', '.join(unnamed)} in no runtime "
+                f"sub-layer: name it in RUNTIME_SUBLAYERS; {where})"
+            )
+            continue
+        rank_low, rank_high = RUNTIME_SUBLAYERS[sub_low][0], RUNTIME_SUBLAYERS[sub_high][0]
+        if sub_low == sub_high or rank_high < rank_low:
+            continue
+        relation = "above" if rank_high > rank_low else "beside"
         messages.append(
-            f"{edge.importer} imports {edge.imported} (layer {high} {relation} layer {low}; "
-            f"line {edge.line}, {edge.how} import)"
+            f"{edge.importer} imports {edge.imported} (runtime sub-layer {sub_high} "
+            f"{relation} sub-layer {sub_low}; {where})"
         )
     return sorted(set(messages))
 
@@ -264,6 +323,30 @@ def test_no_module_imports_a_layer_above_or_beside_it(edges: list[Edge]) -> None
     assert not problems, "\n".join(problems)
 
 
+def test_every_runtime_module_is_in_a_sublayer() -> None:
+    runtime = [m for m in module_files(REPO, ("omni_toolbox",)) if layer_of(m) == "runtime"]
+    assert {"omni_toolbox.codegen.fixed", "omni_toolbox.firmware.fixed_pil"} <= set(runtime)
+    unnamed = [m for m in runtime if sublayer_of(m) is None]
+    assert not unnamed, "in no runtime sub-layer (name them in RUNTIME_SUBLAYERS): " + ", ".join(
+        unnamed
+    )
+
+
+def test_codegen_imports_nothing_of_firmware(edges: list[Edge]) -> None:
+    found = [
+        f"{e.importer} -> {e.imported} (line {e.line}, {e.how})"
+        for e in edges
+        if _under(e.importer, "omni_toolbox.codegen")
+        and _under(e.imported, "omni_toolbox.firmware")
+    ]
+    assert not found, "\n".join(found)
+    # ... while firmware does build on code generation (the order is real, not vacuous).
+    assert any(
+        _under(e.importer, "omni_toolbox.firmware") and _under(e.imported, "omni_toolbox.codegen")
+        for e in edges
+    )
+
+
 def test_no_import_cycles(edges: list[Edge]) -> None:
     cycles = import_cycles(edges)
     assert not cycles, "\n".join(_cycle_message(c, edges) for c in cycles)
@@ -293,6 +376,34 @@ def test_checker_names_each_offending_edge() -> None:
     ]
 
 
+def test_checker_rejects_edges_against_the_runtime_sublayers() -> None:
+    graph = {
+        # lazy and type-checking imports count as much as module-level ones
+        "omni_toolbox.codegen.export": ["omni_toolbox.firmware.toolchain"],
+        "omni_toolbox.simulate.batch": ["omni_toolbox.identify.box"],  # beside it
+        "omni_toolbox.plant": ["omni_toolbox.new_module"],  # in no sub-layer
+        # allowed: down the order, within one sub-layer, to core
+        "omni_toolbox.firmware.fixed_pil": ["omni_toolbox.codegen.fixed.law", "omni_toolbox.plant"],
+        "omni_toolbox.laws.expressions": ["omni_toolbox.plant", "omni_toolbox.controllers"],
+        "omni_toolbox.robustness.campaign": ["omni_toolbox.plotting", "omni_toolbox.metrics"],
+        "omni_toolbox.prove.run": ["omni_toolbox.codegen"],
+    }
+    edges = [
+        *_edges(graph),
+        Edge("omni_toolbox.codegen.fixed.export", "omni_toolbox.firmware", 7, "type-checking"),
+    ]
+    assert layer_violations(edges) == [
+        "omni_toolbox.codegen.export imports omni_toolbox.firmware.toolchain (runtime "
+        "sub-layer firmware above sub-layer codegen; line 1, lazy import)",
+        "omni_toolbox.codegen.fixed.export imports omni_toolbox.firmware (runtime "
+        "sub-layer firmware above sub-layer codegen; line 7, type-checking import)",
+        "omni_toolbox.plant imports omni_toolbox.new_module (omni_toolbox.new_module in no "
+        "runtime sub-layer: name it in RUNTIME_SUBLAYERS; line 1, lazy import)",
+        "omni_toolbox.simulate.batch imports omni_toolbox.identify.box (runtime sub-layer "
+        "identification beside sub-layer simulation; line 1, lazy import)",
+    ]
+
+
 def test_checker_finds_cycles() -> None:
     graph = {
         "omni_toolbox.app.pipeline": ["omni_toolbox.app.report"],
@@ -319,6 +430,13 @@ def test_layers_of_names() -> None:
     assert layer_of("omni_toolbox.app.cli.tune") == "app"
     assert layer_of("omni_toolbox.__main__") == "app"
     assert layer_of("design.uncertainty") == "design"
+    assert layer_of("omni_toolbox.controllers") == "core"
+    assert sublayer_of("omni_toolbox.codegen.fixed.law") == "codegen"
+    assert sublayer_of("omni_toolbox.firmware.fixed_pil_loop") == "firmware"
+    assert sublayer_of("omni_toolbox.compiled") == "model"
+    assert sublayer_of("omni_toolbox.compile_cache") == "base"
+    assert sublayer_of("omni_toolbox.identify.play") == "identification"
+    assert sublayer_of("omni_toolbox.codegenerator") is None  # a prefix is not a package
 
 
 def test_parser_sees_lazy_relative_and_type_checking_imports(tmp_path: Path) -> None:
