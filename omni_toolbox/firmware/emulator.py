@@ -9,8 +9,9 @@ tcg,one-insn-per-tb=on``; the version decides which is passed.)
 differ only in how often they call the step gives the instructions of the step
 alone, free of start-up and I/O (:mod:`omni_toolbox.firmware.pil`).
 
-Every run has a timeout; the trace is written to the caller's directory and
-removed after counting.
+Every run has a timeout; QEMU runs by :func:`omni_toolbox.compile_cache.run_process`,
+so one stopped (a timeout, Ctrl-C) gets SIGTERM and 2 s before SIGKILL. The trace is
+written to the caller's directory and removed after counting.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 
+from omni_toolbox.compile_cache import run_process
 from omni_toolbox.exceptions import ToolchainError
 from omni_toolbox.firmware.targets import Target
 
@@ -66,14 +68,16 @@ def run_image(
     image, not the temporary folder).
     """
     try:
-        result = subprocess.run(
-            _command(elf, target), cwd=cwd, capture_output=True, timeout=timeout, check=False
-        )
+        result = run_process(_command(elf, target), cwd=cwd, timeout=timeout)
     except subprocess.TimeoutExpired:
         raise ToolchainError(
             f"qemu-system-arm -M {target.board} {elf.name} did not finish within {timeout:g} s"
         ) from None
-    output = (result.stdout + result.stderr).decode(errors="replace")
+    except UnicodeDecodeError:
+        raise ToolchainError(
+            f"qemu-system-arm -M {target.board} {elf.name} wrote a console output that is not text"
+        ) from None
+    output = result.stdout + result.stderr
     if result.returncode != 0:
         first = output.strip().splitlines()[0] if output.strip() else "(no output)"
         raise ToolchainError(
@@ -91,9 +95,7 @@ def run_image(
 
 @functools.cache
 def _one_instruction_per_block() -> tuple[str, ...]:
-    output = subprocess.run(
-        ["qemu-system-arm", "--version"], capture_output=True, text=True, check=False
-    ).stdout
+    output = run_process(["qemu-system-arm", "--version"]).stdout
     match = re.search(r"version (\d+)\.(\d+)", output)
     version = (int(match.group(1)), int(match.group(2))) if match else (0, 0)
     return ("-accel", "tcg,one-insn-per-tb=on") if version >= (8, 1) else ("-singlestep",)
@@ -104,12 +106,18 @@ def _trace(elf: Path, target: Target, cwd: Path, timeout: float) -> Path:
     command = [*_command(elf, target), *_one_instruction_per_block()]
     command += ["-d", "exec,nochain", "-D", str(trace)]
     try:
-        result = subprocess.run(command, cwd=cwd, capture_output=True, timeout=timeout, check=False)
+        result = run_process(command, cwd=cwd, timeout=timeout)
     except subprocess.TimeoutExpired:
         trace.unlink(missing_ok=True)
         raise ToolchainError(
             f"traced qemu-system-arm -M {target.board} {elf.name} did not finish"
             f" within {timeout:g} s"
+        ) from None
+    except UnicodeDecodeError:
+        trace.unlink(missing_ok=True)
+        raise ToolchainError(
+            f"traced qemu-system-arm -M {target.board} {elf.name} wrote a console output"
+            " that is not text"
         ) from None
     if result.returncode != 0:
         trace.unlink(missing_ok=True)

@@ -76,7 +76,7 @@ def require_tools() -> None:
         )
     command = ["arm-none-eabi-gcc", "-mthumb", "-mcpu=cortex-m3", "-print-file-name=libm.a"]
     try:
-        found = subprocess.run(command, capture_output=True, text=True, check=False, timeout=60)
+        found = run_process(command, timeout=60)
     except (OSError, subprocess.TimeoutExpired) as error:
         raise ToolchainError(f"arm-none-eabi-gcc does not run ({error})") from None
     if found.returncode != 0:

@@ -7,6 +7,7 @@ Debian packages, where those are absent; the others always run.
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -234,6 +235,43 @@ def test_a_firmware_that_never_exits_times_out(tmp_path: Path) -> None:
     with pytest.raises(ToolchainError, match="did not finish within 1 s"):
         emulator.instructions(elf, TARGETS["cortex-m3"], cwd=tmp_path, timeout=1.0)
     assert not list(tmp_path.glob("*.trace"))
+
+
+_SLOW_QEMU = """#!/bin/sh
+# Stands in for qemu-system-arm: answers --version, else runs until stopped and
+# records a SIGTERM (a SIGKILL, what subprocess.run sends on a timeout, leaves no mark).
+if [ "$1" = "--version" ]; then echo "QEMU emulator version 8.2.2"; exit 0; fi
+sleep 30 &
+child=$!
+trap 'kill $child; echo stopped >> terminated.txt; exit 143' TERM
+wait $child
+"""
+
+
+@pytest.mark.skipif(not Path("/bin/sh").is_file(), reason="needs /bin/sh")
+def test_a_timed_out_emulator_gets_sigterm_first(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """QEMU stopped at a timeout (run and traced) is sent SIGTERM before SIGKILL."""
+    tools = tmp_path / "bin"
+    tools.mkdir()
+    fake = tools / "qemu-system-arm"
+    fake.write_text(_SLOW_QEMU)
+    fake.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{tools}:{os.environ.get('PATH', '')}")
+    run = tmp_path / "run"
+    run.mkdir()
+    elf = run / "image.elf"
+    emulator._one_instruction_per_block.cache_clear()
+    try:
+        with pytest.raises(ToolchainError, match=r"did not finish within 0\.5 s"):
+            emulator.run_image(elf, TARGETS["cortex-m3"], cwd=run, timeout=0.5)
+        with pytest.raises(ToolchainError, match=r"traced .* did not finish within 0\.5 s"):
+            emulator.instructions(elf, TARGETS["cortex-m3"], cwd=run, timeout=0.5)
+    finally:
+        emulator._one_instruction_per_block.cache_clear()  # not the fake's version
+    assert (run / "terminated.txt").read_text() == "stopped\nstopped\n"
+    assert sorted(path.name for path in run.iterdir()) == ["terminated.txt"]
 
 
 @needs_tools
