@@ -5,7 +5,8 @@ Layers (bottom to top):
 * **core**: ``omni_toolbox`` itself and its modules ``_startup`` (the program's first
   signal handlers, standard library only), ``conventions, exceptions, params, gains,
   certificate_seal, uncertainty, tomlio, model, trajectories, scenarios, signals,
-  controllers`` (the registry of controllers); it imports only core;
+  controllers`` (the registry of controllers), ``csvtext`` (the number rule of the CSV
+  files); it imports only core;
 * **derivation**, **design** and the **runtime** (every other ``omni_toolbox``
   module below the application): three siblings that import core and
   themselves, never each other;
@@ -70,6 +71,7 @@ CORE = frozenset(
         "scenarios",
         "signals",
         "controllers",
+        "csvtext",
     )
 )
 APP_ROOTS = ("omni_toolbox.app", "omni_toolbox.__main__", "omni_toolbox.cli")
