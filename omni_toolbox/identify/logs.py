@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from omni_toolbox.csvtext import decimal_fault
 from omni_toolbox.exceptions import LogError
 
 __all__ = [
@@ -167,9 +168,6 @@ def _parse(path: Path) -> tuple[list[str], Array]:
     return header, rows
 
 
-_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
-"""A plain decimal number: digits, one point, an exponent; no digit separators."""
-
 _PLAIN_DATA = re.compile(r"[0-9eE+\-.,\s]*")
 """The characters of rows of plain decimal numbers (the fast path's precondition)."""
 
@@ -192,25 +190,23 @@ def _check_delimiter(path: Path, line_number: int, line: str, *, within: bool = 
 
 
 def _number(path: Path, line_number: int, name: str, row: int, field: str) -> float:
-    """One field as a finite plain decimal number, or a :class:`LogError` naming where."""
+    """One field as a finite plain decimal number (:mod:`omni_toolbox.csvtext`), or a
+    :class:`LogError` naming where."""
     text = field.strip()
-    if _NUMBER.fullmatch(text) is None:
+    fault = decimal_fault(text)
+    if fault is None:
+        return float(text)
+    if fault != "infinite":
         _check_delimiter(path, line_number, text, within=True)
-        if "_" in text:
-            raise LogError(
-                f"{path}: line {line_number}, column {name!r}: {text!r} is not a plain "
-                "decimal number (no digit separators such as '_': write 1000, not 1_000)"
-            )
-    try:
-        value = float(text) if _NUMBER.fullmatch(text) else math.nan
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value):
+    if fault == "separator":
         raise LogError(
-            f"{path}: column {name!r} row {row + 1}: {text!r} is not a finite number "
-            f"(line {line_number})"
+            f"{path}: line {line_number}, column {name!r}: {text!r} is not a plain "
+            "decimal number (no digit separators such as '_': write 1000, not 1_000)"
         )
-    return value
+    raise LogError(
+        f"{path}: column {name!r} row {row + 1}: {text!r} is not a finite number "
+        f"(line {line_number})"
+    )
 
 
 def _indexed(path: Path, header: list[str], prefix: str) -> list[int]:

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import csv
-import math
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,14 +10,13 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
+from omni_toolbox.csvtext import decimal_fault
 from omni_toolbox.exceptions import InputFileError, ParameterTypeError, TrajectoryError
 from omni_toolbox.trajectories.base import Array, Reference
 
 __all__ = ["Waypoints"]
 
 _CSV_COLUMNS = ("t", "x", "y", "theta")
-_DECIMAL = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
-"""A number as a CSV holds it: digits, one decimal point, an exponent; no ``_``, inf or nan."""
 
 
 def _delimiter_hint(header: Sequence[str]) -> str:
@@ -115,17 +112,17 @@ class Waypoints:
             values = []
             for name in _CSV_COLUMNS:
                 raw = (record.get(name) or "").strip()
-                if not _DECIMAL.fullmatch(raw):  # float() also takes "1_000", "inf", "nan"
+                fault = decimal_fault(raw)  # float() also takes "1_000", "inf", "nan"
+                if fault == "infinite":
+                    raise InputFileError(
+                        f"{path}:{line_number}: column {name!r} must be finite, got {raw!r}"
+                    )
+                if fault is not None:
                     raise InputFileError(
                         f"{path}:{line_number}: column {name!r} must be a decimal number "
                         f"such as 0.25 or 1e-3, got {raw!r}" + _delimiter_hint(header)
                     )
-                value = float(raw)
-                if not math.isfinite(value):
-                    raise InputFileError(
-                        f"{path}:{line_number}: column {name!r} must be finite, got {raw!r}"
-                    )
-                values.append(value)
+                values.append(float(raw))
             if rows and values[0] <= rows[-1][0]:
                 raise InputFileError(
                     f"{path}:{line_number}: t = {values[0]:g} must be greater than the previous "
