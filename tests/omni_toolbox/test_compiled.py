@@ -223,22 +223,20 @@ def test_a_compiler_without_openmp_builds_single_threaded(
     assert record["openmp"] is False
 
 
-@pytest.mark.parametrize("how", ["under a regular file", "read-only folder"])
+@pytest.mark.parametrize("how", ["under a regular file", "a folder nothing can be written in"])
 def test_an_unwritable_cache_falls_back_to_a_temporary_one(fresh, monkeypatch, capsys, how) -> None:  # type: ignore[no-untyped-def]
+    """The cache cannot be created (a regular file in its path: ENOTDIR), or it exists but
+    refuses new files. The second is /proc, where no user, root included, creates a
+    file: a folder of mode 0o500 would not do, root (the CI) writes into it anyway."""
     if how == "under a regular file":
         blocker = fresh.parent / "file"
         blocker.write_text("not a directory")
         monkeypatch.setenv("OMNI_TOOLBOX_CACHE", str(blocker / "cache"))
     else:
-        if os.geteuid() == 0:
-            pytest.skip("root writes into a read-only folder anyway")
-        fresh.mkdir()
-        fresh.chmod(0o500)
-    try:
-        stepper = compile_stepper(_toy())
-    finally:
-        if fresh.exists():
-            fresh.chmod(0o700)
+        if not Path("/proc/self").is_dir():
+            pytest.skip("no /proc (not Linux)")
+        monkeypatch.setenv("OMNI_TOOLBOX_CACHE", "/proc")
+    stepper = compile_stepper(_toy())
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "cannot be written" in err and "temporary cache" in err
     assert stepper.library_path is not None
