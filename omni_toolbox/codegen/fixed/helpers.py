@@ -12,10 +12,17 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 
 from omni_toolbox.codegen.fixed import trig
+from omni_toolbox.codegen.fixed.ops import (
+    Div,
+    Sqrt,
+    mul_call,
+    rounding_bias,
+    rounding_text,
+    sqrt_bounds,
+)
 
 __all__ = [
     "RUNTIME_HELPERS",
@@ -28,7 +35,7 @@ __all__ = [
 ]
 
 _MUL_COMMENT = """
-/* fx_mul_S(a, b) = round(a b / 2^S), exactly (ties up), one function per shift S (a constant
+/* fx_mul_S(a, b) = {rounding}, one function per shift S (a constant
    shift costs no instructions): int64, or, where the 64-bit multiply is a library call
    (ARMv6-M, ARMv8-M Baseline; FX_MUL_HALVES forces it), from four 16 x 16-bit products in
    32 bits, for 17 <= S <= 32 (the export proves every term of each call within int32):
@@ -69,11 +76,6 @@ _MUL_INT64 = """static inline int32_t {name}(int32_t a, int32_t b) {{
 """
 
 
-def mul_call(shift: int, variant: int, a: str, b: str) -> str:
-    """C of the call of the ``fx_mul`` of ``variant`` (:func:`~.products.halves_variant`)."""
-    return f"fx_mul{'31' if variant == 2 else ''}_{shift}({a}, {b})"
-
-
 def mul_helpers(variants: Iterable[tuple[int, int]]) -> str:
     """The ``fx_mul`` of each ``(shift, variant)`` (shifts in
     :data:`~.products.HALVES_SHIFTS`, variants 1 and 2 of :func:`~.products.halves_variant`):
@@ -82,49 +84,16 @@ def mul_helpers(variants: Iterable[tuple[int, int]]) -> str:
     halves, wide = "", ""
     for k, variant in chosen:
         template = _MUL31_HALVES if variant == 2 else _MUL_HALVES
-        halves += template.format(
-            s=k, carry=1 << (k - 17), top=1 << (32 - k), low=k - 16, high=48 - k
-        )
+        # The rounding bias 2^(S-1) of .ops, in units of 2^16 in the middle term y.
+        carry = rounding_bias(k) >> 16
+        halves += template.format(s=k, carry=carry, top=1 << (32 - k), low=k - 16, high=48 - k)
         name = mul_call(k, variant, "a", "b").split("(")[0]
-        wide += _MUL_INT64.format(name=name, s=k, half=1 << (k - 1))
-    return _MUL_COMMENT + halves + "#else\n" + wide + "#endif\n"
+        wide += _MUL_INT64.format(name=name, s=k, half=rounding_bias(k))
+    comment = _MUL_COMMENT.format(rounding=rounding_text("a b / 2^S"))
+    return comment + halves + "#else\n" + wide + "#endif\n"
 
 
-RUNTIME_HELPERS = {
-    "div": """
-/* round(num / den) for den > 0, halves away from zero (C99 division truncates).
-   One copy, not one per call: each inlined 64-bit division costs about 60 bytes. */
-#if defined(__GNUC__)
-__attribute__((noinline))
-#endif
-static int32_t fx_div(int64_t num, int64_t den) {
-  const int64_t half = den / 2;
-  return (int32_t) (num >= 0 ? (num + half) / den : -((-num + half) / den));
-}
-""",
-    "sqrt": """
-/* floor(sqrt(m)), bit by bit (one copy, as fx_div), within [lo, hi]: the range the export's
-   analysis gives the root, which an accepted p never leaves (the clamp states it for a
-   static analysis, whose intervals cannot follow the bits of the loop). */
-#if defined(__GNUC__)
-__attribute__((noinline))
-#endif
-static int32_t fx_isqrt(uint64_t m, int32_t lo, int32_t hi) {
-  uint64_t root = 0, bit = UINT64_C(1) << 62;
-  while (bit > m) bit >>= 2;
-  while (bit != 0) {
-    if (m >= root + bit) {
-      m -= root + bit;
-      root = (root >> 1) + bit;
-    } else {
-      root >>= 1;
-    }
-    bit >>= 2;
-  }
-  return root < (uint64_t) lo ? lo : (root > (uint64_t) hi ? hi : (int32_t) root);
-}
-""",
-}
+RUNTIME_HELPERS = {"div": Div.helper, "sqrt": Sqrt.helper}
 """C helpers of the setup of run-time parameters, per operation (``div``, ``sqrt``)."""
 
 
@@ -205,9 +174,3 @@ def status_contract(macro: str, wheels: int, bound: int) -> str:
         f"    ensures within_limit: \\result == {macro}_OK\n      ==> {join.join(within)};\n"
         "*/\n"
     )
-
-
-def sqrt_bounds(frac: int, lo: float, hi: float) -> tuple[int, int]:
-    """``[lo, hi]`` of ``fx_isqrt``'s result for a root of range ``[lo, hi]`` in Q ``frac``:
-    one count wider each way than the range (its float ends may round)."""
-    return max(0, math.floor(lo * 2.0**frac) - 1), min(2**31 - 1, math.ceil(hi * 2.0**frac) + 1)

@@ -14,6 +14,7 @@ import math
 from typing import TYPE_CHECKING
 
 from omni_toolbox.codegen.fixed.nodes import INT32_MAX, Node, bits, frac_for, short_constant
+from omni_toolbox.codegen.fixed.ops import rounding_bias
 
 if TYPE_CHECKING:
     from omni_toolbox.codegen.fixed.graph import Raw
@@ -32,7 +33,7 @@ def halves_variant(a: int, b: int, shift: int) -> int:
     if not halves_fit(a, b, shift):
         return 0
     ah, bh = a // 2**16 + 1, b // 2**16 + 1
-    y = (ah + bh) * 0xFFFF + 2**16 + 2 ** (shift - 17)
+    y = (ah + bh) * 0xFFFF + 2**16 + (rounding_bias(shift) >> 16)
     return 2 if y < INT32_MAX else 1
 
 
@@ -45,7 +46,7 @@ def halves_fit(a: int, b: int, shift: int) -> bool:
     if not HALVES_SHIFTS[0] <= shift <= HALVES_SHIFTS[1] or max(a, b) > INT32_MAX:
         return False
     ah, bh = a // 2**16 + 1, b // 2**16 + 1
-    y = (ah + bh) * 0xFFFF + 2**16 + 2 ** (shift - 17)
+    y = (ah + bh) * 0xFFFF + 2**16 + (rounding_bias(shift) >> 16)
     return ah * bh * 2 ** (32 - shift) + y // 2 ** (shift - 16) + 2 < INT32_MAX
 
 
