@@ -175,7 +175,8 @@ def test_parametric_and_baked_laws_agree() -> None:
 
 
 def test_bad_kind_is_rejected() -> None:
-    with pytest.raises(ParameterError, match="controller must be one of ismc, pid, smc, sta, got 'lqr'"):
+    expected = "controller must be one of ismc, pid, smc, sta, got 'lqr'"
+    with pytest.raises(ParameterError, match=expected):
         laws.state_size("lqr")  # type: ignore[arg-type]
 
 
