@@ -115,6 +115,11 @@ class ControllerInfo:
         return "phi" in self.gains
 
     @property
+    def fields(self) -> tuple[str, ...]:
+        """The fields of the controller state, in order (``int_e``, ``s0``, ``v``)."""
+        return tuple(name for name, _ in self.state)
+
+    @property
     def state_names(self) -> tuple[str, ...]:
         """The elements of the controller state ``x``, in order."""
         return tuple(name for _, elements in self.state for name in elements)

@@ -11,7 +11,9 @@ Python controllers and the compiled simulator evaluate. The public API:
   compilation, back-to-back against :mod:`omni_toolbox.control`, software in
   the loop on the paper's scenarios against the compiled simulator, ``make check``
   (:mod:`omni_toolbox.codegen.verify`);
-* :func:`count_operations`: the floating-point operation count of the law.
+* :func:`count_operations`: the floating-point operation count of the law;
+* :func:`export_fixed` and :func:`verify_fixed`: the integer-only export
+  (``--real fixed``) and its verification (:mod:`omni_toolbox.codegen.fixed`).
 
 Modules, in the order the data flows: ``generate`` (the CasADi functions and
 their C) with ``rewrite`` (SX rewrites: reciprocals, parameter divisions moved
@@ -35,6 +37,8 @@ from omni_toolbox.codegen.export import (
     check_prefix,
     export_controller,
 )
+from omni_toolbox.codegen.fixed.export import export_fixed
+from omni_toolbox.codegen.fixed.verify import verify_fixed
 from omni_toolbox.codegen.generate import count_operations
 from omni_toolbox.codegen.verify import (
     B2B_LIMITS,
@@ -54,6 +58,8 @@ __all__ = [
     "check_prefix",
     "count_operations",
     "export_controller",
+    "export_fixed",
     "verify_export",
+    "verify_fixed",
     "verify_precisions",
 ]

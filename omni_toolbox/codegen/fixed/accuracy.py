@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox import laws
+from omni_toolbox import controllers, laws
 from omni_toolbox.codegen.fixed.inputs import operating_inputs, parameter_rows
 from omni_toolbox.codegen.fixed.law import FixedLaw
 from omni_toolbox.codegen.fixed.model import Events
@@ -273,7 +273,7 @@ def measure(
     dx = model[3] / 2.0 ** np.asarray(law.state_fracs) - _clipped_state(law, np.asarray(out[2]).T)
     state = _state_effect(law, robot, gains)(*real, p_si, dx)[valid]
     s_over_phi = None
-    if law.kind == "ismc":
+    if controllers.controller(law.kind).boundary_layer:
         phi = (
             np.asarray(gains.column("phi"))
             if p_si is None

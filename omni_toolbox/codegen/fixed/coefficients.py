@@ -43,6 +43,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from omni_toolbox import controllers
 from omni_toolbox.laws import LawKind
 from omni_toolbox.laws.expressions import heading_error
 from omni_toolbox.laws.functions import parametric_initial_state_function
@@ -157,7 +158,7 @@ def coefficient_functions(
     import casadi as ca
 
     geo = geometry(wheel_angles)
-    if not geo.symmetric or kind not in ("ismc", "pid"):
+    if not geo.symmetric or not controllers.controller(kind).fixed_point:
         return None
     x = ca.SX.sym("x", state_size(kind))
     pose, velocity = ca.SX.sym("pose", 3), ca.SX.sym("velocity", 3)
@@ -177,7 +178,8 @@ def coefficient_functions(
         inertia / (arm * force * gram_zz),
     )
     delta = (damping * gram_xx / mass,) * 2 + (damping * gram_zz * arm**2 / inertia,)
-    if kind == "ismc":
+    sliding = kind == controllers.ISMC.name  # the fixed-point laws: ISMC and PID
+    if sliding:
         k_p, k_d, k_aw = g["kp"], g["kd"], g["kp"]
     else:
         # K_i sqrt(K_d / K_i) of the general law, with one root and no division.
@@ -186,7 +188,7 @@ def coefficient_functions(
     e_dot = r["velocity"] - velocity
     w, s = [], []
     for i in range(3):
-        if kind == "ismc":
+        if sliding:
             s_i = e_dot[i] + k_d[i] * e[i] + k_p[i] * state["int_e"][i] - state["s0"][i]  # (49)
             inverse = q(1.0 / ca.fmax(g["phi"][i], np.finfo(float).tiny))
             last = g["rho"][i] * _sat(s_i * inverse)  # eq. (52)

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, TypeVar
 
+from omni_toolbox import controllers
 from omni_toolbox.codegen.export import check_external_names, check_prefix
 from omni_toolbox.codegen.fixed import accuracy as accuracy_module
 from omni_toolbox.codegen.fixed import limits
@@ -120,12 +121,16 @@ def _provenance(
     ]
 
 
+FIXED_KINDS = controllers.names(exportable=True, fixed_point=True)
+"""The controllers the fixed-point compiler lowers (the registry's ``fixed_point``)."""
+
+
 def export_fixed(
     robot: RobotParams,
     gains: Gains,
     out_dir: str | Path,
     *,
-    kind: str = "ismc",
+    kind: str = controllers.ISMC.name,
     prefix: str = "omni",
     pose_range: float | None = None,
     error_range: Sequence[float] | None = None,
@@ -156,8 +161,8 @@ def export_fixed(
     the keyword, ``error_range`` and the like) and :class:`InputFileError` for a bad
     ``out_dir``.
     """
-    if kind not in ("ismc", "pid"):
-        raise FixedPointError(f"controller must be ismc or pid, got {kind!r}")
+    if kind not in FIXED_KINDS:
+        raise FixedPointError(f"controller must be {' or '.join(FIXED_KINDS)}, got {kind!r}")
     if parameters not in ("baked", "vector"):
         raise FixedPointError(f"parameters must be baked or vector, got {parameters!r}")
     if lowering not in ("auto", "fast", "precise"):
@@ -192,7 +197,7 @@ def export_fixed(
     ranges = None
     if parameters == "vector":
         ranges = parameter_box(
-            kind,  # type: ignore[arg-type]
+            kind,
             robot,
             gains,
             factor=parameter_range,

@@ -8,6 +8,7 @@ are ``int32_t`` in the formats the header lists, with conversion macros.
 
 from __future__ import annotations
 
+from omni_toolbox import controllers
 from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET, Accuracy
 from omni_toolbox.codegen.fixed.emit import node_table, program_body
@@ -42,6 +43,12 @@ _PARAMETER_STATUS = (
 )
 
 
+def _reset_effect(kind: str) -> str:
+    """What a reset establishes (the registry's ``reset``), as the header's comment says it."""
+    info = controllers.controller(kind)
+    return f"afterwards {info.reset}" if "s0" in info.fields else info.reset
+
+
 def _status(law: FixedLaw) -> dict[str, tuple[int, str]]:
     if law.parameters is None:
         return STATUS
@@ -74,7 +81,7 @@ def _formats(law: FixedLaw, macro: str) -> tuple[list[str], str]:
     )
     states = ", ".join(f"Q{f}" for f in law.state_fracs[:3])
     lines.append(f"  st->acc  : int e per axis, int64 {states} (m s, m s, rad s)")
-    if law.kind == "ismc":
+    if "s0" in controllers.controller(law.kind).fields:
         lines.append(
             "  st->s0   : s0 of eq. (22) per axis, "
             + ", ".join(f"Q{f}" for f in law.state_fracs[3:])
@@ -176,7 +183,7 @@ def fixed_header_text(
                 f"{m}_DEFAULT_DERIVED",
             )
         )
-    if kind == "ismc":
+    if "s0" in controllers.controller(kind).fields:
         members.append(("    int32_t s0[3];   /* s0 of eq. (22) per axis */", "{ 0, 0, 0 }"))
     members.append(("    int64_t acc[3];  /* int e per axis, formats above */", "{ 0, 0, 0 }"))
     if vector:
@@ -218,11 +225,7 @@ def fixed_header_text(
         + "\n".join(fields)
         + f"\n}} {api}_state;\n\n"
         + f"#define {m}_STATE_INIT {init}\n\n"
-        + (
-            "/* Start the controller at this instant: afterwards s = 0 (eq. (22)). */\n"
-            if kind == "ismc"
-            else "/* Start the controller at this instant: int e = 0. */\n"
-        )
+        + f"/* Start the controller at this instant: {_reset_effect(kind)}. */\n"
         + f"int {api}_reset({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"
         + "    const int32_t ref[9]);\n\n"
         + "/* One sample: the voltages and s at this sample, then the integral advances. */\n"
@@ -284,7 +287,7 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         "p": "st->p[{}]",
         "q": "st->q[{}]",
     }
-    if law.kind == "ismc":
+    if "s0" in controllers.controller(law.kind).fields:
         step_source["x"] = "st->acc[{}]"
     zero = [
         " ".join(f"voltage[{j}] = 0;" for j in range(n_wheels)),
@@ -307,7 +310,9 @@ def fixed_source_text(law: FixedLaw, *, api: str, provenance: list[str]) -> str:
         step = step.replace(f"st->acc[{j}]", f"st->s0[{j - 3}]")
     reset_store = [f"  st->acc[{j}] = 0;" for j in range(3)]
     reset_store += [f"  st->s0[{j - 3}] = {{x0{j}}};" for j in range(3, n_state)]
-    derive = "  (void) pose; (void) velocity; (void) ref;\n" if law.kind == "pid" else ""
+    # A reset that stores nothing from the inputs does not read them.
+    stores = "s0" in controllers.controller(law.kind).fields
+    derive = "" if stores else "  (void) pose; (void) velocity; (void) ref;\n"
     if law.parameters is not None:
         # q follows st->p as soon as st->p passes (set_parameters of st->p itself), so that
         # p and q always agree; a refused st->p stops the step until set_parameters or a

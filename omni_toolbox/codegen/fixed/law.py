@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox import laws
+from omni_toolbox import controllers, laws
 from omni_toolbox.codegen.fixed import trig
 from omni_toolbox.codegen.fixed.lowered import FixedLaw
 from omni_toolbox.codegen.fixed.nodes import Program, frac_for
@@ -169,8 +169,9 @@ def fixed_law(
     FixedPointError
         The law contains an operation or a range the lowering does not support.
     """
-    if kind not in ("ismc", "pid"):
-        raise FixedPointError(f"fixed-point export: controller must be ismc or pid, got {kind!r}")
+    if not controllers.controller(kind).fixed_point:
+        supported = " or ".join(controllers.names(fixed_point=True))
+        raise FixedPointError(f"fixed-point export: controller must be {supported}, got {kind!r}")
     t_s = gains.sample_time
     sources = _sources(kind, robot, gains, parameters)
     setup = _lower_setup(sources, box, t_s)

@@ -31,7 +31,8 @@ class FixedLaw:
 
     Attributes
     ----------
-    kind : {"ismc", "pid"}
+    kind : str
+        A ``fixed_point`` controller of the registry (ismc, pid).
     step, reset : Program
         The lowered law and reset (:mod:`.program`).
     box : OperatingRange

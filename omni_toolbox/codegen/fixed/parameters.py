@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox import laws
+from omni_toolbox import controllers, laws
 from omni_toolbox.codegen import rewrite
 from omni_toolbox.codegen.fixed.coefficients import coefficient_functions
 from omni_toolbox.codegen.fixed.graph import read_graph
@@ -295,7 +295,7 @@ class LayerRule:
 
 def layer_rules(kind: LawKind, box: ParameterBox) -> tuple[LayerRule, ...]:
     """The boundary-layer rule of each axis of the ISMC (none for the PID)."""
-    if kind != "ismc":
+    if not controllers.controller(kind).boundary_layer:
         return ()
     names, fracs = laws.LAW_PARAMETERS, box.fracs
     t_s = box.values[_SAMPLE_TIME] / BOUNDARY_LAYER_LIMIT
