@@ -10,11 +10,15 @@ surface ``v = F / m`` on x and ``M / J`` on theta.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
+from click.testing import CliRunner
 
 from omni_toolbox import laws, model
+from omni_toolbox.app.cli import cli
+from omni_toolbox.codegen import export_controller, verify_export
 from omni_toolbox.control import SuperTwisting
 from omni_toolbox.disturbances import ConstantLoad
 from omni_toolbox.gains import Gains
@@ -121,3 +125,41 @@ def test_it_chatters_less_than_the_ismc_with_sgn() -> None:
         for name, r in runs.items()
     }
     assert chattering["sta"] < 0.5 * chattering["ismc sgn"], chattering
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("real", ["double", "float"])
+@pytest.mark.parametrize("parametric", [False, True], ids=["baked", "vector"])
+def test_exported_c_matches_the_python_law(tmp_path: Path, real: str, parametric: bool) -> None:
+    """Compiled by the system compiler, back to back and in the loop against Python."""
+    result = export_controller(
+        RobotParams.default(), GAINS, tmp_path, kind="sta", real=real, parametric=parametric
+    )
+    report = verify_export(result, samples=500, scenarios=("circle",), make=False)
+    assert report.passed, report.format()
+    assert "super-twisting" in result.header.read_text()
+
+
+def test_fixed_point_refuses_it_in_one_line(tmp_path: Path) -> None:
+    result = CliRunner().invoke(
+        cli, ["export", "--controller", "sta", "--real", "fixed", "--out", str(tmp_path / "c")]
+    )
+    assert result.exit_code == 2
+    assert "--real fixed supports --controller ismc, pid, got --controller sta" in result.output
+    assert "Traceback" not in result.output
+    assert not (tmp_path / "c").exists()  # refused before anything is written
+
+
+def test_simulate_compares_it_beside_ismc(tmp_path: Path) -> None:
+    csv = tmp_path / "runs.csv"
+    result = CliRunner().invoke(
+        cli,
+        [
+            *("simulate", "--scenario", "line"),
+            *("--controller", "sta", "--controller", "ismc", "--csv", str(csv)),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert result.output.splitlines()[1].split() == ["sta", "ismc"]
+    controllers = {line.split(",")[0] for line in csv.read_text().splitlines()[1:]}
+    assert controllers == {"sta", "ismc"}
