@@ -29,9 +29,10 @@ from omni_toolbox.codegen.fixed.ops import (
     wrap32,
 )
 
-__all__ = ["Events", "rshift", "run", "split_product", "wrap32"]
+__all__ = ["Events", "exact", "rshift", "run", "split_product", "wrap32"]
 
 IntArray = npt.NDArray[np.int64]
+FloatArray = npt.NDArray[np.float64]
 
 _INT32 = 2**31
 
@@ -120,3 +121,26 @@ def run(
             columns.append(np.where(valid, value, 0))
         outputs[name] = np.stack(columns, axis=1)
     return valid, outputs
+
+
+def exact(program: Program, inputs: Mapping[str, IntArray]) -> dict[str, FloatArray]:
+    """``program`` on integer ``inputs`` in real arithmetic: every node by the ``exact`` of its
+    operation (:data:`.ops.OPERATIONS`), the same saturations and clamps but no rounding.
+
+    Returns ``outputs[name]``, ``(n, size)`` floats in the formats of ``program.outputs``
+    (:func:`run`'s integers less their rounding errors; sin/cos are the table's, whose error
+    is :mod:`.trig`'s). Rows a check refuses are computed as any other.
+    """
+    data = {k: np.asarray(a, dtype=np.int64) for k, a in inputs.items()}
+    context = Run(data, Trig.sincos(program.nodes, data))
+    values: list[FloatArray] = []
+    for node in program.nodes:
+        operands = [values[a] for a in node.args]
+        fracs = [program.nodes[a].frac for a in node.args]
+        values.append(operation(node.op).exact(node, operands, fracs, context))
+    return {
+        name: np.stack(
+            [values[i] * 2.0 ** (frac - program.nodes[i].frac) for i, frac in elements], axis=1
+        )
+        for name, elements in program.outputs.items()
+    }

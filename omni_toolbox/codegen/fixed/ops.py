@@ -52,6 +52,7 @@ __all__ = [
 ]
 
 IntArray = npt.NDArray[np.int64]
+FloatArray = npt.NDArray[np.float64]
 
 ONE_Q30 = 1 << 30
 """1 in Q30: the saturations' ends."""
@@ -219,6 +220,11 @@ class Operation:
         """The node's integers over the batch."""
         raise NotImplementedError
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        """What :meth:`model` rounds: the node's value in real arithmetic (float64, in units
+        of its format) of real operands; the same saturations and clamps, no rounding."""
+        raise NotImplementedError
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         """The C expression of the node's value."""
         raise NotImplementedError
@@ -268,6 +274,10 @@ class Read(Operation):
         array, element = node.where  # type: ignore[misc]
         return run.inputs[array][:, element]
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        array, element = node.where  # type: ignore[misc]
+        return run.inputs[array][:, element].astype(np.float64)
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         return a[0]
 
@@ -287,6 +297,9 @@ class Const(Operation):
     def model(self, node: Node, x: list[IntArray], f: list[int], run: Run) -> IntArray:
         return np.full(run.size, node.value[0], dtype=np.int64)
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        return np.full(run.size, float(node.value[0]))
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         return literal(node.value[0])
 
@@ -299,6 +312,9 @@ class Err(Operation):
     recorded = False
 
     def model(self, node: Node, x: list[IntArray], f: list[int], run: Run) -> IntArray:
+        return x[0] - x[1]
+
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
         return x[0] - x[1]
 
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
@@ -322,6 +338,11 @@ class AngErr(Operation):
     def model(self, node: Node, x: list[IntArray], f: list[int], run: Run) -> IntArray:
         scale, shift = node.value[:2]
         return rshift(wrap32(x[0] - x[1]) * scale, shift)
+
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        scale, shift = node.value[:2]
+        d = wrap32(x[0].astype(np.int64) - x[1].astype(np.int64))  # of two exact inputs
+        return d.astype(np.float64) * (scale / 2.0**shift)
 
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         scale, shift, halves = node.value
@@ -379,6 +400,10 @@ class Trig(Operation):
         assert run.sincos is not None
         return run.sincos[0] if node.op == "cos" else run.sincos[1]
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        assert run.sincos is not None  # the table's values: its error is trig's
+        return (run.sincos[0] if node.op == "cos" else run.sincos[1]).astype(np.float64)
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         return f"fx_{node.op}"
 
@@ -389,6 +414,9 @@ class View(Operation):
 
     def model(self, node: Node, x: list[IntArray], f: list[int], run: Run) -> IntArray:
         return rshift(x[0], node.value[0])
+
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        return x[0] / 2.0 ** node.value[0]
 
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         return f"(int32_t) {round_shift(a[0], node.value[0], True)}"
@@ -401,6 +429,9 @@ class Mul(Operation):
 
     def model(self, node: Node, x: list[IntArray], f: list[int], run: Run) -> IntArray:
         return rshift(x[0] * x[1], f[0] + f[1] - node.frac)
+
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        return x[0] * x[1] / 2.0 ** (f[0] + f[1] - node.frac)
 
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         if node.value:
@@ -418,6 +449,10 @@ class MulK(Operation):
         k, ra, shift = node.value
         return rshift(rshift(x[0], ra) * k, shift)
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        k, ra, shift = node.value
+        return x[0] * (k / 2.0 ** (ra + shift))
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         k, ra, shift = node.value
         return round_shift(f"({round_shift(a[0], ra)} * {literal(k)})", shift)
@@ -429,6 +464,10 @@ class MulKS(Operation):
 
     def model(self, node: Node, x: list[IntArray], f: list[int], run: Run) -> IntArray:
         return split_product(x[0], *node.value)
+
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        k, shift, sign = node.value
+        return x[0] * (sign * k / 2.0**shift)
 
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         return split_product_c(a[0], *node.value)
@@ -446,6 +485,10 @@ class MulSR(Operation):
         if shift >= 16:
             return rshift(high + ((low + rounding_bias(16)) >> 16), shift - 16)
         return high * (1 << (16 - shift)) + ((low + rounding_bias(shift)) >> shift)
+
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        shift, cut = (*node.value, 15)[:2]
+        return x[0] * x[1] / 2.0 ** (cut + shift)
 
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         shift, cut = (*node.value, 15)[:2]
@@ -466,6 +509,10 @@ class Mul16(Operation):
         ra, rb, shift = node.value
         return rshift(rshift(x[0], ra) * rshift(x[1], rb), shift)
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        ra, rb, shift = node.value
+        return x[0] * x[1] / 2.0 ** (ra + rb + shift)
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         ra, rb, shift = node.value
         return round_shift(f"({round_shift(a[0], ra)} * {round_shift(a[1], rb)})", shift)
@@ -484,6 +531,10 @@ class AddSub(Operation):
         plan = sum_plan(node.frac + 30, f[0], f[1])
         return rshift(_sum(x, f, plan, sign), plan[2] - node.frac)
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        sign = 1 if node.op == "add" else -1
+        return x[0] * 2.0 ** (node.frac - f[0]) + sign * x[1] * 2.0 ** (node.frac - f[1])
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         sign = "+" if node.op == "add" else "-"
         ka, kb = f[0] - node.frac, f[1] - node.frac
@@ -501,6 +552,9 @@ class Neg(Operation):
     def model(self, node: Node, x: list[IntArray], f: list[int], run: Run) -> IntArray:
         return -x[0]
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        return -x[0]
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         return f"-{a[0]}"
 
@@ -514,6 +568,9 @@ class Twice(Operation):
     def model(self, node: Node, x: list[IntArray], f: list[int], run: Run) -> IntArray:
         return x[0]
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        return x[0]
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         return a[0]
 
@@ -523,6 +580,9 @@ class Scale(Operation):
     """``+-a`` (``value[0]`` = +-1): a product by a power of two, the format takes it."""
 
     def model(self, node: Node, x: list[IntArray], f: list[int], run: Run) -> IntArray:
+        return node.value[0] * x[0]
+
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
         return node.value[0] * x[0]
 
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
@@ -537,6 +597,10 @@ class Clamp(Operation):
         c = node.value[0]
         active = x[0] > c if node.op == "fmin" else x[0] < c
         run.intended[f"clamp {node.op}"] += int(np.count_nonzero(active))
+        return np.minimum(x[0], c) if node.op == "fmin" else np.maximum(x[0], c)
+
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        c = float(node.value[0])
         return np.minimum(x[0], c) if node.op == "fmin" else np.maximum(x[0], c)
 
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
@@ -562,6 +626,14 @@ class SatDiv(Operation):
         run.intended["sat(s/Phi)"] += int(np.count_nonzero(np.abs(s) >= phi))
         return np.where(s >= phi, ONE_Q30, np.where(s <= -phi, -ONE_Q30, inside))
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        s, phi = x[0], node.value[0]
+        if len(node.value) == 4:
+            inside = s * (node.value[1] / 2.0 ** node.value[2])
+        else:
+            inside = s * x[1] / 2.0 ** node.value[1]
+        return np.where(s >= phi, ONE_Q30, np.where(s <= -phi, -ONE_Q30, inside))
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         if len(node.value) == 4:
             phi, k, shift, _ = node.value
@@ -580,6 +652,11 @@ class WideSum(Operation):
         plan = sum_plan(node.value[0], f[0], f[1])
         return _sum(x, f, plan, 1 if node.op == "wadd" else -1)
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        top = sum_plan(node.value[0], f[0], f[1])[2]
+        sign = 1 if node.op == "wadd" else -1
+        return x[0] * 2.0 ** (top - f[0]) + sign * x[1] * 2.0 ** (top - f[1])
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         plan = sum_plan(node.value[0], f[0], f[1])
         return _sum_c(a, f, plan, "+" if node.op == "wadd" else "-")
@@ -592,6 +669,10 @@ class WideMulC(Operation):
     def model(self, node: Node, x: list[IntArray], f: list[int], run: Run) -> IntArray:
         scale, shift = node.value
         return rshift(x[0] * scale, shift)
+
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        scale, shift = node.value
+        return x[0] * (scale / 2.0**shift)
 
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         scale, shift = node.value
@@ -607,6 +688,10 @@ class AccAdd(Operation):
         total = x[0] + x[1]
         run.intended["integral bound"] += int(np.count_nonzero(np.abs(total) > limit))
         return np.clip(total, -limit, limit)
+
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        limit = float(node.value[0])
+        return np.clip(x[0] + x[1], -limit, limit)
 
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         return f"{a[0]} + {a[1]}"
@@ -644,6 +729,9 @@ static int32_t fx_div(int64_t num, int64_t den) {
         num, den = (x[0] * (1 << k), x[1]) if k >= 0 else (x[0], x[1] * (1 << -k))
         half = den >> 1  # den > 0: C's den / 2
         return np.where(num >= 0, (num + half) // den, -((-num + half) // den))
+
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        return x[0] * 2.0 ** node.value[0] / x[1]
 
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         k = node.value[0]
@@ -693,6 +781,10 @@ static int32_t fx_isqrt(uint64_t m, int32_t lo, int32_t hi) {
         root = np.array([math.isqrt(int(v)) for v in radicand], dtype=np.int64)
         return np.clip(root, *sqrt_bounds(node.frac, node.lo, node.hi))
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        root = np.sqrt(np.maximum(x[0], 0.0) * 2.0 ** node.value[0])
+        return np.clip(root, *sqrt_bounds(node.frac, node.lo, node.hi))
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         lo, hi = sqrt_bounds(node.frac, node.lo, node.hi)
         radicand = f"(uint64_t) ({a[0]} > 0 ? {a[0]} : 0) * UINT64_C({1 << node.value[0]})"
@@ -712,6 +804,10 @@ class RuntimeClamp(Operation):
         run.intended[f"clamp {node.op}"] += int(np.count_nonzero(active))
         return rshift(np.minimum(a, b) if node.op == "vmin" else np.maximum(a, b), k - node.frac)
 
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        a, b = x[0] * 2.0 ** (node.frac - f[0]), x[1] * 2.0 ** (node.frac - f[1])
+        return np.minimum(a, b) if node.op == "vmin" else np.maximum(a, b)
+
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
         x, y = (round_shift(a[i], f[i] - node.frac) for i in (0, 1))
         return f"({picks_first(node.op, a, f)} ? {x} : {y})"
@@ -730,6 +826,11 @@ class SatMul(Operation):
         one = 1 << (k + 30)
         run.intended["sat(s/Phi)"] += int(np.count_nonzero(np.abs(product) >= one))
         inside = rshift(product, k)
+        return np.where(product >= one, ONE_Q30, np.where(product <= -one, -ONE_Q30, inside))
+
+    def exact(self, node: Node, x: list[FloatArray], f: list[int], run: Run) -> FloatArray:
+        product, one = x[0] * x[1], 2.0 ** (node.value[0] + 30)
+        inside = product / 2.0 ** node.value[0]
         return np.where(product >= one, ONE_Q30, np.where(product <= -one, -ONE_Q30, inside))
 
     def c(self, node: Node, a: list[str], f: list[int]) -> str:
