@@ -7,8 +7,9 @@ integral accumulators ``int64_t``. The C of each node is the ``c`` text of its o
 :data:`.ops.OPERATIONS`, beside the ``model`` that :mod:`.model` executes.
 No floating type or literal appears in either file. The C relies on what every
 C99 compiler for the targets does (and GCC documents): ``>>`` of a negative value
-is an arithmetic shift, and (in ``fx_mul_S`` from halves only) converting a ``uint32_t``
-above ``INT32_MAX`` to ``int32_t`` wraps modulo 2^32.
+is an arithmetic shift, and (in an ``fx_mul_S`` from halves with a two-word middle term, and
+the header's ``TO_ANGLE``) converting a ``uint32_t`` above ``INT32_MAX`` to ``int32_t`` wraps
+modulo 2^32; the heading error wraps without that conversion (:class:`.ops.AngErr`).
 """
 
 from __future__ import annotations

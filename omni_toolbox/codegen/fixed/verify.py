@@ -25,13 +25,13 @@ on the design values.
 from __future__ import annotations
 
 import re
-import subprocess
 import tempfile
 from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
+from omni_toolbox.codegen.build import run_tool
 from omni_toolbox.codegen.checks import Check, VerificationReport
 from omni_toolbox.codegen.fixed.accuracy import SEQUENCE_STEPS, VOLTAGE_TARGET, measure
 from omni_toolbox.codegen.fixed.export import FixedExportResult
@@ -44,6 +44,7 @@ from omni_toolbox.codegen.fixed.inputs import (
     parameter_rows,
 )
 from omni_toolbox.codegen.fixed.law import FixedLaw
+from omni_toolbox.compile_cache import run_process
 
 __all__ = [
     "FIXED_LIMITS",
@@ -73,9 +74,7 @@ FLOAT_SYMBOL = re.compile(
 def _no_float_checks(result: FixedExportResult, compiled_object: Path) -> list[Check]:
     text = result.header.read_text() + result.source.read_text()
     words = len(FLOAT_WORD.findall(re.sub(r"/\*.*?\*/", "", text, flags=re.S)))
-    symbols = subprocess.run(
-        ["nm", str(compiled_object)], capture_output=True, text=True, check=False
-    ).stdout
+    symbols = run_process(["nm", str(compiled_object)]).stdout
     helpers = len(FLOAT_SYMBOL.findall(symbols))
     return [
         Check("floating types in the C (count)", float(words), 0.0),
@@ -163,10 +162,10 @@ def verify_fixed(
             return compile_fixed(law, result.directory, result.api, build=directory, flags=flags)
 
         compiled = built(build)
-        subprocess.run(
+        # The object nm reads (run_tool: run_process, CompileError with its first error line).
+        run_tool(
             ["cc", "-std=c99", "-O2", "-c", str(result.source), "-o", str(build / "c.o")],
-            check=True,
-            capture_output=True,
+            what="cc",
         )
         checks = [Check("cc -std=c99 -Wall -Wextra -Werror -pedantic -O2 (0 = ok)", 0.0, 0.0)]
         checks += _no_float_checks(result, build / "c.o")
