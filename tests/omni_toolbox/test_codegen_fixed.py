@@ -30,15 +30,6 @@ ROBOT = RobotParams.default()
 GAINS = Gains.default(robot=ROBOT)
 
 
-@pytest.fixture(scope="module", params=["ismc", "pid"])
-def exported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
-    directory = tmp_path_factory.mktemp(f"fixed-{request.param}")
-    result = export_fixed(ROBOT, GAINS, directory / "export", kind=request.param)
-    law = result.law
-    compiled = compile_fixed(law, result.directory, result.api, build=directory)
-    return result, compiled
-
-
 @pytest.fixture(scope="module")
 def halves(exported, tmp_path_factory: pytest.TempPathFactory):
     """The same C built with the products of a Cortex-M0 (``fx_mul`` from 16-bit halves)."""
