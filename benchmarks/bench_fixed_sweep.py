@@ -15,7 +15,8 @@ with baked parameters, then:
 * or the export's refusal (:class:`~omni_toolbox.exceptions.FixedPointError` or
   :class:`~omni_toolbox.exceptions.ParameterError`) and its message.
 
-The note gives the formats: ``V`` the voltage fraction bits, ``s`` those of ``s`` per axis,
+The cases are data, :data:`DATA` (``tests/data/fixed_sweep.toml``), read here and by the
+tests. The note gives the formats: ``V`` the voltage fraction bits, ``s`` those of ``s`` per axis,
 ``acc`` those of the three integral accumulators (and ``s0`` for the ISMC's stored state).
 ``tests/omni_toolbox/test_codegen_fixed_sweep.py`` asserts the same figures on the same
 cases and inputs.
@@ -23,13 +24,13 @@ cases and inputs.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
-import math
 import tempfile
+import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -44,7 +45,7 @@ from omni_toolbox.gains import Gains
 from omni_toolbox.laws import LawKind
 from omni_toolbox.params import RobotParams
 
-__all__ = ["CASES", "KINDS", "SAMPLES", "SEED", "SweepCase", "formats_summary", "run"]
+__all__ = ["CASES", "DATA", "KINDS", "SAMPLES", "SEED", "SweepCase", "formats_summary", "run"]
 
 SAMPLES = 50_000
 """Random operating-range inputs per case: the largest errors sit in thin corners of the box
@@ -59,9 +60,14 @@ _ROOT = Path(__file__).resolve().parents[1]
 _ARRAYS = ("x", "pose", "velocity", "ref")
 
 
+DATA = _ROOT / "tests" / "data" / "fixed_sweep.toml"
+"""The cases: data the tests read too (``tests/omni_toolbox/fixed_sweep.py``); its
+comments state the fields."""
+
+
 @dataclass(frozen=True)
 class SweepCase:
-    """One case: ``key`` (a test id), the robot, its gains and the pose range.
+    """One ``[[case]]`` of :data:`DATA`: ``key`` (a test id), the robot, its gains, the pose range.
 
     ``gains`` builds them on demand (``tune`` takes a second).
     """
@@ -73,140 +79,36 @@ class SweepCase:
     pose_range: float | None = None
 
 
-def _default(sample_time: float = 1e-3) -> Callable[[RobotParams], Gains]:
-    def build(robot: RobotParams) -> Gains:
-        return Gains.default(sample_time, robot=robot)
-
-    return build
-
-
 @functools.cache
-def _tune(
-    robot: RobotParams,
-    sample_time: float,
-    velocity_envelope: tuple[float, float, float] | None,
-    error_bound: tuple[float, float, float] | None,
-) -> Gains:
+def _tune(robot: RobotParams, sample_time: float, options: tuple[tuple[str, Any], ...]) -> Gains:
     from design.tune import tune
 
     # The default spec does not certify these robots (the drives saturate at the start of
     # the paper's scenarios): the gains are what `tune --allow-saturation` writes.
-    design = tune(
-        robot,
-        sample_time=sample_time,
-        velocity_envelope=velocity_envelope,
-        error_bound=error_bound,
-        allow_saturation=True,
-    )
-    return design.gains
+    return tune(robot, sample_time=sample_time, allow_saturation=True, **dict(options)).gains
 
 
-def _tuned(
-    sample_time: float = 1e-3,
-    velocity_envelope: tuple[float, float, float] | None = None,
-    error_bound: tuple[float, float, float] | None = None,
-) -> Callable[[RobotParams], Gains]:
-    def build(robot: RobotParams) -> Gains:
-        return _tune(robot, sample_time, velocity_envelope, error_bound)
+def _case(table: dict[str, Any]) -> SweepCase:
+    if "robot_file" in table:
+        robot = RobotParams.from_toml(_ROOT / table["robot_file"])
+    else:
+        values = {**RobotParams.default().to_dict(), **table.get("robot", {})}
+        robot = RobotParams.from_mapping(values, source=f"{DATA}: {table['key']}")
+    sample_time = table.get("sample_time", 1e-3)
+    tune = table.get("tune")
 
-    return build
+    def gains(robot: RobotParams) -> Gains:
+        if tune is None:
+            return Gains.default(sample_time, robot=robot)
+        options = tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in tune.items())
+        return _tune(robot, sample_time, tuple(sorted(options)))
+
+    return SweepCase(table["key"], table["name"], robot, gains, table.get("pose_range"))
 
 
-_D = RobotParams.default()
-_HEAVY = dataclasses.replace(
-    _D,
-    mass=30.0,
-    inertia=0.9,
-    body_radius=0.25,
-    wheel_radius=0.05,
-    torque_constant=0.06,
-    armature_resistance=1.2,
-    gear_ratio=20.0,
-    voltage_limit=48.0,
-)
-_LARGE = dataclasses.replace(_D, mass=10.0, inertia=0.6, body_radius=0.45)
-
-CASES: tuple[SweepCase, ...] = (
-    SweepCase("default", "default", _D, _default()),
-    SweepCase(
-        "toml",
-        "default_robot.toml",
-        RobotParams.from_toml(_ROOT / "examples/default_robot.toml"),
-        _default(),
-    ),
-    SweepCase(
-        "light-48v",
-        "light 2 kg, 48 V",
-        dataclasses.replace(_D, mass=2.0, inertia=0.015, voltage_limit=48.0),
-        _default(),
-    ),
-    SweepCase("heavy-48v", "heavy 30 kg, 48 V", _HEAVY, _default()),
-    SweepCase("large-body", "large body L 0.45 m", _LARGE, _default()),
-    SweepCase(
-        "small-wheel",
-        "small wheel 12 mm, 60:1",
-        dataclasses.replace(_D, wheel_radius=0.012, gear_ratio=60.0),
-        _default(),
-    ),
-    SweepCase(
-        "four-wheel-45",
-        "4 wheels at 45 deg",
-        dataclasses.replace(_D, wheel_angles=tuple(math.pi / 4 * k for k in (1, 3, 5, 7))),
-        _default(),
-    ),
-    SweepCase(
-        "four-wheel-irregular",
-        "4 wheels irregular, 8 kg",
-        dataclasses.replace(_D, mass=8.0, wheel_angles=(0.1, 1.7, 3.3, 4.9)),
-        _default(),
-    ),
-    SweepCase(
-        "five-wheel",
-        "5 wheels",
-        dataclasses.replace(_D, wheel_angles=tuple(2.0 * math.pi * k / 5 for k in range(5))),
-        _default(),
-    ),
-    SweepCase(
-        "direct-drive",
-        "direct drive R_w 50 mm",
-        dataclasses.replace(
-            _D, gear_ratio=1.0, torque_constant=0.3, armature_resistance=1.5, wheel_radius=0.05
-        ),
-        _default(),
-    ),
-    SweepCase(
-        "weak-motor",
-        "weak motor K_t 5 mNm/A, 3:1",
-        dataclasses.replace(_D, torque_constant=0.005, armature_resistance=20.0, gear_ratio=3.0),
-        _default(),
-    ),
-    SweepCase(
-        "heavy-100kg-12v",
-        "heavy 100 kg, 12 V",
-        dataclasses.replace(_D, mass=100.0, inertia=5.0, body_radius=0.4, voltage_limit=12.0),
-        _default(),
-    ),
-    SweepCase("ts-5ms", "default, T_s 5 ms", _D, _default(5e-3)),
-    SweepCase("ts-0.5ms", "default, T_s 0.5 ms", _D, _default(5e-4)),
-    SweepCase("heavy-ts-5ms", "heavy 30 kg, T_s 5 ms", _HEAVY, _default(5e-3)),
-    SweepCase("tuned", "default, tuned", _D, _tuned()),
-    SweepCase("heavy-tuned", "heavy 30 kg, tuned", _HEAVY, _tuned()),
-    SweepCase("large-body-tuned", "large body, tuned", _LARGE, _tuned()),
-    SweepCase("tuned-ts-0.5ms", "default, tuned T_s 0.5 ms", _D, _tuned(5e-4)),
-    SweepCase(
-        "tuned-wide",
-        "default, tuned wide (3 m/s, 1 m)",
-        _D,
-        _tuned(velocity_envelope=(3.0, 3.0, 10.0), error_bound=(1.0, 1.0, 1.0)),
-    ),
-    SweepCase("pose-1mm", "default, pose range 1 mm", _D, _default(), pose_range=1e-3),
-)
-"""The sweep: robots across the parameter space, sample times, tuned gains, a tiny pose range.
-
-Tuned gains come from :func:`design.tune.tune` with ``allow_saturation=True``; the wide
-design records a velocity envelope of 3, 3, 10 and an error bound of 1, 1, 1, which widen
-the operating range (:func:`~omni_toolbox.codegen.fixed.ranges.operating_range`).
-"""
+CASES: tuple[SweepCase, ...] = tuple(_case(t) for t in tomllib.loads(DATA.read_text())["case"])
+"""The sweep (:data:`DATA`): robots across the parameter space, sample times, tuned gains,
+a tiny pose range."""
 
 
 def formats_summary(law: FixedLaw) -> str:

@@ -1,12 +1,14 @@
 """Fixed-point export over a sweep of robots: a one-line refusal, or C = model within bounds.
 
-The cases (:data:`benchmarks.bench_fixed_sweep.CASES`): the default robot and its TOML file,
+The cases (``tests/data/fixed_sweep.toml``, read by :mod:`tests.omni_toolbox.fixed_sweep`;
+``benchmarks/bench_fixed_sweep.py`` prints the same figures): the default robot and its TOML file,
 light, heavy, large-body, small-wheel, direct-drive, weak-motor, 4- and 5-wheel robots,
 sample times of 5 ms and 0.5 ms, gains from ``design.tune.tune`` (one with a recorded
 velocity envelope and error bound that widen the operating range) and a 1 mm pose range,
 each with the ISMC and the PID. For each, :func:`export_fixed` (baked parameters) either
 refuses with a :class:`FixedPointError` or :class:`ParameterError` of one line naming what
-failed, or writes C that equals the bit-accurate model bit for bit (step and reset, on
+failed (only the cases of :data:`REFUSED`, with their reason: the sweep cannot pass by
+refusing), or writes C that equals the bit-accurate model bit for bit (step and reset, on
 50,000 random inputs of the operating range and 2,000 of normal tracking) and is within
 5 mV of the double law (and ``s`` within 1e-4 ``Phi``) on the operating-range inputs.
 The export measures its own accuracy (:mod:`omni_toolbox.codegen.fixed.accuracy`) and
@@ -25,7 +27,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmarks.bench_fixed_sweep import CASES, KINDS, formats_summary
 from omni_toolbox import laws
 from omni_toolbox.codegen.fixed.export import export_fixed
 from omni_toolbox.codegen.fixed.harness import compile_fixed
@@ -34,6 +35,7 @@ from omni_toolbox.codegen.fixed.model import Events
 from omni_toolbox.codegen.fixed.verify import layer_inputs, operating_inputs
 from omni_toolbox.exceptions import FixedPointError, ParameterError
 from omni_toolbox.laws import LawKind
+from tests.omni_toolbox.fixed_sweep import BY_KEY, CASES, KINDS
 
 pytestmark = pytest.mark.slow
 
@@ -43,7 +45,15 @@ SEED = 0
 VOLTAGE = 5e-3
 S_OVER_PHI = 1e-4
 
-_BY_KEY = {case.key: case for case in CASES}
+REFUSED: dict[tuple[str, LawKind], str] = {
+    (key, kind): "pose_range 0.001 m is below the x, y error range 0.5 m the positions must hold"
+    for key in ("pose-1mm",)
+    for kind in KINDS
+}
+"""The exports the sweep expects refused, and the start of their one-line reason: a 1 mm pose
+range cannot hold the error range. Every other case must export."""
+MAX_REFUSED = 2
+"""At most this many of the 42 exports refused."""
 
 
 @dataclass(frozen=True)
@@ -67,10 +77,15 @@ def _si(law: FixedLaw, ints: tuple[np.ndarray, ...]) -> list[np.ndarray]:
     return out
 
 
+def _formats(law: FixedLaw) -> str:
+    """``V25 s(24, 24, 23) acc(37, 37, 41, ...)``: the Q formats, for the messages."""
+    return f"V{law.voltage_frac} s{law.s_fracs} acc{law.state_fracs}"
+
+
 def _sweep(key: str, kind: LawKind, scratch: Path) -> Outcome:
-    case = _BY_KEY[key]
+    case = BY_KEY[key]
     robot = case.robot
-    gains = case.gains(robot)
+    gains = case.gains()
     try:
         result = export_fixed(
             robot, gains, scratch / "export", kind=kind, pose_range=case.pose_range
@@ -101,7 +116,7 @@ def _sweep(key: str, kind: LawKind, scratch: Path) -> Outcome:
     ds = float(np.max(np.abs(fixed_s - np.asarray(double[1]).T) / phi))
     return Outcome(
         refusal=None,
-        formats=formats_summary(law),
+        formats=_formats(law),
         differ=differ,
         rejected=rejected,
         unintended=int(events.unintended),
@@ -124,9 +139,13 @@ def outcome(tmp_path_factory: pytest.TempPathFactory) -> Callable[[str, LawKind]
     return get
 
 
-def _params(kinds: tuple[LawKind, ...]) -> list:
+def _params(kinds: tuple[LawKind, ...], *, refused: bool = True) -> list:
+    """``(key, kind)`` of every case, or (``refused=False``) of those expected to export."""
     return [
-        pytest.param(case.key, kind, id=f"{case.key}-{kind}") for case in CASES for kind in kinds
+        pytest.param(case.key, kind, id=f"{case.key}-{kind}")
+        for case in CASES
+        for kind in kinds
+        if refused or (case.key, kind) not in REFUSED
     ]
 
 
@@ -140,35 +159,44 @@ field with the value given (``pose_range 0.001 m is below ...``)."""
 @pytest.mark.parametrize(("key", "kind"), _params(KINDS))
 def test_refused_in_one_line_or_c_equals_model(outcome, key: str, kind: LawKind) -> None:
     result = outcome(key, kind)
-    if result.refusal is not None:
+    if (key, kind) in REFUSED:
+        assert result.refusal is not None, f"exported, expected refused ({result.formats})"
         assert _ONE_LINE.match(result.refusal), result.refusal
+        assert result.refusal.startswith(REFUSED[key, kind]), result.refusal
         return
+    assert result.refusal is None, f"refused: {result.refusal}"
     assert result.differ == 0, f"C != model in {result.differ} values ({result.formats})"
     assert result.rejected == 0, f"{result.rejected} inputs of the box rejected"
     assert result.unintended == 0, f"{result.unintended} values outside their range or int32"
 
 
-@pytest.mark.parametrize(("key", "kind"), _params(KINDS))
-def test_voltage_within_5_mV_of_double(outcome, key: str, kind: LawKind) -> None:
+def test_the_refusals_are_bounded() -> None:
+    """Each export refuses iff it is in REFUSED (the test above); REFUSED stays small."""
+    assert len(REFUSED) <= MAX_REFUSED
+    assert set(REFUSED) <= {(case.key, kind) for case in CASES for kind in KINDS}
+
+
+def _exported(outcome, key: str, kind: LawKind) -> Outcome:
     result = outcome(key, kind)
-    if result.refusal is not None:
-        pytest.skip(f"refused: {result.refusal}")
+    assert result.refusal is None, f"refused: {result.refusal}"
+    return result
+
+
+@pytest.mark.parametrize(("key", "kind"), _params(KINDS, refused=False))
+def test_voltage_within_5_mV_of_double(outcome, key: str, kind: LawKind) -> None:
+    result = _exported(outcome, key, kind)
     assert result.dv <= VOLTAGE, f"max |dV| {result.dv * 1e3:.3f} mV ({result.formats})"
 
 
-@pytest.mark.parametrize(("key", "kind"), _params(KINDS))
+@pytest.mark.parametrize(("key", "kind"), _params(KINDS, refused=False))
 def test_state_error_within_5_mV_of_double(outcome, key: str, kind: LawKind) -> None:
-    result = outcome(key, kind)
-    if result.refusal is not None:
-        pytest.skip(f"refused: {result.refusal}")
+    result = _exported(outcome, key, kind)
     assert result.state <= VOLTAGE, f"state error {result.state * 1e3:.3f} mV ({result.formats})"
 
 
-@pytest.mark.parametrize(("key", "kind"), _params(("ismc",)))
+@pytest.mark.parametrize(("key", "kind"), _params(("ismc",), refused=False))
 def test_s_within_1e_4_phi_of_double(outcome, key: str, kind: LawKind) -> None:
-    result = outcome(key, kind)
-    if result.refusal is not None:
-        pytest.skip(f"refused: {result.refusal}")
+    result = _exported(outcome, key, kind)
     assert result.ds <= S_OVER_PHI, f"max |ds|/Phi {result.ds:.3g} ({result.formats})"
 
 
@@ -181,5 +209,4 @@ def test_the_sweep_spans_the_parameter_space() -> None:
     assert min(r.wheel_radius for r in robots) <= 0.015
     assert {r.voltage_limit for r in robots} >= {12.0, 24.0, 48.0}
     # A tuned design that widens the operating range is part of the sweep.
-    wide = _BY_KEY["tuned-wide"]
-    assert wide.gains(wide.robot).spec["velocity_envelope"] == [3.0, 3.0, 10.0]
+    assert BY_KEY["tuned-wide"].gains().spec["velocity_envelope"] == [3.0, 3.0, 10.0]

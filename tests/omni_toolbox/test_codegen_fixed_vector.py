@@ -37,15 +37,8 @@ GAINS = Gains.default(robot=ROBOT)
 NAMES = laws.LAW_PARAMETERS
 
 
-@pytest.fixture(scope="module", params=["ismc", "pid"])
-def exported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory):
-    directory = tmp_path_factory.mktemp(f"fixed-vector-{request.param}")
-    result = export_fixed(
-        ROBOT, GAINS, directory / "export", kind=request.param, parameters="vector"
-    )
-    law = result.law
-    compiled = compile_fixed(law, result.directory, result.api, build=directory)
-    return result, compiled
+FIXED_PARAMETERS = "vector"
+"""The ``exported`` fixture (conftest) exports with run-time parameters."""
 
 
 def test_default_box_is_the_design_values_times_the_factor() -> None:
@@ -225,11 +218,10 @@ def test_a_wide_box_keeps_sat_in_int64_and_c_equals_the_model(
     assert np.any(np.abs(s_over_phi) > 1.0) and np.any(np.abs(s_over_phi) < 0.9)
 
 
+@pytest.mark.parametrize("exported", ["ismc"], indirect=True)
 def test_the_default_box_compares_s_before_the_product(exported) -> None:
     result, _ = exported
     law = result.law
-    if law.kind != "ismc":
-        pytest.skip("the PID has no sat(s/Phi)")
     from omni_toolbox.codegen.fixed.runtime_ops import _Q_SLACK
 
     saturations = [n for n in law.step.nodes if n.op == "satmul"]
@@ -242,6 +234,23 @@ def test_the_default_box_compares_s_before_the_product(exported) -> None:
         q_min = math.floor(q.lo * 2.0**q.frac) - _Q_SLACK
         assert outside * q_min >= 2 ** (shift + 30) > (outside - 1) * q_min
         assert (outside - 1) * 2**m < 2**31 and variant in (1, 2)
+
+
+@pytest.mark.parametrize("exported", ["pid"], indirect=True)
+def test_the_pid_has_no_saturation_of_s_and_its_s_is_the_integral(exported) -> None:
+    """The PID's ``s`` is ``int e`` before the update (no ``sat(s/Phi)``, no 1/Phi in q)."""
+    result, _ = exported
+    law = result.law
+    assert not [n for n in law.step.nodes if n.op == "satmul"]
+    ints, _ = operating_inputs(law, GAINS.column("kd"), 2000, 4)
+    p, _ = parameter_rows(law, 2000, 4)
+    status, _, s, _ = law.evaluate_step(*ints, p)
+    assert np.all(status == 0)
+    lsb = 2.0 ** -np.asarray(law.s_fracs, dtype=float)
+    integral = ints[0][:, :3] / 2.0 ** np.asarray(law.state_fracs[:3], dtype=float)
+    # int e in its accumulator format, rounded to the format of s: within one LSB of s.
+    assert np.all(np.abs(s * lsb - integral) < lsb)
+    assert np.all(np.abs(integral).max(axis=0) > 100 * lsb)  # the integrals do vary
 
 
 def test_error_against_the_parametric_double_law(exported) -> None:
@@ -369,10 +378,10 @@ _SWEPT = ("heavy-48v", "small-wheel", "four-wheel-irregular", "heavy-100kg-12v",
 @pytest.mark.parametrize("key", _SWEPT)
 @pytest.mark.parametrize("kind", ["ismc", "pid"])
 def test_vector_export_over_the_sweep(tmp_path: Path, key: str, kind: str) -> None:
-    from benchmarks.bench_fixed_sweep import CASES
+    from tests.omni_toolbox.fixed_sweep import BY_KEY
 
-    case = next(c for c in CASES if c.key == key)
-    gains = case.gains(case.robot)
+    case = BY_KEY[key]
+    gains = case.gains()
     result = export_fixed(case.robot, gains, tmp_path / "export", kind=kind, parameters="vector")
     law = result.law
     # Per sample and over sequences the law meets the target; a drift over the declared
