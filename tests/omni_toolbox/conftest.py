@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import pytest
 
 from omni_toolbox.codegen.fixed.export import export_fixed
@@ -18,7 +20,7 @@ def exported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFa
     export's ``parameters``; ``compiled`` is its C built on the host
     (:func:`~omni_toolbox.codegen.fixed.harness.compile_fixed`).
     """
-    parameters = getattr(request.module, "FIXED_PARAMETERS", "baked")
+    parameters: Literal["baked", "vector"] = getattr(request.module, "FIXED_PARAMETERS", "baked")
     robot = RobotParams.default()
     directory = tmp_path_factory.mktemp(f"fixed-{parameters}-{request.param}")
     result = export_fixed(

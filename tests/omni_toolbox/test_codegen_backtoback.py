@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pytest
@@ -29,7 +30,10 @@ FOUR = dataclasses.replace(
 GAINS = Gains.default(robot=FOUR)
 
 
-def _checks(tmp_path: Path, real: str, edit: tuple[str, str] | None = None) -> list[Check]:
+Real = Literal["double", "float"]
+
+
+def _checks(tmp_path: Path, real: Real, edit: tuple[str, str] | None = None) -> list[Check]:
     result = export_controller(FOUR, GAINS, tmp_path / "export", kind="pid", real=real)
     if edit is not None:
         text = result.source.read_text()
@@ -43,17 +47,18 @@ def _failed(checks: list[Check]) -> list[str]:
 
 
 @pytest.mark.parametrize("real", ["float", "double"])
-def test_the_four_wheel_pid_export_passes(tmp_path: Path, real: str) -> None:
+def test_the_four_wheel_pid_export_passes(tmp_path: Path, real: Real) -> None:
     checks = _checks(tmp_path, real)
     assert not _failed(checks), [c.line() for c in checks]
     voltage, ratio = checks[0], checks[1]
     assert voltage.name == "b2b step voltage / V_max (10000 inputs)"
     assert ratio.name == "step voltage error / its rounding bound, worst input"
     # The error is the rounding's (not zero) and well within the bound of every input.
+    assert voltage.limit is not None
     assert 0.0 < voltage.value <= voltage.limit and 0.0 < ratio.value < 0.5
     # The limit is the unit roundoff times the law's condition (here 1,000 to 10,000).
     eps = {"float": 2.0**-23, "double": 2.0**-52}[real]
-    assert 1e3 * eps < voltage.limit < 1e4 * eps  # type: ignore[operator]
+    assert 1e3 * eps < voltage.limit < 1e4 * eps
 
 
 @pytest.mark.parametrize(
