@@ -67,7 +67,7 @@ def integral_bounds(
                 return float(getattr(g, name))
             return parameters.range_of(f"{name}_{AXES[axis]}")[end]
 
-        if kind == "ismc":
+        if kind == controllers.ISMC.name:  # int e enters s with K_p (eq. (49))
             kp, kd, ki = gain("kd", 1), 1.0, gain("kp", 0)
         else:
             kp, kd, ki = gain("kp_pid", 1), gain("kd_pid", 1), gain("ki_pid", 0)
