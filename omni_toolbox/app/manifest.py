@@ -28,48 +28,46 @@ command wrote them). The rules:
   manifest that is not a regular file (a FIFO, say) is refused without being
   opened.
 
-The rules for single files are in :mod:`omni_toolbox.app.outputs`.
+The rules for single files are in :mod:`omni_toolbox.app.outputs`; the manifest file is
+:mod:`omni_toolbox.app.manifest_file`, the lock and the temporary folder
+:mod:`omni_toolbox.app.staging`.
 """
 
 from __future__ import annotations
 
 import contextlib
-import errno
-import fcntl
-import hashlib
-import json
 import os
 import shutil
-import stat
 import tempfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
 
+from omni_toolbox.app.manifest_file import (
+    MANIFEST_NAME,
+    Manifest,
+    file_digest,
+    read_manifest,
+    write_manifest,
+)
 from omni_toolbox.app.outputs import (
     _flat_inputs,
     _same_file,
-    atomic_write,
     atomic_write_many,
     deferred_signals,
     probe_folder,
     refuse_special,
 )
+from omni_toolbox.app.staging import (
+    STAGING_PREFIX,
+    lock_folder,
+    reason,
+    relocate,
+    remove_leftovers,
+)
 from omni_toolbox.exceptions import OutputConflictError, OutputPathError
 
 __all__ = ["MANIFEST_NAME", "STAGING_PREFIX", "OutputFolder", "export_file_names"]
-
-MANIFEST_NAME = "omni-toolbox-manifest.json"
-"""The manifest of a folder the toolbox writes into: relative names and SHA-256."""
-
-STAGING_PREFIX = ".omni-toolbox-partial-"
-"""Name prefix of the temporary folder a run writes into before its files move into place."""
-
-_GENERATOR = "omni-toolbox"
-_MANIFEST_LIMIT = 16 << 20
-"""A manifest larger than this (bytes) is not one the toolbox wrote."""
-_RELOCATE_LIMIT = 64 << 20
-"""Text outputs up to this size (bytes) are searched for the temporary folder's name."""
 
 
 def export_file_names(prefix: str, kind: str) -> tuple[str, ...]:
@@ -80,98 +78,6 @@ def export_file_names(prefix: str, kind: str) -> tuple[str, ...]:
     """
     api = f"{prefix}_{kind}"
     return (f"{api}.h", f"{api}.c", "Makefile", "CMakeLists.txt", "example/main.c")
-
-
-def _open_regular(path: Path) -> int | None:
-    """A read descriptor of ``path`` if it is a regular file (never blocks, never follows a link).
-
-    None if it does not exist or is something else (a FIFO, a device, a link, a folder).
-    """
-    try:
-        info = path.lstat()
-    except (FileNotFoundError, NotADirectoryError):
-        return None
-    if not stat.S_ISREG(info.st_mode):
-        return None
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOFOLLOW", 0)
-    try:
-        handle = os.open(path, flags | getattr(os, "O_CLOEXEC", 0))
-    except OSError:
-        return None
-    if not stat.S_ISREG(os.fstat(handle).st_mode):  # swapped since the lstat
-        os.close(handle)
-        return None
-    return handle
-
-
-def _digest(path: Path) -> str | None:
-    """SHA-256 of a regular file at ``path``; None if it is missing or not a regular file."""
-    handle = _open_regular(path)
-    if handle is None:
-        return None
-    digest = hashlib.sha256()
-    with os.fdopen(handle, "rb") as stream:
-        for block in iter(lambda: stream.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-@dataclass
-class _Manifest:
-    files: dict[str, str] = field(default_factory=dict)
-    """Name -> SHA-256 of what the toolbox wrote."""
-    previous: dict[str, str] = field(default_factory=dict)
-    """Name -> SHA-256 of what a run was replacing when it stopped during its renames."""
-    owners: dict[str, str] = field(default_factory=dict)
-    """Name -> the command that wrote it (absent for manifests of earlier versions)."""
-
-    def ours(self, name: str, digest: str | None) -> bool:
-        return digest is not None and digest in (self.files.get(name), self.previous.get(name))
-
-
-def _strings(value: object) -> dict[str, str] | None:
-    if not isinstance(value, dict) or not all(
-        isinstance(k, str) and isinstance(v, str) for k, v in value.items()
-    ):
-        return None
-    # Only plain relative names inside the folder count (a manifest is a file anyone can edit).
-    return {name: text for name, text in value.items() if _inside(name)}
-
-
-def _read_manifest(folder: Path) -> _Manifest | None:
-    """The folder's manifest; empty if there is none, None if it is not the toolbox's.
-
-    Never opens anything but a regular file, and never blocks (a FIFO of that name).
-    """
-    path = folder / MANIFEST_NAME
-    handle = _open_regular(path)
-    if handle is None:
-        return _Manifest() if not os.path.lexists(path) else None
-    with os.fdopen(handle, "rb") as stream:
-        raw = stream.read(_MANIFEST_LIMIT + 1)
-    if len(raw) > _MANIFEST_LIMIT:
-        return None
-    try:
-        data = json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, ValueError, RecursionError):
-        return None
-    if not isinstance(data, dict) or data.get("generator") != _GENERATOR:
-        return None
-    files = _strings(data.get("files"))
-    previous = _strings(data.get("previous", {}))
-    owners = _strings(data.get("owners", {}))
-    if files is None or previous is None or owners is None:
-        return None
-    return _Manifest(files, previous, owners)
-
-
-def _inside(name: str) -> bool:
-    path = PurePosixPath(name)
-    return bool(name) and not path.is_absolute() and ".." not in path.parts and name != "."
-
-
-def _reason(error: OSError) -> str:
-    return error.strerror or str(error)
 
 
 @dataclass
@@ -194,7 +100,7 @@ class OutputFolder:
     force: bool = False
     inputs: tuple[tuple[str, Path], ...] = ()
     owner: str | None = None
-    _known: _Manifest = field(default_factory=_Manifest)
+    _known: Manifest = field(default_factory=Manifest)
     _written: dict[str, str] = field(default_factory=dict)
     _created: list[Path] = field(default_factory=list)
     _staging: Path | None = None
@@ -290,14 +196,14 @@ class OutputFolder:
                 f"{self.option} {where}: is a symbolic link to nothing; expected a folder"
             )
         refuse_special(self.option, where / MANIFEST_NAME)
-        manifest = _read_manifest(where) if where.is_dir() else _Manifest()
+        manifest = read_manifest(where) if where.is_dir() else Manifest()
         if manifest is None:
             if not self.force:
                 raise OutputConflictError(
                     f"{self.option} {where}: {MANIFEST_NAME} there was not written by "
                     "omni-toolbox; give --force to replace it, or choose another folder"
                 )
-            manifest = _Manifest()
+            manifest = Manifest()
         self._known = manifest
         self._refuse_inputs()
         foreign = []
@@ -307,7 +213,7 @@ class OutputFolder:
             refuse_special(self.option, target)
             if not os.path.lexists(target):
                 continue
-            if not manifest.ours(name, _digest(target)):
+            if not manifest.ours(name, file_digest(target)):
                 foreign.append(name)
         if foreign and not self.force:
             more = f" and {len(foreign) - 1} more" if len(foreign) > 1 else ""
@@ -365,7 +271,7 @@ class OutputFolder:
             folder.mkdir(parents=True, exist_ok=True)
         except OSError as error:
             raise OutputPathError(
-                f"{self.option} {folder}: cannot create ({_reason(error)})"
+                f"{self.option} {folder}: cannot create ({reason(error)})"
             ) from None
         self._created.extend(reversed(missing))
 
@@ -374,16 +280,16 @@ class OutputFolder:
     def _open(self) -> None:
         """Lock :attr:`destination`, check again under the lock, open the temporary folder."""
         try:
-            self._take_lock()
+            self._lock = lock_folder(self.option, self.destination, self._create)
             self._check()
-            self._remove_leftovers()
+            remove_leftovers(self.destination)  # under the lock, none is in use
             try:
                 made = tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=self.destination)
                 # Spelled as the destination is (relative or not), for _relocate.
                 staging = self.destination / Path(made).name
             except OSError as error:
                 raise OutputPathError(
-                    f"{self.option} {self.destination}: cannot write there ({_reason(error)})"
+                    f"{self.option} {self.destination}: cannot write there ({reason(error)})"
                 ) from None
             self._staging = self._staged = staging
             for name in self.names:
@@ -391,49 +297,6 @@ class OutputFolder:
         except BaseException:
             self._discard()
             raise
-
-    def _take_lock(self) -> None:
-        for _ in range(20):
-            self._create(self.destination)
-            flags = os.O_RDONLY | getattr(os, "O_DIRECTORY", 0) | getattr(os, "O_CLOEXEC", 0)
-            try:
-                handle = os.open(self.destination, flags)
-            except FileNotFoundError:
-                continue  # removed meanwhile: create it again
-            except OSError as error:
-                raise OutputPathError(
-                    f"{self.option} {self.destination}: cannot open ({_reason(error)})"
-                ) from None
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError as error:
-                if error.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                    os.close(handle)
-                    raise OutputConflictError(
-                        f"{self.option} {self.destination}: another omni-toolbox run is "
-                        "writing into this folder; wait for it to finish, or choose another "
-                        "folder"
-                    ) from None
-                # A file system without locks: go on unlocked.
-            try:
-                here = os.stat(self.destination)
-            except OSError:
-                here = None
-            mine = os.fstat(handle)
-            if here is not None and (here.st_dev, here.st_ino) == (mine.st_dev, mine.st_ino):
-                self._lock = handle
-                return
-            os.close(handle)  # the folder was replaced while we waited: lock the new one
-        raise OutputPathError(f"{self.option} {self.destination}: keeps changing; try again")
-
-    def _remove_leftovers(self) -> None:
-        """Temporary folders of runs that were killed (under the lock, none is in use)."""
-        if self._lock is None:
-            return
-        with contextlib.suppress(OSError), os.scandir(self.destination) as entries:
-            for entry in entries:
-                if entry.name.startswith(STAGING_PREFIX) and entry.is_dir(follow_symlinks=False):
-                    shutil.rmtree(entry.path, ignore_errors=True)
 
     def _discard(self) -> None:
         """Remove the temporary folder, the folders :meth:`prepare` made if empty; unlock."""
@@ -493,7 +356,7 @@ class OutputFolder:
         for name in names:
             if name not in self.names:
                 raise OutputPathError(f"{self.option}: {name} is not among the planned outputs")
-            if _digest(staging / name) is None:
+            if file_digest(staging / name) is None:
                 raise OutputPathError(f"{self.option} {self.destination / name}: was not written")
             self._written[name] = ""
 
@@ -507,20 +370,20 @@ class OutputFolder:
         """
         staging = self._require_open()
         where = self.destination
-        self._relocate(staging)
-        written = {name: _digest(staging / name) or "" for name in self._written}
+        relocate(staging, self.destination, self._written)
+        written = {name: file_digest(staging / name) or "" for name in self._written}
         old = self._known
         stale = {
             name: digest
             for name in self._stale_names()
             if name not in written
-            and (digest := old.files[name]) == _digest(where / name)
+            and (digest := old.files[name]) == file_digest(where / name)
             and not any(_same_file(where / name, read) for _, read in self.inputs)
         }
         kept = {
             name: digest
             for name, digest in old.files.items()
-            if name not in written and name not in stale and _digest(where / name) == digest
+            if name not in written and name not in stale and file_digest(where / name) == digest
         }
         owners = {name: old.owners[name] for name in kept if name in old.owners}
         if self.owner is not None:
@@ -529,11 +392,13 @@ class OutputFolder:
         replacing = {
             name: digest
             for name in written
-            if (digest := _digest(where / name) or "") and old.ours(name, digest)
+            if (digest := file_digest(where / name) or "") and old.ours(name, digest)
         }
         with deferred_signals():
             # A kill from here on leaves a manifest that knows both versions of every file.
-            self._write_manifest({**kept, **stale, **written}, owners, previous=replacing)
+            write_manifest(
+                where, {**kept, **stale, **written}, owners, option=self.option, previous=replacing
+            )
             for name in sorted(written):
                 destination = where / name
                 try:
@@ -543,41 +408,17 @@ class OutputFolder:
                     os.replace(staging / name, destination)
                 except OSError as error:
                     raise OutputPathError(
-                        f"{self.option} {destination}: cannot write ({_reason(error)})"
+                        f"{self.option} {destination}: cannot write ({reason(error)})"
                     ) from None
             for name in stale:
                 with contextlib.suppress(OSError):
                     (where / name).unlink()
                     self._remove_empty_parents(name)
-            self._write_manifest({**kept, **written}, owners)
+            write_manifest(where, {**kept, **written}, owners, option=self.option)
             self._committed = True
             shutil.rmtree(staging, ignore_errors=True)
             self._staging = None
             self._unlock()
-
-    def _relocate(self, staging: Path) -> None:
-        """In this run's text files, the temporary folder's name becomes the destination's.
-
-        (A report naming ``out/.omni-toolbox-partial-x/c/ismc`` names ``out/c/ismc``.)
-        """
-        pairs = [(str(staging), str(self.destination))]
-        with contextlib.suppress(OSError):
-            pairs.append((str(staging.resolve()), str(self.destination.resolve())))
-        for name in self._written:
-            path = staging / name
-            with contextlib.suppress(OSError):
-                if path.stat().st_size > _RELOCATE_LIMIT:
-                    continue
-                data = path.read_bytes()
-                if not any(old.encode() in data for old, _ in pairs):
-                    continue
-                try:
-                    text = data.decode("utf-8")
-                except UnicodeDecodeError:
-                    continue
-                for old, new in pairs:
-                    text = text.replace(old, new)
-                path.write_bytes(text.encode("utf-8"))
 
     def _remove_empty_parents(self, name: str) -> None:
         current = (self.destination / name).parent
@@ -587,25 +428,6 @@ class OutputFolder:
             except OSError:
                 return
             current = current.parent
-
-    def _write_manifest(
-        self,
-        files: Mapping[str, str],
-        owners: Mapping[str, str],
-        *,
-        previous: Mapping[str, str] | None = None,
-    ) -> None:
-        data: dict[str, object] = {"generator": _GENERATOR, "files": dict(sorted(files.items()))}
-        if owners:
-            data["owners"] = dict(sorted(owners.items()))
-        if previous:
-            data["previous"] = dict(sorted(previous.items()))
-        text = json.dumps(data, indent=2) + "\n"
-        atomic_write(
-            self.destination / MANIFEST_NAME,
-            lambda temporary: temporary.write_text(text, encoding="utf-8"),
-            option=self.option,
-        )
 
     def abandon(self) -> None:
         """Remove the folders :meth:`prepare` created, deepest first, where still empty."""
