@@ -285,7 +285,7 @@ class OutputFolder:
             remove_leftovers(self.destination)  # under the lock, none is in use
             try:
                 made = tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=self.destination)
-                # Spelled as the destination is (relative or not), for _relocate.
+                # Spelled as the destination is (relative or not), for staging.relocate.
                 staging = self.destination / Path(made).name
             except OSError as error:
                 raise OutputPathError(
