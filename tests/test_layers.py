@@ -4,7 +4,7 @@ Layers (bottom to top):
 
 * **core**: ``omni_toolbox`` itself and its modules ``_startup`` (the program's first
   signal handlers, standard library only), ``conventions, exceptions, params, gains,
-  certificate_seal, uncertainty, tomlio, model, trajectories, scenarios, signals,
+  certificate_seal, uncertainty, tomlio, model, trajectories, scenarios, layout, signals,
   controllers`` (the registry of controllers), ``csvtext`` (the number rule of the CSV
   files); it imports only core;
 * **derivation**, **design** and the **runtime** (every other ``omni_toolbox``
@@ -69,6 +69,7 @@ CORE = frozenset(
         "model",
         "trajectories",
         "scenarios",
+        "layout",
         "signals",
         "controllers",
         "csvtext",
