@@ -210,6 +210,45 @@ def _state_struct(spec: ApiSpec) -> str:
     )
 
 
+_REAL_MAX = {"float": 3.4028234663852886e38, "double": 1.7976931348623157e308}
+
+
+def _status_contract(spec: ApiSpec) -> str:
+    """The ACSL contract of ``<api>_step``'s status (a C compiler reads a comment).
+
+    A nonzero status leaves every voltage and ``s`` at 0; status 0 gives finite voltages
+    within the limit: baked, ``+-<PREFIX>_VOLTAGE_LIMIT``; with run-time parameters the
+    largest limit ``set_parameters`` accepts, ``sqrt(FLT_MAX)`` (``sqrt(DBL_MAX)``), the
+    bound that holds whatever accepted ``p`` (the law clips to ``st->p``'s own limit, a
+    bound relative to ``p`` that the interval analysis cannot state).
+    ``omni-toolbox export --prove`` (:mod:`omni_toolbox.prove`) has Frama-C Eva prove both
+    at every call.
+    """
+    m, n = spec.macro, spec.n_wheels
+    limit = f"{m}_VOLTAGE_LIMIT"
+    if spec.parametric:  # the largest p[voltage_limit] set_parameters accepts
+        limit = real_literal(math.sqrt(_REAL_MAX[spec.real]), spec.real)
+    zero = [f"voltage[{i}] == 0" for i in range(n)] + [f"s[{i}] == 0" for i in range(3)]
+    within = [f"\\is_finite(voltage[{i}])" for i in range(n)] + [
+        f"-{limit} <= voltage[{i}] <= {limit}" for i in range(n)
+    ]
+    join = "\n      && "
+    return (
+        "/* The status contract in ACSL (Frama-C; `omni-toolbox export --prove` proves it)."
+        + (
+            f"\n   The bound is the largest limit {spec.api}_set_parameters accepts,"
+            f" sqrt({'FLT' if spec.real == 'float' else 'DBL'}_MAX);\n"
+            "   each voltage is also within st->p's own limit (the law clips to it)."
+            if spec.parametric
+            else ""
+        )
+        + " */\n"
+        + f"/*@ ensures refused: \\result != {m}_OK\n      ==> {join.join(zero)};\n"
+        + f"    ensures within_limit: \\result == {m}_OK\n      ==> {join.join(within)};\n"
+        + "*/\n"
+    )
+
+
 def _prototypes(spec: ApiSpec) -> str:
     r, api, m = spec.real, spec.api, spec.macro
     text = (
@@ -231,6 +270,7 @@ def _prototypes(spec: ApiSpec) -> str:
         + "   voltages and s at this sample, then advances the integral by T_s. Before any\n"
         + f"   reset, a state from {m}_STATE_INIT steps from x = 0, which is not the\n"
         + f"   reset's state: call {api}_reset first for {_RESET_EFFECT[spec.kind]}. */\n"
+        + _status_contract(spec)
         + f"int {api}_step({api}_state *st, const {r} pose[3], const {r} velocity[3],\n"
         + f"    const {r} ref[9], {r} voltage[{m}_N_WHEELS], {r} s[3]);\n\n"
     )

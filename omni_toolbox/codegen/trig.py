@@ -83,28 +83,41 @@ def sincos_text(api: str, real: Real) -> str:
     fabs = "fabsf" if real == "float" else "fabs"
     magic = ("12582912.0f", "23") if real == "float" else ("6755399441055744.0", "52")
     offset = int(FAST_RANGE[real])  # above |theta| 2/pi in the fast range
-    return f"""/* [cos(theta), sin(theta)] with one argument reduction (Cephes polynomials, see
+    bits = "uint32_t" if real == "float" else "uint64_t"
+    return f"""#include <stdint.h>  /* {bits}: the bits of {api}_sincos's shifted angle */
+
+/* [cos(theta), sin(theta)] with one argument reduction (Cephes polynomials, see
    omni_toolbox.codegen.trig); returns 0, trig unset, if |theta| > {FAST_RANGE[real]:g} or NaN. */
 static int {api}_sincos({r} theta, {r} trig[2]) {{
   {r} k, y, z, sin_y, cos_y;
-  long quadrant;
+  unsigned quadrant;  /* k mod 4 */
   if (!({fabs}(theta) <= {limit})) return 0;
   /* theta = k pi/2 + y with k the nearest integer to theta 2/pi, |y| <= pi/4 (+ rounding). */
 #if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD == 0
-  /* Adding and removing 1.5 2^{magic[1]} rounds to an integer (IEEE round to nearest). */
-  k = (theta * {table["two_over_pi"]}{f} + {magic[0]}) - {magic[0]};
-  quadrant = (long) k;
+  {{
+    /* Adding and removing 1.5 2^{magic[1]} rounds to an integer (IEEE round to nearest). The
+       sum is 1.5 2^{magic[1]} + k exactly, so its last two mantissa bits are k mod 4: the
+       quadrant without a conversion to an integer type (which the proof, Frama-C Eva,
+       would need theta bounded for; here any bits are a quadrant). */
+    union {{ {r} value; {bits} bits; }} shifted;
+    shifted.value = theta * {table["two_over_pi"]}{f} + {magic[0]};
+    k = shifted.value - {magic[0]};
+    quadrant = (unsigned) (shifted.bits & 3u);
+  }}
 #else
-  /* With excess precision that trick fails; shifting by {offset} + 1/2 makes the value
-     positive, so the conversion's truncation rounds to the nearest integer. */
-  quadrant = (long) (theta * {table["two_over_pi"]}{f} + {offset}.5{f}) - {offset}L;
-  k = ({r}) quadrant;
+  {{
+    /* With excess precision that trick fails; shifting by {offset} + 1/2 makes the value
+       positive, so the conversion's truncation rounds to the nearest integer. */
+    long n = (long) (theta * {table["two_over_pi"]}{f} + {offset}.5{f}) - {offset}L;
+    k = ({r}) n;
+    quadrant = (unsigned) ((unsigned long) n & 3u);
+  }}
 #endif
   y = ((theta - k * {p1}) - k * {p2}) - k * {p3};
   z = y * y;
   sin_y = y + (y * z) * {sin_poly};
   cos_y = 1.0{f} + z * (-0.5{f} + z * {cos_poly});
-  switch ((unsigned long) quadrant & 3u) {{
+  switch (quadrant) {{
     case 0: trig[0] = cos_y; trig[1] = sin_y; break;
     case 1: trig[0] = -sin_y; trig[1] = cos_y; break;
     case 2: trig[0] = -cos_y; trig[1] = -sin_y; break;

@@ -43,11 +43,12 @@ __all__ = ["source_text"]
 
 def _finite_helper(spec: ApiSpec) -> str:
     r, api = spec.real, spec.api
-    return f"""/* 1 if every v[i] is finite: v - v is 0 for finite v and NaN for NaN or +-Inf. */
+    return f"""/* 1 if every v[i] is finite: v - v is 0 for finite v and NaN for NaN or +-Inf.
+   (Tested with ==, the comparison from which the proof, Frama-C Eva, learns v[i] is not NaN.) */
 static int {api}_finite(const {r} *v, int n) {{
   int i;
   for (i = 0; i < n; ++i) {{
-    if (!(v[i] - v[i] <= 0)) return 0;
+    if (!(v[i] - v[i] == 0)) return 0;
   }}
   return 1;
 }}
@@ -84,7 +85,6 @@ def _setter(spec: ApiSpec) -> str:
     small = real_literal(
         math.sqrt(1.1754943508222875e-38 if r == "float" else 2.2250738585072014e-308), r
     )
-    fabs = _fabs(spec)
     ts = names.index("sample_time")
     low, high = (real_literal(v, r) for v in SAMPLE_TIME_RANGE)
     layer = ""
@@ -99,27 +99,25 @@ def _setter(spec: ApiSpec) -> str:
     return f"""/* 0: must be > 0, 1: may be 0 (rho, Phi, damping gain), 2: unused by this law. */
 static const unsigned char {m}_PARAMETER_KIND[{m}_N_PARAMETERS] = {{ {kinds} }};
 
-/* 1 if v is 0 or sqrt(REAL_MIN) <= |v| <= sqrt(REAL_MAX). */
-static int {api}_moderate({r} v) {{
-  return v == 0 || ({fabs}(v) >= {small} && {fabs}(v) <= {big});
-}}
-
 /* Check p (the header's ranges), compute q = setup(p), what the step multiplies by,
    and check that q is finite. */
 static int {api}_derive(const {r} p[{m}_N_PARAMETERS], {r} q[{m}_N_DERIVED]) {{
   int i;
   for (i = 0; i < {m}_N_PARAMETERS; ++i) {{
-    /* NaN fails every comparison; +-Inf fails v - v <= 0. */
-    if (!(p[i] - p[i] <= 0)) return {spec.status("ERR_PARAMETER")};
+    /* NaN and +-Inf fail v - v == 0. */
+    if (!(p[i] - p[i] == 0)) return {spec.status("ERR_PARAMETER")};
     if ({m}_PARAMETER_KIND[i] == 2) continue;
-    if (!(p[i] >= 0 && {api}_moderate(p[i]) && (p[i] > 0 || {m}_PARAMETER_KIND[i] == 1))) {{
+    /* 0, or sqrt(REAL_MIN) <= p[i] <= sqrt(REAL_MAX); tested here on p[i] itself, from
+       which the proof (Frama-C Eva) bounds it. */
+    if (!(p[i] >= 0 && (p[i] == 0 || (p[i] >= {small} && p[i] <= {big})) &&
+          (p[i] > 0 || {m}_PARAMETER_KIND[i] == 1))) {{
       return {spec.status("ERR_PARAMETER")};
     }}
   }}
   if (!(p[{ts}] >= {low} && p[{ts}] <= {high})) return {spec.status("ERR_PARAMETER")};
 {layer}  {spec.code.symbol("setup")}(p, q);
   for (i = 0; i < {m}_N_DERIVED; ++i) {{
-    if (!(q[i] - q[i] <= 0)) return {spec.status("ERR_PARAMETER")};
+    if (!(q[i] - q[i] == 0)) return {spec.status("ERR_PARAMETER")};
   }}
   return {spec.status("OK")};
 }}
@@ -180,7 +178,7 @@ def _classify(spec: ApiSpec) -> str:
     api, r = spec.api, spec.real
     updates = spec.code.state_updates
     values = "".join(f", {r} x_next_{k}" for k in updates)
-    tests = "".join(f"!(x_next_{k} - x_next_{k} <= 0) || " for k in updates)
+    tests = "".join(f"!(x_next_{k} - x_next_{k} == 0) || " for k in updates)
     return f"""/* What made the step's sum non-finite: an input, a result, or neither (overflow). */
 static int {api}_classify(const {r} pose[3], const {r} velocity[3], const {r} ref[9],
     const {r} s[3]{values}) {{
@@ -221,6 +219,14 @@ def _heading_helper(spec: ApiSpec) -> str:
     ``sincos`` tests it) and ``|theta_des| <= R``, the latter tested only where
     the error needs the wrap: a ``theta_des`` within pi of a valid ``theta`` gives
     an exact error and is accepted (one comparison fewer per step).
+
+    For the proof (:mod:`omni_toolbox.prove`, Frama-C Eva): Eva learns from
+    ``fabs(v) <= R`` only that ``v`` is not infinite, from a comparison with each side the
+    bound it states, and that ``v`` is not NaN only from an equality (``v == v``, true
+    whenever ``fabs(v) <= R`` is). The wrap's test therefore adds
+    ``theta_des == theta_des``, so that its ``ceil`` converts no NaN; ``sincos``
+    compares both sides (:mod:`.trig`). Eva carries what a helper's tests proved of an
+    argument back to the caller's variable (``pose[2]`` after ``sincos``).
     """
     api, r = spec.api, spec.real
     pi = real_literal(math.pi, r)
@@ -247,7 +253,7 @@ static int {api}_heading_error({r} theta_des, {r} theta, {r} *e) {{
     *e += 0;
     return 1;
   }}
-  if (!({fabs}(theta_des) <= {limit})) return 0;
+  if (!({fabs}(theta_des) <= {limit} && theta_des == theta_des && theta == theta)) return 0;
   {spec.code.symbol("wrap")}(&theta_des, &theta, e);
   return 1;
 }}
@@ -312,6 +318,55 @@ def _step(spec: ApiSpec) -> str:
     )
 
 
+_CLIP_CONTRACTS = {
+    "casadi_fmax": ("gt", "larger"),
+    "casadi_fmin": ("lt", "smaller"),
+}
+"""CasADi's ``casadi_fmax``/``casadi_fmin`` (``x > y ? x : y``, ``x < y ? x : y``): the
+comparison of their contract and the name of its first behavior."""
+
+
+def clip_contracts(source: str, real: str) -> str:
+    """ACSL contracts of the ``casadi_fmax``/``casadi_fmin`` that ``source`` (the CasADi
+    section) defines, on prototypes placed before it.
+
+    Each states the function exactly, case by case (the comparison true: ``x``; false,
+    NaN included: ``y``), in the form Frama-C Eva reads: a case's result bounded on both
+    sides and not NaN when ``y`` is not. Eva compares floats without removing NaN, so
+    from the bodies it finds a clipped voltage possibly NaN (it never is: a NaN ``x``
+    fails the comparison and gives ``y``); the proof (:mod:`omni_toolbox.prove`) has Eva
+    use these contracts instead and WP prove them on the bodies.
+    """
+    text, t = "", real  # ACSL's comparisons of floats: \\lt_float, \\lt_double, ...
+    for name, (compare, case) in _CLIP_CONTRACTS.items():
+        if f"static casadi_real {name}(casadi_real x, casadi_real y) {{" not in source:
+            continue
+        text += (
+            f"/*@ assigns \\result \\from x, y;\n"
+            f"    behavior {case}:\n"
+            f"      assumes !\\is_NaN(y) && \\{compare}_{t}(x, y);\n"
+            f"      ensures !\\is_NaN(\\result) && \\ge_{t}(\\result, x)"
+            f" && \\le_{t}(\\result, x);\n"
+            "    behavior other:\n"
+            f"      assumes !\\is_NaN(y) && !\\{compare}_{t}(x, y);\n"
+            f"      ensures !\\is_NaN(\\result) && \\ge_{t}(\\result, y)"
+            f" && \\le_{t}(\\result, y);\n"
+            "    behavior nan:\n"
+            "      assumes \\is_NaN(y);\n"
+            "      ensures \\is_NaN(\\result);\n"
+            "    complete behaviors;\n"
+            "    disjoint behaviors;\n"
+            "*/\n"
+            f"static casadi_real {name}(casadi_real x, casadi_real y);\n\n"
+        )
+    if not text:
+        return ""
+    return (
+        "/* The contracts of CasADi's clips in ACSL (Frama-C: `omni-toolbox export --prove`\n"
+        "   has WP prove them on the bodies below, and Eva use them). */\n" + text
+    )
+
+
 def source_text(spec: ApiSpec) -> str:
     """``<api>.c``: CasADi's generated code and the stateful wrapper around it."""
     code, api, r = spec.code, spec.api, spec.real
@@ -333,6 +388,7 @@ def source_text(spec: ApiSpec) -> str:
         + f'#include "{api}.h"\n\n'
         + "#include <float.h>\n#include <math.h>\n\n"
         + f"#define casadi_real {r}\n#define casadi_int int\n\n"
+        + clip_contracts(code.source, r)
         + f"/* ---- begin CasADi {spec.casadi_version} generated code ---- */\n"
         + code.source
         + "/* ---- end CasADi generated code ---- */\n\n"

@@ -7,17 +7,34 @@ with the settings :data:`EVA_SETTINGS` and returns a :class:`ProofResult`: per f
 the alarms by kind and the properties proven, and one verdict. Frama-C is Debian's
 ``frama-c-base`` (:data:`DEBIAN_PACKAGE`); without it :func:`require_frama_c` raises
 :class:`~omni_toolbox.exceptions.ToolchainError` naming the package.
+
+The float and double exports declare ACSL contracts for CasADi's clips
+(``casadi_fmax``/``casadi_fmin``, :func:`omni_toolbox.codegen.wrapper.clip_contracts`):
+Eva uses them instead of the bodies (its float comparisons never remove NaN, so from a
+body it would find a clipped voltage possibly NaN), and the same run has WP prove them
+on the bodies with Z3 (:data:`WP_SETTINGS`; Debian packages :data:`WP_PACKAGES`, checked
+by :func:`require_wp`).
 """
 
 from __future__ import annotations
 
 from omni_toolbox.prove.driver import ExportInfo, describe, driver_text
 from omni_toolbox.prove.result import Alarm, FunctionProof, ProofResult
-from omni_toolbox.prove.run import DEBIAN_PACKAGE, EVA_SETTINGS, prove_export, require_frama_c
+from omni_toolbox.prove.run import (
+    DEBIAN_PACKAGE,
+    EVA_SETTINGS,
+    WP_PACKAGES,
+    WP_SETTINGS,
+    prove_export,
+    require_frama_c,
+    require_wp,
+)
 
 __all__ = [
     "DEBIAN_PACKAGE",
     "EVA_SETTINGS",
+    "WP_PACKAGES",
+    "WP_SETTINGS",
     "Alarm",
     "ExportInfo",
     "FunctionProof",
@@ -26,4 +43,5 @@ __all__ = [
     "driver_text",
     "prove_export",
     "require_frama_c",
+    "require_wp",
 ]

@@ -53,6 +53,10 @@ class ExportInfo:
     state_bounds: tuple[int, ...]
     """The saturation bounds of the state's integral accumulators (fixed point), for
     Eva's widening: the values the accumulators are clamped to."""
+    contracted: tuple[str, ...] = ()
+    """The source's functions declared with an ACSL contract before their body (the
+    float exports' clips ``casadi_fmax``/``casadi_fmin``): Eva uses the contract, WP
+    proves it."""
 
     @property
     def macro(self) -> str:
@@ -119,6 +123,8 @@ def describe(directory: Path) -> ExportInfo:
         voltage_limit=_voltage_limit(header, text, macro, real, parameters),
         state_fields=fields,
         state_bounds=tuple(sorted({int(v) for v in re.findall(r"> INT64_C\((\d+)\)\) n", code)})),
+        # An ACSL contract on a prototype (the body follows later): /*@ ... */ static ...;
+        contracted=tuple(re.findall(r"/\*@[^@]*?\*/\nstatic \w+ (\w+)\([^)]*\);\n", code)),
     )
 
 

@@ -54,6 +54,9 @@ class ProofResult:
     missing: tuple[str, ...]
     """Exported functions the analysis did not reach (a non-empty tuple fails the proof)."""
     seconds: float
+    wp_goals: tuple[int, int] | None = None
+    """``(proven, total)`` of WP's goals: the contracts Eva used instead of a body (the
+    float exports' clips), proven on the body; ``None`` where WP did not run."""
 
     @property
     def alarm_count(self) -> int:
@@ -62,21 +65,29 @@ class ProofResult:
 
     @property
     def passed(self) -> bool:
-        """0 alarms and every exported function reached."""
-        return not self.alarms and not self.missing
+        """0 alarms, every exported function reached and every WP goal proven."""
+        wp_done = self.wp_goals is None or self.wp_goals[0] == self.wp_goals[1]
+        return not self.alarms and not self.missing and wp_done
 
     def verdict(self) -> str:
         """The one verdict line."""
         proven = sum(f.proven for f in self.functions)
         total = sum(f.total for f in self.functions)
         head = f"proof of {self.api} ({self.real}): "
+        wp = ""
+        if self.wp_goals is not None:
+            wp = f", WP {self.wp_goals[0]}/{self.wp_goals[1]} goals"
         if self.passed:
             return (
-                head + f"PROVEN: 0 alarms, {proven}/{total} properties valid ({self.seconds:.0f} s)"
+                head
+                + f"PROVEN: 0 alarms, {proven}/{total} properties valid{wp}"
+                + f" ({self.seconds:.0f} s)"
             )
         reasons = []
         if self.alarms:
             reasons.append(f"{len(self.alarms)} alarms")
+        if self.wp_goals is not None and self.wp_goals[0] != self.wp_goals[1]:
+            reasons.append(f"WP {self.wp_goals[0]}/{self.wp_goals[1]} goals")
         if self.missing:
             reasons.append(f"not reached: {', '.join(self.missing)}")
         return head + "NOT PROVEN: " + "; ".join(reasons) + f" ({self.seconds:.0f} s)"
@@ -123,6 +134,11 @@ class ProofResult:
                 }
                 for a in self.alarms
             ],
+            "wp_goals": (
+                None
+                if self.wp_goals is None
+                else {"proven": self.wp_goals[0], "total": self.wp_goals[1]}
+            ),
             "reached": list(self.reached),
             "missing": list(self.missing),
         }

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import csv
+import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -14,10 +16,24 @@ from omni_toolbox.exceptions import ToolchainError
 from omni_toolbox.prove.driver import ExportInfo, describe, driver_text
 from omni_toolbox.prove.result import Alarm, FunctionProof, ProofResult
 
-__all__ = ["DEBIAN_PACKAGE", "EVA_SETTINGS", "prove_export", "require_frama_c"]
+__all__ = [
+    "DEBIAN_PACKAGE",
+    "EVA_SETTINGS",
+    "WP_PACKAGES",
+    "WP_SETTINGS",
+    "prove_export",
+    "require_frama_c",
+    "require_wp",
+]
 
 DEBIAN_PACKAGE = "frama-c-base"
 """The Debian package of Frama-C (Eva and WP)."""
+
+WP_PACKAGES = ("why3", "z3")
+"""The Debian packages WP needs here: Why3 (its link to the provers) and the prover Z3."""
+
+WP_SETTINGS = ("-wp-prover", "z3", "-wp-timeout", "30")
+"""WP's settings for the contracts Eva uses instead of a body (:func:`prove_export`)."""
 
 EVA_SETTINGS = (
     "-eva-precision",
@@ -63,6 +79,18 @@ def require_frama_c() -> str:
     return found
 
 
+def require_wp() -> None:
+    """:class:`ToolchainError` (one line naming the Debian packages) unless ``why3`` and
+    ``z3`` are on ``PATH`` (the proof of a float or double export runs WP with Z3)."""
+    missing = [name for name in WP_PACKAGES if shutil.which(name) is None]
+    if missing:
+        raise ToolchainError(
+            f"--prove of a float or double export needs {' and '.join(missing)} (WP's"
+            f" prover), not found on PATH; install the Debian packages"
+            f" {' '.join(WP_PACKAGES)} (apt-get install {' '.join(WP_PACKAGES)})"
+        )
+
+
 def _special_float(info: ExportInfo) -> tuple[str, ...]:
     # The float exports detect a non-finite input or result by computing with it (x - x
     # is NaN for NaN and +-Inf) and refuse it with a status: such an operation is the
@@ -71,13 +99,19 @@ def _special_float(info: ExportInfo) -> tuple[str, ...]:
     return () if info.fixed else ("-warn-special-float", "none")
 
 
+def _use_spec(info: ExportInfo) -> tuple[str, ...]:
+    # The clips with an ACSL contract in the source (codegen.wrapper.clip_contracts): Eva
+    # uses the contract, WP proves it on the body (prove_export).
+    return ("-eva-use-spec", ",".join(info.contracted)) if info.contracted else ()
+
+
 def _partition(info: ExportInfo) -> tuple[str, ...]:
     # Run-time parameters: the driver's fc_ready is st.ready after each call; keeping the
     # states of each value apart keeps a refused p out of the accepted states' intervals.
     return ("-eva-partition-value", "fc_ready") if info.parameters else ()
 
 
-def _run(command: list[str], cwd: Path) -> str:
+def _run(command: list[str], cwd: Path, env: dict[str, str] | None = None) -> str:
     try:
         done = subprocess.run(
             command,
@@ -86,6 +120,7 @@ def _run(command: list[str], cwd: Path) -> str:
             text=True,
             check=False,
             timeout=TIMEOUT_SECONDS,
+            env=env,
         )
     except subprocess.TimeoutExpired:
         raise ToolchainError(f"frama-c did not finish in {TIMEOUT_SECONDS:g} s") from None
@@ -134,13 +169,21 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
     """
     info = describe(Path(directory))
     executable = frama_c or require_frama_c()
+    if info.contracted:
+        require_wp()
     start = time.monotonic()
     with tempfile.TemporaryDirectory(prefix="omni-prove-") as scratch:
         work = Path(scratch)
         driver = work / "omni_prove_driver.c"
         driver.write_text(driver_text(info), encoding="utf-8")
         report = work / "report.csv"
-        settings = (*EVA_SETTINGS, *_partition(info), *_special_float(info))
+        settings = (*EVA_SETTINGS, *_partition(info), *_special_float(info), *_use_spec(info))
+        env, wp = None, _wp(info)
+        if wp:
+            # A Why3 configuration of this run's own (the provers found on PATH), so that
+            # the user's ~/.why3.conf is neither needed nor read.
+            env = {**os.environ, "WHY3CONFIG": str(work / "why3.conf")}
+            _run(["why3", "config", "detect"], work, env)
         command = [
             executable,
             "-machdep",
@@ -153,11 +196,12 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
             "-eva",
             *settings,
             "-eva-msg-key=-summary",
+            *wp,
             "-then",
             "-report-csv",
             str(report),
         ]
-        output = _run(command, work)
+        output = _run(command, work, env)
         rows = _read_report(report, info, driver)
     seconds = time.monotonic() - start
     exported = [info.api + "_reset", info.api + "_step"]
@@ -181,11 +225,27 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
         real="fixed" if info.fixed else info.real,
         functions=functions,
         alarms=alarms,
-        settings="frama-c -eva " + " ".join(settings),
+        settings="frama-c -eva " + " ".join((*settings, *wp)),
         reached=reached,
         missing=missing,
         seconds=seconds,
+        wp_goals=_wp_goals(output) if wp else None,
     )
+
+
+def _wp(info: ExportInfo) -> tuple[str, ...]:
+    """``-then -wp`` on the functions Eva used the contract of (none: no WP)."""
+    if not info.contracted:
+        return ()
+    return ("-then", "-wp", "-wp-fct", ",".join(info.contracted), *WP_SETTINGS)
+
+
+def _wp_goals(output: str) -> tuple[int, int]:
+    """``(proven, total)`` of WP's summary line ``[wp] Proved goals: 12 / 12``."""
+    found = re.search(r"\[wp\] Proved goals:\s+(\d+) / (\d+)", output)
+    if found is None:
+        raise ToolchainError("frama-c -wp printed no goal summary")
+    return int(found.group(1)), int(found.group(2))
 
 
 def _tally(rows: list[dict[str, str]]) -> tuple[tuple[Alarm, ...], tuple[FunctionProof, ...]]:

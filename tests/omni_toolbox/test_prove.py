@@ -15,7 +15,7 @@ from omni_toolbox.codegen.fixed.export import export_fixed
 from omni_toolbox.exceptions import InputFileError, ToolchainError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
-from omni_toolbox.prove import DEBIAN_PACKAGE, describe, driver_text, prove_export
+from omni_toolbox.prove import DEBIAN_PACKAGE, WP_PACKAGES, describe, driver_text, prove_export
 from omni_toolbox.prove import run as prove_run
 
 ROBOT = RobotParams.default()
@@ -24,6 +24,10 @@ GAINS = Gains.default()
 needs_frama_c = pytest.mark.skipif(
     shutil.which("frama-c") is None,
     reason=f"frama-c not on PATH (Debian package {DEBIAN_PACKAGE})",
+)
+needs_wp = pytest.mark.skipif(
+    any(shutil.which(name) is None for name in WP_PACKAGES),
+    reason=f"why3 or z3 not on PATH (Debian packages {' '.join(WP_PACKAGES)})",
 )
 
 
@@ -141,3 +145,152 @@ def test_one_pointer_rule_s_must_not_be_null(tmp_path: Path) -> None:
     assert "none may\n * be NULL" in floating.header.read_text()
     readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
     assert "no argument may be NULL, `s` included" in readme
+
+
+# ---- float and double exports ----
+
+
+@pytest.fixture(
+    scope="module",
+    params=[
+        (real, kind, parametric)
+        for real in ("float", "double")
+        for kind in ("ismc", "pid")
+        for parametric in (False, True)
+    ],
+    ids=lambda p: f"{p[0]}-{p[1]}-{'vector' if p[2] else 'baked'}",
+)
+def float_export(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    real, kind, parametric = request.param
+    directory = tmp_path_factory.mktemp(f"prove-{real}-{kind}") / "export"
+    export_controller(ROBOT, GAINS, directory, kind=kind, real=real, parametric=parametric)
+    return directory
+
+
+def test_float_header_states_the_status_contract_in_acsl(tmp_path: Path) -> None:
+    baked = export_controller(ROBOT, GAINS, tmp_path / "baked", kind="ismc", real="float")
+    header = baked.header.read_text()
+    contract = header[header.index("/*@ ensures refused:") : header.index("int omni_ismc_step(")]
+    assert "\\result != OMNI_ISMC_OK\n      ==> voltage[0] == 0" in contract
+    assert "&& s[2] == 0;" in contract
+    assert (
+        "ensures within_limit: \\result == OMNI_ISMC_OK\n      ==> \\is_finite(voltage[0])"
+        in contract
+    )
+    assert "-OMNI_ISMC_VOLTAGE_LIMIT <= voltage[2] <= OMNI_ISMC_VOLTAGE_LIMIT;" in contract
+    assert "#define OMNI_ISMC_VOLTAGE_LIMIT 24.0f" in header
+    vector = export_controller(
+        ROBOT, GAINS, tmp_path / "vector", kind="pid", real="double", parametric=True
+    )
+    # any accepted limit is at most sqrt(DBL_MAX): the vector's bound
+    assert "-1.3407807929942596e+154 <= voltage[0] <= 1.3407807929942596e+154" in (
+        vector.header.read_text()
+    )
+    # the clips' contracts, which Eva uses and WP proves, precede their bodies
+    source = baked.source.read_text()
+    assert source.index("static casadi_real casadi_fmax(casadi_real x, casadi_real y);") < (
+        source.index("static casadi_real casadi_fmax(casadi_real x, casadi_real y) {")
+    )
+    assert describe(tmp_path / "baked").contracted == ("casadi_fmax", "casadi_fmin")
+
+
+def test_float_proof_without_z3_is_one_line_naming_the_packages(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    real_which = shutil.which
+    monkeypatch.setattr(
+        prove_run.shutil, "which", lambda name: None if name == "z3" else real_which(name)
+    )
+    if real_which("frama-c") is None:
+        monkeypatch.setattr(prove_run, "require_frama_c", lambda: "frama-c")
+    with pytest.raises(ToolchainError, match=r"needs z3 .*apt-get install why3 z3"):
+        prove_run.require_wp()
+    out = tmp_path / "export"
+    result = CliRunner().invoke(cli, ["export", "--real", "float", "--out", str(out), "--prove"])
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "why3 z3" in lines[0]
+    assert not out.exists()  # checked before anything is written
+
+
+@pytest.mark.slow
+@needs_frama_c
+@needs_wp
+def test_float_and_double_exports_are_proven_free_of_alarms(float_export: Path) -> None:
+    proof = prove_export(float_export)
+    assert proof.alarms == () and proof.passed, proof.format()
+    api = proof.api
+    vector = "set_parameters" in (float_export / f"{api}.h").read_text()
+    expected = {f"{api}_reset", f"{api}_step"} | ({f"{api}_set_parameters"} if vector else set())
+    assert set(proof.reached) == expected and proof.missing == ()
+    functions = {f.function: f for f in proof.functions}
+    # the driver's two status assertions (finite voltages within the limit on status 0)
+    # and Frama_C_interval's precondition
+    assert (functions["main"].proven, functions["main"].total) == (3, 3)
+    # the header's contract of the step: refused and within_limit, both valid
+    assert (functions[f"{api}_step"].proven, functions[f"{api}_step"].total) == (2, 2)
+    # the clips' contracts (three behaviors, complete, disjoint, assigns), proven by WP
+    for clip in ("casadi_fmax", "casadi_fmin"):
+        assert functions[clip].proven == functions[clip].total >= 4, proof.format()
+    assert proof.wp_goals is not None and proof.wp_goals[0] == proof.wp_goals[1] > 0
+    assert "-warn-special-float none" in proof.settings and "-wp-prover z3" in proof.settings
+    assert proof.verdict().startswith(f"proof of {api} ({proof.real}): PROVEN: 0 alarms")
+    assert proof.to_dict()["wp_goals"] == {"proven": proof.wp_goals[0], "total": proof.wp_goals[1]}
+
+
+FLOAT_BREAKS = {
+    # the NaN test of the heading wrap: a NaN theta_des reaches ceil's conversion to long
+    "heading NaN test removed": (
+        ("ismc", "float", False),
+        r" && theta_des == theta_des",
+        "",
+        ("casadi_ceil", "is_nan_or_infinite"),
+    ),
+    # the upper range check of set_parameters: a voltage limit p may then be any float,
+    # and the header's bound on the voltages (the largest accepted limit) fails
+    "parameter range check removed": (
+        ("pid", "float", True),
+        r" && p\[i\] <= 1\.844674352395373e\+19f",
+        "",
+        ("omni_pid_step", "postcondition"),
+    ),
+    # a false clip contract (fmax's larger case: a result strictly below x, where it is
+    # x): WP refuses it, and Eva's use of it does not make it proven
+    "false clip contract": (
+        ("ismc", "double", False),
+        r"&& \\le_double\(\\result, x\);",
+        r"&& \\lt_double(\\result, x);",
+        None,
+    ),
+}
+
+
+@pytest.mark.slow
+@needs_frama_c
+@needs_wp
+@pytest.mark.parametrize("name", sorted(FLOAT_BREAKS))
+def test_a_broken_float_generator_makes_the_proof_report_an_alarm(
+    name: str, tmp_path: Path
+) -> None:
+    (kind, real, parametric), pattern, replacement, expected = FLOAT_BREAKS[name]
+    directory = tmp_path / "export"
+    result = export_controller(
+        ROBOT,
+        GAINS,
+        directory,
+        kind=kind,
+        real=real,
+        parametric=parametric,  # type: ignore[arg-type]
+    )
+    assert prove_export(directory).passed  # the control: unbroken, it is proven
+    text, count = re.subn(pattern, replacement, result.source.read_text(), count=1)
+    assert count == 1, f"the export no longer has the text that {name!r} breaks"
+    result.source.write_text(text)
+    proof = prove_export(directory)
+    assert not proof.passed and "NOT PROVEN" in proof.verdict()
+    kinds = {(a.function, a.kind) for a in proof.alarms}
+    if expected is None:  # the contract WP could not prove stays an unproven postcondition
+        assert proof.wp_goals is not None and proof.wp_goals[0] < proof.wp_goals[1]
+        assert ("casadi_fmax", "postcondition") in kinds, proof.format()
+    else:
+        assert expected in kinds, proof.format()

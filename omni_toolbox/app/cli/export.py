@@ -194,9 +194,11 @@ def command(
     if as_json and pil_targets and prove:
         raise click.UsageError("--json prints one of --pil and --prove; give one of them")
     if prove:
-        from omni_toolbox.prove import require_frama_c
+        from omni_toolbox.prove import require_frama_c, require_wp
 
         require_frama_c()  # before writing anything
+        if real != "fixed":
+            require_wp()  # WP proves the contracts of the float code's clips
     if verify:
         from omni_toolbox.codegen.build import require_build_tools
 
