@@ -221,12 +221,12 @@ def _heading_helper(spec: ApiSpec) -> str:
     an exact error and is accepted (one comparison fewer per step).
 
     For the proof (:mod:`omni_toolbox.prove`, Frama-C Eva): Eva learns from
-    ``fabs(v) <= R`` only that ``v`` is not infinite, from a comparison with each side the
-    bound it states, and that ``v`` is not NaN only from an equality (``v == v``, true
-    whenever ``fabs(v) <= R`` is). The wrap's test therefore adds
-    ``theta_des == theta_des``, so that its ``ceil`` converts no NaN; ``sincos``
-    compares both sides (:mod:`.trig`). Eva carries what a helper's tests proved of an
-    argument back to the caller's variable (``pose[2]`` after ``sincos``).
+    ``fabs(v) <= R`` only that ``v`` is not infinite, and that ``v`` is not NaN only from
+    an equality (``v == v``, true whenever ``fabs(v) <= R`` is). The wrap's test, on the
+    rare path only, therefore adds ``theta_des == theta_des && theta == theta``, so that
+    its ``ceil`` converts no NaN to ``long`` (``sincos`` converts nothing, :mod:`.trig`).
+    The reset needs no such test: its finiteness tests (``v - v == 0``) and the
+    ``fabs`` range tests leave ``ref[2] - pose[2]`` not NaN.
     """
     api, r = spec.api, spec.real
     pi = real_literal(math.pi, r)
