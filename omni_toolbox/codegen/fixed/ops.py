@@ -3,8 +3,10 @@
 :data:`OPERATIONS` maps every ``Node.op`` (:class:`~.nodes.Node`) to an :class:`Operation`:
 its :meth:`~Operation.model` computes the node's integers in NumPy ``int64`` exactly as
 its :meth:`~Operation.c` text computes them in C99 (``int32_t`` values, ``int64_t``
-products, two's-complement wraps, ``>>`` an arithmetic shift). :mod:`.model` runs the
-``model`` of every node, :mod:`.emit` writes the ``c``; neither names an operation.
+products, two's-complement wraps, ``>>`` an arithmetic shift), and its
+:meth:`~Operation.exact` states the real value those integers round. :mod:`.model` runs the
+``model`` (:func:`~.model.run`) or the ``exact`` (:func:`~.model.exact`) of every node,
+:mod:`.emit` writes the ``c``; neither names an operation.
 
 The rounding of every right shift is defined once, by :func:`rounding_bias`: ``(v + b) >>
 k`` with ``b = 2^(k-1)``, round half up. :func:`rshift` (NumPy) and :func:`round_shift` (C)
@@ -203,7 +205,8 @@ class Run:
 
 
 class Operation:
-    """One operation: :meth:`model` (NumPy) and :meth:`c` (C text) of the same integers.
+    """One operation: :meth:`model` (NumPy) and :meth:`c` (C text) of the same integers, and
+    :meth:`exact`, the real value they round.
 
     ``x`` (model) and ``a`` (C) are the operands, integers or C names, ``f`` their fraction
     bits. Class attributes say where the C places it: ``stage`` ``"read"`` (read before the
