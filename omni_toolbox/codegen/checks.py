@@ -9,7 +9,9 @@ from pathlib import Path
 __all__ = ["B2B_LIMITS", "SIL_LIMITS", "Check", "VerificationReport"]
 
 B2B_LIMITS = {"double": 1e-12, "float": 1e-5}
-"""Largest allowed back-to-back difference (measure in the module docstring)."""
+"""Largest allowed back-to-back difference of ``s``, the next state and the reset state,
+relative to ``max(1, |value|)``; the voltages' limit is derived from the law's rounding
+(:func:`omni_toolbox.codegen.backtoback.voltage_rounding_bound`)."""
 SIL_LIMITS = {"double": 1e-9, "float": 1e-5}
 """Largest allowed difference of the SIL position error from the all-Python run, m."""
 
