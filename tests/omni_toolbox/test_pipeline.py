@@ -57,7 +57,7 @@ def test_files_written(outcome) -> None:  # type: ignore[no-untyped-def]
             assert header.startswith("controller,t,x,y,theta,x_des")
             rows = (out / f"{scenario}_{stem}.csv").read_text().splitlines()[1:]
             labels = {row.split(",", 1)[0] for row in rows}
-            assert labels == {"pid", "ismc", "pid_equivalent"}
+            assert labels == {"pid", "ismc", "pid_equivalent", "sta"}
     for kind in ("ismc", "pid"):
         for name in (
             f"omni_{kind}.h",
@@ -214,8 +214,13 @@ def test_report_states_the_plants_the_sensing_and_the_units(outcome) -> None:  #
     # One derivation row per equation.
     for number in (1, 5, 9, 49, 52):
         assert text.count(f"\n| ({number}) |") == 1
-    # Every case plots the equivalent PID beside ISMC and the tuned PID.
-    assert all(set(case.runs) == {"pid", "ismc", "pid_equivalent"} for case in result.cases)
+    # Every case plots the equivalent PID and the super-twisting law beside ISMC and the PID.
+    assert all(set(case.runs) == {"pid", "ismc", "pid_equivalent", "sta"} for case in result.cases)
+    assert (
+        "| metric | PID (tuned) | ISMC | PID (ISMC-equivalent gains) | STA (super-twisting) |"
+        in text
+    )
+    assert ", super-twisting " in text  # its chattering beside the others' (encoder cases)
 
 
 def test_peak_after_the_transient_against_a_closed_form() -> None:
