@@ -10,6 +10,7 @@ surface ``v = F / m`` on x and ``M / J`` on theta.
 from __future__ import annotations
 
 import dataclasses
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ from omni_toolbox.disturbances import ConstantLoad
 from omni_toolbox.gains import Gains
 from omni_toolbox.metrics import compute_metrics
 from omni_toolbox.params import RobotParams
+from omni_toolbox.prove import prove_export
 from omni_toolbox.scenarios import scenario
 from omni_toolbox.simulate import simulate
 
@@ -163,3 +165,16 @@ def test_simulate_compares_it_beside_ismc(tmp_path: Path) -> None:
     assert result.output.splitlines()[1].split() == ["sta", "ismc"]
     controllers = {line.split(",")[0] for line in csv.read_text().splitlines()[1:]}
     assert controllers == {"sta", "ismc"}
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(
+    any(shutil.which(tool) is None for tool in ("frama-c", "why3", "z3")),
+    reason="frama-c, why3 and z3 (Debian frama-c-base why3 z3) prove the float export",
+)
+def test_float_export_is_proven_free_of_run_time_errors(tmp_path: Path) -> None:
+    """Frama-C Eva under the header's contract: ``sqrt(|s|)`` and ``sgn`` included."""
+    export_controller(RobotParams.default(), GAINS, tmp_path, kind="sta", real="float")
+    proof = prove_export(tmp_path)
+    assert proof.passed, proof.format()
+    assert proof.alarm_count == 0
