@@ -108,23 +108,24 @@ class LawTerms:
     advance: Callable[[casadi.SX], dict[str, casadi.SX]] | None = None
 
 
-Gains = dict[str, "casadi.SX"]
-Builder = Callable[[Gains, Gains, "casadi.SX", "casadi.SX"], LawTerms]
+Signals = dict[str, "casadi.SX"]
+"""Named parts of a split SX vector (gains, state fields)."""
+Builder = Callable[[Signals, Signals, "casadi.SX", "casadi.SX"], LawTerms]
 
 
-def _integral_surface(g: Gains, state: Gains, e: casadi.SX, e_dot: casadi.SX) -> casadi.SX:
+def _integral_surface(g: Signals, state: Signals, e: casadi.SX, e_dot: casadi.SX) -> casadi.SX:
     """``s = e' + K_d e + K_p int e - s0``, eq. (49)."""
     return e_dot + g["kd"] * e + g["kp"] * state["int_e"] - state["s0"]
 
 
-def _ismc(g: Gains, state: Gains, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
+def _ismc(g: Signals, state: Signals, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
     """ISMC, eqs. (49), (52): ``U = -K_p e - K_d e' - rho sat(s / Phi)``."""
     s = _integral_surface(g, state, e, e_dot)
     u = -g["kp"] * e - g["kd"] * e_dot - _switching(s, g["rho"], g["phi"])
     return LawTerms(s, u, k_aw=g["kp"])
 
 
-def _pid(g: Gains, state: Gains, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
+def _pid(g: Signals, state: Signals, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
     """PID, eq. (36): ``U = -K_p e - K_d e' - K_i int e``; ``s`` is ``int e``."""
     import casadi as ca
 
@@ -132,13 +133,13 @@ def _pid(g: Gains, state: Gains, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
     return LawTerms(state["int_e"], u, k_aw=g["ki_pid"] * ca.sqrt(g["kd_pid"] / g["ki_pid"]))
 
 
-def _smc(g: Gains, state: Gains, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
+def _smc(g: Signals, state: Signals, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
     """Classical SMC: ``s = e' + lambda e``, ``U = -lambda e' - rho sat(s / Phi)``."""
     s = e_dot + g["lambda"] * e
     return LawTerms(s, -g["lambda"] * e_dot - _switching(s, g["rho"], g["phi"]), k_aw=None)
 
 
-def _sta(g: Gains, state: Gains, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
+def _sta(g: Signals, state: Signals, e: casadi.SX, e_dot: casadi.SX) -> LawTerms:
     """Super-twisting (Levant 1993) on eq. (49)'s ``s``.
 
     ``U = -K_p e - K_d e' - k_1 |s|^(1/2) sgn(s) + v`` and ``v' = -k_2 sgn(s)``, by
@@ -167,7 +168,7 @@ BUILDERS: dict[str, Builder] = {
     SMC.name: _smc,
     STA.name: _sta,
 }
-"""One builder per controller of the registry (checked by ``tests/omni_toolbox/test_laws.py``)."""
+"""One builder per controller of the registry (``tests/omni_toolbox/test_controllers.py``)."""
 
 
 def law_expressions(
@@ -203,7 +204,7 @@ def law_expressions(
 
 def _next_state(
     kind: LawKind,
-    state: Gains,
+    state: Signals,
     terms: LawTerms,
     e: casadi.SX,
     clipped: casadi.SX | None,
