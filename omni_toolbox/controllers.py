@@ -65,6 +65,7 @@ __all__ = [
 ControllerName = Literal["ismc", "pid", "smc", "sta"]
 """The name of a controller: a key of :data:`CONTROLLERS`."""
 
+_PAPER: Final = "Kao, Chiou and Ho, ASCC 2011"
 _INT_E: Final = ("int_e", tuple(f"int_e_{a}" for a in AXES))
 _S0: Final = ("s0", tuple(f"s0_{a}" for a in AXES))
 _V: Final = ("v", tuple(f"v_{a}" for a in AXES))
@@ -82,6 +83,8 @@ class ControllerInfo:
         Its name in figures and tables.
     title : str
         One line for generated files: the law and its equations.
+    reference : str
+        Where the law comes from.
     line_style : str
         Matplotlib line style of its curves.
     state : tuple of (field, element names)
@@ -90,6 +93,8 @@ class ControllerInfo:
         The per-axis gains of the law parameters ``p`` it reads; it ignores the rest.
     s_meaning : str
         What its ``s`` output is, with units.
+    gain_rule : str
+        How gains the law derives from those it reads follow from them ("" if none).
     reset : str
         What a reset establishes.
     sliding, exportable, fixed_point, certifiable : bool
@@ -99,10 +104,12 @@ class ControllerInfo:
     name: ControllerName
     label: str
     title: str
+    reference: str
     line_style: str
     state: tuple[tuple[str, tuple[str, ...]], ...]
     gains: tuple[str, ...]
     s_meaning: str
+    gain_rule: str
     reset: str
     sliding: bool
     exportable: bool
@@ -129,10 +136,12 @@ ISMC: Final = ControllerInfo(
     name="ismc",
     label="ISMC",
     title="integral sliding mode control, eqs. (35), (47)-(52)",
+    reference=_PAPER,
     line_style="-",
     state=(_INT_E, _S0),
     gains=("kp", "kd", "rho", "phi"),
     s_meaning="the integral sliding variable of eq. (49), m/s, m/s, rad/s",
+    gain_rule="",
     reset="s = 0 (eq. (22))",
     sliding=True,
     exportable=True,
@@ -143,10 +152,12 @@ PID: Final = ControllerInfo(
     name="pid",
     label="PID",
     title="PID with exact linearisation, eqs. (35)-(37)",
+    reference=_PAPER,
     line_style="--",
     state=(_INT_E,),
     gains=("kp_pid", "ki_pid", "kd_pid"),
     s_meaning="the integral of the error, int e (eq. (36)), m s, m s, rad s",
+    gain_rule="",
     reset="int e = 0",
     sliding=False,
     exportable=True,
@@ -157,10 +168,12 @@ SMC: Final = ControllerInfo(
     name="smc",
     label="SMC",
     title="classical sliding mode control, s = e' + lambda e, with eq. (35)",
+    reference="V. I. Utkin, Sliding Modes in Control and Optimization, Springer, 1992",
     line_style="-.",
     state=(),
     gains=("rho", "phi", "lambda"),
     s_meaning="the sliding variable e' + lambda e, m/s, m/s, rad/s",
+    gain_rule="lambda = sqrt(kp) unless given (omni_toolbox.laws.smc_lambda_default)",
     reset="nothing (no state; s(0) = e'(0) + lambda e(0) is reached)",
     sliding=True,
     exportable=False,
@@ -170,11 +183,16 @@ SMC: Final = ControllerInfo(
 STA: Final = ControllerInfo(
     name="sta",
     label="STA",
-    title="super-twisting sliding mode (Levant) on the sliding variable of eq. (49), with eq. (35)",
+    title="super-twisting sliding mode on the sliding variable of eq. (49), with eq. (35)",
+    reference="A. Levant, Int. J. Control 58(6), 1993, on the surface of " + _PAPER,
     line_style=":",
     state=(_INT_E, _S0, _V),
     gains=("kp", "kd", "rho"),
     s_meaning="the integral sliding variable of eq. (49), m/s, m/s, rad/s",
+    gain_rule=(
+        "k1 = 1.5 sqrt(L), k2 = 1.1 L with L = rho sqrt(kp), per axis (Levant's rule,"
+        " omni_toolbox.laws.levant_gains)"
+    ),
     reset="s = 0 (eq. (22)), v = 0",
     sliding=True,
     exportable=True,

@@ -60,6 +60,8 @@ def _numbers(spec: ApiSpec) -> list[str]:
     ]
     for name, values in _gain_values(spec):
         lines.append(f"  {name:<7} = [{values}]")
+    if spec.info.gain_rule:
+        lines.append(f"  and {spec.info.gain_rule}")
     if spec.gains.robot is not None and spec.gains.robot != spec.robot:
         lines += ["", "NOTE: the gains record names a different design robot than the one below."]
     if spec.gains.certified is False:

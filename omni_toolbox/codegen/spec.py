@@ -168,7 +168,7 @@ def provenance(spec: ApiSpec, filename: str) -> list[str]:
         "from the CasADi SX law of omni_toolbox.laws, the definition the Python",
         "controllers and simulator evaluate. Inputs:",
         f"  controller : {spec.kind} ({LAW_TITLE[spec.kind]})",
-        "               of Kao, Chiou and Ho, ASCC 2011",
+        f"               of {spec.info.reference}",
         f"  gains      : {spec.gains_source}",
         f"  robot      : {spec.robot_source}",
         f"  real type  : {spec.real}",
