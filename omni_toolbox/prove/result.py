@@ -57,6 +57,8 @@ class ProofResult:
     wp_goals: tuple[int, int] | None = None
     """``(proven, total)`` of WP's goals: the contracts Eva used instead of a body (the
     float exports' clips), proven on the body; ``None`` where WP did not run."""
+    wp_functions: tuple[str, ...] = ()
+    """The functions whose contracts Eva used instead of their bodies and WP proved."""
 
     @property
     def alarm_count(self) -> int:
@@ -107,6 +109,11 @@ class ProofResult:
             kinds = ", ".join(f"{kind} {count}" for kind, count in f.alarms) or "none"
             valid = f"{f.proven}/{f.total} properties valid; " if f.total else ""
             lines.append(f"  {names[f.function]:<{width}}  {valid}alarms: {kinds}")
+        if self.wp_goals is not None:
+            lines.append(
+                f"  WP on the bodies of {', '.join(self.wp_functions)} (Eva used their"
+                f" contracts): {self.wp_goals[0]}/{self.wp_goals[1]} goals proven"
+            )
         lines += [f"  alarm {a.format()}" for a in self.alarms]
         lines.append(self.verdict())
         return "\n".join(lines)
@@ -134,6 +141,7 @@ class ProofResult:
                 }
                 for a in self.alarms
             ],
+            "wp_functions": list(self.wp_functions),
             "wp_goals": (
                 None
                 if self.wp_goals is None

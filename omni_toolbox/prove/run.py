@@ -230,6 +230,7 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
         missing=missing,
         seconds=seconds,
         wp_goals=_wp_goals(output) if wp else None,
+        wp_functions=info.contracted,
     )
 
 

@@ -233,6 +233,8 @@ def test_float_and_double_exports_are_proven_free_of_alarms(float_export: Path) 
     for clip in ("casadi_fmax", "casadi_fmin"):
         assert functions[clip].proven == functions[clip].total >= 4, proof.format()
     assert proof.wp_goals is not None and proof.wp_goals[0] == proof.wp_goals[1] > 0
+    assert proof.wp_functions == ("casadi_fmax", "casadi_fmin")
+    assert "WP on the bodies of casadi_fmax, casadi_fmin" in proof.format()
     assert "-warn-special-float none" in proof.settings and "-wp-prover z3" in proof.settings
     assert proof.verdict().startswith(f"proof of {api} ({proof.real}): PROVEN: 0 alarms")
     assert proof.to_dict()["wp_goals"] == {"proven": proof.wp_goals[0], "total": proof.wp_goals[1]}
