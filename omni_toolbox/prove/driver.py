@@ -27,7 +27,7 @@ from pathlib import Path
 
 from omni_toolbox.exceptions import InputFileError
 
-__all__ = ["ExportInfo", "describe", "driver_text"]
+__all__ = ["ExportInfo", "describe", "driver_text", "fill_text"]
 
 _REAL_TYPES = ("int32_t", "float", "double")
 
@@ -167,7 +167,8 @@ def _voltage_limit(header: Path, text: str, macro: str, real: str, parameters: i
     return found.group(1)
 
 
-def _fill(real: str) -> str:
+def fill_text(real: str) -> str:
+    """``fc_any``: the driver helper that gives ``v[0 .. n-1]`` any bit pattern."""
     what = "every int32_t" if real == "int32_t" else "every finite value, +-0, +-Inf and NaN"
     return (
         f"/* v[0 .. n-1]: any bit pattern ({what}). */\n"
@@ -222,7 +223,7 @@ def driver_text(info: ExportInfo) -> str:
         "/* Frama-C driver written by omni_toolbox.prove: the header's contract. */\n"
         f'#include "{info.header.name}"\n'
         '#include "__fc_builtin.h"\n\n'
-        + _fill(real)
+        + fill_text(real)
         + (
             "\nint fc_ready;  /* st.ready after the last call (Eva partitions on it) */\n"
             if info.parameters

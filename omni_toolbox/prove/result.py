@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Alarm", "FunctionProof", "ProofResult"]
+__all__ = ["Alarm", "FunctionProof", "ProofResult", "StateClaim"]
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,30 @@ class FunctionProof:
 
 
 @dataclass(frozen=True)
+class StateClaim:
+    """What one exported function writes of the state on a refused call
+    (:mod:`omni_toolbox.prove.unchanged`), and whether Eva proved it."""
+
+    function: str
+    claim: str
+    status: str
+    """Frama-C's status of the driver's assertion: ``Valid`` (proven), ``Dead`` (the
+    function never returns that status: proven, vacuously), or anything else (not
+    proven)."""
+
+    @property
+    def proven(self) -> bool:
+        """The assertion is valid, or the status it is about is never returned."""
+        return self.status in {"Valid", "Valid under hyp.", "Valid but dead", "Dead"}
+
+    def verdict(self) -> str:
+        """``proven``, ``proven (never returned)`` or ``NOT proven (<status>)``."""
+        if not self.proven:
+            return f"NOT proven ({self.status or 'no status'})"
+        return "proven" if "Dead" not in self.status else "proven (never returned)"
+
+
+@dataclass(frozen=True)
 class ProofResult:
     """What :func:`omni_toolbox.prove.prove_export` found for one export."""
 
@@ -59,6 +83,14 @@ class ProofResult:
     float exports' clips), proven on the body; ``None`` where WP did not run."""
     wp_functions: tuple[str, ...] = ()
     """The functions whose contracts Eva used instead of their bodies and WP proved."""
+    state_claims: tuple[StateClaim, ...] = ()
+    """Per exported function, what a refused call writes of the state (the second and
+    third Eva runs, :mod:`omni_toolbox.prove.unchanged`)."""
+    state_settings: str = ""
+    """Their Frama-C settings, as run."""
+    state_writes: tuple[str, ...] = ()
+    """Writes to the state that are not a ``st->field = ...;`` statement (run 1's
+    alarms): any makes every state claim unproven."""
 
     @property
     def alarm_count(self) -> int:
@@ -69,7 +101,12 @@ class ProofResult:
     def passed(self) -> bool:
         """0 alarms, every exported function reached and every WP goal proven."""
         wp_done = self.wp_goals is None or self.wp_goals[0] == self.wp_goals[1]
-        return not self.alarms and not self.missing and wp_done
+        return not self.alarms and not self.missing and wp_done and self.state_proven
+
+    @property
+    def state_proven(self) -> bool:
+        """Every state claim proven (and there are some)."""
+        return bool(self.state_claims) and all(c.proven for c in self.state_claims)
 
     def verdict(self) -> str:
         """The one verdict line."""
@@ -79,6 +116,8 @@ class ProofResult:
         wp = ""
         if self.wp_goals is not None:
             wp = f", WP {self.wp_goals[0]}/{self.wp_goals[1]} goals"
+        held = sum(c.proven for c in self.state_claims)
+        wp += f", state on refusal {held}/{len(self.state_claims)} claims"
         if self.passed:
             return (
                 head
@@ -92,6 +131,8 @@ class ProofResult:
             reasons.append(f"WP {self.wp_goals[0]}/{self.wp_goals[1]} goals")
         if self.missing:
             reasons.append(f"not reached: {', '.join(self.missing)}")
+        if not self.state_proven:
+            reasons.append(f"state on refusal {held}/{len(self.state_claims)} claims")
         return head + "NOT PROVEN: " + "; ".join(reasons) + f" ({self.seconds:.0f} s)"
 
     def format(self) -> str:
@@ -115,6 +156,14 @@ class ProofResult:
                 f" contracts): {self.wp_goals[0]}/{self.wp_goals[1]} goals proven"
             )
         lines += [f"  alarm {a.format()}" for a in self.alarms]
+        lines.append(
+            "State on a refused call (two more Eva runs, one call from any state; proved"
+            " under the absence of run-time errors established by the first run):"
+        )
+        lines.append(f"  Frama-C: {self.state_settings}")
+        width = max((len(c.function) for c in self.state_claims), default=8)
+        lines += [f"  {c.function:<{width}}  {c.claim}: {c.verdict()}" for c in self.state_claims]
+        lines += [f"  write to the state not made by st->...: {w}" for w in self.state_writes]
         lines.append(self.verdict())
         return "\n".join(lines)
 
@@ -149,4 +198,19 @@ class ProofResult:
             ),
             "reached": list(self.reached),
             "missing": list(self.missing),
+            "state_on_refusal": {
+                "proven": self.state_proven,
+                "settings": self.state_settings,
+                "basis": "proved under the absence of run-time errors established by the first run",
+                "claims": [
+                    {
+                        "function": c.function,
+                        "claim": c.claim,
+                        "proven": c.proven,
+                        "status": c.status,
+                    }
+                    for c in self.state_claims
+                ],
+                "unmarked_writes": list(self.state_writes),
+            },
         }

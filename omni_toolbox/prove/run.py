@@ -13,12 +13,14 @@ from collections import Counter
 from pathlib import Path
 
 from omni_toolbox.exceptions import ToolchainError
+from omni_toolbox.prove import unchanged
 from omni_toolbox.prove.driver import ExportInfo, describe, driver_text
-from omni_toolbox.prove.result import Alarm, FunctionProof, ProofResult
+from omni_toolbox.prove.result import Alarm, FunctionProof, ProofResult, StateClaim
 
 __all__ = [
     "DEBIAN_PACKAGE",
     "EVA_SETTINGS",
+    "STATE_SETTINGS",
     "WP_PACKAGES",
     "WP_SETTINGS",
     "prove_export",
@@ -63,6 +65,11 @@ an alarm too (C99 leaves its result to the implementation; the fixed-point produ
 overflow, invalid memory access, division by zero, invalid shifts, uninitialised reads,
 float-to-int conversions out of range and (fixed point) every assertion of the driver
 are alarms (Frama-C's defaults)."""
+
+STATE_SETTINGS = ("-eva-split-return", "full", "-eva-partition-value", "fc_wrote")
+"""The settings of the two runs on the state (:mod:`omni_toolbox.prove.unchanged`):
+each status a call returns, and each value of the ghost ``fc_wrote`` (the fields the call
+wrote), kept apart up to the driver's assertions."""
 
 TIMEOUT_SECONDS = 600.0
 
@@ -203,6 +210,8 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
         ]
         output = _run(command, work, env)
         rows = _read_report(report, info, driver)
+        state_settings = (*STATE_SETTINGS, *_special_float(info), *_use_spec(info))
+        claims, writes = _state_on_refusal(info, executable, work, state_settings)
     seconds = time.monotonic() - start
     exported = [info.api + "_reset", info.api + "_step"]
     if info.parameters:
@@ -231,7 +240,70 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
         seconds=seconds,
         wp_goals=_wp_goals(output) if wp else None,
         wp_functions=info.contracted,
+        state_claims=claims,
+        state_settings="frama-c -eva " + " ".join(state_settings),
+        state_writes=writes,
     )
+
+
+def _state_on_refusal(
+    info: ExportInfo, executable: str, work: Path, settings: tuple[str, ...]
+) -> tuple[tuple[StateClaim, ...], tuple[str, ...]]:
+    """The two runs of :mod:`omni_toolbox.prove.unchanged`: the claims with their status,
+    and the writes to the state no ``st->`` statement makes (run 1's alarms)."""
+    text = info.source.read_text(encoding="utf-8")
+    unit = work / info.source.name  # the copies keep the source's name and lines
+
+    def eva(code: str, name: str) -> list[dict[str, str]]:
+        unit.write_text(code, encoding="utf-8")
+        report = work / f"{name}.csv"
+        _run(
+            [
+                executable,
+                "-machdep",
+                "x86_64",
+                f"-cpp-extra-args=-I{info.directory.resolve()}",
+                str(unit),
+                "-main",
+                "main",
+                "-eva",
+                *settings,
+                "-eva-msg-key=-summary",
+                "-then",
+                "-report-csv",
+                str(report),
+            ],
+            work,
+        )
+        with report.open(encoding="utf-8", newline="") as stream:
+            rows = list(csv.DictReader(stream, delimiter="\t"))
+        return [row for row in rows if row.get("file") == unit.name]
+
+    ghost = "/*@ ghost int fc_wrote; */ "
+    sites = ghost + unchanged.without_writes(text) + unchanged.sites_driver_text(info)
+    writes = unchanged.write_alarms(eva(sites, "writes"))
+    fields = unchanged.instrument(text, unchanged.field_bits(info))
+    fields += unchanged.flag_driver_text(info)
+    # The report names an assertion by its predicate, not its name: find it by its line.
+    lines = {
+        name: number
+        for number, line in enumerate(fields.splitlines(), start=1)
+        for name in re.findall(r"assert (\w+):", line)
+    }
+    status = {
+        int(row.get("line") or 0): row.get("status", "")
+        for row in eva(fields, "fields")
+        if row.get("property kind") == "user assertion"
+    }
+    claims = tuple(
+        StateClaim(
+            c.function,
+            c.text,
+            "unmarked writes" if writes else status.get(lines.get(c.name, 0), ""),
+        )
+        for c in unchanged.claims(info)
+    )
+    return claims, writes
 
 
 def _wp(info: ExportInfo) -> tuple[str, ...]:
