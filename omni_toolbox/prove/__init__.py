@@ -19,7 +19,7 @@ by :func:`require_wp`).
 from __future__ import annotations
 
 from omni_toolbox.prove.driver import ExportInfo, describe, driver_text
-from omni_toolbox.prove.result import Alarm, FunctionProof, ProofResult
+from omni_toolbox.prove.result import Alarm, FunctionProof, ProofResult, StateClaim
 from omni_toolbox.prove.run import (
     DEBIAN_PACKAGE,
     EVA_SETTINGS,
@@ -39,6 +39,7 @@ __all__ = [
     "ExportInfo",
     "FunctionProof",
     "ProofResult",
+    "StateClaim",
     "describe",
     "driver_text",
     "prove_export",

@@ -15,7 +15,14 @@ from omni_toolbox.codegen.fixed.export import export_fixed
 from omni_toolbox.exceptions import InputFileError, ToolchainError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
-from omni_toolbox.prove import DEBIAN_PACKAGE, WP_PACKAGES, describe, driver_text, prove_export
+from omni_toolbox.prove import (
+    DEBIAN_PACKAGE,
+    WP_PACKAGES,
+    ProofResult,
+    describe,
+    driver_text,
+    prove_export,
+)
 from omni_toolbox.prove import run as prove_run
 
 ROBOT = RobotParams.default()
@@ -100,6 +107,31 @@ def test_fixed_baked_export_is_proven_free_of_alarms(fixed_export: Path) -> None
     assert "-eva-precision 1" in proof.settings
     assert proof.verdict().startswith(f"proof of {api} (fixed): PROVEN: 0 alarms")
     assert proof.to_dict()["passed"] is True
+    _assert_state_claims_proven(proof, expected, vector)
+
+
+def _assert_state_claims_proven(proof: ProofResult, exported: set[str], vector: bool) -> None:
+    """Every exported function's claims on the state of a refused call proven."""
+    assert proof.state_proven and proof.state_writes == (), proof.format()
+    claims = {(c.function, c.claim.split(":")[0]) for c in proof.state_claims}
+    api = proof.api
+    expected = {(f"{api}_step", "nonzero status")}
+    if vector:
+        expected |= {
+            (f"{api}_set_parameters", "nonzero status"),
+            (f"{api}_reset", "ERR_PARAMETER"),
+            (f"{api}_reset", "ERR_INPUT/ERR_NUMERIC"),
+        }
+    else:
+        expected.add((f"{api}_reset", "nonzero status"))
+    assert claims == expected and {c.function for c in proof.state_claims} == exported
+    assert all(c.status in {"Valid", "Dead"} for c in proof.state_claims)
+    text = proof.format()
+    assert "proved under the absence of run-time errors established by the first run" in text
+    assert f"{api}_step  " in text and "no element of the state written: proven" in text
+    state = proof.to_dict()["state_on_refusal"]
+    assert isinstance(state, dict) and state["proven"] is True
+    assert [c["function"] for c in state["claims"]] == [c.function for c in proof.state_claims]
 
 
 BREAKS = {
@@ -238,6 +270,7 @@ def test_float_and_double_exports_are_proven_free_of_alarms(float_export: Path) 
     assert "-warn-special-float none" in proof.settings and "-wp-prover z3" in proof.settings
     assert proof.verdict().startswith(f"proof of {api} ({proof.real}): PROVEN: 0 alarms")
     assert proof.to_dict()["wp_goals"] == {"proven": proof.wp_goals[0], "total": proof.wp_goals[1]}
+    _assert_state_claims_proven(proof, expected, vector)
 
 
 FLOAT_BREAKS = {
@@ -296,3 +329,63 @@ def test_a_broken_float_generator_makes_the_proof_report_an_alarm(
         assert ("casadi_fmax", "postcondition") in kinds, proof.format()
     else:
         assert expected in kinds, proof.format()
+
+
+# ---- the state on a refused call (the two runs of omni_toolbox.prove.unchanged) ----
+
+STATE_BREAKS = {
+    # the step writes the integral before it refuses an input: marked, the claim fails
+    "state written before refusing": (
+        "    return OMNI_ISMC_ERR_INPUT;\n  }\n  const int32_t n11",
+        "    st->acc[0] = 0;\n    return OMNI_ISMC_ERR_INPUT;\n  }\n  const int32_t n11",
+    ),
+    # the same write through another pointer (no st-> statement): the read-only run's
+    # alarm, and no claim
+    "state written through an alias": (
+        "    return OMNI_ISMC_ERR_INPUT;\n  }\n  const int32_t n11",
+        "    { int64_t *a = st->acc; a[0] = 0; }\n    return OMNI_ISMC_ERR_INPUT;\n  }\n"
+        "  const int32_t n11",
+    ),
+}
+
+
+def _state_on_refusal(directory: Path, work: Path) -> ProofResult:
+    """Only the two runs on the state (the first run's alarms are not these tests'
+    subject), as prove_export runs them."""
+    info = describe(directory)
+    settings = prove_run.STATE_SETTINGS
+    work.mkdir()
+    claims, writes = prove_run._state_on_refusal(info, prove_run.require_frama_c(), work, settings)
+    return ProofResult(
+        info.api, "fixed", (), (), "", ("-",), (), 0.0, state_claims=claims, state_writes=writes
+    )
+
+
+@pytest.mark.slow
+@needs_frama_c
+@pytest.mark.parametrize("name", sorted(STATE_BREAKS))
+def test_a_write_to_the_state_before_a_refusal_is_not_proven(name: str, tmp_path: Path) -> None:
+    directory = tmp_path / "export"
+    result = export_fixed(ROBOT, GAINS, directory, kind="ismc", parameters="vector")
+    control = _state_on_refusal(directory, tmp_path / "control")
+    assert control.state_proven, control.format()  # unbroken: every claim proven
+    pattern, replacement = STATE_BREAKS[name]
+    text = result.source.read_text()
+    assert text.count(pattern) == 1, f"the export no longer has the text {name!r} breaks"
+    result.source.write_text(text.replace(pattern, replacement))
+    proof = _state_on_refusal(directory, tmp_path / "broken")
+    claims = {
+        c.claim.split(":")[0] if c.function.endswith("_reset") else c.function: c
+        for c in proof.state_claims
+    }
+    assert not proof.state_proven and not proof.passed
+    assert not claims["omni_ismc_step"].proven, proof.format()
+    assert "NOT proven" in proof.format()
+    if name == "state written through an alias":
+        # the write Eva found on the read-only state, which no st-> statement makes
+        assert len(proof.state_writes) == 1 and "\\valid(" in proof.state_writes[0]
+        assert not any(c.proven for c in proof.state_claims)
+    else:
+        assert proof.state_writes == ()
+        # the other functions' claims still hold
+        assert claims["omni_ismc_set_parameters"].proven and claims["ERR_PARAMETER"].proven
