@@ -14,6 +14,14 @@ Eva uses them instead of the bodies (its float comparisons never remove NaN, so 
 body it would find a clipped voltage possibly NaN), and the same run has WP prove them
 on the bodies with Z3 (:data:`WP_SETTINGS`; Debian packages :data:`WP_PACKAGES`, checked
 by :func:`require_wp`).
+
+On a refused call the state is unchanged: two more Eva runs
+(:mod:`omni_toolbox.prove.unchanged`) prove per exported function that a nonzero status
+writes no element of the state (``reset`` of a ``--parameters vector`` export: only
+``ready``, to 0, on ``ERR_PARAMETER``; on ``ERR_INPUT``/``ERR_NUMERIC`` not the
+controller's own state, while ``p``, ``q`` and ``ready`` are rewritten by its
+``set_parameters(st, st->p)``), under the absence of run-time errors the first run
+establishes (:attr:`ProofResult.state_claims`).
 """
 
 from __future__ import annotations
@@ -23,6 +31,7 @@ from omni_toolbox.prove.result import Alarm, FunctionProof, ProofResult, StateCl
 from omni_toolbox.prove.run import (
     DEBIAN_PACKAGE,
     EVA_SETTINGS,
+    STATE_SETTINGS,
     WP_PACKAGES,
     WP_SETTINGS,
     prove_export,
@@ -33,6 +42,7 @@ from omni_toolbox.prove.run import (
 __all__ = [
     "DEBIAN_PACKAGE",
     "EVA_SETTINGS",
+    "STATE_SETTINGS",
     "WP_PACKAGES",
     "WP_SETTINGS",
     "Alarm",

@@ -153,6 +153,12 @@ _VALID = {"Valid", "Valid under hyp.", "Valid but dead"}
 def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
     """Frama-C Eva on the export in ``directory`` driven by its header's contract.
 
+    The first run proves the absence of run-time errors and the status contract over
+    every call sequence; two more runs of one call each (:mod:`omni_toolbox.prove.
+    unchanged`, :data:`STATE_SETTINGS`) prove per exported function what a refused call
+    writes of the state (``ProofResult.state_claims``), under the absence of run-time
+    errors the first run establishes.
+
     Parameters
     ----------
     directory
@@ -210,7 +216,7 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
         ]
         output = _run(command, work, env)
         rows = _read_report(report, info, driver)
-        state_settings = (*STATE_SETTINGS, *_special_float(info), *_use_spec(info))
+        state_settings = _state_settings(info)
         claims, writes = _state_on_refusal(info, executable, work, state_settings)
     seconds = time.monotonic() - start
     exported = [info.api + "_reset", info.api + "_step"]
@@ -244,6 +250,13 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
         state_settings="frama-c -eva " + " ".join(state_settings),
         state_writes=writes,
     )
+
+
+def _state_settings(info: ExportInfo) -> tuple[str, ...]:
+    """The state runs' settings: :data:`STATE_SETTINGS` and, as in the first run, no
+    alarm on non-finite floats and the clips' contracts (which the first run's WP
+    proves)."""
+    return (*STATE_SETTINGS, *_special_float(info), *_use_spec(info))
 
 
 def _state_on_refusal(

@@ -334,6 +334,11 @@ def test_a_broken_float_generator_makes_the_proof_report_an_alarm(
 # ---- the state on a refused call (the two runs of omni_toolbox.prove.unchanged) ----
 
 STATE_BREAKS = {
+    # float: the step advances the integral before it refuses a heading out of range
+    "float state written before refusing": (
+        "    return OMNI_ISMC_ERR_INPUT;\n  }\n  casadi_f0(",
+        "    st->x[0] = 0;\n    return OMNI_ISMC_ERR_INPUT;\n  }\n  casadi_f0(",
+    ),
     # the step writes the integral before it refuses an input: marked, the claim fails
     "state written before refusing": (
         "    return OMNI_ISMC_ERR_INPUT;\n  }\n  const int32_t n11",
@@ -353,11 +358,11 @@ def _state_on_refusal(directory: Path, work: Path) -> ProofResult:
     """Only the two runs on the state (the first run's alarms are not these tests'
     subject), as prove_export runs them."""
     info = describe(directory)
-    settings = prove_run.STATE_SETTINGS
+    settings = prove_run._state_settings(info)
     work.mkdir()
     claims, writes = prove_run._state_on_refusal(info, prove_run.require_frama_c(), work, settings)
     return ProofResult(
-        info.api, "fixed", (), (), "", ("-",), (), 0.0, state_claims=claims, state_writes=writes
+        info.api, info.real, (), (), "", ("-",), (), 0.0, state_claims=claims, state_writes=writes
     )
 
 
@@ -366,7 +371,12 @@ def _state_on_refusal(directory: Path, work: Path) -> ProofResult:
 @pytest.mark.parametrize("name", sorted(STATE_BREAKS))
 def test_a_write_to_the_state_before_a_refusal_is_not_proven(name: str, tmp_path: Path) -> None:
     directory = tmp_path / "export"
-    result = export_fixed(ROBOT, GAINS, directory, kind="ismc", parameters="vector")
+    if name.startswith("float"):
+        result = export_controller(
+            ROBOT, GAINS, directory, kind="ismc", real="float", parametric=True
+        )
+    else:
+        result = export_fixed(ROBOT, GAINS, directory, kind="ismc", parameters="vector")
     control = _state_on_refusal(directory, tmp_path / "control")
     assert control.state_proven, control.format()  # unbroken: every claim proven
     pattern, replacement = STATE_BREAKS[name]
