@@ -30,10 +30,10 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.harness import Row
-from omni_toolbox.codegen.fixed import trig
+from omni_toolbox.codegen.fixed.checks.harness import compile_fixed
+from omni_toolbox.codegen.fixed.checks.inputs import layer_inputs, operating_inputs, parameter_rows
 from omni_toolbox.codegen.fixed.export import export_fixed
-from omni_toolbox.codegen.fixed.harness import compile_fixed
-from omni_toolbox.codegen.fixed.inputs import layer_inputs, operating_inputs, parameter_rows
+from omni_toolbox.codegen.fixed.lowering import trig
 from omni_toolbox.exceptions import ToolchainError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams

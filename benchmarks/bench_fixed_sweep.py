@@ -36,10 +36,10 @@ import numpy as np
 
 from benchmarks.harness import Row
 from omni_toolbox import laws
+from omni_toolbox.codegen.fixed.checks.harness import compile_fixed
+from omni_toolbox.codegen.fixed.checks.verify import FIXED_LIMITS, layer_inputs, operating_inputs
 from omni_toolbox.codegen.fixed.export import export_fixed
-from omni_toolbox.codegen.fixed.harness import compile_fixed
-from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.codegen.fixed.verify import FIXED_LIMITS, layer_inputs, operating_inputs
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
 from omni_toolbox.exceptions import FixedPointError, ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.laws import LawKind

@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox.codegen.fixed.law import FixedLaw
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
 from omni_toolbox.firmware.emulator import instructions, profile, run_image
 from omni_toolbox.firmware.harness import copy_sources, write_linker_script
 from omni_toolbox.firmware.targets import get_target
@@ -249,7 +249,7 @@ def fixed_pil_rows(result: FixedExportResult, targets: tuple[str, ...]) -> list[
     random ones, flash, and the circle scenario in closed loop with the plant on the
     target (:mod:`.fixed_pil_loop`), within :data:`FIXED_PIL_LIMITS` of the host loop.
     """
-    from omni_toolbox.codegen.fixed.verify import layer_inputs, operating_inputs
+    from omni_toolbox.codegen.fixed.checks.verify import layer_inputs, operating_inputs
     from omni_toolbox.firmware.fixed_pil_loop import closed_loop_pil
 
     law = result.law

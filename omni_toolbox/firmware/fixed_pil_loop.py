@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox.codegen.fixed.law import FixedLaw
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
 from omni_toolbox.firmware.emulator import run_image
 from omni_toolbox.firmware.harness import copy_sources, write_linker_script
 from omni_toolbox.firmware.targets import get_target

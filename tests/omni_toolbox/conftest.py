@@ -6,8 +6,8 @@ from typing import Literal
 
 import pytest
 
+from omni_toolbox.codegen.fixed.checks.harness import compile_fixed
 from omni_toolbox.codegen.fixed.export import export_fixed
-from omni_toolbox.codegen.fixed.harness import compile_fixed
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 

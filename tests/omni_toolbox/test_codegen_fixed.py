@@ -12,16 +12,17 @@ import numpy as np
 import pytest
 
 from omni_toolbox import laws
-from omni_toolbox.codegen.fixed import DEFAULT_RANGE, OperatingRange, fixed_law, trig
-from omni_toolbox.codegen.fixed.export import export_fixed
-from omni_toolbox.codegen.fixed.harness import compile_fixed
-from omni_toolbox.codegen.fixed.model import Events
-from omni_toolbox.codegen.fixed.verify import (
+from omni_toolbox.codegen.fixed import DEFAULT_RANGE, OperatingRange, fixed_law
+from omni_toolbox.codegen.fixed.checks.harness import compile_fixed
+from omni_toolbox.codegen.fixed.checks.verify import (
     FLOAT_SYMBOL,
     FLOAT_WORD,
     operating_inputs,
     verify_fixed,
 )
+from omni_toolbox.codegen.fixed.export import export_fixed
+from omni_toolbox.codegen.fixed.lowering import trig
+from omni_toolbox.codegen.fixed.lowering.model import Events
 from omni_toolbox.exceptions import FixedPointError, ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
@@ -122,8 +123,12 @@ def test_fx_mul_from_halves_is_the_rounded_product(tmp_path: Path) -> None:
     """Both ``fx_mul`` of a Cortex-M0 (the middle term in two words, and ``fx_mul31`` in
     one) against Python's exact integers, under UBSan, at every shift they are used for and
     at the ends of the largest operand ranges proven for each."""
-    from omni_toolbox.codegen.fixed.helpers import mul_call, mul_helpers
-    from omni_toolbox.codegen.fixed.products import HALVES_SHIFTS, halves_fit, halves_variant
+    from omni_toolbox.codegen.fixed.c_text.helpers import mul_call, mul_helpers
+    from omni_toolbox.codegen.fixed.lowering.products import (
+        HALVES_SHIFTS,
+        halves_fit,
+        halves_variant,
+    )
 
     shifts = range(HALVES_SHIFTS[0], HALVES_SHIFTS[1] + 1)
     variants = [(k, variant) for k in shifts for variant in (1, 2)]
@@ -184,7 +189,7 @@ def test_run_time_clamps_compare_in_32_bits_as_the_model_aligns(
     """vmin/vmax of two run-time values: the C compares in int32 (the coarser operand with
     the finer floored); the model aligns both exactly in int64. Same choice, either order,
     at and around every tie."""
-    from omni_toolbox.codegen.fixed.emit import _picks_first
+    from omni_toolbox.codegen.fixed.lowering.ops import picks_first as _picks_first
 
     fa, fb = fracs
     vmin, vmax = (_picks_first(op, ["a", "b"], [fa, fb]) for op in ("vmin", "vmax"))
@@ -448,7 +453,7 @@ def test_four_wheel_robots_verify(tmp_path: Path, angles: tuple[float, ...]) -> 
 def test_precise_lowering_where_the_fast_one_misses_the_budget(tmp_path: Path) -> None:
     import dataclasses
 
-    from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET, measure
+    from omni_toolbox.codegen.fixed.checks.accuracy import VOLTAGE_TARGET, measure
     from omni_toolbox.codegen.fixed.export import FAST_SHARE
 
     # A 12 mm wheel at 60:1: the damping feed-forward cut to 15 bits alone costs ~4 mV (PID).

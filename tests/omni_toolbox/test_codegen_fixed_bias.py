@@ -1,7 +1,7 @@
 """The fixed-point model has no half-bit bias: its mean error per output is a fraction of an LSB.
 
 Every right shift of the fixed-point program rounds half up (``(v + 2^(k-1)) >> k``,
-:func:`omni_toolbox.codegen.fixed.ops.rounding_bias`, defined once). A floor (``v >> k``)
+:func:`omni_toolbox.codegen.fixed.lowering.ops.rounding_bias`, defined once). A floor (``v >> k``)
 would keep every accuracy limit of the exports (its errors are as large, only one-sided) and
 the C would still equal the model bit for bit; what it changes is the **mean** error: -1/2
 LSB per shift instead of the ties' ``+2^-(k+1)``. This test measures the mean of
@@ -12,9 +12,9 @@ own format (the coarser of the output's and of the value it is written from: Q20
 ISMC's voltages, written in Q25), and bounds it by :data:`BIAS_LIMIT`.
 
 ``exact`` is the same lowered program evaluated in real arithmetic
-(:func:`omni_toolbox.codegen.fixed.model.exact`: the same constants, saturations and sin/cos
-table, no rounding), so the difference is the rounding alone; a second test ties that
-oracle to the double CasADi law (:func:`omni_toolbox.laws.law_function`).
+(:func:`omni_toolbox.codegen.fixed.lowering.model.exact`: the same constants, saturations and
+sin/cos table, no rounding), so the difference is the rounding alone; a second test ties
+that oracle to the double CasADi law (:func:`omni_toolbox.laws.law_function`).
 
 Measured (seed 0, 100,000 inputs; LSB; voltages v0, v1, v2 then s0, s1, s2):
 
@@ -45,9 +45,10 @@ import numpy as np
 import pytest
 
 from omni_toolbox import laws
-from omni_toolbox.codegen.fixed import fixed_law, model, operating_range
-from omni_toolbox.codegen.fixed.inputs import operating_inputs
-from omni_toolbox.codegen.fixed.law import FixedLaw
+from omni_toolbox.codegen.fixed import fixed_law, operating_range
+from omni_toolbox.codegen.fixed.checks.inputs import operating_inputs
+from omni_toolbox.codegen.fixed.lowering import model
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 

@@ -3,7 +3,7 @@
 ``omni-toolbox export --real fixed`` of the four default exports (:data:`EXPORTS`: ISMC and
 PID, baked and ``--parameters vector``; the built-in robot, the design gains, the automatic
 lowering) must write the very bytes recorded in :data:`REFERENCE` (SHA-256 per file): a
-change of the lowering, of the operation table (:mod:`omni_toolbox.codegen.fixed.ops`) or
+change of the lowering, of the operation table (:mod:`omni_toolbox.codegen.fixed.lowering.ops`) or
 of the C text shows here, even one the model follows (the C and the model would still agree
 bit for bit).
 

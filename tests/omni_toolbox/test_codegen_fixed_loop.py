@@ -11,9 +11,9 @@ from click.testing import CliRunner
 
 from omni_toolbox.cli import cli
 from omni_toolbox.codegen.fixed import fixed_law, operating_range
+from omni_toolbox.codegen.fixed.checks.montecarlo import campaign_events
+from omni_toolbox.codegen.fixed.checks.verify import operating_inputs
 from omni_toolbox.codegen.fixed.export import export_fixed
-from omni_toolbox.codegen.fixed.montecarlo import campaign_events
-from omni_toolbox.codegen.fixed.verify import operating_inputs
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -26,7 +26,7 @@ TOOLS = all(shutil.which(t) for t in ("arm-none-eabi-gcc", "qemu-system-arm"))
 @pytest.mark.parametrize("parameters", ["baked", "vector"])
 @pytest.mark.parametrize("scenario", ["line", "circle"])
 def test_campaign_has_no_unintended_event(scenario: str, parameters: str) -> None:
-    from omni_toolbox.codegen.fixed.parameters import parameter_box
+    from omni_toolbox.codegen.fixed.lowering.parameters import parameter_box
 
     box = parameter_box("ismc", ROBOT, GAINS) if parameters == "vector" else None
     law = fixed_law("ismc", ROBOT, GAINS, operating_range(GAINS), parameters=box)
@@ -60,7 +60,7 @@ def test_pil_agrees_bit_for_bit(tmp_path: Path, target: str) -> None:
 @pytest.mark.skipif(not TOOLS, reason="needs gcc-arm-none-eabi and qemu-system-arm")
 @pytest.mark.parametrize("kind", ["ismc", "pid"])
 def test_cortex_m0_budget(tmp_path: Path, kind: str) -> None:
-    from omni_toolbox.codegen.fixed.verify import layer_inputs
+    from omni_toolbox.codegen.fixed.checks.verify import layer_inputs
     from omni_toolbox.firmware import run_fixed_pil
 
     result = export_fixed(ROBOT, GAINS, tmp_path, kind=kind)
@@ -104,7 +104,7 @@ def test_cli_export_fixed_vector(tmp_path: Path) -> None:
 def test_cli_warns_when_the_measured_error_is_above_target(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from omni_toolbox.codegen.fixed import accuracy
+    from omni_toolbox.codegen.fixed.checks import accuracy
 
     monkeypatch.setattr(accuracy, "VOLTAGE_TARGET", 1e-9)
     result = CliRunner().invoke(cli, ["export", "--real", "fixed", "--out", str(tmp_path)])

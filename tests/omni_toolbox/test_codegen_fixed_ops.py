@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 
 from omni_toolbox.codegen.build import compile_shared
-from omni_toolbox.codegen.fixed import model
-from omni_toolbox.codegen.fixed.emit import program_body
-from omni_toolbox.codegen.fixed.nodes import Node, Program
-from omni_toolbox.codegen.fixed.ops import OPERATIONS
+from omni_toolbox.codegen.fixed.c_text.emit import program_body
+from omni_toolbox.codegen.fixed.lowering import model
+from omni_toolbox.codegen.fixed.lowering.nodes import Node, Program
+from omni_toolbox.codegen.fixed.lowering.ops import OPERATIONS
 
 _DRIVER = """#include <stdint.h>
 

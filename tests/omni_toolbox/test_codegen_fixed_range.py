@@ -33,11 +33,10 @@ import pytest
 
 from omni_toolbox import laws
 from omni_toolbox.codegen.build import compile_executable
-from omni_toolbox.codegen.fixed.accuracy import SEQUENCE_ROWS, SEQUENCE_STEPS, VOLTAGE_TARGET
-from omni_toolbox.codegen.fixed.export import FixedExportResult, export_fixed
-from omni_toolbox.codegen.fixed.harness import CompiledFixed, compile_fixed
-from omni_toolbox.codegen.fixed.inputs import operating_inputs, parameter_rows
-from omni_toolbox.codegen.fixed.limits import (
+from omni_toolbox.codegen.fixed.checks.accuracy import SEQUENCE_ROWS, SEQUENCE_STEPS, VOLTAGE_TARGET
+from omni_toolbox.codegen.fixed.checks.harness import CompiledFixed, compile_fixed
+from omni_toolbox.codegen.fixed.checks.inputs import operating_inputs, parameter_rows
+from omni_toolbox.codegen.fixed.checks.limits import (
     GROSS_SHARE,
     RANGE_OPTIONS,
     SPEED_MARGIN,
@@ -46,7 +45,8 @@ from omni_toolbox.codegen.fixed.limits import (
     check_speeds,
     fastest,
 )
-from omni_toolbox.codegen.fixed.ranges import OperatingRange
+from omni_toolbox.codegen.fixed.export import FixedExportResult, export_fixed
+from omni_toolbox.codegen.fixed.lowering.ranges import OperatingRange
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams

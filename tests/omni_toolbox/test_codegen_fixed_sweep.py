@@ -28,11 +28,11 @@ import numpy as np
 import pytest
 
 from omni_toolbox import laws
+from omni_toolbox.codegen.fixed.checks.harness import compile_fixed
+from omni_toolbox.codegen.fixed.checks.verify import layer_inputs, operating_inputs
 from omni_toolbox.codegen.fixed.export import export_fixed
-from omni_toolbox.codegen.fixed.harness import compile_fixed
-from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.codegen.fixed.model import Events
-from omni_toolbox.codegen.fixed.verify import layer_inputs, operating_inputs
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
+from omni_toolbox.codegen.fixed.lowering.model import Events
 from omni_toolbox.exceptions import FixedPointError, ParameterError
 from omni_toolbox.laws import LawKind
 from tests.omni_toolbox.fixed_sweep import BY_KEY, CASES, KINDS

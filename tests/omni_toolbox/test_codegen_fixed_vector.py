@@ -16,17 +16,17 @@ import numpy as np
 import pytest
 
 from omni_toolbox import laws
-from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET
-from omni_toolbox.codegen.fixed.export import export_fixed
-from omni_toolbox.codegen.fixed.harness import compile_fixed
-from omni_toolbox.codegen.fixed.inputs import (
+from omni_toolbox.codegen.fixed.checks.accuracy import VOLTAGE_TARGET
+from omni_toolbox.codegen.fixed.checks.harness import compile_fixed
+from omni_toolbox.codegen.fixed.checks.inputs import (
     layer_inputs,
     operating_inputs,
     outside_rows,
     parameter_rows,
 )
-from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR, parameter_box
-from omni_toolbox.codegen.fixed.verify import FLOAT_WORD
+from omni_toolbox.codegen.fixed.checks.verify import FLOAT_WORD
+from omni_toolbox.codegen.fixed.export import export_fixed
+from omni_toolbox.codegen.fixed.lowering.parameters import DEFAULT_FACTOR, parameter_box
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
@@ -78,8 +78,8 @@ _THIRD = 2.0 * np.pi / 3.0
 def test_the_coefficient_form_is_the_parametric_law(kind: str, offset: float) -> None:
     import dataclasses
 
-    from omni_toolbox.codegen.fixed.coefficients import coefficient_functions
-    from omni_toolbox.codegen.fixed.parameters import hoisted_functions
+    from omni_toolbox.codegen.fixed.lowering.coefficients import coefficient_functions
+    from omni_toolbox.codegen.fixed.lowering.parameters import hoisted_functions
 
     angles = (offset, offset + _THIRD, offset + 2 * _THIRD)
     robot = dataclasses.replace(ROBOT, wheel_angles=angles)
@@ -129,8 +129,11 @@ def _products(function) -> int:
 def test_an_asymmetric_layout_keeps_the_general_form() -> None:
     import dataclasses
 
-    from omni_toolbox.codegen.fixed.coefficients import coefficient_functions
-    from omni_toolbox.codegen.fixed.parameters import hoisted_functions, parametric_functions
+    from omni_toolbox.codegen.fixed.lowering.coefficients import coefficient_functions
+    from omni_toolbox.codegen.fixed.lowering.parameters import (
+        hoisted_functions,
+        parametric_functions,
+    )
 
     angles = (0.0, 2.0, 4.0)
     assert coefficient_functions("ismc", angles) is None
@@ -222,7 +225,7 @@ def test_a_wide_box_keeps_sat_in_int64_and_c_equals_the_model(
 def test_the_default_box_compares_s_before_the_product(exported) -> None:
     result, _ = exported
     law = result.law
-    from omni_toolbox.codegen.fixed.runtime_ops import _Q_SLACK
+    from omni_toolbox.codegen.fixed.lowering.runtime_ops import _Q_SLACK
 
     saturations = [n for n in law.step.nodes if n.op == "satmul"]
     assert len(saturations) == 3
@@ -456,7 +459,7 @@ def test_a_written_p_is_checked_by_reset(exported, tmp_path: Path) -> None:
 
 
 def test_verify_passes(exported) -> None:
-    from omni_toolbox.codegen.fixed.verify import verify_fixed
+    from omni_toolbox.codegen.fixed.checks.verify import verify_fixed
 
     result, _ = exported
     report = verify_fixed(result, samples=2000)

@@ -348,8 +348,8 @@ def test_only_the_program_start_is_an_entry_point(
 
 @pytest.fixture(scope="module")
 def default_pid():
-    from omni_toolbox.codegen.fixed.law import fixed_law
-    from omni_toolbox.codegen.fixed.ranges import operating_range
+    from omni_toolbox.codegen.fixed.lowering.law import fixed_law
+    from omni_toolbox.codegen.fixed.lowering.ranges import operating_range
     from omni_toolbox.gains import Gains
     from omni_toolbox.params import RobotParams
 
@@ -362,9 +362,9 @@ def test_the_hold_runs_both_laws_step_by_step(default_pid, tmp_path: Path) -> No
     # time, against the C harness and the compiled double stepper the export uses.
     import numpy as np
 
-    from omni_toolbox.codegen.fixed import accuracy, hold
+    from omni_toolbox.codegen.fixed.checks import accuracy, hold
+    from omni_toolbox.codegen.fixed.checks.inputs import operating_inputs
     from omni_toolbox.codegen.fixed.export import _hold
-    from omni_toolbox.codegen.fixed.inputs import operating_inputs
 
     law, robot, gains = default_pid
     steps = 7
@@ -388,7 +388,7 @@ def test_the_hold_runs_both_laws_step_by_step(default_pid, tmp_path: Path) -> No
 
 
 def test_a_held_input_drifts_the_fast_pid_beyond_the_target(default_pid) -> None:
-    from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET
+    from omni_toolbox.codegen.fixed.checks.accuracy import VOLTAGE_TARGET
     from omni_toolbox.codegen.fixed.export import _hold
 
     law, robot, gains = default_pid

@@ -377,17 +377,17 @@ def _export_fixed(
     With ``as_json`` the PIL results are the only output on stdout (JSON), as for the
     floating exports; every other line goes to stderr.
     """
-    from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET
+    from omni_toolbox.codegen.fixed.checks.accuracy import VOLTAGE_TARGET
+    from omni_toolbox.codegen.fixed.checks.hold import HOLD_SECONDS
+    from omni_toolbox.codegen.fixed.checks.limits import RANGE_OPTIONS
+    from omni_toolbox.codegen.fixed.checks.verify import verify_fixed
     from omni_toolbox.codegen.fixed.export import export_fixed, fixed_file_names
-    from omni_toolbox.codegen.fixed.hold import HOLD_SECONDS
-    from omni_toolbox.codegen.fixed.limits import RANGE_OPTIONS
-    from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR
-    from omni_toolbox.codegen.fixed.verify import verify_fixed
+    from omni_toolbox.codegen.fixed.lowering.parameters import DEFAULT_FACTOR
 
     if parameter_range is not None and parameters != "vector":
         raise click.UsageError("--parameter-range applies to --parameters vector only")
     if hold_duration is not None:
-        from omni_toolbox.codegen.fixed.hold import check_hold_seconds
+        from omni_toolbox.codegen.fixed.checks.hold import check_hold_seconds
 
         with options_named(RANGE_OPTIONS):  # before anything is written
             check_hold_seconds(hold_duration)

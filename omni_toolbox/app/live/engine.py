@@ -292,8 +292,8 @@ def compute_firmware(robot: Any, gains: Any) -> FirmwareResult:
     tracking inputs that command uses.
     """
     from omni_toolbox.codegen import export_controller
+    from omni_toolbox.codegen.fixed.checks.verify import layer_inputs
     from omni_toolbox.codegen.fixed.export import export_fixed
-    from omni_toolbox.codegen.fixed.verify import layer_inputs
     from omni_toolbox.firmware import require_tools, run_fixed_pil, run_pil
 
     try:

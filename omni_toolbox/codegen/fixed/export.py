@@ -15,20 +15,24 @@ from pathlib import Path
 from typing import Literal, TypeVar
 
 from omni_toolbox.codegen.export import check_external_names, check_prefix
-from omni_toolbox.codegen.fixed import accuracy as accuracy_module
-from omni_toolbox.codegen.fixed import limits
-from omni_toolbox.codegen.fixed.accuracy import Accuracy, measure
-from omni_toolbox.codegen.fixed.files import fixed_header_text, fixed_source_text
-from omni_toolbox.codegen.fixed.hold import (
+from omni_toolbox.codegen.fixed.c_text.files import fixed_header_text, fixed_source_text
+from omni_toolbox.codegen.fixed.checks import accuracy as accuracy_module
+from omni_toolbox.codegen.fixed.checks import limits
+from omni_toolbox.codegen.fixed.checks.accuracy import Accuracy, measure
+from omni_toolbox.codegen.fixed.checks.hold import (
     HOLD_SECONDS,
     Hold,
     check_hold_seconds,
     measure_hold,
     with_hold,
 )
-from omni_toolbox.codegen.fixed.law import FixedLaw, fixed_law
-from omni_toolbox.codegen.fixed.parameters import DEFAULT_FACTOR, ParameterBox, parameter_box
-from omni_toolbox.codegen.fixed.ranges import OperatingRange, operating_range
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw, fixed_law
+from omni_toolbox.codegen.fixed.lowering.parameters import (
+    DEFAULT_FACTOR,
+    ParameterBox,
+    parameter_box,
+)
+from omni_toolbox.codegen.fixed.lowering.ranges import OperatingRange, operating_range
 from omni_toolbox.exceptions import FixedPointError, InputFileError, ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams

@@ -1,7 +1,7 @@
 """A control law lowered to fixed point: :class:`FixedLaw`, its formats and its bit-accurate
 evaluation (the step, the reset and, with run-time parameters, ``set_parameters``).
 
-Made by :func:`omni_toolbox.codegen.fixed.law.fixed_law`; run by :mod:`.model`.
+Made by :func:`omni_toolbox.codegen.fixed.lowering.law.fixed_law`; run by :mod:`.model`.
 """
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox.codegen.fixed import trig
-from omni_toolbox.codegen.fixed.model import Events, run
-from omni_toolbox.codegen.fixed.nodes import Program
-from omni_toolbox.codegen.fixed.parameters import ParameterBox, check_parameters
-from omni_toolbox.codegen.fixed.ranges import OperatingRange
+from omni_toolbox.codegen.fixed.lowering import trig
+from omni_toolbox.codegen.fixed.lowering.model import Events, run
+from omni_toolbox.codegen.fixed.lowering.nodes import Program
+from omni_toolbox.codegen.fixed.lowering.parameters import ParameterBox, check_parameters
+from omni_toolbox.codegen.fixed.lowering.ranges import OperatingRange
 from omni_toolbox.exceptions import FixedPointError
 from omni_toolbox.laws import LawKind
 

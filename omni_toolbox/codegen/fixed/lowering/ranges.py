@@ -1,7 +1,7 @@
 """The declared operating range of a fixed-point export (:class:`OperatingRange`).
 
 Every Q format of the generated program follows from this box by interval
-analysis (:mod:`omni_toolbox.codegen.fixed.program`). The defaults are the box
+analysis (:mod:`omni_toolbox.codegen.fixed.lowering.program`). The defaults are the box
 the float law was instrumented on (default robot): pose +-10 m, position and
 heading errors +-0.5 m / 0.5 rad, velocities +-1.5 m/s, +-6 rad/s, reference
 accelerations +-2 m/s^2, +-20 rad/s^2. A design's own velocity envelope and

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from omni_toolbox.codegen.fixed import trig
-from omni_toolbox.codegen.fixed.ops import (
+from omni_toolbox.codegen.fixed.lowering import trig
+from omni_toolbox.codegen.fixed.lowering.ops import (
     Div,
     Sqrt,
     mul_call,
@@ -107,7 +107,7 @@ def table_text(bits: int = trig.SEGMENT_BITS) -> str:
 
 
 def sincos_text(table_bits: int = trig.SEGMENT_BITS) -> str:
-    """``fx_sincos``: the C of :func:`omni_toolbox.codegen.fixed.trig.sincos`."""
+    """``fx_sincos``: the C of :func:`omni_toolbox.codegen.fixed.lowering.trig.sincos`."""
     shifts = trig.interpolation(table_bits)
     bits, wf = shifts.fraction_bits, shifts.w_frac
     half = 1 << (wf - 1)

@@ -28,8 +28,8 @@ from typing import ClassVar
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox.codegen.fixed import trig
-from omni_toolbox.codegen.fixed.nodes import Node, sum_plan
+from omni_toolbox.codegen.fixed.lowering import trig
+from omni_toolbox.codegen.fixed.lowering.nodes import Node, sum_plan
 
 __all__ = [
     "ONE_Q30",

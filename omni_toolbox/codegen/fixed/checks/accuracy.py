@@ -30,9 +30,9 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox import laws
-from omni_toolbox.codegen.fixed.inputs import operating_inputs, parameter_rows
-from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.codegen.fixed.model import Events
+from omni_toolbox.codegen.fixed.checks.inputs import operating_inputs, parameter_rows
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
+from omni_toolbox.codegen.fixed.lowering.model import Events
 from omni_toolbox.conventions import AXES
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
@@ -198,7 +198,7 @@ def _state_effect(law: FixedLaw, robot: RobotParams, gains: Gains) -> Double:
 
 def _clipped_state(law: FixedLaw, x_next: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """The double law's next state with the accumulators saturated at their bound, as the
-    fixed-point law does by design (:mod:`omni_toolbox.codegen.fixed.law`)."""
+    fixed-point law does by design (:mod:`omni_toolbox.codegen.fixed.lowering.law`)."""
     out = np.array(x_next, dtype=np.float64)
     bounds = np.asarray(law.integral_bounds)
     out[:, : len(bounds)] = np.clip(out[:, : len(bounds)], -bounds, bounds)

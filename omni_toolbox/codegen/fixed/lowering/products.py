@@ -13,11 +13,17 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from omni_toolbox.codegen.fixed.nodes import INT32_MAX, Node, bits, frac_for, short_constant
-from omni_toolbox.codegen.fixed.ops import rounding_bias
+from omni_toolbox.codegen.fixed.lowering.nodes import (
+    INT32_MAX,
+    Node,
+    bits,
+    frac_for,
+    short_constant,
+)
+from omni_toolbox.codegen.fixed.lowering.ops import rounding_bias
 
 if TYPE_CHECKING:
-    from omni_toolbox.codegen.fixed.graph import Raw
+    from omni_toolbox.codegen.fixed.lowering.graph import Raw
 
 __all__ = ["HALVES_SHIFTS", "ConstantProducts", "halves_fit", "halves_variant"]
 

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.codegen.fixed.model import Events
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
+from omni_toolbox.codegen.fixed.lowering.model import Events
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 from omni_toolbox.uncertainty import UncertaintySpec

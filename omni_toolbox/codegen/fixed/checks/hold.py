@@ -31,8 +31,8 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox import laws
-from omni_toolbox.codegen.fixed.inputs import operating_inputs, parameter_rows
-from omni_toolbox.codegen.fixed.lowered import FixedLaw
+from omni_toolbox.codegen.fixed.checks.inputs import operating_inputs, parameter_rows
+from omni_toolbox.codegen.fixed.lowering.lowered import FixedLaw
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
@@ -156,7 +156,7 @@ def measure_hold(
         p_int, p_si = parameter_rows(law, rows, seed + 2)
     p_double = np.zeros((rows, 0)) if p_si is None else np.asarray(p_si, dtype=np.float64)
     if engine == "C":
-        from omni_toolbox.codegen.fixed.harness import compile_fixed
+        from omni_toolbox.codegen.fixed.checks.harness import compile_fixed
 
         assert source is not None and api is not None
         with tempfile.TemporaryDirectory(prefix="omni-hold-") as folder:
@@ -173,7 +173,7 @@ def measure_hold(
     # One step more than held: the state before each step is logged, every `every` steps.
     _, logged = stepper.run(real[0], np.zeros((steps + 1, 1)), held, log_every=every)
     double_states = logged[:, 1 : checks + 1]
-    from omni_toolbox.codegen.fixed.accuracy import _state_effect
+    from omni_toolbox.codegen.fixed.checks.accuracy import _state_effect
 
     effect = _state_effect(law, robot, gains)
     valid = status == 0

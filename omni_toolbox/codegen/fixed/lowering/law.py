@@ -28,15 +28,15 @@ import numpy as np
 import numpy.typing as npt
 
 from omni_toolbox import laws
-from omni_toolbox.codegen.fixed import trig
-from omni_toolbox.codegen.fixed.lowered import FixedLaw
-from omni_toolbox.codegen.fixed.nodes import Program, frac_for
-from omni_toolbox.codegen.fixed.parameters import (
+from omni_toolbox.codegen.fixed.lowering import trig
+from omni_toolbox.codegen.fixed.lowering.lowered import FixedLaw
+from omni_toolbox.codegen.fixed.lowering.nodes import Program, frac_for
+from omni_toolbox.codegen.fixed.lowering.parameters import (
     ParameterBox,
     parametric_functions,
 )
-from omni_toolbox.codegen.fixed.program import fixed_program
-from omni_toolbox.codegen.fixed.ranges import OperatingRange
+from omni_toolbox.codegen.fixed.lowering.program import fixed_program
+from omni_toolbox.codegen.fixed.lowering.ranges import OperatingRange
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import FixedPointError
 from omni_toolbox.gains import Gains

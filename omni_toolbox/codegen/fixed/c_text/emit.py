@@ -14,13 +14,11 @@ modulo 2^32; the heading error wraps without that conversion (:class:`.ops.AngEr
 
 from __future__ import annotations
 
-from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.codegen.fixed.nodes import Node, Program
-from omni_toolbox.codegen.fixed.ops import Trig, operation, output_c, picks_first
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
+from omni_toolbox.codegen.fixed.lowering.nodes import Node, Program
+from omni_toolbox.codegen.fixed.lowering.ops import Trig, operation, output_c
 
 __all__ = ["live_nodes", "node_table", "program_body"]
-
-_picks_first = picks_first  # the C of the vmin/vmax comparison (.ops); a test imports it here
 
 
 def live_nodes(program: Program, outputs: tuple[str, ...]) -> set[int]:

@@ -27,9 +27,9 @@ import numpy.typing as npt
 
 from omni_toolbox import laws
 from omni_toolbox.codegen import rewrite
-from omni_toolbox.codegen.fixed.coefficients import coefficient_functions
-from omni_toolbox.codegen.fixed.graph import read_graph
-from omni_toolbox.codegen.fixed.nodes import frac_for
+from omni_toolbox.codegen.fixed.lowering.coefficients import coefficient_functions
+from omni_toolbox.codegen.fixed.lowering.graph import read_graph
+from omni_toolbox.codegen.fixed.lowering.nodes import frac_for
 from omni_toolbox.codegen.spec import BOUNDARY_LAYER_LIMIT
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import FixedPointError, ParameterError

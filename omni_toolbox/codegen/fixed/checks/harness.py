@@ -20,7 +20,7 @@ import numpy.typing as npt
 from omni_toolbox.codegen.build import compile_shared
 
 if TYPE_CHECKING:
-    from omni_toolbox.codegen.fixed.lowered import FixedLaw
+    from omni_toolbox.codegen.fixed.lowering.lowered import FixedLaw
 
 __all__ = ["HARNESS", "CompiledFixed", "compile_fixed"]
 

@@ -29,8 +29,8 @@ from __future__ import annotations
 
 import math
 
-from omni_toolbox.codegen.fixed.nodes import INT32_MAX, Node, bits, frac_for, interval
-from omni_toolbox.codegen.fixed.products import halves_variant
+from omni_toolbox.codegen.fixed.lowering.nodes import INT32_MAX, Node, bits, frac_for, interval
+from omni_toolbox.codegen.fixed.lowering.products import halves_variant
 from omni_toolbox.exceptions import FixedPointError
 
 __all__ = ["RUNTIME_OPS", "RuntimeOps"]

@@ -32,9 +32,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from omni_toolbox.codegen.fixed import trig
-from omni_toolbox.codegen.fixed.accumulators import Accumulators
-from omni_toolbox.codegen.fixed.graph import (
+from omni_toolbox.codegen.fixed.lowering import trig
+from omni_toolbox.codegen.fixed.lowering.accumulators import Accumulators
+from omni_toolbox.codegen.fixed.lowering.graph import (
     Raw,
     accumulator_terms,
     bake_inputs,
@@ -44,7 +44,7 @@ from omni_toolbox.codegen.fixed.graph import (
     read_graph,
     share_constant_products,
 )
-from omni_toolbox.codegen.fixed.nodes import (
+from omni_toolbox.codegen.fixed.lowering.nodes import (
     INPUT_ARRAYS,
     INT32_MAX,
     Node,
@@ -54,9 +54,9 @@ from omni_toolbox.codegen.fixed.nodes import (
     is_clamp_of,
     sum_plan,
 )
-from omni_toolbox.codegen.fixed.products import ConstantProducts, halves_variant
-from omni_toolbox.codegen.fixed.ranges import OperatingRange
-from omni_toolbox.codegen.fixed.runtime_ops import RUNTIME_OPS, RuntimeOps
+from omni_toolbox.codegen.fixed.lowering.products import ConstantProducts, halves_variant
+from omni_toolbox.codegen.fixed.lowering.ranges import OperatingRange
+from omni_toolbox.codegen.fixed.lowering.runtime_ops import RUNTIME_OPS, RuntimeOps
 from omni_toolbox.exceptions import FixedPointError
 
 if TYPE_CHECKING:

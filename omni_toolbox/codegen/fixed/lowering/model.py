@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox.codegen.fixed.nodes import Node, Program
-from omni_toolbox.codegen.fixed.ops import (
+from omni_toolbox.codegen.fixed.lowering.nodes import Node, Program
+from omni_toolbox.codegen.fixed.lowering.ops import (
     Run,
     Trig,
     operation,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from omni_toolbox.codegen.fixed.nodes import Node, interval, sum_plan
+from omni_toolbox.codegen.fixed.lowering.nodes import Node, interval, sum_plan
 from omni_toolbox.exceptions import FixedPointError
 
 __all__ = ["Accumulators"]

@@ -8,16 +8,16 @@ are ``int32_t`` in the formats the header lists, with conversion macros.
 
 from __future__ import annotations
 
-from omni_toolbox.codegen.fixed import trig
-from omni_toolbox.codegen.fixed.accuracy import VOLTAGE_TARGET, Accuracy
-from omni_toolbox.codegen.fixed.emit import node_table, program_body
-from omni_toolbox.codegen.fixed.helpers import mul_helpers, sincos_text, status_contract
-from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.codegen.fixed.parameter_text import (
+from omni_toolbox.codegen.fixed.c_text.emit import node_table, program_body
+from omni_toolbox.codegen.fixed.c_text.helpers import mul_helpers, sincos_text, status_contract
+from omni_toolbox.codegen.fixed.c_text.parameter_text import (
     derive_text,
     parameter_comment,
     parameter_macros,
 )
+from omni_toolbox.codegen.fixed.checks.accuracy import VOLTAGE_TARGET, Accuracy
+from omni_toolbox.codegen.fixed.lowering import trig
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
 from omni_toolbox.conventions import AXES, POSE, REFERENCE, VELOCITY, wheel_names
 
 __all__ = ["STATUS", "fixed_header_text", "fixed_source_text"]

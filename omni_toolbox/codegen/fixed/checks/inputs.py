@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
-from omni_toolbox.codegen.fixed.law import FixedLaw
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
 
 __all__ = ["layer_inputs", "operating_inputs", "outside_rows", "parameter_rows"]
 
@@ -67,7 +67,7 @@ def parameter_rows(law: FixedLaw, n: int, seed: int) -> tuple[IntArray, Array]:
     Each run-time element is drawn log-uniformly in its range (0.1 % inside the ends);
     rows breaking ``T_s rho < Phi`` are drawn again.
     """
-    from omni_toolbox.codegen.fixed.parameters import check_parameters
+    from omni_toolbox.codegen.fixed.lowering.parameters import check_parameters
 
     box = law.parameters
     if box is None:

@@ -33,17 +33,17 @@ import numpy.typing as npt
 
 from omni_toolbox.codegen.build import run_tool
 from omni_toolbox.codegen.checks import Check, VerificationReport
-from omni_toolbox.codegen.fixed.accuracy import SEQUENCE_STEPS, VOLTAGE_TARGET, measure
-from omni_toolbox.codegen.fixed.export import FixedExportResult
-from omni_toolbox.codegen.fixed.harness import CompiledFixed, compile_fixed
-from omni_toolbox.codegen.fixed.hold import HOLD_SECONDS, measure_hold
-from omni_toolbox.codegen.fixed.inputs import (
+from omni_toolbox.codegen.fixed.checks.accuracy import SEQUENCE_STEPS, VOLTAGE_TARGET, measure
+from omni_toolbox.codegen.fixed.checks.harness import CompiledFixed, compile_fixed
+from omni_toolbox.codegen.fixed.checks.hold import HOLD_SECONDS, measure_hold
+from omni_toolbox.codegen.fixed.checks.inputs import (
     layer_inputs,
     operating_inputs,
     outside_rows,
     parameter_rows,
 )
-from omni_toolbox.codegen.fixed.law import FixedLaw
+from omni_toolbox.codegen.fixed.export import FixedExportResult
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
 from omni_toolbox.compile_cache import run_process
 
 __all__ = [

@@ -29,8 +29,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from omni_toolbox.codegen.fixed.nodes import frac_for
-from omni_toolbox.codegen.fixed.ranges import OperatingRange
+from omni_toolbox.codegen.fixed.lowering.nodes import frac_for
+from omni_toolbox.codegen.fixed.lowering.ranges import OperatingRange
 from omni_toolbox.conventions import AXES
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.params import RobotParams
@@ -232,8 +232,8 @@ def check_design_parameters(law: object) -> None:
         Naming the first parameter whose design value its own range refuses.
     """
     from omni_toolbox import laws
-    from omni_toolbox.codegen.fixed.lowered import FixedLaw
-    from omni_toolbox.codegen.fixed.parameters import check_parameters
+    from omni_toolbox.codegen.fixed.lowering.lowered import FixedLaw
+    from omni_toolbox.codegen.fixed.lowering.parameters import check_parameters
 
     assert isinstance(law, FixedLaw)
     box = law.parameters

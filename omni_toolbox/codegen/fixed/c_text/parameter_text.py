@@ -15,10 +15,10 @@ from __future__ import annotations
 import numpy as np
 
 from omni_toolbox import laws
-from omni_toolbox.codegen.fixed.emit import program_body
-from omni_toolbox.codegen.fixed.helpers import RUNTIME_HELPERS
-from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.codegen.fixed.parameters import ParameterBox, layer_rules
+from omni_toolbox.codegen.fixed.c_text.emit import program_body
+from omni_toolbox.codegen.fixed.c_text.helpers import RUNTIME_HELPERS
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
+from omni_toolbox.codegen.fixed.lowering.parameters import ParameterBox, layer_rules
 from omni_toolbox.codegen.spec import PARAMETER_UNITS
 
 __all__ = [
