@@ -4,7 +4,7 @@
 gains with ``--real fixed`` (:mod:`omni_toolbox.codegen.fixed`), with baked and with
 run-time (``vector``) parameters:
 
-* **max |dV|**: what the export measured (:mod:`omni_toolbox.codegen.fixed.accuracy`):
+* **max |dV|**: what the export measured (:mod:`omni_toolbox.codegen.fixed.checks.accuracy`):
   the bit-accurate model against the double law over 50,000 random inputs of the
   operating range (and of the parameter box); the state's error as a voltage; and
   ``max |ds| / Phi`` for the ISMC; the model equals the compiled C on 10,000 of them;
@@ -30,10 +30,10 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.harness import Row
-from omni_toolbox.codegen.fixed import trig
+from omni_toolbox.codegen.fixed.checks.harness import compile_fixed
+from omni_toolbox.codegen.fixed.checks.inputs import layer_inputs, operating_inputs, parameter_rows
 from omni_toolbox.codegen.fixed.export import export_fixed
-from omni_toolbox.codegen.fixed.harness import compile_fixed
-from omni_toolbox.codegen.fixed.inputs import layer_inputs, operating_inputs, parameter_rows
+from omni_toolbox.codegen.fixed.lowering import trig
 from omni_toolbox.exceptions import ToolchainError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
@@ -81,7 +81,7 @@ def _kind(kind: str, scratch: Path, parameters: str = "baked") -> list[Row]:
             f"{label} fixed drift, inputs held {accuracy.held_seconds:g} s",
             accuracy.held_voltage * 1e3,
             "mV",
-            "worst |dV| against the double law over the declared hold (codegen.fixed.hold)",
+            "worst |dV| against the double law over the declared hold (codegen.fixed.checks.hold)",
         ),
     ]
     if accuracy.s_over_phi is not None:

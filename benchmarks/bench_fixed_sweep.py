@@ -6,8 +6,8 @@ with baked parameters, then:
 
 * **C = model**: the compiled C (step and reset) against the bit-accurate NumPy model on
   :data:`SAMPLES` random inputs of the operating range
-  (:func:`~omni_toolbox.codegen.fixed.verify.operating_inputs`, seed :data:`SEED`) and
-  2,000 inputs of normal tracking (:func:`~omni_toolbox.codegen.fixed.verify.layer_inputs`);
+  (:func:`~omni_toolbox.codegen.fixed.checks.inputs.operating_inputs`, seed :data:`SEED`) and
+  2,000 inputs of normal tracking (:func:`~omni_toolbox.codegen.fixed.checks.inputs.layer_inputs`);
 * **max |dV|**: the model against the double CasADi law
   (:func:`omni_toolbox.laws.law_function`) on the operating-range inputs (the claim, at
   most 5 mV) and, in the note, on the tracking inputs; ``max |ds| / Phi`` for the ISMC
@@ -36,10 +36,10 @@ import numpy as np
 
 from benchmarks.harness import Row
 from omni_toolbox import laws
+from omni_toolbox.codegen.fixed.checks.harness import compile_fixed
+from omni_toolbox.codegen.fixed.checks.verify import FIXED_LIMITS, layer_inputs, operating_inputs
 from omni_toolbox.codegen.fixed.export import export_fixed
-from omni_toolbox.codegen.fixed.harness import compile_fixed
-from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.codegen.fixed.verify import FIXED_LIMITS, layer_inputs, operating_inputs
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
 from omni_toolbox.exceptions import FixedPointError, ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.laws import LawKind

@@ -386,7 +386,7 @@ def test_checker_rejects_edges_against_the_runtime_sublayers() -> None:
         "omni_toolbox.simulate.batch": ["omni_toolbox.identify.box"],  # beside it
         "omni_toolbox.plant": ["omni_toolbox.new_module"],  # in no sub-layer
         # allowed: down the order, within one sub-layer, to core
-        "omni_toolbox.firmware.fixed_pil": ["omni_toolbox.codegen.fixed.law", "omni_toolbox.plant"],
+        "omni_toolbox.firmware.fixed_pil": ["omni_toolbox.codegen.fixed.lowering.law", "omni_toolbox.plant"],
         "omni_toolbox.laws.expressions": ["omni_toolbox.plant", "omni_toolbox.controllers"],
         "omni_toolbox.robustness.campaign": ["omni_toolbox.plotting", "omni_toolbox.metrics"],
         "omni_toolbox.prove.run": ["omni_toolbox.codegen"],
@@ -434,7 +434,7 @@ def test_layers_of_names() -> None:
     assert layer_of("omni_toolbox.__main__") == "app"
     assert layer_of("design.uncertainty") == "design"
     assert layer_of("omni_toolbox.controllers") == "core"
-    assert sublayer_of("omni_toolbox.codegen.fixed.law") == "codegen"
+    assert sublayer_of("omni_toolbox.codegen.fixed.lowering.law") == "codegen"
     assert sublayer_of("omni_toolbox.firmware.fixed_pil_loop") == "firmware"
     assert sublayer_of("omni_toolbox.compiled") == "model"
     assert sublayer_of("omni_toolbox.compile_cache") == "base"

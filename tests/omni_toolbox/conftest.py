@@ -6,8 +6,8 @@ from typing import Literal
 
 import pytest
 
+from omni_toolbox.codegen.fixed.checks.harness import compile_fixed
 from omni_toolbox.codegen.fixed.export import export_fixed
-from omni_toolbox.codegen.fixed.harness import compile_fixed
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams
 
@@ -18,7 +18,7 @@ def exported(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFa
 
     The module's ``FIXED_PARAMETERS`` (``"baked"`` when absent, or ``"vector"``) is the
     export's ``parameters``; ``compiled`` is its C built on the host
-    (:func:`~omni_toolbox.codegen.fixed.harness.compile_fixed`).
+    (:func:`~omni_toolbox.codegen.fixed.checks.harness.compile_fixed`).
     """
     parameters: Literal["baked", "vector"] = getattr(request.module, "FIXED_PARAMETERS", "baked")
     robot = RobotParams.default()

@@ -1,14 +1,14 @@
 """The operations of the table that no default or sweep export lowers: their C = their model.
 
 The exports' tests compile every operation an export uses and compare it with the model bit
-for bit; four forms of :data:`omni_toolbox.codegen.fixed.ops.OPERATIONS` occur in none of
+for bit; four forms of :data:`omni_toolbox.codegen.fixed.lowering.ops.OPERATIONS` occur in none of
 the four default exports and in no sweep case with the design gains (both lowerings each;
 counted on 2026-12-24): ``mul16`` (two 16-bit halves of the fast lowering), ``wsub`` (an
 exact int64 difference), ``mul`` in int64 (no ``fx_mul``) and ``satmul`` without the
 pre-compared form. Each is lowered here as a one-node program, its C written by
-:func:`~omni_toolbox.codegen.fixed.emit.program_body`, compiled and run on random integers
-of its range against :func:`~omni_toolbox.codegen.fixed.model.run`, and the model against
-its exact value (:func:`~omni_toolbox.codegen.fixed.model.exact`) within the rounding of
+:func:`~omni_toolbox.codegen.fixed.c_text.emit.program_body`, compiled and run on random integers
+of its range against :func:`~omni_toolbox.codegen.fixed.lowering.model.run`, and the model against
+its exact value (:func:`~omni_toolbox.codegen.fixed.lowering.model.exact`) within the rounding of
 its shifts.
 """
 
@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 
 from omni_toolbox.codegen.build import compile_shared
-from omni_toolbox.codegen.fixed import model
-from omni_toolbox.codegen.fixed.emit import program_body
-from omni_toolbox.codegen.fixed.nodes import Node, Program
-from omni_toolbox.codegen.fixed.ops import OPERATIONS
+from omni_toolbox.codegen.fixed.c_text.emit import program_body
+from omni_toolbox.codegen.fixed.lowering import model
+from omni_toolbox.codegen.fixed.lowering.nodes import Node, Program
+from omni_toolbox.codegen.fixed.lowering.ops import OPERATIONS
 
 _DRIVER = """#include <stdint.h>
 

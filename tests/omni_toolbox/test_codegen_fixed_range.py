@@ -12,7 +12,7 @@ Oracles: the declared range in SI and the formats of the header's macros (not th
 program's limits), the header's ``ERR_INPUT``, the double CasADi law, and a C ``main`` that
 converts SI values with the header's own ``TO_FIXED`` and ``TO_ANGLE``.
 
-Declared ranges that make no sense (:mod:`omni_toolbox.codegen.fixed.limits`: an error
+Declared ranges that make no sense (:mod:`omni_toolbox.codegen.fixed.checks.limits`: an error
 range below 256 LSBs, a velocity range beyond ten times what the drives reach, a parameter
 box whose measured error is gross) are refused in one line naming the range, the value and
 what was expected; oracles: the formats' LSBs by hand, the no-load rim speed
@@ -33,11 +33,10 @@ import pytest
 
 from omni_toolbox import laws
 from omni_toolbox.codegen.build import compile_executable
-from omni_toolbox.codegen.fixed.accuracy import SEQUENCE_ROWS, SEQUENCE_STEPS, VOLTAGE_TARGET
-from omni_toolbox.codegen.fixed.export import FixedExportResult, export_fixed
-from omni_toolbox.codegen.fixed.harness import CompiledFixed, compile_fixed
-from omni_toolbox.codegen.fixed.inputs import operating_inputs, parameter_rows
-from omni_toolbox.codegen.fixed.limits import (
+from omni_toolbox.codegen.fixed.checks.accuracy import SEQUENCE_ROWS, SEQUENCE_STEPS, VOLTAGE_TARGET
+from omni_toolbox.codegen.fixed.checks.harness import CompiledFixed, compile_fixed
+from omni_toolbox.codegen.fixed.checks.inputs import operating_inputs, parameter_rows
+from omni_toolbox.codegen.fixed.checks.limits import (
     GROSS_SHARE,
     RANGE_OPTIONS,
     SPEED_MARGIN,
@@ -46,7 +45,8 @@ from omni_toolbox.codegen.fixed.limits import (
     check_speeds,
     fastest,
 )
-from omni_toolbox.codegen.fixed.ranges import OperatingRange
+from omni_toolbox.codegen.fixed.export import FixedExportResult, export_fixed
+from omni_toolbox.codegen.fixed.lowering.ranges import OperatingRange
 from omni_toolbox.exceptions import ParameterError
 from omni_toolbox.gains import Gains
 from omni_toolbox.params import RobotParams

@@ -11,7 +11,7 @@ failed (only the cases of :data:`REFUSED`, with their reason: the sweep cannot p
 refusing), or writes C that equals the bit-accurate model bit for bit (step and reset, on
 50,000 random inputs of the operating range and 2,000 of normal tracking) and is within
 5 mV of the double law (and ``s`` within 1e-4 ``Phi``) on the operating-range inputs.
-The export measures its own accuracy (:mod:`omni_toolbox.codegen.fixed.accuracy`) and
+The export measures its own accuracy (:mod:`omni_toolbox.codegen.fixed.checks.accuracy`) and
 takes the precise lowering where the fast one misses 60 % of the target: before it did, ten
 of these cases were 5.3 to 133 mV off (linear sin/cos interpolation, 15-bit constants).
 The error the next state causes to the voltages (first order) is within 5 mV too.
@@ -28,11 +28,11 @@ import numpy as np
 import pytest
 
 from omni_toolbox import laws
+from omni_toolbox.codegen.fixed.checks.harness import compile_fixed
+from omni_toolbox.codegen.fixed.checks.verify import layer_inputs, operating_inputs
 from omni_toolbox.codegen.fixed.export import export_fixed
-from omni_toolbox.codegen.fixed.harness import compile_fixed
-from omni_toolbox.codegen.fixed.law import FixedLaw
-from omni_toolbox.codegen.fixed.model import Events
-from omni_toolbox.codegen.fixed.verify import layer_inputs, operating_inputs
+from omni_toolbox.codegen.fixed.lowering.law import FixedLaw
+from omni_toolbox.codegen.fixed.lowering.model import Events
 from omni_toolbox.exceptions import FixedPointError, ParameterError
 from omni_toolbox.laws import LawKind
 from tests.omni_toolbox.fixed_sweep import BY_KEY, CASES, KINDS
