@@ -225,7 +225,13 @@ def fixed_header_text(
         + "\n".join(fields)
         + f"\n}} {api}_state;\n\n"
         + f"#define {m}_STATE_INIT {init}\n\n"
-        + f"/* Start the controller at this instant: {_reset_effect(kind)}. */\n"
+        + f"/* Start the controller at this instant: {_reset_effect(kind)}."
+        + (
+            f"\n   {m}_ERR_INPUT leaves the controller state unchanged, but p and q follow a"
+            "\n   written st->p that passes (reset checks st->p first). */\n"
+            if law.parameters is not None
+            else " */\n"
+        )
         + f"int {api}_reset({api}_state *st, const int32_t pose[3], const int32_t velocity[3],\n"
         + "    const int32_t ref[9]);\n\n"
         + "/* One sample: the voltages and s at this sample, then the integral advances. */\n"
