@@ -386,7 +386,10 @@ def test_checker_rejects_edges_against_the_runtime_sublayers() -> None:
         "omni_toolbox.simulate.batch": ["omni_toolbox.identify.box"],  # beside it
         "omni_toolbox.plant": ["omni_toolbox.new_module"],  # in no sub-layer
         # allowed: down the order, within one sub-layer, to core
-        "omni_toolbox.firmware.fixed_pil": ["omni_toolbox.codegen.fixed.lowering.law", "omni_toolbox.plant"],
+        "omni_toolbox.firmware.fixed_pil": [
+            "omni_toolbox.codegen.fixed.lowering.law",
+            "omni_toolbox.plant",
+        ],
         "omni_toolbox.laws.expressions": ["omni_toolbox.plant", "omni_toolbox.controllers"],
         "omni_toolbox.robustness.campaign": ["omni_toolbox.plotting", "omni_toolbox.metrics"],
         "omni_toolbox.prove.run": ["omni_toolbox.codegen"],

@@ -37,8 +37,8 @@ from omni_toolbox.codegen.export import (
     check_prefix,
     export_controller,
 )
-from omni_toolbox.codegen.fixed.export import export_fixed
 from omni_toolbox.codegen.fixed.checks.verify import verify_fixed
+from omni_toolbox.codegen.fixed.export import export_fixed
 from omni_toolbox.codegen.generate import count_operations
 from omni_toolbox.codegen.verify import (
     B2B_LIMITS,
