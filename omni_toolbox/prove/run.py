@@ -197,23 +197,8 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
             # the user's ~/.why3.conf is neither needed nor read.
             env = {**os.environ, "WHY3CONFIG": str(work / "why3.conf")}
             _run(["why3", "config", "detect"], work, env)
-        command = [
-            executable,
-            "-machdep",
-            "x86_64",
-            f"-cpp-extra-args=-I{info.directory.resolve()}",
-            str(info.source.resolve()),
-            str(driver),
-            "-main",
-            "main",
-            "-eva",
-            *settings,
-            "-eva-msg-key=-summary",
-            *wp,
-            "-then",
-            "-report-csv",
-            str(report),
-        ]
+        sources = (info.source.resolve(), driver)
+        command = _eva_command(executable, info, sources, settings, report, then=wp)
         output = _run(command, work, env)
         rows = _read_report(report, info, driver)
         state_settings = _state_settings(info)
@@ -252,6 +237,35 @@ def prove_export(directory: Path, *, frama_c: str | None = None) -> ProofResult:
     )
 
 
+def _eva_command(
+    executable: str,
+    info: ExportInfo,
+    sources: tuple[Path, ...],
+    settings: tuple[str, ...],
+    report: Path,
+    *,
+    then: tuple[str, ...] = (),
+) -> list[str]:
+    """Frama-C on ``sources`` (the export's headers on the include path) from ``main``: Eva
+    with ``settings``, the stages ``then`` (e.g. ``-then -wp ...``), then the CSV report."""
+    return [
+        executable,
+        "-machdep",
+        "x86_64",
+        f"-cpp-extra-args=-I{info.directory.resolve()}",
+        *(str(source) for source in sources),
+        "-main",
+        "main",
+        "-eva",
+        *settings,
+        "-eva-msg-key=-summary",
+        *then,
+        "-then",
+        "-report-csv",
+        str(report),
+    ]
+
+
 def _state_settings(info: ExportInfo) -> tuple[str, ...]:
     """The state runs' settings: :data:`STATE_SETTINGS` and, as in the first run, no
     alarm on non-finite floats and the clips' contracts (which the first run's WP
@@ -270,24 +284,7 @@ def _state_on_refusal(
     def eva(code: str, name: str) -> list[dict[str, str]]:
         unit.write_text(code, encoding="utf-8")
         report = work / f"{name}.csv"
-        _run(
-            [
-                executable,
-                "-machdep",
-                "x86_64",
-                f"-cpp-extra-args=-I{info.directory.resolve()}",
-                str(unit),
-                "-main",
-                "main",
-                "-eva",
-                *settings,
-                "-eva-msg-key=-summary",
-                "-then",
-                "-report-csv",
-                str(report),
-            ],
-            work,
-        )
+        _run(_eva_command(executable, info, (unit,), settings, report), work)
         with report.open(encoding="utf-8", newline="") as stream:
             rows = list(csv.DictReader(stream, delimiter="\t"))
         return [row for row in rows if row.get("file") == unit.name]
