@@ -55,15 +55,22 @@ def _stop(number: int, frame: object) -> None:
     raise SystemExit(0)
 
 
-def worker_init() -> None:
+def worker_init(scratch: str | None = None) -> None:
     """Worker processes ignore Ctrl-C (the server stops them), end on SIGTERM and with the
     server, run at a lower priority than the server, and import the design code.
+
+    ``scratch`` (the server's folder for them) becomes the temporary folder of the worker
+    and of every program it starts (``TMPDIR``), so that the server can remove what a
+    worker it had to kill left there.
 
     A thread checks every 0.2 s that the server process is still this worker's parent
     and ends the worker at once when it is not (the server was killed), so that no worker
     outlives it.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if scratch is not None:
+        os.environ["TMPDIR"] = scratch
+        tempfile.tempdir = scratch
     os.nice(5)  # the server's own process answers the page first
     # SIGTERM (the server stopping) unwinds the task, so that its temporary folders go:
     # not the program's start-up handler (omni_toolbox._startup), which says a command's line.

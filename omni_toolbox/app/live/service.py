@@ -22,7 +22,9 @@ from __future__ import annotations
 import heapq
 import itertools
 import multiprocessing
+import shutil
 import sys
+import tempfile
 import threading
 import time
 from collections import OrderedDict
@@ -31,6 +33,7 @@ from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 from omni_toolbox.app.live.engine import cpu_count, worker_init
@@ -72,12 +75,14 @@ its warning filters from ``sys.warnoptions``."""
 
 
 class _Lane:
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, scratch: Path) -> None:
         if _TRACKER_QUIET not in sys.warnoptions:
             sys.warnoptions.append(_TRACKER_QUIET)
         context = multiprocessing.get_context("spawn")
         self.workers = workers
-        self.pool = ProcessPoolExecutor(workers, mp_context=context, initializer=worker_init)
+        self.pool = ProcessPoolExecutor(
+            workers, mp_context=context, initializer=worker_init, initargs=(str(scratch),)
+        )
         self.queue: list[_Queued] = []
         self.running = 0
 
@@ -87,7 +92,13 @@ class Service:
 
     def __init__(self, workers: int | None = None) -> None:
         design_workers = max(1, cpu_count()) if workers is None else workers
-        self._lanes = {"design": _Lane(design_workers), "slow": _Lane(1)}
+        # The workers' temporary folder: removed whole by close(), whatever a worker
+        # stopped mid-task left in it (a worker killed while a compiler ran, say).
+        self._scratch = Path(tempfile.mkdtemp(prefix="omni-live-"))
+        self._lanes = {
+            "design": _Lane(design_workers, self._scratch),
+            "slow": _Lane(1, self._scratch),
+        }
         self._lock = threading.Lock()
         self._done: OrderedDict[Hashable, Any] = OrderedDict()
         self._priority: dict[Hashable, int] = {}
@@ -231,3 +242,4 @@ class Service:
         for thread in managers:
             if thread is not None:
                 thread.join(timeout=max(0.0, end - time.monotonic()))
+        shutil.rmtree(self._scratch, ignore_errors=True)
