@@ -479,7 +479,9 @@ def test_export_campaign_is_refused_in_one_line_writing_nothing(
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_pil_target_given_twice_runs_once(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_pil_target_given_twice_runs_once(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     from omni_toolbox.app.cli import export as export_cli
 
     seen: list[tuple[str, ...]] = []
@@ -491,8 +493,8 @@ def test_a_pil_target_given_twice_runs_once(monkeypatch: pytest.MonkeyPatch) -> 
     monkeypatch.setattr("omni_toolbox.firmware.require_tools", lambda: None)
     monkeypatch.setattr("omni_toolbox.firmware.run_pil", stop)
     assert export_cli is not None
-    with CliRunner().isolated_filesystem():
-        result = _export("--pil", "cortex-m3", "--pil", "cortex-m3", "--out", "e")
+    monkeypatch.chdir(tmp_path)
+    result = _export("--pil", "cortex-m3", "--pil", "cortex-m3", "--out", "e")
     assert result.exit_code == 0, result.output
     assert seen == [("cortex-m3",)]
 
